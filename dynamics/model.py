@@ -1,0 +1,513 @@
+"""The plane-motion model of MODEL.md sections 1-7, written symbolically in CasADi.
+
+:func:`build_model` turns a :class:`~dynamics.params.Vehicle` into a :class:`Model`:
+a semi-explicit DAE ``dae(x, z, u, p) -> (xdot, alg, y, loads)`` in which the
+algebraic unknowns ``z`` are the differentials' track-speed splits (and the track
+speeds of free-rolling units), and ``alg`` are the drivetrain residuals, scaled by the
+unit weight. For a given ``(x, z, u, p)`` every force relation of the model is linear
+in the accelerations, the joint force, the steering torque (or the hitch's angular
+acceleration) and the road-wheel loads, so they are solved together as one symbolic
+linear system: no lagged accelerations, no fixed-point iteration.
+
+The structural choices (layout, number of road wheels, drive modes, inter-unit
+coupling) are fixed when the model is built; every numeric parameter is an entry of the
+parameter vector ``p`` (names in :attr:`Model.param_names`), so one model serves sweeps
+and optimisers without rebuilding.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+
+from .params import Vehicle
+
+__all__ = ["Model", "build_model", "STATE_NAMES"]
+
+#: State names of the two-unit layouts; the single vehicle has the first six.
+STATE_NAMES: tuple[str, ...] = ("X", "Y", "theta", "vx", "vy", "r", "zeta", "zeta_rate")
+
+_UNIT_KEYS = ("contact_length", "tread", "mass", "cg_height", "yaw_inertia",
+              "internal_friction")
+_JOINT_KEYS = ("front_to_joint", "joint_to_rear", "height", "servo_time_constant")
+_TERRAIN_KEYS = ("mu0", "slip_constant", "rolling_resistance", "gravity")
+_SMOOTH_KEYS = ("slip_eps", "v_min", "v_resist")
+
+
+@dataclasses.dataclass(frozen=True)
+class Model:
+    """A built vehicle model.
+
+    Attributes
+    ----------
+    vehicle : Vehicle
+        The vehicle it was built from (structure and default parameter values).
+    dae : casadi.Function
+        ``dae(x, z, u, p) -> (xdot, alg, y, loads)``; ``alg`` are the drivetrain
+        residuals divided by the unit weight (dimensionless), ``loads`` the road-wheel
+        loads P_ij in N, ordered unit, track (left, right), wheel (front to rear).
+    closed : casadi.Function
+        ``closed(x, u, p) -> (xdot, y, z)``: the algebraic unknowns solved by CasADi's
+        Newton rootfinder from the kinematic guess; derivatives by the implicit
+        function theorem, exact.
+    solve_z : casadi.Function
+        ``solve_z(z0, x, u, p) -> z``: the same Newton solve from the guess ``z0``.
+    newton_step : casadi.Function
+        ``newton_step(z0, x, u, p) -> (z, alg, y)``: one exact Newton step on ``alg``
+        from ``z0`` (SX), and the residuals and outputs at the new ``z``; cheap to map
+        over many samples.
+    z_guess : casadi.Function
+        ``z_guess(x, u, p) -> z``, the no-slip kinematic guess of the algebraic unknowns.
+    state_names, alg_names, input_names, param_names, output_names : tuple of str
+    """
+
+    vehicle: Vehicle
+    dae: ca.Function
+    closed: ca.Function
+    solve_z: ca.Function
+    newton_step: ca.Function
+    z_guess: ca.Function
+    state_names: tuple[str, ...]
+    alg_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    param_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return len(self.state_names)
+
+    @property
+    def nz(self) -> int:
+        """Number of algebraic unknowns."""
+        return len(self.alg_names)
+
+    @property
+    def nu(self) -> int:
+        """Number of inputs."""
+        return len(self.input_names)
+
+    def p_value(self, vehicle: Vehicle | None = None) -> np.ndarray:
+        """Numeric parameter vector of ``vehicle`` (default: the one built from).
+
+        ``vehicle`` must have the same structure (layout, road wheels, drives).
+        """
+        v = self.vehicle if vehicle is None else vehicle
+        if _structure(v) != _structure(self.vehicle):
+            raise ValueError("vehicle structure differs from the model's; build a new model")
+        return np.array([_param_value(v, name) for name in self.param_names], dtype=float)
+
+    def index(self, name: str) -> int:
+        """Position of output ``name`` in ``y``."""
+        return self.output_names.index(name)
+
+    def default_inputs(self, speed: float) -> np.ndarray:
+        """Inputs for straight running at mean track speed ``speed`` (m/s).
+
+        Steering rate 0, biases from the vehicle's units, both track speeds = speed.
+        """
+        values = []
+        for name in self.input_names:
+            if name == "steer_rate":
+                values.append(0.0)
+            elif name in ("speed", "vt_left", "vt_right"):
+                values.append(speed)
+            elif name.startswith("bias_"):
+                values.append(self.vehicle.unit(name[5:]).bias)
+            else:  # pragma: no cover - all names handled above
+                raise KeyError(name)
+        return np.array(values)
+
+
+def _structure(v: Vehicle):
+    return (v.layout, v.inter_unit,
+            tuple((v.unit(u).road_wheels, v.unit(u).drive) for u in v.units))
+
+
+def _param_value(v: Vehicle, name: str) -> float:
+    section, key = name.split(".")
+    if section in ("front", "rear"):
+        unit = v.unit(section)
+        return unit.iz if key == "yaw_inertia" else getattr(unit, key)
+    if section == "vehicle":
+        return getattr(v, key)
+    return getattr(getattr(v, section), key)
+
+
+def _rot(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(c, -s), ca.horzcat(s, c))
+
+
+def _input_names(v: Vehicle) -> tuple[str, ...]:
+    names = []
+    if v.layout == "articulated":
+        names.append("steer_rate")
+    drives = [v.unit(u).drive for u in v.units]
+    if "differential" in drives:
+        names.append("speed")
+    for u in v.units:
+        if v.unit(u).drive == "differential":
+            names.append(f"bias_{u}")
+    if "tracks" in drives:
+        names += ["vt_left", "vt_right"]
+    return tuple(names)
+
+
+def _alg_names(v: Vehicle) -> tuple[str, ...]:
+    names = []
+    for u in v.units:
+        drive = v.unit(u).drive
+        if drive == "differential":
+            names.append(f"split_{u}")
+        elif drive == "free":
+            names += [f"vt_{u}_left", f"vt_{u}_right"]
+    if v.inter_unit == "split":
+        names.append("mean_shift")
+    return tuple(names)
+
+
+def _param_names(v: Vehicle) -> tuple[str, ...]:
+    names = [f"{u}.{k}" for u in v.units for k in _UNIT_KEYS]
+    if v.layout != "single":
+        names += [f"joint.{k}" for k in _JOINT_KEYS]
+    names += [f"terrain.{k}" for k in _TERRAIN_KEYS]
+    names += [f"smoothing.{k}" for k in _SMOOTH_KEYS]
+    if v.inter_unit == "split":
+        names.append("vehicle.torque_split")
+    return tuple(names)
+
+
+def _unit_forces(n, P, vel, vt, acc, force, sm, ter):
+    """Contact forces of one unit as affine functions of the unknowns.
+
+    Parameters
+    ----------
+    n : int
+        Road wheels per side.
+    P : dict
+        Unit parameters (SX): contact_length, tread, mass, cg_height, ...
+    vel : tuple of SX
+        (vx, vy, r) of the unit, body frame, m/s and rad/s.
+    vt : tuple of SX
+        Track running speeds (left, right), m/s.
+    acc : tuple of SX
+        CG acceleration (a_x, a_y), body frame, m/s^2 (unknowns).
+    force : tuple of SX
+        Joint force on the unit (F_x, F_y), body frame, N (unknowns; zeros if none).
+    sm, ter : dict
+        Smoothing and terrain parameters (SX).
+    """
+    L, B, m, H = P["contact_length"], P["tread"], P["mass"], P["cg_height"]
+    g, mu0, K, fr = ter["gravity"], ter["mu0"], ter["slip_constant"], ter["rolling_resistance"]
+    eps, vmin, vres = sm["slip_eps"], sm["v_min"], sm["v_resist"]
+    vx, vy, r = vel
+    ax, ay = acc
+    Fx, Fy = force
+    Hh = P["joint_height"]
+    pitch = -H * m * ax + Hh * Fx
+    roll = -H * m * ay + Hh * Fy
+    out = {"loads": [], "Qx": [0, 0], "Qy": [0, 0], "slip": [0, 0], "res": [0, 0],
+           "mz": 0, "slip_power": 0}
+    for j, (yj, sj) in enumerate(((B / 2, 1.0), (-B / 2, -1.0))):
+        load_sum = 0
+        for i in range(1, n + 1):
+            xi = L / 2 - (i - 1) * L / (n - 1)
+            vsx = vx - r * yj - vt[j]
+            vsy = vy + r * xi
+            w = ca.sqrt(vsx**2 + vsy**2 + eps**2)
+            S = w / ca.sqrt(vt[j] ** 2 + vmin**2)
+            mu = mu0 * (1 - ca.exp(-K * S))
+            Pij = m * g / (2 * n) + 3 * (n + 1 - 2 * i) / (n * (n + 1) * L) * pitch \
+                + sj * roll / (n * B)
+            qx = -mu * Pij * vsx / w
+            qy = -mu * Pij * vsy / w
+            out["loads"].append(Pij)
+            out["Qx"][j] += qx
+            out["Qy"][j] += qy
+            out["mz"] += xi * qy - yj * qx
+            out["slip"][j] += (w - eps) / n
+            out["slip_power"] += -(qx * vsx + qy * vsy)
+            load_sum += Pij
+        uj = vx - r * yj
+        Rj = -fr * load_sum * ca.tanh(uj / vres)
+        out["res"][j] = Rj
+        out["mz"] += -yj * Rj
+    out["resist_power"] = sum(out["res"][j] * (vx - r * y) for j, y in
+                              enumerate((B / 2, -B / 2)))
+    out["fx"] = out["Qx"][0] + out["Qx"][1] + out["res"][0] + out["res"][1] + Fx
+    out["fy"] = out["Qy"][0] + out["Qy"][1] + Fy
+    return out
+
+
+def build_model(vehicle: Vehicle) -> Model:
+    """Build the symbolic model of ``vehicle`` (MODEL.md sections 1-7).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Layout, drives and default parameter values. Numeric values enter only
+        through ``p`` (see :meth:`Model.p_value`).
+
+    Returns
+    -------
+    Model
+        The DAE, the closed model and the name tuples.
+
+    Notes
+    -----
+    Inputs (:attr:`Model.input_names`, all SI): ``steer_rate`` (articulated; the
+    commanded articulation rate u_zeta, rad/s), ``speed`` (mean track speed V0 of the
+    differential units, m/s), ``bias_front`` / ``bias_rear`` (differential bias b of
+    that unit), ``vt_left`` / ``vt_right`` (track speeds of units in "tracks" mode; a
+    rear unit in that mode runs the front unit's, MODEL.md section 6).
+
+    With inter-unit "split" the algebraic unknown ``mean_shift`` d gives the mean
+    track speeds V0 + d (front) and V0 - d (rear), so their sum is 2 V0.
+    """
+    v = vehicle
+    two = v.layout != "single"
+    nx = 8 if two else 6
+    state_names = STATE_NAMES[:nx]
+    input_names = _input_names(v)
+    alg_names = _alg_names(v)
+    param_names = _param_names(v)
+
+    x = ca.SX.sym("x", nx)
+    z = ca.SX.sym("z", len(alg_names))
+    u = ca.SX.sym("u", len(input_names))
+    p = ca.SX.sym("p", len(param_names))
+    Pn = {name: p[k] for k, name in enumerate(param_names)}
+    U = {name: u[k] for k, name in enumerate(input_names)}
+    Z = {name: z[k] for k, name in enumerate(alg_names)}
+    ter = {k: Pn[f"terrain.{k}"] for k in _TERRAIN_KEYS}
+    sm = {k: Pn[f"smoothing.{k}"] for k in _SMOOTH_KEYS}
+    g = ter["gravity"]
+
+    unitp = {}
+    for name in v.units:
+        unitp[name] = {k: Pn[f"{name}.{k}"] for k in _UNIT_KEYS}
+        unitp[name]["joint_height"] = Pn["joint.height"] if two else 0.0
+
+    X, Y, th, vx, vy, r = (x[k] for k in range(6))
+    vel = {"front": (vx, vy, r)}
+    if two:
+        zeta, zd = x[6], x[7]
+        lf, lr = Pn["joint.front_to_joint"], Pn["joint.joint_to_rear"]
+        Rz = _rot(zeta)
+        vh = ca.vertcat(vx, vy - lf * r)
+        rr = r - zd
+        vrear = Rz @ vh - ca.vertcat(0, lr * rr)
+        vel["rear"] = (vrear[0], vrear[1], rr)
+
+    # Track speeds per unit.
+    vt = {}
+    for name in v.units:
+        drive = v.unit(name).drive
+        if drive == "differential":
+            vmean = U["speed"]
+            if v.inter_unit == "split":
+                vmean = vmean + (Z["mean_shift"] if name == "front" else -Z["mean_shift"])
+            s = Z[f"split_{name}"]
+            vt[name] = (vmean - s / 2, vmean + s / 2)
+        elif drive == "tracks":
+            vt[name] = (U["vt_left"], U["vt_right"])
+        else:
+            vt[name] = (Z[f"vt_{name}_left"], Z[f"vt_{name}_right"])
+
+    # Unknowns of the linear system.
+    nw = 9 if two else 3
+    w = ca.SX.sym("w", nw)
+    acc = {"front": (w[0], w[1])}
+    alpha = {"front": w[2]}
+    if two:
+        acc["rear"] = (w[3], w[4])
+        alpha["rear"] = w[5]
+        Ff = ca.vertcat(w[6], w[7])  # joint force on the front unit, front frame
+        Fr = -(Rz @ Ff)  # on the rear unit, rear frame
+        force = {"front": (Ff[0], Ff[1]), "rear": (Fr[0], Fr[1])}
+        if v.layout == "articulated":
+            M = w[8]
+            zdd = (U["steer_rate"] - zd) / Pn["joint.servo_time_constant"]
+        else:
+            M = 0
+            zdd = w[8]
+    else:
+        force = {"front": (0, 0)}
+        M = 0
+
+    forces = {}
+    res = []
+    for name in v.units:
+        up = unitp[name]
+        f = _unit_forces(v.unit(name).road_wheels, up, vel[name], vt[name], acc[name],
+                         force[name], sm, ter)
+        forces[name] = f
+        m, iz = up["mass"], up["yaw_inertia"]
+        if not two:
+            joint_mz = 0
+        elif name == "front":
+            joint_mz = -lf * force["front"][1] + M
+        else:
+            joint_mz = lr * force["rear"][1] - M
+        res += [m * acc[name][0] - f["fx"], m * acc[name][1] - f["fy"],
+                iz * alpha[name] - f["mz"] - joint_mz]
+    if two:
+        ah_f = Rz @ ca.vertcat(acc["front"][0] + lf * r**2, acc["front"][1] - lf * alpha["front"])
+        ah_r = ca.vertcat(acc["rear"][0] - lr * rr**2, acc["rear"][1] + lr * alpha["rear"])
+        res += [ah_f[0] - ah_r[0], ah_f[1] - ah_r[1], alpha["rear"] - (alpha["front"] - zdd)]
+    res = ca.vertcat(*res)
+    A = ca.jacobian(res, w)
+    b = -ca.substitute(res, w, ca.DM.zeros(nw))
+    wsol = ca.solve(A, b)
+
+    def solved(expr):
+        return ca.substitute(expr, w, wsol)
+
+    # Drivetrain residuals (alg), scaled by the unit weight.
+    alg = []
+    sprocket = {}
+    for name in v.units:
+        f = forces[name]
+        Ffr = unitp[name]["internal_friction"]
+        sprocket[name] = (f["Qx"][0] + Ffr, f["Qx"][1] + Ffr)
+        G = unitp[name]["mass"] * g
+        drive = v.unit(name).drive
+        if drive == "differential":
+            alg.append((sprocket[name][1] - sprocket[name][0] - U[f"bias_{name}"] * G) / G)
+        elif drive == "free":
+            alg += [sprocket[name][0] / G, sprocket[name][1] / G]
+    if v.inter_unit == "split":
+        lam = Pn["vehicle.torque_split"]
+        tot_f = sprocket["front"][0] + sprocket["front"][1]
+        tot_r = sprocket["rear"][0] + sprocket["rear"][1]
+        Gt = (unitp["front"]["mass"] + unitp["rear"]["mass"]) * g
+        alg.append((tot_f - lam * (tot_f + tot_r)) / Gt)
+
+    # Outputs.
+    ax, ay = acc["front"]
+    xdot = [vx * ca.cos(th) - vy * ca.sin(th), vx * ca.sin(th) + vy * ca.cos(th), r,
+            ax + vy * r, ay - vx * r, alpha["front"]]
+    if two:
+        xdot += [zd, zdd]
+    xdot = ca.vertcat(*xdot)
+
+    outs: dict[str, ca.SX] = {}
+    yaw = {"front": th}
+    pos = {"front": (X, Y)}
+    if two:
+        yaw["rear"] = th - zeta
+        pos["rear"] = (X - lf * ca.cos(th) - lr * ca.cos(th - zeta),
+                       Y - lf * ca.sin(th) - lr * ca.sin(th - zeta))
+    ke = 0
+    ke_rate = 0
+    sprocket_power = 0
+    slip_power = 0
+    resist_power = 0
+    all_loads = []
+    for name in v.units:
+        uvx, uvy, ur = vel[name]
+        uax, uay = acc[name]
+        m, iz = unitp[name]["mass"], unitp[name]["yaw_inertia"]
+        G = m * g
+        outs[f"x_{name}"], outs[f"y_{name}"] = pos[name]
+        outs[f"yaw_{name}"] = yaw[name]
+        outs[f"vx_{name}"], outs[f"vy_{name}"], outs[f"yaw_rate_{name}"] = uvx, uvy, ur
+        outs[f"ax_{name}"], outs[f"ay_{name}"] = uax, uay
+        outs[f"yaw_acc_{name}"] = alpha[name]
+        outs[f"beta_{name}"] = ca.atan2(uvy, uvx)
+        speed2 = uvx**2 + uvy**2
+        # d(theta + beta)/dt = r + (vx dvy - vy dvx)/|v|^2 = (vx a_y - vy a_x)/|v|^2
+        course_rate = (uvx * uay - uvy * uax) / speed2
+        outs[f"course_rate_{name}"] = course_rate
+        outs[f"turn_radius_{name}"] = ca.sqrt(speed2) / ca.fabs(course_rate)
+        f = forces[name]
+        for j, side in enumerate(("left", "right")):
+            outs[f"vt_{name}_{side}"] = vt[name][j]
+            outs[f"F_{name}_{side}"] = sprocket[name][j]
+            outs[f"FG_{name}_{side}"] = sprocket[name][j] / G
+            outs[f"slip_speed_{name}_{side}"] = f["slip"][j]
+            outs[f"resist_{name}_{side}"] = f["res"][j]
+        outs[f"min_load_{name}"] = ca.mmin(ca.vertcat(*f["loads"]))
+        all_loads += f["loads"]
+        ke += m * speed2 / 2 + iz * ur**2 / 2
+        ke_rate += m * (uvx * uax + uvy * uay) + iz * ur * alpha[name]
+        upow = sum((sprocket[name][j] - unitp[name]["internal_friction"]) * vt[name][j]
+                   for j in range(2))
+        outs[f"sprocket_power_{name}"] = sum(sprocket[name][j] * vt[name][j] for j in range(2))
+        outs[f"slip_power_{name}"] = f["slip_power"]
+        sprocket_power += upow
+        slip_power += f["slip_power"]
+        resist_power += f["resist_power"]
+    if two:
+        outs["zeta"], outs["zeta_rate"], outs["zeta_acc"] = zeta, zd, zdd
+        outs["joint_fx"], outs["joint_fy"] = force["front"]
+        outs["joint_torque"] = M
+        outs["steer_power"] = M * zd
+    outs["min_load"] = ca.mmin(ca.vertcat(*all_loads))
+    outs["sprocket_power"] = sum(outs[f"sprocket_power_{n}"] for n in v.units)
+    outs["net_sprocket_power"] = sprocket_power
+    outs["slip_power"] = slip_power
+    outs["resist_power"] = resist_power
+    outs["kinetic_energy"] = ke
+    outs["kinetic_energy_rate"] = ke_rate
+    output_names = tuple(outs)
+    y = ca.vertcat(*[ca.SX(outs[k]) for k in output_names])
+
+    xdot_s, alg_s, y_s, loads_s = (solved(e) for e in
+                                   (xdot, ca.vertcat(*alg), y, ca.vertcat(*all_loads)))
+    dae = ca.Function("atv_dae", [x, z, u, p], [xdot_s, alg_s, y_s, loads_s],
+                      ["x", "z", "u", "p"], ["xdot", "alg", "y", "loads"])
+
+    # Kinematic (no-slip) guess of the algebraic unknowns.
+    guess = []
+    for name in v.units:
+        uvx, _, ur = vel[name]
+        B = unitp[name]["tread"]
+        drive = v.unit(name).drive
+        if drive == "differential":
+            guess.append(B * ur)
+        elif drive == "free":
+            guess += [uvx - ur * B / 2, uvx + ur * B / 2]
+    if v.inter_unit == "split":
+        guess.append(0)
+    z_guess = ca.Function("z_guess", [x, u, p], [ca.vertcat(*guess) if guess else ca.SX(0, 1)],
+                          ["x", "u", "p"], ["z"])
+
+    closed, solve_z = _closed_model(dae, z_guess, nx, len(alg_names), len(input_names),
+                                    len(param_names))
+    z_new = z - ca.solve(ca.jacobian(alg_s, z), alg_s) if alg_names else z
+    _, alg_new, y_new, _ = dae(x, z_new, u, p)
+    newton_step = ca.Function("newton_step", [z, x, u, p], [z_new, alg_new, y_new],
+                              ["z0", "x", "u", "p"], ["z", "alg", "y"])
+    return Model(vehicle=v, dae=dae, closed=closed, solve_z=solve_z, newton_step=newton_step,
+                 z_guess=z_guess,
+                 state_names=state_names, alg_names=alg_names, input_names=input_names,
+                 param_names=param_names, output_names=output_names)
+
+
+def _closed_model(dae, z_guess, nx, nz, nu, npar):
+    x = ca.MX.sym("x", nx)
+    u = ca.MX.sym("u", nu)
+    p = ca.MX.sym("p", npar)
+    zs = ca.MX.sym("z", nz)
+    if nz == 0:
+        xdot, _, y, _ = dae(x, zs, u, p)
+        return (ca.Function("atv", [x, u, p], [xdot, y, zs], ["x", "u", "p"],
+                            ["xdot", "y", "z"]),
+                ca.Function("solve_z", [zs, x, u, p], [zs], ["z0", "x", "u", "p"], ["z"]))
+    xs = ca.MX.sym("xup", nx + nu + npar)
+    xa, ua, pa = ca.vertsplit(xs, [0, nx, nx + nu, nx + nu + npar])
+    g = ca.Function("g", [zs, xs], [dae(xa, zs, ua, pa)[1]])
+    rf = ca.rootfinder("split_solver", "newton", g, {"abstol": 1e-12, "max_iter": 50,
+                                                       "error_on_fail": False})
+    solve_z = ca.Function("solve_z", [zs, x, u, p], [rf(zs, ca.vertcat(x, u, p))],
+                          ["z0", "x", "u", "p"], ["z"])
+    zsol = solve_z(z_guess(x, u, p), x, u, p)
+    xdot, _, y, _ = dae(x, zsol, u, p)
+    return (ca.Function("atv", [x, u, p], [xdot, y, zsol], ["x", "u", "p"],
+                        ["xdot", "y", "z"]), solve_z)

@@ -1,0 +1,345 @@
+"""Vehicle parameters: frozen dataclasses with units, validation and the paper's presets.
+
+Every numeric field is in SI units. Values marked *assumed* in the presets are not
+given by Watanabe & Kitano (1986); they are the defaults of ``MODEL.md`` section 8
+and can be overridden from a scenario file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Annotated, Literal
+
+from pydantic import ConfigDict, Strict
+
+__all__ = [
+    "UnitParams",
+    "JointParams",
+    "TerrainParams",
+    "SmoothingParams",
+    "Vehicle",
+    "LAYOUTS",
+    "DRIVES",
+    "PRESETS",
+    "ASSUMED",
+    "preset_sections",
+    "vehicle_from_preset",
+]
+
+Real = Annotated[float, Strict()]
+Count = Annotated[int, Strict()]
+Drive = Literal["differential", "tracks", "free"]
+Layout = Literal["articulated", "coupled", "single"]
+InterUnit = Literal["locked", "split"]
+
+LAYOUTS: tuple[str, ...] = ("articulated", "coupled", "single")
+DRIVES: tuple[str, ...] = ("differential", "tracks", "free")
+_STRICT = ConfigDict(extra="forbid")
+
+
+def _positive(obj, *names):
+    for name in names:
+        value = getattr(obj, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r} must be a finite number > 0")
+
+
+def _nonnegative(obj, *names):
+    for name in names:
+        value = getattr(obj, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} = {value!r} must be a finite number >= 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class UnitParams:
+    """One tracked unit (hull, two tracks, road wheels, differential).
+
+    Attributes
+    ----------
+    contact_length : float
+        L, track-ground contact length, m.
+    tread : float
+        B, distance between the track centre lines, m.
+    mass : float
+        m, mass of the unit, kg.
+    cg_height : float
+        H, height of the centre of gravity above the ground, m.
+    road_wheels : int
+        n, road wheels per track side (>= 2).
+    yaw_inertia : float or None
+        Iz, yaw moment of inertia about the CG, kg m^2. ``None`` means the
+        assumed rule ``m (L^2 + B^2) / 12`` (MODEL.md section 8).
+    internal_friction : float
+        F_f, internal friction force of a sprocket, N (assumed 0).
+    drive : {"differential", "tracks", "free"}
+        Drive mode of the unit (MODEL.md section 6).
+    bias : float
+        b, differential bias, dimensionless: F_2 - F_1 = b m g.
+    """
+
+    __pydantic_config__ = _STRICT
+
+    contact_length: Real
+    tread: Real
+    mass: Real
+    cg_height: Real
+    road_wheels: Count = 5
+    yaw_inertia: Real | None = None
+    internal_friction: Real = 0.0
+    drive: Drive = "differential"
+    bias: Real = 0.0
+
+    def __post_init__(self):
+        _positive(self, "contact_length", "tread", "mass")
+        _nonnegative(self, "cg_height")
+        if self.road_wheels < 2:
+            raise ValueError(f"road_wheels = {self.road_wheels} must be an integer >= 2")
+        if self.yaw_inertia is not None:
+            _positive(self, "yaw_inertia")
+        if not math.isfinite(self.internal_friction):
+            raise ValueError("internal_friction must be finite")
+        if not (math.isfinite(self.bias) and abs(self.bias) < 1.0):
+            raise ValueError(f"bias = {self.bias!r} must satisfy |bias| < 1")
+
+    @property
+    def iz(self) -> float:
+        """Yaw inertia actually used, kg m^2 (the assumed rule when not given)."""
+        if self.yaw_inertia is not None:
+            return self.yaw_inertia
+        return self.mass * (self.contact_length**2 + self.tread**2) / 12.0
+
+
+@dataclasses.dataclass(frozen=True)
+class JointParams:
+    """Articulation joint or tow pin.
+
+    Attributes
+    ----------
+    front_to_joint : float
+        l, distance from the front CG back to the joint, m.
+    joint_to_rear : float
+        l', distance from the joint back to the rear CG, m.
+    height : float
+        Hh, joint height above the ground, m (assumed).
+    servo_time_constant : float
+        tau_s, time constant of the articulation rate servo, s (assumed 0.05).
+    """
+
+    __pydantic_config__ = _STRICT
+
+    front_to_joint: Real
+    joint_to_rear: Real
+    height: Real
+    servo_time_constant: Real = 0.05
+
+    def __post_init__(self):
+        _positive(self, "front_to_joint", "joint_to_rear", "servo_time_constant")
+        _nonnegative(self, "height")
+
+
+@dataclasses.dataclass(frozen=True)
+class TerrainParams:
+    """Ground: friction law mu = mu0 (1 - exp(-K S)) and motion resistance.
+
+    Attributes
+    ----------
+    mu0 : float
+        Maximum friction coefficient, dimensionless (assumed).
+    slip_constant : float
+        K of the pull-slip law, dimensionless (assumed 15).
+    rolling_resistance : float
+        f_r, motion resistance coefficient, dimensionless (assumed 0.03).
+    gravity : float
+        g, m/s^2.
+    """
+
+    __pydantic_config__ = _STRICT
+
+    mu0: Real
+    slip_constant: Real = 15.0
+    rolling_resistance: Real = 0.03
+    gravity: Real = 9.81
+
+    def __post_init__(self):
+        _positive(self, "mu0", "slip_constant", "gravity")
+        _nonnegative(self, "rolling_resistance")
+
+
+@dataclasses.dataclass(frozen=True)
+class SmoothingParams:
+    """Smoothing speeds of the friction and resistance laws (MODEL.md section 3), m/s."""
+
+    __pydantic_config__ = _STRICT
+
+    slip_eps: Real = 1e-3
+    v_min: Real = 0.05
+    v_resist: Real = 0.05
+
+    def __post_init__(self):
+        _positive(self, "slip_eps", "v_min", "v_resist")
+
+
+@dataclasses.dataclass(frozen=True)
+class Vehicle:
+    """A complete vehicle: layout, units, joint, terrain and smoothing.
+
+    Attributes
+    ----------
+    layout : {"articulated", "coupled", "single"}
+    front : UnitParams
+    rear : UnitParams or None
+        ``None`` for the single vehicle.
+    joint : JointParams or None
+        ``None`` for the single vehicle.
+    terrain : TerrainParams
+    smoothing : SmoothingParams
+    inter_unit : {"locked", "split"}
+        Coupling of the two units' mean track speeds (MODEL.md section 6).
+    torque_split : float
+        lambda, share of the total sprocket force taken by the front unit in
+        "split" mode, dimensionless in (0, 1).
+    """
+
+    layout: Layout
+    front: UnitParams
+    rear: UnitParams | None
+    joint: JointParams | None
+    terrain: TerrainParams
+    smoothing: SmoothingParams = SmoothingParams()
+    inter_unit: InterUnit = "locked"
+    torque_split: float = 0.5
+
+    def __post_init__(self):
+        two = self.layout != "single"
+        if two and (self.rear is None or self.joint is None):
+            raise ValueError(f"layout {self.layout!r} needs [rear] and [joint]")
+        if not two and (self.rear is not None or self.joint is not None):
+            raise ValueError("layout 'single' takes no [rear] or [joint]")
+        if not 0.0 < self.torque_split < 1.0:
+            raise ValueError(f"torque_split = {self.torque_split!r} must lie in (0, 1)")
+        if self.inter_unit == "split":
+            if not two or self.front.drive != "differential" or self.rear.drive != "differential":
+                raise ValueError(
+                    "inter_unit = 'split' needs two units both with drive = 'differential'"
+                )
+        if self.front.drive == "free":
+            raise ValueError("front.drive = 'free' is not allowed: the front unit must be driven")
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """Names of the units present: ``("front",)`` or ``("front", "rear")``."""
+        return ("front",) if self.layout == "single" else ("front", "rear")
+
+    def unit(self, name: str) -> UnitParams:
+        """Return the parameters of unit ``name`` ("front" or "rear")."""
+        return self.front if name == "front" else self.rear
+
+    def weight(self, name: str) -> float:
+        """G = m g of unit ``name``, N."""
+        return self.unit(name).mass * self.terrain.gravity
+
+    @property
+    def total_weight(self) -> float:
+        """Sum of the unit weights, N."""
+        return sum(self.weight(u) for u in self.units)
+
+
+# --- presets (MODEL.md section 8) -------------------------------------------------------
+
+#: Named parameter sets, section -> key -> value. Keys missing here take the dataclass
+#: defaults. ``ASSUMED`` lists the values the paper does not give.
+PRESETS: dict[str, dict[str, dict[str, float]]] = {
+    "full_size": {  # Table 1 of the paper
+        "unit": {"contact_length": 3.12, "tread": 1.68, "mass": 5450.0, "cg_height": 0.88,
+                 "road_wheels": 5},
+        "joint": {"front_to_joint": 3.12, "joint_to_rear": 3.12, "height": 0.60,
+                  "servo_time_constant": 0.05},
+        "terrain": {"mu0": 0.70, "slip_constant": 15.0, "rolling_resistance": 0.03,
+                    "gravity": 9.81},
+    },
+    "scale_model": {  # Table 2 of the paper
+        "unit": {"contact_length": 0.43, "tread": 0.29, "mass": 55.5, "cg_height": 0.11,
+                 "road_wheels": 5},
+        "joint": {"front_to_joint": 0.54, "joint_to_rear": 0.54, "height": 0.08,
+                  "servo_time_constant": 0.05},
+        "terrain": {"mu0": 0.80, "slip_constant": 15.0, "rolling_resistance": 0.03,
+                    "gravity": 9.81},
+    },
+}
+
+#: Parameters of the presets that the paper does not give (MODEL.md section 8, marked *).
+ASSUMED: tuple[str, ...] = (
+    "front.yaw_inertia", "rear.yaw_inertia", "front.internal_friction",
+    "rear.internal_friction", "joint.height", "joint.servo_time_constant", "terrain.mu0",
+    "terrain.slip_constant", "terrain.rolling_resistance",
+)
+
+#: Default drive per layout and unit (MODEL.md section 6).
+DEFAULT_DRIVE: dict[str, dict[str, str]] = {
+    "articulated": {"front": "differential", "rear": "differential"},
+    "coupled": {"front": "tracks", "rear": "free"},
+    "single": {"front": "tracks"},
+}
+
+
+def preset_sections(preset: str, layout: str) -> dict[str, dict]:
+    """Return the preset as plain section dictionaries for ``layout``.
+
+    Parameters
+    ----------
+    preset : {"full_size", "scale_model"}
+        Name of the parameter set.
+    layout : {"articulated", "coupled", "single"}
+        Layout, which sets the sections and the default drives.
+
+    Returns
+    -------
+    dict
+        Sections ``front``, ``rear`` (two-unit layouts), ``joint`` (two-unit layouts),
+        ``terrain`` and ``smoothing``, each a dict of keys to values.
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"preset = {preset!r}: allowed are {', '.join(PRESETS)}")
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout = {layout!r}: allowed are {', '.join(LAYOUTS)}")
+    data = PRESETS[preset]
+    out: dict[str, dict] = {}
+    for unit in DEFAULT_DRIVE[layout]:
+        out[unit] = dict(data["unit"], drive=DEFAULT_DRIVE[layout][unit])
+    if layout != "single":
+        out["joint"] = dict(data["joint"])
+    out["terrain"] = dict(data["terrain"])
+    out["smoothing"] = {}
+    return out
+
+
+def vehicle_from_preset(preset: str, layout: str, **overrides: dict) -> Vehicle:
+    """Build a :class:`Vehicle` from a preset with per-section overrides.
+
+    Parameters
+    ----------
+    preset : str
+        "full_size" or "scale_model".
+    layout : str
+        "articulated", "coupled" or "single".
+    **overrides : dict
+        Section name -> {key: value}, e.g. ``front={"mass": 60.0}``. The extra keys
+        ``inter_unit`` and ``torque_split`` go in a section called ``vehicle``.
+    """
+    sections = preset_sections(preset, layout)
+    vehicle_kw = dict(overrides.pop("vehicle", {}))
+    for name, values in overrides.items():
+        if name not in sections:
+            raise ValueError(f"section [{name}] does not apply to layout {layout!r}")
+        sections[name].update(values)
+    return Vehicle(
+        layout=layout,
+        front=UnitParams(**sections["front"]),
+        rear=UnitParams(**sections["rear"]) if "rear" in sections else None,
+        joint=JointParams(**sections["joint"]) if "joint" in sections else None,
+        terrain=TerrainParams(**sections["terrain"]),
+        smoothing=SmoothingParams(**sections["smoothing"]),
+        **vehicle_kw,
+    )

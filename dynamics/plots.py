@@ -1,0 +1,77 @@
+"""Figures of a simulation result. Each function takes a result and returns the figure."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .simulate import SimResult  # noqa: E402
+
+__all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power"]
+
+
+def _two(res: SimResult) -> bool:
+    return "x_rear" in res.columns
+
+
+def plot_paths(res: SimResult, title: str = ""):
+    """Paths of the CGs in the ground frame (m), equal axes."""
+    fig, ax = plt.subplots(figsize=(6, 5))
+    ax.plot(res["x_front"], res["y_front"], label="front CG")
+    if _two(res):
+        ax.plot(res["x_rear"], res["y_rear"], "--", label="rear CG")
+    ax.set_xlabel("X (m)")
+    ax.set_ylabel("Y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title or "Paths of the centres of gravity")
+    return fig
+
+
+def plot_forces(res: SimResult, title: str = ""):
+    """Sprocket forces per unit weight F/G of every track against time."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    units = ("front", "rear") if _two(res) else ("front",)
+    for unit, ls in zip(units, ("-", "--"), strict=False):
+        for side, label in (("left", "F1/G (left)"), ("right", "F2/G (right)")):
+            ax.plot(res.t, res[f"FG_{unit}_{side}"], ls, label=f"{unit} {label}")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("sprocket force F/G (-)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "Sprocket forces")
+    return fig
+
+
+def plot_articulation(res: SimResult, title: str = ""):
+    """Articulation (hitch) angle and its rate against time, deg and deg/s."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if _two(res):
+        ax.plot(res.t, np.rad2deg(res["zeta"]), label="zeta (deg)")
+        ax.plot(res.t, np.rad2deg(res["zeta_rate"]), "--", label="d zeta/dt (deg/s)")
+    else:
+        ax.text(0.5, 0.5, "single vehicle: no articulation", ha="center",
+                transform=ax.transAxes)
+    ax.set_xlabel("time t (s)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title or "Articulation angle")
+    return fig
+
+
+def plot_slip_power(res: SimResult, title: str = ""):
+    """Slip power (W) against time, with the sprocket power for scale."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(res.t, res["slip_power"], label="slip power")
+    ax.plot(res.t, res["sprocket_power"], "--", label="sprocket power")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("power (W)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title or "Slip power")
+    return fig

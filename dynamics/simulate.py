@@ -1,0 +1,334 @@
+"""Simulation of a model under an input program, and its result object.
+
+The model is stiff: the friction law's slope gives velocity time constants of about
+V_t / (mu0 K g), under 2 ms for the scale model at 0.2 m/s. The default integrator is
+CasADi's IDAS (variable-order BDF for the semi-explicit index-1 DAE, the drivetrain
+residuals as algebraic equations), which is stable there and error-controlled. A
+fixed-step alternative is CasADi's Radau IIA collocation integrator (L-stable,
+stiffly accurate), ``method="radau"``: the scheme the optimiser uses.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+import time
+import warnings
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .model import Model
+from .programs import Program
+
+__all__ = ["SimResult", "simulate", "initial_state", "WheelLiftWarning"]
+
+
+class WheelLiftWarning(UserWarning):
+    """A road-wheel load became negative during a run."""
+
+
+@dataclasses.dataclass
+class SimResult:
+    """Named time series of a run.
+
+    Attributes
+    ----------
+    t : ndarray, shape (nt,)
+        Sample times, s.
+    columns : dict of str to ndarray
+        States, algebraic unknowns, inputs and every model output (SI units, angles
+        in rad), one value per sample.
+    success : bool
+        Whether the integrator reached the end.
+    stats : dict
+        Integrator name, tolerances, wall time (s), message.
+    """
+
+    t: np.ndarray
+    columns: dict[str, np.ndarray]
+    success: bool
+    stats: dict
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Column ``name`` (``"t"`` gives the times)."""
+        if name == "t":
+            return self.t
+        return self.columns[name]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """All column names."""
+        return tuple(self.columns)
+
+    def save(self, path: str | Path, columns: list[str] | None = None) -> None:
+        """Write ``t`` and ``columns`` (default all) to CSV with a header row."""
+        names = list(self.columns) if columns is None else list(columns)
+        data = np.column_stack([self.t] + [self.columns[n] for n in names])
+        np.savetxt(path, data, delimiter=",", header=",".join(["t", *names]), comments="",
+                   fmt="%.10g")
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimResult:
+        """Read a CSV written by :meth:`save` (stats and success are not kept there)."""
+        with open(path) as fh:
+            header = fh.readline().strip().split(",")
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        cols = {n: data[:, k] for k, n in enumerate(header)}
+        t = cols.pop("t")
+        return cls(t=t, columns=cols, success=True, stats={"loaded_from": str(path)})
+
+
+def initial_state(model: Model, speed: float, **values: float) -> np.ndarray:
+    """Start state: at the origin heading +X, vx = ``speed``, the rest 0 unless given."""
+    x0 = dict.fromkeys(model.state_names, 0.0)
+    x0["vx"] = speed
+    for k, val in values.items():
+        if k not in x0:
+            raise KeyError(f"initial state {k!r}: allowed are {', '.join(model.state_names)}")
+        x0[k] = float(val)
+    return np.array([x0[k] for k in model.state_names])
+
+
+def _segments(duration: float, sample_dt: float, breakpoints):
+    n = int(round(duration / sample_dt))
+    if abs(n * sample_dt - duration) > 1e-9 * max(1.0, duration):
+        raise ValueError(f"duration = {duration} is not a multiple of sample_dt = {sample_dt}")
+    times = np.linspace(0.0, duration, n + 1)
+    cuts = sorted({0.0, duration, *(b for b in breakpoints if 0 < b < duration)})
+    segs = []
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        inside = times[(times > a + 1e-12) & (times < b - 1e-12)]
+        segs.append((a, b, inside))
+    return times, segs
+
+
+def _is_sample(t: float, times: np.ndarray) -> bool:
+    return bool(np.min(np.abs(times - t)) < 1e-9)
+
+
+def simulate(model: Model, program: Program, duration: float, sample_dt: float,
+             x0: np.ndarray | None = None, p: np.ndarray | None = None, *,
+             method: str = "idas", rtol: float = 1e-8, atol: float = 1e-9,
+             step: float = 0.01, warn: bool = True) -> SimResult:
+    """Integrate ``model`` under ``program`` from ``x0`` for ``duration`` seconds.
+
+    Parameters
+    ----------
+    model : Model
+        The vehicle model.
+    program : Program
+        Inputs as functions of time.
+    duration, sample_dt : float
+        Length of the run and spacing of the returned samples, s.
+    x0 : ndarray, optional
+        Initial state (default: :func:`initial_state` at the program's speed).
+    p : ndarray, optional
+        Parameter vector (default: the model's vehicle).
+    method : {"idas", "radau"}
+        Error-controlled BDF (IDAS) or fixed-step Radau IIA collocation, 3 stages.
+    rtol, atol : float
+        IDAS tolerances.
+    step : float
+        Radau step, s (rounded down so that it divides each sample interval).
+    warn : bool
+        Warn (:class:`WheelLiftWarning`) if a road-wheel load becomes negative.
+
+    Returns
+    -------
+    SimResult
+    """
+    if method not in ("idas", "radau"):
+        raise ValueError(f"method = {method!r}: allowed are 'idas', 'radau'")
+    p = model.p_value() if p is None else np.asarray(p, float)
+    speed = program.description.get("speed", 0.0)
+    x0 = initial_state(model, speed) if x0 is None else np.asarray(x0, float)
+    times, segs = _segments(duration, sample_dt, program.breakpoints)
+    start = time.perf_counter()
+    q = ca.DM(program.q)
+    u0 = program.values([0.0])[0]
+    zk = np.array(model.z_guess(x0, u0, p)).ravel()
+    xk = x0
+    xs, zs = [xk], [zk]
+    success, message = True, "ok"
+    for a, b, inside in segs:
+        grid = [0.0, *(inside - a), b - a]
+        integ, dae, opts = _integrator(model, program, method, rtol, atol, step, grid)
+        pq = ca.vertcat(a, q, p)
+        try:
+            res = integ(x0=xk, z0=zk, p=pq)
+        except RuntimeError as err:
+            # keep what can be had: redo the segment one sample interval at a time
+            good_x, good_z = _salvage(dae, method, opts, grid, xk, zk, a, q, p, step)
+            xs += good_x
+            zs += good_z
+            t_fail = a + grid[len(good_x)] if len(good_x) < len(grid) else b
+            success = False
+            code = re.search(r'returned "?(\w+)"?', str(err))
+            message = (f"integrator failed after t = {t_fail:g} s "
+                       f"({code.group(1) if code else str(err).splitlines()[-1][-80:]})")
+            break
+        xf = np.array(res["xf"]).T
+        zf = np.array(res["zf"]).T
+        keep = len(inside) + (1 if _is_sample(b, times) else 0)  # a breakpoint may fall
+        xs += list(xf[:keep])  # between samples: integrate to it, do not write it
+        zs += list(zf[:keep])
+        xk, zk = xf[-1], zf[-1]
+    t_int = time.perf_counter() - start
+    n_ok = len(xs)
+    X = np.array(xs)
+    Z = np.array(zs, dtype=float).reshape(n_ok, model.nz)
+    t_ok = times[:n_ok]
+    U = program.values(t_ok)
+    P = np.tile(p.reshape(-1, 1), (1, n_ok))
+    Z, ALG, Y = _polish(model, X, Z, U, P)
+    wall = time.perf_counter() - start
+    cols: dict[str, np.ndarray] = {}
+    for k, name in enumerate(model.state_names):
+        cols[name] = X[:, k]
+    for k, name in enumerate(model.alg_names):
+        cols[f"z_{name}"] = Z[:, k]
+    for k, name in enumerate(model.input_names):
+        cols[f"u_{name}"] = U[:, k]
+    for k, name in enumerate(model.output_names):
+        cols[name] = Y[:, k]
+    for k, name in enumerate(model.alg_names):
+        cols[f"residual_{name}"] = ALG[:, k]
+    stats = {"method": method, "rtol": rtol, "atol": atol, "wall_time_s": wall,
+             "integrate_s": t_int,
+             "message": message, "simulated_s": float(t_ok[-1]) if n_ok else 0.0}
+    if method == "radau":
+        stats["step_s"] = step
+    if warn and n_ok and np.min(cols["min_load"]) < 0:
+        k = int(np.argmin(cols["min_load"]))
+        warnings.warn(f"a road wheel lifts: min load {cols['min_load'][k]:.4g} N at "
+                      f"t = {t_ok[k]:.3g} s", WheelLiftWarning, stacklevel=2)
+    if n_ok < len(times):
+        success = False
+    return SimResult(t=t_ok, columns=cols, success=success, stats=stats)
+
+
+def _polish(model, X, Z, U, P, tol=1e-10):
+    """Newton-correct the algebraic unknowns at the samples; return (Z, alg, Y).
+
+    The integrator's z between its steps is interpolated, so its drivetrain residual is
+    only near the integration tolerance. One exact Newton step (quadratic convergence
+    from there) brings the rows to ``tol`` (residual per unit weight, below the 1e-9
+    that MODEL.md asks); a row that is not there is handed to CasADi's rootfinder.
+    """
+    n = len(X)
+    Zn, ALG, Y = (np.array(a).T for a in model.newton_step.map(n)(Z.T, X.T, U.T, P))
+    Zn, ALG = Zn.reshape(n, model.nz), ALG.reshape(n, model.nz)
+    bad = np.flatnonzero(np.max(np.abs(ALG), axis=1, initial=0.0) > tol)
+    for k in bad:
+        Zn[k] = np.array(model.solve_z(Zn[k], X[k], U[k], P[:, k])).ravel()
+        _, alg, y, _ = model.dae(X[k], Zn[k], U[k], P[:, k])
+        ALG[k], Y[k] = np.array(alg).ravel(), np.array(y).ravel()
+    return Zn, ALG, Y
+
+
+def _dae(model: Model, program: Program):
+    """DAE dict of ``model`` under the form of ``program``; p = (t0, q, model p)."""
+    x = ca.SX.sym("x", model.nx)
+    z = ca.SX.sym("z", model.nz)
+    tau = ca.SX.sym("tau")  # time within the segment
+    t0 = ca.SX.sym("t0")  # start of the segment
+    q = ca.SX.sym("q", len(program.q))
+    p = ca.SX.sym("p", len(model.param_names))
+    xdot, alg, _, _ = model.dae(x, z, program.fn(t0 + tau, q), p)
+    return {"x": x, "z": z, "p": ca.vertcat(t0, q, p), "t": tau, "ode": xdot, "alg": alg}
+
+
+def _integrator(model, program, method, rtol, atol, step, grid):
+    """An integrator over ``grid`` for this model and program form, cached on the model."""
+    key = ("integrator", program.key, len(program.q), method, rtol, atol, step,
+           tuple(np.round(grid, 12)))
+    if key not in model.cache:
+        dae = model.cache.setdefault(("dae", program.key, len(program.q)),
+                                     _dae(model, program))
+        if method == "idas":
+            opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 200000}
+            integ = ca.integrator("sim", "idas", dae, 0.0, grid[1:], opts)
+        else:
+            opts = None
+            sub = [max(1, int(np.ceil((tb - ta) / step - 1e-9)))
+                   for ta, tb in zip(grid[:-1], grid[1:], strict=True)]
+            integ = _RadauChain(dae, grid, sub)
+        if len(model.cache) > 64:  # keep the cache bounded
+            model.cache.clear()
+        model.cache[key] = (integ, dae, opts)
+    return model.cache[key]
+
+
+def _salvage(dae, method, opts, grid, x, z, t0, q, p, step):
+    """Integrate sample interval by sample interval until the first failure."""
+    xs, zs = [], []
+    for ta, tb in zip(grid[:-1], grid[1:], strict=True):
+        if method == "idas":
+            integ = ca.integrator("sim1", "idas", dae, 0.0, [tb - ta], opts)
+        else:
+            integ = _RadauChain(dae, [0.0, tb - ta],
+                                [max(1, int(np.ceil((tb - ta) / step - 1e-9)))])
+        try:
+            r = integ(x0=x, z0=z, p=ca.vertcat(t0 + ta, q, p))
+        except RuntimeError:
+            break
+        x, z = np.array(r["xf"]).ravel(), np.array(r["zf"]).ravel()
+        xs.append(x)
+        zs.append(z)
+    n = min(len(xs), len(grid) - 2)  # the segment end is written only as a sample
+    return xs[:n], zs[:n]
+
+
+class _RadauChain:
+    """Fixed-step Radau IIA (CasADi 'collocation', radau, degree 3) over a sample grid."""
+
+    def __init__(self, dae, grid, substeps):
+        self.steps = []
+        cache = {}
+        for (ta, tb), k in zip(zip(grid[:-1], grid[1:], strict=True), substeps, strict=True):
+            key = (round(tb - ta, 12), k)
+            if key not in cache:
+                cache[key] = ca.integrator(
+                    "rad", "collocation", dae, 0.0, tb - ta,
+                    {"collocation_scheme": "radau", "interpolation_order": 3,
+                     "number_of_finite_elements": k, "rootfinder": "newton",
+                     "rootfinder_options": {"abstol": 1e-12, "max_iter": 30}})
+            self.steps.append((ta, cache[key]))
+
+    def __call__(self, x0, z0, p):
+        xs, zs = [], []
+        x, z = x0, z0
+        for ta, integ in self.steps:
+            pk = ca.DM(p)
+            pk[0] += ta
+            r = integ(x0=x, z0=z, p=pk)
+            x, z = np.array(r["xf"]).ravel(), np.array(r["zf"]).ravel()
+            xs.append(x)
+            zs.append(z)
+        return {"xf": np.array(xs).T, "zf": np.array(zs).T}
+
+
+def summary(result: SimResult) -> dict:
+    """Final state, peaks and energies of a run (plain floats, JSON-ready)."""
+    c = result.columns
+    force_cols = [k for k in c if k.startswith("F_")]
+    t = result.t
+    slip_energy = float(np.trapezoid(c["slip_power"], t)) if len(t) > 1 else 0.0
+    out = {
+        "success": result.success,
+        "final": {k: float(c[k][-1]) for k in ("x_front", "y_front", "yaw_front", "vx_front",
+                                               "vy_front", "yaw_rate_front", "zeta",
+                                               "x_rear", "y_rear", "yaw_rear") if k in c},
+        "peak_sprocket_force_N": {k: float(np.max(np.abs(c[k]))) for k in force_cols},
+        "slip_energy_J": slip_energy,
+        "sprocket_energy_J": float(np.trapezoid(c["sprocket_power"], t)) if len(t) > 1 else 0.0,
+        "min_load_N": float(np.min(c["min_load"])),
+        "wheel_lift": bool(np.min(c["min_load"]) < 0),
+        "max_drivetrain_residual": float(max((np.max(np.abs(c[k])) for k in c
+                                              if k.startswith("residual_")), default=0.0)),
+        "integrator": result.stats,
+    }
+    return json.loads(json.dumps(out))

@@ -1,0 +1,123 @@
+"""The ``atvsteer`` command line.
+
+Exit status: 0 on success, 1 when a solver or integrator fails (its diagnostics are
+still written), 2 on bad input (one line on stderr, nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+__all__ = ["main"]
+
+SIM_COLUMNS = ("x_front", "y_front", "yaw_front", "vx_front", "vy_front", "yaw_rate_front",
+               "vt_front_left", "vt_front_right", "F_front_left", "F_front_right",
+               "slip_power", "sprocket_power", "min_load")
+SIM_COLUMNS_TWO = ("x_rear", "y_rear", "yaw_rear", "zeta", "zeta_rate", "vt_rear_left",
+                   "vt_rear_right", "F_rear_left", "F_rear_right", "joint_torque")
+
+
+def sim_columns(names) -> list[str]:
+    """Columns of ``timeseries.csv``: the required ones first, then every other output."""
+    first = list(SIM_COLUMNS) + [c for c in SIM_COLUMNS_TWO if c in names]
+    states = {"X", "Y", "theta", "vx", "vy", "r"}
+    return first + [n for n in names if n not in first and n not in states]
+
+
+def cmd_simulate(args) -> int:
+    """``atvsteer simulate SCENARIO --out DIR``."""
+    from dynamics.plots import plot_articulation, plot_forces, plot_paths, plot_slip_power
+    from dynamics.simulate import WheelLiftWarning, summary
+
+    from .loader import load_scenario, require_steering
+    from .output import save_figure, staged_output, write_json
+    from .run import run_simulation
+
+    s = load_scenario(args.scenario)
+    require_steering(s)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", WheelLiftWarning)
+        res, _ = run_simulation(s)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    with staged_output(args.out) as out:
+        res.save(out / "timeseries.csv", sim_columns(res.names))
+        summ = summary(res)
+        summ["scenario"] = s.resolved()
+        summ["scenario_file"] = str(s.source)
+        summ["wall_time_s"] = res.stats["wall_time_s"]
+        write_json(out / "summary.json", summ)
+        save_figure(plot_paths(res, f"{s.name}: paths"), out / "paths.png")
+        save_figure(plot_forces(res, f"{s.name}: sprocket forces"), out / "forces.png")
+        save_figure(plot_articulation(res, f"{s.name}: articulation"), out / "articulation.png")
+        save_figure(plot_slip_power(res, f"{s.name}: slip power"), out / "slip_power.png")
+    if not res.success:
+        print(f"error: integration failed: {res.stats['message']}", file=sys.stderr)
+        return 1
+    print(f"{s.name}: {res.stats['simulated_s']:g} s simulated in "
+          f"{res.stats['wall_time_s']:.3f} s wall; wrote {args.out}")
+    return 0
+
+
+def _commands():
+    cmds = {"simulate": cmd_simulate}
+    try:
+        from . import cli_steady
+        cmds["steady"] = cli_steady.cmd_steady
+    except ImportError:  # pragma: no cover
+        pass
+    try:
+        from . import cli_reproduce
+        cmds["reproduce"] = cli_reproduce.cmd_reproduce
+    except ImportError:  # pragma: no cover
+        pass
+    try:
+        from . import cli_optimize
+        cmds["optimize"] = cli_optimize.cmd_optimize
+    except ImportError:  # pragma: no cover
+        pass
+    return cmds
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``atvsteer``."""
+    p = _Parser(prog="atvsteer", description="Steering of articulated tracked vehicles")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name, helptext in (("simulate", "simulate a scenario"),
+                           ("steady", "steady turning sweep of a scenario"),
+                           ("optimize", "optimal steering on a path")):
+        sp = sub.add_parser(name, help=helptext)
+        sp.add_argument("scenario", help="scenario TOML file")
+        sp.add_argument("--out", required=True, help="output directory")
+    rp = sub.add_parser("reproduce", help="reproduce the paper's figures")
+    rp.add_argument("--out", default="results", help="output directory (default results)")
+    rp.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")
+    return p
+
+
+def main(argv=None) -> int:
+    """Entry point of ``atvsteer``; returns the exit status."""
+    from .errors import ScenarioError
+
+    args = build_parser().parse_args(argv)
+    cmds = _commands()
+    if args.command not in cmds:
+        print(f"error: command {args.command!r} is not available", file=sys.stderr)
+        return 2
+    try:
+        return cmds[args.command](args)
+    except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

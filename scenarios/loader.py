@@ -1,0 +1,277 @@
+"""Scenario files (TOML): schema, validation and the resolved scenario.
+
+A scenario names a layout and a preset, overrides any parameter of MODEL.md section 8
+in its ``[front]``, ``[rear]``, ``[joint]``, ``[terrain]`` and ``[smoothing]`` tables,
+and says what to run (``[steering]`` for simulations, ``[sweep]`` for steady turning,
+``[path]`` and ``[ocp]`` for optimal steering). Validation uses pydantic on the
+parameter dataclasses themselves, so a key, a type or a value that the model would
+refuse is refused here, with one line naming it.
+
+Units in scenario files: SI, except the steering inputs that the paper gives in
+degrees (``steering.rate`` in deg/s, ``steering.hold`` and ``sweep.zeta`` in deg).
+``[initial]`` takes state names (``X, Y, theta, vx, vy, r, zeta, zeta_rate``) in SI
+units, angles in rad.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field, Strict
+
+from dynamics.params import (
+    JointParams,
+    SmoothingParams,
+    TerrainParams,
+    UnitParams,
+    Vehicle,
+    preset_sections,
+)
+
+from .errors import ScenarioError, did_you_mean
+
+__all__ = ["Scenario", "load_scenario", "parse_scenario"]
+
+Real = Annotated[float, Strict()]
+PosReal = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
+_FORBID = ConfigDict(extra="forbid")
+
+
+class Steering(BaseModel):
+    """``[steering]``: articulated ``rate``/``hold``; coupled and single ``ratio``/``rise_time``.
+
+    rate in deg/s (commanded articulation rate), hold in deg, ratio dimensionless
+    (V_t2 / V_t1, > 1 turns left), rise_time in s.
+    """
+
+    model_config = _FORBID
+    rate: Real | None = None
+    hold: PosReal | None = None
+    ratio: PosReal | None = None
+    rise_time: Annotated[float, Strict(), Field(ge=0)] | None = None
+
+
+class Integrator(BaseModel):
+    """``[integrator]``: method ("idas" or "radau"), IDAS tolerances, Radau step (s)."""
+
+    model_config = _FORBID
+    method: Literal["idas", "radau"] = "idas"
+    rtol: PosReal = 1e-8
+    atol: PosReal = 1e-9
+    step: PosReal = 0.01
+
+
+class Drivetrain(BaseModel):
+    """``[drivetrain]``: inter_unit ("locked" or "split") and torque_split lambda."""
+
+    model_config = _FORBID
+    inter_unit: Literal["locked", "split"] = "locked"
+    torque_split: Annotated[float, Strict(), Field(gt=0, lt=1)] = 0.5
+
+
+class Sweep(BaseModel):
+    """``[sweep]``: steady-turning sweep, ``zeta`` (deg, articulated) or ``eps``."""
+
+    model_config = _FORBID
+    zeta: list[Real] | None = None
+    eps: list[PosReal] | None = None
+
+
+class Document(BaseModel):
+    """Top level of a scenario file (vehicle sections are checked separately)."""
+
+    model_config = _FORBID
+    name: str | None = None
+    description: str | None = None
+    layout: Literal["articulated", "coupled", "single"]
+    preset: Literal["full_size", "scale_model"]
+    speed: PosReal
+    duration: PosReal | None = None
+    sample_dt: PosReal = 0.05
+    steering: Steering | None = None
+    integrator: Integrator = Integrator()
+    drivetrain: Drivetrain = Drivetrain()
+    sweep: Sweep | None = None
+    initial: dict[str, Real] = {}
+    front: dict[str, Any] = {}
+    rear: dict[str, Any] = {}
+    joint: dict[str, Any] = {}
+    terrain: dict[str, Any] = {}
+    smoothing: dict[str, Any] = {}
+    path: dict[str, Any] | None = None
+    ocp: dict[str, Any] | None = None
+
+
+_SECTIONS = {"front": UnitParams, "rear": UnitParams, "joint": JointParams,
+             "terrain": TerrainParams, "smoothing": SmoothingParams}
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes
+    ----------
+    doc : Document
+        The file's content, validated.
+    vehicle : Vehicle
+        The vehicle with the preset and the overrides applied.
+    source : str
+        Where it came from (a path or "<string>").
+    """
+
+    doc: Document
+    vehicle: Vehicle
+    source: str
+
+    @property
+    def name(self) -> str:
+        """Scenario name (the file stem unless the file sets ``name``)."""
+        return self.doc.name or Path(self.source).stem
+
+    def resolved(self) -> dict:
+        """Every parameter as used, defaults included (JSON-ready)."""
+        v = self.vehicle
+        d = self.doc.model_dump(exclude={"front", "rear", "joint", "terrain", "smoothing"})
+        for unit in v.units:
+            d[unit] = dataclasses.asdict(v.unit(unit))
+            d[unit]["yaw_inertia"] = v.unit(unit).iz
+            d[unit]["yaw_inertia_assumed_rule"] = v.unit(unit).yaw_inertia is None
+        if v.joint is not None:
+            d["joint"] = dataclasses.asdict(v.joint)
+        d["terrain"] = dataclasses.asdict(v.terrain)
+        d["smoothing"] = dataclasses.asdict(v.smoothing)
+        return d
+
+
+def _loc(loc) -> str:
+    return ".".join(str(p) for p in loc if not isinstance(p, int) or True)
+
+
+def _format(err: pydantic.ValidationError, prefix: str, allowed: dict) -> str:
+    e = err.errors()[0]
+    key = ".".join(str(p) for p in (prefix, *e["loc"]) if p != "")
+    kind = e["type"]
+    if kind in ("extra_forbidden", "unexpected_keyword_argument"):
+        parent = ".".join(key.split(".")[:-1])
+        leaf = key.split(".")[-1]
+        return f"{key}: unknown key{did_you_mean(leaf, allowed.get(parent, ()))}"
+    if kind == "missing" or kind == "missing_argument":
+        return f"{key}: missing required key"
+    msg = e["msg"].removeprefix("Value error, ")
+    if "input" in e and kind != "value_error":
+        return f"{key}: {msg}, got {e['input']!r}"
+    return f"{key + ': ' if key else ''}{msg}"
+
+
+def _allowed_keys() -> dict:
+    out = {"": set(Document.model_fields)}
+    for name, model in (("steering", Steering), ("integrator", Integrator),
+                        ("drivetrain", Drivetrain), ("sweep", Sweep)):
+        out[name] = set(model.model_fields)
+    for name, cls in _SECTIONS.items():
+        out[name] = {f.name for f in dataclasses.fields(cls)}
+    return out
+
+
+def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
+    """Validate a scenario given as a dict (the parsed TOML).
+
+    Raises
+    ------
+    ScenarioError
+        With one line naming the offending key and what is allowed.
+    """
+    allowed = _allowed_keys()
+    try:
+        doc = Document.model_validate(data)
+    except pydantic.ValidationError as err:
+        raise ScenarioError(_format(err, "", allowed)) from None
+    sections = preset_sections(doc.preset, doc.layout)
+    for name, cls in _SECTIONS.items():
+        given = getattr(doc, name)
+        if given and name not in sections:
+            raise ScenarioError(f"[{name}]: not used by layout {doc.layout!r}")
+        if name not in sections:
+            continue
+        merged = dict(sections[name], **given)
+        try:
+            sections[name] = pydantic.TypeAdapter(cls).validate_python(merged)
+        except pydantic.ValidationError as err:
+            raise ScenarioError(_format(err, name, allowed)) from None
+    try:
+        vehicle = Vehicle(
+            layout=doc.layout, front=sections["front"], rear=sections.get("rear"),
+            joint=sections.get("joint"), terrain=sections["terrain"],
+            smoothing=sections["smoothing"], inter_unit=doc.drivetrain.inter_unit,
+            torque_split=doc.drivetrain.torque_split)
+    except ValueError as err:
+        raise ScenarioError(f"vehicle: {err}") from None
+    states = ("X", "Y", "theta", "vx", "vy", "r") + (
+        ("zeta", "zeta_rate") if doc.layout != "single" else ())
+    for key in doc.initial:
+        if key not in states:
+            raise ScenarioError(f"initial.{key}: unknown state{did_you_mean(key, states)}")
+    if doc.duration is not None and doc.sample_dt > doc.duration:
+        raise ScenarioError(f"sample_dt = {doc.sample_dt} must not exceed duration")
+    if doc.duration is not None:
+        n = doc.duration / doc.sample_dt
+        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+            raise ScenarioError(
+                f"duration = {doc.duration} must be a whole multiple of sample_dt = "
+                f"{doc.sample_dt}")
+    return Scenario(doc=doc, vehicle=vehicle, source=source)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Raises
+    ------
+    ScenarioError
+        On a missing or malformed file or any invalid content (one line).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot read ({err.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: malformed TOML: {err}") from None
+    try:
+        return parse_scenario(data, str(path))
+    except ScenarioError as err:
+        raise ScenarioError(f"{path}: {err}") from None
+
+
+def require_steering(s: Scenario) -> Steering:
+    """The ``[steering]`` table checked against the layout (for simulations)."""
+    st = s.doc.steering
+    if st is None:
+        raise ScenarioError(f"{s.source}: steering: missing required table [steering]")
+    if s.doc.duration is None:
+        raise ScenarioError(f"{s.source}: duration: missing required key")
+    if s.doc.layout == "articulated":
+        if st.rate is None:
+            raise ScenarioError(f"{s.source}: steering.rate: missing required key (deg/s)")
+        for k in ("ratio", "rise_time"):
+            if getattr(st, k) is not None:
+                raise ScenarioError(f"{s.source}: steering.{k}: not used by an articulated "
+                                    "vehicle (allowed: rate, hold)")
+        if not math.isfinite(st.rate):
+            raise ScenarioError(f"{s.source}: steering.rate must be finite")
+    else:
+        if st.ratio is None:
+            raise ScenarioError(f"{s.source}: steering.ratio: missing required key")
+        for k in ("rate", "hold"):
+            if getattr(st, k) is not None:
+                raise ScenarioError(f"{s.source}: steering.{k}: not used by layout "
+                                    f"{s.doc.layout!r} (allowed: ratio, rise_time)")
+    return st

@@ -1,0 +1,36 @@
+"""From a validated scenario to a model, an input program and a simulation."""
+
+from __future__ import annotations
+
+import math
+
+from dynamics.model import Model, build_model
+from dynamics.programs import Program, ramp_hold, track_ramp
+from dynamics.simulate import SimResult, initial_state, simulate
+
+from .loader import Scenario, require_steering
+
+__all__ = ["program_for", "run_simulation"]
+
+
+def program_for(s: Scenario, model: Model) -> Program:
+    """The input program of the scenario's ``[steering]`` table."""
+    st = require_steering(s)
+    speed = s.doc.speed
+    biases = {u: s.vehicle.unit(u).bias for u in s.vehicle.units
+              if s.vehicle.unit(u).drive == "differential"}
+    if s.doc.layout == "articulated":
+        hold = math.radians(st.hold) if st.hold is not None else None
+        return ramp_hold(model, speed, math.radians(st.rate), hold, biases)
+    return track_ramp(model, speed, st.ratio, st.rise_time or 0.0, biases)
+
+
+def run_simulation(s: Scenario, model: Model | None = None) -> tuple[SimResult, Model]:
+    """Simulate scenario ``s``; returns the result and the model used."""
+    model = build_model(s.vehicle) if model is None else model
+    program = program_for(s, model)
+    x0 = initial_state(model, s.doc.speed, **s.doc.initial)
+    it = s.doc.integrator
+    res = simulate(model, program, s.doc.duration, s.doc.sample_dt, x0, method=it.method,
+                   rtol=it.rtol, atol=it.atol, step=it.step)
+    return res, model

@@ -1,0 +1,74 @@
+"""Shared problem factories: models of each layout, random states, CLI runner."""
+
+import functools
+
+import numpy as np
+import pytest
+
+from dynamics import build_model, vehicle_from_preset
+
+
+def pytest_addoption(parser):
+    parser.addoption("--runslow", action="store_true", default=False, help="run slow tests")
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--runslow"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --runslow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
+@functools.cache
+def model_for(preset="scale_model", layout="articulated", **overrides):
+    """A cached model; overrides are (section, ((key, value), ...)) pairs."""
+    kw = {sec: dict(vals) for sec, vals in overrides.items()}
+    return build_model(vehicle_from_preset(preset, layout, **kw))
+
+
+#: Layout variants covering every drive mode and the inter-unit split.
+VARIANTS = {
+    "articulated": dict(layout="articulated"),
+    "articulated_split": dict(layout="articulated",
+                              vehicle=(("inter_unit", "split"), ("torque_split", 0.6))),
+    "coupled_towed": dict(layout="coupled"),
+    "coupled_driven": dict(layout="coupled", rear=(("drive", "differential"),)),
+    "coupled_tracks": dict(layout="coupled", rear=(("drive", "tracks"),)),
+    "single": dict(layout="single"),
+}
+
+
+@pytest.fixture(params=sorted(VARIANTS))
+def variant_model(request):
+    kw = dict(VARIANTS[request.param])
+    return model_for("scale_model", **kw)
+
+
+def random_point(model, rng, speed=0.2):
+    """A random but plausible (x, z, u) for ``model``."""
+    x = np.zeros(model.nx)
+    x[0:3] = rng.normal(size=3)
+    x[3] = speed * (1 + 0.3 * rng.normal())
+    x[4] = 0.05 * speed * rng.normal()
+    x[5] = 0.3 * rng.normal()
+    if model.nx == 8:
+        x[6] = 0.5 * rng.normal()
+        x[7] = 0.1 * rng.normal()
+    z = np.array(model.z_guess(x, model.default_inputs(speed), model.p_value())).ravel()
+    z = z + 0.02 * speed * rng.normal(size=z.shape)
+    u = model.default_inputs(speed)
+    for k, name in enumerate(model.input_names):
+        if name == "steer_rate":
+            u[k] = 0.1 * rng.normal()
+        elif name.startswith("bias"):
+            u[k] = 0.05 * rng.normal()
+        elif name.startswith("vt_"):
+            u[k] = speed * (1 + 0.1 * rng.normal())
+    return x, z, u
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(1234)

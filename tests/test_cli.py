@@ -1,0 +1,85 @@
+"""The command line: a good run writes its files; bad input exits 2 with one line."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from scenarios.cli import main
+
+GOOD = """
+layout = "articulated"
+preset = "scale_model"
+duration = 3.0
+speed = 0.2
+sample_dt = 0.05
+[steering]
+rate = 3.6
+"""
+
+
+def _write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_simulate_writes_outputs(tmp_path):
+    out = tmp_path / "out"
+    assert main(["simulate", str(_write(tmp_path, GOOD)), "--out", str(out)]) == 0
+    for f in ("timeseries.csv", "summary.json", "paths.png", "forces.png",
+              "articulation.png", "slip_power.png"):
+        assert (out / f).exists(), f
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    for col in ("t", "x_front", "F_front_left", "min_load", "zeta", "joint_torque",
+                "vt_rear_right"):
+        assert col in header
+    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert data.shape[0] == 61 and data[-1, 0] == pytest.approx(3.0)
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["scenario"]["front"]["mass"] == 55.5
+    assert summ["scenario"]["terrain"]["mu0"] == 0.8
+    assert "wall_time_s" in summ and "slip_energy_J" in summ
+
+
+@pytest.mark.parametrize("text,needle", [
+    (GOOD + "[front]\nmas = 3.0\n", "front.mas: unknown key (did you mean 'mass'?)"),
+    (GOOD.replace('speed = 0.2', 'speed = "fast"'), "speed"),
+    (GOOD + "[front]\nmass = -1.0\n", "front: mass"),
+    (GOOD + "[front]\nroad_wheels = 1\n", "road_wheels"),
+    (GOOD + "[terrain]\nmu0 = 0.0\n", "mu0"),
+    (GOOD.replace('layout = "articulated"\n', ''), "layout: missing required key"),
+    (GOOD.replace('layout = "articulated"', 'layout = "artic"'), "layout"),
+    (GOOD + "this is = not toml [", "malformed TOML"),
+    (GOOD.replace("rate = 3.6", "ratio = 1.2"), "steering"),
+    ("durration = 3\n" + GOOD, "did you mean 'duration'"),
+    (GOOD.replace("sample_dt = 0.05", "sample_dt = 0.07"), "sample_dt"),
+])
+def test_bad_input_exits_2_with_one_line(tmp_path, text, needle):
+    out = tmp_path / "out"
+    path = _write(tmp_path, text)
+    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", "simulate", str(path),
+                           "--out", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]  # no staging left
+
+
+def test_missing_file_exits_2(tmp_path, capsys):
+    assert main(["simulate", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_wheel_lift_warns_on_stderr(tmp_path, capsys):
+    text = GOOD.replace('preset = "scale_model"', 'preset = "full_size"').replace(
+        "speed = 0.2", "speed = 6.5").replace("rate = 3.6", "rate = 10.0\nhold = 30.0")
+    text = text.replace("duration = 3.0", "duration = 6.0")
+    text += "[front]\ncg_height = 1.5\ntread = 1.2\n[rear]\ncg_height = 1.5\ntread = 1.2\n"
+    assert main(["simulate", str(_write(tmp_path, text)), "--out", str(tmp_path / "o")]) == 0
+    assert "warning: a road wheel lifts" in capsys.readouterr().err
