@@ -1,0 +1,316 @@
+"""Steady turning: the equilibria of the model for a fixed steering input.
+
+For a fixed articulation angle (articulated) or a fixed steering ratio eps = V_t2/V_t1
+at mean track speed V0 (coupled, single), all body-frame rates vanish:
+d(vx)/dt = d(vy)/dt = d(r)/dt = 0, d(zeta)/dt = 0, and the drivetrain residuals are
+zero. The unknowns are (vx, vy, r), the algebraic unknowns z and, for the coupled
+layout, the hitch angle zeta. They are found with CasADi's Newton rootfinder from a
+kinematic first guess (no-slip turning centre), with continuation along a sweep.
+
+Each solution is classified: ``ok``; ``unstable`` (a steady state exists but the
+linearised motion about it has an eigenvalue with a positive real part, so a
+simulation drifts away from it, e.g. jackknifing); ``spin`` (the solution is not a
+forward turn: vx <= 0 or |side slip| > 60 deg); ``no_solution`` (the rootfinder did not
+converge from the guess nor by continuation).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import casadi as ca
+import control
+import numpy as np
+
+from .model import Model
+
+__all__ = ["SteadyPoint", "SteadySolver", "kinematic_radius", "track_speeds"]
+
+
+def track_speeds(speed: float, eps: float) -> tuple[float, float]:
+    """Track speeds (V_t1, V_t2) of mean ``speed`` (m/s) and ratio eps = V_t2/V_t1."""
+    return 2 * speed / (1 + eps), 2 * speed * eps / (1 + eps)
+
+
+def kinematic_radius(l_front: float, l_rear: float, zeta: float) -> float:
+    """No-slip turning radius of the front CG for articulation ``zeta`` (rad), m.
+
+    The turning centre is where the lateral axes through the two CGs meet:
+    R = (l' + l cos zeta) / sin zeta.
+    """
+    return (l_rear + l_front * math.cos(zeta)) / math.sin(zeta)
+
+
+@dataclasses.dataclass
+class SteadyPoint:
+    """One steady turn.
+
+    Attributes
+    ----------
+    input : float
+        The fixed input: zeta (rad) or eps (-).
+    status : str
+        "ok", "unstable", "spin" or "no_solution".
+    x : ndarray
+        State (position and yaw 0); NaN if no solution.
+    z : ndarray
+        Algebraic unknowns.
+    u : ndarray
+        Inputs.
+    outputs : dict
+        Model outputs at the point (empty if no solution).
+    max_real_eig : float
+        Largest real part of the eigenvalues of the linearised motion, 1/s.
+    residual : float
+        Largest absolute residual of the steady equations at the solution.
+    """
+
+    input: float
+    status: str
+    x: np.ndarray
+    z: np.ndarray
+    u: np.ndarray
+    outputs: dict
+    max_real_eig: float = math.nan
+    residual: float = math.nan
+
+
+class SteadySolver:
+    """Steady-turning solver of one model (built once, reused across a sweep).
+
+    Parameters
+    ----------
+    model : Model
+        Articulated, coupled or single.
+    speed : float
+        Mean track speed V0, m/s.
+    p : ndarray, optional
+        Parameter vector (default: the model's vehicle).
+    """
+
+    def __init__(self, model: Model, speed: float, p: np.ndarray | None = None):
+        self.model = model
+        self.speed = speed
+        self.p = model.p_value() if p is None else np.asarray(p, float)
+        self.layout = model.vehicle.layout
+        nz = model.nz
+        free_zeta = self.layout == "coupled"
+        nw = 3 + nz + (1 if free_zeta else 0)
+        w = ca.SX.sym("w", nw)
+        s = ca.SX.sym("s")  # zeta (articulated) or eps (coupled, single)
+        pp = ca.SX.sym("p", len(model.param_names))
+        x, z, u = self._assemble(w, s, speed)
+        xdot, alg, _, _ = model.dae(x, z, u, pp)
+        eqs = [xdot[3], xdot[4], xdot[5]]
+        if free_zeta:
+            eqs.append(xdot[7])
+        eqs = ca.vertcat(*eqs, alg)
+        self._nw = nw
+        self._g = ca.Function("steady_eqs", [w, ca.vertcat(s, pp)], [eqs])
+        self._rf = ca.rootfinder("steady", "newton", self._g,
+                                 {"abstol": 1e-11, "max_iter": 60, "error_on_fail": False})
+        self._parts = ca.Function("parts", [w, s], [x, z, u])
+
+    def _assemble(self, w, s, speed):
+        m = self.model
+        names = m.input_names
+        u = [0.0] * len(names)
+        for k, name in enumerate(names):
+            if name == "speed":
+                u[k] = speed
+            elif name.startswith("bias_"):
+                u[k] = m.vehicle.unit(name[5:]).bias
+            elif name == "steer_rate":
+                u[k] = 0.0
+        if "vt_left" in names:
+            v1, v2 = 2 * speed / (1 + s), 2 * speed * s / (1 + s)
+            u[names.index("vt_left")] = v1
+            u[names.index("vt_right")] = v2
+        u = ca.vertcat(*u)
+        vx, vy, r = w[0], w[1], w[2]
+        if self.layout == "articulated":
+            x = ca.vertcat(0, 0, 0, vx, vy, r, s, 0)
+            z = w[3:]
+        elif self.layout == "coupled":
+            x = ca.vertcat(0, 0, 0, vx, vy, r, w[3], 0)
+            z = w[4:]
+        else:
+            x = ca.vertcat(0, 0, 0, vx, vy, r)
+            z = w[3:]
+        return x, z, u
+
+    def guess(self, value: float) -> np.ndarray:
+        """Kinematic (no-slip) first guess of the unknowns for input ``value``."""
+        m, V = self.model, self.speed
+        v = m.vehicle
+        if self.layout == "articulated":
+            zeta = value
+            if abs(zeta) < 1e-9:
+                r = 0.0
+            else:
+                r = V / kinematic_radius(v.joint.front_to_joint, v.joint.joint_to_rear, zeta)
+            x = np.array([0, 0, 0, V, 0, r, zeta, 0])
+        else:
+            v1, v2 = track_speeds(V, value)
+            r = (v2 - v1) / v.front.tread
+            x = np.array([0, 0, 0, V, 0, r] + ([0, 0] if self.layout == "coupled" else []))
+            if self.layout == "coupled" and abs(r) > 1e-12:
+                R = V / r
+                lf, lr = v.joint.front_to_joint, v.joint.joint_to_rear
+                phi = math.atan2(lf, R)
+                x[6] = phi + math.asin(np.clip(lr / math.hypot(R, lf), -1, 1))
+                if R < 0:
+                    x[6] = -(math.atan2(lf, -R) + math.asin(lr / math.hypot(R, lf)))
+        u = np.array(self._parts(np.zeros(self._nw), value)[2]).ravel()
+        z = np.array(m.z_guess(x, u, self.p)).ravel()
+        w = [x[3], x[4], x[5]] + ([x[6]] if self.layout == "coupled" else []) + list(z)
+        return np.array(w, float)
+
+    def _solve(self, value, w0):
+        par = np.concatenate([[value], self.p])
+        w = np.array(self._rf(w0, par)).ravel()
+        res = float(np.max(np.abs(np.array(self._g(w, par)).ravel())))
+        ok = np.all(np.isfinite(w)) and res < 1e-8
+        return w, res, ok
+
+    def solve(self, value: float, w0: np.ndarray | None = None,
+              from_value: float | None = None) -> SteadyPoint:
+        """Steady turn at input ``value`` (zeta in rad, or eps).
+
+        Parameters
+        ----------
+        value : float
+            The fixed input.
+        w0 : ndarray, optional
+            Start of the Newton iteration (default: the kinematic guess).
+        from_value : float, optional
+            Input at which ``w0`` is a solution: if a direct solve fails, the solver
+            walks from there to ``value`` in smaller steps (continuation).
+        """
+        w0 = self.guess(value) if w0 is None else np.asarray(w0, float)
+        w, res, ok = self._solve(value, w0)
+        if not ok and from_value is not None:
+            w, res, ok = self._continue(from_value, value, w0)
+        if not ok:
+            w2, res2, ok2 = self._solve(value, self.guess(value))
+            if ok2:
+                w, res, ok = w2, res2, ok2
+        return self._point(value, w, res, ok)
+
+    def _continue(self, a, b, w):
+        for k in (4, 16, 64):
+            ws, good = w, True
+            for s in np.linspace(a, b, k + 1)[1:]:
+                ws, res, ok = self._solve(s, ws)
+                if not ok:
+                    good = False
+                    break
+            if good:
+                return ws, res, True
+        return ws, res, False
+
+    def _point(self, value, w, res, ok):
+        m = self.model
+        if not ok:
+            nan = np.full(m.nx, np.nan)
+            return SteadyPoint(value, "no_solution", nan, np.full(m.nz, np.nan),
+                               np.full(m.nu, np.nan), {}, math.nan, res)
+        x, z, u = (np.array(a).ravel() for a in self._parts(w, value))
+        _, _, y, _ = m.dae(x, z, u, self.p)
+        out = dict(zip(m.output_names, np.array(y).ravel(), strict=True))
+        eig = self.max_real_eigenvalue(x, u)
+        if out["vx_front"] <= 0 or abs(out["beta_front"]) > math.radians(60):
+            status = "spin"
+        elif eig > 1e-6:
+            status = "unstable"
+        else:
+            status = "ok"
+        return SteadyPoint(value, status, x, z, u, out, eig, res)
+
+    def linearize(self, x: np.ndarray, u: np.ndarray) -> control.StateSpace:
+        """Linearised motion about ``(x, u)`` as a python-control state-space model.
+
+        States: the body-frame velocities (vx, vy, r) and, for two units, (zeta,
+        zeta_rate), without zeta for the articulated layout; positions and heading are
+        left out (the motion does not depend on
+        them). Inputs: the model's inputs. Outputs: the states. The algebraic unknowns
+        are eliminated exactly (implicit function theorem through the rootfinder).
+        """
+        m = self.model
+        keep = [3, 4, 5] + ([6, 7] if m.nx == 8 else [])
+        if self.layout == "articulated":
+            # zeta is held by the steering servo: its mode is neutral by design (a
+            # perturbed angle is just another steady turn), so only its rate is kept
+            keep = [3, 4, 5, 7]
+        xs = ca.MX.sym("x", m.nx)
+        us = ca.MX.sym("u", m.nu)
+        xdot = m.closed(xs, us, self.p)[0]
+        J = ca.Function("J", [xs, us], [ca.jacobian(xdot, xs), ca.jacobian(xdot, us)])
+        A, B = (np.array(a) for a in J(x, u))
+        A, B = A[np.ix_(keep, keep)], B[keep, :]
+        return control.ss(A, B, np.eye(len(keep)), np.zeros((len(keep), m.nu)))
+
+    def max_real_eigenvalue(self, x, u) -> float:
+        """Largest real part of the poles of :meth:`linearize`, 1/s."""
+        return float(np.max(np.real(self.linearize(x, u).poles())))
+
+    def zeta_for_radius(self, radius: float) -> SteadyPoint:
+        """Articulated only: the steady turn whose front-CG radius is ``radius`` (m).
+
+        Solves the steady equations together with |v| = R r for (vx, vy, r, z, zeta)
+        with CasADi's Newton rootfinder, from the steady turn at the kinematic angle.
+        """
+        if self.layout != "articulated":
+            raise ValueError("zeta_for_radius needs an articulated model")
+        v = self.model.vehicle
+        lf, lr = v.joint.front_to_joint, v.joint.joint_to_rear
+        zeta0 = math.atan2(lf, radius) + math.asin(lr / math.hypot(radius, lf))
+        start = self.solve(zeta0)
+        if start.status == "no_solution":
+            return start
+        if not hasattr(self, "_rf_radius"):
+            wz = ca.SX.sym("wz", self._nw + 1)
+            par = ca.SX.sym("par", 2 + len(self.p))
+            w, zeta, R, pp = wz[:-1], wz[-1], par[0], par[2:]
+            eqs = self._g(w, ca.vertcat(zeta, pp))
+            eq_r = R * w[2] - ca.sqrt(w[0] ** 2 + w[1] ** 2)
+            g = ca.Function("radius_eqs", [wz, par], [ca.vertcat(eqs, eq_r)])
+            self._g_radius = g
+            self._rf_radius = ca.rootfinder("steady_radius", "newton", g,
+                                            {"abstol": 1e-11, "max_iter": 60,
+                                             "error_on_fail": False})
+        par = np.concatenate([[radius, 0.0], self.p])
+        w0 = np.concatenate([self._w_of(start), [zeta0]])
+        wz = np.array(self._rf_radius(w0, par)).ravel()
+        res = float(np.max(np.abs(np.array(self._g_radius(wz, par)).ravel())))
+        return self._point(wz[-1], wz[:-1], res, bool(np.all(np.isfinite(wz)) and res < 1e-8))
+
+    def sweep(self, values) -> list[SteadyPoint]:
+        """Steady turns at each input of ``values``, by continuation in the given order.
+
+        The first point is reached by continuation from straight running (zeta = 0 or
+        eps = 1), each later one from its predecessor's solution; where that fails,
+        from the kinematic guess.
+        """
+        out = []
+        prev_w, prev_v = None, None
+        straight = 0.0 if self.layout == "articulated" else 1.0
+        w_s, _, ok_s = self._solve(straight, self.guess(straight))
+        for val in values:
+            if prev_w is None:
+                # from straight running, so that the sweep stays on the branch that a
+                # vehicle steered out of a straight run reaches
+                pt = self.solve(val, w_s, straight) if ok_s else self.solve(val)
+            else:
+                pt = self.solve(val, prev_w, prev_v)
+            out.append(pt)
+            if pt.status != "no_solution":
+                prev_w = self._w_of(pt)
+                prev_v = val
+        return out
+
+    def _w_of(self, pt: SteadyPoint) -> np.ndarray:
+        x = pt.x
+        return np.array([x[3], x[4], x[5]] + ([x[6]] if self.layout == "coupled" else [])
+                        + list(pt.z))

@@ -1,0 +1,386 @@
+"""``atvsteer reproduce --out results``: the paper's figures, their data and the report.
+
+Runs every case of :mod:`scenarios.paper`, draws the figures of
+:mod:`scenarios.figures`, writes the CSV behind each figure and ``README.md``: each
+figure beside a paragraph on what the paper shows and what the model gives, with the
+numbers measured in this run, and a table of the paper's claims as measured.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+
+from tqdm import tqdm
+
+from dynamics.params import ASSUMED, PRESETS
+
+from . import figures, paper
+from .output import save_figure, staged_output, write_json
+
+__all__ = ["cmd_reproduce", "reproduce"]
+
+
+def _write_runs(path, runs: dict, columns):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["run", "t", *columns])
+        for name, r in runs.items():
+            for k in range(len(r.t)):
+                w.writerow([name, f"{r.t[k]:.6g}", *(f"{r[c][k]:.8g}" for c in columns)])
+
+
+def _write_rows(path, rows: list[dict], columns, extra: dict | None = None):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        head = list(extra or {}) + list(columns)
+        w.writerow(head)
+        for r in rows:
+            vals = list((extra or {}).values())
+            for c in columns:
+                v = r[c]
+                vals.append(v if isinstance(v, str) else f"{v:.8g}")
+            w.writerow(vals)
+
+
+def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
+    """Run all cases and write the results into ``out_dir`` (staged, then moved)."""
+    steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12", "sensitivity", "report"]
+    n_sens = 1 + 2 * len(paper.SENSITIVITY)
+    bar = tqdm(total=len(steps) - 1 + (0 if quick else n_sens), desc="reproduce",
+               unit="step", leave=False)
+    data = {}
+    with staged_output(out_dir) as out:
+        for name in steps[:5]:
+            bar.set_postfix_str(name)
+            data[name] = getattr(paper, name)()
+            bar.update()
+        bar.set_postfix_str("sensitivity")
+        sens = [] if quick else paper.sensitivity(progress=bar.update)
+        bar.set_postfix_str("report")
+        _write_all(out, data, sens)
+        bar.update()
+    bar.close()
+    return [c for d in data.values() for c in d["claims"]]
+
+
+def _write_all(out, data, sens):
+    from .steady_run import STEADY_COLUMNS
+
+    d6, d7, d10, d11, d12 = (data[k] for k in ("fig06", "fig07_08", "fig10", "fig11", "fig12"))
+    save_figure(figures.draw_fig06(d6), out / "fig06.png")
+    runs6 = {f"articulated_delta{k}": r for k, r in d6["articulated"].items()}
+    runs6 |= {f"coupled_free_Ts{k}": r for k, r in d6["coupled"].items()}
+    runs6 |= {f"coupled_{k}_Ts2": r for k, r in d6["coupled_drives"].items()}
+    _write_runs(out / "fig06.csv", runs6, ["x_front", "y_front", "yaw_front",
+                                            "yaw_rate_front", "zeta"])
+    save_figure(figures.draw_fig07(d7), out / "fig07.png")
+    save_figure(figures.draw_fig08(d7), out / "fig08.png")
+    runs7 = {"articulated": d7["articulated"]} | {f"coupled_{k}": r for k, r in
+                                                  d7["coupled"].items()}
+    _write_runs(out / "fig07.csv", runs7, ["FG_front_left", "FG_front_right", "FG_rear_left",
+                                            "FG_rear_right", "yaw_rate_front", "zeta"])
+    _write_runs(out / "fig08.csv", runs7, ["slip_speed_front_left", "slip_speed_front_right",
+                                            "slip_speed_rear_left", "slip_speed_rear_right"])
+    save_figure(figures.draw_fig10(d10), out / "fig10.png")
+    with open(out / "fig10.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["series", *STEADY_COLUMNS])
+        series = [("articulated", d10["articulated"]), ("single", d10["single"])]
+        series += [(f"coupled_{k}", rows) for k, rows in d10["coupled"].items()]
+        for label, rows in series:
+            for r in rows:
+                w.writerow([label] + [r[c] if isinstance(r[c], str) else f"{r[c]:.8g}"
+                                      for c in STEADY_COLUMNS])
+    save_figure(figures.draw_fig11(d11), out / "fig11.png")
+    _write_runs(out / "fig11.csv", {"delta3.6": d11["result"]},
+                ["x_front", "y_front", "x_rear", "y_rear", "zeta"])
+    save_figure(figures.draw_fig12(d12), out / "fig12.png")
+    _write_runs(out / "fig12.csv", {f"delta{k}": r for k, r in d12["runs"].items()},
+                ["FG_front_left", "FG_front_right", "FG_rear_left", "FG_rear_right"])
+    if sens:
+        save_figure(figures.draw_sensitivity(sens, paper.SENSITIVITY_METRICS),
+                    out / "sensitivity.png")
+        _write_rows(out / "sensitivity.csv", sens,
+                    ["parameter", "level", "value", *paper.SENSITIVITY_METRICS])
+    claims = [c for d in data.values() for c in d["claims"]]
+    write_json(out / "claims.json", {"claims": [c.__dict__ for c in claims]})
+    (out / "README.md").write_text(_report(data, sens, claims))
+
+
+def _fmt(x, n=3):
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{n}f}"
+
+
+def _report(data, sens, claims) -> str:
+    d6, d7, d10, d11, d12 = (data[k] for k in ("fig06", "fig07_08", "fig10", "fig11", "fig12"))
+    fs, sm = PRESETS["full_size"], PRESETS["scale_model"]
+    c7 = d7["coupled"]
+    L = [
+        "# Reproduction of Watanabe & Kitano (1986), Figs. 6, 7, 8, 10, 11, 12",
+        "",
+        "Made by `atvsteer reproduce --out results` (nothing here is edited by hand). The "
+        "model is the one of `MODEL.md`; the paper gives no friction law constants, joint "
+        "height or yaw inertia, so these are assumed values (MODEL.md section 8): "
+        f"full size mu0 = {fs['terrain']['mu0']}, scale model mu0 = {sm['terrain']['mu0']}, "
+        f"K = {fs['terrain']['slip_constant']:g}, f_r = {fs['terrain']['rolling_resistance']}, "
+        f"Hh = {fs['joint']['height']} m (full size) and {sm['joint']['height']} m (scale "
+        "model), Iz = m (L^2 + B^2)/12, servo time constant 0.05 s. Assumed parameters: "
+        + ", ".join(f"`{a}`" for a in ASSUMED) + ". The paper's figure values are not "
+        "machine-readable (its text is OCR), so the comparison is in shape and in the "
+        "claims the paper makes, measured below.",
+        "",
+        "The paper does not say how its coupled vehicle's rear unit is driven; every coupled "
+        "result names the rear drive it used: towed (`free`, the default and the main "
+        "curves), driven through a differential locked to V0 (`differential`) or "
+        "skid-steered like the front (`tracks`).",
+        "",
+        "## The paper's claims, measured",
+        "",
+        "| figure | claim | measured | holds |",
+        "|---|---|---|---|",
+    ]
+    for c in claims:
+        L.append(f"| {c.figure} | {c.statement} | {c.measured} | "
+                 f"{'yes' if c.holds else '**no** (known difference)'} |")
+    y5 = d6["yaw5"]
+    drives6 = d6["coupled_drives"]
+    L += [
+        "",
+        "## Fig. 6: turning paths (full size, V0 = 2 m/s, 10 s)",
+        "",
+        "![fig06](fig06.png)",
+        "",
+        "The paper shows the articulated vehicle's paths tightening with the articulation "
+        "rate delta (2, 4, 6 deg/s) and the coupled vehicle's paths (eps = 1.18, Ts = 1, 2, "
+        "3 s) depending on the final ratio, hardly on Ts, and taking longer to reach a "
+        "steady circle. Ours: yaw rate at 5 s is "
+        + ", ".join(f"{_fmt(y5[d], 4)} rad/s at {d} deg/s" for d in y5)
+        + "; the coupled (towed rear) front CG reaches ("
+        + "; ".join(f"Ts = {k} s: {_fmt(r['x_front'][-1], 1)}, {_fmt(r['y_front'][-1], 1)} m"
+                    for k, r in d6["coupled"].items())
+        + ") at 10 s, nearly the same path for all Ts, as in the paper. On the same circle "
+        f"(Figs. 7-8 runs) the coupled vehicle needs {_fmt(d7['t90_c'], 2)} s to reach 90 % "
+        f"of its final yaw rate against {_fmt(d7['t90_a'], 2)} s for the articulated one. "
+        "The right panel shows how much the coupled result depends on the rear drive: "
+        + "; ".join(f"{paper.REAR_DRIVES[k]}: final yaw rate "
+                    f"{_fmt(r['yaw_rate_front'][-1], 4)} rad/s, hitch angle "
+                    f"{_fmt(math.degrees(r['zeta'][-1]), 1)} deg" for k, r in drives6.items())
+        + ". Data: `fig06.csv`.",
+        "",
+        "## Figs. 7 and 8: tractive forces and track slip on the same path (full size)",
+        "",
+        "![fig07](fig07.png)",
+        "",
+        "![fig08](fig08.png)",
+        "",
+        "The paper sets both vehicles on the same path and shows the articulated vehicle's "
+        "tractive forces and track slip velocities far smaller than the coupled vehicle's, "
+        "above all early in the manoeuvre. Here the coupled vehicle's steady radius at "
+        f"eps = 1.18 is {_fmt(d7['radius_m'], 3)} m (steady solver), matched by an "
+        f"articulation angle of {_fmt(d7['matched_zeta_deg'], 2)} deg (reached at 4 deg/s "
+        f"in {_fmt(d7['matched_zeta_deg'] / 4, 2)} s; `fig07_articulated.toml` records "
+        f"{_fmt(d7['file_hold_deg'], 2)} deg). Articulated: F1/G = F2/G (max difference "
+        f"{d7['diff_a']:.1e}), peak |F|/G {_fmt(d7['peak_a'])}; coupled, towed rear: peak "
+        f"|F|/G {_fmt(d7['peak_c'])}, max |F2 - F1|/G {_fmt(d7['diff_c'])}, final F1/G "
+        f"{_fmt(c7['free']['FG_front_left'][-1])} and F2/G "
+        f"{_fmt(c7['free']['FG_front_right'][-1])}. Mean front slip speed over the first "
+        f"4 s: {_fmt(d7['slip_a4'], 4)} m/s articulated against {_fmt(d7['slip_c4'], 4)} m/s "
+        f"coupled; over 12 s {_fmt(d7['slip_a'], 4)} against {_fmt(d7['slip_c'], 4)} m/s. "
+        f"The forces agree with the paper; the slip speeds are "
+        f"{_fmt(100 * (1 - d7['slip_a4'] / d7['slip_c4']), 0)} % smaller for the articulated "
+        f"vehicle over the first 4 s but only {_fmt(100 * (1 - d7['slip_a'] / d7['slip_c']), 0)}"
+        " % over the whole run: once both are on the circle the articulated vehicle slips "
+        "nearly as much as the towed coupled one (see Fig. 10). The coupled vehicle's rear "
+        "drive changes its front forces and its path (final F1/G / F2/G and yaw rate: "
+        + "; ".join(f"{paper.REAR_DRIVES[k]} {_fmt(r['FG_front_left'][-1])} / "
+                    f"{_fmt(r['FG_front_right'][-1])}, {_fmt(r['yaw_rate_front'][-1], 4)} "
+                    "rad/s" for k, r in c7.items())
+        + "). Data: `fig07.csv`, `fig08.csv`.",
+        "",
+    ]
+    cmp10 = d10["compare"]
+    nos = {k: sum(r["status"] == "no_solution" for r in rows) for k, rows in
+           d10["coupled"].items()}
+    first_none = {k: next((r["input"] for r in rows if r["status"] == "no_solution"), None)
+                  for k, rows in d10["coupled"].items()}
+    uns = {k: sum(r["status"] == "unstable" for r in rows) for k, rows in d10["coupled"].items()}
+    L += [
+        "## Fig. 10: steady turning, tractive forces against R/L (scale model, 0.2 m/s)",
+        "",
+        "![fig10](fig10.png)",
+        "",
+        "The paper shows large driving (outer) and braking (inner) forces for the single "
+        "and the coupled units, and balanced, much smaller forces for the articulated one, "
+        "whose slip is also much smaller. Ours, from the steady solver: articulated F1/G = "
+        "F2/G at every radius (to 1e-12), rising from "
+        f"{_fmt(d10['articulated'][0]['FG_front_left'])} at R/L = "
+        f"{_fmt(d10['articulated'][0]['R_over_L'], 1)} to "
+        f"{_fmt(d10['articulated'][-1]['FG_front_left'])} at R/L = "
+        f"{_fmt(d10['articulated'][-1]['R_over_L'], 2)}; at equal R/L in "
+        f"[{_fmt(cmp10['rl'].min(), 2)}, {_fmt(cmp10['rl'].max(), 2)}] the single unit needs "
+        f"|F2 - F1|/G = {_fmt(cmp10['dF_single'].min())}-{_fmt(cmp10['dF_single'].max())} and "
+        f"the towed coupled one {_fmt(cmp10['dF_coupled'].min())}-"
+        f"{_fmt(cmp10['dF_coupled'].max())}. Slip power per unit weight, articulated over "
+        f"single: {_fmt(cmp10['ratio_single'].min(), 2)}-{_fmt(cmp10['ratio_single'].max(), 2)}"
+        f"; articulated over coupled (towed): {_fmt(cmp10['ratio_coupled'].min())}-"
+        f"{_fmt(cmp10['ratio_coupled'].max())} (and "
+        f"{_fmt(cmp10['ratio_coupled_all'].min())}-{_fmt(cmp10['ratio_coupled_all'].max())} "
+        f"over the whole sweep up to R/L = {_fmt(cmp10['rl_all'].max(), 0)}). "
+        "**Known difference:** the paper finds the articulated vehicle's slip considerably "
+        "smaller than the coupled one's; the model gives it only a few per cent smaller "
+        "than that of the coupled vehicle with a towed rear. Why, as far as the model "
+        "shows: with the friction law of MODEL.md section 3 on hard ground, the slip "
+        "power of a steady turn is mostly the lateral scrubbing of each unit's contact "
+        "patch (slip speed r x_i along the track), which every tracked unit turning at "
+        "yaw rate r has, however it is steered; articulation removes the longitudinal "
+        "slip of skid steering (no F2 - F1), but a towed rear has none either, so only "
+        "the coupled front unit pays for skid steering. " + _slip_split(d10) + " The "
+        "paper's scale-model tests also measured sinkage on soft ground, which this "
+        "model does not have. " + _sens_sentence(sens) + " We did "
+        "not tune the model. The driven-rear coupled vehicle has no steady turn from "
+        f"eps = {first_none['differential']} on ({nos['differential']} of "
+        f"{len(d10['coupled']['differential'])} ratios: jackknife), and the skid-steered "
+        f"rear one turns on a wide branch that is unstable ({uns['tracks']} of "
+        f"{len(d10['coupled']['tracks'])} ratios; open circles). Data: `fig10.csv` (every "
+        "row, with its status).",
+        "",
+    ]
+    r11 = d11["result"]
+    L += [
+        "## Fig. 11: paths of both units (scale model, 0.2 m/s, 3.6 deg/s, 15 s)",
+        "",
+        "![fig11](fig11.png)",
+        "",
+        "The paper shows the theoretical paths of both CGs against the measured ones, in "
+        "good agreement. Ours: at 15 s the front CG is at "
+        f"({_fmt(r11['x_front'][-1], 2)}, {_fmt(r11['y_front'][-1], 2)}) m, the rear CG at "
+        f"({_fmt(r11['x_rear'][-1], 2)}, {_fmt(r11['y_rear'][-1], 2)}) m, articulation "
+        f"{_fmt(math.degrees(r11['zeta'][-1]), 1)} deg, front yaw "
+        f"{_fmt(math.degrees(r11['yaw_front'][-1]), 1)} deg. The rear CG runs just outside "
+        "the front CG's path ("
+        + ", ".join(f"{v * 1000:.1f} mm at {t:g} s" for t, v in d11["offsets"].items())
+        + "; negative is outside), the off-tracking the paper describes with Fig. 12 "
+        "(the front unit pulls the rear one onto a larger radius). The paper's "
+        "experimental path is not available to compare numerically. Data: `fig11.csv`.",
+        "",
+    ]
+    runs12 = d12["runs"]
+    L += [
+        "## Fig. 12: sprocket forces of front and rear units (scale model, 0.27 m/s)",
+        "",
+        "![fig12](fig12.png)",
+        "",
+        "The paper shows the front unit's tractive force growing with time after steering "
+        "starts and exceeding the rear unit's, more so at the higher rate: the front unit "
+        "pulls the rear one, which turns on a larger radius. Ours: front F/G at 15 s "
+        + ", ".join(f"{_fmt((r['FG_front_left'][-1] + r['FG_front_right'][-1]) / 2)} at {d} "
+                    f"deg/s (rear {_fmt((r['FG_rear_left'][-1] + r['FG_rear_right'][-1]) / 2)})"
+                    for d, r in runs12.items())
+        + f"; mean growth {d12['slopes']['1.8']:.2e} and {d12['slopes']['3.6']:.2e} 1/s. "
+        + _rear_brakes(runs12)
+        + "The gap belongs to the ramp: while zeta grows, the rear unit yaws more slowly "
+        "than the front one (r' = r - d(zeta)/dt) and is dragged; in a steady turn at a "
+        "fixed angle (Fig. 10 data) the rear unit's force over the front's is "
+        + ", ".join(f"{_fmt(q, 3)} at {_fmt(z, 0)} deg" for z, q in _steady_rear_front(d10))
+        + ". Data: `fig12.csv`.",
+        "",
+    ]
+    if sens:
+        base = sens[0]
+        span = {m: (min(r[m] for r in sens), max(r[m] for r in sens))
+                for m in paper.SENSITIVITY_METRICS}
+        L += [
+            "## Sensitivity to the assumed parameters",
+            "",
+            "![sensitivity](sensitivity.png)",
+            "",
+            "Each assumed parameter is set to a low and a high plausible value, the others "
+            "at their defaults (scale model): "
+            + ", ".join(f"{k} {lo:g}/{hi:g}" + (" x rule" if sec == "unit" else "")
+                        for k, (sec, _, lo, hi) in paper.SENSITIVITY.items())
+            + ". Range of each quantity over all runs (default in brackets): "
+            + "; ".join(f"{paper.SENSITIVITY_METRICS[m]}: {_fmt(lo)}-{_fmt(hi)} "
+                        f"({_fmt(base[m])})" for m, (lo, hi) in span.items())
+            + ". " + _robust(sens) + " Data: "
+            "`sensitivity.csv`.",
+            "",
+        ]
+    return "\n".join(L) + "\n"
+
+
+def _slip_split(d10) -> str:
+    a = [x for x in d10["articulated"] if x["status"] == "ok"]
+    c = [x for x in d10["coupled"]["free"] if x["status"] == "ok"]
+    ra = min(a, key=lambda x: abs(x["R_over_L"] - 3.0))
+    rc = min(c, key=lambda x: abs(x["R_over_L"] - ra["R_over_L"]))
+    return (f"Slip power by unit near R/L = 3: articulated (R/L = {ra['R_over_L']:.2f}) "
+            f"front {ra['slip_power_front_W']:.2f} W, rear {ra['slip_power_rear_W']:.2f} W; "
+            f"coupled with a towed rear (R/L = {rc['R_over_L']:.2f}) front "
+            f"{rc['slip_power_front_W']:.2f} W, rear {rc['slip_power_rear_W']:.2f} W.")
+
+
+def _rear_brakes(runs12) -> str:
+    out = []
+    for d, r in runs12.items():
+        fr = (r["FG_rear_left"] + r["FG_rear_right"]) / 2
+        neg = r.t[fr < 0]
+        if neg.size:
+            out.append(f"At {d} deg/s the rear unit's force is negative (it brakes) from "
+                       f"t = {neg[0]:.1f} s. ")
+    return "".join(out)
+
+
+def _steady_rear_front(d10) -> list[tuple[float, float]]:
+    rows = [x for x in d10["articulated"] if x["status"] == "ok"]
+    pick = [rows[0], rows[len(rows) // 2], rows[-1]]
+    return [(r["zeta_deg"], r["FG_rear_left"] / r["FG_front_left"]) for r in pick]
+
+
+def _robust(sens) -> str:
+    """Which conclusions hold in every run of the sensitivity study (measured)."""
+    checks = [
+        ("the single unit needs a large track force difference (|F2 - F1|/G > 0.1)",
+         all(r["single_dF"] > 0.1 for r in sens)),
+        ("the articulated vehicle's slip power per weight is below the single unit's",
+         all(r["slip_ratio_single"] < 1 for r in sens)),
+        ("it is below the towed coupled vehicle's",
+         all(r["slip_ratio_coupled"] < 1 for r in sens)),
+        ("it is less than 0.8 of the towed coupled vehicle's",
+         all(r["slip_ratio_coupled"] < 0.8 for r in sens)),
+        ("the front unit pulls harder than the rear in the Fig. 12 ramp",
+         all(r["fig12_gap"] > 0 for r in sens)),
+    ]
+    hold = [t for t, ok in checks if ok]
+    fail = [t for t, ok in checks if not ok]
+    out = ""
+    if hold:
+        out += "Robust (true in every run): " + "; ".join(hold) + "."
+    if fail:
+        out += " Not robust or not true: " + "; ".join(fail) + "."
+    iz = [r for r in sens if r["parameter"] == "Iz"]
+    base = sens[0]
+    if iz:
+        d = max(abs(r["fig12_front"] - base["fig12_front"]) for r in iz)
+        out += (f" The yaw inertia does not enter a steady turn and moves the Fig. 12 force "
+                f"by at most {d:.1e}.")
+    return out
+
+
+def _sens_sentence(sens) -> str:
+    if not sens:
+        return "(Sensitivity study not run.)"
+    lo = min(r["slip_ratio_coupled"] for r in sens)
+    hi = max(r["slip_ratio_coupled"] for r in sens)
+    return (f"Over the sensitivity study below (every assumed parameter at a low and a high "
+            f"value) this ratio stays in [{lo:.3f}, {hi:.3f}], so the difference belongs to "
+            "the model as specified, not to the assumed values.")
+
+
+def cmd_reproduce(args) -> int:
+    """Entry of ``atvsteer reproduce``."""
+    claims = reproduce(args.out, quick=getattr(args, "quick", False))
+    n_no = sum(not c.holds for c in claims)
+    print(f"wrote {args.out}: {len(claims)} claims of the paper measured, {n_no} known "
+          "difference(s) (see README.md there)")
+    return 0

@@ -1,0 +1,127 @@
+"""Steady-turning sweeps of a scenario: the table, its CSV and its figure."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from dynamics.model import build_model  # noqa: E402
+from dynamics.steady import SteadyPoint, SteadySolver  # noqa: E402
+
+from .errors import ScenarioError  # noqa: E402
+from .loader import Scenario  # noqa: E402
+
+__all__ = ["STEADY_COLUMNS", "steady_rows", "run_steady", "write_steady_csv", "plot_steady"]
+
+STEADY_COLUMNS = ("input", "status", "zeta_deg", "eps", "R_m", "R_over_L", "beta_front_deg",
+                  "beta_rear_deg", "yaw_rate", "vx_front", "FG_front_left", "FG_front_right",
+                  "FG_rear_left", "FG_rear_right", "slip_power_W", "slip_power_front_W",
+                  "slip_power_rear_W", "slip_power_per_weight",
+                  "joint_torque", "min_load", "max_real_eig", "residual")
+
+
+def sweep_values(s: Scenario) -> tuple[str, list[float]]:
+    """The swept input of the scenario: ("zeta", rad values) or ("eps", values)."""
+    sw = s.doc.sweep
+    if sw is None or (sw.zeta is None and sw.eps is None):
+        raise ScenarioError(f"{s.source}: sweep: missing required table [sweep] with "
+                            "zeta = [...] (deg, articulated) or eps = [...]")
+    if s.doc.layout == "articulated":
+        if sw.zeta is None or sw.eps is not None:
+            raise ScenarioError(f"{s.source}: sweep: an articulated vehicle sweeps zeta "
+                                "(deg), not eps")
+        if any(abs(z) >= 90 for z in sw.zeta):
+            raise ScenarioError(f"{s.source}: sweep.zeta: values must lie in (-90, 90) deg")
+        return "zeta", [math.radians(z) for z in sw.zeta]
+    if sw.eps is None or sw.zeta is not None:
+        raise ScenarioError(f"{s.source}: sweep: layout {s.doc.layout!r} sweeps eps, not zeta")
+    return "eps", list(sw.eps)
+
+
+def steady_rows(points: list[SteadyPoint], kind: str, s: Scenario) -> list[dict]:
+    """One row per point (NaN where no solution), keyed by :data:`STEADY_COLUMNS`."""
+    v = s.vehicle
+    L = v.front.contact_length
+    rows = []
+    for pt in points:
+        o = pt.outputs
+        g = o.get
+
+        def num(key, o=o, g=g):
+            return float(g(key, math.nan)) if o else math.nan
+
+        row = {"input": pt.input if kind == "eps" else math.degrees(pt.input),
+               "status": pt.status,
+               "zeta_deg": math.degrees(num("zeta")) if "zeta" in (o or {"zeta": 0}) else 0.0,
+               "eps": pt.input if kind == "eps" else math.nan,
+               "R_m": num("turn_radius_front"),
+               "R_over_L": num("turn_radius_front") / L,
+               "beta_front_deg": math.degrees(num("beta_front")),
+               "beta_rear_deg": math.degrees(num("beta_rear")),
+               "yaw_rate": num("yaw_rate_front"), "vx_front": num("vx_front"),
+               "FG_front_left": num("FG_front_left"), "FG_front_right": num("FG_front_right"),
+               "FG_rear_left": num("FG_rear_left"), "FG_rear_right": num("FG_rear_right"),
+               "slip_power_W": num("slip_power"),
+               "slip_power_front_W": num("slip_power_front"),
+               "slip_power_rear_W": num("slip_power_rear") if v.layout != "single" else 0.0,
+               "slip_power_per_weight": num("slip_power") / v.total_weight,
+               "joint_torque": num("joint_torque"), "min_load": num("min_load"),
+               "max_real_eig": pt.max_real_eig, "residual": pt.residual}
+        if v.layout == "single":
+            row["zeta_deg"] = 0.0
+        rows.append(row)
+    return rows
+
+
+def run_steady(s: Scenario) -> tuple[list[dict], str]:
+    """Solve the scenario's sweep; returns the rows and the swept input's name."""
+    kind, values = sweep_values(s)
+    solver = SteadySolver(build_model(s.vehicle), s.doc.speed)
+    return steady_rows(solver.sweep(values), kind, s), kind
+
+
+def write_steady_csv(rows: list[dict], path) -> None:
+    """Write the rows with a header; missing values as ``nan``."""
+    with open(path, "w") as fh:
+        fh.write(",".join(STEADY_COLUMNS) + "\n")
+        for r in rows:
+            vals = [r[c] if isinstance(r[c], str) else f"{r[c]:.10g}" for c in STEADY_COLUMNS]
+            fh.write(",".join(vals) + "\n")
+
+
+def plot_steady(series: dict[str, list[dict]], title: str = ""):
+    """F1/G (inner) and F2/G (outer) of the front unit against R/L, as the paper's Fig. 10.
+
+    ``series`` maps a label to its rows; points without a steady state are left out of
+    the lines and marked with a cross on the axis.
+    """
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for k, (label, rows) in enumerate(series.items()):
+        color = f"C{k}"
+        good = [r for r in rows if r["status"] in ("ok", "unstable")]
+        bad = [r for r in rows if r["status"] not in ("ok", "unstable")]
+        rl = np.array([r["R_over_L"] for r in good])
+        order = np.argsort(rl)
+        f1 = np.array([r["FG_front_left"] for r in good])[order]
+        f2 = np.array([r["FG_front_right"] for r in good])[order]
+        ax.plot(rl[order], f2, "-o", ms=3, color=color, label=f"{label}: F2/G (outer)")
+        ax.plot(rl[order], f1, "--s", ms=3, color=color, label=f"{label}: F1/G (inner)")
+        unstable = [r for r in good if r["status"] == "unstable"]
+        if unstable:
+            ax.plot([r["R_over_L"] for r in unstable], [r["FG_front_right"] for r in unstable],
+                    "o", mfc="none", ms=8, color=color, label=f"{label}: unstable")
+        if bad:
+            ax.plot([0.05] * len(bad), [0.0] * len(bad), "x", color=color, ms=8,
+                    label=f"{label}: no steady turn ({len(bad)})")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("non-dimensional turning radius R/L (-)")
+    ax.set_ylabel("tractive force F/G (-)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title or "Steady turning: tractive forces of the front unit")
+    return fig

@@ -1,0 +1,83 @@
+"""Steady turning: equilibria, their classification and agreement with simulation."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import model_for
+
+from dynamics.programs import ramp_hold, track_ramp
+from dynamics.simulate import simulate
+from dynamics.steady import SteadySolver, kinematic_radius
+
+
+def test_articulated_steady_matches_long_simulation():
+    m = model_for("scale_model", "articulated")
+    zeta = math.radians(20)
+    pt = SteadySolver(m, 0.2).solve(zeta)
+    assert pt.status == "ok"
+    r = simulate(m, ramp_hold(m, 0.2, math.radians(5), hold=zeta), 60.0, 0.5)
+    for key in ("vx_front", "vy_front", "yaw_rate_front", "FG_front_left", "FG_rear_right",
+                "slip_power", "zeta"):
+        assert r[key][-1] == pytest.approx(pt.outputs[key], rel=1e-6, abs=1e-9), key
+
+
+def test_coupled_steady_matches_long_simulation():
+    m = model_for("scale_model", "coupled")
+    pt = SteadySolver(m, 0.2).sweep([1.2])[0]
+    assert pt.status == "ok"
+    r = simulate(m, track_ramp(m, 0.2, 1.2, 1.0), 120.0, 0.5)
+    for key in ("zeta", "yaw_rate_front", "FG_front_left", "FG_front_right", "vy_front"):
+        assert r[key][-1] == pytest.approx(pt.outputs[key], rel=1e-5, abs=1e-8), key
+
+
+def test_single_steady_is_stable_and_skid_steered():
+    m = model_for("scale_model", "single")
+    pts = SteadySolver(m, 0.2).sweep([1.1, 1.3])
+    assert [p.status for p in pts] == ["ok", "ok"]
+    for p in pts:
+        assert p.outputs["FG_front_left"] < 0 < p.outputs["FG_front_right"]
+    assert pts[1].outputs["turn_radius_front"] < pts[0].outputs["turn_radius_front"]
+
+
+def test_radius_falls_with_articulation_angle():
+    m = model_for("scale_model", "articulated")
+    zetas = np.radians([5, 10, 20, 40, 60])
+    pts = SteadySolver(m, 0.2).sweep(zetas)
+    radii = np.array([p.outputs["turn_radius_front"] for p in pts])
+    assert np.all(np.diff(radii) < 0)
+    # slip makes every unit turn wider than the no-slip geometry says
+    kin = np.array([kinematic_radius(0.54, 0.54, z) for z in zetas])
+    assert np.all(radii > kin)
+
+
+def test_open_differential_in_steady_turn():
+    m = model_for("scale_model", "articulated")
+    for p in SteadySolver(m, 0.2).sweep(np.radians([10, 30, 50])):
+        assert abs(p.outputs["FG_front_right"] - p.outputs["FG_front_left"]) < 1e-10
+
+
+def test_jackknife_reported_not_dropped():
+    m = model_for("scale_model", "coupled", rear=(("drive", "differential"),))
+    pts = SteadySolver(m, 0.2).sweep([1.1, 1.2, 1.5, 2.0])
+    assert len(pts) == 4
+    assert pts[0].status in ("ok", "unstable")
+    assert pts[-1].status == "no_solution"
+    assert math.isnan(pts[-1].x[3])
+
+
+def test_zeta_for_radius_inverts_the_sweep():
+    m = model_for("full_size", "articulated")
+    S = SteadySolver(m, 2.0)
+    p1 = S.solve(math.radians(25))
+    p2 = S.zeta_for_radius(p1.outputs["turn_radius_front"])
+    assert p2.input == pytest.approx(math.radians(25), rel=1e-6)
+
+
+def test_linearization_is_a_statespace():
+    m = model_for("scale_model", "coupled")
+    S = SteadySolver(m, 0.2)
+    p = S.solve(1.2)
+    sys = S.linearize(p.x, p.u)
+    assert sys.nstates == 5 and sys.ninputs == m.nu
+    assert np.max(np.real(sys.poles())) < 0
