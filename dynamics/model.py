@@ -58,6 +58,16 @@ class Model:
         ``newton_step(z0, x, u, p) -> (z, alg, y)``: one exact Newton step on ``alg``
         from ``z0`` (SX), and the residuals and outputs at the new ``z``; cheap to map
         over many samples.
+    implicit : casadi.Function
+        ``implicit(x, z, w, u, p) -> (res, alg, xdot, y, loads)``: the model with the
+        linear system's unknowns ``w`` (named :attr:`w_names`, each also an output of
+        ``y``) left free and its rows ``res`` (dimensionless, scaled by unit weight,
+        weight times contact length, g and g/l); ``res = 0`` gives ``dae``. For
+        optimisers that lift ``w`` as variables: far smaller derivatives than through
+        the symbolic solve.
+    w_names : tuple of str
+        Names of the linear system's unknowns (accelerations, joint force, steering
+        torque or hitch angular acceleration).
     z_guess : casadi.Function
         ``z_guess(x, u, p) -> z``, the no-slip kinematic guess of the algebraic unknowns.
     state_names, alg_names, input_names, param_names, output_names : tuple of str
@@ -68,6 +78,8 @@ class Model:
     closed: ca.Function
     solve_z: ca.Function
     newton_step: ca.Function
+    implicit: ca.Function
+    w_names: tuple[str, ...]
     z_guess: ca.Function
     state_names: tuple[str, ...]
     alg_names: tuple[str, ...]
@@ -361,9 +373,25 @@ def build_model(vehicle: Vehicle) -> Model:
         ah_r = ca.vertcat(acc["rear"][0] - lr * rr**2, acc["rear"][1] + lr * alpha["rear"])
         res += [ah_f[0] - ah_r[0], ah_f[1] - ah_r[1], alpha["rear"] - (alpha["front"] - zdd)]
     res = ca.vertcat(*res)
-    A = ca.jacobian(res, w)
-    b = -ca.substitute(res, w, ca.DM.zeros(nw))
-    wsol = ca.solve(A, b)
+    # scales of the linear system's rows (N, N, N m per unit; m/s^2, m/s^2, 1/s^2 joint)
+    res_scale = []
+    for name in v.units:
+        G = unitp[name]["mass"] * g
+        res_scale += [G, G, G * unitp[name]["contact_length"]]
+    if two:
+        res_scale += [g, g, g / lf]
+    res_scale = ca.vertcat(*res_scale)
+    # column scales of the unknowns (m/s^2, 1/s^2, N, N m), so that the symbolic solve
+    # works on an equilibrated matrix (less round-off in the accelerations)
+    Gf, Lf = unitp["front"]["mass"] * g, unitp["front"]["contact_length"]
+    w_scale = [g, g, g / Lf]
+    if two:
+        w_scale += [g, g, g / unitp["rear"]["contact_length"], Gf, Gf,
+                    Gf * Lf if v.layout == "articulated" else g / lf]
+    w_scale = ca.vertcat(*w_scale)
+    A = ca.jacobian(res / res_scale, w) * ca.repmat(w_scale.T, nw, 1)
+    b = -ca.substitute(res / res_scale, w, ca.DM.zeros(nw))
+    wsol = ca.solve(A, b) * w_scale
 
     def solved(expr):
         return ca.substitute(expr, w, wsol)
@@ -462,6 +490,14 @@ def build_model(vehicle: Vehicle) -> Model:
                                    (xdot, ca.vertcat(*alg), y, ca.vertcat(*all_loads)))
     dae = ca.Function("atv_dae", [x, z, u, p], [xdot_s, alg_s, y_s, loads_s],
                       ["x", "z", "u", "p"], ["xdot", "alg", "y", "loads"])
+    implicit = ca.Function(
+        "atv_implicit", [x, z, w, u, p],
+        [res / res_scale, ca.vertcat(*alg), xdot, y, ca.vertcat(*all_loads)],
+        ["x", "z", "w", "u", "p"], ["res", "alg", "xdot", "y", "loads"])
+    w_names = ["ax_front", "ay_front", "yaw_acc_front"]
+    if two:
+        w_names += ["ax_rear", "ay_rear", "yaw_acc_rear", "joint_fx", "joint_fy",
+                    "joint_torque" if v.layout == "articulated" else "zeta_acc"]
 
     # Kinematic (no-slip) guess of the algebraic unknowns.
     guess = []
@@ -485,7 +521,7 @@ def build_model(vehicle: Vehicle) -> Model:
     newton_step = ca.Function("newton_step", [z, x, u, p], [z_new, alg_new, y_new],
                               ["z0", "x", "u", "p"], ["z", "alg", "y"])
     return Model(vehicle=v, dae=dae, closed=closed, solve_z=solve_z, newton_step=newton_step,
-                 z_guess=z_guess,
+                 implicit=implicit, w_names=tuple(w_names), z_guess=z_guess,
                  state_names=state_names, alg_names=alg_names, input_names=input_names,
                  param_names=param_names, output_names=output_names)
 

@@ -23,7 +23,8 @@ import numpy as np
 from .model import Model
 from .programs import Program
 
-__all__ = ["SimResult", "simulate", "initial_state", "WheelLiftWarning"]
+__all__ = ["SimResult", "simulate", "simulate_zoh", "ZohStepper", "initial_state",
+           "result_from_states", "summary", "WheelLiftWarning"]
 
 
 class WheelLiftWarning(UserWarning):
@@ -182,9 +183,31 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
     Z = np.array(zs, dtype=float).reshape(n_ok, model.nz)
     t_ok = times[:n_ok]
     U = program.values(t_ok)
-    P = np.tile(p.reshape(-1, 1), (1, n_ok))
-    Z, ALG, Y = _polish(model, X, Z, U, P)
-    wall = time.perf_counter() - start
+    stats = {"method": method, "rtol": rtol, "atol": atol, "integrate_s": t_int,
+             "message": message}
+    if method == "radau":
+        stats["step_s"] = step
+    res = result_from_states(model, t_ok, X, Z, U, p, stats, warn=warn, start=start)
+    res.success = success and n_ok == len(times)
+    return res
+
+
+def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool = True,
+                       start: float | None = None) -> SimResult:
+    """Build a :class:`SimResult` from states, algebraic unknowns and inputs at samples.
+
+    The algebraic unknowns are Newton-corrected (:func:`_polish`) and every model output
+    is evaluated at each sample. ``stats`` gets ``wall_time_s`` (from ``start``, a
+    ``time.perf_counter()`` value, if given) and ``simulated_s``.
+    """
+    t = np.asarray(t, float)
+    n = len(t)
+    X = np.asarray(X, float).reshape(n, model.nx)
+    Z = np.asarray(Z, float).reshape(n, model.nz)
+    U = np.asarray(U, float).reshape(n, model.nu)
+    P = np.tile(np.asarray(p, float).reshape(-1, 1), (1, n))
+    Z, ALG, Y = _polish(model, X, Z, U, P) if n else (Z, Z, np.zeros((0, len(
+        model.output_names))))
     cols: dict[str, np.ndarray] = {}
     for k, name in enumerate(model.state_names):
         cols[name] = X[:, k]
@@ -196,18 +219,116 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         cols[name] = Y[:, k]
     for k, name in enumerate(model.alg_names):
         cols[f"residual_{name}"] = ALG[:, k]
-    stats = {"method": method, "rtol": rtol, "atol": atol, "wall_time_s": wall,
-             "integrate_s": t_int,
-             "message": message, "simulated_s": float(t_ok[-1]) if n_ok else 0.0}
-    if method == "radau":
-        stats["step_s"] = step
-    if warn and n_ok and np.min(cols["min_load"]) < 0:
+    stats = dict(stats)
+    if start is not None:
+        stats["wall_time_s"] = time.perf_counter() - start
+    stats["simulated_s"] = float(t[-1] - t[0]) if n else 0.0
+    if warn and n and np.min(cols["min_load"]) < 0:
         k = int(np.argmin(cols["min_load"]))
         warnings.warn(f"a road wheel lifts: min load {cols['min_load'][k]:.4g} N at "
-                      f"t = {t_ok[k]:.3g} s", WheelLiftWarning, stacklevel=2)
-    if n_ok < len(times):
-        success = False
-    return SimResult(t=t_ok, columns=cols, success=success, stats=stats)
+                      f"t = {t[k]:.3g} s", WheelLiftWarning, stacklevel=3)
+    return SimResult(t=t, columns=cols, success=True, stats=stats)
+
+
+class ZohStepper:
+    """Integrates the model over one interval with constant inputs (zero-order hold).
+
+    One CasADi integrator in normalised time tau in [0, 1] with the interval's
+    duration as a parameter serves intervals of any length: ``method="radau"`` is
+    CasADi's Radau IIA collocation integrator (3 stages) with ``substeps`` finite
+    elements per interval, ``method="idas"`` is IDAS at ``rtol``/``atol``. States are
+    returned at the ``substeps`` equally spaced points of the interval.
+    """
+
+    def __init__(self, model: Model, method: str = "radau", substeps: int = 10,
+                 rtol: float = 1e-10, atol: float = 1e-11):
+        if method not in ("idas", "radau"):
+            raise ValueError(f"method = {method!r}: allowed are 'idas', 'radau'")
+        self.model, self.method, self.substeps = model, method, substeps
+        key = ("zoh", method, substeps, rtol, atol)
+        if key not in model.cache:
+            x = ca.SX.sym("x", model.nx)
+            z = ca.SX.sym("z", model.nz)
+            u = ca.SX.sym("u", model.nu)
+            p = ca.SX.sym("p", len(model.param_names))
+            T = ca.SX.sym("T")
+            xdot, alg, _, _ = model.dae(x, z, u, p)
+            dae = {"x": x, "z": z, "p": ca.vertcat(T, u, p), "ode": T * xdot, "alg": alg}
+            grid = list(np.linspace(0.0, 1.0, substeps + 1)[1:])
+            if method == "radau":
+                # Newton on each step's collocation equations to 1e-9 (m, m/s, and
+                # residual per unit weight); tighter stalls in round-off at full size
+                opts = {"collocation_scheme": "radau", "interpolation_order": 3,
+                        "number_of_finite_elements": 1, "rootfinder": "newton",
+                        "rootfinder_options": {"abstol": 1e-9, "max_iter": 50}}
+                model.cache[key] = ca.integrator("zoh", "collocation", dae, 0.0, grid, opts)
+            else:
+                model.cache[key] = ca.integrator("zoh", "idas", dae, 0.0, grid,
+                                                 {"reltol": rtol, "abstol": atol,
+                                                  "max_num_steps": 100000})
+        self.integ = model.cache[key]
+
+    def step(self, x, z, u, duration, p):
+        """States and algebraic unknowns at the interval's points, shapes (substeps, n)."""
+        r = self.integ(x0=x, z0=z, p=np.concatenate([[duration], np.ravel(u), np.ravel(p)]))
+        return np.array(r["xf"]).T, np.array(r["zf"]).T
+
+
+def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "radau",
+                 substeps: int = 10, rtol: float = 1e-10, atol: float = 1e-11,
+                 warn: bool = True) -> SimResult:
+    """Simulate piecewise-constant inputs: ``inputs[k]`` held for ``durations[k]`` s.
+
+    Samples at ``substeps`` points in every interval (plus t = 0). This is how an
+    optimal control is re-simulated independently of the optimiser. With
+    ``method="radau"`` an interval whose Newton iteration fails is redone with 2 and 4
+    times finer Radau steps, then with IDAS (listed in ``stats["fallback_intervals"]``).
+    """
+    p = model.p_value() if p is None else np.asarray(p, float)
+    inputs = np.atleast_2d(np.asarray(inputs, float))
+    stepper = ZohStepper(model, method, substeps, rtol, atol)
+    start = time.perf_counter()
+    x = np.asarray(x0, float)
+    z = np.array(model.solve_z(model.z_guess(x, inputs[0], p), x, inputs[0], p)).ravel()
+    ts, xs, zs, us = [0.0], [x], [z], [inputs[0]]
+    t0, success, message = 0.0, True, "ok"
+    fallback, backups = [], {}
+    for k, (T, u) in enumerate(zip(durations, inputs, strict=True)):
+        # the input jumps at the interval's start, and z with it: start consistent
+        z = np.array(model.solve_z(z, x, u, p)).ravel()
+        try:
+            X, Z = stepper.step(x, z, u, T, p)
+        except RuntimeError as err:
+            # Radau's Newton iteration has no globalisation: redo the interval with 2
+            # and 4 times finer steps, then with IDAS, at the same output points
+            if method != "radau":
+                success, message = False, f"integrator failed after t = {t0:g} s ({err!s:.80})"
+                break
+            X = None
+            for factor, meth in ((2, "radau"), (4, "radau"), (1, "idas")):
+                alt = backups.setdefault((factor, meth), ZohStepper(
+                    model, meth, factor * substeps, rtol, atol))
+                try:
+                    XX, ZZ = alt.step(x, z, u, T, p)
+                except RuntimeError:
+                    continue
+                X, Z = XX[factor - 1::factor], ZZ[factor - 1::factor]
+                fallback.append((k, f"{meth} x{factor}"))
+                break
+            if X is None:
+                success = False
+                message = f"integrator failed after t = {t0:g} s ({err!s:.80})"
+                break
+        ts += list(t0 + T * np.arange(1, substeps + 1) / substeps)
+        xs += list(X)
+        zs += list(Z)
+        us += [u] * substeps
+        x, z, t0 = X[-1], Z[-1], t0 + T
+    stats = {"method": method, "substeps_per_interval": substeps, "message": message,
+             "fallback_intervals": fallback}
+    res = result_from_states(model, ts, xs, zs, us, p, stats, warn=warn, start=start)
+    res.success = success
+    return res
 
 
 def _polish(model, X, Z, U, P, tol=1e-10):
@@ -217,6 +338,8 @@ def _polish(model, X, Z, U, P, tol=1e-10):
     only near the integration tolerance. One exact Newton step (quadratic convergence
     from there) brings the rows to ``tol`` (residual per unit weight, below the 1e-9
     that MODEL.md asks); a row that is not there is handed to CasADi's rootfinder.
+    (A residual check first, to skip rows already there, measured no faster: at the
+    default tolerances most rows need the step.)
     """
     n = len(X)
     Zn, ALG, Y = (np.array(a).T for a in model.newton_step.map(n)(Z.T, X.T, U.T, P))

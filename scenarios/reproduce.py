@@ -43,28 +43,83 @@ def _write_rows(path, rows: list[dict], columns, extra: dict | None = None):
             w.writerow(vals)
 
 
+OCP_CASES = [f"ocp_{case}_{obj}" for case in ("lane_change", "turn90", "uturn")
+             for obj in ("slip", "torque")]
+
+
 def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
-    """Run all cases and write the results into ``out_dir`` (staged, then moved)."""
-    steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12", "sensitivity", "report"]
+    """Run all cases and write the results into ``out_dir`` (staged, then moved).
+
+    ``quick`` leaves out the sensitivity study and the optimal-steering examples.
+    """
+    steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12"]
     n_sens = 1 + 2 * len(paper.SENSITIVITY)
-    bar = tqdm(total=len(steps) - 1 + (0 if quick else n_sens), desc="reproduce",
-               unit="step", leave=False)
+    total = len(steps) + 1 + (0 if quick else n_sens + len(OCP_CASES))
+    bar = tqdm(total=total, desc="reproduce", unit="step", leave=False)
     data = {}
     with staged_output(out_dir) as out:
-        for name in steps[:5]:
+        for name in steps:
             bar.set_postfix_str(name)
             data[name] = getattr(paper, name)()
             bar.update()
         bar.set_postfix_str("sensitivity")
         sens = [] if quick else paper.sensitivity(progress=bar.update)
+        ocp_rows = [] if quick else _ocp_examples(out, bar)
         bar.set_postfix_str("report")
-        _write_all(out, data, sens)
+        _write_all(out, data, sens, ocp_rows)
         bar.update()
     bar.close()
     return [c for d in data.values() for c in d["claims"]]
 
 
-def _write_all(out, data, sens):
+def _ocp_examples(out, bar) -> list[dict]:
+    """Solve the optimal-steering acceptance scenarios; path figures and a table."""
+    from ocp.baseline import PurePursuit
+    from ocp.plots import plot_ocp_controls, plot_ocp_path
+    from ocp.solve import solve
+
+    from .loader import load_scenario
+    from .ocp_run import problem_from_scenario
+
+    rows = []
+    (out / "ocp").mkdir(exist_ok=True)
+    for name in OCP_CASES:
+        bar.set_postfix_str(name)
+        s = load_scenario(paper.CASES / f"{name}.toml")
+        pr, tr, spec = problem_from_scenario(s)
+        r = solve(pr, tr, solver=spec.solver,
+                  controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
+        sm = r.summary
+        save_figure(plot_ocp_path(r, pr.path, pr.tolerance, f"{name}: minimal "
+                                  f"{pr.objective_name}"), out / "ocp" / f"{name}_path.png")
+        save_figure(plot_ocp_controls(r, f"{name}: controls"),
+                    out / "ocp" / f"{name}_controls.png")
+        rows.append({"scenario": name, "objective": pr.objective_name,
+                     "success": sm["success"], "solver_status": sm["solver_status"],
+                     "iterations": sm["iterations"], "intervals": tr.intervals,
+                     "optimal": sm["objective"]["value_resim"],
+                     "baseline": sm["objective"]["value_baseline"],
+                     "improvement_percent": sm["objective"]["improvement_vs_baseline_percent"],
+                     "slip_energy_J": sm["optimal"]["slip"],
+                     "baseline_slip_energy_J": sm["baseline"]["slip"],
+                     "peak_FG": sm["optimal"]["peak_FG"],
+                     "baseline_peak_FG": sm["baseline"]["peak_FG"],
+                     "max_dev_m": sm["max_corridor_deviation_m"],
+                     "baseline_max_dev_m": sm["baseline"]["max_corridor_deviation_m"],
+                     "tolerance_m": pr.tolerance, "resim_error_m": sm["resim_error_m"],
+                     "final_time_s": sm["final_time_s"],
+                     "baseline_time_s": sm["baseline"]["time"]})
+        bar.update()
+    with open(out / "ocp" / "summary.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(list(rows[0]))
+        for r in rows:
+            w.writerow([v if isinstance(v, (str, bool, int)) else f"{v:.6g}"
+                        for v in r.values()])
+    return rows
+
+
+def _write_all(out, data, sens, ocp_rows=()):
     from .steady_run import STEADY_COLUMNS
 
     d6, d7, d10, d11, d12 = (data[k] for k in ("fig06", "fig07_08", "fig10", "fig11", "fig12"))
@@ -105,7 +160,7 @@ def _write_all(out, data, sens):
                     ["parameter", "level", "value", *paper.SENSITIVITY_METRICS])
     claims = [c for d in data.values() for c in d["claims"]]
     write_json(out / "claims.json", {"claims": [c.__dict__ for c in claims]})
-    (out / "README.md").write_text(_report(data, sens, claims))
+    (out / "README.md").write_text(_report(data, sens, claims) + _ocp_report(ocp_rows))
 
 
 def _fmt(x, n=3):
@@ -318,6 +373,38 @@ def _slip_split(d10) -> str:
             f"front {ra['slip_power_front_W']:.2f} W, rear {ra['slip_power_rear_W']:.2f} W; "
             f"coupled with a towed rear (R/L = {rc['R_over_L']:.2f}) front "
             f"{rc['slip_power_front_W']:.2f} W, rear {rc['slip_power_rear_W']:.2f} W.")
+
+
+def _ocp_report(rows) -> str:
+    if not rows:
+        return ""
+    L = ["", "## Optimal steering examples (`atvsteer optimize`)", "",
+         "The acceptance scenarios of the optimiser (`scenarios/cases/ocp_*.toml`): "
+         "articulation-rate profiles that follow the path inside the corridor with "
+         "minimal slip energy or minimal integral of (F/G)^2, against the pure-pursuit "
+         "baseline controller on the same path (the optimiser's initial guess). "
+         "Objective values are those of the independent re-simulation of each profile, "
+         "divided by the baseline's value on the optimiser's initial guess (so the "
+         "baseline is about 1); `resim_error_m` is the largest distance between the "
+         "re-simulated front CG and the optimiser's nodes.", "",
+         "| scenario | objective | converged | iterations | optimal | baseline | lower by "
+         "| slip energy J (baseline) | peak F/G (baseline) | max \|e_y\| m (baseline) "
+         "| tolerance m | resim_error_m |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        L.append(f"| {r['scenario']} | {r['objective']} | {'yes' if r['success'] else 'NO'} "
+                 f"| {r['iterations']} | {r['optimal']:.4f} | {r['baseline']:.4f} | "
+                 f"{r['improvement_percent']:.1f} % | {r['slip_energy_J']:.4g} "
+                 f"({r['baseline_slip_energy_J']:.4g}) | {r['peak_FG']:.3f} "
+                 f"({r['baseline_peak_FG']:.3f}) | {r['max_dev_m']:.4f} "
+                 f"({r['baseline_max_dev_m']:.4f}) | {r['tolerance_m']:g} | "
+                 f"{r['resim_error_m']:.1e} |")
+    L += ["", "Paths (nodes over the re-simulation, baseline in grey): "
+          + ", ".join(f"[{r['scenario']}](ocp/{r['scenario']}_path.png)" for r in rows)
+          + "; controls: " + ", ".join(f"[{r['scenario']}](ocp/{r['scenario']}_controls.png)"
+                                       for r in rows) + ". Data: `ocp/summary.csv`.", "",
+          "![lane change, slip](ocp/ocp_lane_change_slip_path.png)", ""]
+    return "\n".join(L) + "\n"
 
 
 def _rear_brakes(runs12) -> str:

@@ -83,3 +83,70 @@ def test_wheel_lift_warns_on_stderr(tmp_path, capsys):
     text += "[front]\ncg_height = 1.5\ntread = 1.2\n[rear]\ncg_height = 1.5\ntread = 1.2\n"
     assert main(["simulate", str(_write(tmp_path, text)), "--out", str(tmp_path / "o")]) == 0
     assert "warning: a road wheel lifts" in capsys.readouterr().err
+
+
+OCP = """
+layout = "articulated"
+preset = "full_size"
+speed = 2.0
+[path]
+kind = "lane_change"
+offset = 3.5
+length = 30.0
+[ocp]
+objective = "slip"
+intervals = 30
+"""
+
+
+def test_optimize_writes_outputs(tmp_path):
+    out = tmp_path / "o"
+    assert main(["optimize", str(_write(tmp_path, OCP)), "--out", str(out)]) == 0
+    for f in ("solution.csv", "summary.json", "resim.csv", "baseline.csv", "path.png",
+              "controls.png", "forces.png", "slip_power.png", "nlp_solution.npz"):
+        assert (out / f).exists(), f
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["success"] and summ["resim_error_m"] < 0.005
+    assert summ["objective"]["value_resim"] < summ["objective"]["value_baseline"]
+    header = (out / "solution.csv").read_text().splitlines()[0].split(",")
+    for col in ("t", "x_front", "F_front_left", "zeta", "u_steer_rate", "e_y", "s"):
+        assert col in header
+    assert len((out / "solution.csv").read_text().splitlines()) == 32  # header + N + 1
+
+
+@pytest.mark.parametrize("text,needle", [
+    (OCP.replace('kind = "lane_change"', 'kind = "spiral"'), "path.kind"),
+    (OCP.replace("offset = 3.5", "ofset = 3.5"),
+     "path.ofset: unknown key (did you mean 'offset'?)"),
+    (OCP.replace("offset = 3.5\n", ""), "path.offset: missing required key"),
+    (OCP.replace('objective = "slip"', 'objective = "fuel"'), "ocp.objective"),
+    (OCP.replace("intervals = 30", "intervals = 1"), "ocp.intervals"),
+    (OCP.replace('layout = "articulated"', 'layout = "single"'), "layout"),
+])
+def test_optimize_bad_input_exits_2(tmp_path, text, needle):
+    out = tmp_path / "out"
+    path = _write(tmp_path, text)
+    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", "optimize", str(path),
+                           "--out", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
+    assert not out.exists()
+
+
+def test_optimize_failure_exits_1_and_keeps_diagnostics(tmp_path, monkeypatch):
+    import ocp.solve as solve_mod
+
+    real = solve_mod.solve
+
+    def capped(*a, **k):  # a solver that runs out of iterations must be reported failed
+        k["options"] = {"ipopt.max_iter": 2}
+        k["homotopy"] = False
+        return real(*a, **k)
+
+    monkeypatch.setattr(solve_mod, "solve", capped)
+    out = tmp_path / "o"
+    assert main(["optimize", str(_write(tmp_path, OCP)), "--out", str(out)]) == 1
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["success"] is False and summ["iterations"] == 2
+    assert "did not converge" in summ["status"]

@@ -144,3 +144,17 @@ def test_parameters_enter_through_p():
     assert p[m.param_names.index("front.mass")] == 70.0
     with pytest.raises(ValueError, match="structure"):
         m.p_value(vehicle_from_preset("scale_model", "articulated", front={"road_wheels": 4}))
+
+
+def test_implicit_form_agrees_with_solved_form(variant_model, rng):
+    m = variant_model
+    for _ in range(5):
+        x, z, u = random_point(m, rng)
+        xdot, alg, y, loads = _eval(m, x, z, u)
+        w = np.array([y[n] for n in m.w_names])
+        res, alg2, xdot2, y2, loads2 = (np.array(a).ravel() for a in
+                                        m.implicit(x, z, w, u, m.p_value()))
+        assert np.max(np.abs(res)) < 1e-10
+        np.testing.assert_allclose(xdot2, xdot, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(alg2, alg, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(loads2, loads, rtol=1e-10, atol=1e-9)

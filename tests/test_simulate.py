@@ -126,11 +126,13 @@ def test_wheel_lift_warns_and_finishes():
 
 
 def test_failed_run_keeps_good_samples_and_says_so():
-    tall = (("cg_height", 1.5), ("tread", 1.2))
+    # a tall, narrow vehicle steered hard at speed rolls over: the loads go far below
+    # zero, the friction law then pushes the wrong way and IDAS cannot go on
+    tall = (("cg_height", 3.0), ("tread", 1.0))
     m = model_for("full_size", "articulated", front=tall, rear=tall)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        r = simulate(m, ramp_hold(m, 8.0, np.deg2rad(10), hold=np.deg2rad(30)), 6.0, 0.1)
+        r = simulate(m, ramp_hold(m, 8.0, np.deg2rad(15), hold=np.deg2rad(40)), 6.0, 0.1)
     assert not r.success
     assert 1.0 < r.t[-1] < 6.0
     assert "failed after" in r.stats["message"]

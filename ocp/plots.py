@@ -1,0 +1,121 @@
+"""Figures of an optimal steering result: the optimiser's nodes over the re-simulation.
+
+Each function takes an :class:`~ocp.solve.OcpResult` (and the path for the corridor)
+and returns the figure; none runs a solver. Lines are the independent re-simulation
+of the optimal controls, markers the optimiser's nodes, grey the baseline controller.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_slip"]
+
+
+def plot_ocp_path(res, path, tolerance: float, title: str = ""):
+    """Path with its corridor, both CGs (re-simulated), the nodes, the baseline."""
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]})
+    s = path.s
+    lx, ly = path.to_cartesian(s, np.full_like(s, tolerance))
+    rx, ry = path.to_cartesian(s, np.full_like(s, -tolerance))
+    ax.fill(np.concatenate([lx, rx[::-1]]), np.concatenate([ly, ry[::-1]]), color="C2",
+            alpha=0.25, label=f"corridor +-{tolerance:g} m")
+    ax.plot(path.x, path.y, "k-", lw=0.6, label="path")
+    if res.baseline is not None:
+        ax.plot(res.baseline["x_front"], res.baseline["y_front"], "-", color="0.6", lw=1,
+                label="baseline front CG")
+    if res.resim is not None:
+        ax.plot(res.resim["x_front"], res.resim["y_front"], "C0-", lw=1.2,
+                label="optimal front CG (re-simulated)")
+        ax.plot(res.resim["x_rear"], res.resim["y_rear"], "C1--", lw=1,
+                label="optimal rear CG (re-simulated)")
+    ax.plot(res["x_front"], res["y_front"], "C0o", ms=2.5, label="optimiser nodes")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("X (m)")
+    ax.set_ylabel("Y (m)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title or "Optimal path following")
+    bx.axhspan(-tolerance * 100, tolerance * 100, color="C2", alpha=0.2)
+    if res.baseline is not None and "e_y" in res.baseline.columns:
+        bx.plot(res.baseline["s_path"], res.baseline["e_y"] * 100, color="0.6", lw=1,
+                label="baseline")
+    if res.resim is not None and "e_y" in res.resim.columns:
+        bx.plot(res.resim["s_path"], res.resim["e_y"] * 100, "C0-", lw=1, label="re-simulated")
+    bx.plot(res["s"], res["e_y"] * 100, "C0o", ms=2.5, label="nodes")
+    bx.set_xlabel("arc length s (m)")
+    bx.set_ylabel("front CG offset e_y (cm)")
+    bx.grid(True, alpha=0.3)
+    bx.legend(fontsize=7)
+    return fig
+
+
+def plot_ocp_controls(res, title: str = ""):
+    """Controls (piecewise constant) and the articulation angle against time."""
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    t = res["t"]
+    ax.step(t, np.rad2deg(res["u_steer_rate"]), "C0-", where="post",
+            label="commanded articulation rate (deg/s), optimal")
+    if res.baseline is not None:
+        ax.plot(res.baseline.t, np.rad2deg(res.baseline["u_steer_rate"]), color="0.6", lw=1,
+                label="baseline")
+    for k, name in enumerate(("bias_front", "bias_rear")):
+        col = f"u_{name}"
+        if col in res.columns and np.ptp(res[col]) > 0:
+            ax.step(t, 100 * res[col], f"C{k + 2}-", where="post", label=f"{name} (%)")
+    ax.set_ylabel("controls")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    if res.resim is not None:
+        bx.plot(res.resim.t, np.rad2deg(res.resim["zeta"]), "C0-", lw=1,
+                label="zeta, re-simulated")
+    bx.plot(t, np.rad2deg(res["zeta"]), "C0o", ms=2.5, label="zeta, nodes")
+    if res.baseline is not None:
+        bx.plot(res.baseline.t, np.rad2deg(res.baseline["zeta"]), color="0.6", lw=1,
+                label="baseline")
+    bx.set_xlabel("time t (s)")
+    bx.set_ylabel("articulation angle (deg)")
+    bx.grid(True, alpha=0.3)
+    bx.legend(fontsize=7)
+    fig.suptitle(title or "Optimal controls")
+    return fig
+
+
+def plot_ocp_forces(res, title: str = ""):
+    """Sprocket forces F/G of the four tracks against time."""
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for k, (u, s) in enumerate([(u, s) for u in ("front", "rear") for s in ("left", "right")]):
+        col = f"FG_{u}_{s}"
+        if res.resim is not None:
+            ax.plot(res.resim.t, res.resim[col], f"C{k}-", lw=1, label=f"{u} {s} (re-sim.)")
+        ax.plot(res["t"], res[col], f"C{k}o", ms=2)
+        if res.baseline is not None:
+            ax.plot(res.baseline.t, res.baseline[col], ":", color=f"C{k}", lw=0.8)
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("sprocket force F/G (-); dotted: baseline; markers: nodes")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(title or "Sprocket forces")
+    return fig
+
+
+def plot_ocp_slip(res, title: str = ""):
+    """Slip power against time, optimal (re-simulated and nodes) and baseline."""
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    if res.resim is not None:
+        ax.plot(res.resim.t, res.resim["slip_power"], "C0-", lw=1, label="optimal (re-sim.)")
+    ax.plot(res["t"], res["slip_power"], "C0o", ms=2.5, label="optimiser nodes")
+    if res.baseline is not None:
+        ax.plot(res.baseline.t, res.baseline["slip_power"], color="0.6", lw=1,
+                label="baseline")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("slip power (W)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "Slip power")
+    return fig

@@ -1,0 +1,406 @@
+"""Solving a transcribed problem: initial guess, IPOPT or FATROP, checks, result.
+
+:func:`solve` runs the baseline controller on the path (the initial guess and the
+reference), builds the NLP, solves it (IPOPT by default; FATROP as an option), tries
+a homotopy on the friction smoothing speed eps_v if a cold solve fails, and then
+checks the answer independently: the optimal controls are re-simulated by the
+simulator (CasADi's Radau IIA collocation integrator in time, with 10 times as many
+steps per interval as the optimiser used) and the largest distance between the
+re-simulated front CG and the optimiser's nodes is reported as ``resim_error_m``. A
+solve counts as a success only if the solver converged and that error is below 5 %
+of the corridor half-width.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path as FsPath
+
+import casadi as ca
+import numpy as np
+
+from dynamics.model import Model, build_model
+from dynamics.simulate import SimResult, simulate_zoh
+
+from .baseline import PurePursuit, run_baseline
+from .problem import OBJECTIVES, Problem
+from .transcription import OCP_STATES, TERMS, MultipleShooting, Transcribed
+
+__all__ = ["OcpResult", "solve", "make_solver", "guess_from_simulation", "run_metrics"]
+
+RESIM_FACTOR = 10
+RESIM_LIMIT = 0.05  # of the tolerance
+
+
+@dataclasses.dataclass
+class OcpResult:
+    """An optimal steering solution at the optimiser's nodes.
+
+    Attributes
+    ----------
+    columns : dict of str to ndarray
+        Per node (N + 1 values): ``s`` (m), the spatial states (``e_y``, ``e_psi``, ``t``
+        ...), every model output (``x_front``, ``F_front_left``, ...) and the controls
+        ``u_<name>`` (the value on the interval starting at the node; the last node
+        repeats the last interval's).
+    success : bool
+        Solver converged and the re-simulation agrees (see module docstring).
+    summary : dict
+        Status, objective, energies, corridor deviation, iterations, times, baseline
+        values, ``resim_error_m`` (plain JSON types).
+    resim : SimResult or None
+        The independent re-simulation of the optimal controls.
+    baseline : SimResult or None
+        The baseline controller's run on the same path.
+    nlp_solution : dict
+        Scaled primal and dual solution (``x``, ``lam_x``, ``lam_g``) for warm starts.
+    """
+
+    columns: dict
+    success: bool
+    summary: dict
+    resim: SimResult | None = None
+    baseline: SimResult | None = None
+    nlp_solution: dict = dataclasses.field(default_factory=dict)
+
+    def __getitem__(self, name):
+        """Column ``name`` at the nodes."""
+        return self.columns[name]
+
+    def save(self, folder) -> None:
+        """Write the result into ``folder``.
+
+        Files: ``solution.csv``, ``summary.json``, ``resim.csv``, ``baseline.csv`` and
+        ``nlp_solution.npz``.
+        """
+        folder = FsPath(folder)
+        names = list(self.columns)
+        data = np.column_stack([self.columns[n] for n in names])
+        np.savetxt(folder / "solution.csv", data, delimiter=",", header=",".join(names),
+                   comments="", fmt="%.10g")
+        (folder / "summary.json").write_text(json.dumps(_jsonable(self.summary), indent=2,
+                                                        allow_nan=False) + "\n")
+        if self.resim is not None:
+            self.resim.save(folder / "resim.csv")
+        if self.baseline is not None:
+            self.baseline.save(folder / "baseline.csv")
+        if self.nlp_solution:
+            np.savez(folder / "nlp_solution.npz", **self.nlp_solution)
+
+    @classmethod
+    def load(cls, folder) -> OcpResult:
+        """Read a folder written by :meth:`save`."""
+        folder = FsPath(folder)
+        with open(folder / "solution.csv") as fh:
+            header = fh.readline().strip().split(",")
+        data = np.loadtxt(folder / "solution.csv", delimiter=",", skiprows=1, ndmin=2)
+        cols = {n: data[:, k] for k, n in enumerate(header)}
+        summary = json.loads((folder / "summary.json").read_text())
+        resim = SimResult.load(folder / "resim.csv") if (folder / "resim.csv").exists() \
+            else None
+        base = SimResult.load(folder / "baseline.csv") if (folder / "baseline.csv").exists() \
+            else None
+        nlp = dict(np.load(folder / "nlp_solution.npz")) if (folder / "nlp_solution.npz") \
+            .exists() else {}
+        return cls(cols, bool(summary.get("success")), summary, resim, base, nlp)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    return obj
+
+
+def make_solver(T: Transcribed, solver: str = "ipopt", warm: bool = False,
+                options: dict | None = None):
+    """An ``nlpsol`` for ``T`` (cached on it): IPOPT (exact Hessian) or FATROP."""
+    key = (solver, warm, json.dumps(options or {}, sort_keys=True))
+    cache = T.__dict__.setdefault("_solvers", {})
+    if key in cache:
+        return cache[key]
+    if solver == "ipopt":
+        opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                "ipopt.max_iter": 1000, "ipopt.tol": 1e-8}
+        if warm:
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
+                         "ipopt.warm_start_bound_push": 1e-6,
+                         "ipopt.warm_start_mult_bound_push": 1e-6})
+    elif solver == "fatrop":
+        opts = {"print_time": False, "structure_detection": "auto",
+                "equality": T.equality, "fatrop.print_level": 0, "fatrop.max_iter": 1000,
+                "fatrop.tol": 1e-8}
+        if warm:
+            opts["fatrop.mu_init"] = 1e-4
+    else:
+        raise ValueError(f"solver = {solver!r}: allowed are 'ipopt', 'fatrop'")
+    opts.update(options or {})
+    cache[key] = ca.nlpsol("ocp", solver, T.nlp, opts)
+    return cache[key]
+
+
+def guess_from_simulation(T: Transcribed, sim: SimResult) -> np.ndarray:
+    """Scaled decision vector sampled from a simulation that drove the path.
+
+    ``sim`` needs the columns ``s_path`` and ``e_y`` (see :func:`~ocp.baseline.run_baseline`)
+    and must reach the end of the path.
+    """
+    m, path = T.model, T.problem.path
+    s_sim = np.maximum.accumulate(sim["s_path"])
+    # keep samples strictly increasing in s
+    keep = np.concatenate([[True], np.diff(s_sim) > 1e-9])
+    s_sim = s_sim[keep]
+
+    def col(name, s):
+        return np.interp(s, s_sim, sim[name][keep])
+
+    def states(s):
+        th = path.pose(s)[2]
+        e_psi = np.angle(np.exp(1j * (col("yaw_front", s) - th)))
+        return np.column_stack([col("e_y", s), e_psi, col("vx", s), col("vy", s),
+                                col("r", s), col("zeta", s), col("zeta_rate", s),
+                                np.interp(s, s_sim, sim.t[keep])])
+
+    s_nodes = T.node_s()
+    X = states(s_nodes)
+    s_pts = T.stage_s()
+    U = np.column_stack([col(f"u_{c}", (s_nodes[:-1] + s_nodes[1:]) / 2) / 1.0
+                         for c in T.controls]) if T.controls else np.zeros((T.N, 0))
+    V = np.zeros((T.N, T.npts, T.npt))
+    for k in range(T.N):
+        sp = s_pts[k]
+        Z = np.column_stack([col(f"z_{a}", sp) for a in m.alg_names])
+        W = np.column_stack([col(w, sp) for w in m.w_names])
+        V[k] = np.concatenate([states(sp), Z, W], axis=1)
+    return T.pack(X, U, V)
+
+
+def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict:
+    """Objective terms of a time-domain run (trapezoid on its samples) and peaks."""
+    c, t = sim.columns, sim.t
+    fg = sum(c[f"FG_{u}_{s}"] ** 2 for u in problem.vehicle.units for s in ("left", "right"))
+    forces = [k for k in c if k.startswith("F_") and not k.startswith("FG")]
+    out = {"slip": float(np.trapezoid(c["slip_power"], t)),
+           "torque": float(np.trapezoid(fg, t)),
+           "steering": float(np.trapezoid(c["joint_torque"] ** 2, t)),
+           "time": float(t[-1] - t[0]),
+           "peak_sprocket_force_N": float(max(np.max(np.abs(c[k])) for k in forces)),
+           "peak_FG": float(max(np.max(np.abs(c[f"FG_{u}_{s}"])) for u in
+                                problem.vehicle.units for s in ("left", "right"))),
+           "min_load_N": float(np.min(c["min_load"]))}
+    if "e_y" in c:
+        out["max_corridor_deviation_m"] = float(np.max(np.abs(c["e_y"])))
+    out["slip_energy_per_weight_m"] = out["slip"] / vehicle_weight
+    return out
+
+
+def _objective(metrics: dict, problem: Problem, scales: np.ndarray) -> float:
+    return float(sum(problem.objective.get(t, 0.0) * metrics[t] / scales[k]
+                     for k, t in enumerate(TERMS)))
+
+
+def _violation(T: Transcribed, sol_x, g) -> float:
+    g = np.asarray(g).ravel()
+    x = np.asarray(sol_x).ravel()
+    vg = np.maximum(np.maximum(T.lbg - g, g - T.ubg), 0.0)
+    vx = np.maximum(np.maximum(T.lbx - x, x - T.ubx), 0.0) * T.dv_scale
+    return float(max(np.max(vg, initial=0.0), np.max(vx, initial=0.0)))
+
+
+def _run_solver(T, solver, P, w0, lam=None, warm=False, options=None):
+    S = make_solver(T, solver, warm, options)
+    args = dict(x0=w0, p=P, lbx=T.lbx, ubx=T.ubx, lbg=T.lbg, ubg=T.ubg)
+    if lam is not None:
+        args["lam_x0"], args["lam_g0"] = lam
+    t0 = time.perf_counter()
+    sol = S(**args)
+    wall = time.perf_counter() - t0
+    st = S.stats()
+    status = st.get("return_status", "unknown")
+    # IPOPT: only a full success counts (not "Solved_To_Acceptable_Level"); FATROP
+    # reports an integer code and CasADi's success flag
+    ok = status == "Solve_Succeeded" if solver == "ipopt" else bool(st.get("success", False))
+    if solver == "fatrop":
+        status = f"fatrop return code {status} ({'success' if ok else 'not converged'})"
+    return sol, {"status": status, "converged": ok, "iterations": int(st.get("iter_count", -1)),
+                 "solve_wall_s": wall,
+                 "constraint_violation": _violation(T, sol["x"], sol["g"])}
+
+
+def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
+          solver: str = "ipopt", warm_from: OcpResult | None = None,
+          baseline: SimResult | None = None, model: Model | None = None,
+          transcribed: Transcribed | None = None, controller: PurePursuit = PurePursuit(),
+          homotopy: bool = True, resimulate: bool = True, options: dict | None = None
+          ) -> OcpResult:
+    """Solve ``problem`` under ``transcription`` and check the answer.
+
+    Parameters
+    ----------
+    problem : Problem
+        The path-following problem.
+    transcription : MultipleShooting, optional
+        Default ``MultipleShooting(intervals=100)``.
+    solver : {"ipopt", "fatrop"}
+        NLP solver.
+    warm_from : OcpResult, optional
+        A solution of the same transcription to start from (primal and dual, with
+        the solver's warm-start options).
+    baseline : SimResult, optional
+        A baseline run to reuse (else the pure-pursuit controller is run).
+    transcribed : Transcribed, optional
+        A built NLP to reuse (its solver is cached on it).
+    homotopy : bool
+        If a cold solve fails, solve with eps_v 10 times larger and continue from there.
+    resimulate : bool
+        Re-simulate the optimal controls (the honesty check; needed for success).
+    model : Model, optional
+        A built model of ``problem.vehicle`` to reuse.
+    controller : PurePursuit
+        Settings of the baseline controller.
+    options : dict, optional
+        Extra ``nlpsol`` options (e.g. ``{"ipopt.max_iter": 50}``).
+    """
+    t_start = time.perf_counter()
+    model = model or (transcribed.model if transcribed else build_model(problem.vehicle))
+    T = transcribed or (transcription or MultipleShooting()).build(problem, model)
+    t_build = time.perf_counter() - t_start
+    t0 = time.perf_counter()
+    base = baseline if baseline is not None else run_baseline(problem, model, controller)
+    t_base = time.perf_counter() - t0
+    if not base.success:
+        raise RuntimeError(f"baseline controller failed: {base.stats.get('message')}")
+    w_guess = guess_from_simulation(T, base)
+    raw = T.terms(w_guess, np.ones(len(TERMS)))
+    scales = np.maximum(np.abs(raw), 1e-9)
+    P = T.parameters(scales)
+    attempts = []
+    if warm_from is not None and warm_from.nlp_solution:
+        ns = warm_from.nlp_solution
+        sol, info = _run_solver(T, solver, P, ns["x"], (ns["lam_x"], ns["lam_g"]), True,
+                                options)
+        info["start"] = "warm"
+        attempts.append(info)
+    else:
+        sol, info = _run_solver(T, solver, P, w_guess, options=options)
+        info["start"] = "baseline"
+        attempts.append(info)
+        if not info["converged"] and homotopy:
+            i_eps = T.p_layout_index("p") + model.param_names.index("smoothing.slip_eps")
+            P_h = P.copy()
+            P_h[i_eps] *= 10
+            sol_h, info_h = _run_solver(T, solver, P_h, w_guess, options=options)
+            info_h["start"] = "baseline, eps_v x 10"
+            attempts.append(info_h)
+            if info_h["converged"]:
+                sol, info = _run_solver(T, solver, P, sol_h["x"],
+                                        (sol_h["lam_x"], sol_h["lam_g"]), True, options)
+                info["start"] = "homotopy from eps_v x 10"
+                attempts.append(info)
+    X, U, V = T.unpack(sol["x"])
+    res = _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
+                    t_base, solver, resimulate)
+    res.summary["wall_time_s"] = time.perf_counter() - t_start
+    return res
+
+
+def _node_outputs(T, model, X, U, p):
+    """Model outputs at the nodes (Newton solve of z; inputs of the interval ahead)."""
+    N = T.N
+    uf = np.tile(model.default_inputs(T.problem.speed), (N + 1, 1))
+    Ue = np.vstack([U, U[-1:]]) if N else U
+    for k, name in enumerate(T.controls):
+        uf[:, model.input_names.index(name)] = Ue[:, k]
+    path = T.problem.path
+    s = T.node_s()
+    px, py = path.to_cartesian(s, X[:, 0])
+    th = path.pose(s)[2] + X[:, 1]
+    xm = np.column_stack([px, py, th, X[:, 2:7]])
+    out = model.closed.map(N + 1)(xm.T, uf.T, np.tile(p.reshape(-1, 1), (1, N + 1)))
+    Y = np.array(out[1]).T
+    return xm, uf, {n: Y[:, k] for k, n in enumerate(model.output_names)}
+
+
+def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
+              t_base, solver, resimulate):
+    p = model.p_value(problem.vehicle)
+    xm, uf, ycols = _node_outputs(T, model, X, U, p)
+    cols = {"s": T.node_s(), "t": X[:, 7]}
+    cols.update(ycols)
+    for k, n in enumerate(OCP_STATES):
+        if n not in cols:
+            cols[n] = X[:, k]
+    for k, n in enumerate(model.input_names):
+        cols[f"u_{n}"] = uf[:, k]
+    terms = T.terms(sol["x"], scales)
+    W = problem.vehicle.total_weight
+    resim, resim_err, resim_dev = None, np.nan, np.nan
+    if resimulate:
+        durations = np.diff(X[:, 7])
+        x0 = xm[0].copy()
+        resim = simulate_zoh(model, durations, uf[:-1], x0, p, method="radau",
+                             substeps=RESIM_FACTOR * T.ms, warn=False)
+        idx = np.arange(0, len(resim.t), RESIM_FACTOR * T.ms)
+        if resim.success and len(idx) == T.N + 1:
+            dx = resim["x_front"][idx] - cols["x_front"]
+            dy = resim["y_front"][idx] - cols["y_front"]
+            resim_err = float(np.max(np.hypot(dx, dy)))
+        s_r, e_r = problem.path.to_frenet(resim["x_front"], resim["y_front"],
+                                          s_hint=np.interp(resim.t, X[:, 7], T.node_s()))
+        resim.columns["s_path"], resim.columns["e_y"] = s_r, e_r
+        resim_dev = float(np.max(np.abs(e_r)))
+    base_m = run_metrics(base, problem, W)
+    opt_m = run_metrics(resim, problem, W) if resim is not None else {}
+    obj_base = _objective(base_m, problem, scales)
+    obj_opt = _objective(opt_m, problem, scales) if opt_m else np.nan
+    converged = info["converged"]
+    resim_ok = bool(np.isfinite(resim_err) and resim_err < RESIM_LIMIT * problem.tolerance)
+    success = converged and (resim_ok or not resimulate)
+    if not converged:
+        status_text = f"solver did not converge: {info['status']}"
+    elif resimulate and not resim_ok:
+        status_text = (f"re-simulation disagrees: resim_error_m = {resim_err:.3g} m "
+                       f"(limit {RESIM_LIMIT * problem.tolerance:.3g} m)")
+    else:
+        status_text = "ok"
+    summary = {
+        "success": success, "status": status_text, "solver": solver,
+        "solver_status": info["status"], "iterations": info["iterations"],
+        "constraint_violation": info["constraint_violation"],
+        "solve_wall_time_s": sum(a["solve_wall_s"] for a in attempts),
+        "build_wall_time_s": t_build, "baseline_wall_time_s": t_base,
+        "attempts": attempts,
+        "objective": {"name": problem.objective_name, "terms": dict(problem.objective),
+                      "value_nlp": float(sol["f"]),
+                      "value_resim": obj_opt, "value_baseline": obj_base,
+                      "improvement_vs_baseline_percent":
+                          100 * (1 - obj_opt / obj_base) if obj_base else np.nan,
+                      "term_scales": dict(zip(TERMS, scales, strict=True)),
+                      "units": OBJECTIVES},
+        "terms_nlp": dict(zip(TERMS, terms, strict=True)),
+        "optimal": opt_m, "baseline": base_m,
+        "slip_energy_J": opt_m.get("slip", np.nan),
+        "peak_sprocket_force_N": opt_m.get("peak_sprocket_force_N", np.nan),
+        "max_corridor_deviation_m": float(np.max(np.abs(X[:, 0]))),
+        "max_corridor_deviation_resim_m": resim_dev,
+        "resim_error_m": resim_err, "resim_limit_m": RESIM_LIMIT * problem.tolerance,
+        "resim_steps_per_interval": RESIM_FACTOR * T.ms,
+        "tolerance_m": problem.tolerance, "path_length_m": problem.path.length,
+        "final_time_s": float(X[-1, 7]),
+        "transcription": T.size,
+        "controls": list(T.controls),
+    }
+    nlp = {"x": np.array(sol["x"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel(),
+           "lam_g": np.array(sol["lam_g"]).ravel()}
+    return OcpResult(cols, success, summary, resim, base, nlp)

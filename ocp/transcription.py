@@ -1,0 +1,368 @@
+"""Direct multiple shooting of a :class:`~ocp.problem.Problem` over the path's length.
+
+:class:`MultipleShooting` splits the path into ``intervals`` equal pieces in arc
+length s; the controls are constant on each. On each interval the dynamics (written
+in d/ds, see :mod:`ocp.problem`) are integrated by ``substeps`` steps of the 3-stage
+Radau IIA method (order 5, L-stable, stiffly accurate: it copes with the friction
+law's stiff velocity modes at any step), whose stage states are decision variables
+together with, at every stage point, the drivetrain unknowns z and the unknowns w of
+the model's linear system (accelerations, joint force, steering torque), so that all
+stage equations are explicit and cheap to differentiate:
+
+- collocation: X_i = X_0 + h sum_j A_ij f(X_j, z_j, w_j, u),
+- the model's linear system ``res(X_i, z_i, w_i) = 0`` and the differential
+  residuals ``alg(X_i, z_i, w_i) = 0``, exact at every integration point,
+- road-wheel loads >= 0 at every stage point (the end wheels of each track, where
+  the linear load distribution has its minimum),
+- the corridor |e_y| <= tolerance and |zeta| <= zeta_max as bounds at every node and
+  stage point,
+- continuity x_{k+1} = X_last of interval k.
+
+The intervals are equal in length between the path's breakpoints (joints of its
+straights, arcs and clothoids), and a node sits on every breakpoint, so that the
+curvature is smooth inside every interval; the collocation polynomial could not
+follow a curvature jump inside one.
+
+The decision variables are ordered stage by stage (x_k, u_k, stage variables of k,
+x_{k+1}, ...) and scaled to order one; the constraints are ordered per stage with
+an ``equality`` flag vector, as FATROP's structure detection needs. Vehicle
+parameters, path curvature, start state and objective scaling are NLP parameters,
+so one solver serves every problem of the same structure and size.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+
+from dynamics.model import Model, build_model
+
+from .collocation import radau_tableau
+from .problem import OBJECTIVES, Problem
+
+__all__ = ["MultipleShooting", "Transcribed", "OCP_STATES"]
+
+#: States of the spatial problem (two-unit layouts).
+OCP_STATES = ("e_y", "e_psi", "vx", "vy", "r", "zeta", "zeta_rate", "t")
+TERMS = tuple(OBJECTIVES)
+
+
+@dataclasses.dataclass(frozen=True)
+class MultipleShooting:
+    """Multiple shooting with Radau IIA steps on each interval.
+
+    Attributes
+    ----------
+    intervals : int
+        N, number of shooting intervals (equal in arc length between breakpoints).
+    substeps : int
+        Radau IIA steps per interval.
+    degree : int
+        Stages of the Radau IIA method (3: order 5).
+    """
+
+    intervals: int = 100
+    substeps: int = 1
+    degree: int = 3
+
+    def __post_init__(self):
+        if self.intervals < 2 or self.substeps < 1 or self.degree < 1:
+            raise ValueError("intervals >= 2, substeps >= 1, degree >= 1")
+
+    def build(self, problem: Problem, model: Model | None = None) -> Transcribed:
+        """Transcribe ``problem`` into an NLP (see :class:`Transcribed`)."""
+        return Transcribed(self, problem, model or build_model(problem.vehicle))
+
+
+def _node_grid(path, N: int) -> np.ndarray:
+    """N + 1 node positions: a node on each breakpoint, equal spacing in between.
+
+    Each piece between breakpoints gets intervals in proportion to its length (at
+    least one; largest remainders first).
+    """
+    edges = np.array([0.0, *sorted(path.breakpoints), path.length])
+    lengths = np.diff(edges)
+    if N < len(lengths):
+        raise ValueError(f"intervals = {N} is fewer than the path's {len(lengths)} pieces")
+    share = lengths / lengths.sum() * N
+    n = np.maximum(1, np.floor(share).astype(int))
+    while n.sum() < N:
+        n[np.argmax(share - n)] += 1
+    while n.sum() > N:
+        n[np.argmax(np.where(n > 1, n - share, -np.inf))] -= 1
+    nodes = [np.linspace(a, b, k + 1)[:-1] for a, b, k in zip(edges[:-1], edges[1:], n,
+                                                              strict=True)]
+    return np.concatenate(nodes + [[path.length]])
+
+
+class Transcribed:
+    """The NLP of a problem under a transcription, with its layout and scaling.
+
+    Attributes
+    ----------
+    nlp : dict
+        ``{"x", "p", "f", "g"}`` (CasADi MX) for ``nlpsol``.
+    equality : list of bool
+        Which constraints are equalities (FATROP's structure detection).
+    """
+
+    def __init__(self, tr: MultipleShooting, problem: Problem, model: Model):
+        self.tr, self.problem, self.model = tr, problem, model
+        v = problem.vehicle
+        self.N, self.ms, self.d = tr.intervals, tr.substeps, tr.degree
+        self.A, self.b, self.c = radau_tableau(self.d)
+        self.controls = problem.control_names(model.input_names)
+        self.nxo, self.nz, self.nw = len(OCP_STATES), model.nz, len(model.w_names)
+        self.nuc = len(self.controls)
+        self.npt = self.nxo + self.nz + self.nw
+        self.npts = self.ms * self.d  # stage points per interval
+        self.nv = self.npts * self.npt
+        self.nb = self.nxo + self.nuc + self.nv  # block of one interval
+        self.n_load = 4 * len(v.units)
+        self._scales()
+        self._build()
+
+    # --- scaling --------------------------------------------------------------------
+    def _scales(self):
+        pr, v, m = self.problem, self.problem.vehicle, self.model
+        V0, g = pr.speed, v.terrain.gravity
+        kmax = max(float(np.max(np.abs(pr.path.kappa))), 1.0 / 50.0)
+        self.x_scale = np.array([pr.tolerance, 0.1, V0, 0.1 * V0, V0 * kmax, pr.zeta_max,
+                                 pr.rate_max, pr.path.length / V0])
+        self.z_scale = np.full(self.nz, 0.1 * V0)
+        ws = []
+        for name in m.w_names:
+            if name.startswith(("ax_", "ay_")):
+                ws.append(0.1 * g)
+            elif name.startswith("yaw_acc_"):
+                ws.append(0.1 * g / v.front.contact_length)
+            elif name.startswith("joint_f"):
+                ws.append(0.1 * v.front.mass * g)
+            elif name == "joint_torque":
+                ws.append(0.1 * v.front.mass * g * v.front.contact_length)
+            else:
+                ws.append(1.0)
+        self.w_scale = np.array(ws)
+        us = []
+        for name in self.controls:
+            us.append({"steer_rate": pr.rate_max, "speed": V0}.get(name, pr.bias_max))
+        self.u_scale = np.array(us)
+        self.pt_scale = np.concatenate([self.x_scale, self.z_scale, self.w_scale])
+        self.block_scale = np.concatenate([self.x_scale, self.u_scale,
+                                           np.tile(self.pt_scale, self.npts)])
+        self.dv_scale = np.concatenate([np.tile(self.block_scale, self.N), self.x_scale])
+
+    # --- model in d/ds -------------------------------------------------------------
+    def _point(self, X, z, w, u_full, kap, p):
+        """Derivatives d/ds, residuals, loads and integrands at one stage point."""
+        m = self.model
+        e_y, e_psi, vx, vy = X[0], X[1], X[2], X[3]
+        xm = ca.vertcat(0, 0, 0, X[2], X[3], X[4], X[5], X[6])
+        res, alg, xdot, y, loads = m.implicit(xm, z, w, u_full, p)
+        sdot = (vx * ca.cos(e_psi) - vy * ca.sin(e_psi)) / (1 - kap * e_y)
+        dX = ca.vertcat((vx * ca.sin(e_psi) + vy * ca.cos(e_psi)) / sdot,
+                        (X[4] - kap * sdot) / sdot, xdot[3:8] / sdot, 1 / sdot)
+        idx = {n: k for k, n in enumerate(m.output_names)}
+        fg = sum(y[idx[f"FG_{u}_{sd}"]] ** 2 for u in m.vehicle.units
+                 for sd in ("left", "right"))
+        terms = ca.vertcat(y[idx["slip_power"]], fg, y[idx["joint_torque"]] ** 2, 1) / sdot
+        # end wheels of each track (the minimum of the linear load distribution)
+        lo = []
+        start = 0
+        for unit in m.vehicle.units:
+            n = m.vehicle.unit(unit).road_wheels
+            G = p[m.param_names.index(f"{unit}.mass")] * p[m.param_names.index(
+                "terrain.gravity")]
+            for j in range(2):
+                for i in (0, n - 1):
+                    lo.append(loads[start + j * n + i] / (G / (2 * n)))
+            start += 2 * n
+        return dX, ca.vertcat(res, alg), ca.vertcat(*lo), terms
+
+    def _stage_function(self):
+        m = self.model
+        x0 = ca.SX.sym("x0", self.nxo)
+        uc = ca.SX.sym("u", self.nuc)
+        V = ca.SX.sym("V", self.nv)
+        h = ca.SX.sym("h")
+        kap = ca.SX.sym("kap", self.npts)
+        p = ca.SX.sym("p", len(m.param_names))
+        ufix = ca.SX.sym("ufix", m.nu)
+        u_phys = uc * self.u_scale
+        u_full = [ufix[k] for k in range(m.nu)]
+        for k, name in enumerate(self.controls):
+            u_full[m.input_names.index(name)] = u_phys[k]
+        u_full = ca.vertcat(*u_full)
+        xs = ca.DM(self.x_scale)
+        X0 = x0 * xs
+        hs = h / self.ms
+        eq, ineq, terms = [], [], ca.DM.zeros(len(TERMS))
+        for sub in range(self.ms):
+            pts = []
+            for i in range(self.d):
+                q = (sub * self.d + i) * self.npt
+                blk = V[q:q + self.npt] * ca.DM(self.pt_scale)
+                pts.append((blk[:self.nxo], blk[self.nxo:self.nxo + self.nz],
+                            blk[self.nxo + self.nz:]))
+            evals = [self._point(X, z, w, u_full, kap[sub * self.d + i], p)
+                     for i, (X, z, w) in enumerate(pts)]
+            for i in range(self.d):
+                coll = pts[i][0] - X0 - hs * sum(self.A[i, j] * evals[j][0]
+                                                 for j in range(self.d))
+                eq += [coll / xs, evals[i][1]]
+                ineq.append(evals[i][2])
+            terms = terms + hs * sum(self.b[i] * evals[i][3] for i in range(self.d))
+            X0 = pts[-1][0]
+        xnext = X0 / xs
+        return ca.Function("stage", [x0, uc, V, h, kap, p, ufix],
+                           [ca.vertcat(*eq), ca.vertcat(*ineq), xnext, terms],
+                           ["x0", "u", "V", "h", "kap", "p", "ufix"],
+                           ["eq", "ineq", "xnext", "terms"])
+
+    # --- NLP ------------------------------------------------------------------------
+    def _build(self):
+        m, N = self.model, self.N
+        self.stage = self._stage_function()
+        npar = len(m.param_names)
+        self.s_nodes = _node_grid(self.problem.path, N)
+        self.p_layout = {"p": npar, "ufix": m.nu, "x0": self.nxo, "h": N,
+                         "kap": N * self.npts, "term_scale": len(TERMS),
+                         "weights": len(TERMS), "reg": 1}
+        P = ca.MX.sym("P", sum(self.p_layout.values()))
+        parts, k = {}, 0
+        for name, n in self.p_layout.items():
+            parts[name] = P[k:k + n]
+            k += n
+        W = ca.MX.sym("w", N * self.nb + self.nxo)
+        blocks = ca.reshape(W[:N * self.nb], self.nb, N)
+        Xk = blocks[:self.nxo, :]
+        Uk = blocks[self.nxo:self.nxo + self.nuc, :]
+        Vk = blocks[self.nxo + self.nuc:, :]
+        xN = W[N * self.nb:]
+        kapm = ca.reshape(parts["kap"], self.npts, N)
+        F = self.stage.map(N, "serial")
+        hrow = ca.reshape(parts["h"], 1, N)
+        eq, ineq, xnext, terms = F(Xk, Uk, Vk, hrow, kapm, parts["p"], parts["ufix"])
+        Xnext = ca.horzcat(Xk[:, 1:], xN)
+        gap = Xnext - xnext
+        self.n_eq, self.n_ineq = eq.shape[0], ineq.shape[0]
+        init = Xk[:, 0] - parts["x0"] / ca.DM(self.x_scale)
+        # per stage: gap, (init at k = 0), stage equalities, stage inequalities
+        G = ca.vertcat(gap, eq, ineq)
+        g0 = ca.vertcat(gap[:, 0], init, eq[:, 0], ineq[:, 0])
+        g = ca.vertcat(g0, ca.reshape(G[:, 1:], -1, 1)) if N > 1 else g0
+        per = [True] * self.nxo + [True] * self.n_eq + [False] * self.n_ineq
+        self.equality = ([True] * self.nxo + [True] * self.nxo + [True] * self.n_eq
+                         + [False] * self.n_ineq + per * (N - 1))
+        lbg0 = np.concatenate([np.zeros(self.nxo * 2 + self.n_eq), np.zeros(self.n_ineq)])
+        ubg0 = np.concatenate([np.zeros(self.nxo * 2 + self.n_eq), np.full(self.n_ineq, np.inf)])
+        lbg1 = np.concatenate([np.zeros(self.nxo + self.n_eq), np.zeros(self.n_ineq)])
+        ubg1 = np.concatenate([np.zeros(self.nxo + self.n_eq), np.full(self.n_ineq, np.inf)])
+        self.lbg = np.concatenate([lbg0] + [lbg1] * (N - 1))
+        self.ubg = np.concatenate([ubg0] + [ubg1] * (N - 1))
+        # objective: weighted, scaled terms plus the control-rate regularisation
+        tot = ca.sum2(terms)
+        self.terms_fn = ca.Function("terms", [W, P], [tot])
+        f = ca.dot(parts["weights"], tot / parts["term_scale"])
+        dU = Uk[:, 1:] - Uk[:, :-1]
+        L = self.problem.path.length
+        hmid = (hrow[:, 1:] + hrow[:, :-1]) / 2
+        f = f + parts["reg"] * L * ca.sum2(ca.sum1(dU**2) / hmid)
+        self.nlp = {"x": W, "p": P, "f": f, "g": g}
+        self._bounds()
+
+    def _bounds(self):
+        pr = self.problem
+        inf = np.inf
+        xl = np.full(self.nxo, -inf)
+        xu = np.full(self.nxo, inf)
+        xl[0], xu[0] = -pr.tolerance, pr.tolerance
+        xl[5], xu[5] = -pr.zeta_max, pr.zeta_max
+        xl[2] = 0.2 * pr.speed
+        ul, uu = [], []
+        for name in self.controls:
+            if name == "steer_rate":
+                ul.append(-pr.rate_max)
+                uu.append(pr.rate_max)
+            elif name == "speed":
+                ul.append(pr.speed_bounds[0])
+                uu.append(pr.speed_bounds[1])
+            else:
+                ul.append(-pr.bias_max)
+                uu.append(pr.bias_max)
+        pl = np.concatenate([xl, np.full(self.nz + self.nw, -inf)])
+        pu = np.concatenate([xu, np.full(self.nz + self.nw, inf)])
+        bl = np.concatenate([xl, ul, np.tile(pl, self.npts)])
+        bu = np.concatenate([xu, uu, np.tile(pu, self.npts)])
+        self.lbx = np.concatenate([np.tile(bl, self.N), xl]) / self.dv_scale
+        self.ubx = np.concatenate([np.tile(bu, self.N), xu]) / self.dv_scale
+
+    # --- parameters, packing ---------------------------------------------------------
+    def stage_s(self) -> np.ndarray:
+        """Arc length (m) of every stage point, shape (N, points per interval)."""
+        h = np.diff(self.s_nodes)[:, None]
+        loc = np.concatenate([(sub + self.c) / self.ms for sub in range(self.ms)])
+        return self.s_nodes[:-1, None] + h * loc[None, :]
+
+    def node_s(self) -> np.ndarray:
+        """Arc length of the nodes, m."""
+        return self.s_nodes.copy()
+
+    def x0_value(self) -> np.ndarray:
+        """Start state: on the path, aligned with it, vx = V0, at rest otherwise."""
+        pr = self.problem
+        return np.array([0.0, 0.0, pr.speed, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+    def parameters(self, term_scale) -> np.ndarray:
+        """The NLP parameter vector of this problem, given the objective term scales."""
+        pr, m = self.problem, self.model
+        ufix = m.default_inputs(pr.speed)
+        weights = np.array([pr.objective.get(t, 0.0) for t in TERMS])
+        vals = {"p": m.p_value(pr.vehicle), "ufix": ufix, "x0": self.x0_value(),
+                "h": np.diff(self.s_nodes),
+                # left limit at the stage points: the last point of an interval sits on
+                # its end node, which may be a breakpoint where the curvature jumps
+                "kap": pr.path.curvature(self.stage_s() - 1e-9 * pr.path.length).ravel(),
+                "term_scale": term_scale, "weights": weights, "reg": [pr.regularization]}
+        return np.concatenate([np.asarray(vals[k], float).ravel() for k in self.p_layout])
+
+    def pack(self, X, U, V) -> np.ndarray:
+        """Scaled decision vector from physical values.
+
+        X: nodes (N+1, nx); U: controls (N, nu); V: stage points (N, points, npt).
+        """
+        N = self.N
+        blocks = np.concatenate([X[:N], U, V.reshape(N, -1)], axis=1)
+        return np.concatenate([blocks.ravel(), X[N]]) / self.dv_scale
+
+    def unpack(self, w) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Physical (X nodes, U controls, V stage points) from a scaled decision vector."""
+        w = np.asarray(w, float).ravel() * self.dv_scale
+        N = self.N
+        blocks = w[:N * self.nb].reshape(N, self.nb)
+        X = np.vstack([blocks[:, :self.nxo], w[N * self.nb:]])
+        U = blocks[:, self.nxo:self.nxo + self.nuc]
+        V = blocks[:, self.nxo + self.nuc:].reshape(N, self.npts, self.npt)
+        return X, U, V
+
+    def terms(self, w, term_scale) -> np.ndarray:
+        """Unscaled objective terms (slip, torque, steering, time) at ``w``."""
+        return np.array(self.terms_fn(w, self.parameters(term_scale))).ravel()
+
+    def p_layout_index(self, name: str) -> int:
+        """Start of block ``name`` in the NLP parameter vector."""
+        k = 0
+        for n, size in self.p_layout.items():
+            if n == name:
+                return k
+            k += size
+        raise KeyError(name)
+
+    @property
+    def size(self) -> dict:
+        """Numbers of variables and constraints."""
+        return {"variables": int(self.nlp["x"].numel()), "constraints": int(self.nlp["g"].numel()),
+                "intervals": self.N, "substeps": self.ms}
+

@@ -1,0 +1,63 @@
+"""``atvsteer optimize SCENARIO --out DIR``: optimal steering on the scenario's path.
+
+Writes ``solution.csv`` (the simulate columns and the controls at the optimiser's
+nodes, plus ``s``, ``e_y``, ``e_psi``), ``summary.json``, ``resim.csv`` (the
+independent re-simulation), ``baseline.csv``, ``nlp_solution.npz`` and the plots
+``path.png``, ``controls.png``, ``forces.png``, ``slip_power.png``. Exit status 1 when
+the solver did not converge or the re-simulation disagrees (everything is still
+written, with the diagnostics in ``summary.json``).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from .cli import SIM_COLUMNS, SIM_COLUMNS_TWO
+from .loader import load_scenario
+from .ocp_run import problem_from_scenario
+from .output import save_figure, staged_output, write_json
+
+__all__ = ["cmd_optimize"]
+
+
+def cmd_optimize(args) -> int:
+    """Entry of ``atvsteer optimize``."""
+    from ocp.baseline import PurePursuit
+    from ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
+    from ocp.solve import solve
+
+    s = load_scenario(args.scenario)
+    problem, transcription, spec = problem_from_scenario(s)
+    res = solve(problem, transcription, solver=spec.solver,
+                controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
+    first = ["s", "t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"],
+             "e_y", "e_psi"]
+    first += [c for c in res.columns if c.startswith("u_")]
+    order = first + [c for c in res.columns if c not in first]
+    res.columns = {c: res.columns[c] for c in order if c in res.columns}
+    with staged_output(args.out) as out:
+        res.save(out)
+        summ = dict(res.summary)
+        summ["scenario"] = s.resolved()
+        summ["scenario_file"] = str(s.source)
+        summ["path"] = problem.path.description
+        write_json(out / "summary.json", summ)
+        save_figure(plot_ocp_path(res, problem.path, problem.tolerance,
+                                  f"{s.name}: {problem.objective_name}"), out / "path.png")
+        save_figure(plot_ocp_controls(res, f"{s.name}: controls"), out / "controls.png")
+        save_figure(plot_ocp_forces(res, f"{s.name}: sprocket forces"), out / "forces.png")
+        save_figure(plot_ocp_slip(res, f"{s.name}: slip power"), out / "slip_power.png")
+    sm = res.summary
+    ob = sm["objective"]
+    line = (f"{s.name}: {sm['status']}; {ob['name']} = {ob['value_resim']:.4g} "
+            f"(baseline {ob['value_baseline']:.4g}, "
+            f"{ob['improvement_vs_baseline_percent']:.1f} % lower), {sm['iterations']} "
+            f"iterations, {sm['solve_wall_time_s']:.2f} s, resim_error_m = "
+            f"{sm['resim_error_m']:.2e}; wrote {args.out}")
+    if not res.success:
+        print(f"error: {line}", file=sys.stderr)
+        print(f"error: solver status {sm['solver_status']}, {sm['iterations']} iterations, "
+              f"constraint violation {sm['constraint_violation']:.2e}", file=sys.stderr)
+        return 1
+    print(line)
+    return 0

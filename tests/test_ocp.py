@@ -1,0 +1,93 @@
+"""Optimal steering: known optima, transcription agreement, honesty checks."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dynamics import build_model, vehicle_from_preset
+from dynamics.steady import SteadySolver
+from ocp.path import arc, lane_change, straight
+from ocp.problem import Problem
+from ocp.solve import OcpResult, solve
+from ocp.transcription import MultipleShooting
+
+
+@pytest.fixture(scope="module")
+def full():
+    return vehicle_from_preset("full_size", "articulated")
+
+
+def test_straight_path_gives_zero_steering_and_bias(full):
+    pr = Problem(full, straight(12.0), 2.0, objective={"slip": 1.0}, free_bias=True)
+    r = solve(pr, MultipleShooting(20))
+    assert r.success, r.summary["status"]
+    assert np.max(np.abs(r["zeta"])) < 1e-6
+    assert np.max(np.abs(r["u_steer_rate"])) < 1e-6
+    assert np.max(np.abs(r["u_bias_front"])) < 1e-5
+    assert np.max(np.abs(r["u_bias_rear"])) < 1e-5
+    assert np.max(np.abs(r["e_y"])) < 1e-6
+
+
+def test_arc_gives_steady_turning_angle(full):
+    # In a tight corridor the optimum on a long arc settles on the circle: its
+    # articulation angle is the steady-turning angle of the radius it runs on.
+    # (In the default 0.1 m corridor the optimum weaves inside the corridor instead.)
+    R = 15.0
+    pr = Problem(full, arc(R, 180.0, lead_in=4.0), 2.0, objective={"torque": 1.0},
+                 tolerance=0.01)
+    r = solve(pr, MultipleShooting(60))
+    assert r.success, r.summary["status"]
+    steady = SteadySolver(build_model(full), 2.0)
+    arc_len = R * math.pi
+    mid = (r["s"] > 4.0 + arc_len / 3) & (r["s"] < 4.0 + 2 * arc_len / 3)
+    assert mid.sum() >= 10
+    for k in np.flatnonzero(mid):
+        z_ss = steady.zeta_for_radius(R - r["e_y"][k])
+        assert z_ss.status == "ok"
+        assert r["zeta"][k] == pytest.approx(z_ss.input, rel=0.01)
+
+
+def test_one_and_two_radau_steps_per_interval_agree(full):
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
+    runs = {}
+    base = None
+    for ms in (1, 2, 4):
+        runs[ms] = solve(pr, MultipleShooting(30, substeps=ms), baseline=base)
+        base = runs[ms].baseline
+        assert runs[ms].success, runs[ms].summary["status"]
+    f = {ms: r.summary["terms_nlp"]["slip"] for ms, r in runs.items()}
+    true = {ms: r.summary["optimal"]["slip"] for ms, r in runs.items()}  # re-simulated
+    # the two settings give the same optimum to within their discretisation error,
+    # which falls as the steps get finer
+    assert abs(true[1] - true[2]) < 1e-3 * true[2]
+    assert abs(f[1] - f[4]) > abs(f[2] - f[4])
+    np.testing.assert_allclose(runs[1]["u_steer_rate"], runs[2]["u_steer_rate"], atol=1e-3)
+    np.testing.assert_allclose(runs[1]["e_y"], runs[2]["e_y"], atol=2e-3)
+
+
+def test_lane_change_beats_baseline_and_resimulates(full, tmp_path):
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
+    r = solve(pr, MultipleShooting(40))
+    s = r.summary
+    assert r.success, s["status"]
+    assert s["objective"]["value_resim"] < s["objective"]["value_baseline"]
+    assert s["resim_error_m"] < 0.05 * pr.tolerance
+    assert s["max_corridor_deviation_m"] <= pr.tolerance * (1 + 1e-6)
+    assert s["baseline"]["max_corridor_deviation_m"] <= pr.tolerance
+    # warm start from the solution converges at once
+    w = solve(pr, MultipleShooting(40), warm_from=r, baseline=r.baseline, resimulate=False)
+    assert w.summary["success"] and w.summary["iterations"] <= 5
+    r.save(tmp_path)
+    back = OcpResult.load(tmp_path)
+    np.testing.assert_allclose(back["zeta"], r["zeta"], rtol=1e-9, atol=1e-12)
+    assert back.summary["resim_error_m"] == pytest.approx(s["resim_error_m"])
+
+
+def test_failed_solve_is_reported_as_failed(full):
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
+    r = solve(pr, MultipleShooting(20), options={"ipopt.max_iter": 3}, homotopy=False)
+    assert not r.success
+    assert "did not converge" in r.summary["status"]
+    assert r.summary["solver_status"] == "Maximum_Iterations_Exceeded"
+    assert r.summary["iterations"] == 3
