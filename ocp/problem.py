@@ -92,6 +92,10 @@ class Problem:
         if not (self.tolerance > 0 and self.zeta_max > 0 and self.rate_max > 0
                 and self.speed > 0):
             raise ValueError("tolerance, zeta_max, rate_max and speed must be > 0")
+        lo, hi = self.speed_bounds
+        if self.free_speed and not (0 < lo <= self.speed <= hi < math.inf):
+            raise ValueError("free_speed needs finite speed_bounds (min, max) with "
+                             "0 < min <= speed <= max")
 
     @property
     def objective_name(self) -> str:

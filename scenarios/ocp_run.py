@@ -18,8 +18,8 @@
 ``torque``, ``steering``, ``time``), ``tolerance`` (m; default 0.1 full size, 0.02
 scale model), ``zeta_max`` (deg, 45), ``rate_max`` (deg/s, 10), ``free_bias``
 (false), ``bias_max`` (0.2), ``free_speed`` (false), ``speed_min``/``speed_max``
-(m/s), ``regularization`` (1e-3), ``intervals`` (N, 100), ``substeps`` (Radau steps
-per interval, 1), ``solver`` ("ipopt" or "fatrop"), ``lookahead`` and ``gain`` of the
+(m/s, default 0.5 and 1.5 times ``speed``), ``regularization`` (1e-3), ``intervals``
+(N, 100), ``substeps`` (Radau steps per interval, 1), ``solver`` ("ipopt" or "fatrop"), ``lookahead`` and ``gain`` of the
 baseline controller.
 """
 
@@ -93,7 +93,7 @@ class OcpSpec(BaseModel):
     free_bias: bool = False
     bias_max: Annotated[float, Strict(), Field(gt=0, lt=1)] = 0.2
     free_speed: bool = False
-    speed_min: NonNeg = 0.0
+    speed_min: Pos | None = None
     speed_max: Pos | None = None
     regularization: NonNeg = 1e-3
     intervals: Annotated[int, Strict(), Field(ge=2, le=2000)] = 100
@@ -157,7 +157,8 @@ def problem_from_scenario(s: Scenario):
                      zeta_max=math.radians(os_.zeta_max), rate_max=math.radians(os_.rate_max),
                      free_bias=os_.free_bias, bias_max=os_.bias_max,
                      free_speed=os_.free_speed,
-                     speed_bounds=(os_.speed_min, os_.speed_max or math.inf))
+                     speed_bounds=(os_.speed_min or 0.5 * s.doc.speed,
+                                   os_.speed_max or 1.5 * s.doc.speed))
     except ValueError as err:
         raise ScenarioError(f"{src}: ocp: {err}") from None
     return pr, MultipleShooting(os_.intervals, os_.substeps), os_

@@ -91,3 +91,41 @@ def test_failed_solve_is_reported_as_failed(full):
     assert "did not converge" in r.summary["status"]
     assert r.summary["solver_status"] == "Maximum_Iterations_Exceeded"
     assert r.summary["iterations"] == 3
+
+
+def test_fatrop_agrees_with_ipopt(full):
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
+    ri = solve(pr, MultipleShooting(20), resimulate=False)
+    rf = solve(pr, MultipleShooting(20), solver="fatrop", baseline=ri.baseline,
+               resimulate=False)
+    assert ri.success
+    assert rf.summary["objective"]["value_nlp"] == pytest.approx(
+        ri.summary["objective"]["value_nlp"], rel=1e-6)
+    np.testing.assert_allclose(rf["zeta"], ri["zeta"], atol=1e-5)
+
+
+def test_weighted_objective_and_free_speed(full):
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0, objective={"slip": 1.0, "time": 0.5},
+                 free_speed=True, speed_bounds=(1.5, 2.5))
+    r = solve(pr, MultipleShooting(20))
+    assert r.success, r.summary["status"]
+    assert r.summary["objective"]["name"] == "slip+0.5*time"
+    assert np.all(r["u_speed"] >= 1.5 - 1e-9) and np.all(r["u_speed"] <= 2.5 + 1e-9)
+    assert r.summary["objective"]["value_resim"] < r.summary["objective"]["value_baseline"]
+
+
+def test_homotopy_is_tried_after_a_failed_cold_solve(full):
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
+    r = solve(pr, MultipleShooting(20), options={"ipopt.max_iter": 2}, resimulate=False)
+    starts = [a["start"] for a in r.summary["attempts"]]
+    assert starts[:2] == ["baseline", "baseline, eps_v x 10"]
+    assert not r.success
+
+
+def test_problem_validation(full):
+    with pytest.raises(ValueError, match="objective"):
+        Problem(full, straight(5.0), 2.0, objective={"fuel": 1.0})
+    with pytest.raises(ValueError, match="articulated"):
+        Problem(vehicle_from_preset("full_size", "single"), straight(5.0), 2.0)
+    with pytest.raises(ValueError, match="speed_bounds"):
+        Problem(full, straight(5.0), 2.0, free_speed=True)
