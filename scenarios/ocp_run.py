@@ -19,8 +19,8 @@
 scale model), ``zeta_max`` (deg, 45), ``rate_max`` (deg/s, 10), ``free_bias``
 (false), ``bias_max`` (0.2), ``free_speed`` (false), ``speed_min``/``speed_max``
 (m/s, default 0.5 and 1.5 times ``speed``), ``regularization`` (1e-3), ``intervals``
-(N, 100), ``substeps`` (Radau steps per interval, 1), ``solver`` ("ipopt" or "fatrop"), ``lookahead`` and ``gain`` of the
-baseline controller.
+(N, 100), ``substeps`` (Radau steps per interval, 1), ``solver`` ("ipopt" or
+"fatrop"), ``lookahead`` and ``gain`` of the baseline controller.
 """
 
 from __future__ import annotations
