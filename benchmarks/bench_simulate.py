@@ -5,6 +5,7 @@ Run: ``python benchmarks/bench_simulate.py``. For the Fig. 11 case (scale model,
 every 0.05 s, it prints the real-time factor (simulated s per wall s, one core) of
 
 - ``cold``: the first ``simulate`` call on a built model (IDAS integrator built),
+  at three IDAS tolerances (1e-10 is the default),
 - ``warm``: later calls (integrator cached on the model), the whole call: integration,
   the Newton correction of the drivetrain unknowns and all outputs at every sample,
 - ``integrate``: the IDAS integration alone within the warm call,
@@ -44,7 +45,7 @@ def main():
     print(f"{'case':28s} {'rtol':>6s} {'cold x':>8s} {'warm x':>8s} {'integrate x':>12s} "
           f"{'warm ms':>8s}  goal {GOAL:.0f}x (warm)")
     for label, preset, speed, rate, T in cases:
-        for rtol, atol in ((1e-8, 1e-9), (1e-6, 1e-7)):
+        for rtol, atol in ((1e-10, 1e-11), (1e-8, 1e-9), (1e-6, 1e-7)):
             m = build_model(vehicle_from_preset(preset, "articulated"))
             prog = ramp_hold(m, speed, np.deg2rad(rate))
             t0 = time.perf_counter()

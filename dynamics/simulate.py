@@ -112,7 +112,7 @@ def _is_sample(t: float, times: np.ndarray) -> bool:
 
 def simulate(model: Model, program: Program, duration: float, sample_dt: float,
              x0: np.ndarray | None = None, p: np.ndarray | None = None, *,
-             method: str = "idas", rtol: float = 1e-8, atol: float = 1e-9,
+             method: str = "idas", rtol: float = 1e-10, atol: float = 1e-11,
              step: float = 0.01, warn: bool = True) -> SimResult:
     """Integrate ``model`` under ``program`` from ``x0`` for ``duration`` seconds.
 
@@ -131,7 +131,9 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
     method : {"idas", "radau"}
         Error-controlled BDF (IDAS) or fixed-step Radau IIA collocation, 3 stages.
     rtol, atol : float
-        IDAS tolerances.
+        IDAS tolerances (default 1e-10 and 1e-11: the drivetrain residual at the
+        written rows is then already below the 1e-9 of MODEL.md for nearly all rows,
+        and measured no slower than 1e-8 with a Newton correction of every row).
     step : float
         Radau step, s (rounded down so that it divides each sample interval).
     warn : bool
@@ -331,20 +333,26 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
     return res
 
 
-def _polish(model, X, Z, U, P, tol=1e-10):
+def _polish(model, X, Z, U, P, tol=5e-10):
     """Newton-correct the algebraic unknowns at the samples; return (Z, alg, Y).
 
     The integrator's z between its steps is interpolated, so its drivetrain residual is
-    only near the integration tolerance. One exact Newton step (quadratic convergence
-    from there) brings the rows to ``tol`` (residual per unit weight, below the 1e-9
-    that MODEL.md asks); a row that is not there is handed to CasADi's rootfinder.
-    (A residual check first, to skip rows already there, measured no faster: at the
-    default tolerances most rows need the step.)
+    only near the integration tolerance (about 3e-10 per unit weight at the default
+    rtol = 1e-10, 1e-7 at rtol = 1e-8). Rows above ``tol``, half the 1e-9 that MODEL.md
+    asks, get one exact Newton step (quadratic convergence from there); a row still
+    above ``tol`` is handed to CasADi's rootfinder.
     """
     n = len(X)
-    Zn, ALG, Y = (np.array(a).T for a in model.newton_step.map(n)(Z.T, X.T, U.T, P))
-    Zn, ALG = Zn.reshape(n, model.nz), ALG.reshape(n, model.nz)
+    ev = model.dae.map(n)(X.T, Z.T, U.T, P)
+    Zn = Z.copy()
+    ALG = np.array(ev[1]).T.reshape(n, model.nz)
+    Y = np.array(ev[2]).T
     bad = np.flatnonzero(np.max(np.abs(ALG), axis=1, initial=0.0) > tol)
+    if bad.size:
+        zb, ab, yb = (np.array(a).T for a in model.newton_step.map(bad.size)(
+            Z[bad].T, X[bad].T, U[bad].T, P[:, bad]))
+        Zn[bad], ALG[bad], Y[bad] = zb.reshape(-1, model.nz), ab.reshape(-1, model.nz), yb
+        bad = bad[np.max(np.abs(ALG[bad]), axis=1) > tol]
     for k in bad:
         Zn[k] = np.array(model.solve_z(Zn[k], X[k], U[k], P[:, k])).ravel()
         _, alg, y, _ = model.dae(X[k], Zn[k], U[k], P[:, k])

@@ -185,21 +185,33 @@ class SteadySolver:
         w0 : ndarray, optional
             Start of the Newton iteration (default: the kinematic guess).
         from_value : float, optional
-            Input at which ``w0`` is a solution: if a direct solve fails, the solver
-            walks from there to ``value`` in smaller steps (continuation).
+            Input at which ``w0`` is a solution: the solver then walks from there to
+            ``value`` in small steps (continuation, see :meth:`_continue`).
         """
         w0 = self.guess(value) if w0 is None else np.asarray(w0, float)
-        w, res, ok = self._solve(value, w0)
-        if not ok and from_value is not None:
+        if from_value is not None:
             w, res, ok = self._continue(from_value, value, w0)
+        else:
+            w, res, ok = self._solve(value, w0)
         if not ok:
             w2, res2, ok2 = self._solve(value, self.guess(value))
             if ok2:
                 w, res, ok = w2, res2, ok2
         return self._point(value, w, res, ok)
 
+    #: Largest continuation step: 2 deg of articulation or 0.02 of steering ratio.
+    MAX_STEP = {"articulated": math.radians(2.0), "coupled": 0.02, "single": 0.02}
+
     def _continue(self, a, b, w):
-        for k in (4, 16, 64):
+        """Walk from input a (solution w) to b in steps no larger than MAX_STEP.
+
+        Small steps keep Newton on the branch it starts from (a large jump can land
+        on another steady state, e.g. a jackknifed one); a failing walk is retried
+        with 4 and 16 times smaller steps.
+        """
+        base = max(1, math.ceil(abs(b - a) / self.MAX_STEP[self.layout]))
+        res = math.nan
+        for k in (base, 4 * base, 16 * base):
             ws, good = w, True
             for s in np.linspace(a, b, k + 1)[1:]:
                 ws, res, ok = self._solve(s, ws)

@@ -21,6 +21,7 @@ from pathlib import Path as FsPath
 import casadi as ca
 import numpy as np
 
+from dynamics.io import to_jsonable
 from dynamics.model import Model, build_model
 from dynamics.simulate import SimResult, simulate_zoh
 
@@ -80,7 +81,7 @@ class OcpResult:
         data = np.column_stack([self.columns[n] for n in names])
         np.savetxt(folder / "solution.csv", data, delimiter=",", header=",".join(names),
                    comments="", fmt="%.10g")
-        (folder / "summary.json").write_text(json.dumps(_jsonable(self.summary), indent=2,
+        (folder / "summary.json").write_text(json.dumps(to_jsonable(self.summary), indent=2,
                                                         allow_nan=False) + "\n")
         if self.resim is not None:
             self.resim.save(folder / "resim.csv")
@@ -105,22 +106,6 @@ class OcpResult:
         nlp = dict(np.load(folder / "nlp_solution.npz")) if (folder / "nlp_solution.npz") \
             .exists() else {}
         return cls(cols, bool(summary.get("success")), summary, resim, base, nlp)
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    return obj
 
 
 def make_solver(T: Transcribed, solver: str = "ipopt", warm: bool = False,

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .paper import REAR_DRIVES  # noqa: E402
+from .steady_run import steady_force_curves  # noqa: E402
 
 __all__ = ["draw_fig06", "draw_fig07", "draw_fig08", "draw_fig10", "draw_fig11",
            "draw_fig12", "draw_sensitivity"]
@@ -116,23 +117,10 @@ def draw_fig10(d: dict):
                for i, (k, rows) in enumerate(d["coupled"].items())]
     series.append(("single", d["single"], "C4", "-"))
     for label, rows, color, _ in series:
-        good = [r for r in rows if r["status"] in ("ok", "unstable")]
-        rl = np.array([r["R_over_L"] for r in good])
-        o = np.argsort(rl)
-        f1 = np.array([r["FG_front_left"] for r in good])[o]
-        f2 = np.array([r["FG_front_right"] for r in good])[o]
-        ax.plot(rl[o], f2, "-o", ms=3, color=color, label=f"{label}: F2/G (outer)")
-        ax.plot(rl[o], f1, "--s", ms=3, color=color, label=f"{label}: F1/G (inner)")
-        uns = [r for r in good if r["status"] == "unstable"]
-        if uns:
-            ax.plot([r["R_over_L"] for r in uns], [r["FG_front_right"] for r in uns], "o",
-                    mfc="none", ms=9, color=color)
-        n_none = sum(r["status"] == "no_solution" for r in rows)
-        if n_none:
-            ax.plot([], [], "x", color=color, label=f"{label}: {n_none} ratios with no "
-                    "steady turn (jackknife)")
-        sp = np.array([r["slip_power_per_weight"] for r in good])[o]
-        bx.plot(rl[o], sp * 1e3, "-o", ms=3, color=color, label=label)
+        good = steady_force_curves(ax, label, rows, color)
+        rl = [r["R_over_L"] for r in good]
+        sp = np.array([r["slip_power_per_weight"] for r in good])
+        bx.plot(rl, sp * 1e3, "-o", ms=3, color=color, label=label)
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlim(0, 5)
     ax.set_ylim(-0.45, 0.45)

@@ -61,8 +61,8 @@ class Integrator(BaseModel):
 
     model_config = _FORBID
     method: Literal["idas", "radau"] = "idas"
-    rtol: PosReal = 1e-8
-    atol: PosReal = 1e-9
+    rtol: PosReal = 1e-10
+    atol: PosReal = 1e-11
     step: PosReal = 0.01
 
 

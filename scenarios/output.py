@@ -8,7 +8,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
+from dynamics.io import to_jsonable
 
 __all__ = ["staged_output", "write_json", "save_figure"]
 
@@ -42,26 +42,9 @@ def staged_output(out: str | Path):
     shutil.rmtree(stage, ignore_errors=True)
 
 
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if np.isfinite(f) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    return obj
-
-
 def write_json(path: Path, data: dict) -> None:
     """Write ``data`` as indented JSON; non-finite floats become null."""
-    path.write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
+    path.write_text(json.dumps(to_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
 def save_figure(fig, path: Path) -> None:

@@ -388,7 +388,7 @@ def _ocp_report(rows) -> str:
          "baseline is about 1); `resim_error_m` is the largest distance between the "
          "re-simulated front CG and the optimiser's nodes.", "",
          "| scenario | objective | converged | iterations | optimal | baseline | lower by "
-         "| slip energy J (baseline) | peak F/G (baseline) | max \|e_y\| m (baseline) "
+         "| slip energy J (baseline) | peak F/G (baseline) | max \\|e_y\\| m (baseline) "
          "| tolerance m | resim_error_m |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:

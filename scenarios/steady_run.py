@@ -8,7 +8,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from dynamics.model import build_model  # noqa: E402
 from dynamics.steady import SteadyPoint, SteadySolver  # noqa: E402
@@ -16,7 +15,8 @@ from dynamics.steady import SteadyPoint, SteadySolver  # noqa: E402
 from .errors import ScenarioError  # noqa: E402
 from .loader import Scenario  # noqa: E402
 
-__all__ = ["STEADY_COLUMNS", "steady_rows", "run_steady", "write_steady_csv", "plot_steady"]
+__all__ = ["STEADY_COLUMNS", "steady_rows", "run_steady", "write_steady_csv", "plot_steady",
+           "steady_force_curves", "sweep_values"]
 
 STEADY_COLUMNS = ("input", "status", "zeta_deg", "eps", "R_m", "R_over_L", "beta_front_deg",
                   "beta_rear_deg", "yaw_rate", "vx_front", "FG_front_left", "FG_front_right",
@@ -94,30 +94,38 @@ def write_steady_csv(rows: list[dict], path) -> None:
             fh.write(",".join(vals) + "\n")
 
 
+def steady_force_curves(ax, label: str, rows: list[dict], color: str) -> list[dict]:
+    """Draw F2/G (outer) and F1/G (inner) of the front unit against R/L on ``ax``.
+
+    Unstable steady turns get an open circle; rows without a steady turn are counted
+    in the legend. Returns the rows that have a steady turn, sorted by R/L.
+    """
+    good = sorted((r for r in rows if r["status"] in ("ok", "unstable")),
+                  key=lambda r: r["R_over_L"])
+    rl = [r["R_over_L"] for r in good]
+    ax.plot(rl, [r["FG_front_right"] for r in good], "-o", ms=3, color=color,
+            label=f"{label}: F2/G (outer)")
+    ax.plot(rl, [r["FG_front_left"] for r in good], "--s", ms=3, color=color,
+            label=f"{label}: F1/G (inner)")
+    uns = [r for r in good if r["status"] == "unstable"]
+    if uns:
+        ax.plot([r["R_over_L"] for r in uns], [r["FG_front_right"] for r in uns], "o",
+                mfc="none", ms=9, color=color, label=f"{label}: unstable steady turn")
+    n_none = sum(r["status"] not in ("ok", "unstable") for r in rows)
+    if n_none:
+        ax.plot([], [], "x", color=color, label=f"{label}: {n_none} inputs with no steady "
+                "turn")
+    return good
+
+
 def plot_steady(series: dict[str, list[dict]], title: str = ""):
     """F1/G (inner) and F2/G (outer) of the front unit against R/L, as the paper's Fig. 10.
 
-    ``series`` maps a label to its rows; points without a steady state are left out of
-    the lines and marked with a cross on the axis.
+    ``series`` maps a label to its rows (see :func:`steady_force_curves`).
     """
     fig, ax = plt.subplots(figsize=(7, 5))
     for k, (label, rows) in enumerate(series.items()):
-        color = f"C{k}"
-        good = [r for r in rows if r["status"] in ("ok", "unstable")]
-        bad = [r for r in rows if r["status"] not in ("ok", "unstable")]
-        rl = np.array([r["R_over_L"] for r in good])
-        order = np.argsort(rl)
-        f1 = np.array([r["FG_front_left"] for r in good])[order]
-        f2 = np.array([r["FG_front_right"] for r in good])[order]
-        ax.plot(rl[order], f2, "-o", ms=3, color=color, label=f"{label}: F2/G (outer)")
-        ax.plot(rl[order], f1, "--s", ms=3, color=color, label=f"{label}: F1/G (inner)")
-        unstable = [r for r in good if r["status"] == "unstable"]
-        if unstable:
-            ax.plot([r["R_over_L"] for r in unstable], [r["FG_front_right"] for r in unstable],
-                    "o", mfc="none", ms=8, color=color, label=f"{label}: unstable")
-        if bad:
-            ax.plot([0.05] * len(bad), [0.0] * len(bad), "x", color=color, ms=8,
-                    label=f"{label}: no steady turn ({len(bad)})")
+        steady_force_curves(ax, label, rows, f"C{k}")
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("non-dimensional turning radius R/L (-)")
     ax.set_ylabel("tractive force F/G (-)")

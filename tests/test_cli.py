@@ -58,9 +58,14 @@ def test_simulate_writes_outputs(tmp_path):
     (GOOD.replace("sample_dt = 0.05", "sample_dt = 0.07"), "sample_dt"),
 ])
 def test_bad_input_exits_2_with_one_line(tmp_path, text, needle):
+    assert_bad_input(tmp_path, "simulate", text, needle)
+
+
+def assert_bad_input(tmp_path, command, text, needle):
+    """Run the command in a fresh process: exit 2, one line naming ``needle``, no files."""
     out = tmp_path / "out"
     path = _write(tmp_path, text)
-    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", "simulate", str(path),
+    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", command, str(path),
                            "--out", str(out)], capture_output=True, text=True)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
@@ -124,14 +129,26 @@ def test_optimize_writes_outputs(tmp_path):
     (OCP.replace('layout = "articulated"', 'layout = "single"'), "layout"),
 ])
 def test_optimize_bad_input_exits_2(tmp_path, text, needle):
-    out = tmp_path / "out"
-    path = _write(tmp_path, text)
-    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", "optimize", str(path),
-                           "--out", str(out)], capture_output=True, text=True)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0], proc.stderr
-    assert not out.exists()
+    assert_bad_input(tmp_path, "optimize", text, needle)
+
+
+@pytest.mark.parametrize("text,needle", [
+    (GOOD, "sweep: missing required table [sweep]"),
+    (GOOD + "[sweep]\neps = [1.1]\n", "sweeps zeta"),
+    (GOOD + "[sweep]\nzeta = [95.0]\n", "sweep.zeta"),
+])
+def test_steady_bad_input_exits_2(tmp_path, text, needle):
+    assert_bad_input(tmp_path, "steady", text, needle)
+
+
+def test_steady_writes_rows_for_every_input(tmp_path):
+    text = GOOD.replace('layout = "articulated"', 'layout = "coupled"').replace(
+        "rate = 3.6", "ratio = 1.2") + '[rear]\ndrive = "differential"\n[sweep]\neps = [1.1, 2.0]\n'
+    out = tmp_path / "st"
+    assert main(["steady", str(_write(tmp_path, text)), "--out", str(out)]) == 0
+    rows = (out / "steady.csv").read_text().splitlines()
+    assert len(rows) == 3 and ",no_solution," in rows[2] and ",ok," in rows[1]
+    assert (out / "steady.png").exists() and (out / "steady.json").exists()
 
 
 def test_optimize_failure_exits_1_and_keeps_diagnostics(tmp_path, monkeypatch):
