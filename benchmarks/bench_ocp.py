@@ -19,7 +19,7 @@ from dynamics import build_model, vehicle_from_preset  # noqa: E402
 from ocp.baseline import run_baseline  # noqa: E402
 from ocp.path import lane_change  # noqa: E402
 from ocp.problem import Problem  # noqa: E402
-from ocp.solve import make_solver, solve  # noqa: E402
+from ocp.solver import make_solver, solve  # noqa: E402
 from ocp.transcription import MultipleShooting  # noqa: E402
 
 

@@ -1,6 +1,6 @@
 """Figures of an optimal steering result: the optimiser's nodes over the re-simulation.
 
-Each function takes an :class:`~ocp.solve.OcpResult` (and the path for the corridor)
+Each function takes an :class:`~ocp.solver.OcpResult` (and the path for the corridor)
 and returns the figure; none runs a solver. Lines are the independent re-simulation
 of the optimal controls, markers the optimiser's nodes, grey the baseline controller.
 """

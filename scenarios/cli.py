@@ -62,23 +62,13 @@ def cmd_simulate(args) -> int:
 
 
 def _commands():
-    cmds = {"simulate": cmd_simulate}
-    try:
-        from . import cli_steady
-        cmds["steady"] = cli_steady.cmd_steady
-    except ImportError:  # pragma: no cover
-        pass
-    try:
-        from . import cli_reproduce
-        cmds["reproduce"] = cli_reproduce.cmd_reproduce
-    except ImportError:  # pragma: no cover
-        pass
-    try:
-        from . import cli_optimize
-        cmds["optimize"] = cli_optimize.cmd_optimize
-    except ImportError:  # pragma: no cover
-        pass
-    return cmds
+    """The sub-commands (imported here: they pull in the solver and plotting layers)."""
+    from .cli_optimize import cmd_optimize
+    from .cli_steady import cmd_steady
+    from .reproduce import cmd_reproduce
+
+    return {"simulate": cmd_simulate, "steady": cmd_steady, "optimize": cmd_optimize,
+            "reproduce": cmd_reproduce}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -108,12 +98,8 @@ def main(argv=None) -> int:
     from .errors import ScenarioError
 
     args = build_parser().parse_args(argv)
-    cmds = _commands()
-    if args.command not in cmds:
-        print(f"error: command {args.command!r} is not available", file=sys.stderr)
-        return 2
     try:
-        return cmds[args.command](args)
+        return _commands()[args.command](args)
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -24,7 +24,7 @@ def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
     from ocp.baseline import PurePursuit
     from ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
-    from ocp.solve import solve
+    from ocp.solver import solve
 
     s = load_scenario(args.scenario)
     problem, transcription, spec = problem_from_scenario(s)

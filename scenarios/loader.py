@@ -149,10 +149,6 @@ class Scenario:
         return d
 
 
-def _loc(loc) -> str:
-    return ".".join(str(p) for p in loc if not isinstance(p, int) or True)
-
-
 def _format(err: pydantic.ValidationError, prefix: str, allowed: dict) -> str:
     e = err.errors()[0]
     key = ".".join(str(p) for p in (prefix, *e["loc"]) if p != "")

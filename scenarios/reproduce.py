@@ -76,7 +76,7 @@ def _ocp_examples(out, bar) -> list[dict]:
     """Solve the optimal-steering acceptance scenarios; path figures and a table."""
     from ocp.baseline import PurePursuit
     from ocp.plots import plot_ocp_controls, plot_ocp_path
-    from ocp.solve import solve
+    from ocp.solver import solve
 
     from .loader import load_scenario
     from .ocp_run import problem_from_scenario

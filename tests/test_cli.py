@@ -152,7 +152,7 @@ def test_steady_writes_rows_for_every_input(tmp_path):
 
 
 def test_optimize_failure_exits_1_and_keeps_diagnostics(tmp_path, monkeypatch):
-    import ocp.solve as solve_mod
+    import ocp.solver as solve_mod
 
     real = solve_mod.solve
 

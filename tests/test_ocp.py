@@ -9,7 +9,7 @@ from dynamics import build_model, vehicle_from_preset
 from dynamics.steady import SteadySolver
 from ocp.path import arc, lane_change, straight
 from ocp.problem import Problem
-from ocp.solve import OcpResult, solve
+from ocp.solver import OcpResult, solve
 from ocp.transcription import MultipleShooting
 
 
