@@ -58,54 +58,50 @@ def _steering_done(ax, t, label, y, color):
             va="bottom")
 
 
-def draw_fig07(d: dict):
-    """Tractive forces F1/G (inner), F2/G (outer) of the front unit against time."""
+def _front_tracks_against_time(d: dict, prefix: str, names: tuple[str, str]):
+    """Front unit's outer and inner track quantity ``prefix + side`` against time.
+
+    Articulated (solid) and coupled with each rear drive, with the ends of steering
+    marked.
+    """
     fig, ax = plt.subplots(figsize=(8, 5.5))
     a = d["articulated"]
-    ax.plot(a.t, a["FG_front_right"], "-", color="C0", lw=2, label="articulated F2/G (outer)")
-    ax.plot(a.t, a["FG_front_left"], "-", color="C1", lw=1,
-            label="articulated F1/G (inner) (= F2/G)")
+    ax.plot(a.t, a[f"{prefix}right"], "-", color="C0", lw=2,
+            label=f"articulated {names[0]}")
+    ax.plot(a.t, a[f"{prefix}left"], "-", color="C1", lw=1, label=f"articulated {names[1]}")
     styles = {"free": "--", "differential": ":", "tracks": "-."}
     for drive, c in d["coupled"].items():
         lw = 1.6 if drive == "free" else 0.9
-        ax.plot(c.t, c["FG_front_right"], styles[drive], color="C3", lw=lw,
-                label=f"coupled F2/G (outer), {REAR_DRIVES[drive]}")
-        ax.plot(c.t, c["FG_front_left"], styles[drive], color="C2", lw=lw,
-                label=f"coupled F1/G (inner), {REAR_DRIVES[drive]}")
-    t_a = d["matched_zeta_deg"] / 4.0
-    _steering_done(ax, t_a, "articulated", ax.get_ylim()[0], "C0")
-    _steering_done(ax, 2.0, "coupled", ax.get_ylim()[0], "C3")
-    ax.axhline(0, color="k", lw=0.5)
+        ax.plot(c.t, c[f"{prefix}right"], styles[drive], color="C3", lw=lw,
+                label=f"coupled {names[0]}, {REAR_DRIVES[drive]}")
+        ax.plot(c.t, c[f"{prefix}left"], styles[drive], color="C2", lw=lw,
+                label=f"coupled {names[1]}, {REAR_DRIVES[drive]}")
+    low = ax.get_ylim()[0]
+    _steering_done(ax, d["matched_zeta_deg"] / 4.0, "articulated", low, "C0")
+    _steering_done(ax, 2.0, "coupled", low, "C3")
     ax.set_xlabel("Time t (s)")
-    ax.set_ylabel("non-dimensional tractive force F/G (-)")
-    ax.set_title(f"Fig. 7: tractive forces, V = 2 m/s, l/(l+l') = 0.5, G'/G = 1 "
-                 f"(articulated held at {d['matched_zeta_deg']:.2f} deg)", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
+    return fig, ax
+
+
+def draw_fig07(d: dict):
+    """Tractive forces F1/G (inner), F2/G (outer) of the front unit against time."""
+    fig, ax = _front_tracks_against_time(d, "FG_front_", ("F2/G (outer)", "F1/G (inner)"))
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_ylabel("non-dimensional tractive force F/G (-)")
+    ax.set_title(f"Fig. 7: tractive forces, V = 2 m/s, l/(l+l') = 0.5, G'/G = 1 "
+                 f"(articulated held at {d['matched_zeta_deg']:.2f} deg; its F1/G = F2/G)",
+                 fontsize=9)
     return fig
 
 
 def draw_fig08(d: dict):
     """Mean track slip speeds of the front unit's tracks against time."""
-    fig, ax = plt.subplots(figsize=(8, 5.5))
-    a = d["articulated"]
-    ax.plot(a.t, a["slip_speed_front_right"], "-", color="C0", lw=2,
-            label="articulated, outer track")
-    ax.plot(a.t, a["slip_speed_front_left"], "-", color="C1", label="articulated, inner track")
-    styles = {"free": "--", "differential": ":", "tracks": "-."}
-    for drive, c in d["coupled"].items():
-        lw = 1.6 if drive == "free" else 0.9
-        ax.plot(c.t, c["slip_speed_front_right"], styles[drive], color="C3", lw=lw,
-                label=f"coupled, outer track, {REAR_DRIVES[drive]}")
-        ax.plot(c.t, c["slip_speed_front_left"], styles[drive], color="C2", lw=lw,
-                label=f"coupled, inner track, {REAR_DRIVES[drive]}")
-    _steering_done(ax, d["matched_zeta_deg"] / 4.0, "articulated", 0, "C0")
-    _steering_done(ax, 2.0, "coupled", 0, "C3")
-    ax.set_xlabel("Time t (s)")
+    fig, ax = _front_tracks_against_time(d, "slip_speed_front_", ("outer track",
+                                                                   "inner track"))
     ax.set_ylabel("slip velocity of track (m/s), mean over the road wheels")
     ax.set_title("Fig. 8: slip velocity of the front unit's tracks, V = 2 m/s", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
     return fig
 
 
