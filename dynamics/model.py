@@ -61,13 +61,15 @@ class Model:
     implicit : casadi.Function
         ``implicit(x, z, w, u, p) -> (res, alg, xdot, y, loads)``: the model with the
         linear system's unknowns ``w`` (named :attr:`w_names`, each also an output of
-        ``y``) left free and its rows ``res`` (dimensionless, scaled by unit weight,
-        weight times contact length, g and g/l); ``res = 0`` gives ``dae``. For
+        ``y``) left free and its rows ``res`` (the Newton-Euler equations of each unit,
+        divided by unit weight and weight times contact length); ``res = 0`` gives
+        ``dae``. For
         optimisers that lift ``w`` as variables: far smaller derivatives than through
         the symbolic solve.
     w_names : tuple of str
-        Names of the linear system's unknowns (accelerations, joint force, steering
-        torque or hitch angular acceleration).
+        Names of the linear system's unknowns (front accelerations, joint force,
+        steering torque or hitch angular acceleration; the rear accelerations follow
+        from the joint constraint).
     z_guess : casadi.Function
         ``z_guess(x, u, p) -> z``, the no-slip kinematic guess of the algebraic unknowns.
     state_names, alg_names, input_names, param_names, output_names : tuple of str
@@ -225,26 +227,37 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter):
     roll = -H * m * ay + Hh * Fy
     out = {"loads": [], "Qx": [0, 0], "Qy": [0, 0], "slip": [0, 0], "res": [0, 0],
            "mz": 0, "slip_power": 0}
+    P0 = m * g / (2 * n)
     for j, (yj, sj) in enumerate(((B / 2, 1.0), (-B / 2, -1.0))):
+        # Q_ij = c_ij P_ij with c_ij from the state only and P_ij = P0 + a_i pitch
+        # + b_j roll affine in the unknowns: sum c_ij and c_ij a_i over the wheels
+        # first, so that the unknowns enter through a few products (a small system
+        # matrix, cheap derivatives) instead of one per wheel.
+        bj = sj / (n * B)
+        sums = dict.fromkeys(("x0", "x1", "y0", "y1", "m0", "m1", "d0", "d1"), 0)
         load_sum = 0
         for i in range(1, n + 1):
             xi = L / 2 - (i - 1) * L / (n - 1)
+            ai = 3 * (n + 1 - 2 * i) / (n * (n + 1) * L)
             vsx = vx - r * yj - vt[j]
             vsy = vy + r * xi
             w = ca.sqrt(vsx**2 + vsy**2 + eps**2)
             S = w / ca.sqrt(vt[j] ** 2 + vmin**2)
             mu = mu0 * (1 - ca.exp(-K * S))
-            Pij = m * g / (2 * n) + 3 * (n + 1 - 2 * i) / (n * (n + 1) * L) * pitch \
-                + sj * roll / (n * B)
-            qx = -mu * Pij * vsx / w
-            qy = -mu * Pij * vsy / w
+            cx, cy = -mu * vsx / w, -mu * vsy / w
+            d = mu * (vsx**2 + vsy**2) / w  # slip power per unit load, -(c . v_s)
+            for key, val in (("x", cx), ("y", cy), ("m", xi * cy), ("d", d)):
+                sums[key + "0"] += val
+                sums[key + "1"] += val * ai
+            Pij = P0 + ai * pitch + bj * roll
             out["loads"].append(Pij)
-            out["Qx"][j] += qx
-            out["Qy"][j] += qy
-            out["mz"] += xi * qy - yj * qx
             out["slip"][j] += (w - eps) / n
-            out["slip_power"] += -(qx * vsx + qy * vsy)
             load_sum += Pij
+        base = P0 + bj * roll
+        out["Qx"][j] = sums["x0"] * base + sums["x1"] * pitch
+        out["Qy"][j] = sums["y0"] * base + sums["y1"] * pitch
+        out["mz"] += sums["m0"] * base + sums["m1"] * pitch - yj * out["Qx"][j]
+        out["slip_power"] += sums["d0"] * base + sums["d1"] * pitch
         uj = vx - r * yj
         Rj = -fr * load_sum * ca.tanh(uj / vres)
         out["res"][j] = Rj
@@ -331,23 +344,28 @@ def build_model(vehicle: Vehicle) -> Model:
         else:
             vt[name] = (Z[f"vt_{name}_left"], Z[f"vt_{name}_right"])
 
-    # Unknowns of the linear system.
-    nw = 9 if two else 3
+    # Unknowns of the linear system: the front unit's accelerations, the joint force and
+    # the steering torque M (articulated) or the hitch's angular acceleration (coupled).
+    # The rear unit's accelerations follow from the joint constraint at acceleration
+    # level, R(zeta) (a_x + l r^2, a_y - l alpha) = (a'_x - l' r'^2, a'_y + l' alpha'),
+    # alpha' = alpha - d2(zeta)/dt2, and are substituted (6 unknowns, not 9).
+    nw = 6 if two else 3
     w = ca.SX.sym("w", nw)
     acc = {"front": (w[0], w[1])}
     alpha = {"front": w[2]}
     if two:
-        acc["rear"] = (w[3], w[4])
-        alpha["rear"] = w[5]
-        Ff = ca.vertcat(w[6], w[7])  # joint force on the front unit, front frame
+        Ff = ca.vertcat(w[3], w[4])  # joint force on the front unit, front frame
         Fr = -(Rz @ Ff)  # on the rear unit, rear frame
         force = {"front": (Ff[0], Ff[1]), "rear": (Fr[0], Fr[1])}
         if v.layout == "articulated":
-            M = w[8]
+            M = w[5]
             zdd = (U["steer_rate"] - zd) / Pn["joint.servo_time_constant"]
         else:
             M = 0
-            zdd = w[8]
+            zdd = w[5]
+        alpha["rear"] = alpha["front"] - zdd
+        ah = Rz @ ca.vertcat(acc["front"][0] + lf * r**2, acc["front"][1] - lf * alpha["front"])
+        acc["rear"] = (ah[0] + lr * rr**2, ah[1] - lr * alpha["rear"])
     else:
         force = {"front": (0, 0)}
         M = 0
@@ -368,26 +386,19 @@ def build_model(vehicle: Vehicle) -> Model:
             joint_mz = lr * force["rear"][1] - M
         res += [m * acc[name][0] - f["fx"], m * acc[name][1] - f["fy"],
                 iz * alpha[name] - f["mz"] - joint_mz]
-    if two:
-        ah_f = Rz @ ca.vertcat(acc["front"][0] + lf * r**2, acc["front"][1] - lf * alpha["front"])
-        ah_r = ca.vertcat(acc["rear"][0] - lr * rr**2, acc["rear"][1] + lr * alpha["rear"])
-        res += [ah_f[0] - ah_r[0], ah_f[1] - ah_r[1], alpha["rear"] - (alpha["front"] - zdd)]
     res = ca.vertcat(*res)
-    # scales of the linear system's rows (N, N, N m per unit; m/s^2, m/s^2, 1/s^2 joint)
+    # scales of the linear system's rows (N, N, N m per unit)
     res_scale = []
     for name in v.units:
         G = unitp[name]["mass"] * g
         res_scale += [G, G, G * unitp[name]["contact_length"]]
-    if two:
-        res_scale += [g, g, g / lf]
     res_scale = ca.vertcat(*res_scale)
     # column scales of the unknowns (m/s^2, 1/s^2, N, N m), so that the symbolic solve
     # works on an equilibrated matrix (less round-off in the accelerations)
     Gf, Lf = unitp["front"]["mass"] * g, unitp["front"]["contact_length"]
     w_scale = [g, g, g / Lf]
     if two:
-        w_scale += [g, g, g / unitp["rear"]["contact_length"], Gf, Gf,
-                    Gf * Lf if v.layout == "articulated" else g / lf]
+        w_scale += [Gf, Gf, Gf * Lf if v.layout == "articulated" else g / lf]
     w_scale = ca.vertcat(*w_scale)
     A = ca.jacobian(res / res_scale, w) * ca.repmat(w_scale.T, nw, 1)
     b = -ca.substitute(res / res_scale, w, ca.DM.zeros(nw))
@@ -496,7 +507,7 @@ def build_model(vehicle: Vehicle) -> Model:
         ["x", "z", "w", "u", "p"], ["res", "alg", "xdot", "y", "loads"])
     w_names = ["ax_front", "ay_front", "yaw_acc_front"]
     if two:
-        w_names += ["ax_rear", "ay_rear", "yaw_acc_rear", "joint_fx", "joint_fy",
+        w_names += ["joint_fx", "joint_fy",
                     "joint_torque" if v.layout == "articulated" else "zeta_acc"]
 
     # Kinematic (no-slip) guess of the algebraic unknowns.
