@@ -174,12 +174,18 @@ def draw_fig12(d: dict):
 def draw_sensitivity(table: list[dict], metrics: dict[str, str]):
     """Tornado chart: each metric's value at the low and high value of each parameter."""
     names = list(metrics)
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 4.8), sharey=True)
+    ncol = 4
+    nrow = -(-len(names) // ncol)
+    fig, grid = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.6 * nrow), squeeze=False)
+    axes = grid.ravel()
+    for extra in axes[len(names):]:
+        extra.set_visible(False)
+    axes = axes[:len(names)]
     params = [r for r in table if r["parameter"] != "baseline"]
     base = next(r for r in table if r["parameter"] == "baseline")
     labels = sorted({r["parameter"] for r in params}, key=lambda p: [r["parameter"]
                     for r in params].index(p))
-    for ax, m in zip(np.atleast_1d(axes), names, strict=True):
+    for ax, m in zip(axes, names, strict=True):
         for i, p in enumerate(labels):
             rows = [r for r in params if r["parameter"] == p]
             for r in rows:
