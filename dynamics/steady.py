@@ -199,8 +199,11 @@ class SteadySolver:
                 w, res, ok = w2, res2, ok2
         return self._point(value, w, res, ok)
 
-    #: Largest continuation step: 2 deg of articulation or 0.02 of steering ratio.
-    MAX_STEP = {"articulated": math.radians(2.0), "coupled": 0.02, "single": 0.02}
+    #: Largest continuation step: 0.5 deg of articulation or 0.002 of steering ratio.
+    #: Small, because the coupled vehicle with a skid-steered rear has a nearly neutral
+    #: hitch angle and several steady turns close together: with steps of 0.02 Newton
+    #: lands on one or another of them depending on round-off.
+    MAX_STEP = {"articulated": math.radians(0.5), "coupled": 0.002, "single": 0.002}
 
     def _continue(self, a, b, w):
         """Walk from input a (solution w) to b in steps no larger than MAX_STEP.

@@ -207,6 +207,17 @@ def fig10(overrides: dict | None = None, drives=tuple(REAR_DRIVES)) -> dict:
     for drive in drives:
         rear = dict(ov.get("rear", {}), drive=drive)
         out["coupled"][drive] = _steady(case("fig10_coupled", **dict(ov, rear=rear)))
+    if "tracks" in drives:
+        # the skid-steered rear has more than one steady turn at a ratio: the sweep
+        # follows the one connected to straight running; record another one, found
+        # by Newton from the kinematic guess, at eps = 1.1
+        sc = case("fig10_coupled", **dict(ov, rear=dict(ov.get("rear", {}), drive="tracks")))
+        other = SteadySolver(build_model(sc.vehicle), sc.doc.speed).solve(1.1)
+        swept = next(r for r in out["coupled"]["tracks"] if abs(r["input"] - 1.1) < 1e-12)
+        out["tracks_branches"] = {
+            "eps": 1.1, "swept_R_over_L": swept["R_over_L"], "swept_status": swept["status"],
+            "other_R_over_L": other.outputs.get("turn_radius_front", math.nan)
+            / sc.vehicle.front.contact_length, "other_status": other.status}
     # compare at equal radius over the paper's Fig. 10 axis (R/L up to 4) and, for the
     # record, over the whole sweep
     grid_paper = np.geomspace(1.5, 4.0, 12)

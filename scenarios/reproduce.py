@@ -296,9 +296,10 @@ def _report(data, sens, claims) -> str:
         "not tune the model. The driven-rear coupled vehicle has no steady turn from "
         f"eps = {first_none['differential']} on ({nos['differential']} of "
         f"{len(d10['coupled']['differential'])} ratios: jackknife), and the skid-steered "
-        f"rear one turns on a wide branch that is unstable ({uns['tracks']} of "
-        f"{len(d10['coupled']['tracks'])} ratios; open circles). Data: `fig10.csv` (every "
-        "row, with its status).",
+        f"rear one, followed by continuation from straight running, turns wide and "
+        f"unstably ({uns['tracks']} of {len(d10['coupled']['tracks'])} ratios unstable; "
+        "open circles)" + _branches(d10) + ". Data: `fig10.csv` (every row, with its "
+        "status).",
         "",
     ]
     r11 = d11["result"]
@@ -362,6 +363,16 @@ def _report(data, sens, claims) -> str:
             "",
         ]
     return "\n".join(L) + "\n"
+
+
+def _branches(d10) -> str:
+    b = d10.get("tracks_branches")
+    if not b:
+        return ""
+    return (f"; at eps = {b['eps']} that branch has R/L = {b['swept_R_over_L']:.1f} "
+            f"({b['swept_status']}), while Newton from the kinematic guess finds another "
+            f"steady turn with R/L = {b['other_R_over_L']:.1f} ({b['other_status']}): the "
+            "hitch angle of this vehicle is nearly neutral, its steady turns are not unique")
 
 
 def _slip_split(d10) -> str:

@@ -81,3 +81,14 @@ def test_linearization_is_a_statespace():
     sys = S.linearize(p.x, p.u)
     assert sys.nstates == 5 and sys.ninputs == m.nu
     assert np.max(np.real(sys.poles())) < 0
+
+
+def test_sweep_result_does_not_depend_on_the_grid():
+    # the skid-steered rear has several steady turns close together; continuation in
+    # small steps from straight running must land on the same one however it is asked
+    m = model_for("scale_model", "coupled", rear=(("drive", "tracks"),))
+    a = SteadySolver(m, 0.2).sweep([1.1])[0]
+    b = SteadySolver(m, 0.2).sweep([1.02, 1.06, 1.1])[-1]
+    assert a.outputs["turn_radius_front"] == pytest.approx(b.outputs["turn_radius_front"],
+                                                           rel=1e-6)
+    assert a.x[6] == pytest.approx(b.x[6], abs=1e-8)
