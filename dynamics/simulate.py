@@ -258,12 +258,8 @@ class ZohStepper:
             dae = {"x": x, "z": z, "p": ca.vertcat(T, u, p), "ode": T * xdot, "alg": alg}
             grid = list(np.linspace(0.0, 1.0, substeps + 1)[1:])
             if method == "radau":
-                # Newton on each step's collocation equations to 1e-9 (m, m/s, and
-                # residual per unit weight); tighter stalls in round-off at full size
-                opts = {"collocation_scheme": "radau", "interpolation_order": 3,
-                        "number_of_finite_elements": 1, "rootfinder": "newton",
-                        "rootfinder_options": {"abstol": 1e-9, "max_iter": 50}}
-                model.cache[key] = ca.integrator("zoh", "collocation", dae, 0.0, grid, opts)
+                model.cache[key] = ca.integrator("zoh", "collocation", dae, 0.0, grid,
+                                                 _radau_options(1))
             else:
                 model.cache[key] = ca.integrator("zoh", "idas", dae, 0.0, grid,
                                                  {"reltol": rtol, "abstol": atol,
@@ -294,7 +290,7 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
     z = np.array(model.solve_z(model.z_guess(x, inputs[0], p), x, inputs[0], p)).ravel()
     ts, xs, zs, us = [0.0], [x], [z], [inputs[0]]
     t0, success, message = 0.0, True, "ok"
-    fallback, backups = [], {}
+    fallback = []
     for k, (T, u) in enumerate(zip(durations, inputs, strict=True)):
         # the input jumps at the interval's start, and z with it: start consistent
         z = np.array(model.solve_z(z, x, u, p)).ravel()
@@ -303,13 +299,10 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
         except RuntimeError as err:
             # Radau's Newton iteration has no globalisation: redo the interval with 2
             # and 4 times finer steps, then with IDAS, at the same output points
-            if method != "radau":
-                success, message = False, f"integrator failed after t = {t0:g} s ({err!s:.80})"
-                break
             X = None
-            for factor, meth in ((2, "radau"), (4, "radau"), (1, "idas")):
-                alt = backups.setdefault((factor, meth), ZohStepper(
-                    model, meth, factor * substeps, rtol, atol))
+            ladder = ((2, "radau"), (4, "radau"), (1, "idas")) if method == "radau" else ()
+            for factor, meth in ladder:
+                alt = ZohStepper(model, meth, factor * substeps, rtol, atol)  # cached
                 try:
                     XX, ZZ = alt.step(x, z, u, T, p)
                 except RuntimeError:
@@ -413,6 +406,17 @@ def _salvage(dae, method, opts, grid, x, z, t0, q, p, step):
     return xs[:n], zs[:n]
 
 
+def _radau_options(elements: int) -> dict:
+    """Options of CasADi's Radau IIA (3-stage) collocation integrator, both uses.
+
+    Newton on each step's collocation equations to 1e-9 (m, m/s, and residual per unit
+    weight); a tighter tolerance stalls in round-off at full size.
+    """
+    return {"collocation_scheme": "radau", "interpolation_order": 3,
+            "number_of_finite_elements": elements, "rootfinder": "newton",
+            "rootfinder_options": {"abstol": 1e-9, "max_iter": 50}}
+
+
 class _RadauChain:
     """Fixed-step Radau IIA (CasADi 'collocation', radau, degree 3) over a sample grid."""
 
@@ -422,11 +426,8 @@ class _RadauChain:
         for (ta, tb), k in zip(zip(grid[:-1], grid[1:], strict=True), substeps, strict=True):
             key = (round(tb - ta, 12), k)
             if key not in cache:
-                cache[key] = ca.integrator(
-                    "rad", "collocation", dae, 0.0, tb - ta,
-                    {"collocation_scheme": "radau", "interpolation_order": 3,
-                     "number_of_finite_elements": k, "rootfinder": "newton",
-                     "rootfinder_options": {"abstol": 1e-12, "max_iter": 30}})
+                cache[key] = ca.integrator("rad", "collocation", dae, 0.0, tb - ta,
+                                           _radau_options(k))
             self.steps.append((ta, cache[key]))
 
     def __call__(self, x0, z0, p):

@@ -112,7 +112,7 @@ def make_solver(T: Transcribed, solver: str = "ipopt", warm: bool = False,
                 options: dict | None = None):
     """An ``nlpsol`` for ``T`` (cached on it): IPOPT (exact Hessian) or FATROP."""
     key = (solver, warm, json.dumps(options or {}, sort_keys=True))
-    cache = T.__dict__.setdefault("_solvers", {})
+    cache = T.solvers
     if key in cache:
         return cache[key]
     if solver == "ipopt":
@@ -160,7 +160,7 @@ def guess_from_simulation(T: Transcribed, sim: SimResult) -> np.ndarray:
     s_nodes = T.node_s()
     X = states(s_nodes)
     s_pts = T.stage_s()
-    U = np.column_stack([col(f"u_{c}", (s_nodes[:-1] + s_nodes[1:]) / 2) / 1.0
+    U = np.column_stack([col(f"u_{c}", (s_nodes[:-1] + s_nodes[1:]) / 2)
                          for c in T.controls]) if T.controls else np.zeros((T.N, 0))
     V = np.zeros((T.N, T.npts, T.npt))
     for k in range(T.N):

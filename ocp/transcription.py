@@ -110,6 +110,7 @@ class Transcribed:
 
     def __init__(self, tr: MultipleShooting, problem: Problem, model: Model):
         self.tr, self.problem, self.model = tr, problem, model
+        self.solvers: dict = {}  # nlpsol instances by options, see ocp.solver.make_solver
         v = problem.vehicle
         self.N, self.ms, self.d = tr.intervals, tr.substeps, tr.degree
         self.A, self.b, self.c = radau_tableau(self.d)
