@@ -31,7 +31,8 @@ STATE_NAMES: tuple[str, ...] = ("X", "Y", "theta", "vx", "vy", "r", "zeta", "zet
 
 _UNIT_KEYS = ("contact_length", "tread", "mass", "cg_height", "yaw_inertia",
               "internal_friction")
-_JOINT_KEYS = ("front_to_joint", "joint_to_rear", "height", "servo_time_constant")
+_JOINT_KEYS = ("front_to_joint", "joint_to_rear", "height", "servo_time_constant",
+               "articulation_limit")
 _TERRAIN_KEYS = ("mu0", "slip_constant", "rolling_resistance", "gravity")
 _SMOOTH_KEYS = ("slip_eps", "v_min", "v_resist")
 
@@ -150,6 +151,19 @@ def _param_value(v: Vehicle, name: str) -> float:
     if section == "vehicle":
         return getattr(v, key)
     return getattr(getattr(v, section), key)
+
+
+def _stop_limited(command, zeta, limit, tau):
+    """The rate servo's command limited by the joint stop at |zeta| = ``limit`` (rad).
+
+    Within ``|command| / k`` of the stop the servo follows the position command
+    k (limit - zeta) instead (k = 1 / (4 tau_s), so that the servo, a first-order lag on
+    the rate, approaches the stop critically damped and never passes it); elsewhere the
+    command is unchanged. An assumption where MODEL.md is silent: a real joint has a
+    stop, and the servo saturates at it (issue 8).
+    """
+    k = 1.0 / (4.0 * tau)
+    return ca.fmax(ca.fmin(command, k * (limit - zeta)), -k * (limit + zeta))
 
 
 def _rot(a):
@@ -359,7 +373,9 @@ def build_model(vehicle: Vehicle) -> Model:
         force = {"front": (Ff[0], Ff[1]), "rear": (Fr[0], Fr[1])}
         if v.layout == "articulated":
             M = w[5]
-            zdd = (U["steer_rate"] - zd) / Pn["joint.servo_time_constant"]
+            tau = Pn["joint.servo_time_constant"]
+            servo_cmd = _stop_limited(U["steer_rate"], zeta, Pn["joint.articulation_limit"], tau)
+            zdd = (servo_cmd - zd) / tau
         else:
             M = 0
             zdd = w[5]
@@ -484,6 +500,9 @@ def build_model(vehicle: Vehicle) -> Model:
         resist_power += f["resist_power"]
     if two:
         outs["zeta"], outs["zeta_rate"], outs["zeta_acc"] = zeta, zd, zdd
+        if v.layout == "articulated":
+            # the rate command the servo follows (differs from u near the joint stop)
+            outs["steer_rate_servo"] = servo_cmd
         outs["joint_fx"], outs["joint_fy"] = force["front"]
         outs["joint_torque"] = M
         outs["steer_power"] = M * zd

@@ -52,6 +52,21 @@ def _nonnegative(obj, *names):
             raise ValueError(f"{name} = {value!r} must be a finite number >= 0")
 
 
+def _within(obj, name, lo, hi, unit="", *, lo_open=False):
+    """Check ``lo <= value <= hi`` (``lo < value`` if ``lo_open``): the plausible range.
+
+    The ranges are wide (a vehicle from a toy to a heavy tracked carrier) but finite,
+    so that a typo or a unit mistake (1e300, a mass in grams) is refused with the range
+    instead of producing a non-physical run.
+    """
+    value = getattr(obj, name)
+    ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and value <= hi
+    if not ok:
+        left = "(" if lo_open else "["
+        raise ValueError(f"{name} = {value!r} must lie in {left}{lo:g}, {hi:g}]"
+                         + (f" {unit}" if unit else ""))
+
+
 @dataclasses.dataclass(frozen=True)
 class UnitParams:
     """One tracked unit (hull, two tracks, road wheels, differential).
@@ -93,13 +108,17 @@ class UnitParams:
 
     def __post_init__(self):
         _positive(self, "contact_length", "tread", "mass")
-        _nonnegative(self, "cg_height")
-        if self.road_wheels < 2:
-            raise ValueError(f"road_wheels = {self.road_wheels} must be an integer >= 2")
+        _within(self, "contact_length", 0.01, 50.0, "m", lo_open=True)
+        _within(self, "tread", 0.01, 20.0, "m", lo_open=True)
+        _within(self, "mass", 0.1, 1e6, "kg")
+        _within(self, "cg_height", 0.0, 10.0, "m")
+        if not 2 <= self.road_wheels <= 50:
+            raise ValueError(f"road_wheels = {self.road_wheels} must be an integer in [2, 50]")
         if self.yaw_inertia is not None:
             _positive(self, "yaw_inertia")
-        if not math.isfinite(self.internal_friction):
-            raise ValueError("internal_friction must be finite")
+            _within(self, "yaw_inertia", 0.0, 1e9, "kg m^2", lo_open=True)
+        # internal friction dissipates: a negative F_f would be a source of thrust
+        _within(self, "internal_friction", 0.0, 1e6, "N")
         if not (math.isfinite(self.bias) and abs(self.bias) < 1.0):
             raise ValueError(f"bias = {self.bias!r} must satisfy |bias| < 1")
 
@@ -125,6 +144,13 @@ class JointParams:
         Hh, joint height above the ground, m (assumed).
     servo_time_constant : float
         tau_s, time constant of the articulation rate servo, s (assumed 0.05).
+    articulation_limit : float
+        zeta_stop, largest articulation (hitch) angle |zeta| before the units touch,
+        rad (assumed 85 deg = 1.4835 rad; the paper's scale model is tested up to
+        80 deg). The articulated vehicle's joint has a stop there: the rate servo
+        saturates (MODEL.md's servo with a position limit, see
+        :func:`dynamics.model.build_model`). A coupled vehicle whose hitch angle
+        reaches it has jackknifed: the simulator ends the run there.
     """
 
     __pydantic_config__ = _STRICT
@@ -133,10 +159,17 @@ class JointParams:
     joint_to_rear: Real
     height: Real
     servo_time_constant: Real = 0.05
+    articulation_limit: Real = math.radians(85.0)
 
     def __post_init__(self):
         _positive(self, "front_to_joint", "joint_to_rear", "servo_time_constant")
         _nonnegative(self, "height")
+        _within(self, "front_to_joint", 0.01, 50.0, "m", lo_open=True)
+        _within(self, "joint_to_rear", 0.01, 50.0, "m", lo_open=True)
+        _within(self, "height", 0.0, 10.0, "m")
+        _within(self, "servo_time_constant", 1e-3, 10.0, "s")
+        _within(self, "articulation_limit", 0.0, math.pi / 2, "rad (85 deg = 1.4835 rad)",
+                lo_open=True)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,6 +198,10 @@ class TerrainParams:
     def __post_init__(self):
         _positive(self, "mu0", "slip_constant", "gravity")
         _nonnegative(self, "rolling_resistance")
+        _within(self, "mu0", 0.0, 3.0, lo_open=True)
+        _within(self, "slip_constant", 0.0, 1000.0, lo_open=True)
+        _within(self, "rolling_resistance", 0.0, 1.0)
+        _within(self, "gravity", 0.1, 100.0, "m/s^2")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -179,6 +216,9 @@ class SmoothingParams:
 
     def __post_init__(self):
         _positive(self, "slip_eps", "v_min", "v_resist")
+        _within(self, "slip_eps", 1e-6, 0.1, "m/s")
+        _within(self, "v_min", 1e-4, 1.0, "m/s")
+        _within(self, "v_resist", 1e-4, 1.0, "m/s")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -226,6 +266,11 @@ class Vehicle:
                 )
         if self.front.drive == "free":
             raise ValueError("front.drive = 'free' is not allowed: the front unit must be driven")
+        for u in self.units:
+            ff, w = self.unit(u).internal_friction, self.weight(u)
+            if ff >= w:
+                raise ValueError(f"{u}.internal_friction = {ff:g} N must be below the unit's "
+                                 f"weight m g = {w:g} N")
 
     @property
     def units(self) -> tuple[str, ...]:
@@ -272,7 +317,8 @@ PRESETS: dict[str, dict[str, dict[str, float]]] = {
 #: Parameters of the presets that the paper does not give (MODEL.md section 8, marked *).
 ASSUMED: tuple[str, ...] = (
     "front.yaw_inertia", "rear.yaw_inertia", "front.internal_friction",
-    "rear.internal_friction", "joint.height", "joint.servo_time_constant", "terrain.mu0",
+    "rear.internal_friction", "joint.height", "joint.servo_time_constant",
+    "joint.articulation_limit", "terrain.mu0",
     "terrain.slip_constant", "terrain.rolling_resistance",
 )
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import re
 import time
 import warnings
@@ -20,15 +21,58 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from .interrupt import check, interruptible
 from .model import Model
 from .programs import Program
 
 __all__ = ["SimResult", "simulate", "simulate_zoh", "ZohStepper", "initial_state",
-           "result_from_states", "summary", "WheelLiftWarning"]
+           "result_from_states", "summary", "WheelLiftWarning", "JointStopWarning"]
 
 
 class WheelLiftWarning(UserWarning):
     """A road-wheel load became negative during a run."""
+
+
+class JointStopWarning(UserWarning):
+    """The articulated vehicle's steering servo saturated at the joint stop."""
+
+
+def _joint_limit(model: Model, p) -> float | None:
+    if "joint.articulation_limit" not in model.param_names:
+        return None
+    return float(np.asarray(p, float)[model.param_names.index("joint.articulation_limit")])
+
+
+def _joint_events(model: Model, res: SimResult, p, warn: bool) -> SimResult:
+    """Apply the joint stop's consequences to a finished run.
+
+    Articulated: the servo saturates at the stop (in the model); warn when it did. A
+    coupled vehicle has no actuator at its tow pin: a hitch angle at the articulation
+    limit means the units touch (jackknife), which the model does not describe, so
+    the run is cut at the first sample there and marked as failed.
+    """
+    lim = _joint_limit(model, p)
+    if lim is None or "zeta" not in res.columns or not len(res.t):
+        return res
+    zeta = res.columns["zeta"]
+    if model.vehicle.layout == "articulated":
+        sat = np.abs(res.columns["steer_rate_servo"] - res.columns["u_steer_rate"]) > 1e-9
+        hit = np.flatnonzero(sat & (np.abs(zeta) > lim - math.radians(5.0)))
+        if warn and hit.size:
+            warnings.warn(f"the steering reached the joint stop ({math.degrees(lim):.4g} deg) "
+                          f"at t = {res.t[hit[0]]:.3g} s and was held there",
+                          JointStopWarning, stacklevel=3)
+        return res
+    over = np.flatnonzero(np.abs(zeta) >= lim)
+    if over.size:
+        k = int(over[0])
+        res = SimResult(t=res.t[:k + 1], columns={n: c[:k + 1] for n, c in res.columns.items()},
+                        success=False, stats=dict(res.stats))
+        res.stats["message"] = (f"jackknife: the hitch angle reached the articulation limit "
+                                f"({math.degrees(lim):.4g} deg) at t = {res.t[k]:.4g} s; the "
+                                "units touch there and the run stops")
+        res.stats["simulated_s"] = float(res.t[-1] - res.t[0])
+    return res
 
 
 @dataclasses.dataclass
@@ -93,6 +137,12 @@ def initial_state(model: Model, speed: float, **values: float) -> np.ndarray:
     return np.array([x0[k] for k in model.state_names])
 
 
+#: Longest integration segment, in samples: a longer stretch between input breakpoints
+#: is integrated in pieces of this many samples (equal pieces share one integrator), so
+#: that a long run reports progress and can be interrupted between pieces.
+CHUNK = 1000
+
+
 def _segments(duration: float, sample_dt: float, breakpoints):
     n = int(round(duration / sample_dt))
     if abs(n * sample_dt - duration) > 1e-9 * max(1.0, duration):
@@ -102,6 +152,11 @@ def _segments(duration: float, sample_dt: float, breakpoints):
     segs = []
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         inside = times[(times > a + 1e-12) & (times < b - 1e-12)]
+        while len(inside) > CHUNK:
+            # cut at a sample time; the piece's end is written as a sample
+            cut = float(inside[CHUNK - 1])
+            segs.append((a, cut, inside[:CHUNK - 1]))
+            a, inside = cut, inside[CHUNK:]
         segs.append((a, b, inside))
     return times, segs
 
@@ -110,10 +165,11 @@ def _is_sample(t: float, times: np.ndarray) -> bool:
     return bool(np.min(np.abs(times - t)) < 1e-9)
 
 
+@interruptible()
 def simulate(model: Model, program: Program, duration: float, sample_dt: float,
              x0: np.ndarray | None = None, p: np.ndarray | None = None, *,
              method: str = "idas", rtol: float = 1e-10, atol: float = 1e-11,
-             step: float = 0.01, warn: bool = True) -> SimResult:
+             step: float = 0.01, warn: bool = True, progress=None) -> SimResult:
     """Integrate ``model`` under ``program`` from ``x0`` for ``duration`` seconds.
 
     Parameters
@@ -137,11 +193,17 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
     step : float
         Radau step, s (rounded down so that it divides each sample interval).
     warn : bool
-        Warn (:class:`WheelLiftWarning`) if a road-wheel load becomes negative.
+        Warn (:class:`WheelLiftWarning`) if a road-wheel load becomes negative, and
+        (:class:`JointStopWarning`) if the steering reached the joint stop.
+    progress : callable, optional
+        Called as ``progress(t)`` with the simulated time reached after each segment.
 
     Returns
     -------
     SimResult
+        A coupled vehicle whose hitch angle reaches ``joint.articulation_limit`` has
+        jackknifed: the run ends there, ``success`` is False and
+        ``stats["message"]`` says so.
     """
     if method not in ("idas", "radau"):
         raise ValueError(f"method = {method!r}: allowed are 'idas', 'radau'")
@@ -163,6 +225,7 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         try:
             res = integ(x0=xk, z0=zk, p=pq)
         except RuntimeError as err:
+            check()  # a Ctrl-C that CasADi reported as a failure
             # keep what can be had: redo the segment one sample interval at a time
             good_x, good_z = _salvage(dae, method, opts, grid, xk, zk, a, q, p, step)
             xs += good_x
@@ -179,6 +242,8 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         xs += list(xf[:keep])  # between samples: integrate to it, do not write it
         zs += list(zf[:keep])
         xk, zk = xf[-1], zf[-1]
+        if progress is not None:
+            progress(b)
     t_int = time.perf_counter() - start
     n_ok = len(xs)
     X = np.array(xs)
@@ -191,7 +256,7 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         stats["step_s"] = step
     res = result_from_states(model, t_ok, X, Z, U, p, stats, warn=warn, start=start)
     res.success = success and n_ok == len(times)
-    return res
+    return _joint_events(model, res, p, warn)
 
 
 def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool = True,
@@ -225,6 +290,9 @@ def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool =
     if start is not None:
         stats["wall_time_s"] = time.perf_counter() - start
     stats["simulated_s"] = float(t[-1] - t[0]) if n else 0.0
+    lim = _joint_limit(model, p)
+    if lim is not None:
+        stats["articulation_limit_rad"] = lim
     if warn and n and np.min(cols["min_load"]) < 0:
         k = int(np.argmin(cols["min_load"]))
         warnings.warn(f"a road wheel lifts: min load {cols['min_load'][k]:.4g} N at "
@@ -272,6 +340,7 @@ class ZohStepper:
         return np.array(r["xf"]).T, np.array(r["zf"]).T
 
 
+@interruptible()
 def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "radau",
                  substeps: int = 10, rtol: float = 1e-10, atol: float = 1e-11,
                  warn: bool = True) -> SimResult:
@@ -297,6 +366,7 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
         try:
             X, Z = stepper.step(x, z, u, T, p)
         except RuntimeError as err:
+            check()
             # Radau's Newton iteration has no globalisation: redo the interval with 2
             # and 4 times finer steps, then with IDAS, at the same output points
             X = None
@@ -306,6 +376,7 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
                 try:
                     XX, ZZ = alt.step(x, z, u, T, p)
                 except RuntimeError:
+                    check()
                     continue
                 X, Z = XX[factor - 1::factor], ZZ[factor - 1::factor]
                 fallback.append((k, f"{meth} x{factor}"))
@@ -323,7 +394,7 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
              "fallback_intervals": fallback}
     res = result_from_states(model, ts, xs, zs, us, p, stats, warn=warn, start=start)
     res.success = success
-    return res
+    return _joint_events(model, res, p, warn)
 
 
 def _polish(model, X, Z, U, P, tol=5e-10):
@@ -348,6 +419,7 @@ def _polish(model, X, Z, U, P, tol=5e-10):
         bad = bad[np.max(np.abs(ALG[bad]), axis=1) > tol]
     for k in bad:
         Zn[k] = np.array(model.solve_z(Zn[k], X[k], U[k], P[:, k])).ravel()
+        check()
         _, alg, y, _ = model.dae(X[k], Zn[k], U[k], P[:, k])
         ALG[k], Y[k] = np.array(alg).ravel(), np.array(y).ravel()
     return Zn, ALG, Y
@@ -398,6 +470,7 @@ def _salvage(dae, method, opts, grid, x, z, t0, q, p, step):
         try:
             r = integ(x0=x, z0=z, p=ca.vertcat(t0 + ta, q, p))
         except RuntimeError:
+            check()
             break
         x, z = np.array(r["xf"]).ravel(), np.array(r["zf"]).ravel()
         xs.append(x)
@@ -443,6 +516,23 @@ class _RadauChain:
         return {"xf": np.array(xs).T, "zf": np.array(zs).T}
 
 
+def _stop_summary(result: SimResult) -> dict:
+    """The joint stop in a run's summary: limit, largest angle, when it was reached."""
+    c = result.columns
+    if "zeta" not in c or "articulation_limit_rad" not in result.stats:
+        return {}
+    lim = result.stats["articulation_limit_rad"]
+    out = {"articulation_limit_deg": math.degrees(lim),
+           "max_abs_zeta_deg": float(np.degrees(np.max(np.abs(c["zeta"]))))}
+    if "steer_rate_servo" in c:
+        sat = np.flatnonzero(np.abs(c["steer_rate_servo"] - c["u_steer_rate"]) > 1e-9)
+        out["joint_stop_reached"] = bool(sat.size)
+        out["joint_stop_first_t_s"] = float(result.t[sat[0]]) if sat.size else None
+    else:
+        out["jackknife"] = bool(np.max(np.abs(c["zeta"])) >= lim)
+    return {"joint": out}
+
+
 def summary(result: SimResult) -> dict:
     """Final state, peaks and energies of a run (plain floats, JSON-ready)."""
     c = result.columns
@@ -459,6 +549,7 @@ def summary(result: SimResult) -> dict:
         "sprocket_energy_J": float(np.trapezoid(c["sprocket_power"], t)) if len(t) > 1 else 0.0,
         "min_load_N": float(np.min(c["min_load"])),
         "wheel_lift": bool(np.min(c["min_load"]) < 0),
+        **_stop_summary(result),
         "max_drivetrain_residual": float(max((np.max(np.abs(c[k])) for k in c
                                               if k.startswith("residual_")), default=0.0)),
         "integrator": result.stats,

@@ -20,9 +20,9 @@ import dataclasses
 import math
 
 import casadi as ca
-import control
 import numpy as np
 
+from .interrupt import check, interruptible
 from .model import Model
 
 __all__ = ["SteadyPoint", "SteadySolver", "kinematic_radius", "track_speeds"]
@@ -170,6 +170,7 @@ class SteadySolver:
     def _solve(self, value, w0):
         par = np.concatenate([[value], self.p])
         w = np.array(self._rf(w0, par)).ravel()
+        check()  # the rootfinder reports a Ctrl-C as a failed solve
         res = float(np.max(np.abs(np.array(self._g(w, par)).ravel())))
         ok = np.all(np.isfinite(w)) and res < 1e-8
         return w, res, ok
@@ -243,7 +244,7 @@ class SteadySolver:
             status = "ok"
         return SteadyPoint(value, status, x, z, u, out, eig, res)
 
-    def linearize(self, x: np.ndarray, u: np.ndarray) -> control.StateSpace:
+    def linearize(self, x: np.ndarray, u: np.ndarray):
         """Linearised motion about ``(x, u)`` as a python-control state-space model.
 
         States: the body-frame velocities (vx, vy, r) and, for two units, (zeta,
@@ -252,6 +253,8 @@ class SteadySolver:
         them). Inputs: the model's inputs. Outputs: the states. The algebraic unknowns
         are eliminated exactly (implicit function theorem through the rootfinder).
         """
+        import control  # heavy (about 2 s): imported where it is used
+
         m = self.model
         keep = [3, 4, 5] + ([6, 7] if m.nx == 8 else [])
         if self.layout == "articulated":
@@ -301,12 +304,13 @@ class SteadySolver:
         res = float(np.max(np.abs(np.array(self._g_radius(wz, par)).ravel())))
         return self._point(wz[-1], wz[:-1], res, bool(np.all(np.isfinite(wz)) and res < 1e-8))
 
-    def sweep(self, values) -> list[SteadyPoint]:
+    @interruptible()
+    def sweep(self, values, progress=None) -> list[SteadyPoint]:
         """Steady turns at each input of ``values``, by continuation in the given order.
 
         The first point is reached by continuation from straight running (zeta = 0 or
         eps = 1), each later one from its predecessor's solution; where that fails,
-        from the kinematic guess.
+        from the kinematic guess. ``progress``, if given, is called once per point.
         """
         out = []
         prev_w, prev_v = None, None
@@ -320,6 +324,8 @@ class SteadySolver:
             else:
                 pt = self.solve(val, prev_w, prev_v)
             out.append(pt)
+            if progress is not None:
+                progress()
             if pt.status != "no_solution":
                 prev_w = self._w_of(pt)
                 prev_v = val

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from dynamics.interrupt import check, interruptible
 from dynamics.model import Model
 from dynamics.simulate import SimResult, ZohStepper, result_from_states
 
@@ -57,6 +58,7 @@ class PurePursuit:
     dt: float = 0.05
 
 
+@interruptible()
 def run_baseline(problem: Problem, model: Model, controller: PurePursuit = PurePursuit(),
                  substeps: int = 1) -> SimResult:
     """Drive ``problem.path`` with the controller.
@@ -104,6 +106,7 @@ def run_baseline(problem: Problem, model: Model, controller: PurePursuit = PureP
         try:
             X, Z = stepper.step(x, z, u, controller.dt, p)
         except RuntimeError as err:
+            check()
             message = f"baseline integration failed at t = {t:.3g} s ({err!s:.60})"
             break
         ts += list(t + controller.dt * np.arange(1, substeps + 1) / substeps)

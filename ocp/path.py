@@ -107,11 +107,16 @@ class Path:
         s_out = np.empty_like(x)
         e_out = np.empty_like(x)
         for k in range(len(x)):
-            if s_hint is None:
+            hint = None if s_hint is None else float(np.atleast_1d(s_hint)[k])
+            if not (np.isfinite(x[k]) and np.isfinite(y[k])):
+                s_out[k], e_out[k] = np.nan, np.nan
+                continue
+            if hint is None or not np.isfinite(hint):
                 lo, hi = 0, len(self.s)
             else:
-                lo = int(np.searchsorted(self.s, np.atleast_1d(s_hint)[k] - 5.0))
-                hi = int(np.searchsorted(self.s, np.atleast_1d(s_hint)[k] + 5.0)) + 1
+                hint = min(max(hint, 0.0), self.length)
+                lo = int(np.searchsorted(self.s, hint - 5.0))
+                hi = max(int(np.searchsorted(self.s, hint + 5.0)) + 1, lo + 2)
             d2 = (self.x[lo:hi] - x[k]) ** 2 + (self.y[lo:hi] - y[k]) ** 2
             i = lo + int(np.argmin(d2))
             # refine on the neighbouring grid segments
@@ -141,8 +146,12 @@ class Path:
         return s_out, e_out
 
 
+#: Most points of a path's arc-length grid (the grid is coarser than ``ds`` beyond).
+MAX_GRID = 400_000
+
+
 def _grid(length: float, ds: float = 0.01):
-    n = max(200, int(math.ceil(length / ds)))
+    n = min(MAX_GRID, max(200, int(math.ceil(length / ds))))
     return np.linspace(0.0, length, n + 1)
 
 
@@ -259,12 +268,12 @@ def lane_change(offset: float, length: float, lead_in: float = 0.0,
     s = np.concatenate([[0.0], np.cumsum(np.diff(X) * (sp[1:] + sp[:-1]) / 2)])
     parts_s, parts_k = [], []
     if lead_in > 0:
-        parts_s.append(np.linspace(0, lead_in, max(2, int(lead_in / 0.01)))[:-1])
+        parts_s.append(np.linspace(0, lead_in, min(MAX_GRID, max(2, int(lead_in / 0.01))))[:-1])
         parts_k.append(np.zeros_like(parts_s[-1]))
     parts_s.append(lead_in + s)
     parts_k.append(kap)
     if lead_out > 0:
-        so = np.linspace(0, lead_out, max(2, int(lead_out / 0.01)))[1:]
+        so = np.linspace(0, lead_out, min(MAX_GRID, max(2, int(lead_out / 0.01))))[1:]
         parts_s.append(lead_in + s[-1] + so)
         parts_k.append(np.zeros_like(so))
     return Path.from_curvature(np.concatenate(parts_s), np.concatenate(parts_k),

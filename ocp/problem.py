@@ -18,7 +18,11 @@ from dynamics.params import Vehicle
 
 from .path import Path
 
-__all__ = ["Problem", "OBJECTIVES"]
+__all__ = ["Problem", "OBJECTIVES", "PathReachError", "check_reach", "min_turn_radius"]
+
+
+class PathReachError(ValueError):
+    """The path asks for a turn the vehicle cannot make, or breaks the Frenet frame."""
 
 #: Objective terms (each an integral over the run) and their units.
 OBJECTIVES = {
@@ -98,6 +102,11 @@ class Problem:
                              "0 < min <= speed <= max")
 
     @property
+    def zeta_reach(self) -> float:
+        """Largest articulation angle the problem may use, rad: its bound and the joint stop."""
+        return min(self.zeta_max, self.vehicle.joint.articulation_limit)
+
+    @property
     def objective_name(self) -> str:
         """Name of the objective: the term, or a weighted sum such as slip+0.5*torque."""
         terms = [k if w == 1 else f"{w:g}*{k}" for k, w in self.objective.items() if w > 0]
@@ -114,3 +123,62 @@ class Problem:
             elif name == "speed" and self.free_speed:
                 out.append(name)
         return tuple(out)
+
+
+def min_turn_radius(problem: Problem) -> float:
+    """Smallest no-slip turning radius of the front CG within the problem's bounds, m.
+
+    Articulated: R = (l' + l cos zeta) / sin zeta at the largest usable angle
+    (:attr:`Problem.zeta_reach`). Slip makes the real radius at speed somewhat larger,
+    so this is an optimistic reach.
+    """
+    j = problem.vehicle.joint
+    z = problem.zeta_reach
+    return (j.joint_to_rear + j.front_to_joint * math.cos(z)) / math.sin(z)
+
+
+def check_reach(problem: Problem) -> None:
+    """Refuse a path that no solve can follow, before any work; say why.
+
+    Two checks, both on the path's curvature table:
+
+    - the Frenet frame needs the corridor narrower than the path's smallest radius
+      (|e_y| kappa < 1), else the lateral offset is not defined: a cusp, a reversal or
+      a hairpin tighter than the corridor fails here;
+    - the path's curvature, averaged over a window of one contact length L (a shorter
+      kink can be cut inside the corridor), must not ask for a radius below the
+      vehicle's smallest turning radius (:func:`min_turn_radius`) less 4 corridor
+      half-widths (what cutting a corner inside the corridor can gain).
+
+    Raises
+    ------
+    PathReachError
+        Naming the arc length where the path is too tight and the limit.
+    """
+    import numpy as np
+
+    path, tol = problem.path, problem.tolerance
+    s, kap = path.s, np.abs(path.kappa)
+    if not np.all(np.isfinite(kap)):
+        raise PathReachError("the path's curvature is not finite (a repeated or reversed "
+                             "waypoint?)")
+    k = int(np.argmax(kap))
+    if kap[k] * tol >= 1.0:
+        raise PathReachError(
+            f"radius {1 / kap[k]:.3g} m at s = {s[k]:.3g} m is not larger than the corridor "
+            f"half-width {tol:g} m (a cusp, reversal or hairpin); the lateral offset is "
+            "not defined there")
+    L = problem.vehicle.front.contact_length
+    heading = path.heading
+    lo = np.searchsorted(s, s - L / 2)
+    hi = np.minimum(np.searchsorted(s, s + L / 2), len(s) - 1)
+    span = np.maximum(s[hi] - s[lo], 1e-12)
+    mean_k = np.abs(heading[hi] - heading[lo]) / span
+    k = int(np.argmax(mean_k))
+    r_min = min_turn_radius(problem)
+    if mean_k[k] > 0 and 1 / mean_k[k] + 4 * tol < r_min:
+        raise PathReachError(
+            f"radius {1 / mean_k[k]:.3g} m at s = {s[k]:.3g} m is below the vehicle's "
+            f"smallest turning radius {r_min:.3g} m (articulation up to "
+            f"{math.degrees(problem.zeta_reach):.3g} deg), even cutting inside the "
+            f"+-{tol:g} m corridor")

@@ -21,18 +21,38 @@ from pathlib import Path as FsPath
 import casadi as ca
 import numpy as np
 
+from dynamics.interrupt import check, interruptible
 from dynamics.io import to_jsonable
 from dynamics.model import Model, build_model
 from dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import PurePursuit, run_baseline
-from .problem import OBJECTIVES, Problem
+from .problem import OBJECTIVES, Problem, check_reach
 from .transcription import OCP_STATES, TERMS, MultipleShooting, Transcribed
 
-__all__ = ["OcpResult", "solve", "make_solver", "guess_from_simulation", "run_metrics"]
+__all__ = ["OcpResult", "solve", "make_solver", "guess_from_simulation", "run_metrics",
+           "BaselineError", "MAX_ITER", "MAX_WALL_TIME"]
 
 RESIM_FACTOR = 10
 RESIM_LIMIT = 0.05  # of the tolerance
+#: Iteration cap of each solver attempt (the shipped cases need 10-50).
+MAX_ITER = 500
+#: Wall-time cap of each solver attempt, s; no new attempt (homotopy) starts after it.
+MAX_WALL_TIME = 600.0
+
+
+class BaselineError(RuntimeError):
+    """The baseline controller could not drive the path: no initial guess.
+
+    Attributes
+    ----------
+    baseline : SimResult
+        What the controller drove before it failed (its diagnostics).
+    """
+
+    def __init__(self, message: str, baseline: SimResult):
+        super().__init__(message)
+        self.baseline = baseline
 
 
 @dataclasses.dataclass
@@ -117,14 +137,15 @@ def make_solver(T: Transcribed, solver: str = "ipopt", warm: bool = False,
         return cache[key]
     if solver == "ipopt":
         opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                "ipopt.max_iter": 1000, "ipopt.tol": 1e-8}
+                "ipopt.max_iter": MAX_ITER, "ipopt.max_wall_time": MAX_WALL_TIME,
+                "ipopt.tol": 1e-8}
         if warm:
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
                          "ipopt.warm_start_bound_push": 1e-6,
                          "ipopt.warm_start_mult_bound_push": 1e-6})
     elif solver == "fatrop":
         opts = {"print_time": False, "structure_detection": "auto",
-                "equality": T.equality, "fatrop.print_level": 0, "fatrop.max_iter": 1000,
+                "equality": T.equality, "fatrop.print_level": 0, "fatrop.max_iter": MAX_ITER,
                 "fatrop.tol": 1e-8}
         if warm:
             opts["fatrop.mu_init"] = 1e-4
@@ -210,6 +231,7 @@ def _run_solver(T, solver, P, w0, lam=None, warm=False, options=None):
         args["lam_x0"], args["lam_g0"] = lam
     t0 = time.perf_counter()
     sol = S(**args)
+    check()  # IPOPT and FATROP report a Ctrl-C as a failed solve: stop, do not retry
     wall = time.perf_counter() - t0
     st = S.stats()
     status = st.get("return_status", "unknown")
@@ -223,11 +245,13 @@ def _run_solver(T, solver, P, w0, lam=None, warm=False, options=None):
                  "constraint_violation": _violation(T, sol["x"], sol["g"])}
 
 
+@interruptible()
 def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
           solver: str = "ipopt", warm_from: OcpResult | None = None,
           baseline: SimResult | None = None, model: Model | None = None,
           transcribed: Transcribed | None = None, controller: PurePursuit = PurePursuit(),
-          homotopy: bool = True, resimulate: bool = True, options: dict | None = None
+          homotopy: bool = True, resimulate: bool = True, options: dict | None = None,
+          max_iter: int = MAX_ITER, max_wall_time: float = MAX_WALL_TIME, progress=None
           ) -> OcpResult:
     """Solve ``problem`` under ``transcription`` and check the answer.
 
@@ -255,22 +279,48 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     controller : PurePursuit
         Settings of the baseline controller.
     options : dict, optional
-        Extra ``nlpsol`` options (e.g. ``{"ipopt.max_iter": 50}``).
+        Extra ``nlpsol`` options (e.g. ``{"ipopt.tol": 1e-6}``).
+    max_iter : int
+        Iteration cap of each solver attempt.
+    max_wall_time : float
+        Wall-time cap of each attempt, s (IPOPT's ``max_wall_time``; FATROP has its
+        iteration cap only); no further attempt starts once the solve has used it.
+    progress : callable, optional
+        ``progress(stage)`` is called with a short text as each stage starts
+        (baseline, build, solve, re-simulation).
+
+    Raises
+    ------
+    PathReachError
+        The path is tighter than the vehicle or the corridor allows
+        (:func:`~ocp.problem.check_reach`), found before any work.
+    BaselineError
+        The baseline controller could not drive the path (no initial guess).
     """
+    say = progress or (lambda stage: None)
+    check_reach(problem)
+    options = dict(options or {})
+    key = "ipopt" if solver == "ipopt" else "fatrop"
+    options.setdefault(f"{key}.max_iter", int(max_iter))
+    if solver == "ipopt":
+        options.setdefault("ipopt.max_wall_time", float(max_wall_time))
     t_start = time.perf_counter()
+    say("building the NLP")
     model = model or (transcribed.model if transcribed else build_model(problem.vehicle))
     T = transcribed or (transcription or MultipleShooting()).build(problem, model)
     t_build = time.perf_counter() - t_start
     t0 = time.perf_counter()
+    say("baseline controller driving the path")
     base = baseline if baseline is not None else run_baseline(problem, model, controller)
     t_base = time.perf_counter() - t0
     if not base.success:
-        raise RuntimeError(f"baseline controller failed: {base.stats.get('message')}")
+        raise BaselineError(f"baseline controller failed: {base.stats.get('message')}", base)
     w_guess = guess_from_simulation(T, base)
     raw = T.terms(w_guess, np.ones(len(TERMS)))
     scales = np.maximum(np.abs(raw), 1e-9)
     P = T.parameters(scales)
     attempts = []
+    say(f"solving with {solver} (at most {max_iter} iterations, {max_wall_time:g} s)")
     if warm_from is not None and warm_from.nlp_solution:
         ns = warm_from.nlp_solution
         sol, info = _run_solver(T, solver, P, ns["x"], (ns["lam_x"], ns["lam_g"]), True,
@@ -281,7 +331,10 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
         sol, info = _run_solver(T, solver, P, w_guess, options=options)
         info["start"] = "baseline"
         attempts.append(info)
-        if not info["converged"] and homotopy:
+        spent = sum(a["solve_wall_s"] for a in attempts)
+        if not info["converged"] and homotopy and spent < max_wall_time \
+                and info["status"] != "Maximum_WallTime_Exceeded":
+            say("not converged: homotopy from eps_v x 10")
             i_eps = T.p_layout_index("p") + model.param_names.index("smoothing.slip_eps")
             P_h = P.copy()
             P_h[i_eps] *= 10
@@ -294,6 +347,8 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
                 info["start"] = "homotopy from eps_v x 10"
                 attempts.append(info)
     X, U, V = T.unpack(sol["x"])
+    if resimulate:
+        say("re-simulating the optimal controls")
     res = _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
                     t_base, solver, resimulate)
     res.summary["wall_time_s"] = time.perf_counter() - t_start
@@ -331,8 +386,13 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
     terms = T.terms(sol["x"], scales)
     W = problem.vehicle.total_weight
     resim, resim_err, resim_dev = None, np.nan, np.nan
+    durations = np.diff(X[:, 7])
+    if resimulate and not (np.all(np.isfinite(xm)) and np.all(durations > 0)):
+        resimulate = False  # a diverged iterate: nothing meaningful to re-simulate
+        resim_skipped = True
+    else:
+        resim_skipped = False
     if resimulate:
-        durations = np.diff(X[:, 7])
         x0 = xm[0].copy()
         resim = simulate_zoh(model, durations, uf[:-1], x0, p, method="radau",
                              substeps=RESIM_FACTOR * T.ms, warn=False)
@@ -351,9 +411,11 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
     obj_opt = _objective(opt_m, problem, scales) if opt_m else np.nan
     converged = info["converged"]
     resim_ok = bool(np.isfinite(resim_err) and resim_err < RESIM_LIMIT * problem.tolerance)
-    success = converged and (resim_ok or not resimulate)
+    success = converged and not resim_skipped and (resim_ok or not resimulate)
     if not converged:
         status_text = f"solver did not converge: {info['status']}"
+    elif resim_skipped:
+        status_text = "solution not finite or time not increasing: not re-simulated"
     elif resimulate and not resim_ok:
         status_text = (f"re-simulation disagrees: resim_error_m = {resim_err:.3g} m "
                        f"(limit {RESIM_LIMIT * problem.tolerance:.3g} m)")

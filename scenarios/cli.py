@@ -7,6 +7,7 @@ still written), 2 on bad input (one line on stderr, nothing written).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 
@@ -29,7 +30,9 @@ def sim_columns(names) -> list[str]:
 def cmd_simulate(args) -> int:
     """``atvsteer simulate SCENARIO --out DIR``."""
     from dynamics.plots import plot_articulation, plot_forces, plot_paths, plot_slip_power
-    from dynamics.simulate import WheelLiftWarning, summary
+    from tqdm import tqdm
+
+    from dynamics.simulate import JointStopWarning, WheelLiftWarning, summary
 
     from .loader import load_scenario, require_steering
     from .output import save_figure, staged_output, write_json
@@ -39,7 +42,10 @@ def cmd_simulate(args) -> int:
     require_steering(s)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", WheelLiftWarning)
-        res, _ = run_simulation(s)
+        warnings.simplefilter("always", JointStopWarning)
+        with tqdm(total=s.doc.duration, desc=s.name, unit="s", delay=2.0, leave=False,
+                  bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated") as bar:
+            res, _ = run_simulation(s, progress=lambda t: bar.update(t - bar.n))
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     with staged_output(args.out) as out:
@@ -54,7 +60,8 @@ def cmd_simulate(args) -> int:
         save_figure(plot_articulation(res, f"{s.name}: articulation"), out / "articulation.png")
         save_figure(plot_slip_power(res, f"{s.name}: slip power"), out / "slip_power.png")
     if not res.success:
-        print(f"error: integration failed: {res.stats['message']}", file=sys.stderr)
+        what = "run stopped" if "jackknife" in res.stats["message"] else "integration failed"
+        print(f"error: {what}: {res.stats['message']}; wrote {args.out}", file=sys.stderr)
         return 1
     print(f"{s.name}: {res.stats['simulated_s']:g} s simulated in "
           f"{res.stats['wall_time_s']:.3f} s wall; wrote {args.out}")
@@ -94,15 +101,45 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point of ``atvsteer``; returns the exit status."""
+    """Entry point of ``atvsteer``; returns the exit status.
+
+    0 success; 1 a run that failed (solver, integrator, jackknife; its diagnostics are
+    written) or could not write its output; 2 bad input (one line naming the key or
+    value, nothing written); 130 interrupted by Ctrl-C (nothing written, earlier
+    output untouched). No traceback reaches the user: an unexpected error is reported
+    in one line (set ``ATVSTEER_DEBUG=1`` to see the traceback).
+    """
+    from dynamics.interrupt import interruptible
+
     from .errors import ScenarioError
+    from .output import check_output_place
 
     args = build_parser().parse_args(argv)
     try:
-        return _commands()[args.command](args)
+        with interruptible():
+            check_output_place(args.out)
+            return _commands()[args.command](args)
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("error: interrupted (Ctrl-C); nothing written", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print("error: out of memory; make the run smaller (duration, sample_dt, intervals)",
+              file=sys.stderr)
+        return 1
+    except OSError as err:
+        print(f"error: {err.filename or ''}: {err.strerror or err}; nothing written",
+              file=sys.stderr)
+        return 1
+    except Exception as err:  # the promise: no traceback, one line
+        if os.environ.get("ATVSTEER_DEBUG"):
+            raise
+        msg = " ".join(str(err).split())[:300]
+        print(f"error: internal error ({type(err).__name__}: {msg}); nothing written; "
+              "please report it (ATVSTEER_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,19 +17,47 @@ from .loader import load_scenario
 from .ocp_run import problem_from_scenario
 from .output import save_figure, staged_output, write_json
 
-__all__ = ["cmd_optimize"]
+__all__ = ["cmd_optimize", "stage_printer"]
+
+
+def stage_printer(name: str):
+    """A ``progress(stage)`` callback: one line per stage on a terminal, silent elsewhere."""
+    import time
+
+    start = time.perf_counter()
+    tty = sys.stderr.isatty()
+
+    def say(stage: str) -> None:
+        if tty:
+            print(f"{name}: [{time.perf_counter() - start:6.1f} s] {stage} ...", file=sys.stderr,
+                  flush=True)
+
+    return say
 
 
 def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
     from ocp.baseline import PurePursuit
     from ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
-    from ocp.solver import solve
+    from ocp.solver import BaselineError, solve
 
     s = load_scenario(args.scenario)
     problem, transcription, spec = problem_from_scenario(s)
-    res = solve(problem, transcription, solver=spec.solver,
-                controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
+    say = stage_printer(s.name)
+    try:
+        res = solve(problem, transcription, solver=spec.solver,
+                    controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain),
+                    max_iter=spec.max_iter, max_wall_time=spec.max_wall_time, progress=say)
+    except BaselineError as err:
+        # no initial guess: write what the controller drove and say why (exit 1)
+        with staged_output(args.out) as out:
+            err.baseline.save(out / "baseline.csv")
+            write_json(out / "summary.json", {
+                "success": False, "status": str(err), "scenario": s.resolved(),
+                "scenario_file": str(s.source), "path": problem.path.description,
+                "baseline_message": err.baseline.stats.get("message")})
+        print(f"error: {s.name}: {err}; wrote {args.out}", file=sys.stderr)
+        return 1
     first = ["s", "t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"],
              "e_y", "e_psi"]
     first += [c for c in res.columns if c.startswith("u_")]
@@ -49,10 +77,15 @@ def cmd_optimize(args) -> int:
         save_figure(plot_ocp_slip(res, f"{s.name}: slip power"), out / "slip_power.png")
     sm = res.summary
     ob = sm["objective"]
+    tol = sm["tolerance_m"]
+    dev_b = sm["baseline"].get("max_corridor_deviation_m", float("nan"))
+    base_note = ("" if dev_b <= tol * (1 + 1e-6) else
+                 f"; the baseline left the +-{tol:g} m corridor by {dev_b - tol:.3g} m, so it "
+                 "is no feasible reference")
     line = (f"{s.name}: {sm['status']}; {ob['name']} = {ob['value_resim']:.4g} "
             f"(baseline {ob['value_baseline']:.4g}, "
-            f"{ob['improvement_vs_baseline_percent']:.1f} % lower), {sm['iterations']} "
-            f"iterations, {sm['solve_wall_time_s']:.2f} s, resim_error_m = "
+            f"{ob['improvement_vs_baseline_percent']:.1f} % lower{base_note}), "
+            f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, resim_error_m = "
             f"{sm['resim_error_m']:.2e}; wrote {args.out}")
     if not res.success:
         print(f"error: {line}", file=sys.stderr)

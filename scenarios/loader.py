@@ -33,13 +33,35 @@ from dynamics.params import (
     preset_sections,
 )
 
-from .errors import ScenarioError, did_you_mean
+from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario"]
 
-Real = Annotated[float, Strict()]
+Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 PosReal = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
 _FORBID = ConfigDict(extra="forbid")
+
+#: Limits on the size of the work a scenario asks for, checked before any work starts
+#: (a run beyond them is refused with exit status 2, naming the limit). Each is far
+#: beyond the paper's cases and what a design study needs, and within what one run on
+#: a 2-core machine finishes in minutes and writes in tens of MB.
+LIMITS = {
+    "duration_s": 3600.0,  # one hour of driving (about 10 s of wall time)
+    "samples": 200_000,  # rows of timeseries.csv (about 150 MB of CSV)
+    "radau_steps": 400_000,  # fixed Radau IIA steps of one simulation
+    "sweep_values": 2000,  # points of a steady sweep
+    "continuation_steps": 50_000,  # continuation steps of a steady sweep
+    "speed_min": 0.01,  # m/s
+    "speed_max": 30.0,  # m/s
+    "steer_rate_deg_s": 90.0,  # |steering.rate|, deg/s
+    "eps_min": 0.1,  # steering ratio V_t2 / V_t1
+    "eps_max": 10.0,
+}
+
+#: Plausible ranges of the ``[initial]`` states (SI units, angles in rad); the
+#: articulation angle is further bounded by ``joint.articulation_limit``.
+INITIAL_RANGE = {"X": 1e5, "Y": 1e5, "theta": 2 * math.pi, "vx": 30.0, "vy": 30.0,
+                 "r": 10.0, "zeta": math.pi / 2, "zeta_rate": 10.0}
 
 
 class Steering(BaseModel):
@@ -50,10 +72,14 @@ class Steering(BaseModel):
     """
 
     model_config = _FORBID
-    rate: Real | None = None
+    rate: Annotated[float, Strict(), Field(ge=-LIMITS["steer_rate_deg_s"],
+                                           le=LIMITS["steer_rate_deg_s"],
+                                           allow_inf_nan=False)] | None = None
     hold: PosReal | None = None
-    ratio: PosReal | None = None
-    rise_time: Annotated[float, Strict(), Field(ge=0)] | None = None
+    ratio: Annotated[float, Strict(), Field(ge=LIMITS["eps_min"], le=LIMITS["eps_max"],
+                                            allow_inf_nan=False)] | None = None
+    rise_time: Annotated[float, Strict(), Field(ge=0, le=LIMITS["duration_s"],
+                                                allow_inf_nan=False)] | None = None
 
 
 class Integrator(BaseModel):
@@ -61,9 +87,9 @@ class Integrator(BaseModel):
 
     model_config = _FORBID
     method: Literal["idas", "radau"] = "idas"
-    rtol: PosReal = 1e-10
-    atol: PosReal = 1e-11
-    step: PosReal = 0.01
+    rtol: Annotated[float, Strict(), Field(ge=1e-14, le=1e-3)] = 1e-10
+    atol: Annotated[float, Strict(), Field(ge=1e-16, le=1e-3)] = 1e-11
+    step: Annotated[float, Strict(), Field(ge=1e-5, le=0.1)] = 0.01
 
 
 class Drivetrain(BaseModel):
@@ -78,8 +104,12 @@ class Sweep(BaseModel):
     """``[sweep]``: steady-turning sweep, ``zeta`` (deg, articulated) or ``eps``."""
 
     model_config = _FORBID
-    zeta: list[Real] | None = None
-    eps: list[PosReal] | None = None
+    zeta: Annotated[list[Real], Field(min_length=1, max_length=LIMITS["sweep_values"])] \
+        | None = None
+    eps: Annotated[list[Annotated[float, Strict(), Field(ge=LIMITS["eps_min"],
+                                                         le=LIMITS["eps_max"],
+                                                         allow_inf_nan=False)]],
+                   Field(min_length=1, max_length=LIMITS["sweep_values"])] | None = None
 
 
 class Document(BaseModel):
@@ -90,9 +120,12 @@ class Document(BaseModel):
     description: str | None = None
     layout: Literal["articulated", "coupled", "single"]
     preset: Literal["full_size", "scale_model"]
-    speed: PosReal
-    duration: PosReal | None = None
-    sample_dt: PosReal = 0.05
+    speed: Annotated[float, Strict(), Field(ge=LIMITS["speed_min"], le=LIMITS["speed_max"],
+                                            allow_inf_nan=False)]
+    duration: Annotated[float, Strict(), Field(gt=0, le=LIMITS["duration_s"],
+                                               allow_inf_nan=False)] | None = None
+    sample_dt: Annotated[float, Strict(), Field(ge=1e-4, le=10.0,
+                                                allow_inf_nan=False)] = 0.05
     steering: Steering | None = None
     integrator: Integrator = Integrator()
     drivetrain: Drivetrain = Drivetrain()
@@ -151,7 +184,7 @@ class Scenario:
 
 def _format(err: pydantic.ValidationError, prefix: str, allowed: dict) -> str:
     e = err.errors()[0]
-    key = ".".join(str(p) for p in (prefix, *e["loc"]) if p != "")
+    key = ".".join(str(p) for p in (prefix, *clean_loc(e["loc"])) if p != "")
     kind = e["type"]
     if kind in ("extra_forbidden", "unexpected_keyword_argument"):
         parent = ".".join(key.split(".")[:-1])
@@ -161,7 +194,7 @@ def _format(err: pydantic.ValidationError, prefix: str, allowed: dict) -> str:
         return f"{key}: missing required key"
     msg = e["msg"].removeprefix("Value error, ")
     if "input" in e and kind != "value_error":
-        return f"{key}: {msg}, got {e['input']!r}"
+        return f"{key}: {msg}, got {short_repr(e['input'])}"
     return f"{key + ': ' if key else ''}{msg}"
 
 
@@ -210,9 +243,18 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
         raise ScenarioError(f"vehicle: {err}") from None
     states = ("X", "Y", "theta", "vx", "vy", "r") + (
         ("zeta", "zeta_rate") if doc.layout != "single" else ())
-    for key in doc.initial:
+    for key, val in doc.initial.items():
         if key not in states:
             raise ScenarioError(f"initial.{key}: unknown state{did_you_mean(key, states)}")
+        lim = INITIAL_RANGE[key]
+        if key == "zeta":
+            lim = vehicle.joint.articulation_limit
+        if abs(val) > lim:
+            unit = {"X": "m", "Y": "m", "vx": "m/s", "vy": "m/s", "r": "rad/s",
+                    "zeta_rate": "rad/s"}.get(key, "rad")
+            what = " (joint.articulation_limit)" if key == "zeta" else ""
+            raise ScenarioError(f"initial.{key} = {val!r} must lie in [-{lim:.6g}, {lim:.6g}] "
+                                f"{unit}{what}")
     if doc.duration is not None and doc.sample_dt > doc.duration:
         raise ScenarioError(f"sample_dt = {doc.sample_dt} must not exceed duration")
     if doc.duration is not None:
@@ -221,6 +263,18 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
             raise ScenarioError(
                 f"duration = {doc.duration} must be a whole multiple of sample_dt = "
                 f"{doc.sample_dt}")
+        if n + 1 > LIMITS["samples"]:
+            raise ScenarioError(
+                f"sample_dt = {doc.sample_dt}: duration / sample_dt gives {int(n) + 1} rows, "
+                f"more than the limit of {LIMITS['samples']}; choose a larger sample_dt")
+        steps = doc.duration / doc.integrator.step
+        if doc.integrator.method == "radau" and steps > LIMITS["radau_steps"]:
+            raise ScenarioError(
+                f"integrator.step = {doc.integrator.step}: {steps:.3g} Radau steps, more "
+                f"than the limit of {LIMITS['radau_steps']}; choose a larger step or idas")
+        if doc.integrator.method == "radau" and doc.integrator.step > doc.sample_dt:
+            raise ScenarioError(f"integrator.step = {doc.integrator.step} must not exceed "
+                                f"sample_dt = {doc.sample_dt}")
     return Scenario(doc=doc, vehicle=vehicle, source=source)
 
 
@@ -234,9 +288,16 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as err:
         raise ScenarioError(f"{path}: cannot read ({err.strerror})") from None
+    if len(raw) > 1_000_000:
+        raise ScenarioError(f"{path}: {len(raw)} bytes; a scenario file is at most 1 MB")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"{path}: not a UTF-8 text file (byte {err.start}: "
+                            f"{raw[err.start:err.start + 1]!r}); save it as UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -261,8 +322,10 @@ def require_steering(s: Scenario) -> Steering:
             if getattr(st, k) is not None:
                 raise ScenarioError(f"{s.source}: steering.{k}: not used by an articulated "
                                     "vehicle (allowed: rate, hold)")
-        if not math.isfinite(st.rate):
-            raise ScenarioError(f"{s.source}: steering.rate must be finite")
+        lim = math.degrees(s.vehicle.joint.articulation_limit)
+        if st.hold is not None and st.hold > lim:
+            raise ScenarioError(f"{s.source}: steering.hold = {st.hold:g} deg is beyond the "
+                                f"joint stop (joint.articulation_limit = {lim:.4g} deg)")
     else:
         if st.ratio is None:
             raise ScenarioError(f"{s.source}: steering.ratio: missing required key")

@@ -14,13 +14,19 @@
   ...}]``;
 - ``kind = "waypoints"``: ``points = [[x, y], ...]``, optional ``smoothing``.
 
+Every length is at most 5 km and the path at most 10 km (:data:`OCP_LIMITS`); a path
+the vehicle cannot turn, or one tighter than the corridor, is refused before any work
+(:func:`ocp.problem.check_reach`).
+
 ``[ocp]``: ``objective`` (a term name or a table of weights, terms ``slip``,
 ``torque``, ``steering``, ``time``), ``tolerance`` (m; default 0.1 full size, 0.02
 scale model), ``zeta_max`` (deg, 45), ``rate_max`` (deg/s, 10), ``free_bias``
 (false), ``bias_max`` (0.2), ``free_speed`` (false), ``speed_min``/``speed_max``
 (m/s, default 0.5 and 1.5 times ``speed``), ``regularization`` (1e-3), ``intervals``
 (N, 100), ``substeps`` (Radau steps per interval, 1), ``solver`` ("ipopt" or
-"fatrop"), ``lookahead`` and ``gain`` of the baseline controller.
+"fatrop"), ``max_iter`` and ``max_wall_time`` (s) of each solver attempt (defaults
+:data:`ocp.solver.MAX_ITER`, :data:`ocp.solver.MAX_WALL_TIME`), ``lookahead`` and
+``gain`` of the baseline controller.
 """
 
 from __future__ import annotations
@@ -32,17 +38,32 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from ocp.path import Path, path_from_spec
-from ocp.problem import Problem
+from ocp.problem import PathReachError, Problem, check_reach
+from ocp.solver import MAX_ITER, MAX_WALL_TIME
 from ocp.transcription import MultipleShooting
 
-from .errors import ScenarioError, did_you_mean
+from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 from .loader import Scenario
 
-__all__ = ["PathSpec", "OcpSpec", "problem_from_scenario"]
+__all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "OCP_LIMITS"]
+
+#: Limits on the size of an optimal-steering run, checked before any work: lengths and
+#: radii of a path (m), its length, its driving time at the scenario's speed (the
+#: baseline controller drives it in steps of 0.05 s), and the Radau steps of the NLP
+#: (intervals x substeps; a solve at 1000 takes minutes on 2 cores).
+OCP_LIMITS = {"length_m": 5000.0, "path_length_m": 10000.0, "drive_time_s": 1000.0,
+              "stages": 1000, "segments": 1000, "waypoints": 5000, "angle_deg": 3600.0}
 
 Pos = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
+Length = Annotated[float, Strict(), Field(gt=0, le=OCP_LIMITS["length_m"], allow_inf_nan=False)]
+NonNegLength = Annotated[float, Strict(), Field(ge=0, le=OCP_LIMITS["length_m"],
+                                                allow_inf_nan=False)]
 NonNeg = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False)]
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+Angle = Annotated[float, Strict(), Field(ge=-OCP_LIMITS["angle_deg"], le=OCP_LIMITS["angle_deg"],
+                                         allow_inf_nan=False)]
+Curvature = Annotated[float, Strict(), Field(ge=-1e3, le=1e3, allow_inf_nan=False)]
+Coord = Annotated[float, Strict(), Field(ge=-1e5, le=1e5, allow_inf_nan=False)]
 _F = ConfigDict(extra="forbid")
 
 
@@ -51,11 +72,11 @@ class Segment(BaseModel):
 
     model_config = _F
     kind: Literal["straight", "arc", "clothoid"]
-    length: Pos | None = None
-    radius: Pos | None = None
-    angle: Real | None = None
-    k0: Real | None = None
-    k1: Real | None = None
+    length: Length | None = None
+    radius: Length | None = None
+    angle: Angle | None = None
+    k0: Curvature | None = None
+    k1: Curvature | None = None
 
 
 class PathSpec(BaseModel):
@@ -64,17 +85,21 @@ class PathSpec(BaseModel):
     model_config = _F
     kind: Literal["straight", "arc", "turn90", "uturn", "lane_change", "segments",
                   "waypoints"]
-    length: Pos | None = None
-    radius: Pos | None = None
-    angle: Real | None = None
-    offset: Real | None = None
+    length: Length | None = None
+    radius: Length | None = None
+    angle: Angle | None = None
+    offset: Annotated[float, Strict(), Field(ge=-OCP_LIMITS["length_m"],
+                                             le=OCP_LIMITS["length_m"],
+                                             allow_inf_nan=False)] | None = None
     direction: Literal["left", "right"] = "left"
-    lead_in: NonNeg | None = None
-    lead_out: NonNeg | None = None
-    transition: NonNeg | None = None
-    segments: list[Segment] | None = None
-    points: list[list[Real]] | None = None
-    smoothing: NonNeg = 0.0
+    lead_in: NonNegLength | None = None
+    lead_out: NonNegLength | None = None
+    transition: NonNegLength | None = None
+    segments: Annotated[list[Segment], Field(min_length=1,
+                                             max_length=OCP_LIMITS["segments"])] | None = None
+    points: Annotated[list[Annotated[list[Coord], Field(min_length=2, max_length=2)]],
+                      Field(min_length=4, max_length=OCP_LIMITS["waypoints"])] | None = None
+    smoothing: Annotated[float, Strict(), Field(ge=0, le=1e6, allow_inf_nan=False)] = 0.0
 
 
 _REQUIRED = {"straight": ("length",), "arc": ("radius", "angle"), "turn90": ("radius",),
@@ -86,33 +111,39 @@ class OcpSpec(BaseModel):
     """``[ocp]`` of a scenario (see the module docstring)."""
 
     model_config = _F
-    objective: Literal["slip", "torque", "steering", "time"] | dict[str, NonNeg] = "slip"
-    tolerance: Pos | None = None
-    zeta_max: Pos = 45.0
-    rate_max: Pos = 10.0
+    objective: Literal["slip", "torque", "steering", "time"] | dict[
+        str, Annotated[float, Strict(), Field(ge=0, le=1e6, allow_inf_nan=False)]] = "slip"
+    tolerance: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] \
+        | None = None
+    zeta_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = 45.0
+    rate_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = 10.0
     free_bias: bool = False
     bias_max: Annotated[float, Strict(), Field(gt=0, lt=1)] = 0.2
     free_speed: bool = False
     speed_min: Pos | None = None
     speed_max: Pos | None = None
-    regularization: NonNeg = 1e-3
+    regularization: Annotated[float, Strict(), Field(ge=0, le=1e3, allow_inf_nan=False)] = 1e-3
     intervals: Annotated[int, Strict(), Field(ge=2, le=2000)] = 100
     substeps: Annotated[int, Strict(), Field(ge=1, le=10)] = 1
     solver: Literal["ipopt", "fatrop"] = "ipopt"
-    lookahead: Pos | None = None
-    gain: Pos = 5.0
+    max_iter: Annotated[int, Strict(), Field(ge=1, le=10000)] = MAX_ITER
+    max_wall_time: Annotated[float, Strict(), Field(gt=0, le=86400.0,
+                                                    allow_inf_nan=False)] = MAX_WALL_TIME
+    lookahead: Annotated[float, Strict(), Field(gt=0, le=OCP_LIMITS["length_m"],
+                                                allow_inf_nan=False)] | None = None
+    gain: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] = 5.0
 
 
 def _fmt(err: pydantic.ValidationError, section: str, model) -> str:
     e = err.errors()[0]
-    key = ".".join([section, *(str(p) for p in e["loc"])])
+    key = ".".join([section, *clean_loc(e["loc"])])
     if e["type"] == "extra_forbidden":
         leaf = str(e["loc"][-1])
         allowed = model.model_fields if len(e["loc"]) == 1 else Segment.model_fields
         return f"{key}: unknown key{did_you_mean(leaf, allowed)}"
     if e["type"] == "missing":
         return f"{key}: missing required key"
-    return f"{key}: {e['msg']}, got {e.get('input')!r}"
+    return f"{key}: {e['msg']}, got {short_repr(e.get('input'))}"
 
 
 def problem_from_scenario(s: Scenario):
@@ -141,6 +172,13 @@ def problem_from_scenario(s: Scenario):
     if s.doc.layout != "articulated":
         raise ScenarioError(f"{src}: layout: optimal steering needs 'articulated', got "
                             f"{s.doc.layout!r}")
+    seg_keys = {"straight": ("length",), "arc": ("radius", "angle"),
+                "clothoid": ("length", "k0", "k1")}
+    for k, seg in enumerate(ps.segments or ()):
+        for key in seg_keys[seg.kind]:
+            if getattr(seg, key) is None:
+                raise ScenarioError(f"{src}: path.segments.{k}.{key}: missing required key "
+                                    f"for a {seg.kind!r} segment")
     spec = ps.model_dump(exclude_none=True)
     if ps.segments is not None:
         spec["segments"] = [seg.model_dump(exclude_none=True) for seg in ps.segments]
@@ -149,6 +187,29 @@ def problem_from_scenario(s: Scenario):
     except (ValueError, KeyError) as err:
         raise ScenarioError(f"{src}: path: {err}") from None
     objective = {os_.objective: 1.0} if isinstance(os_.objective, str) else os_.objective
+    if not any(w > 0 for w in objective.values()):
+        raise ScenarioError(f"{src}: ocp.objective: every weight is 0; give at least one "
+                            "term a weight > 0 (terms: slip, torque, steering, time)")
+    L = s.vehicle.front.contact_length
+    if not L <= path.length <= OCP_LIMITS["path_length_m"]:
+        raise ScenarioError(f"{src}: path: length {path.length:.4g} m must lie in "
+                            f"[{L:g}, {OCP_LIMITS['path_length_m']:g}] m (at least the "
+                            "front unit's contact length)")
+    slowest = (os_.speed_min or 0.5 * s.doc.speed) if os_.free_speed else s.doc.speed
+    drive = path.length / slowest
+    if drive > OCP_LIMITS["drive_time_s"]:
+        raise ScenarioError(f"{src}: path: {path.length:.4g} m at {s.doc.speed:g} m/s takes "
+                            f"{drive:.4g} s to drive, more than the limit of "
+                            f"{OCP_LIMITS['drive_time_s']:g} s; shorten the path")
+    stages = os_.intervals * os_.substeps
+    if stages > OCP_LIMITS["stages"]:
+        raise ScenarioError(f"{src}: ocp.intervals: {os_.intervals} intervals x "
+                            f"{os_.substeps} substeps = {stages} Radau steps, more than the "
+                            f"limit of {OCP_LIMITS['stages']}")
+    if os_.zeta_max > math.degrees(s.vehicle.joint.articulation_limit):
+        raise ScenarioError(f"{src}: ocp.zeta_max = {os_.zeta_max:g} deg is beyond the joint "
+                            f"stop (joint.articulation_limit = "
+                            f"{math.degrees(s.vehicle.joint.articulation_limit):.4g} deg)")
     tol = os_.tolerance if os_.tolerance is not None else (
         0.02 if s.doc.preset == "scale_model" else 0.1)
     try:
@@ -161,4 +222,8 @@ def problem_from_scenario(s: Scenario):
                                    os_.speed_max or 1.5 * s.doc.speed))
     except ValueError as err:
         raise ScenarioError(f"{src}: ocp: {err}") from None
+    try:
+        check_reach(pr)
+    except PathReachError as err:
+        raise ScenarioError(f"{src}: path: {err}") from None
     return pr, MultipleShooting(os_.intervals, os_.substeps), os_

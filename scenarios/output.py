@@ -1,45 +1,125 @@
-"""Output directories that appear whole or not at all."""
+"""Output folders that appear whole or not at all.
+
+A command checks its output place before any work (:func:`check_output_place`), writes
+into a hidden staging folder beside it, and moves the files into place only when the
+run has finished (:func:`staged_output`). A run that fails with an exception, or is
+interrupted, removes its staging folder and leaves the output folder as it was.
+
+Every output folder records the files it got in ``.atvsteer-files``; the next run into
+the same folder removes the files of that list that it does not write again (so a
+``reproduce --quick`` over a full ``results/`` leaves no figure its report no longer
+describes), and never touches a file it did not write itself.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import json
+import os
 import shutil
+import signal
 import tempfile
 from pathlib import Path
 
+from dynamics.interrupt import check
 from dynamics.io import to_jsonable
 
-__all__ = ["staged_output", "write_json", "save_figure"]
+from .errors import ScenarioError
+
+__all__ = ["check_output_place", "staged_output", "write_json", "save_figure", "MANIFEST"]
+
+#: The list of files an output folder got from its last run.
+MANIFEST = ".atvsteer-files"
+
+
+def _nearest_existing(path: Path) -> Path:
+    p = path
+    while not p.exists():
+        if p.parent == p:
+            break
+        p = p.parent
+    return p
+
+
+def check_output_place(out) -> Path:
+    """Check that ``out`` can become an output folder; return it as a Path.
+
+    Raises
+    ------
+    ScenarioError
+        ``--out`` is empty, names an existing file, sits below a file, or is in a place
+        where no folder can be made (a trial folder is made and removed).
+    """
+    if out is None or not str(out).strip():
+        raise ScenarioError("--out: empty; give the output folder's path")
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise ScenarioError(f"--out {out}: exists and is not a folder")
+    base = _nearest_existing(path.absolute().parent)
+    if not base.is_dir():
+        raise ScenarioError(f"--out {out}: {base} is a file, not a folder")
+    try:
+        trial = tempfile.mkdtemp(prefix=".atvsteer-check.", dir=base)
+        os.rmdir(trial)
+    except OSError as err:
+        raise ScenarioError(f"--out {out}: cannot write in {base} ({err.strerror})") from None
+    return path
+
+
+def _read_manifest(out: Path) -> list[str]:
+    try:
+        data = json.loads((out / MANIFEST).read_text())
+        return [str(f) for f in data.get("files", [])]
+    except (OSError, ValueError, AttributeError):
+        return []
 
 
 @contextlib.contextmanager
 def staged_output(out: str | Path):
-    """Yield a staging folder; on success move its files into ``out``.
+    """Yield a staging folder; when the block ends without error, move its files to ``out``.
 
-    Files are written beside ``out`` first, so an error (bad input, a crash) leaves no
-    half-written directory behind. Existing files in ``out`` with the same names are
-    replaced; other files there are left alone.
+    Files are written into a hidden folder in the nearest existing ancestor of ``out``
+    first, so an error, a failed check or a Ctrl-C leaves no half-written output and no
+    staging folder behind. Files in ``out`` with the same names are replaced; files that
+    the previous run recorded in :data:`MANIFEST` and this one does not write are
+    removed; other files are left alone.
     """
-    out = Path(out)
-    parent = out.resolve().parent
-    parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    out = check_output_place(out)
+    base = _nearest_existing(out.absolute().parent)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name or 'out'}.", dir=base))
     try:
         yield stage
-    except BaseException:
+        check()  # a Ctrl-C that a solver swallowed in the block: do not commit
+        _commit(stage, out)
+    finally:
         shutil.rmtree(stage, ignore_errors=True)
-        raise
-    out.mkdir(parents=True, exist_ok=True)
-    for item in sorted(stage.rglob("*")):
-        rel = item.relative_to(stage)
-        target = out / rel
-        if item.is_dir():
-            target.mkdir(parents=True, exist_ok=True)
-        else:
+
+
+def _commit(stage: Path, out: Path) -> None:
+    """Move the staged files into ``out`` (SIGINT held off meanwhile)."""
+    files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
+    blocked = hasattr(signal, "pthread_sigmask")
+    if blocked:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        old = _read_manifest(out)
+        for rel in files:
+            target = out / rel
             target.parent.mkdir(parents=True, exist_ok=True)
-            item.replace(target)
-    shutil.rmtree(stage, ignore_errors=True)
+            (stage / rel).replace(target)
+        keep = set(files)
+        for rel in old:
+            target = out / rel
+            if rel not in keep and ".." not in Path(rel).parts and target.is_file():
+                target.unlink()
+                with contextlib.suppress(OSError):  # an emptied sub-folder goes too
+                    if target.parent != out and not any(target.parent.iterdir()):
+                        target.parent.rmdir()
+        (out / MANIFEST).write_text(json.dumps({"files": files}, indent=1) + "\n")
+    finally:
+        if blocked:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def write_json(path: Path, data: dict) -> None:

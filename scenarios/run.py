@@ -25,12 +25,17 @@ def program_for(s: Scenario, model: Model) -> Program:
     return track_ramp(model, speed, st.ratio, st.rise_time or 0.0, biases)
 
 
-def run_simulation(s: Scenario, model: Model | None = None) -> tuple[SimResult, Model]:
-    """Simulate scenario ``s``; returns the result and the model used."""
+def run_simulation(s: Scenario, model: Model | None = None,
+                   progress=None) -> tuple[SimResult, Model]:
+    """Simulate scenario ``s``; returns the result and the model used.
+
+    ``progress(t)`` is called with the simulated time reached (see
+    :func:`dynamics.simulate.simulate`).
+    """
     model = build_model(s.vehicle) if model is None else model
     program = program_for(s, model)
     x0 = initial_state(model, s.doc.speed, **s.doc.initial)
     it = s.doc.integrator
     res = simulate(model, program, s.doc.duration, s.doc.sample_dt, x0, method=it.method,
-                   rtol=it.rtol, atol=it.atol, step=it.step)
+                   rtol=it.rtol, atol=it.atol, step=it.step, progress=progress)
     return res, model

@@ -13,7 +13,7 @@ from dynamics.model import build_model  # noqa: E402
 from dynamics.steady import SteadyPoint, SteadySolver  # noqa: E402
 
 from .errors import ScenarioError  # noqa: E402
-from .loader import Scenario  # noqa: E402
+from .loader import LIMITS, Scenario  # noqa: E402
 
 __all__ = ["STEADY_COLUMNS", "steady_rows", "run_steady", "write_steady_csv", "plot_steady",
            "steady_force_curves", "sweep_values"]
@@ -35,12 +35,32 @@ def sweep_values(s: Scenario) -> tuple[str, list[float]]:
         if sw.zeta is None or sw.eps is not None:
             raise ScenarioError(f"{s.source}: sweep: an articulated vehicle sweeps zeta "
                                 "(deg), not eps")
-        if any(abs(z) >= 90 for z in sw.zeta):
-            raise ScenarioError(f"{s.source}: sweep.zeta: values must lie in (-90, 90) deg")
-        return "zeta", [math.radians(z) for z in sw.zeta]
-    if sw.eps is None or sw.zeta is not None:
-        raise ScenarioError(f"{s.source}: sweep: layout {s.doc.layout!r} sweeps eps, not zeta")
-    return "eps", list(sw.eps)
+        lim = math.degrees(s.vehicle.joint.articulation_limit)
+        bad = [z for z in sw.zeta if abs(z) > lim]
+        if bad:
+            raise ScenarioError(f"{s.source}: sweep.zeta = {bad[0]:g} deg is beyond the joint "
+                                f"stop: values must lie in [-{lim:.4g}, {lim:.4g}] deg "
+                                "(joint.articulation_limit)")
+        values = [math.radians(z) for z in sw.zeta]
+        kind = "zeta"
+    else:
+        if sw.eps is None or sw.zeta is not None:
+            raise ScenarioError(f"{s.source}: sweep: layout {s.doc.layout!r} sweeps eps, "
+                                "not zeta")
+        values, kind = list(sw.eps), "eps"
+    steps = continuation_steps(s.doc.layout, values)
+    if steps > LIMITS["continuation_steps"]:
+        raise ScenarioError(f"{s.source}: sweep.{kind}: the sweep needs {steps} continuation "
+                            f"steps, more than the limit of {LIMITS['continuation_steps']}; "
+                            "sweep fewer or closer values")
+    return kind, values
+
+
+def continuation_steps(layout: str, values) -> int:
+    """Continuation steps a sweep walks (from straight running, then value to value)."""
+    step = SteadySolver.MAX_STEP[layout]
+    walk = [0.0 if layout == "articulated" else 1.0, *values]
+    return sum(max(1, math.ceil(abs(b - a) / step)) for a, b in zip(walk[:-1], walk[1:]))
 
 
 def steady_rows(points: list[SteadyPoint], kind: str, s: Scenario) -> list[dict]:
@@ -80,9 +100,14 @@ def steady_rows(points: list[SteadyPoint], kind: str, s: Scenario) -> list[dict]
 
 def run_steady(s: Scenario) -> tuple[list[dict], str]:
     """Solve the scenario's sweep; returns the rows and the swept input's name."""
+    from tqdm import tqdm
+
     kind, values = sweep_values(s)
     solver = SteadySolver(build_model(s.vehicle), s.doc.speed)
-    return steady_rows(solver.sweep(values), kind, s), kind
+    with tqdm(total=len(values), desc=f"steady {kind}", unit="pt", delay=2.0,
+              leave=False) as bar:
+        points = solver.sweep(values, progress=bar.update)
+    return steady_rows(points, kind, s), kind
 
 
 def write_steady_csv(rows: list[dict], path) -> None:

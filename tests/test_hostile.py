@@ -1,0 +1,342 @@
+"""Hostile input, impossible work and bad output places: the promise of the command line.
+
+Bad input: exit status 2, exactly one line on stderr naming the key or value, no
+traceback, nothing written (not even a staging folder). Each case runs in-process
+(``main`` must return, never raise) unless it needs a process of its own.
+"""
+
+import json
+import math
+
+import pytest
+
+from scenarios.cli import main
+
+SIM = """
+layout = "articulated"
+preset = "scale_model"
+duration = 2.0
+speed = 0.2
+sample_dt = 0.05
+[steering]
+rate = 3.6
+"""
+COUPLED = SIM.replace('layout = "articulated"', 'layout = "coupled"').replace(
+    "rate = 3.6", "ratio = 1.2\nrise_time = 1.0")
+SWEEP = SIM.replace("[steering]\nrate = 3.6\n", "") + "[sweep]\nzeta = [5.0, 10.0]\n"
+SWEEP_EPS = COUPLED.replace("[steering]\nratio = 1.2\nrise_time = 1.0\n", "") + \
+    "[sweep]\neps = [1.1]\n"
+OCP = """
+layout = "articulated"
+preset = "full_size"
+speed = 2.0
+[path]
+kind = "lane_change"
+offset = 3.5
+length = 30.0
+[ocp]
+objective = "slip"
+intervals = 30
+"""
+
+
+def run_cli(tmp_path, capsys, command, content, out="out"):
+    """Write the scenario, run the command in-process; return (status, stderr lines)."""
+    path = tmp_path / "s.toml"
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    args = [command, str(path)] if command != "reproduce" else [command]
+    code = main([*args, "--out", str(tmp_path / out) if out is not None else ""])
+    err = capsys.readouterr().err
+    return code, [line for line in err.splitlines() if line.strip()]
+
+
+def assert_refused(tmp_path, capsys, command, content, needle, out="out"):
+    code, lines = run_cli(tmp_path, capsys, command, content, out)
+    assert code == 2, lines
+    assert len(lines) == 1, lines
+    assert needle in lines[0], lines[0]
+    assert "Traceback" not in lines[0] and "internal error" not in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # nothing written
+
+
+# --- 1. reading -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("content,needle", [
+    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe", "not a UTF-8 text file"),
+    (SIM.replace("scale_model", "scale_model\" # caf\xe9").encode("latin-1"),
+     "not a UTF-8 text file"),
+    ("\ufeff".encode("utf-16") + SIM.encode("utf-16-le"), "not a UTF-8 text file"),
+    (b"", "layout: missing required key"),
+    (b"layout = \"articulated\"\x00\n", "malformed TOML"),
+    (("# " + "x" * 1_100_000 + "\n").encode(), "at most 1 MB"),
+])
+def test_reading(tmp_path, capsys, content, needle):
+    assert_refused(tmp_path, capsys, "simulate", content, needle)
+
+
+def test_scenario_is_a_folder(tmp_path, capsys):
+    (tmp_path / "d.toml").mkdir()
+    code = main(["simulate", str(tmp_path / "d.toml"), "--out", str(tmp_path / "o")])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "cannot read" in lines[0]
+    assert not (tmp_path / "o").exists()
+
+
+# --- 2. values ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("extra,needle", [
+    ("[initial]\nvx = nan\n", "initial.vx"),
+    ("[initial]\nvy = inf\n", "initial.vy"),
+    ("[initial]\ntheta = 1e300\n", "initial.theta"),
+    ("[initial]\nzeta = 1.6\n", "initial.zeta"),
+    ("[initial]\nr = -inf\n", "initial.r"),
+    ("[initial]\nzeta_rate = 1e9\n", "initial.zeta_rate"),
+    ("[initial]\nX = 1e12\n", "initial.X"),
+    ("[front]\ninternal_friction = -1000.0\n", "internal_friction"),
+    ("[front]\ninternal_friction = 1e5\n", "internal_friction"),
+    ("[front]\nmass = 1e300\n", "mass"),
+    ("[front]\nmass = nan\n", "mass"),
+    ("[front]\ncg_height = inf\n", "cg_height"),
+    ("[front]\nroad_wheels = 1000000000\n", "road_wheels"),
+    ("[front]\nyaw_inertia = -5.0\n", "yaw_inertia"),
+    ("[front]\ncontact_length = 1e-9\n", "contact_length"),
+    ("[terrain]\nmu0 = nan\n", "mu0"),
+    ("[terrain]\nmu0 = 50.0\n", "mu0"),
+    ("[terrain]\nslip_constant = 1e9\n", "slip_constant"),
+    ("[terrain]\nrolling_resistance = 2.0\n", "rolling_resistance"),
+    ("[terrain]\ngravity = 0.0\n", "gravity"),
+    ("[smoothing]\nslip_eps = 1.0\n", "slip_eps"),
+    ("[smoothing]\nv_min = 1e-300\n", "v_min"),
+    ("[joint]\nservo_time_constant = 1e-9\n", "servo_time_constant"),
+    ("[joint]\narticulation_limit = 85.0\n", "articulation_limit"),
+    ("[joint]\nfront_to_joint = inf\n", "front_to_joint"),
+    ("[integrator]\nrtol = 1.0\n", "integrator.rtol"),
+    ("[integrator]\natol = 0.5\n", "integrator.atol"),
+    ("[integrator]\nmethod = \"radau\"\nstep = 1.0\n", "integrator.step"),
+    ("[drivetrain]\ntorque_split = 1.0\n", "torque_split"),
+    ("[drivetrain]\ninter_unit = \"open\"\n", "inter_unit"),
+])
+def test_values(tmp_path, capsys, extra, needle):
+    assert_refused(tmp_path, capsys, "simulate", SIM + extra, needle)
+
+
+@pytest.mark.parametrize("old,new,needle", [
+    ("rate = 3.6", "rate = inf", "steering.rate"),
+    ("rate = 3.6", "rate = nan", "steering.rate"),
+    ("rate = 3.6", "rate = 1e6", "steering.rate"),
+    ("rate = 3.6", "rate = 3.6\nhold = 120.0", "steering.hold"),
+    ("speed = 0.2", "speed = 0.0", "speed"),
+    ("speed = 0.2", "speed = 1e6", "speed"),
+    ("speed = 0.2", "speed = nan", "speed"),
+    ("duration = 2.0", "duration = -1.0", "duration"),
+    ("duration = 2.0", "duration = inf", "duration"),
+    ("sample_dt = 0.05", "sample_dt = nan", "sample_dt"),
+    ("sample_dt = 0.05", "sample_dt = 0.0", "sample_dt"),
+])
+def test_simulate_values(tmp_path, capsys, old, new, needle):
+    assert_refused(tmp_path, capsys, "simulate", SIM.replace(old, new), needle)
+
+
+@pytest.mark.parametrize("old,new,needle", [
+    ("rise_time = 1.0", "rise_time = inf", "steering.rise_time"),
+    ("ratio = 1.2", "ratio = 0.0", "steering.ratio"),
+    ("ratio = 1.2", "ratio = 1e6", "steering.ratio"),
+    ("ratio = 1.2", "ratio = nan", "steering.ratio"),
+])
+def test_coupled_values(tmp_path, capsys, old, new, needle):
+    assert_refused(tmp_path, capsys, "simulate", COUPLED.replace(old, new), needle)
+
+
+@pytest.mark.parametrize("base,old,new,needle", [
+    (SWEEP, "zeta = [5.0, 10.0]", "zeta = [5.0, nan]", "sweep.zeta"),
+    (SWEEP, "zeta = [5.0, 10.0]", "zeta = []", "sweep.zeta"),
+    (SWEEP, "zeta = [5.0, 10.0]", "zeta = [89.0]", "sweep.zeta"),
+    (SWEEP, "zeta = [5.0, 10.0]", "zeta = [inf]", "sweep.zeta"),
+    (SWEEP_EPS, "eps = [1.1]", "eps = []", "sweep.eps"),
+    (SWEEP_EPS, "eps = [1.1]", "eps = [nan]", "sweep.eps"),
+    (SWEEP_EPS, "eps = [1.1]", "eps = [1e6]", "sweep.eps"),
+    (SWEEP_EPS, "eps = [1.1]", "eps = [-1.0]", "sweep.eps"),
+])
+def test_sweep_values(tmp_path, capsys, base, old, new, needle):
+    assert_refused(tmp_path, capsys, "steady", base.replace(old, new), needle)
+
+
+@pytest.mark.parametrize("old,new,needle", [
+    ('objective = "slip"', "objective = {slip = 0.0, torque = 0.0}", "ocp.objective"),
+    ('objective = "slip"', "objective = {slip = nan}", "ocp.objective"),
+    ('objective = "slip"', "objective = {}", "ocp.objective"),
+    ("length = 30.0", "length = 1e-6", "path"),
+    ("offset = 3.5", "offset = nan", "path.offset"),
+    ("intervals = 30", "intervals = 30\ntolerance = 0.0", "ocp.tolerance"),
+    ("intervals = 30", "intervals = 30\nzeta_max = 120.0", "ocp.zeta_max"),
+    ("intervals = 30", "intervals = 30\nrate_max = -1.0", "ocp.rate_max"),
+    ("intervals = 30", "intervals = 30\nmax_iter = 0", "ocp.max_iter"),
+    ("intervals = 30", "intervals = 30\nmax_wall_time = inf", "ocp.max_wall_time"),
+    ("intervals = 30", "intervals = 30\nfree_speed = true\nspeed_min = 3.0", "ocp"),
+    ("intervals = 30", "intervals = 30.5", "ocp.intervals"),
+])
+def test_ocp_values(tmp_path, capsys, old, new, needle):
+    assert_refused(tmp_path, capsys, "optimize", OCP.replace(old, new), needle)
+
+
+# --- 3. physics: the joint stop ---------------------------------------------------------
+
+def test_articulation_holds_at_the_joint_stop(tmp_path, capsys):
+    text = SIM.replace("duration = 2.0", "duration = 30.0").replace("rate = 3.6", "rate = 6.0")
+    code, lines = run_cli(tmp_path, capsys, "simulate", text)
+    assert code == 0, lines
+    assert any("joint stop" in line for line in lines)
+    summ = json.loads((tmp_path / "out" / "summary.json").read_text())
+    joint = summ["joint"]
+    assert joint["joint_stop_reached"] is True
+    assert joint["articulation_limit_deg"] == pytest.approx(85.0)
+    assert joint["max_abs_zeta_deg"] <= 85.0 + 1e-6  # critically damped: no overshoot
+    assert joint["joint_stop_first_t_s"] == pytest.approx(85.0 / 6.0, abs=0.5)
+
+
+def test_joint_limit_of_the_scenario_applies(tmp_path, capsys):
+    lim = math.radians(30.0)
+    text = SIM.replace("duration = 2.0", "duration = 10.0").replace("rate = 3.6", "rate = 6.0")
+    code, _ = run_cli(tmp_path, capsys, "simulate", text + f"[joint]\narticulation_limit = "
+                                                           f"{lim}\n")
+    assert code == 0
+    summ = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summ["joint"]["max_abs_zeta_deg"] == pytest.approx(30.0, abs=1e-3)
+
+
+def test_coupled_jackknife_stops_the_run_and_says_so(tmp_path, capsys):
+    # a driven rear pushes: beyond a steering ratio of about 1.3 the hitch folds
+    text = COUPLED.replace("duration = 2.0", "duration = 40.0").replace(
+        "ratio = 1.2", "ratio = 2.0") + "[rear]\ndrive = \"differential\"\n"
+    code, lines = run_cli(tmp_path, capsys, "simulate", text)
+    assert code == 1, lines
+    assert "jackknife" in lines[-1]
+    summ = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summ["success"] is False and summ["joint"]["jackknife"] is True
+    assert summ["final"]["zeta"] == pytest.approx(math.radians(85.0), abs=0.1)
+
+
+# --- 4. size of the work -----------------------------------------------------------------
+
+@pytest.mark.parametrize("command,text,needle", [
+    ("simulate", SIM.replace("duration = 2.0", "duration = 1e9"), "duration"),
+    ("simulate", SIM.replace("sample_dt = 0.05", "sample_dt = 0.0001").replace(
+        "duration = 2.0", "duration = 100.0"), "limit of 200000"),
+    ("simulate", SIM.replace("duration = 2.0", "duration = 3000.0") +
+     "[integrator]\nmethod = \"radau\"\nstep = 0.0001\n", "Radau steps"),
+    ("steady", SWEEP_EPS.replace("eps = [1.1]", "eps = [9.9, 0.11, 9.9, 0.11, 9.9, 0.11, "
+                                 "9.9, 0.11, 9.9, 0.11, 9.9, 0.11]"), "continuation steps"),
+    ("steady", SWEEP.replace("zeta = [5.0, 10.0]", "zeta = [" + ", ".join(["1.0"] * 2001) + "]"),
+     "sweep.zeta"),
+    ("optimize", OCP.replace("length = 30.0", "length = 1e5"), "path.length"),
+    ("optimize", OCP.replace("offset = 3.5\nlength = 30.0", "offset = 3.5\nlength = 3000.0"),
+     "to drive"),
+    ("optimize", OCP.replace("intervals = 30", "intervals = 2000\nsubsteps = 10"),
+     "Radau steps"),
+    ("optimize", OCP.replace('kind = "lane_change"\noffset = 3.5\nlength = 30.0',
+                             'kind = "segments"\nsegments = [{kind = "straight", length = 1e9}]'),
+     "path.segments"),
+])
+def test_size(tmp_path, capsys, command, text, needle):
+    assert_refused(tmp_path, capsys, command, text, needle)
+
+
+# --- 5. impossible paths ------------------------------------------------------------------
+
+def _ocp_path(path_table: str) -> str:
+    head, _, rest = OCP.partition("[path]\n")
+    return head + "[path]\n" + path_table + "\n[ocp]" + rest.partition("[ocp]")[2]
+
+
+@pytest.mark.parametrize("path_table,needle", [
+    ('kind = "arc"\nradius = 1.0\nangle = 90.0\nlead_in = 2.0', "smallest turning radius"),
+    ('kind = "uturn"\nradius = 3.0', "smallest turning radius"),
+    ('kind = "waypoints"\npoints = [[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [10.0, 0.01], '
+     '[0.0, 0.02]]', "cusp"),
+    ('kind = "waypoints"\npoints = [[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [21.0, 0.5], '
+     '[20.0, 1.0], [10.0, 1.0], [0.0, 1.0]]', "path"),
+    ('kind = "segments"\nsegments = [{kind = "straight", length = 5.0}, {kind = "clothoid", '
+     'length = 1.0, k0 = 0.0, k1 = 100.0}]', "cusp"),
+    ('kind = "segments"\nsegments = [{kind = "straight", length = 5.0}, {kind = "clothoid", '
+     'length = 1.0, k0 = 0.0}]', "path.segments.1.k1"),
+    ('kind = "waypoints"\npoints = [[0.0, 0.0], [1.0, 1.0]]', "path.points"),
+    ('kind = "waypoints"\npoints = [[0.0, 0.0], [1.0], [2.0, 2.0], [3.0, 3.0]]', "path.points"),
+    ('kind = "waypoints"\npoints = [[0.0, 0.0], [0.0, 0.0], [2.0, 2.0], [3.0, 3.0]]',
+     "waypoints must be distinct"),
+    ('kind = "arc"\nradius = 20.0\nangle = 0.0', "path"),
+    ('kind = "straight"\nlength = 1e-6', "at least the front unit's contact length"),
+    ('kind = "turn90"\nradius = 20.0\ntransition = 40.0', "transition"),
+])
+def test_impossible_paths(tmp_path, capsys, path_table, needle):
+    assert_refused(tmp_path, capsys, "optimize", _ocp_path(path_table), needle)
+
+
+def test_impossible_path_is_refused_by_the_library_too():
+    from ocp.path import arc
+    from ocp.problem import PathReachError, Problem
+    from ocp.solver import solve
+    from dynamics.params import vehicle_from_preset
+
+    pr = Problem(vehicle=vehicle_from_preset("full_size", "articulated"),
+                 path=arc(1.0, 90.0, lead_in=2.0), speed=2.0)
+    with pytest.raises(PathReachError, match="smallest turning radius"):
+        solve(pr)
+
+
+# --- 6. the output place ------------------------------------------------------------------
+
+def test_out_empty(tmp_path, capsys):
+    assert_refused(tmp_path, capsys, "simulate", SIM, "--out: empty", out=None)
+
+
+def test_out_is_a_file(tmp_path, capsys):
+    (tmp_path / "f").write_text("keep me")
+    code, lines = run_cli(tmp_path, capsys, "simulate", SIM, out="f")
+    assert code == 2 and len(lines) == 1 and "exists and is not a folder" in lines[0]
+    assert (tmp_path / "f").read_text() == "keep me"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f", "s.toml"]
+
+
+def test_out_below_a_file(tmp_path, capsys):
+    (tmp_path / "f").write_text("keep me")
+    code, lines = run_cli(tmp_path, capsys, "simulate", SIM, out="f/sub/out")
+    assert code == 2 and len(lines) == 1 and "is a file" in lines[0]
+
+
+def test_out_unwritable(tmp_path, capsys):
+    (tmp_path / "s.toml").write_text(SIM)
+    code = main(["simulate", str(tmp_path / "s.toml"), "--out", "/proc/atvsteer-test/out"])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "cannot write" in lines[0]
+
+
+def test_out_checked_before_the_run(tmp_path, capsys):
+    (tmp_path / "f").write_text("x")
+    # the scenario is valid and long: the bad --out must be refused before the work
+    code, lines = run_cli(tmp_path, capsys, "optimize", OCP.replace("intervals = 30",
+                                                                    "intervals = 400"), out="f")
+    assert code == 2 and "not a folder" in lines[0]
+
+
+def test_bad_input_leaves_earlier_output_untouched(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "timeseries.csv").write_text("old")
+    code, _ = run_cli(tmp_path, capsys, "simulate", SIM + "[front]\nmass = nan\n")
+    assert code == 2 and (out / "timeseries.csv").read_text() == "old"
+    assert sorted(p.name for p in out.iterdir()) == ["timeseries.csv"]
+
+
+def test_failure_during_the_run_cleans_up(tmp_path, capsys, monkeypatch):
+    import scenarios.run as run_mod
+
+    def boom(*a, **k):
+        raise RuntimeError("a bug deep inside")
+
+    monkeypatch.setattr(run_mod, "simulate", boom)
+    code, lines = run_cli(tmp_path, capsys, "simulate", SIM)
+    assert code == 1 and len(lines) == 1 and "internal error" in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
