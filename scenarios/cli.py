@@ -29,9 +29,9 @@ def sim_columns(names) -> list[str]:
 
 def cmd_simulate(args) -> int:
     """``atvsteer simulate SCENARIO --out DIR``."""
-    from dynamics.plots import plot_articulation, plot_forces, plot_paths, plot_slip_power
     from tqdm import tqdm
 
+    from dynamics.plots import plot_articulation, plot_forces, plot_paths, plot_slip_power
     from dynamics.simulate import JointStopWarning, WheelLiftWarning, summary
 
     from .loader import load_scenario, require_steering
@@ -109,7 +109,7 @@ def main(argv=None) -> int:
     output untouched). No traceback reaches the user: an unexpected error is reported
     in one line (set ``ATVSTEER_DEBUG=1`` to see the traceback).
     """
-    from dynamics.interrupt import interruptible
+    from dynamics.interrupt import interrupted, interruptible
 
     from .errors import ScenarioError
     from .output import check_output_place
@@ -134,6 +134,9 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 1
     except Exception as err:  # the promise: no traceback, one line
+        if interrupted():  # a Ctrl-C that surfaced as another error inside a C call
+            print("error: interrupted (Ctrl-C); nothing written", file=sys.stderr)
+            return 130
         if os.environ.get("ATVSTEER_DEBUG"):
             raise
         msg = " ".join(str(err).split())[:300]

@@ -10,6 +10,8 @@ written, with the diagnostics in ``summary.json``).
 
 from __future__ import annotations
 
+import math
+import os
 import sys
 
 from .cli import SIM_COLUMNS, SIM_COLUMNS_TWO
@@ -21,11 +23,14 @@ __all__ = ["cmd_optimize", "stage_printer"]
 
 
 def stage_printer(name: str):
-    """A ``progress(stage)`` callback: one line per stage on a terminal, silent elsewhere."""
+    """A ``progress(stage)`` callback: one line per stage on stderr.
+
+    Only on a terminal, or where the environment sets ``ATVSTEER_PROGRESS=1`` (logs).
+    """
     import time
 
     start = time.perf_counter()
-    tty = sys.stderr.isatty()
+    tty = sys.stderr.isatty() or os.environ.get("ATVSTEER_PROGRESS") == "1"
 
     def say(stage: str) -> None:
         if tty:
@@ -39,6 +44,7 @@ def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
     from ocp.baseline import PurePursuit
     from ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
+    from ocp.problem import min_turn_radius
     from ocp.solver import BaselineError, solve
 
     s = load_scenario(args.scenario)
@@ -88,9 +94,17 @@ def cmd_optimize(args) -> int:
             f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, resim_error_m = "
             f"{sm['resim_error_m']:.2e}; wrote {args.out}")
     if not res.success:
-        print(f"error: {line}", file=sys.stderr)
-        print(f"error: solver status {sm['solver_status']}, {sm['iterations']} iterations, "
-              f"constraint violation {sm['constraint_violation']:.2e}", file=sys.stderr)
+        print(f"error: {s.name}: {sm['status']}; solver status {sm['solver_status']}, "
+              f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, constraint "
+              f"violation {sm['constraint_violation']:.2e}, resim_error_m = "
+              f"{sm['resim_error_m']:.2e}; diagnostics written to {args.out}", file=sys.stderr)
+        if sm["solver_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed"):
+            r_path = 1 / max(float(abs(problem.path.kappa).max()), 1e-12)
+            print(f"hint: the path's smallest radius is {r_path:.3g} m, the vehicle's smallest "
+                  f"no-slip turning radius {min_turn_radius(problem):.3g} m (ocp.zeta_max "
+                  f"{math.degrees(problem.zeta_reach):.3g} deg); a wider corridor "
+                  "(ocp.tolerance), a larger ocp.zeta_max or an easier path may help",
+                  file=sys.stderr)
         return 1
     print(line)
     return 0

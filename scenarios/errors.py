@@ -27,8 +27,10 @@ def short_repr(value, limit: int = 60) -> str:
 
 
 def clean_loc(loc) -> list[str]:
-    """A pydantic error location as key names: type tags of unions (``literal[...]``,
-    ``dict[...]``, ``function-...``) are left out."""
+    """A pydantic error location as key names.
+
+    Type tags of unions (``literal[...]``, ``dict[...]``, ``function-...``) are left out.
+    """
     out = []
     for part in loc:
         text = str(part)

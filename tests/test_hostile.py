@@ -275,10 +275,10 @@ def test_impossible_paths(tmp_path, capsys, path_table, needle):
 
 
 def test_impossible_path_is_refused_by_the_library_too():
+    from dynamics.params import vehicle_from_preset
     from ocp.path import arc
     from ocp.problem import PathReachError, Problem
     from ocp.solver import solve
-    from dynamics.params import vehicle_from_preset
 
     pr = Problem(vehicle=vehicle_from_preset("full_size", "articulated"),
                  path=arc(1.0, 90.0, lead_in=2.0), speed=2.0)
@@ -340,3 +340,36 @@ def test_failure_during_the_run_cleans_up(tmp_path, capsys, monkeypatch):
     code, lines = run_cli(tmp_path, capsys, "simulate", SIM)
     assert code == 1 and len(lines) == 1 and "internal error" in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+def test_baseline_failure_exits_1_with_diagnostics(tmp_path, capsys, monkeypatch):
+    import ocp.solver as solver_mod
+
+    real = solver_mod.run_baseline
+
+    def failing(problem, model, controller):
+        res = real(problem, model, controller)
+        res.success = False
+        res.stats["message"] = "baseline integration failed at t = 1 s (test)"
+        return res
+
+    monkeypatch.setattr(solver_mod, "run_baseline", failing)
+    code, lines = run_cli(tmp_path, capsys, "optimize", OCP)
+    assert code == 1 and "baseline controller failed" in lines[-1]
+    summ = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summ["success"] is False and "baseline" in summ["status"]
+    assert (tmp_path / "out" / "baseline.csv").exists()
+
+
+@pytest.mark.slow
+def test_path_at_the_edge_of_reach_fails_honestly(tmp_path, capsys):
+    # passes the quick reach check (7.3 m against 7.53 m less the corner cut), but no
+    # profile stays in the corridor: the solver must say infeasible, exit 1, and hint
+    text = _ocp_path('kind = "turn90"\nradius = 7.3').replace("intervals = 30", "intervals = 40")
+    code, lines = run_cli(tmp_path, capsys, "optimize", text)
+    assert code == 1, lines
+    assert any("Infeasible_Problem_Detected" in line or "Restoration_Failed" in line
+               for line in lines)
+    assert lines[-1].startswith("hint: the path's smallest radius is 7.3 m")
+    summ = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summ["success"] is False

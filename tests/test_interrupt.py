@@ -1,0 +1,97 @@
+"""Ctrl-C: exit status 130 at once, nothing written, earlier output untouched."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from dynamics.interrupt import check, interrupted, interruptible
+
+OCP = """
+layout = "articulated"
+preset = "full_size"
+speed = 2.0
+[path]
+kind = "lane_change"
+offset = 3.5
+length = 30.0
+[ocp]
+objective = "slip"
+intervals = 400
+"""
+
+LONG_SIM = """
+layout = "articulated"
+preset = "full_size"
+duration = 3600.0
+speed = 2.0
+sample_dt = 0.05
+[steering]
+rate = 2.0
+hold = 20.0
+"""
+
+
+def _start(tmp_path, command, text):
+    scen = tmp_path / "s.toml"
+    scen.write_text(text)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "earlier.csv").write_text("earlier result\n")
+    env = dict(os.environ, ATVSTEER_PROGRESS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "scenarios.cli", command, str(scen),
+                             "--out", str(out)], stderr=subprocess.PIPE, text=True, env=env)
+    return proc, out
+
+
+def _assert_interrupted(proc, out, tmp_path):
+    t0 = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    err = proc.communicate(timeout=60)[1]
+    assert time.perf_counter() - t0 < 20, "did not stop at once"
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("error: interrupted")
+    assert sorted(p.name for p in out.iterdir()) == ["earlier.csv"]
+    assert (out / "earlier.csv").read_text() == "earlier result\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]  # no staging
+
+
+def test_sigint_during_ipopt_solve(tmp_path):
+    proc, out = _start(tmp_path, "optimize", OCP)
+    for line in proc.stderr:  # wait for the solve to start, then interrupt it
+        if "solving with ipopt" in line:
+            break
+    else:
+        pytest.fail("the solve never started")
+    time.sleep(1.0)
+    assert proc.poll() is None, "the solve finished before the interrupt"
+    _assert_interrupted(proc, out, tmp_path)
+
+
+def test_sigint_during_a_long_integration(tmp_path):
+    proc, out = _start(tmp_path, "simulate", LONG_SIM)
+    time.sleep(4.0)  # imports, model build, then IDAS
+    assert proc.poll() is None, "the simulation finished before the interrupt"
+    _assert_interrupted(proc, out, tmp_path)
+
+
+def test_interruptible_records_and_restores():
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        with interruptible():
+            assert signal.getsignal(signal.SIGINT) is not before
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.5)
+            except KeyboardInterrupt:
+                pass  # what a CasADi call would swallow
+            assert interrupted()
+            check()
+    assert signal.getsignal(signal.SIGINT) is before
+    with interruptible():
+        assert not interrupted()
+        check()  # no signal since: does not raise

@@ -1,0 +1,63 @@
+"""Output folders: whole or not at all; stale files of an earlier run removed, others kept."""
+
+import pytest
+
+from scenarios.errors import ScenarioError
+from scenarios.output import MANIFEST, check_output_place, staged_output
+
+
+def _run(out, files):
+    with staged_output(out) as stage:
+        for rel, text in files.items():
+            (stage / rel).parent.mkdir(parents=True, exist_ok=True)
+            (stage / rel).write_text(text)
+
+
+def test_a_rerun_removes_only_its_own_stale_files(tmp_path):
+    out = tmp_path / "results"
+    _run(out, {"README.md": "full", "fig.png": "f", "ocp/a.png": "a", "ocp/summary.csv": "s"})
+    (out / "notes.txt").write_text("mine")  # a file the tool did not write
+    _run(out, {"README.md": "quick", "fig.png": "f2"})  # e.g. reproduce --quick
+    names = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    assert names == sorted([MANIFEST, "README.md", "fig.png", "notes.txt"])
+    assert (out / "README.md").read_text() == "quick"
+    assert not (out / "ocp").exists()  # emptied sub-folder removed
+
+
+@pytest.mark.parametrize("exc", [RuntimeError("solver crashed"), KeyboardInterrupt()])
+def test_failure_or_interrupt_leaves_the_folder_as_it_was(tmp_path, exc):
+    out = tmp_path / "out"
+    _run(out, {"a.csv": "old"})
+    before = sorted(p.name for p in out.iterdir())
+    with pytest.raises(type(exc)):
+        with staged_output(out) as stage:
+            (stage / "a.csv").write_text("new")
+            raise exc
+    assert (out / "a.csv").read_text() == "old"
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no staging left
+
+
+def test_new_nested_folder_is_made_at_commit_only(tmp_path):
+    out = tmp_path / "a" / "b" / "c"
+    with pytest.raises(ValueError):
+        with staged_output(out) as stage:
+            (stage / "x").write_text("1")
+            raise ValueError
+    assert list(tmp_path.iterdir()) == []
+    _run(out, {"x": "1"})
+    assert (out / "x").read_text() == "1"
+
+
+@pytest.mark.parametrize("make,out,needle", [
+    (None, "", "empty"),
+    (None, "   ", "empty"),
+    ("file", "f", "not a folder"),
+    ("file", "f/below", "is a file"),
+])
+def test_bad_output_places(tmp_path, monkeypatch, make, out, needle):
+    monkeypatch.chdir(tmp_path)
+    if make == "file":
+        (tmp_path / "f").write_text("x")
+    with pytest.raises(ScenarioError, match=needle):
+        check_output_place(out)
