@@ -18,7 +18,11 @@ from dynamics.params import Vehicle
 
 from .path import Path
 
-__all__ = ["Problem", "OBJECTIVES", "PathReachError", "check_reach", "min_turn_radius"]
+__all__ = ["Problem", "OBJECTIVES", "TERMINALS", "PathReachError", "check_reach",
+           "min_turn_radius"]
+
+#: End conditions of the front CG at the end of the path.
+TERMINALS = ("free", "on_path")
 
 
 class PathReachError(ValueError):
@@ -66,6 +70,10 @@ class Problem:
         Whether the mean track speed is a control (else fixed at ``speed``).
     speed_bounds : tuple of float
         Bounds of the mean track speed when free, m/s.
+    terminal : {"free", "on_path"}
+        End condition of the front CG: "free" (anywhere in the corridor at the path's
+        end) or "on_path" (lateral offset and heading error zero there, as a lane change
+        that must end in its lane).
     """
 
     vehicle: Vehicle
@@ -80,6 +88,7 @@ class Problem:
     bias_max: float = 0.2
     free_speed: bool = False
     speed_bounds: tuple[float, float] = (0.0, math.inf)
+    terminal: str = "free"
 
     def __post_init__(self):
         if self.vehicle.layout != "articulated":
@@ -96,6 +105,8 @@ class Problem:
         if not (self.tolerance > 0 and self.zeta_max > 0 and self.rate_max > 0
                 and self.speed > 0):
             raise ValueError("tolerance, zeta_max, rate_max and speed must be > 0")
+        if self.terminal not in TERMINALS:
+            raise ValueError(f"terminal = {self.terminal!r}: allowed are {', '.join(TERMINALS)}")
         lo, hi = self.speed_bounds
         if self.free_speed and not (0 < lo <= self.speed <= hi < math.inf):
             raise ValueError("free_speed needs finite speed_bounds (min, max) with "

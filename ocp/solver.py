@@ -444,6 +444,14 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         "resim_error_m": resim_err, "resim_limit_m": RESIM_LIMIT * problem.tolerance,
         "resim_steps_per_interval": RESIM_FACTOR * T.ms,
         "tolerance_m": problem.tolerance, "path_length_m": problem.path.length,
+        "terminal": problem.terminal,
+        "final_e_y_m": float(X[-1, OCP_STATES.index("e_y")]),
+        "final_e_psi_rad": float(X[-1, OCP_STATES.index("e_psi")]),
+        # honest comparisons: does each side stay in the corridor? (the re-simulation
+        # may differ from the nodes by up to resim_limit_m)
+        "baseline_in_corridor": bool(base_m.get("max_corridor_deviation_m", np.inf)
+                                     <= problem.tolerance * (1 + 1e-6)),
+        "optimal_in_corridor": bool(resim_dev <= problem.tolerance * (1 + RESIM_LIMIT)),
         "final_time_s": float(X[-1, 7]),
         "transcription": T.size,
         "controls": list(T.controls),

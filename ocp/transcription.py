@@ -297,8 +297,13 @@ class Transcribed:
         pu = np.concatenate([xu, np.full(self.nz + self.nw, inf)])
         bl = np.concatenate([xl, ul, np.tile(pl, self.npts)])
         bu = np.concatenate([xu, uu, np.tile(pu, self.npts)])
-        self.lbx = np.concatenate([np.tile(bl, self.N), xl]) / self.dv_scale
-        self.ubx = np.concatenate([np.tile(bu, self.N), xu]) / self.dv_scale
+        xl_end, xu_end = xl.copy(), xu.copy()
+        if pr.terminal == "on_path":  # end on the path, heading along it
+            for name in ("e_y", "e_psi"):
+                k = OCP_STATES.index(name)
+                xl_end[k] = xu_end[k] = 0.0
+        self.lbx = np.concatenate([np.tile(bl, self.N), xl_end]) / self.dv_scale
+        self.ubx = np.concatenate([np.tile(bu, self.N), xu_end]) / self.dv_scale
 
     # --- parameters, packing ---------------------------------------------------------
     def stage_s(self) -> np.ndarray:

@@ -24,7 +24,8 @@ scale model), ``zeta_max`` (deg, 45), ``rate_max`` (deg/s, 10), ``free_bias``
 (false), ``bias_max`` (0.2), ``free_speed`` (false), ``speed_min``/``speed_max``
 (m/s, default 0.5 and 1.5 times ``speed``), ``regularization`` (1e-3), ``intervals``
 (N, 100), ``substeps`` (Radau steps per interval, 1), ``solver`` ("ipopt" or
-"fatrop"), ``max_iter`` and ``max_wall_time`` (s) of each solver attempt (defaults
+"fatrop"), ``terminal`` ("free" or "on_path": lateral offset and heading error zero
+at the end), ``max_iter`` and ``max_wall_time`` (s) of each solver attempt (defaults
 :data:`ocp.solver.MAX_ITER`, :data:`ocp.solver.MAX_WALL_TIME`), ``lookahead`` and
 ``gain`` of the baseline controller.
 """
@@ -126,6 +127,7 @@ class OcpSpec(BaseModel):
     intervals: Annotated[int, Strict(), Field(ge=2, le=2000)] = 100
     substeps: Annotated[int, Strict(), Field(ge=1, le=10)] = 1
     solver: Literal["ipopt", "fatrop"] = "ipopt"
+    terminal: Literal["free", "on_path"] = "free"
     max_iter: Annotated[int, Strict(), Field(ge=1, le=10000)] = MAX_ITER
     max_wall_time: Annotated[float, Strict(), Field(gt=0, le=86400.0,
                                                     allow_inf_nan=False)] = MAX_WALL_TIME
@@ -217,7 +219,7 @@ def problem_from_scenario(s: Scenario):
                      regularization=os_.regularization, tolerance=tol,
                      zeta_max=math.radians(os_.zeta_max), rate_max=math.radians(os_.rate_max),
                      free_bias=os_.free_bias, bias_max=os_.bias_max,
-                     free_speed=os_.free_speed,
+                     free_speed=os_.free_speed, terminal=os_.terminal,
                      speed_bounds=(os_.speed_min or 0.5 * s.doc.speed,
                                    os_.speed_max or 1.5 * s.doc.speed))
     except ValueError as err:

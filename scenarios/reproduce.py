@@ -13,7 +13,7 @@ import math
 
 from tqdm import tqdm
 
-from dynamics.params import ASSUMED, PRESETS
+from dynamics.params import ASSUMED, PRESETS, JointParams
 
 from . import figures, paper
 from .output import save_figure, staged_output, write_json
@@ -106,6 +106,8 @@ def _ocp_examples(out, bar) -> list[dict]:
                      "baseline_peak_FG": sm["baseline"]["peak_FG"],
                      "max_dev_m": sm["max_corridor_deviation_m"],
                      "baseline_max_dev_m": sm["baseline"]["max_corridor_deviation_m"],
+                     "baseline_in_corridor": sm["baseline_in_corridor"],
+                     "optimal_in_corridor": sm["optimal_in_corridor"],
                      "tolerance_m": pr.tolerance, "resim_error_m": sm["resim_error_m"],
                      "final_time_s": sm["final_time_s"],
                      "baseline_time_s": sm["baseline"]["time"]})
@@ -167,6 +169,9 @@ def _fmt(x, n=3):
     return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{n}f}"
 
 
+_JOINT = JointParams(front_to_joint=1.0, joint_to_rear=1.0, height=0.0)  # defaults only
+
+
 def _report(data, sens, claims) -> str:
     d6, d7, d10, d11, d12 = (data[k] for k in ("fig06", "fig07_08", "fig10", "fig11", "fig12"))
     fs, sm = PRESETS["full_size"], PRESETS["scale_model"]
@@ -180,7 +185,11 @@ def _report(data, sens, claims) -> str:
         f"full size mu0 = {fs['terrain']['mu0']}, scale model mu0 = {sm['terrain']['mu0']}, "
         f"K = {fs['terrain']['slip_constant']:g}, f_r = {fs['terrain']['rolling_resistance']}, "
         f"Hh = {fs['joint']['height']} m (full size) and {sm['joint']['height']} m (scale "
-        "model), Iz = m (L^2 + B^2)/12, servo time constant 0.05 s. Assumed parameters: "
+        "model), Iz = m (L^2 + B^2)/12, servo time constant "
+        f"{_JOINT.servo_time_constant:g} s, joint stop (articulation limit) at "
+        f"{math.degrees(_JOINT.articulation_limit):.0f} deg, beyond every angle the paper "
+        "uses (it saturates the servo; none of the paper's cases reaches it). Assumed "
+        "parameters: "
         + ", ".join(f"`{a}`" for a in ASSUMED) + ". The paper's figure values are not "
         "machine-readable (its text is OCR), so the comparison is in shape and in the "
         "claims the paper makes, measured below.",
@@ -405,11 +414,21 @@ def _ocp_report(rows) -> str:
     for r in rows:
         L.append(f"| {r['scenario']} | {r['objective']} | {'yes' if r['success'] else 'NO'} "
                  f"| {r['iterations']} | {r['optimal']:.4f} | {r['baseline']:.4f} | "
-                 f"{r['improvement_percent']:.1f} % | {r['slip_energy_J']:.4g} "
+                 f"{r['improvement_percent']:.1f} %{'' if r['baseline_in_corridor'] else ' *'}"
+                 f" | {r['slip_energy_J']:.4g} "
                  f"({r['baseline_slip_energy_J']:.4g}) | {r['peak_FG']:.3f} "
                  f"({r['baseline_peak_FG']:.3f}) | {r['max_dev_m']:.4f} "
                  f"({r['baseline_max_dev_m']:.4f}) | {r['tolerance_m']:g} | "
                  f"{r['resim_error_m']:.1e} |")
+    outside = [r["scenario"] for r in rows if not r["baseline_in_corridor"]]
+    L += ["", ("\\* the baseline left the corridor here (" + ", ".join(outside) + "): it is no "
+               "feasible reference, and the improvement is over an infeasible run."
+               if outside else "Every baseline run stayed inside its corridor, so each "
+               "improvement is over a feasible run.")
+          + (" Every optimum's re-simulation stays inside its corridor (to the "
+             "re-simulation allowance)." if all(r["optimal_in_corridor"] for r in rows)
+             else " Optimum outside its corridor on re-simulation: " + ", ".join(
+                 r["scenario"] for r in rows if not r["optimal_in_corridor"]) + ".")]
     L += ["", "Paths (nodes over the re-simulation, baseline in grey): "
           + ", ".join(f"[{r['scenario']}](ocp/{r['scenario']}_path.png)" for r in rows)
           + "; controls: " + ", ".join(f"[{r['scenario']}](ocp/{r['scenario']}_controls.png)"

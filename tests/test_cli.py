@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+from texts import ocp_lane_change
 
 from scenarios.cli import main
 
@@ -90,18 +91,7 @@ def test_wheel_lift_warns_on_stderr(tmp_path, capsys):
     assert "warning: a road wheel lifts" in capsys.readouterr().err
 
 
-OCP = """
-layout = "articulated"
-preset = "full_size"
-speed = 2.0
-[path]
-kind = "lane_change"
-offset = 3.5
-length = 30.0
-[ocp]
-objective = "slip"
-intervals = 30
-"""
+OCP = ocp_lane_change(30)
 
 
 def test_optimize_writes_outputs(tmp_path):

@@ -9,35 +9,16 @@ import json
 import math
 
 import pytest
+from texts import SIM, ocp_lane_change
 
 from scenarios.cli import main
 
-SIM = """
-layout = "articulated"
-preset = "scale_model"
-duration = 2.0
-speed = 0.2
-sample_dt = 0.05
-[steering]
-rate = 3.6
-"""
 COUPLED = SIM.replace('layout = "articulated"', 'layout = "coupled"').replace(
     "rate = 3.6", "ratio = 1.2\nrise_time = 1.0")
 SWEEP = SIM.replace("[steering]\nrate = 3.6\n", "") + "[sweep]\nzeta = [5.0, 10.0]\n"
 SWEEP_EPS = COUPLED.replace("[steering]\nratio = 1.2\nrise_time = 1.0\n", "") + \
     "[sweep]\neps = [1.1]\n"
-OCP = """
-layout = "articulated"
-preset = "full_size"
-speed = 2.0
-[path]
-kind = "lane_change"
-offset = 3.5
-length = 30.0
-[ocp]
-objective = "slip"
-intervals = 30
-"""
+OCP = ocp_lane_change(30)
 
 
 def run_cli(tmp_path, capsys, command, content, out="out"):
@@ -177,6 +158,7 @@ def test_sweep_values(tmp_path, capsys, base, old, new, needle):
     ("intervals = 30", "intervals = 30\nmax_wall_time = inf", "ocp.max_wall_time"),
     ("intervals = 30", "intervals = 30\nfree_speed = true\nspeed_min = 3.0", "ocp"),
     ("intervals = 30", "intervals = 30.5", "ocp.intervals"),
+    ("intervals = 30", "intervals = 30\nterminal = \"parked\"", "ocp.terminal"),
 ])
 def test_ocp_values(tmp_path, capsys, old, new, needle):
     assert_refused(tmp_path, capsys, "optimize", OCP.replace(old, new), needle)

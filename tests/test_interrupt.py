@@ -7,21 +7,11 @@ import sys
 import time
 
 import pytest
+from texts import ocp_lane_change
 
 from dynamics.interrupt import check, interrupted, interruptible
 
-OCP = """
-layout = "articulated"
-preset = "full_size"
-speed = 2.0
-[path]
-kind = "lane_change"
-offset = 3.5
-length = 30.0
-[ocp]
-objective = "slip"
-intervals = 400
-"""
+OCP = ocp_lane_change(400)
 
 LONG_SIM = """
 layout = "articulated"

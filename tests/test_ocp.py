@@ -129,3 +129,26 @@ def test_problem_validation(full):
         Problem(vehicle_from_preset("full_size", "single"), straight(5.0), 2.0)
     with pytest.raises(ValueError, match="speed_bounds"):
         Problem(full, straight(5.0), 2.0, free_speed=True)
+
+
+def test_terminal_on_path_ends_in_the_target_lane(full):
+    # free end: the slip optimum of the lane change ends at the corridor's edge; with
+    # terminal = "on_path" it must end on the path, heading along it, and still be
+    # confirmed by the re-simulation
+    path = lane_change(3.5, 30.0)
+    free = solve(Problem(full, path, 2.0), MultipleShooting(30))
+    on = solve(Problem(full, path, 2.0, terminal="on_path"), MultipleShooting(30))
+    assert free.success and on.success, (free.summary["status"], on.summary["status"])
+    assert abs(free.summary["final_e_y_m"]) > 0.05
+    assert abs(on["e_y"][-1]) < 1e-8 and abs(on["e_psi"][-1]) < 1e-8
+    assert on.summary["final_e_y_m"] == pytest.approx(0.0, abs=1e-8)
+    _, e_end = path.to_frenet(on.resim["x_front"][-1:], on.resim["y_front"][-1:])
+    assert abs(e_end[0]) < on.summary["resim_limit_m"]
+    # the end condition costs something: never cheaper than the free end
+    assert on.summary["objective"]["value_nlp"] >= free.summary["objective"]["value_nlp"] - 1e-9
+    assert on.summary["baseline_in_corridor"] and on.summary["optimal_in_corridor"]
+
+
+def test_unknown_terminal_is_refused(full):
+    with pytest.raises(ValueError, match="terminal"):
+        Problem(full, lane_change(3.5, 30.0), 2.0, terminal="parked")
