@@ -2,15 +2,24 @@
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .simulate import SimResult
 
-from .simulate import SimResult  # noqa: E402
+__all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power", "subplots"]
 
-__all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power"]
+
+def subplots(*args, figsize=None, **kwargs):
+    """A figure and its axes, as ``pyplot.subplots`` makes them, without pyplot.
+
+    The figure belongs to no backend and no GUI (it renders with Agg when saved) and
+    lives as long as a reference to it: plotting never changes matplotlib's global
+    state, and importing a plotting module selects no backend.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(*args, **kwargs)
 
 
 def _two(res: SimResult) -> bool:
@@ -19,7 +28,7 @@ def _two(res: SimResult) -> bool:
 
 def plot_paths(res: SimResult, title: str = ""):
     """Paths of the CGs in the ground frame (m), equal axes."""
-    fig, ax = plt.subplots(figsize=(6, 5))
+    fig, ax = subplots(figsize=(6, 5))
     ax.plot(res["x_front"], res["y_front"], label="front CG")
     if _two(res):
         ax.plot(res["x_rear"], res["y_rear"], "--", label="rear CG")
@@ -34,7 +43,7 @@ def plot_paths(res: SimResult, title: str = ""):
 
 def plot_forces(res: SimResult, title: str = ""):
     """Sprocket forces per unit weight F/G of every track against time."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     units = ("front", "rear") if _two(res) else ("front",)
     for unit, ls in zip(units, ("-", "--"), strict=False):
         for side, label in (("left", "F1/G (left)"), ("right", "F2/G (right)")):
@@ -50,7 +59,7 @@ def plot_forces(res: SimResult, title: str = ""):
 
 def plot_articulation(res: SimResult, title: str = ""):
     """Articulation (hitch) angle and its rate against time, deg and deg/s."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     if _two(res):
         ax.plot(res.t, np.rad2deg(res["zeta"]), label="zeta (deg)")
         ax.plot(res.t, np.rad2deg(res["zeta_rate"]), "--", label="d zeta/dt (deg/s)")
@@ -66,7 +75,7 @@ def plot_articulation(res: SimResult, title: str = ""):
 
 def plot_slip_power(res: SimResult, title: str = ""):
     """Slip power (W) against time, with the sprocket power for scale."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     ax.plot(res.t, res["slip_power"], label="slip power")
     ax.plot(res.t, res["sprocket_power"], "--", label="sprocket power")
     ax.set_xlabel("time t (s)")

@@ -7,18 +7,16 @@ of the optimal controls, markers the optimiser's nodes, grey the baseline contro
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from dynamics.plots import subplots
 
 __all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_slip"]
 
 
 def plot_ocp_path(res, path, tolerance: float, title: str = ""):
     """Path with its corridor, both CGs (re-simulated), the nodes, the baseline."""
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]})
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]})
     s = path.s
     lx, ly = path.to_cartesian(s, np.full_like(s, tolerance))
     rx, ry = path.to_cartesian(s, np.full_like(s, -tolerance))
@@ -56,7 +54,7 @@ def plot_ocp_path(res, path, tolerance: float, title: str = ""):
 
 def plot_ocp_controls(res, title: str = ""):
     """Controls (piecewise constant) and the articulation angle against time."""
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True)
     t = res["t"]
     ax.step(t, np.rad2deg(res["u_steer_rate"]), "C0-", where="post",
             label="commanded articulation rate (deg/s), optimal")
@@ -87,7 +85,7 @@ def plot_ocp_controls(res, title: str = ""):
 
 def plot_ocp_forces(res, title: str = ""):
     """Sprocket forces F/G of the four tracks against time."""
-    fig, ax = plt.subplots(figsize=(9, 5))
+    fig, ax = subplots(figsize=(9, 5))
     for k, (u, s) in enumerate([(u, s) for u in ("front", "rear") for s in ("left", "right")]):
         col = f"FG_{u}_{s}"
         if res.resim is not None:
@@ -106,7 +104,7 @@ def plot_ocp_forces(res, title: str = ""):
 
 def plot_ocp_slip(res, title: str = ""):
     """Slip power against time, optimal (re-simulated and nodes) and baseline."""
-    fig, ax = plt.subplots(figsize=(9, 4.5))
+    fig, ax = subplots(figsize=(9, 4.5))
     if res.resim is not None:
         ax.plot(res.resim.t, res.resim["slip_power"], "C0-", lw=1, label="optimal (re-sim.)")
     ax.plot(res["t"], res["slip_power"], "C0o", ms=2.5, label="optimiser nodes")

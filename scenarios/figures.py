@@ -7,14 +7,12 @@ track (j = 2) the outer one.
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from dynamics.plots import subplots
 
-from .paper import REAR_DRIVES  # noqa: E402
-from .steady_run import steady_force_curves  # noqa: E402
+from .paper import REAR_DRIVES
+from .steady_run import steady_force_curves
 
 __all__ = ["draw_fig06", "draw_fig07", "draw_fig08", "draw_fig10", "draw_fig11",
            "draw_fig12", "draw_sensitivity"]
@@ -22,7 +20,7 @@ __all__ = ["draw_fig06", "draw_fig07", "draw_fig08", "draw_fig10", "draw_fig11",
 
 def draw_fig06(d: dict):
     """Front-CG trajectories: articulated (solid) and coupled (dotted), and rear drives."""
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5.5))
+    fig, (ax, bx) = subplots(1, 2, figsize=(12, 5.5))
     for k, (delta, r) in enumerate(d["articulated"].items()):
         ax.plot(r["x_front"], r["y_front"], "-", color=f"C{k}",
                 label=f"articulated, delta = {delta} deg/s")
@@ -64,7 +62,7 @@ def _front_tracks_against_time(d: dict, prefix: str, names: tuple[str, str]):
     Articulated (solid) and coupled with each rear drive, with the ends of steering
     marked.
     """
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig, ax = subplots(figsize=(8, 5.5))
     a = d["articulated"]
     ax.plot(a.t, a[f"{prefix}right"], "-", color="C0", lw=2,
             label=f"articulated {names[0]}")
@@ -107,7 +105,7 @@ def draw_fig08(d: dict):
 
 def draw_fig10(d: dict):
     """F1/G (inner) and F2/G (outer) of the front unit against R/L, steady turning."""
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 7))
+    fig, (ax, bx) = subplots(1, 2, figsize=(13, 7))
     series = [("articulated", d["articulated"], "C0", "-")]
     series += [(f"coupled, {REAR_DRIVES[k]}", rows, f"C{i + 1}", "-")
                for i, (k, rows) in enumerate(d["coupled"].items())]
@@ -138,7 +136,7 @@ def draw_fig10(d: dict):
 def draw_fig11(d: dict):
     """Paths of both CGs, scale model, 3.6 deg/s, 15 s."""
     r = d["result"]
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = subplots(figsize=(6, 6))
     ax.plot(r["x_front"], r["y_front"], "-", label="front unit CG")
     ax.plot(r["x_rear"], r["y_rear"], "--", label="rear unit CG")
     for t in (0.0, 15.0):
@@ -156,7 +154,7 @@ def draw_fig11(d: dict):
 
 def draw_fig12(d: dict):
     """Sprocket forces F/G of the front and rear units against time, 1.8 and 3.6 deg/s."""
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig, ax = subplots(figsize=(8, 5.5))
     for k, (delta, r) in enumerate(d["runs"].items()):
         ff = (r["FG_front_left"] + r["FG_front_right"]) / 2
         fr = (r["FG_rear_left"] + r["FG_rear_right"]) / 2
@@ -176,7 +174,7 @@ def draw_sensitivity(table: list[dict], metrics: dict[str, str]):
     names = list(metrics)
     ncol = 4
     nrow = -(-len(names) // ncol)
-    fig, grid = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.6 * nrow), squeeze=False)
+    fig, grid = subplots(nrow, ncol, figsize=(4.2 * ncol, 3.6 * nrow), squeeze=False)
     axes = grid.ravel()
     for extra in axes[len(names):]:
         extra.set_visible(False)

@@ -129,8 +129,5 @@ def write_json(path: Path, data: dict) -> None:
 
 def save_figure(fig, path: Path) -> None:
     """Save a matplotlib figure as PNG (fixed metadata, so reruns give equal files)."""
-    import matplotlib.pyplot as plt
-
     fig.tight_layout()
     fig.savefig(path, dpi=110, metadata={"Software": None})
-    plt.close(fig)

@@ -4,16 +4,12 @@ from __future__ import annotations
 
 import math
 
-import matplotlib
+from dynamics.model import build_model
+from dynamics.plots import subplots
+from dynamics.steady import SteadyPoint, SteadySolver
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from dynamics.model import build_model  # noqa: E402
-from dynamics.steady import SteadyPoint, SteadySolver  # noqa: E402
-
-from .errors import ScenarioError  # noqa: E402
-from .loader import LIMITS, Scenario  # noqa: E402
+from .errors import ScenarioError
+from .loader import LIMITS, Scenario
 
 __all__ = ["STEADY_COLUMNS", "steady_rows", "run_steady", "write_steady_csv", "plot_steady",
            "steady_force_curves", "sweep_values"]
@@ -148,7 +144,7 @@ def plot_steady(series: dict[str, list[dict]], title: str = ""):
 
     ``series`` maps a label to its rows (see :func:`steady_force_curves`).
     """
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = subplots(figsize=(7, 5))
     for k, (label, rows) in enumerate(series.items()):
         steady_force_curves(ax, label, rows, f"C{k}")
     ax.axhline(0, color="k", lw=0.5)
