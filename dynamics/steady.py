@@ -10,8 +10,10 @@ kinematic first guess (no-slip turning centre), with continuation along a sweep.
 Each solution is classified: ``ok``; ``unstable`` (a steady state exists but the
 linearised motion about it has an eigenvalue with a positive real part, so a
 simulation drifts away from it, e.g. jackknifing); ``spin`` (the solution is not a
-forward turn: vx <= 0 or |side slip| > 60 deg); ``no_solution`` (the rootfinder did not
-converge from the guess nor by continuation).
+forward turn: vx <= 0 or |side slip| > 60 deg); ``hitch_limit`` (a steady state of the
+equations whose articulation or hitch angle lies beyond ``joint.articulation_limit``:
+the units would overlap, so no real vehicle turns so); ``no_solution`` (the rootfinder
+did not converge from the guess nor by continuation).
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ class SteadyPoint:
     input : float
         The fixed input: zeta (rad) or eps (-).
     status : str
-        "ok", "unstable", "spin" or "no_solution".
+        "ok", "unstable", "spin", "hitch_limit" or "no_solution".
     x : ndarray
         State (position and yaw 0); NaN if no solution.
     z : ndarray
@@ -236,8 +238,11 @@ class SteadySolver:
         _, _, y, _ = m.dae(x, z, u, self.p)
         out = dict(zip(m.output_names, np.array(y).ravel(), strict=True))
         eig = self.max_real_eigenvalue(x, u)
+        lim = self.model.vehicle.joint.articulation_limit if "zeta" in out else math.inf
         if out["vx_front"] <= 0 or abs(out["beta_front"]) > math.radians(60):
             status = "spin"
+        elif abs(out["zeta"] if "zeta" in out else 0.0) > lim:
+            status = "hitch_limit"
         elif eig > 1e-6:
             status = "unstable"
         else:

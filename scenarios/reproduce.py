@@ -307,8 +307,8 @@ def _report(data, sens, claims) -> str:
         f"{len(d10['coupled']['differential'])} ratios: jackknife), and the skid-steered "
         f"rear one, followed by continuation from straight running, turns wide and "
         f"unstably ({uns['tracks']} of {len(d10['coupled']['tracks'])} ratios unstable; "
-        "open circles)" + _branches(d10) + ". Data: `fig10.csv` (every row, with its "
-        "status).",
+        "open circles)" + _branches(d10) + ". " + _hitch_sentence(d10) + "Data: `fig10.csv` "
+        "(every row, with its status).",
         "",
     ]
     r11 = d11["result"]
@@ -372,6 +372,23 @@ def _report(data, sens, claims) -> str:
             "",
         ]
     return "\n".join(L) + "\n"
+
+
+def _hitch_sentence(d10) -> str:
+    """Rows whose steady hitch angle is beyond the joint limit (units overlapping)."""
+    parts = []
+    for k, rows in d10["coupled"].items():
+        hit = [r for r in rows if r["status"] == "hitch_limit"]
+        if hit:
+            parts.append(f"{paper.REAR_DRIVES[k]}: {len(hit)} of {len(rows)} ratios, from "
+                         f"eps = {hit[0]['input']:g} (hitch angle "
+                         f"{abs(hit[0]['zeta_deg']):.1f} deg)")
+    if not parts:
+        return ""
+    return ("Steady turns whose hitch angle lies beyond the joint limit of "
+            f"{math.degrees(_JOINT.articulation_limit):.0f} deg, where the units would "
+            "overlap, are marked `hitch_limit` and left out of the curves and of the "
+            "comparisons at equal R/L (" + "; ".join(parts) + "). ")
 
 
 def _branches(d10) -> str:

@@ -118,8 +118,9 @@ def write_steady_csv(rows: list[dict], path) -> None:
 def steady_force_curves(ax, label: str, rows: list[dict], color: str) -> list[dict]:
     """Draw F2/G (outer) and F1/G (inner) of the front unit against R/L on ``ax``.
 
-    Unstable steady turns get an open circle; rows without a steady turn are counted
-    in the legend. Returns the rows that have a steady turn, sorted by R/L.
+    Unstable steady turns get an open circle; rows without a steady turn, and those
+    whose hitch angle is beyond ``joint.articulation_limit``, are counted in the legend.
+    Returns the rows that have a steady turn, sorted by R/L.
     """
     good = sorted((r for r in rows if r["status"] in ("ok", "unstable")),
                   key=lambda r: r["R_over_L"])
@@ -132,10 +133,14 @@ def steady_force_curves(ax, label: str, rows: list[dict], color: str) -> list[di
     if uns:
         ax.plot([r["R_over_L"] for r in uns], [r["FG_front_right"] for r in uns], "o",
                 mfc="none", ms=9, color=color, label=f"{label}: unstable steady turn")
-    n_none = sum(r["status"] not in ("ok", "unstable") for r in rows)
+    n_none = sum(r["status"] in ("no_solution", "spin") for r in rows)
     if n_none:
         ax.plot([], [], "x", color=color, label=f"{label}: {n_none} inputs with no steady "
                 "turn")
+    n_hitch = sum(r["status"] == "hitch_limit" for r in rows)
+    if n_hitch:
+        ax.plot([], [], "+", color=color, label=f"{label}: {n_hitch} inputs whose steady "
+                "turn is beyond the hitch limit")
     return good
 
 

@@ -92,3 +92,15 @@ def test_sweep_result_does_not_depend_on_the_grid():
     assert a.outputs["turn_radius_front"] == pytest.approx(b.outputs["turn_radius_front"],
                                                            rel=1e-6)
     assert a.x[6] == pytest.approx(b.x[6], abs=1e-8)
+
+
+def test_steady_turn_beyond_the_hitch_limit_is_marked():
+    # the towed coupled scale model turns at eps = 4 with a hitch angle near 94 deg: a
+    # solution of the equations, but the units would overlap
+    m = model_for("scale_model", layout="coupled")
+    pt = SteadySolver(m, 0.2).sweep([4.0])[0]
+    lim = m.vehicle.joint.articulation_limit
+    assert abs(pt.x[6]) > lim
+    assert pt.status == "hitch_limit"
+    ok = SteadySolver(m, 0.2).sweep([1.5])[0]
+    assert abs(ok.x[6]) < lim and ok.status == "ok"
