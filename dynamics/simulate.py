@@ -301,13 +301,15 @@ def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool =
 
 
 class ZohStepper:
-    """Integrates the model over one interval with constant inputs (zero-order hold).
+    """Integrates the model over one interval with constant or linearly ramped inputs.
 
     One CasADi integrator in normalised time tau in [0, 1] with the interval's
-    duration as a parameter serves intervals of any length: ``method="radau"`` is
-    CasADi's Radau IIA collocation integrator (3 stages) with ``substeps`` finite
-    elements per interval, ``method="idas"`` is IDAS at ``rtol``/``atol``. States are
-    returned at the ``substeps`` equally spaced points of the interval.
+    duration, its start inputs u0 and end inputs u1 as parameters serves intervals of
+    any length: the inputs are u0 + tau (u1 - u0) (a zero-order hold when u1 = u0, a
+    first-order hold otherwise). ``method="radau"`` is CasADi's Radau IIA collocation
+    integrator (3 stages) with ``substeps`` finite elements per interval,
+    ``method="idas"`` is IDAS at ``rtol``/``atol``. States are returned at the
+    ``substeps`` equally spaced points of the interval.
     """
 
     def __init__(self, model: Model, method: str = "radau", substeps: int = 10,
@@ -320,10 +322,13 @@ class ZohStepper:
             x = ca.SX.sym("x", model.nx)
             z = ca.SX.sym("z", model.nz)
             u = ca.SX.sym("u", model.nu)
+            u1 = ca.SX.sym("u1", model.nu)
             p = ca.SX.sym("p", len(model.param_names))
             T = ca.SX.sym("T")
-            xdot, alg, _, _ = model.dae(x, z, u, p)
-            dae = {"x": x, "z": z, "p": ca.vertcat(T, u, p), "ode": T * xdot, "alg": alg}
+            tau = ca.SX.sym("tau")
+            xdot, alg, _, _ = model.dae(x, z, u + tau * (u1 - u), p)
+            dae = {"x": x, "z": z, "t": tau, "p": ca.vertcat(T, u, u1, p), "ode": T * xdot,
+                   "alg": alg}
             grid = list(np.linspace(0.0, 1.0, substeps + 1)[1:])
             if method == "radau":
                 model.cache[key] = ca.integrator("zoh", "collocation", dae, 0.0, grid,
@@ -334,17 +339,26 @@ class ZohStepper:
                                                   "max_num_steps": 100000})
         self.integ = model.cache[key]
 
-    def step(self, x, z, u, duration, p):
-        """States and algebraic unknowns at the interval's points, shapes (substeps, n)."""
-        r = self.integ(x0=x, z0=z, p=np.concatenate([[duration], np.ravel(u), np.ravel(p)]))
+    def step(self, x, z, u, duration, p, u_end=None):
+        """States and algebraic unknowns at the interval's points, shapes (substeps, n).
+
+        The inputs ramp from ``u`` to ``u_end`` (default: held at ``u``).
+        """
+        u = np.ravel(u)
+        u1 = u if u_end is None else np.ravel(u_end)
+        r = self.integ(x0=x, z0=z, p=np.concatenate([[duration], u, u1, np.ravel(p)]))
         return np.array(r["xf"]).T, np.array(r["zf"]).T
 
 
 @interruptible()
 def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "radau",
                  substeps: int = 10, rtol: float = 1e-10, atol: float = 1e-11,
-                 warn: bool = True) -> SimResult:
+                 warn: bool = True, inputs_end=None) -> SimResult:
     """Simulate piecewise-constant inputs: ``inputs[k]`` held for ``durations[k]`` s.
+
+    With ``inputs_end`` the inputs of interval k ramp linearly from ``inputs[k]`` to
+    ``inputs_end[k]`` instead (first-order hold: an actuator state integrated from a
+    piecewise-constant rate, as the skid-steering layouts' track speed difference).
 
     Samples at ``substeps`` points in every interval (plus t = 0). This is how an
     optimal control is re-simulated independently of the optimiser. With
@@ -353,6 +367,7 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
     """
     p = model.p_value() if p is None else np.asarray(p, float)
     inputs = np.atleast_2d(np.asarray(inputs, float))
+    ends = inputs if inputs_end is None else np.atleast_2d(np.asarray(inputs_end, float))
     stepper = ZohStepper(model, method, substeps, rtol, atol)
     start = time.perf_counter()
     x = np.asarray(x0, float)
@@ -363,8 +378,9 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
     for k, (T, u) in enumerate(zip(durations, inputs, strict=True)):
         # the input jumps at the interval's start, and z with it: start consistent
         z = np.array(model.solve_z(z, x, u, p)).ravel()
+        u1 = ends[k]
         try:
-            X, Z = stepper.step(x, z, u, T, p)
+            X, Z = stepper.step(x, z, u, T, p, u1)
         except RuntimeError as err:
             check()
             # Radau's Newton iteration has no globalisation: redo the interval with 2
@@ -374,7 +390,7 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
             for factor, meth in ladder:
                 alt = ZohStepper(model, meth, factor * substeps, rtol, atol)  # cached
                 try:
-                    XX, ZZ = alt.step(x, z, u, T, p)
+                    XX, ZZ = alt.step(x, z, u, T, p, u1)
                 except RuntimeError:
                     check()
                     continue
@@ -385,10 +401,11 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
                 success = False
                 message = f"integrator failed after t = {t0:g} s ({err!s:.80})"
                 break
-        ts += list(t0 + T * np.arange(1, substeps + 1) / substeps)
+        frac = np.arange(1, substeps + 1) / substeps
+        ts += list(t0 + T * frac)
         xs += list(X)
         zs += list(Z)
-        us += [u] * substeps
+        us += list(u + frac[:, None] * (u1 - u))
         x, z, t0 = X[-1], Z[-1], t0 + T
     stats = {"method": method, "substeps_per_interval": substeps, "message": message,
              "fallback_intervals": fallback}

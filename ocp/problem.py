@@ -32,9 +32,35 @@ class PathReachError(ValueError):
 OBJECTIVES = {
     "slip": "slip energy, integral of the slip power, J",
     "torque": "integral of sum_j (F_j / G)^2 over the tracks, s",
-    "steering": "integral of the steering torque squared, N^2 m^2 s",
+    "steering": "integral of the steering torque squared, N^2 m^2 s (articulated: the "
+                "joint torque M; skid steering: the yaw moment (F_2 - F_1) B / 2 of the "
+                "front unit's tracks)",
     "time": "final time, s",
 }
+
+
+def steering_torque(layout: str, get, par):
+    """The torque that steers the vehicle, N m: one definition for every layout.
+
+    Articulated: the joint torque M of the steering actuator. Skid steering (single,
+    coupled): the yaw moment (F_2 - F_1) B / 2 that the front unit's track force
+    difference makes. ``get(name)`` returns a model output, ``par(name)`` a parameter
+    (CasADi symbols in the NLP, numpy arrays in the metrics of a run).
+    """
+    if layout == "articulated":
+        return get("joint_torque")
+    return (get("F_front_right") - get("F_front_left")) * par("front.tread") / 2
+
+
+def integrands(layout: str, units, get, par) -> dict:
+    """Integrand of each objective term (:data:`OBJECTIVES`) in time, per second.
+
+    Defined once and used both in the NLP (symbolic) and in the metrics of the
+    re-simulated and baseline runs (numeric), so that both measure the same thing.
+    """
+    fg = sum(get(f"FG_{u}_{sd}") ** 2 for u in units for sd in ("left", "right"))
+    return {"slip": get("slip_power"), "torque": fg,
+            "steering": steering_torque(layout, get, par) ** 2, "time": 1.0 + 0.0 * fg}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,6 +100,22 @@ class Problem:
         End condition of the front CG: "free" (anywhere in the corridor at the path's
         end) or "on_path" (lateral offset and heading error zero there, as a lane change
         that must end in its lane).
+    eps_max : float
+        Skid steering (single, coupled): bound of the track speed ratio
+        eps = V_t2 / V_t1 and of its inverse, dimensionless (> 1).
+    eps_rate_max : float
+        Skid steering: bound of the rate of change of the speed ratio at straight
+        running, 1/s (the track speed difference changes at most eps_rate_max * V0
+        m/s per second).
+    hitch_max : float
+        Coupled: bound of the hitch angle |zeta|, rad (jackknife).
+
+    Notes
+    -----
+    The controls of each layout are in :mod:`ocp.layouts`: the commanded articulation
+    rate (articulated; with ``free_bias`` the differential biases, with ``free_speed``
+    the mean track speed), the rate of change of the track speed difference (single and
+    coupled; the difference itself is a state, bounded by ``eps_max``).
     """
 
     vehicle: Vehicle
@@ -89,14 +131,30 @@ class Problem:
     free_speed: bool = False
     speed_bounds: tuple[float, float] = (0.0, math.inf)
     terminal: str = "free"
+    eps_max: float = 3.0
+    eps_rate_max: float = 0.5
+    hitch_max: float = math.radians(60.0)
 
     def __post_init__(self):
-        if self.vehicle.layout != "articulated":
-            raise ValueError("optimal steering is implemented for the articulated layout "
-                             f"(got {self.vehicle.layout!r})")
-        for u in self.vehicle.units:
-            if self.vehicle.unit(u).drive != "differential":
-                raise ValueError(f"{u}.drive must be 'differential' for optimal steering")
+        v = self.vehicle
+        if v.layout == "articulated":
+            for u in v.units:
+                if v.unit(u).drive != "differential":
+                    raise ValueError(f"{u}.drive must be 'differential' for optimal steering "
+                                     "of the articulated layout")
+        else:
+            if v.front.drive != "tracks":
+                raise ValueError(f"front.drive must be 'tracks' (skid steering) for optimal "
+                                 f"steering of the {v.layout} layout")
+            if self.free_bias or self.free_speed:
+                raise ValueError("free_bias and free_speed are options of the articulated "
+                                 f"layout, not of {v.layout!r}")
+        if not (self.eps_max > 1 and math.isfinite(self.eps_max)):
+            raise ValueError(f"eps_max = {self.eps_max!r} must be a finite number > 1")
+        if not (self.eps_rate_max > 0 and math.isfinite(self.eps_rate_max)):
+            raise ValueError(f"eps_rate_max = {self.eps_rate_max!r} must be finite and > 0")
+        if not 0 < self.hitch_max <= math.pi / 2:
+            raise ValueError(f"hitch_max = {self.hitch_max!r} must lie in (0, pi/2] rad")
         unknown = set(self.objective) - set(OBJECTIVES)
         if unknown:
             raise ValueError(f"objective {sorted(unknown)}: allowed are {', '.join(OBJECTIVES)}")
@@ -118,12 +176,25 @@ class Problem:
         return min(self.zeta_max, self.vehicle.joint.articulation_limit)
 
     @property
+    def dv_max(self) -> float:
+        """Skid steering: bound of the track speed difference V_t2 - V_t1, m/s.
+
+        From eps_max: V_t2 / V_t1 = eps_max at V_t1,2 = V0 -/+ dv/2.
+        """
+        return 2 * self.speed * (self.eps_max - 1) / (self.eps_max + 1)
+
+    @property
+    def dv_rate_max(self) -> float:
+        """Skid steering: bound of d(V_t2 - V_t1)/dt, m/s^2 (eps_rate_max V0)."""
+        return self.eps_rate_max * self.speed
+
+    @property
     def objective_name(self) -> str:
         """Name of the objective: the term, or a weighted sum such as slip+0.5*torque."""
         terms = [k if w == 1 else f"{w:g}*{k}" for k, w in self.objective.items() if w > 0]
         return "+".join(terms)
 
-    def control_names(self, input_names) -> tuple[str, ...]:
+    def control_names(self, input_names) -> tuple[str, ...]:  # articulated only
         """The model inputs that are controls of this problem."""
         out = []
         for name in input_names:
@@ -140,10 +211,16 @@ def min_turn_radius(problem: Problem) -> float:
     """Smallest no-slip turning radius of the front CG within the problem's bounds, m.
 
     Articulated: R = (l' + l cos zeta) / sin zeta at the largest usable angle
-    (:attr:`Problem.zeta_reach`). Slip makes the real radius at speed somewhat larger,
-    so this is an optimistic reach.
+    (:attr:`Problem.zeta_reach`). Skid steering: R = V0 B / dv_max, the front unit
+    turning at r = dv_max / B. Slip makes the real radius at speed larger (much larger
+    for skid steering: :func:`steady_reach` gives that one), so this is an optimistic
+    reach.
     """
-    j = problem.vehicle.joint
+    v = problem.vehicle
+    if v.layout != "articulated":
+        # skid steering: r = dv / B at the largest track speed difference
+        return problem.speed * v.front.tread / problem.dv_max
+    j = v.joint
     z = problem.zeta_reach
     return (j.joint_to_rear + j.front_to_joint * math.cos(z)) / math.sin(z)
 
@@ -190,6 +267,11 @@ def check_reach(problem: Problem) -> None:
     if mean_k[k] > 0 and 1 / mean_k[k] + 4 * tol < r_min:
         raise PathReachError(
             f"radius {1 / mean_k[k]:.3g} m at s = {s[k]:.3g} m is below the vehicle's "
-            f"smallest turning radius {r_min:.3g} m (articulation up to "
-            f"{math.degrees(problem.zeta_reach):.3g} deg), even cutting inside the "
-            f"+-{tol:g} m corridor")
+            f"smallest turning radius {r_min:.3g} m ({_reach_text(problem)}), even cutting "
+            f"inside the +-{tol:g} m corridor")
+
+
+def _reach_text(problem: Problem) -> str:
+    if problem.vehicle.layout == "articulated":
+        return f"articulation up to {math.degrees(problem.zeta_reach):.3g} deg"
+    return f"track speed ratio up to {problem.eps_max:g}, no slip"

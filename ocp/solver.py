@@ -27,8 +27,8 @@ from dynamics.model import Model, build_model
 from dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import PurePursuit, run_baseline
-from .problem import OBJECTIVES, Problem, check_reach
-from .transcription import OCP_STATES, TERMS, MultipleShooting, Transcribed
+from .problem import OBJECTIVES, Problem, check_reach, integrands
+from .transcription import TERMS, MultipleShooting, Transcribed
 
 __all__ = ["OcpResult", "solve", "make_solver", "guess_from_simulation", "run_metrics",
            "BaselineError", "MAX_ITER", "MAX_WALL_TIME"]
@@ -174,9 +174,8 @@ def guess_from_simulation(T: Transcribed, sim: SimResult) -> np.ndarray:
     def states(s):
         th = path.pose(s)[2]
         e_psi = np.angle(np.exp(1j * (col("yaw_front", s) - th)))
-        return np.column_stack([col("e_y", s), e_psi, col("vx", s), col("vy", s),
-                                col("r", s), col("zeta", s), col("zeta_rate", s),
-                                np.interp(s, s_sim, sim.t[keep])])
+        known = {"e_psi": e_psi, "t": np.interp(s, s_sim, sim.t[keep])}
+        return np.column_stack([known[n] if n in known else col(n, s) for n in T.states])
 
     s_nodes = T.node_s()
     X = states(s_nodes)
@@ -186,20 +185,32 @@ def guess_from_simulation(T: Transcribed, sim: SimResult) -> np.ndarray:
     V = np.zeros((T.N, T.npts, T.npt))
     for k in range(T.N):
         sp = s_pts[k]
-        Z = np.column_stack([col(f"z_{a}", sp) for a in m.alg_names])
+        Z = np.column_stack([col(f"z_{a}", sp) for a in m.alg_names] or [np.zeros((len(sp), 0))])
         W = np.column_stack([col(w, sp) for w in m.w_names])
         V[k] = np.concatenate([states(sp), Z, W], axis=1)
     return T.pack(X, U, V)
 
 
 def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict:
-    """Objective terms of a time-domain run (trapezoid on its samples) and peaks."""
+    """Objective terms of a time-domain run (trapezoid on its samples) and peaks.
+
+    The terms use the integrands of the NLP (:func:`~ocp.problem.integrands`). Per unit
+    weight, for comparisons between layouts (G the total weight, L the front unit's
+    contact length): ``slip_energy_per_weight_m`` (J/N), ``torque`` (the integral of
+    sum (F/G)^2 is per unit weight already), ``peak_FG``, ``peak_dF_FG`` (largest
+    |F2 - F1| / G of a unit), ``steering_effort_s`` (integral of (M / (G L))^2, M the
+    steering torque), ``min_load_per_wheel_load`` (smallest road-wheel load over the mean
+    one, m g / (2 n)).
+    """
     c, t = sim.columns, sim.t
-    fg = sum(c[f"FG_{u}_{s}"] ** 2 for u in problem.vehicle.units for s in ("left", "right"))
+    v = problem.vehicle
+    units = v.units
+    par = {n: val for n, val in zip(("front.tread",), (v.front.tread,), strict=True)}
+    integ = integrands(v.layout, units, c.__getitem__, par.__getitem__)
     forces = [k for k in c if k.startswith("F_") and not k.startswith("FG")]
-    out = {"slip": float(np.trapezoid(c["slip_power"], t)),
-           "torque": float(np.trapezoid(fg, t)),
-           "steering": float(np.trapezoid(c["joint_torque"] ** 2, t)),
+    trap = {k: float(np.trapezoid(np.broadcast_to(val, t.shape), t)) for k, val in
+            integ.items()}
+    out = {"slip": trap["slip"], "torque": trap["torque"], "steering": trap["steering"],
            "time": float(t[-1] - t[0]),
            "peak_sprocket_force_N": float(max(np.max(np.abs(c[k])) for k in forces)),
            "peak_FG": float(max(np.max(np.abs(c[f"FG_{u}_{s}"])) for u in
@@ -208,6 +219,13 @@ def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict
     if "e_y" in c:
         out["max_corridor_deviation_m"] = float(np.max(np.abs(c["e_y"])))
     out["slip_energy_per_weight_m"] = out["slip"] / vehicle_weight
+    out["peak_dF_FG"] = float(max(np.max(np.abs(c[f"FG_{u}_right"] - c[f"FG_{u}_left"]))
+                                  for u in units))
+    GL = vehicle_weight * v.front.contact_length
+    out["steering_effort_s"] = out["steering"] / GL**2
+    out["min_load_per_wheel_load"] = float(min(
+        np.min(c[f"min_load_{u}"]) / (v.weight(u) / (2 * v.unit(u).road_wheels))
+        for u in units))
     return out
 
 
@@ -355,38 +373,59 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     return res
 
 
+def _inputs(T, model, X, U):
+    """Model inputs at each node from the states there and the controls of an interval."""
+    ufix = model.default_inputs(T.problem.speed)
+    rows = []
+    for k in range(len(X)):
+        st = dict(zip(T.states, X[k], strict=True))
+        ct = dict(zip(T.controls, U[k], strict=True))
+        rows.append(T.layout.model_inputs(model, ufix, st.__getitem__, ct.__getitem__))
+    return np.array(rows, float).reshape(len(X), model.nu)
+
+
 def _node_outputs(T, model, X, U, p):
-    """Model outputs at the nodes (Newton solve of z; inputs of the interval ahead)."""
+    """Model outputs at the nodes (Newton solve of z; inputs of the interval ahead).
+
+    Returns the model states, the inputs at the nodes (interval ahead; the last node
+    repeats the last interval's), the inputs at the end of each interval (they differ
+    from the start where an actuator state ramps within the interval) and the outputs.
+    """
     N = T.N
-    uf = np.tile(model.default_inputs(T.problem.speed), (N + 1, 1))
     Ue = np.vstack([U, U[-1:]]) if N else U
-    for k, name in enumerate(T.controls):
-        uf[:, model.input_names.index(name)] = Ue[:, k]
+    uf = _inputs(T, model, X, Ue)  # at node k with the controls of interval k
+    u_end = _inputs(T, model, X[1:], U)  # at node k + 1, still under interval k
     path = T.problem.path
     s = T.node_s()
-    px, py = path.to_cartesian(s, X[:, 0])
-    th = path.pose(s)[2] + X[:, 1]
-    xm = np.column_stack([px, py, th, X[:, 2:7]])
+    st = {n: X[:, k] for k, n in enumerate(T.states)}
+    px, py = path.to_cartesian(s, st["e_y"])
+    pose = {"X": px, "Y": py, "theta": path.pose(s)[2] + st["e_psi"]}
+    xm = np.column_stack([pose[n] if n in pose else st[n] for n in model.state_names])
     out = model.closed.map(N + 1)(xm.T, uf.T, np.tile(p.reshape(-1, 1), (1, N + 1)))
     Y = np.array(out[1]).T
-    return xm, uf, {n: Y[:, k] for k, n in enumerate(model.output_names)}
+    return xm, uf, u_end, {n: Y[:, k] for k, n in enumerate(model.output_names)}
 
 
 def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
               t_base, solver, resimulate):
     p = model.p_value(problem.vehicle)
-    xm, uf, ycols = _node_outputs(T, model, X, U, p)
-    cols = {"s": T.node_s(), "t": X[:, 7]}
+    xm, uf, u_end, ycols = _node_outputs(T, model, X, U, p)
+    t_nodes = X[:, T.layout.index("t")]
+    cols = {"s": T.node_s(), "t": t_nodes}
     cols.update(ycols)
-    for k, n in enumerate(OCP_STATES):
+    for k, n in enumerate(T.states):
         if n not in cols:
             cols[n] = X[:, k]
     for k, n in enumerate(model.input_names):
         cols[f"u_{n}"] = uf[:, k]
+    Ue = np.vstack([U, U[-1:]]) if T.N else U
+    for k, n in enumerate(T.controls):
+        if f"u_{n}" not in cols:  # a control that is no model input (an actuator rate)
+            cols[f"u_{n}"] = Ue[:, k]
     terms = T.terms(sol["x"], scales)
     W = problem.vehicle.total_weight
     resim, resim_err, resim_dev = None, np.nan, np.nan
-    durations = np.diff(X[:, 7])
+    durations = np.diff(t_nodes)
     if resimulate and not (np.all(np.isfinite(xm)) and np.all(durations > 0)):
         resimulate = False  # a diverged iterate: nothing meaningful to re-simulate
         resim_skipped = True
@@ -395,14 +434,14 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
     if resimulate:
         x0 = xm[0].copy()
         resim = simulate_zoh(model, durations, uf[:-1], x0, p, method="radau",
-                             substeps=RESIM_FACTOR * T.ms, warn=False)
+                             substeps=RESIM_FACTOR * T.ms, warn=False, inputs_end=u_end)
         idx = np.arange(0, len(resim.t), RESIM_FACTOR * T.ms)
         if resim.success and len(idx) == T.N + 1:
             dx = resim["x_front"][idx] - cols["x_front"]
             dy = resim["y_front"][idx] - cols["y_front"]
             resim_err = float(np.max(np.hypot(dx, dy)))
         s_r, e_r = problem.path.to_frenet(resim["x_front"], resim["y_front"],
-                                          s_hint=np.interp(resim.t, X[:, 7], T.node_s()))
+                                          s_hint=np.interp(resim.t, t_nodes, T.node_s()))
         resim.columns["s_path"], resim.columns["e_y"] = s_r, e_r
         resim_dev = float(np.max(np.abs(e_r)))
     base_m = run_metrics(base, problem, W)
@@ -439,20 +478,21 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         "optimal": opt_m, "baseline": base_m,
         "slip_energy_J": opt_m.get("slip", np.nan),
         "peak_sprocket_force_N": opt_m.get("peak_sprocket_force_N", np.nan),
-        "max_corridor_deviation_m": float(np.max(np.abs(X[:, 0]))),
+        "max_corridor_deviation_m": float(np.max(np.abs(cols["e_y"]))),
         "max_corridor_deviation_resim_m": resim_dev,
         "resim_error_m": resim_err, "resim_limit_m": RESIM_LIMIT * problem.tolerance,
         "resim_steps_per_interval": RESIM_FACTOR * T.ms,
         "tolerance_m": problem.tolerance, "path_length_m": problem.path.length,
         "terminal": problem.terminal,
-        "final_e_y_m": float(X[-1, OCP_STATES.index("e_y")]),
-        "final_e_psi_rad": float(X[-1, OCP_STATES.index("e_psi")]),
+        "final_e_y_m": float(cols["e_y"][-1]),
+        "final_e_psi_rad": float(cols["e_psi"][-1]),
         # honest comparisons: does each side stay in the corridor? (the re-simulation
         # may differ from the nodes by up to resim_limit_m)
         "baseline_in_corridor": bool(base_m.get("max_corridor_deviation_m", np.inf)
                                      <= problem.tolerance * (1 + 1e-6)),
         "optimal_in_corridor": bool(resim_dev <= problem.tolerance * (1 + RESIM_LIMIT)),
-        "final_time_s": float(X[-1, 7]),
+        "final_time_s": float(t_nodes[-1]),
+        "layout": problem.vehicle.layout,
         "transcription": T.size,
         "controls": list(T.controls),
     }

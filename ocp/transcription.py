@@ -40,12 +40,11 @@ import numpy as np
 from dynamics.model import Model, build_model
 
 from .collocation import radau_tableau
-from .problem import OBJECTIVES, Problem
+from .layouts import Layout, layout_for
+from .problem import OBJECTIVES, Problem, integrands
 
-__all__ = ["MultipleShooting", "Transcribed", "OCP_STATES"]
+__all__ = ["MultipleShooting", "Transcribed", "TERMS"]
 
-#: States of the spatial problem (two-unit layouts).
-OCP_STATES = ("e_y", "e_psi", "vx", "vy", "r", "zeta", "zeta_rate", "t")
 TERMS = tuple(OBJECTIVES)
 
 
@@ -114,8 +113,10 @@ class Transcribed:
         v = problem.vehicle
         self.N, self.ms, self.d = tr.intervals, tr.substeps, tr.degree
         self.A, self.b, self.c = radau_tableau(self.d)
-        self.controls = problem.control_names(model.input_names)
-        self.nxo, self.nz, self.nw = len(OCP_STATES), model.nz, len(model.w_names)
+        self.layout: Layout = layout_for(problem, model)
+        self.states = self.layout.states
+        self.controls = self.layout.controls
+        self.nxo, self.nz, self.nw = len(self.states), model.nz, len(model.w_names)
         self.nuc = len(self.controls)
         self.npt = self.nxo + self.nz + self.nw
         self.npts = self.ms * self.d  # stage points per interval
@@ -129,9 +130,8 @@ class Transcribed:
     def _scales(self):
         pr, v, m = self.problem, self.problem.vehicle, self.model
         V0, g = pr.speed, v.terrain.gravity
-        kmax = max(float(np.max(np.abs(pr.path.kappa))), 1.0 / 50.0)
-        self.x_scale = np.array([pr.tolerance, 0.1, V0, 0.1 * V0, V0 * kmax, pr.zeta_max,
-                                 pr.rate_max, pr.path.length / V0])
+        lay = self.layout
+        self.x_scale = np.array([lay.scale[n] for n in self.states])
         self.z_scale = np.full(self.nz, 0.1 * V0)
         ws = []
         for name in m.w_names:
@@ -146,29 +146,32 @@ class Transcribed:
             else:
                 ws.append(1.0)
         self.w_scale = np.array(ws)
-        us = []
-        for name in self.controls:
-            us.append({"steer_rate": pr.rate_max, "speed": V0}.get(name, pr.bias_max))
-        self.u_scale = np.array(us)
+        self.u_scale = np.array([lay.scale[n] for n in self.controls])
         self.pt_scale = np.concatenate([self.x_scale, self.z_scale, self.w_scale])
         self.block_scale = np.concatenate([self.x_scale, self.u_scale,
                                            np.tile(self.pt_scale, self.npts)])
         self.dv_scale = np.concatenate([np.tile(self.block_scale, self.N), self.x_scale])
 
     # --- model in d/ds -------------------------------------------------------------
-    def _point(self, X, z, w, u_full, kap, p):
+    def _point(self, X, z, w, uc, ufix, kap, p):
         """Derivatives d/ds, residuals, loads and integrands at one stage point."""
-        m = self.model
-        e_y, e_psi, vx, vy = X[0], X[1], X[2], X[3]
-        xm = ca.vertcat(0, 0, 0, X[2], X[3], X[4], X[5], X[6])
+        m, lay = self.model, self.layout
+        st = {n: X[k] for k, n in enumerate(self.states)}
+        ctl = {n: uc[k] for k, n in enumerate(self.controls)}
+        u_full = ca.vertcat(*lay.model_inputs(m, ufix, st.__getitem__, ctl.__getitem__))
+        xm = ca.vertcat(*[st.get(n, 0) for n in m.state_names])  # pose: not needed
         res, alg, xdot, y, loads = m.implicit(xm, z, w, u_full, p)
+        e_y, e_psi, vx, vy = st["e_y"], st["e_psi"], st["vx"], st["vy"]
         sdot = (vx * ca.cos(e_psi) - vy * ca.sin(e_psi)) / (1 - kap * e_y)
-        dX = ca.vertcat((vx * ca.sin(e_psi) + vy * ca.cos(e_psi)) / sdot,
-                        (X[4] - kap * sdot) / sdot, xdot[3:8] / sdot, 1 / sdot)
+        rate = {"e_y": vx * ca.sin(e_psi) + vy * ca.cos(e_psi), "e_psi": st["r"] - kap * sdot,
+                "t": 1}
+        rate.update({n: xdot[m.state_names.index(n)] for n in lay.model_states})
+        rate.update({a: ctl[c] for a, c in lay.actuators.items()})
+        dX = ca.vertcat(*[rate[n] for n in self.states]) / sdot
         idx = {n: k for k, n in enumerate(m.output_names)}
-        fg = sum(y[idx[f"FG_{u}_{sd}"]] ** 2 for u in m.vehicle.units
-                 for sd in ("left", "right"))
-        terms = ca.vertcat(y[idx["slip_power"]], fg, y[idx["joint_torque"]] ** 2, 1) / sdot
+        integ = integrands(lay.name, m.vehicle.units, lambda n: y[idx[n]],
+                           lambda n: p[m.param_names.index(n)])
+        terms = ca.vertcat(*[integ[t] for t in TERMS]) / sdot
         # end wheels of each track (the minimum of the linear load distribution)
         lo = []
         start = 0
@@ -192,10 +195,6 @@ class Transcribed:
         p = ca.SX.sym("p", len(m.param_names))
         ufix = ca.SX.sym("ufix", m.nu)
         u_phys = uc * self.u_scale
-        u_full = [ufix[k] for k in range(m.nu)]
-        for k, name in enumerate(self.controls):
-            u_full[m.input_names.index(name)] = u_phys[k]
-        u_full = ca.vertcat(*u_full)
         xs = ca.DM(self.x_scale)
         X0 = x0 * xs
         hs = h / self.ms
@@ -207,7 +206,7 @@ class Transcribed:
                 blk = V[q:q + self.npt] * ca.DM(self.pt_scale)
                 pts.append((blk[:self.nxo], blk[self.nxo:self.nxo + self.nz],
                             blk[self.nxo + self.nz:]))
-            evals = [self._point(X, z, w, u_full, kap[sub * self.d + i], p)
+            evals = [self._point(X, z, w, u_phys, ufix, kap[sub * self.d + i], p)
                      for i, (X, z, w) in enumerate(pts)]
             for i in range(self.d):
                 coll = pts[i][0] - X0 - hs * sum(self.A[i, j] * evals[j][0]
@@ -275,24 +274,12 @@ class Transcribed:
         self._bounds()
 
     def _bounds(self):
-        pr = self.problem
+        pr, lay = self.problem, self.layout
         inf = np.inf
-        xl = np.full(self.nxo, -inf)
-        xu = np.full(self.nxo, inf)
-        xl[0], xu[0] = -pr.tolerance, pr.tolerance
-        xl[5], xu[5] = -pr.zeta_max, pr.zeta_max
-        xl[2] = 0.2 * pr.speed
-        ul, uu = [], []
-        for name in self.controls:
-            if name == "steer_rate":
-                ul.append(-pr.rate_max)
-                uu.append(pr.rate_max)
-            elif name == "speed":
-                ul.append(pr.speed_bounds[0])
-                uu.append(pr.speed_bounds[1])
-            else:
-                ul.append(-pr.bias_max)
-                uu.append(pr.bias_max)
+        xl = np.array([lay.lower.get(n, -inf) for n in self.states])
+        xu = np.array([lay.upper.get(n, inf) for n in self.states])
+        ul = [lay.lower.get(n, -inf) for n in self.controls]
+        uu = [lay.upper.get(n, inf) for n in self.controls]
         pl = np.concatenate([xl, np.full(self.nz + self.nw, -inf)])
         pu = np.concatenate([xu, np.full(self.nz + self.nw, inf)])
         bl = np.concatenate([xl, ul, np.tile(pl, self.npts)])
@@ -300,7 +287,7 @@ class Transcribed:
         xl_end, xu_end = xl.copy(), xu.copy()
         if pr.terminal == "on_path":  # end on the path, heading along it
             for name in ("e_y", "e_psi"):
-                k = OCP_STATES.index(name)
+                k = lay.index(name)
                 xl_end[k] = xu_end[k] = 0.0
         self.lbx = np.concatenate([np.tile(bl, self.N), xl_end]) / self.dv_scale
         self.ubx = np.concatenate([np.tile(bu, self.N), xu_end]) / self.dv_scale
@@ -318,8 +305,7 @@ class Transcribed:
 
     def x0_value(self) -> np.ndarray:
         """Start state: on the path, aligned with it, vx = V0, at rest otherwise."""
-        pr = self.problem
-        return np.array([0.0, 0.0, pr.speed, 0.0, 0.0, 0.0, 0.0, 0.0])
+        return np.array([self.problem.speed if n == "vx" else 0.0 for n in self.states])
 
     def parameters(self, term_scale) -> np.ndarray:
         """The NLP parameter vector of this problem, given the objective term scales."""

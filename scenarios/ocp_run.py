@@ -25,7 +25,9 @@ scale model), ``zeta_max`` (deg, 45), ``rate_max`` (deg/s, 10), ``free_bias``
 (m/s, default 0.5 and 1.5 times ``speed``), ``regularization`` (1e-3), ``intervals``
 (N, 100), ``substeps`` (Radau steps per interval, 1), ``solver`` ("ipopt" or
 "fatrop"), ``terminal`` ("free" or "on_path": lateral offset and heading error zero
-at the end), ``max_iter`` and ``max_wall_time`` (s) of each solver attempt (defaults
+at the end), ``eps_max`` (3) and ``eps_rate_max`` (1/s, 0.5) for skid steering (single,
+coupled), ``hitch_max`` (deg, 60) for the coupled layout, ``max_iter`` and
+``max_wall_time`` (s) of each solver attempt (defaults
 :data:`ocp.solver.MAX_ITER`, :data:`ocp.solver.MAX_WALL_TIME`), ``lookahead`` and
 ``gain`` of the baseline controller.
 """
@@ -128,6 +130,9 @@ class OcpSpec(BaseModel):
     substeps: Annotated[int, Strict(), Field(ge=1, le=10)] = 1
     solver: Literal["ipopt", "fatrop"] = "ipopt"
     terminal: Literal["free", "on_path"] = "free"
+    eps_max: Annotated[float, Strict(), Field(gt=1, le=10.0, allow_inf_nan=False)] = 3.0
+    eps_rate_max: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] = 0.5
+    hitch_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = 60.0
     max_iter: Annotated[int, Strict(), Field(ge=1, le=10000)] = MAX_ITER
     max_wall_time: Annotated[float, Strict(), Field(gt=0, le=86400.0,
                                                     allow_inf_nan=False)] = MAX_WALL_TIME
@@ -172,8 +177,14 @@ def problem_from_scenario(s: Scenario):
     except pydantic.ValidationError as err:
         raise ScenarioError(f"{src}: {_fmt(err, 'ocp', OcpSpec)}") from None
     if s.doc.layout != "articulated":
-        raise ScenarioError(f"{src}: layout: optimal steering needs 'articulated', got "
-                            f"{s.doc.layout!r}")
+        art_only = [k for k in ("zeta_max", "rate_max", "free_bias", "bias_max", "free_speed",
+                                "speed_min", "speed_max") if k in (s.doc.ocp or {})]
+        if art_only:
+            raise ScenarioError(f"{src}: ocp.{art_only[0]}: an option of the articulated "
+                                f"layout, not of {s.doc.layout!r} (skid steering: eps_max, "
+                                "eps_rate_max; coupled also hitch_max)")
+    if s.doc.layout != "coupled" and "hitch_max" in (s.doc.ocp or {}):
+        raise ScenarioError(f"{src}: ocp.hitch_max: an option of the coupled layout only")
     seg_keys = {"straight": ("length",), "arc": ("radius", "angle"),
                 "clothoid": ("length", "k0", "k1")}
     for k, seg in enumerate(ps.segments or ()):
@@ -208,7 +219,13 @@ def problem_from_scenario(s: Scenario):
         raise ScenarioError(f"{src}: ocp.intervals: {os_.intervals} intervals x "
                             f"{os_.substeps} substeps = {stages} Radau steps, more than the "
                             f"limit of {OCP_LIMITS['stages']}")
-    if os_.zeta_max > math.degrees(s.vehicle.joint.articulation_limit):
+    if s.doc.layout == "coupled" and os_.hitch_max > math.degrees(
+            s.vehicle.joint.articulation_limit):
+        raise ScenarioError(f"{src}: ocp.hitch_max = {os_.hitch_max:g} deg is beyond the "
+                            f"joint limit (joint.articulation_limit = "
+                            f"{math.degrees(s.vehicle.joint.articulation_limit):.4g} deg)")
+    if s.doc.layout == "articulated" and os_.zeta_max > math.degrees(
+            s.vehicle.joint.articulation_limit):
         raise ScenarioError(f"{src}: ocp.zeta_max = {os_.zeta_max:g} deg is beyond the joint "
                             f"stop (joint.articulation_limit = "
                             f"{math.degrees(s.vehicle.joint.articulation_limit):.4g} deg)")
@@ -220,6 +237,8 @@ def problem_from_scenario(s: Scenario):
                      zeta_max=math.radians(os_.zeta_max), rate_max=math.radians(os_.rate_max),
                      free_bias=os_.free_bias, bias_max=os_.bias_max,
                      free_speed=os_.free_speed, terminal=os_.terminal,
+                     eps_max=os_.eps_max, eps_rate_max=os_.eps_rate_max,
+                     hitch_max=math.radians(os_.hitch_max),
                      speed_bounds=(os_.speed_min or 0.5 * s.doc.speed,
                                    os_.speed_max or 1.5 * s.doc.speed))
     except ValueError as err:

@@ -116,7 +116,10 @@ def test_optimize_writes_outputs(tmp_path):
     (OCP.replace("offset = 3.5\n", ""), "path.offset: missing required key"),
     (OCP.replace('objective = "slip"', 'objective = "fuel"'), "ocp.objective"),
     (OCP.replace("intervals = 30", "intervals = 1"), "ocp.intervals"),
-    (OCP.replace('layout = "articulated"', 'layout = "single"'), "layout"),
+    (OCP.replace('layout = "articulated"', 'layout = "single"').replace(
+        "intervals = 30", "intervals = 30\nzeta_max = 30.0"),
+     "ocp.zeta_max: an option of the articulated layout"),
+    (OCP.replace("intervals = 30", "intervals = 30\nhitch_max = 30.0"), "ocp.hitch_max"),
 ])
 def test_optimize_bad_input_exits_2(tmp_path, text, needle):
     assert_bad_input(tmp_path, "optimize", text, needle)

@@ -125,8 +125,14 @@ def test_homotopy_is_tried_after_a_failed_cold_solve(full):
 def test_problem_validation(full):
     with pytest.raises(ValueError, match="objective"):
         Problem(full, straight(5.0), 2.0, objective={"fuel": 1.0})
+    single = vehicle_from_preset("full_size", "single")
     with pytest.raises(ValueError, match="articulated"):
-        Problem(vehicle_from_preset("full_size", "single"), straight(5.0), 2.0)
+        Problem(single, straight(5.0), 2.0, free_bias=True)
+    with pytest.raises(ValueError, match="eps_max"):
+        Problem(single, straight(5.0), 2.0, eps_max=1.0)
+    with pytest.raises(ValueError, match="tracks"):
+        Problem(vehicle_from_preset("full_size", "single", front={"drive": "differential"}),
+                straight(5.0), 2.0)
     with pytest.raises(ValueError, match="speed_bounds"):
         Problem(full, straight(5.0), 2.0, free_speed=True)
 
