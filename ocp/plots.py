@@ -11,7 +11,9 @@ import numpy as np
 
 from dynamics.plots import subplots
 
-__all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_slip"]
+__all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_slip",
+           "plot_compare_paths", "plot_compare_controls", "plot_compare_forces",
+           "plot_compare_slip"]
 
 
 def plot_ocp_path(res, path, tolerance: float, title: str = ""):
@@ -29,8 +31,9 @@ def plot_ocp_path(res, path, tolerance: float, title: str = ""):
     if res.resim is not None:
         ax.plot(res.resim["x_front"], res.resim["y_front"], "C0-", lw=1.2,
                 label="optimal front CG (re-simulated)")
-        ax.plot(res.resim["x_rear"], res.resim["y_rear"], "C1--", lw=1,
-                label="optimal rear CG (re-simulated)")
+        if "x_rear" in res.resim.columns:
+            ax.plot(res.resim["x_rear"], res.resim["y_rear"], "C1--", lw=1,
+                    label="optimal rear CG (re-simulated)")
     ax.plot(res["x_front"], res["y_front"], "C0o", ms=2.5, label="optimiser nodes")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("X (m)")
@@ -53,7 +56,13 @@ def plot_ocp_path(res, path, tolerance: float, title: str = ""):
 
 
 def plot_ocp_controls(res, title: str = ""):
-    """Controls (piecewise constant) and the articulation angle against time."""
+    """Controls (piecewise constant) and the steering state against time.
+
+    Articulated: the commanded articulation rate (and freed biases) and the articulation
+    angle; skid steering: the rate of the track speed difference and the speed ratio.
+    """
+    if "u_steer_rate" not in res.columns:
+        return _plot_skid_controls(res, title)
     fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True)
     t = res["t"]
     ax.step(t, np.rad2deg(res["u_steer_rate"]), "C0-", where="post",
@@ -83,10 +92,37 @@ def plot_ocp_controls(res, title: str = ""):
     return fig
 
 
+def _plot_skid_controls(res, title):
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True)
+    t = res["t"]
+    ax.step(t, res["u_dv_rate"], "C0-", where="post",
+            label="rate of the track speed difference (m/s^2), optimal")
+    if res.baseline is not None:
+        ax.plot(res.baseline.t, res.baseline["u_dv_rate"], color="0.6", lw=1, label="baseline")
+    ax.set_ylabel("control")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    if res.resim is not None:
+        bx.plot(res.resim.t, res.resim["u_vt_right"] / res.resim["u_vt_left"], "C0-", lw=1,
+                label="eps, re-simulated")
+    bx.plot(t, res["u_vt_right"] / res["u_vt_left"], "C0o", ms=2.5, label="eps, nodes")
+    if res.baseline is not None:
+        bx.plot(res.baseline.t, res.baseline["u_vt_right"] / res.baseline["u_vt_left"],
+                color="0.6", lw=1, label="baseline")
+    bx.set_xlabel("time t (s)")
+    bx.set_ylabel("track speed ratio eps = V2/V1")
+    bx.grid(True, alpha=0.3)
+    bx.legend(fontsize=7)
+    fig.suptitle(title or "Optimal controls")
+    return fig
+
+
 def plot_ocp_forces(res, title: str = ""):
-    """Sprocket forces F/G of the four tracks against time."""
+    """Sprocket forces F/G of every track against time."""
     fig, ax = subplots(figsize=(9, 5))
-    for k, (u, s) in enumerate([(u, s) for u in ("front", "rear") for s in ("left", "right")]):
+    tracks = [(u, s) for u in ("front", "rear") for s in ("left", "right")
+              if f"FG_{u}_{s}" in res.columns]
+    for k, (u, s) in enumerate(tracks):
         col = f"FG_{u}_{s}"
         if res.resim is not None:
             ax.plot(res.resim.t, res.resim[col], f"C{k}-", lw=1, label=f"{u} {s} (re-sim.)")
@@ -116,4 +152,120 @@ def plot_ocp_slip(res, title: str = ""):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title or "Slip power")
+    return fig
+
+
+#: One line style per layout of a comparison, so that overlapping lines stay visible.
+_STYLES = ("-", "--", "-.", ":", (0, (6, 2, 1, 2)), (0, (1, 1)))
+
+
+def _legend(ax) -> None:
+    """A legend where there is a labelled line; else say that nothing was solved."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    else:
+        ax.text(0.5, 0.5, "no layout was solved", transform=ax.transAxes, ha="center",
+                va="center", color="0.5")
+
+
+def _style(k: int, success: bool = True) -> dict:
+    return {"color": f"C{k}", "ls": _STYLES[k % len(_STYLES)],
+            "lw": 1.4 if success else 0.8, "alpha": 1.0 if success else 0.6}
+
+
+def plot_compare_paths(results: dict, path, tolerance: float, title: str = ""):
+    """Front-CG paths of every layout's optimum (re-simulated) in the corridor.
+
+    Upper panel: the paths in the plane; lower panel: the lateral offset from the path
+    against arc length, where the corridor is visible at its true width.
+    """
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]})
+    s = path.s
+    lx, ly = path.to_cartesian(s, np.full_like(s, tolerance))
+    rx, ry = path.to_cartesian(s, np.full_like(s, -tolerance))
+    ax.fill(np.concatenate([lx, rx[::-1]]), np.concatenate([ly, ry[::-1]]), color="0.5",
+            alpha=0.25, label=f"corridor +-{tolerance:g} m")
+    ax.plot(path.x, path.y, "k-", lw=0.6, label="path")
+    bx.axhspan(-tolerance * 100, tolerance * 100, color="0.5", alpha=0.25)
+    for k, (name, res) in enumerate(results.items()):
+        if res.resim is None:
+            continue
+        tag = "" if res.success else " (not converged)"
+        ax.plot(res.resim["x_front"], res.resim["y_front"], label=f"{name}{tag}",
+                **_style(k, res.success))
+        if "e_y" in res.resim.columns:
+            bx.plot(res.resim["s_path"], res.resim["e_y"] * 100, **_style(k, res.success))
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("X (m)")
+    ax.set_ylabel("Y (m)")
+    ax.grid(True, alpha=0.3)
+    _legend(ax)
+    ax.set_title(title or "Optimal front-CG paths of each layout")
+    bx.set_xlabel("arc length s (m)")
+    bx.set_ylabel("front CG offset e_y (cm)")
+    bx.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_compare_controls(results: dict, title: str = ""):
+    """Steering inputs against time: articulation angle, and the track speed ratio."""
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True)
+    used = {ax: False, bx: False}
+    ax.set_ylabel("articulation angle zeta (deg)")
+    bx.set_ylabel("track speed ratio eps = V2/V1")
+    for k, (name, res) in enumerate(results.items()):
+        if res.resim is None:
+            continue
+        r = res.resim
+        if "u_steer_rate" in r.columns:
+            ax.plot(r.t, np.rad2deg(r["zeta"]), label=name, **_style(k, res.success))
+            used[ax] = True
+        else:
+            bx.plot(r.t, r["u_vt_right"] / r["u_vt_left"], label=name, **_style(k, res.success))
+            used[bx] = True
+    for a in (ax, bx):
+        a.grid(True, alpha=0.3)
+        if used[a]:
+            a.legend(fontsize=7)
+        else:
+            a.text(0.5, 0.5, "no layout steered this way", transform=a.transAxes,
+                   ha="center", va="center", color="0.5")
+    bx.set_xlabel("time (s)")
+    ax.set_title(title or "Optimal steering inputs")
+    return fig
+
+
+def plot_compare_forces(results: dict, title: str = ""):
+    """Sprocket forces F/G of each layout's front unit: left track above, right below."""
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 7), sharex=True)
+    for k, (name, res) in enumerate(results.items()):
+        if res.resim is None:
+            continue
+        r = res.resim
+        ax.plot(r["s_path"], r["FG_front_left"], label=name, **_style(k, res.success))
+        bx.plot(r["s_path"], r["FG_front_right"], **_style(k, res.success))
+    for a, side in ((ax, "left track F1/G"), (bx, "right track F2/G")):
+        a.axhline(0, color="k", lw=0.5)
+        a.set_ylabel(f"front unit, {side} (-)")
+        a.grid(True, alpha=0.3)
+    _legend(ax)
+    bx.set_xlabel("arc length s (m)")
+    ax.set_title(title or "Sprocket forces of the front unit")
+    return fig
+
+
+def plot_compare_slip(results: dict, weights: dict, title: str = ""):
+    """Slip power per unit weight (W/N = m/s) of each layout's optimum along the path."""
+    fig, ax = subplots(figsize=(9, 4.5))
+    for k, (name, res) in enumerate(results.items()):
+        if res.resim is None:
+            continue
+        r = res.resim
+        ax.plot(r["s_path"], r["slip_power"] / weights[name] * 1000, label=name,
+                **_style(k, res.success))
+    ax.set_xlabel("arc length s (m)")
+    ax.set_ylabel("slip power / total weight (mW/N)")
+    ax.grid(True, alpha=0.3)
+    _legend(ax)
+    ax.set_title(title or "Slip power per unit weight")
     return fig

@@ -70,12 +70,13 @@ def cmd_simulate(args) -> int:
 
 def _commands():
     """The sub-commands (imported here: they pull in the solver and plotting layers)."""
+    from .cli_compare import cmd_compare
     from .cli_optimize import cmd_optimize
     from .cli_steady import cmd_steady
     from .reproduce import cmd_reproduce
 
     return {"simulate": cmd_simulate, "steady": cmd_steady, "optimize": cmd_optimize,
-            "reproduce": cmd_reproduce}
+            "compare": cmd_compare, "reproduce": cmd_reproduce}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -90,7 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, helptext in (("simulate", "simulate a scenario"),
                            ("steady", "steady turning sweep of a scenario"),
-                           ("optimize", "optimal steering on a path")):
+                           ("optimize", "optimal steering on a path"),
+                           ("compare", "every layout steered optimally on one path")):
         sp = sub.add_parser(name, help=helptext)
         sp.add_argument("scenario", help="scenario TOML file")
         sp.add_argument("--out", required=True, help="output directory")

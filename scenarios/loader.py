@@ -35,7 +35,7 @@ from dynamics.params import (
 
 from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario"]
+__all__ = ["Scenario", "load_scenario", "parse_scenario", "read_toml", "LIMITS"]
 
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 PosReal = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
@@ -287,6 +287,22 @@ def load_scenario(path: str | Path) -> Scenario:
         On a missing or malformed file or any invalid content (one line).
     """
     path = Path(path)
+    data = read_toml(path)
+    try:
+        return parse_scenario(data, str(path))
+    except ScenarioError as err:
+        raise ScenarioError(f"{path}: {err}") from None
+
+
+def read_toml(path: str | Path) -> dict:
+    """The parsed TOML of a scenario file (at most 1 MB of UTF-8 text).
+
+    Raises
+    ------
+    ScenarioError
+        The file cannot be read, is too large, is not UTF-8 or is not TOML.
+    """
+    path = Path(path)
     try:
         raw = path.read_bytes()
     except OSError as err:
@@ -299,13 +315,9 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(f"{path}: not a UTF-8 text file (byte {err.start}: "
                             f"{raw[err.start:err.start + 1]!r}); save it as UTF-8") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: malformed TOML: {err}") from None
-    try:
-        return parse_scenario(data, str(path))
-    except ScenarioError as err:
-        raise ScenarioError(f"{path}: {err}") from None
 
 
 def require_steering(s: Scenario) -> Steering:

@@ -153,8 +153,11 @@ def _fmt(err: pydantic.ValidationError, section: str, model) -> str:
     return f"{key}: {e['msg']}, got {short_repr(e.get('input'))}"
 
 
-def problem_from_scenario(s: Scenario):
+def problem_from_scenario(s: Scenario, check: bool = True):
     """Validate ``[path]`` and ``[ocp]``; return (Problem, MultipleShooting, OcpSpec).
+
+    ``check`` also refuses a path beyond the vehicle's reach
+    (:func:`ocp.problem.check_reach`); a comparison checks that itself, per layout.
 
     Raises
     ------
@@ -244,7 +247,8 @@ def problem_from_scenario(s: Scenario):
     except ValueError as err:
         raise ScenarioError(f"{src}: ocp: {err}") from None
     try:
-        check_reach(pr)
+        if check:
+            check_reach(pr)
     except PathReachError as err:
         raise ScenarioError(f"{src}: path: {err}") from None
     return pr, MultipleShooting(os_.intervals, os_.substeps), os_

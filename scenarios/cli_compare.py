@@ -1,0 +1,52 @@
+"""``atvsteer compare SCENARIO --out DIR``: every layout steered optimally on one task.
+
+Writes ``compare.csv`` (one row per layout and kind, ``optimal`` or ``baseline``, with
+its status, never dropped), ``compare.md`` (the table and the winner per metric),
+``summary.json`` (each layout's optimisation summary) and the figures
+``compare_paths.png``, ``compare_controls.png``, ``compare_forces.png`` and
+``compare_slip.png``. Exit status 0 when every layout has its answer (``ok`` or
+``infeasible`` with its reason), 1 when an optimisation did not converge (the table is
+still written).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .cli_optimize import stage_printer
+from .compare_run import load_comparison, write_comparison
+from .output import staged_output, write_json
+
+__all__ = ["cmd_compare"]
+
+
+def cmd_compare(args) -> int:
+    """Entry of ``atvsteer compare``."""
+    from ocp.baseline import PurePursuit
+    from ocp.compare import compare
+
+    problems, tr, spec = load_comparison(args.scenario)
+    name = Path(args.scenario).stem
+    cmp = compare(problems, tr, solver=spec.solver, max_iter=spec.max_iter,
+                  controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain),
+                  progress=stage_printer(name))
+    with staged_output(args.out) as out:
+        write_comparison(out, cmp, problems, name)
+        write_json(out / "summary.json", {
+            "scenario_file": str(args.scenario),
+            "rows": cmp.rows, "winners": cmp.winners(),
+            "summaries": {k: r.summary for k, r in cmp.results.items()}})
+    failed = [r["layout"] for r in cmp.rows if r["kind"] == "optimal"
+              and r["status"] == "not_converged"]
+    for r in cmp.rows:
+        if r["kind"] == "optimal" and r["status"] != "ok":
+            print(f"warning: {r['layout']}: {r['status']}: {r['reason']}", file=sys.stderr)
+    win = cmp.winners()
+    print(f"{name}: {len(problems)} layouts compared; winner on slip energy: "
+          f"{win.get('slip_energy_per_weight_m', 'none')}, on (F/G)^2: "
+          f"{win.get('torque', 'none')}; wrote {args.out}")
+    if failed:
+        print(f"error: not converged: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,187 @@
+"""``atvsteer compare``: one task, every layout steered optimally, and the written report.
+
+A comparison file is an optimize scenario without ``layout``, with a ``[compare]``
+table:
+
+```toml
+preset = "full_size"
+speed = 2.0
+[path]
+kind = "lane_change"
+offset = 3.5
+length = 30.0
+[ocp]
+objective = "slip"
+intervals = 60
+[compare]
+layouts = ["articulated", "single", "coupled_free", "coupled_differential",
+           "coupled_tracks"]          # the default: all of them
+```
+
+Each entry of ``layouts`` (see :data:`ocp.compare.VARIANTS`) becomes one scenario of
+that layout (a coupled entry sets the rear unit's drive). ``[front]``, ``[terrain]`` and
+``[smoothing]`` apply to every layout, ``[rear]`` and ``[joint]`` to the two-unit ones;
+keys of ``[ocp]`` that belong to one kind of steering apply where they mean something
+(``zeta_max``, ``rate_max`` articulated; ``eps_max``, ``eps_rate_max`` skid steering;
+``hitch_max`` coupled).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import math
+from typing import Annotated, Literal
+
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field
+
+from ocp.compare import METRICS, VARIANTS
+
+from .errors import ScenarioError, clean_loc, short_repr
+from .loader import parse_scenario, read_toml
+from .ocp_run import OcpSpec, problem_from_scenario
+from .ocp_run import _fmt as _fmt_ocp
+
+__all__ = ["CompareSpec", "load_comparison", "write_comparison", "COMPARE_COLUMNS"]
+
+_ART_ONLY = ("zeta_max", "rate_max", "free_bias", "bias_max", "free_speed", "speed_min",
+             "speed_max")
+_SKID_ONLY = ("eps_max", "eps_rate_max")
+
+COMPARE_COLUMNS = ("layout", "kind", "status", "in_corridor", "max_dev_m", "objective",
+                   *METRICS, "reason")
+
+
+class CompareSpec(BaseModel):
+    """``[compare]``: the layouts to compare (names of :data:`ocp.compare.VARIANTS`)."""
+
+    model_config = ConfigDict(extra="forbid")
+    layouts: Annotated[list[Literal[tuple(VARIANTS)]], Field(min_length=1)] = list(VARIANTS)
+
+
+def load_comparison(path):
+    """Read a comparison file; return ({variant: Problem}, MultipleShooting, OcpSpec).
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the offending key (nothing is solved before all are valid).
+    """
+    data = read_toml(path)
+    src = str(path)
+    if "layout" in data:
+        raise ScenarioError(f"{src}: layout: a comparison sets the layout by "
+                            "[compare] layouts; remove the key")
+    try:
+        spec = CompareSpec.model_validate(data.pop("compare", {}))
+    except pydantic.ValidationError as err:
+        e = err.errors()[0]
+        key = ".".join(["compare", *clean_loc(e["loc"])])
+        if e["type"] == "extra_forbidden":
+            raise ScenarioError(f"{src}: {key}: unknown key (allowed: layouts)") from None
+        raise ScenarioError(f"{src}: {key}: {e['msg']}, got {short_repr(e.get('input'))}"
+                            ) from None
+    if len(set(spec.layouts)) != len(spec.layouts):
+        raise ScenarioError(f"{src}: compare.layouts: a layout is listed twice")
+    try:  # every [ocp] key is checked once, also those only some layouts use
+        OcpSpec.model_validate(data.get("ocp") or {})
+    except pydantic.ValidationError as err:
+        raise ScenarioError(f"{src}: {_fmt_ocp(err, 'ocp', OcpSpec)}") from None
+    if "drive" in data.get("rear", {}):
+        raise ScenarioError(f"{src}: rear.drive: set by [compare] layouts (coupled_free, "
+                            "coupled_differential, coupled_tracks)")
+    problems, tr, os_ = {}, None, None
+    for name in spec.layouts:
+        layout, drive = VARIANTS[name]
+        d = copy.deepcopy(data)
+        d["layout"] = layout
+        if layout == "single":
+            d.pop("rear", None)
+            d.pop("joint", None)
+        if drive is not None:
+            d.setdefault("rear", {})["drive"] = drive
+        ocp = d.setdefault("ocp", {})
+        drop = (_SKID_ONLY if layout == "articulated" else _ART_ONLY) + (
+            () if layout == "coupled" else ("hitch_max",))
+        for key in drop:
+            ocp.pop(key, None)
+        s = parse_scenario(d, src)
+        pr, tr, os_ = problem_from_scenario(s, check=False)
+        problems[name] = pr
+    return problems, tr, os_
+
+
+def _fmt(v, n=4):
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, str):
+        return v
+    return "n/a" if v is None or not math.isfinite(v) else f"{v:.{n}g}"
+
+
+def write_comparison(out, comparison, problems, title: str) -> str:
+    """Write compare.csv, compare.md and the four figures into ``out``; return the table.
+
+    The figures: paths in the corridor, steering inputs, front-unit sprocket forces
+    F/G, slip power per unit weight (every optimum re-simulated; a failed one dotted).
+    """
+    from ocp.plots import (
+        plot_compare_controls,
+        plot_compare_forces,
+        plot_compare_paths,
+        plot_compare_slip,
+    )
+
+    from .output import save_figure
+
+    rows = comparison.rows
+    with open(out / "compare.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(COMPARE_COLUMNS)
+        for r in rows:
+            w.writerow([r[c] if isinstance(r[c], (str, bool)) else f"{r[c]:.8g}"
+                        for c in COMPARE_COLUMNS])
+    any_pr = next(iter(problems.values()))
+    table = _markdown(comparison, problems, title)
+    (out / "compare.md").write_text(table)
+    res = comparison.results
+    save_figure(plot_compare_paths(res, any_pr.path, any_pr.tolerance, f"{title}: paths"),
+                out / "compare_paths.png")
+    save_figure(plot_compare_controls(res, f"{title}: steering"), out / "compare_controls.png")
+    save_figure(plot_compare_forces(res, f"{title}: front sprocket forces"),
+                out / "compare_forces.png")
+    weights = {n: pr.vehicle.total_weight for n, pr in problems.items()}
+    save_figure(plot_compare_slip(res, weights, f"{title}: slip power"),
+                out / "compare_slip.png")
+    return table
+
+
+def _markdown(comparison, problems, title) -> str:
+    pr = next(iter(problems.values()))
+    head = ["layout", "kind", "status", "in corridor", *[METRICS[m][0] for m in METRICS],
+            "reason"]
+    L = [f"# {title}", "",
+         f"Path: {pr.path.description.get('kind', 'path')} of {pr.path.length:.4g} m, "
+         f"speed {pr.speed:g} m/s, corridor +-{pr.tolerance:g} m, objective "
+         f"{pr.objective_name}. Every layout steered optimally (re-simulated) and by its "
+         "baseline controller (pure pursuit). Metrics per unit weight (G the vehicle's "
+         "total weight, L the front unit's contact length); a row that is not `ok`, or "
+         "that left the corridor, wins nothing.", "",
+         "| " + " | ".join(h.replace("|", "\\|") for h in head) + " |",
+         "|" + "---|" * len(head)]
+    for r in comparison.rows:
+        L.append("| " + " | ".join([r["layout"], r["kind"], r["status"],
+                                    _fmt(r["in_corridor"])]
+                                   + [_fmt(r[m]) for m in METRICS] + [r["reason"] or ""]) + " |")
+    win = comparison.winners()
+    L += ["", "Winner per metric (optimal rows that are `ok` and inside the corridor):", ""]
+    for m, (desc, better) in METRICS.items():
+        L.append(f"- {desc} ({better} is better): {win.get(m, 'none')}")
+    art = [r for r in comparison.rows if r["layout"] == "articulated" and r["kind"] == "optimal"]
+    if art and art[0]["status"] == "ok":
+        wins = [METRICS[m][0] for m, who in win.items() if who == "articulated"]
+        L += ["", "Does the articulated vehicle still win when every layout is steered "
+              "optimally? " + (f"It wins on {len(wins)} of {len(METRICS)} metrics: "
+                               + "; ".join(wins) + "." if wins else "It wins on none.")]
+    return "\n".join(L) + "\n"
