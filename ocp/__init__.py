@@ -3,10 +3,14 @@
 The problem (:class:`Problem`: path, objective, bounds) is kept apart from its
 transcription (:class:`MultipleShooting`: intervals, Radau IIA steps); :func:`solve`
 joins them, starts from the pure-pursuit baseline (:func:`run_baseline`) and checks the
-answer by re-simulation. Plots are in :mod:`ocp.plots` (imported on demand).
+answer by re-simulation. Each layout's states, controls and bounds are named in
+:mod:`ocp.layouts`; :func:`compare` steers every layout optimally on one task. Plots
+are in :mod:`ocp.plots` (imported on demand).
 """
 
 from .baseline import PurePursuit, run_baseline, zeta_for_curvature
+from .compare import METRICS, VARIANTS, Comparison, compare
+from .layouts import Layout, layout_for
 from .path import (
     PATH_KINDS,
     Path,
@@ -18,11 +22,21 @@ from .path import (
     straight,
     turn,
 )
-from .problem import OBJECTIVES, Problem
-from .solver import OcpResult, make_solver, solve
+from .problem import OBJECTIVES, PathReachError, Problem, check_reach, integrands
+from .solver import BaselineError, OcpResult, make_solver, solve
 from .transcription import MultipleShooting, Transcribed
 
 __all__ = [
+    "METRICS",
+    "VARIANTS",
+    "BaselineError",
+    "Comparison",
+    "Layout",
+    "PathReachError",
+    "check_reach",
+    "compare",
+    "integrands",
+    "layout_for",
     "OBJECTIVES",
     "PATH_KINDS",
     "MultipleShooting",

@@ -16,15 +16,21 @@ __all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_sl
            "plot_compare_slip"]
 
 
-def plot_ocp_path(res, path, tolerance: float, title: str = ""):
-    """Path with its corridor, both CGs (re-simulated), the nodes, the baseline."""
+def _path_axes(path, tolerance: float, color):
+    """A figure with the plane (the corridor filled, the path) above, e_y below."""
     fig, (ax, bx) = subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]})
     s = path.s
     lx, ly = path.to_cartesian(s, np.full_like(s, tolerance))
     rx, ry = path.to_cartesian(s, np.full_like(s, -tolerance))
-    ax.fill(np.concatenate([lx, rx[::-1]]), np.concatenate([ly, ry[::-1]]), color="C2",
+    ax.fill(np.concatenate([lx, rx[::-1]]), np.concatenate([ly, ry[::-1]]), color=color,
             alpha=0.25, label=f"corridor +-{tolerance:g} m")
     ax.plot(path.x, path.y, "k-", lw=0.6, label="path")
+    return fig, (ax, bx)
+
+
+def plot_ocp_path(res, path, tolerance: float, title: str = ""):
+    """Path with its corridor, both CGs (re-simulated), the nodes, the baseline."""
+    fig, (ax, bx) = _path_axes(path, tolerance, "C2")
     if res.baseline is not None:
         ax.plot(res.baseline["x_front"], res.baseline["y_front"], "-", color="0.6", lw=1,
                 label="baseline front CG")
@@ -179,13 +185,7 @@ def plot_compare_paths(results: dict, path, tolerance: float, title: str = ""):
     Upper panel: the paths in the plane; lower panel: the lateral offset from the path
     against arc length, where the corridor is visible at its true width.
     """
-    fig, (ax, bx) = subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]})
-    s = path.s
-    lx, ly = path.to_cartesian(s, np.full_like(s, tolerance))
-    rx, ry = path.to_cartesian(s, np.full_like(s, -tolerance))
-    ax.fill(np.concatenate([lx, rx[::-1]]), np.concatenate([ly, ry[::-1]]), color="0.5",
-            alpha=0.25, label=f"corridor +-{tolerance:g} m")
-    ax.plot(path.x, path.y, "k-", lw=0.6, label="path")
+    fig, (ax, bx) = _path_axes(path, tolerance, "0.5")
     bx.axhspan(-tolerance * 100, tolerance * 100, color="0.5", alpha=0.25)
     for k, (name, res) in enumerate(results.items()):
         if res.resim is None:

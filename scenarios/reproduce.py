@@ -45,16 +45,18 @@ def _write_rows(path, rows: list[dict], columns, extra: dict | None = None):
 
 OCP_CASES = [f"ocp_{case}_{obj}" for case in ("lane_change", "turn90", "uturn")
              for obj in ("slip", "torque")]
+COMPARE_CASES = ["compare_lane_change", "compare_turn90", "compare_uturn"]
 
 
 def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
     """Run all cases and write the results into ``out_dir`` (staged, then moved).
 
-    ``quick`` leaves out the sensitivity study and the optimal-steering examples.
+    ``quick`` leaves out the sensitivity study, the optimal-steering examples and the
+    layout comparisons.
     """
     steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12"]
     n_sens = 1 + 2 * len(paper.SENSITIVITY)
-    total = len(steps) + 1 + (0 if quick else n_sens + len(OCP_CASES))
+    total = len(steps) + 1 + (0 if quick else n_sens + len(OCP_CASES) + len(COMPARE_CASES))
     bar = tqdm(total=total, desc="reproduce", unit="step", leave=False)
     data = {}
     with staged_output(out_dir) as out:
@@ -65,8 +67,9 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
         bar.set_postfix_str("sensitivity")
         sens = [] if quick else paper.sensitivity(progress=bar.update)
         ocp_rows = [] if quick else _ocp_examples(out, bar)
+        comparisons = {} if quick else _compare_examples(out, bar)
         bar.set_postfix_str("report")
-        _write_all(out, data, sens, ocp_rows)
+        _write_all(out, data, sens, ocp_rows, comparisons)
         bar.update()
     bar.close()
     return [c for d in data.values() for c in d["claims"]]
@@ -121,7 +124,28 @@ def _ocp_examples(out, bar) -> list[dict]:
     return rows
 
 
-def _write_all(out, data, sens, ocp_rows=()):
+def _compare_examples(out, bar) -> dict:
+    """Every layout steered optimally on the three comparison tasks (results/compare/)."""
+    from ocp.baseline import PurePursuit
+    from ocp.compare import compare
+
+    from .compare_run import load_comparison, write_comparison
+
+    done = {}
+    for name in COMPARE_CASES:
+        bar.set_postfix_str(name)
+        problems, tr, spec = load_comparison(paper.CASES / f"{name}.toml")
+        cmp = compare(problems, tr, solver=spec.solver,
+                      controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
+        folder = out / "compare" / name
+        folder.mkdir(parents=True, exist_ok=True)
+        write_comparison(folder, cmp, problems, name)
+        done[name] = (cmp, problems)
+        bar.update()
+    return done
+
+
+def _write_all(out, data, sens, ocp_rows=(), comparisons=None):
     from .steady_run import STEADY_COLUMNS
 
     d6, d7, d10, d11, d12 = (data[k] for k in ("fig06", "fig07_08", "fig10", "fig11", "fig12"))
@@ -162,7 +186,8 @@ def _write_all(out, data, sens, ocp_rows=()):
                     ["parameter", "level", "value", *paper.SENSITIVITY_METRICS])
     claims = [c for d in data.values() for c in d["claims"]]
     write_json(out / "claims.json", {"claims": [c.__dict__ for c in claims]})
-    (out / "README.md").write_text(_report(data, sens, claims) + _ocp_report(ocp_rows))
+    (out / "README.md").write_text(_report(data, sens, claims) + _ocp_report(ocp_rows)
+                                   + _compare_report(comparisons or {}))
 
 
 def _fmt(x, n=3):
@@ -452,6 +477,84 @@ def _ocp_report(rows) -> str:
                                        for r in rows) + ". Data: `ocp/summary.csv`.", "",
           "![lane change, slip](ocp/ocp_lane_change_slip_path.png)", ""]
     return "\n".join(L) + "\n"
+
+
+def _compare_report(comparisons: dict) -> str:
+    """The layouts compared, each steered optimally, against the paper's conclusions."""
+    if not comparisons:
+        return ""
+    L = ["", "## Every layout steered optimally (`atvsteer compare`)", "",
+         "The paper compares the layouts under fixed, hand-chosen inputs (Figs. 7, 8, 10) "
+         "and finds the articulated vehicle needs far smaller sprocket forces and track "
+         "slip than the coupled and the single one. Here each layout is steered "
+         "optimally on the same path at the same speed, in the same corridor, for "
+         "minimal slip energy: the articulated vehicle by its articulation rate, the "
+         "single and the coupled vehicle by the rate of their front unit's track speed "
+         "difference (speed ratio at most 3, its rate at most 0.5 1/s; coupled hitch "
+         "angle at most 60 deg; the coupled vehicle's rear towed, driven through a "
+         "differential, or skid-steered like the front). Every optimum is "
+         "re-simulated, and every metric is per unit weight; a layout that cannot "
+         "follow the path says why. Files: `compare/<case>/compare.csv`, "
+         "`compare.md` and the figures.", ""]
+    for name, (cmp, problems) in comparisons.items():
+        pr = next(iter(problems.values()))
+        ok = {r["layout"]: r for r in cmp.rows if r["kind"] == "optimal"
+              and r["status"] == "ok" and r["in_corridor"]}
+        L += [f"### {name}: {pr.path.description.get('kind')} "
+              f"({pr.vehicle.front.mass:g} kg units, {pr.speed:g} m/s, corridor "
+              f"+-{pr.tolerance:g} m)", "",
+              f"![{name} paths](compare/{name}/compare_paths.png)", ""]
+        L += _compare_table(cmp)
+        L += [_verdict(ok), ""]
+        others = [r for r in cmp.rows if r["status"] != "ok" or r["reason"]]
+        for r in others:
+            L.append(f"- {r['layout']}, {r['kind']}: **{r['status']}**"
+                     + (f": {r['reason']}" if r["reason"] else ""))
+        L += ["", f"Figures: [steering](compare/{name}/compare_controls.png), "
+              f"[front sprocket forces](compare/{name}/compare_forces.png), "
+              f"[slip power](compare/{name}/compare_slip.png).", ""]
+    return "\n".join(L) + "\n"
+
+
+def _compare_table(cmp) -> list[str]:
+    """A comparison's table as Markdown lines (optimal and baseline rows)."""
+    from ocp.compare import METRICS
+
+    short = {"slip_energy_per_weight_m": "slip/G (J/N)", "torque": "int (F/G)^2 (s)",
+             "peak_FG": "peak \\|F\\|/G", "peak_dF_FG": "peak \\|F2-F1\\|/G",
+             "steering_effort_s": "steering effort (s)",
+             "min_load_per_wheel_load": "min load ratio", "time": "time (s)"}
+    head = ["layout", "kind", "status", "in corridor", *[short[m] for m in METRICS]]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in cmp.rows:
+        vals = [f"{r[m]:.4g}" if math.isfinite(r[m]) else "n/a" for m in METRICS]
+        out.append("| " + " | ".join([r["layout"], r["kind"], r["status"],
+                                      "yes" if r["in_corridor"] else "no", *vals]) + " |")
+    return out + [""]
+
+
+def _verdict(ok: dict) -> str:
+    """What the optimal rows say about the paper's conclusion (measured, per weight)."""
+    if "articulated" not in ok:
+        return "The articulated vehicle has no feasible optimum here."
+    a = ok["articulated"]
+    rest = {k: r for k, r in ok.items() if k != "articulated"}
+    if not rest:
+        return "No other layout has a feasible optimum to compare with."
+    best_slip = min(rest.items(), key=lambda kv: kv[1]["slip_energy_per_weight_m"])
+    best_fg = min(rest.items(), key=lambda kv: kv[1]["peak_FG"])
+    rs = a["slip_energy_per_weight_m"] / best_slip[1]["slip_energy_per_weight_m"]
+    rf = a["peak_FG"] / best_fg[1]["peak_FG"]
+    def how(ratio):
+        if ratio >= 1:
+            return "does not hold"
+        return "holds clearly" if ratio < 0.8 else "holds, but only by a small margin"
+
+    return (f"Articulated, optimal, against the best other optimal layout: slip energy "
+            f"per weight {rs:.2f} times that of {best_slip[0]}, peak |F|/G {rf:.2f} times "
+            f"that of {best_fg[0]}. With every layout steered optimally, the paper's "
+            f"conclusion for the sprocket forces {how(rf)}; for the track slip it "
+            f"{how(rs)}.")
 
 
 def _rear_brakes(runs12) -> str:

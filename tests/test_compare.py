@@ -102,3 +102,25 @@ def test_kinematic_reach_is_checked_per_layout(tmp_path, capsys):
 ])
 def test_compare_bad_input(tmp_path, capsys, old, new, needle):
     assert_refused(tmp_path, capsys, "compare", LANE.replace(old, new), needle)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["compare_lane_change", "compare_turn90", "compare_uturn"])
+def test_acceptance_every_layout_converges_or_says_why(case):
+    from ocp.compare import compare
+    from scenarios.compare_run import load_comparison
+    from scenarios.paper import CASES
+
+    problems, tr, spec = load_comparison(CASES / f"{case}.toml")
+    cmp = compare(problems, tr)
+    for r in cmp.rows:
+        if r["kind"] != "optimal":
+            continue
+        assert r["status"] in ("ok", "infeasible"), (r["layout"], r["status"], r["reason"])
+        if r["status"] == "infeasible":
+            assert r["reason"], r["layout"]
+            continue
+        sm = cmp.results[r["layout"]].summary
+        assert sm["objective"]["value_resim"] <= sm["objective"]["value_baseline"]
+        assert sm["resim_error_m"] < 0.05 * sm["tolerance_m"]
+        assert r["in_corridor"]
