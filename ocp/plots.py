@@ -190,7 +190,7 @@ def plot_compare_paths(results: dict, path, tolerance: float, title: str = ""):
     for k, (name, res) in enumerate(results.items()):
         if res.resim is None:
             continue
-        tag = "" if res.success else " (not converged)"
+        tag = "" if res.success else " (no solution: the solver stopped here)"
         ax.plot(res.resim["x_front"], res.resim["y_front"], label=f"{name}{tag}",
                 **_style(k, res.success))
         if "e_y" in res.resim.columns:

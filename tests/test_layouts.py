@@ -58,7 +58,7 @@ def test_straight_path_gives_zero_steering(name):
     assert r.summary["resim_error_m"] < 1e-4
 
 
-@pytest.mark.parametrize("name", ["single", "coupled_free", "coupled_differential"])
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
 def test_mirrored_path_gives_mirrored_controls(name):
     v = vehicle(name)
     left = solve(Problem(v, lane_change(3.5, 30.0), 2.0), MultipleShooting(24))
@@ -111,3 +111,25 @@ def test_every_layout_beats_its_baseline_on_the_lane_change():
 
 def pr_tol(summary):
     return summary["tolerance_m"]
+
+
+def test_arc_gives_the_steady_ratio_and_hitch_angle_of_the_towed_coupled_vehicle():
+    R, V0 = 15.0, 2.0
+    v = vehicle("coupled_free")
+    pr = Problem(v, arc(R, 180.0, lead_in=4.0), V0, objective={"torque": 1.0},
+                 tolerance=0.01)
+    r = solve(pr, MultipleShooting(60))
+    assert r.success, r.summary["status"]
+    eps = np.linspace(1.05, 1.6, 56)
+    pts = SteadySolver(build_model(v), V0).sweep(eps)
+    assert all(p.status == "ok" for p in pts)
+    radius = np.array([p.outputs["turn_radius_front"] for p in pts])
+    hitch = np.array([p.outputs["zeta"] for p in pts])
+    dv_steady = 2 * V0 * (eps - 1) / (eps + 1)
+    arc_len = R * math.pi
+    mid = (r["s"] > 4.0 + arc_len / 3) & (r["s"] < 4.0 + 2 * arc_len / 3)
+    for k in np.flatnonzero(mid):
+        rk = r["turn_radius_front"][k]
+        assert r["dv"][k] == pytest.approx(np.interp(rk, radius[::-1], dv_steady[::-1]),
+                                           rel=0.01)
+        assert r["zeta"][k] == pytest.approx(np.interp(rk, radius[::-1], hitch[::-1]), rel=0.02)
