@@ -34,12 +34,14 @@ coupled), ``hitch_max`` (deg, 60) for the coupled layout, ``max_iter`` and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Annotated, Literal
 
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
+from ocp.baseline import PurePursuit
 from ocp.path import Path, path_from_spec
 from ocp.problem import PathReachError, Problem, check_reach
 from ocp.solver import MAX_ITER, MAX_WALL_TIME
@@ -110,6 +112,10 @@ _REQUIRED = {"straight": ("length",), "arc": ("radius", "angle"), "turn90": ("ra
              "segments": ("segments",), "waypoints": ("points",)}
 
 
+#: The library's defaults of the problem (written once, in :class:`ocp.problem.Problem`).
+_DEFAULT = {f.name: f.default for f in dataclasses.fields(Problem)}
+
+
 class OcpSpec(BaseModel):
     """``[ocp]`` of a scenario (see the module docstring)."""
 
@@ -118,27 +124,34 @@ class OcpSpec(BaseModel):
         str, Annotated[float, Strict(), Field(ge=0, le=1e6, allow_inf_nan=False)]] = "slip"
     tolerance: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] \
         | None = None
-    zeta_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = 45.0
-    rate_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = 10.0
+    zeta_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = \
+        round(math.degrees(_DEFAULT["zeta_max"]), 9)
+    rate_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = \
+        round(math.degrees(_DEFAULT["rate_max"]), 9)
     free_bias: bool = False
-    bias_max: Annotated[float, Strict(), Field(gt=0, lt=1)] = 0.2
+    bias_max: Annotated[float, Strict(), Field(gt=0, lt=1)] = _DEFAULT["bias_max"]
     free_speed: bool = False
     speed_min: Pos | None = None
     speed_max: Pos | None = None
-    regularization: Annotated[float, Strict(), Field(ge=0, le=1e3, allow_inf_nan=False)] = 1e-3
+    regularization: Annotated[float, Strict(), Field(ge=0, le=1e3, allow_inf_nan=False)] = \
+        _DEFAULT["regularization"]
     intervals: Annotated[int, Strict(), Field(ge=2, le=2000)] = 100
     substeps: Annotated[int, Strict(), Field(ge=1, le=10)] = 1
     solver: Literal["ipopt", "fatrop"] = "ipopt"
     terminal: Literal["free", "on_path"] = "free"
-    eps_max: Annotated[float, Strict(), Field(gt=1, le=10.0, allow_inf_nan=False)] = 3.0
-    eps_rate_max: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] = 0.5
-    hitch_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = 60.0
+    eps_max: Annotated[float, Strict(), Field(gt=1, le=10.0, allow_inf_nan=False)] = \
+        _DEFAULT["eps_max"]
+    eps_rate_max: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] = \
+        _DEFAULT["eps_rate_max"]
+    hitch_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = \
+        round(math.degrees(_DEFAULT["hitch_max"]), 9)
     max_iter: Annotated[int, Strict(), Field(ge=1, le=10000)] = MAX_ITER
     max_wall_time: Annotated[float, Strict(), Field(gt=0, le=86400.0,
                                                     allow_inf_nan=False)] = MAX_WALL_TIME
     lookahead: Annotated[float, Strict(), Field(gt=0, le=OCP_LIMITS["length_m"],
                                                 allow_inf_nan=False)] | None = None
-    gain: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] = 5.0
+    gain: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] = \
+        PurePursuit.gain
 
 
 def _fmt(err: pydantic.ValidationError, section: str, model) -> str:
