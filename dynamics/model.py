@@ -91,6 +91,19 @@ class Model:
     output_names: tuple[str, ...]
     cache: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
+    def __getstate__(self):
+        """Pickle without the cache (integrators, SX expressions): it is rebuilt on use.
+
+        So a model pickles after it has been used, as a worker process receives it.
+        """
+        state = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        state["cache"] = {}
+        return state
+
+    def __setstate__(self, state):
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+
     @property
     def nx(self) -> int:
         """Number of states."""

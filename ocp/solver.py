@@ -287,7 +287,8 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     baseline : SimResult, optional
         A baseline run to reuse (else the pure-pursuit controller is run).
     transcribed : Transcribed, optional
-        A built NLP to reuse (its solver is cached on it).
+        A built NLP to reuse (its solver is cached on it), for ``problem`` or for
+        another problem of the same structure (:meth:`Transcribed.rebind`).
     homotopy : bool
         If a cold solve fails, solve with eps_v 10 times larger and continue from there.
     resimulate : bool
@@ -325,7 +326,10 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     t_start = time.perf_counter()
     say("building the NLP")
     model = model or (transcribed.model if transcribed else build_model(problem.vehicle))
-    T = transcribed or (transcription or MultipleShooting()).build(problem, model)
+    # a reused NLP solves the problem given here: its parameters and bounds, never the
+    # ones it was built for (rebind checks that the structure is the same)
+    T = transcribed.rebind(problem) if transcribed is not None else \
+        (transcription or MultipleShooting()).build(problem, model)
     t_build = time.perf_counter() - t_start
     t0 = time.perf_counter()
     say("baseline controller driving the path")

@@ -32,6 +32,7 @@ so one solver serves every problem of the same structure and size.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import casadi as ca
@@ -291,6 +292,32 @@ class Transcribed:
                 xl_end[k] = xu_end[k] = 0.0
         self.lbx = np.concatenate([np.tile(bl, self.N), xl_end]) / self.dv_scale
         self.ubx = np.concatenate([np.tile(bu, self.N), xu_end]) / self.dv_scale
+
+    def rebind(self, problem: Problem) -> Transcribed:
+        """Reuse the NLP for another problem of the same structure (no rebuild).
+
+        Vehicle parameters, path curvature, start, objective weights and bounds come from
+        ``problem``; the NLP, its solvers and its scaling are shared. The problem must
+        have the same vehicle structure, the same named states and controls, and a path
+        with the same node grid (length and breakpoints), else ValueError: one NLP never
+        silently solves another problem's parameters.
+        """
+        if problem is self.problem:
+            return self
+        self.model.p_value(problem.vehicle)  # raises if the structure differs
+        lay = layout_for(problem, self.model)
+        if lay.states != self.states or lay.controls != self.controls:
+            raise ValueError(f"problem has states {lay.states} and controls {lay.controls}, "
+                             f"the transcription {self.states} and {self.controls}")
+        nodes = _node_grid(problem.path, self.N)
+        if nodes.shape != self.s_nodes.shape or np.max(np.abs(nodes - self.s_nodes)) > \
+                1e-9 * max(1.0, problem.path.length):
+            raise ValueError("problem's path has another node grid (length or breakpoints) "
+                             "than the transcription's; build a new transcription")
+        new = copy.copy(self)  # shares nlp, stage function and the solver cache
+        new.problem, new.layout = problem, lay
+        new._bounds()
+        return new
 
     # --- parameters, packing ---------------------------------------------------------
     def stage_s(self) -> np.ndarray:

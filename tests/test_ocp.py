@@ -158,3 +158,41 @@ def test_terminal_on_path_ends_in_the_target_lane(full):
 def test_unknown_terminal_is_refused(full):
     with pytest.raises(ValueError, match="terminal"):
         Problem(full, lane_change(3.5, 30.0), 2.0, terminal="parked")
+
+
+def test_a_reused_nlp_solves_the_problem_it_is_given(full):
+    # build for one terrain, solve another through the same NLP: the answer must be the
+    # other terrain's optimum (a fresh build gives it), not the first one's
+    import dataclasses
+
+    path = lane_change(3.5, 30.0)
+    pa = Problem(full, path, 2.0)
+    T = MultipleShooting(20).build(pa)
+    slick = dataclasses.replace(full, terrain=dataclasses.replace(full.terrain, mu0=0.45))
+    pb = Problem(slick, path, 2.0, tolerance=0.15)
+    reused = solve(pb, transcribed=T, resimulate=False)
+    fresh = solve(pb, MultipleShooting(20), resimulate=False)
+    own = solve(pa, transcribed=T, resimulate=False)
+    assert reused.success and fresh.success and own.success
+    f = {k: r.summary["terms_nlp"]["slip"] for k, r in
+         (("reused", reused), ("fresh", fresh), ("own", own))}
+    assert f["reused"] == pytest.approx(f["fresh"], rel=1e-6)
+    assert abs(f["reused"] - f["own"]) > 0.01 * f["own"]
+    assert np.max(np.abs(reused["e_y"])) <= 0.15 + 1e-9  # the given problem's corridor
+    assert np.max(np.abs(reused["e_y"])) > 0.1 + 1e-3
+    assert T.solvers  # the solver was built once and shared
+    with pytest.raises(ValueError, match="node grid"):
+        solve(Problem(full, lane_change(3.5, 40.0), 2.0), transcribed=T)
+
+
+def test_a_used_model_pickles():
+    import pickle
+
+    from dynamics import ramp_hold, simulate
+
+    m = build_model(vehicle_from_preset("scale_model", "articulated"))
+    r1 = simulate(m, ramp_hold(m, 0.2, 0.05), 1.0, 0.1)
+    assert m.cache
+    m2 = pickle.loads(pickle.dumps(m))
+    r2 = simulate(m2, ramp_hold(m2, 0.2, 0.05), 1.0, 0.1)
+    np.testing.assert_array_equal(r1["x_front"], r2["x_front"])
