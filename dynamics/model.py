@@ -133,11 +133,15 @@ class Model:
         """Position of output ``name`` in ``y``."""
         return self.output_names.index(name)
 
-    def default_inputs(self, speed: float) -> np.ndarray:
+    def default_inputs(self, speed: float, vehicle: Vehicle | None = None) -> np.ndarray:
         """Inputs for straight running at mean track speed ``speed`` (m/s).
 
-        Steering rate 0, biases from the vehicle's units, both track speeds = speed.
+        Steering rate 0, biases from the units of ``vehicle`` (default: the vehicle the
+        model was built from; pass the vehicle of the run when a model is reused for
+        another one, since a bias is an input, not a parameter), both track speeds =
+        speed.
         """
+        v = self.vehicle if vehicle is None else vehicle
         values = []
         for name in self.input_names:
             if name == "steer_rate":
@@ -145,7 +149,7 @@ class Model:
             elif name in ("speed", "vt_left", "vt_right"):
                 values.append(speed)
             elif name.startswith("bias_"):
-                values.append(self.vehicle.unit(name[5:]).bias)
+                values.append(v.unit(name[5:]).bias)
             else:  # pragma: no cover - all names handled above
                 raise KeyError(name)
         return np.array(values)

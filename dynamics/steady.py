@@ -88,13 +88,19 @@ class SteadySolver:
     speed : float
         Mean track speed V0, m/s.
     p : ndarray, optional
-        Parameter vector (default: the model's vehicle).
+        Parameter vector (default: that of ``vehicle``).
+    vehicle : Vehicle, optional
+        The vehicle of the run, when the model was built for another one of the same
+        structure (default: the model's): its parameters and differential biases.
     """
 
-    def __init__(self, model: Model, speed: float, p: np.ndarray | None = None):
+    def __init__(self, model: Model, speed: float, p: np.ndarray | None = None,
+                 vehicle=None):
         self.model = model
         self.speed = speed
-        self.p = model.p_value() if p is None else np.asarray(p, float)
+        #: the vehicle whose differential biases are used (an input, not in p)
+        self.vehicle = model.vehicle if vehicle is None else vehicle
+        self.p = model.p_value(self.vehicle) if p is None else np.asarray(p, float)
         self.layout = model.vehicle.layout
         nz = model.nz
         free_zeta = self.layout == "coupled"
@@ -122,7 +128,7 @@ class SteadySolver:
             if name == "speed":
                 u[k] = speed
             elif name.startswith("bias_"):
-                u[k] = m.vehicle.unit(name[5:]).bias
+                u[k] = self.vehicle.unit(name[5:]).bias
             elif name == "steer_rate":
                 u[k] = 0.0
         if "vt_left" in names:
@@ -145,7 +151,7 @@ class SteadySolver:
     def guess(self, value: float) -> np.ndarray:
         """Kinematic (no-slip) first guess of the unknowns for input ``value``."""
         m, V = self.model, self.speed
-        v = m.vehicle
+        v = self.vehicle
         if self.layout == "articulated":
             zeta = value
             if abs(zeta) < 1e-9:
@@ -238,7 +244,7 @@ class SteadySolver:
         _, _, y, _ = m.dae(x, z, u, self.p)
         out = dict(zip(m.output_names, np.array(y).ravel(), strict=True))
         eig = self.max_real_eigenvalue(x, u)
-        lim = self.model.vehicle.joint.articulation_limit if "zeta" in out else math.inf
+        lim = self.vehicle.joint.articulation_limit if "zeta" in out else math.inf
         if out["vx_front"] <= 0 or abs(out["beta_front"]) > math.radians(60):
             status = "spin"
         elif abs(out["zeta"] if "zeta" in out else 0.0) > lim:
@@ -286,7 +292,7 @@ class SteadySolver:
         """
         if self.layout != "articulated":
             raise ValueError("zeta_for_radius needs an articulated model")
-        v = self.model.vehicle
+        v = self.vehicle
         lf, lr = v.joint.front_to_joint, v.joint.joint_to_rear
         zeta0 = math.atan2(lf, radius) + math.asin(lr / math.hypot(radius, lf))
         start = self.solve(zeta0)

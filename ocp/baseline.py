@@ -91,7 +91,7 @@ def run_baseline(problem: Problem, model: Model, controller: PurePursuit = PureP
     x0p = path.pose(0.0)
     ix = {n: k for k, n in enumerate(model.state_names)}
     x[ix["X"]], x[ix["Y"]], x[ix["theta"]], x[ix["vx"]] = x0p[0], x0p[1], x0p[2], pr.speed
-    u = model.default_inputs(pr.speed)
+    u = model.default_inputs(pr.speed, v)
     names = model.input_names
     if skid:
         i_l, i_r = names.index("vt_left"), names.index("vt_right")

@@ -379,7 +379,7 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
 
 def _inputs(T, model, X, U):
     """Model inputs at each node from the states there and the controls of an interval."""
-    ufix = model.default_inputs(T.problem.speed)
+    ufix = model.default_inputs(T.problem.speed, T.problem.vehicle)
     rows = []
     for k in range(len(X)):
         st = dict(zip(T.states, X[k], strict=True))

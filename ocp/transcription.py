@@ -337,7 +337,7 @@ class Transcribed:
     def parameters(self, term_scale) -> np.ndarray:
         """The NLP parameter vector of this problem, given the objective term scales."""
         pr, m = self.problem, self.model
-        ufix = m.default_inputs(pr.speed)
+        ufix = m.default_inputs(pr.speed, pr.vehicle)
         weights = np.array([pr.objective.get(t, 0.0) for t in TERMS])
         vals = {"p": m.p_value(pr.vehicle), "ufix": ufix, "x0": self.x0_value(),
                 "h": np.diff(self.s_nodes),

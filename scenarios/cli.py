@@ -73,10 +73,11 @@ def _commands():
     from .cli_compare import cmd_compare
     from .cli_optimize import cmd_optimize
     from .cli_steady import cmd_steady
+    from .cli_study import cmd_study
     from .reproduce import cmd_reproduce
 
     return {"simulate": cmd_simulate, "steady": cmd_steady, "optimize": cmd_optimize,
-            "compare": cmd_compare, "reproduce": cmd_reproduce}
+            "compare": cmd_compare, "study": cmd_study, "reproduce": cmd_reproduce}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -96,6 +97,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp = sub.add_parser(name, help=helptext)
         sp.add_argument("scenario", help="scenario TOML file")
         sp.add_argument("--out", required=True, help="output directory")
+    st = sub.add_parser("study", help="a design study: a grid, list or Latin hypercube")
+    st.add_argument("scenario", help="study TOML file")
+    st.add_argument("--out", required=True, help="output directory (resumable)")
+    st.add_argument("--workers", type=int, default=1, choices=range(1, 65), metavar="N",
+                    help="worker processes (default 1: this process)")
     rp = sub.add_parser("reproduce", help="reproduce the paper's figures")
     rp.add_argument("--out", default="results", help="output directory (default results)")
     rp.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")

@@ -30,12 +30,16 @@ def run_simulation(s: Scenario, model: Model | None = None,
     """Simulate scenario ``s``; returns the result and the model used.
 
     ``progress(t)`` is called with the simulated time reached (see
-    :func:`dynamics.simulate.simulate`).
+    :func:`dynamics.simulate.simulate`). A ``model`` given is reused for the scenario's
+    parameters (it must have the same structure).
     """
     model = build_model(s.vehicle) if model is None else model
     program = program_for(s, model)
     x0 = initial_state(model, s.doc.speed, **s.doc.initial)
     it = s.doc.integrator
-    res = simulate(model, program, s.doc.duration, s.doc.sample_dt, x0, method=it.method,
+    # the scenario's parameters, also when a model built for another vehicle of the same
+    # structure is reused (p_value refuses another structure)
+    p = model.p_value(s.vehicle)
+    res = simulate(model, program, s.doc.duration, s.doc.sample_dt, x0, p, method=it.method,
                    rtol=it.rtol, atol=it.atol, step=it.step, progress=progress)
     return res, model

@@ -196,3 +196,22 @@ def test_a_used_model_pickles():
     m2 = pickle.loads(pickle.dumps(m))
     r2 = simulate(m2, ramp_hold(m2, 0.2, 0.05), 1.0, 0.1)
     np.testing.assert_array_equal(r1["x_front"], r2["x_front"])
+
+
+def test_a_reused_nlp_runs_the_given_problems_differential_bias(full):
+    # a bias is a model input, not a parameter: the reused NLP must take it from the
+    # problem it solves, not from the vehicle it was built for
+    import dataclasses
+
+    path = lane_change(3.5, 30.0)
+    T = MultipleShooting(20).build(Problem(full, path, 2.0))
+    biased = dataclasses.replace(full, front=dataclasses.replace(full.front, bias=0.05))
+    pb = Problem(biased, path, 2.0)
+    reused = solve(pb, transcribed=T, resimulate=False)
+    fresh = solve(pb, MultipleShooting(20), resimulate=False)
+    assert reused.success and fresh.success
+    assert np.allclose(reused["u_bias_front"], 0.05)
+    F = reused["F_front_right"] - reused["F_front_left"]
+    assert np.allclose(F / (full.front.mass * full.terrain.gravity), 0.05, atol=1e-6)
+    assert reused.summary["terms_nlp"]["slip"] == pytest.approx(
+        fresh.summary["terms_nlp"]["slip"], rel=1e-6)

@@ -1,0 +1,27 @@
+"""Design studies: design spaces, study files, a resumable SQLite store, a process pool.
+
+:class:`Design` samples the design variables (grid, list, Latin hypercube);
+:func:`load_study` reads a study file and validates every point's scenario;
+:func:`run_study_folder` runs the points without a row (a killed study resumes) into
+``study.sqlite`` and writes ``study.csv`` and the figures (:mod:`studies.plots`,
+imported on demand).
+"""
+
+from .design import DESIGN_KINDS, Design, apply_point, point_key
+from .runner import run_point, run_study
+from .store import Store
+from .study import Study, StudySpec, load_study, run_study_folder
+
+__all__ = [
+    "DESIGN_KINDS",
+    "Design",
+    "Store",
+    "Study",
+    "StudySpec",
+    "apply_point",
+    "load_study",
+    "point_key",
+    "run_point",
+    "run_study",
+    "run_study_folder",
+]

@@ -1,0 +1,170 @@
+"""A study file, its design points as tasks, and a study run into a folder.
+
+A study file (TOML):
+
+```toml
+base = "../scenarios/cases/ocp_lane_change_slip.toml"  # relative to this file
+command = "optimize"                    # simulate | steady | optimize (default: by the
+                                        # base: [path] optimize, [sweep] steady, else simulate)
+metrics = ["slip_energy_J", "optimal.peak_FG"]  # kept in study.csv (default: all)
+pareto = ["slip_energy_J", "optimal.peak_FG"]   # optional: two metrics, both minimised
+[design]
+kind = "grid"                           # grid | list | lhs
+samples = 20                            # lhs only
+seed = 0                                # lhs only
+[design.variables]
+"drivetrain.torque_split" = [0.4, 0.5, 0.6]
+"front.bias" = [-0.05, 0.0, 0.05]       # lhs: [min, max]
+```
+
+Every point's scenario is validated before any point runs, so a bad key or value of
+any point is refused at once (one line, exit status 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Annotated, Literal
+
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field
+
+from scenarios.errors import ScenarioError, clean_loc, short_repr
+from scenarios.loader import parse_scenario, read_toml
+
+from .design import Design, apply_point, point_key
+from .runner import COMMANDS, run_study
+from .store import Store
+
+__all__ = ["StudySpec", "Study", "load_study", "run_study_folder"]
+
+
+class _DesignSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["grid", "list", "lhs"] = "grid"
+    samples: Annotated[int, Field(ge=1, le=100_000)] = 10
+    seed: int = 0
+    variables: dict[str, list[float | int | str | bool]]
+
+
+class StudySpec(BaseModel):
+    """The content of a study file (see the module docstring)."""
+
+    model_config = ConfigDict(extra="forbid")
+    base: str
+    command: Literal["simulate", "steady", "optimize"] | None = None
+    metrics: list[str] | None = None
+    pareto: Annotated[list[str], Field(min_length=2, max_length=2)] | None = None
+    design: _DesignSpec
+
+
+@dataclasses.dataclass
+class Study:
+    """A validated study: its tasks (one per design point) and what to keep."""
+
+    spec: StudySpec
+    design: Design
+    command: str
+    tasks: list
+    source: str
+
+
+def load_study(path) -> Study:
+    """Read and validate a study file and every point's scenario.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the offending key or value.
+    """
+    path = Path(path)
+    data = read_toml(path)
+    try:
+        spec = StudySpec.model_validate(data)
+    except pydantic.ValidationError as err:
+        e = err.errors()[0]
+        key = ".".join(clean_loc(e["loc"]))
+        if e["type"] == "extra_forbidden":
+            raise ScenarioError(f"{path}: {key}: unknown key") from None
+        if e["type"] == "missing":
+            raise ScenarioError(f"{path}: {key}: missing required key") from None
+        raise ScenarioError(f"{path}: {key}: {e['msg']}, got {short_repr(e.get('input'))}"
+                            ) from None
+    try:
+        design = Design(spec.design.kind, dict(spec.design.variables), spec.design.samples,
+                        spec.design.seed)
+    except ValueError as err:
+        raise ScenarioError(f"{path}: design.{err}") from None
+    base_path = (path.parent / spec.base).resolve()
+    base = read_toml(base_path)
+    command = spec.command or ("optimize" if "path" in base else
+                               "steady" if "sweep" in base else "simulate")
+    assert command in COMMANDS
+    tasks = []
+    for idx, point in enumerate(design.points()):
+        scen = apply_point(base, point)
+        try:
+            parse_scenario(scen, str(base_path))  # every point valid before any runs
+        except ScenarioError as err:
+            raise ScenarioError(f"{path}: design point {idx} {point}: {err}") from None
+        tasks.append({"key": point_key(point), "idx": idx, "point": point,
+                      "command": command, "scenario": scen, "source": str(base_path)})
+    if len({t["key"] for t in tasks}) != len(tasks):
+        raise ScenarioError(f"{path}: design: two points are the same")
+    return Study(spec, design, command, tasks, str(path))
+
+
+def run_study_folder(study: Study, out, workers: int = 1, progress=None) -> dict:
+    """Run the study into ``out``: ``study.sqlite`` (resumable), ``study.csv``, figures.
+
+    Returns counts: points, run now, ok, failed, error.
+    """
+    out = Path(out)
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    store = Store(out / "study.sqlite")
+    try:
+        if study.spec.metrics:
+            _check_metrics(study, store, out, created)
+        n_run = run_study(study.tasks, store, workers, progress)
+        rows = store.rows()
+        variables = list(study.design.variables)
+        names = sorted({m for r in rows for m in r["metrics"]})
+        keep = study.spec.metrics or names
+        store.export_csv(out / "study.csv", variables, keep)
+    finally:
+        store.close()
+    from .plots import write_study_figures
+
+    write_study_figures(out, rows, variables, keep, study.spec.pareto)
+    counts = {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "error")}
+    return {"points": len(study.tasks), "run_now": n_run, **counts}
+
+
+def _check_metrics(study: Study, store: Store, out: Path, created: bool) -> None:
+    """Refuse a kept metric that the base's runs do not have (before the study runs).
+
+    The metric names come from a finished row, or from the first point, run now and
+    stored; if a name is unknown, a folder this run created is removed again.
+    """
+    rows = [r for r in store.rows() if r["status"] != "error"]
+    if not rows:
+        from .runner import run_point
+
+        row = run_point(study.tasks[0])
+        if row["status"] == "error":
+            return  # the point's error is its row; the names cannot be checked yet
+        store.add(row)
+        rows = [row]
+    names = set(rows[0]["metrics"])
+    bad = [m for m in study.spec.metrics if m not in names]
+    if bad:
+        store.close()
+        if created:
+            import shutil
+
+            shutil.rmtree(out, ignore_errors=True)
+        close = sorted(names, key=lambda n: (bad[0].split(".")[-1] not in n, n))[:6]
+        raise ScenarioError(f"{study.source}: metrics: {bad[0]!r} is no metric of a "
+                            f"{study.command} run (for example: {', '.join(close)})")

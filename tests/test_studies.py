@@ -1,0 +1,122 @@
+"""Design studies: design spaces, resumable store, pool against serial, failed points."""
+
+import numpy as np
+import pytest
+from test_hostile import run_cli
+
+from scenarios.loader import read_toml
+from studies import Design, Store, load_study, point_key, run_study, run_study_folder
+from studies.runner import run_point
+
+BASE = """
+layout = "articulated"
+preset = "scale_model"
+duration = 2.0
+speed = 0.2
+sample_dt = 0.1
+[steering]
+rate = 3.6
+"""
+
+
+def _study(tmp_path, design: str, extra: str = "") -> str:
+    (tmp_path / "base.toml").write_text(BASE)
+    return f'base = "base.toml"\n{extra}\n[design]\n{design}\n'
+
+
+def test_designs():
+    g = Design("grid", {"a": [1, 2, 3], "b": [0.1, 0.2]}).points()
+    assert len(g) == 6 and g[0] == {"a": 1, "b": 0.1} and g[-1] == {"a": 3, "b": 0.2}
+    lst = Design("list", {"a": [1, 2], "b": [5, 6]}).points()
+    assert lst == [{"a": 1, "b": 5}, {"a": 2, "b": 6}]
+    h = Design("lhs", {"a": [0.0, 1.0], "b": [-2.0, 2.0]}, samples=8, seed=3)
+    pts = h.points()
+    assert pts == h.points()  # the same seed gives the same points
+    for key, (lo, hi) in (("a", (0.0, 1.0)), ("b", (-2.0, 2.0))):
+        strata = sorted(int((p[key] - lo) / (hi - lo) * 8) for p in pts)
+        assert strata == list(range(8))  # one sample in each of the 8 strata
+    assert point_key({"a": 1, "b": 2}) == point_key({"b": 2, "a": 1})
+    for bad in (dict(kind="grid", variables={}), dict(kind="lhs", variables={"a": [1.0, 0.0]}),
+                dict(kind="list", variables={"a": [1], "b": [1, 2]})):
+        with pytest.raises(ValueError):
+            Design(**bad)
+
+
+def _metrics(rows):
+    return [(r["key"], r["status"], {k: round(v, 9) for k, v in r["metrics"].items()
+                                     if v is not None}) for r in rows]
+
+
+def test_killed_study_resumes_to_the_same_database(tmp_path):
+    text = _study(tmp_path, 'kind = "grid"\n[design.variables]\n"front.bias" = [-0.05, 0.0, '
+                            '0.05]\n"terrain.mu0" = [0.6, 0.8]')
+    (tmp_path / "study.toml").write_text(text)
+    study = load_study(tmp_path / "study.toml")
+    whole = Store(tmp_path / "whole.sqlite")
+    assert run_study(study.tasks, whole) == 6
+    part = Store(tmp_path / "part.sqlite")
+    assert run_study(study.tasks[:4], part) == 4  # "killed" after four points
+    assert run_study(study.tasks, part) == 2  # the rerun computes only the rest
+    assert run_study(study.tasks, part) == 0
+    assert _metrics(part.rows()) == _metrics(whole.rows())
+    # the bias is a design variable: the reused model must run each point's own bias
+    slip = {r["point"]["front.bias"]: r["metrics"]["slip_energy_J"] for r in whole.rows()
+            if r["point"]["terrain.mu0"] == 0.8}
+    assert len(set(np.round(list(slip.values()), 6))) == 3
+
+
+def test_process_pool_gives_the_rows_of_a_serial_run(tmp_path):
+    text = _study(tmp_path, 'kind = "lhs"\nsamples = 5\n[design.variables]\n'
+                            '"front.cg_height" = [0.08, 0.14]\n"joint.height" = [0.05, 0.1]')
+    (tmp_path / "study.toml").write_text(text)
+    study = load_study(tmp_path / "study.toml")
+    serial, pool = Store(tmp_path / "s.sqlite"), Store(tmp_path / "p.sqlite")
+    run_study(study.tasks, serial, workers=1)
+    run_study(study.tasks, pool, workers=2)
+    assert _metrics(pool.rows()) == _metrics(serial.rows())
+
+
+def test_a_point_that_raises_gets_its_row_with_the_error(tmp_path):
+    (tmp_path / "base.toml").write_text(BASE)
+    task = {"key": "k", "idx": 0, "point": {}, "command": "steady",  # no [sweep]: raises
+            "scenario": read_toml(tmp_path / "base.toml"), "source": "base.toml"}
+    row = run_point(task)
+    assert row["status"] == "error" and "sweep" in row["error"]
+    store = Store(tmp_path / "x.sqlite")
+    store.add(row)
+    assert store.rows()[0]["error"] == row["error"]
+
+
+def test_study_command_writes_database_csv_and_figures(tmp_path, capsys):
+    text = _study(tmp_path, 'kind = "grid"\n[design.variables]\n"front.bias" = [0.0, 0.05]\n'
+                            '"terrain.mu0" = [0.6, 0.8]',
+                  'metrics = ["slip_energy_J", "min_load_N"]\n'
+                  'pareto = ["slip_energy_J", "min_load_N"]')
+    code, lines = run_cli(tmp_path, capsys, "study", text)
+    assert code == 0, lines
+    out = tmp_path / "out"
+    for f in ("study.sqlite", "study.csv", "study_front.bias.png", "study_terrain.mu0.png",
+              "study_heatmap.png", "study_pareto.png"):
+        assert (out / f).exists(), f
+    csv_lines = (out / "study.csv").read_text().splitlines()
+    assert csv_lines[0].startswith("idx,front.bias,terrain.mu0,status,slip_energy_J,min_load_N")
+    assert len(csv_lines) == 5
+    res = run_study_folder(load_study(tmp_path / "s.toml"), out)  # nothing left to run
+    assert res["run_now"] == 0 and res["ok"] == 4
+
+
+@pytest.mark.parametrize("design,extra,needle", [
+    ('kind = "grid"\n[design.variables]', "", "design.variables: the design is empty"),
+    ('kind = "lhs"\n[design.variables]\n"front.bias" = [0.1, -0.1]', "", "min < max"),
+    ('kind = "cube"\n[design.variables]\n"front.bias" = [0.1]', "", "design.kind"),
+    ('kind = "grid"\n[design.variables]\n"front.mas" = [1.0]', "", "front.mas: unknown key"),
+    ('kind = "grid"\n[design.variables]\n"front.bias" = [2.0]', "", "bias"),
+    ('kind = "grid"\n[design.variables]\n"front.bias" = [0.0]', 'metrics = ["fuel"]',
+     "metrics: 'fuel' is no metric"),
+    ('kind = "grid"\n[design.variables]\n"front.bias" = [0.0]', "colour = 1", "colour"),
+])
+def test_bad_study_files(tmp_path, capsys, design, extra, needle):
+    code, lines = run_cli(tmp_path, capsys, "study", _study(tmp_path, design, extra))
+    assert code == 2, lines
+    assert len(lines) == 1 and needle in lines[0], lines
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["base.toml", "s.toml"]
