@@ -102,6 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--out", required=True, help="output directory (resumable)")
     st.add_argument("--workers", type=int, default=1, choices=range(1, 65), metavar="N",
                     help="worker processes (default 1: this process)")
+    st.add_argument("--dask", metavar="ADDRESS", default=None,
+                    help="run on a Dask distributed scheduler (or 'local': a LocalCluster)")
     rp = sub.add_parser("reproduce", help="reproduce the paper's figures")
     rp.add_argument("--out", default="results", help="output directory (default results)")
     rp.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")

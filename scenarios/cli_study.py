@@ -1,4 +1,6 @@
-"""``atvsteer study STUDY --out DIR [--workers N]``: a design study (see :mod:`studies`).
+"""``atvsteer study STUDY --out DIR [--workers N | --dask ADDRESS]``: a design study.
+
+See :mod:`studies`.
 
 Writes ``study.sqlite`` (one row per design point, committed as it finishes: a killed
 study, run again, computes only the missing points), ``study.csv`` and the figures.
@@ -22,7 +24,8 @@ def cmd_study(args) -> int:
 
     study = load_study(args.scenario)
     with tqdm(total=len(study.tasks), desc="study", unit="pt", delay=2.0, leave=False) as bar:
-        res = run_study_folder(study, args.out, workers=args.workers, progress=bar.update)
+        res = run_study_folder(study, args.out, workers=args.workers, progress=bar.update,
+                               dask=args.dask)
     bad = res["failed"] + res["error"]
     if bad:
         print(f"warning: {bad} of {res['points']} points did not succeed ({res['failed']} "

@@ -17,7 +17,7 @@ import math
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-__all__ = ["run_point", "run_study", "COMMANDS"]
+__all__ = ["run_point", "run_study", "run_study_dask", "COMMANDS"]
 
 COMMANDS = ("simulate", "steady", "optimize")
 
@@ -152,6 +152,44 @@ def run_study(tasks: list[dict], store, workers: int = 1, progress=None) -> int:
             for f in futures:
                 f.cancel()
             raise
+    return len(todo)
+
+
+def run_study_dask(tasks: list[dict], store, address: str, progress=None,
+                   retries: int = 3) -> int:
+    """Run the tasks without a row on a Dask distributed cluster; return how many ran.
+
+    ``address`` is a scheduler address, or ``"local"`` for a LocalCluster of two worker
+    processes on this machine. Each point is one task, retried up to ``retries`` times
+    if its worker dies (Dask's default is no retry); its row is written here, once, when
+    it arrives, so a retried point still gets exactly one row. Each worker process keeps
+    its built models and NLPs as a pool worker does.
+    """
+    from distributed import Client, LocalCluster
+    from distributed import as_completed as dask_completed
+
+    done = store.done()
+    todo = [t for t in tasks if t["key"] not in done]
+    if not todo:
+        return 0
+    tick = progress or (lambda: None)
+    cluster = None
+    if address == "local":
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    try:
+        futures = [client.submit(run_point, t, key=f"point-{t['key']}", retries=retries,
+                                 pure=False) for t in todo]
+        for f in dask_completed(futures):
+            store.add(f.result())
+            tick()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
     return len(todo)
 
 

@@ -34,7 +34,7 @@ from scenarios.errors import ScenarioError, clean_loc, short_repr
 from scenarios.loader import parse_scenario, read_toml
 
 from .design import Design, apply_point, point_key
-from .runner import COMMANDS, run_study
+from .runner import COMMANDS, run_study, run_study_dask
 from .store import Store
 
 __all__ = ["StudySpec", "Study", "load_study", "run_study_folder"]
@@ -115,10 +115,13 @@ def load_study(path) -> Study:
     return Study(spec, design, command, tasks, str(path))
 
 
-def run_study_folder(study: Study, out, workers: int = 1, progress=None) -> dict:
+def run_study_folder(study: Study, out, workers: int = 1, progress=None,
+                     dask: str | None = None) -> dict:
     """Run the study into ``out``: ``study.sqlite`` (resumable), ``study.csv``, figures.
 
-    Returns counts: points, run now, ok, failed, error.
+    ``workers`` processes of a local pool, or with ``dask`` the scheduler address of a
+    Dask distributed cluster (``"local"``: a LocalCluster of two workers). Returns
+    counts: points, run now, ok, failed, error.
     """
     out = Path(out)
     created = not out.exists()
@@ -127,7 +130,10 @@ def run_study_folder(study: Study, out, workers: int = 1, progress=None) -> dict
     try:
         if study.spec.metrics:
             _check_metrics(study, store, out, created)
-        n_run = run_study(study.tasks, store, workers, progress)
+        if dask:
+            n_run = run_study_dask(study.tasks, store, dask, progress)
+        else:
+            n_run = run_study(study.tasks, store, workers, progress)
         rows = store.rows()
         variables = list(study.design.variables)
         names = sorted({m for r in rows for m in r["metrics"]})

@@ -120,3 +120,17 @@ def test_bad_study_files(tmp_path, capsys, design, extra, needle):
     assert code == 2, lines
     assert len(lines) == 1 and needle in lines[0], lines
     assert sorted(p.name for p in tmp_path.iterdir()) == ["base.toml", "s.toml"]
+
+
+def test_dask_local_cluster_gives_the_rows_of_the_process_pool(tmp_path):
+    text = _study(tmp_path, 'kind = "grid"\n[design.variables]\n"front.bias" = [0.0, 0.05]\n'
+                            '"terrain.mu0" = [0.6, 0.8]')
+    (tmp_path / "study.toml").write_text(text)
+    study = load_study(tmp_path / "study.toml")
+    from studies.runner import run_study_dask
+
+    pool, dask = Store(tmp_path / "p.sqlite"), Store(tmp_path / "d.sqlite")
+    run_study(study.tasks, pool, workers=2)
+    assert run_study_dask(study.tasks[:2], dask, "local") == 2
+    assert run_study_dask(study.tasks, dask, "local") == 2  # resumes: the other two
+    assert _metrics(dask.rows()) == _metrics(pool.rows())
