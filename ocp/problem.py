@@ -109,6 +109,10 @@ class Problem:
         m/s per second).
     hitch_max : float
         Coupled: bound of the hitch angle |zeta|, rad (jackknife).
+    design : dict
+        Co-design: scenario keys (``front.bias``, ``rear.bias``,
+        ``drivetrain.torque_split``, ``joint.front_to_joint``, ...) -> (min, max): static
+        NLP variables optimised with the steering (see :func:`design_target`).
 
     Notes
     -----
@@ -134,6 +138,7 @@ class Problem:
     eps_max: float = 3.0
     eps_rate_max: float = 0.5
     hitch_max: float = math.radians(60.0)
+    design: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         v = self.vehicle
@@ -155,6 +160,13 @@ class Problem:
             raise ValueError(f"eps_rate_max = {self.eps_rate_max!r} must be finite and > 0")
         if not 0 < self.hitch_max <= math.pi / 2:
             raise ValueError(f"hitch_max = {self.hitch_max!r} must lie in (0, pi/2] rad")
+        for key, bounds in self.design.items():
+            design_target(v, key)  # raises for a key that is no design variable
+            lo, hi = bounds
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ValueError(f"design.{key} = {bounds!r}: needs finite min < max")
+            vehicle_with(v, {key: (lo + hi) / 2})  # the range must be valid values
+            vehicle_with(v, {key: lo if lo != 0 else hi})
         unknown = set(self.objective) - set(OBJECTIVES)
         if unknown:
             raise ValueError(f"objective {sorted(unknown)}: allowed are {', '.join(OBJECTIVES)}")
@@ -205,6 +217,54 @@ class Problem:
             elif name == "speed" and self.free_speed:
                 out.append(name)
         return tuple(out)
+
+
+def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
+    """Where a co-design key acts: ("param", model parameter) or ("input", model input).
+
+    ``front.bias``/``rear.bias`` are model inputs (the units must have differentials);
+    ``drivetrain.torque_split`` is ``vehicle.torque_split`` (inter-unit "split"); other
+    numeric keys of ``[front]``, ``[rear]``, ``[joint]`` and ``[terrain]`` are model
+    parameters. Raises ValueError for anything else.
+    """
+    section, _, leaf = key.partition(".")
+    if leaf == "bias" and section in vehicle.units:
+        if vehicle.unit(section).drive != "differential":
+            raise ValueError(f"design.{key}: the {section} unit has no differential")
+        return "input", f"bias_{section}"
+    if key == "drivetrain.torque_split":
+        if vehicle.inter_unit != "split":
+            raise ValueError("design.drivetrain.torque_split needs drivetrain.inter_unit = "
+                             "'split'")
+        return "param", "vehicle.torque_split"
+    numeric = {"front": ("contact_length", "tread", "mass", "cg_height", "yaw_inertia",
+                         "internal_friction"),
+               "joint": ("front_to_joint", "joint_to_rear", "height", "servo_time_constant"),
+               "terrain": ("mu0", "slip_constant", "rolling_resistance")}
+    numeric["rear"] = numeric["front"]
+    if section in numeric and leaf in numeric[section] and (
+            section != "rear" or "rear" in vehicle.units) and (
+            section != "joint" or vehicle.joint is not None):
+        return "param", key
+    raise ValueError(f"design.{key}: not a design variable (biases, drivetrain.torque_split, "
+                     "numeric keys of [front], [rear], [joint], [terrain])")
+
+
+def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:
+    """``vehicle`` with design keys (scenario names) set to ``values``."""
+    v = vehicle
+    for key, val in values.items():
+        section, _, leaf = key.partition(".")
+        val = float(val)
+        if section in ("front", "rear"):
+            v = dataclasses.replace(v, **{section: dataclasses.replace(v.unit(section),
+                                                                       **{leaf: val})})
+        elif section == "drivetrain":
+            v = dataclasses.replace(v, **{leaf: val})
+        else:
+            v = dataclasses.replace(v, **{section: dataclasses.replace(getattr(v, section),
+                                                                       **{leaf: val})})
+    return v
 
 
 def min_turn_radius(problem: Problem) -> float:

@@ -27,7 +27,7 @@ from dynamics.model import Model, build_model
 from dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import PurePursuit, run_baseline
-from .problem import OBJECTIVES, Problem, check_reach, integrands
+from .problem import OBJECTIVES, Problem, check_reach, integrands, vehicle_with
 from .transcription import TERMS, MultipleShooting, Transcribed
 
 __all__ = ["OcpResult", "solve", "make_solver", "guess_from_simulation", "run_metrics",
@@ -318,6 +318,9 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     """
     say = progress or (lambda stage: None)
     check_reach(problem)
+    if problem.design and solver != "ipopt":
+        raise ValueError("co-design (Problem.design) needs solver = 'ipopt': its static "
+                         "variables are outside FATROP's stage structure")
     options = dict(options or {})
     key = "ipopt" if solver == "ipopt" else "fatrop"
     options.setdefault(f"{key}.max_iter", int(max_iter))
@@ -377,9 +380,9 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     return res
 
 
-def _inputs(T, model, X, U):
+def _inputs(T, model, X, U, vehicle):
     """Model inputs at each node from the states there and the controls of an interval."""
-    ufix = model.default_inputs(T.problem.speed, T.problem.vehicle)
+    ufix = model.default_inputs(T.problem.speed, vehicle)
     rows = []
     for k in range(len(X)):
         st = dict(zip(T.states, X[k], strict=True))
@@ -388,7 +391,7 @@ def _inputs(T, model, X, U):
     return np.array(rows, float).reshape(len(X), model.nu)
 
 
-def _node_outputs(T, model, X, U, p):
+def _node_outputs(T, model, X, U, p, vehicle):
     """Model outputs at the nodes (Newton solve of z; inputs of the interval ahead).
 
     Returns the model states, the inputs at the nodes (interval ahead; the last node
@@ -397,8 +400,8 @@ def _node_outputs(T, model, X, U, p):
     """
     N = T.N
     Ue = np.vstack([U, U[-1:]]) if N else U
-    uf = _inputs(T, model, X, Ue)  # at node k with the controls of interval k
-    u_end = _inputs(T, model, X[1:], U)  # at node k + 1, still under interval k
+    uf = _inputs(T, model, X, Ue, vehicle)  # at node k with the controls of interval k
+    u_end = _inputs(T, model, X[1:], U, vehicle)  # at node k + 1, still under interval k
     path = T.problem.path
     s = T.node_s()
     st = {n: X[:, k] for k, n in enumerate(T.states)}
@@ -412,8 +415,10 @@ def _node_outputs(T, model, X, U, p):
 
 def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
               t_base, solver, resimulate):
-    p = model.p_value(problem.vehicle)
-    xm, uf, u_end, ycols = _node_outputs(T, model, X, U, p)
+    design = T.design_values(sol["x"])
+    vehicle = vehicle_with(problem.vehicle, design)  # the co-designed vehicle, if any
+    p = model.p_value(vehicle)
+    xm, uf, u_end, ycols = _node_outputs(T, model, X, U, p, vehicle)
     t_nodes = X[:, T.layout.index("t")]
     cols = {"s": T.node_s(), "t": t_nodes}
     cols.update(ycols)
@@ -497,6 +502,7 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         "optimal_in_corridor": bool(resim_dev <= problem.tolerance * (1 + RESIM_LIMIT)),
         "final_time_s": float(t_nodes[-1]),
         "layout": problem.vehicle.layout,
+        "design": design,
         "transcription": T.size,
         "controls": list(T.controls),
     }

@@ -42,7 +42,7 @@ from dynamics.model import Model, build_model
 
 from .collocation import radau_tableau
 from .layouts import Layout, layout_for
-from .problem import OBJECTIVES, Problem, integrands
+from .problem import OBJECTIVES, Problem, design_target, integrands
 
 __all__ = ["MultipleShooting", "Transcribed", "TERMS"]
 
@@ -74,6 +74,16 @@ class MultipleShooting:
     def build(self, problem: Problem, model: Model | None = None) -> Transcribed:
         """Transcribe ``problem`` into an NLP (see :class:`Transcribed`)."""
         return Transcribed(self, problem, model or build_model(problem.vehicle))
+
+
+def _design_value(vehicle, key: str) -> float:
+    section, _, leaf = key.partition(".")
+    if section in ("front", "rear"):
+        u = vehicle.unit(section)
+        return u.iz if leaf == "yaw_inertia" else getattr(u, leaf)
+    if section == "drivetrain":
+        return getattr(vehicle, leaf)
+    return getattr(getattr(vehicle, section), leaf)
 
 
 def _node_grid(path, N: int) -> np.ndarray:
@@ -124,6 +134,10 @@ class Transcribed:
         self.nv = self.npts * self.npt
         self.nb = self.nxo + self.nuc + self.nv  # block of one interval
         self.n_load = 4 * len(v.units)
+        #: co-design variables (scenario keys), their targets and bounds
+        self.design = tuple(problem.design)
+        self.design_targets = tuple(design_target(v, k) for k in self.design)
+        self.nd = len(self.design)
         self._scales()
         self._build()
 
@@ -151,7 +165,10 @@ class Transcribed:
         self.pt_scale = np.concatenate([self.x_scale, self.z_scale, self.w_scale])
         self.block_scale = np.concatenate([self.x_scale, self.u_scale,
                                            np.tile(self.pt_scale, self.npts)])
-        self.dv_scale = np.concatenate([np.tile(self.block_scale, self.N), self.x_scale])
+        self.d_scale = np.array([max(abs(lo), abs(hi)) for lo, hi in
+                                 (self.problem.design[k] for k in self.design)])
+        self.dv_scale = np.concatenate([np.tile(self.block_scale, self.N), self.x_scale,
+                                        self.d_scale])
 
     # --- model in d/ds -------------------------------------------------------------
     def _point(self, X, z, w, uc, ufix, kap, p):
@@ -236,16 +253,26 @@ class Transcribed:
         for name, n in self.p_layout.items():
             parts[name] = P[k:k + n]
             k += n
-        W = ca.MX.sym("w", N * self.nb + self.nxo)
+        W = ca.MX.sym("w", N * self.nb + self.nxo + self.nd)
         blocks = ca.reshape(W[:N * self.nb], self.nb, N)
         Xk = blocks[:self.nxo, :]
         Uk = blocks[self.nxo:self.nxo + self.nuc, :]
         Vk = blocks[self.nxo + self.nuc:, :]
-        xN = W[N * self.nb:]
+        xN = W[N * self.nb:N * self.nb + self.nxo]
+        d = W[N * self.nb + self.nxo:] * ca.DM(self.d_scale) if self.nd else None
+        p_eff, ufix_eff = parts["p"], parts["ufix"]
+        if self.nd:  # co-design: these parameters and inputs are decision variables
+            pl, ul = ca.vertsplit(p_eff), ca.vertsplit(ufix_eff)
+            for j, (kind, name) in enumerate(self.design_targets):
+                if kind == "param":
+                    pl[m.param_names.index(name)] = d[j]
+                else:
+                    ul[m.input_names.index(name)] = d[j]
+            p_eff, ufix_eff = ca.vertcat(*pl), ca.vertcat(*ul)
         kapm = ca.reshape(parts["kap"], self.npts, N)
         F = self.stage.map(N, "serial")
         hrow = ca.reshape(parts["h"], 1, N)
-        eq, ineq, xnext, terms = F(Xk, Uk, Vk, hrow, kapm, parts["p"], parts["ufix"])
+        eq, ineq, xnext, terms = F(Xk, Uk, Vk, hrow, kapm, p_eff, ufix_eff)
         Xnext = ca.horzcat(Xk[:, 1:], xN)
         gap = Xnext - xnext
         self.n_eq, self.n_ineq = eq.shape[0], ineq.shape[0]
@@ -290,8 +317,10 @@ class Transcribed:
             for name in ("e_y", "e_psi"):
                 k = lay.index(name)
                 xl_end[k] = xu_end[k] = 0.0
-        self.lbx = np.concatenate([np.tile(bl, self.N), xl_end]) / self.dv_scale
-        self.ubx = np.concatenate([np.tile(bu, self.N), xu_end]) / self.dv_scale
+        dl = [pr.design[k][0] for k in self.design]
+        du = [pr.design[k][1] for k in self.design]
+        self.lbx = np.concatenate([np.tile(bl, self.N), xl_end, dl]) / self.dv_scale
+        self.ubx = np.concatenate([np.tile(bu, self.N), xu_end, du]) / self.dv_scale
 
     def rebind(self, problem: Problem) -> Transcribed:
         """Reuse the NLP for another problem of the same structure (no rebuild).
@@ -306,6 +335,9 @@ class Transcribed:
             return self
         self.model.p_value(problem.vehicle)  # raises if the structure differs
         lay = layout_for(problem, self.model)
+        if tuple(problem.design) != self.design:
+            raise ValueError(f"problem co-designs {tuple(problem.design)}, the transcription "
+                             f"{self.design}")
         if lay.states != self.states or lay.controls != self.controls:
             raise ValueError(f"problem has states {lay.states} and controls {lay.controls}, "
                              f"the transcription {self.states} and {self.controls}")
@@ -354,14 +386,22 @@ class Transcribed:
         """
         N = self.N
         blocks = np.concatenate([X[:N], U, V.reshape(N, -1)], axis=1)
-        return np.concatenate([blocks.ravel(), X[N]]) / self.dv_scale
+        v = self.problem.vehicle
+        d0 = [float(np.clip(_design_value(v, k), *self.problem.design[k])) for k in self.design]
+        return np.concatenate([blocks.ravel(), X[N], d0]) / self.dv_scale
+
+    def design_values(self, w) -> dict:
+        """Co-design key -> its value at the scaled decision vector ``w``."""
+        w = np.asarray(w, float).ravel() * self.dv_scale
+        start = self.N * self.nb + self.nxo
+        return {k: float(w[start + j]) for j, k in enumerate(self.design)}
 
     def unpack(self, w) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Physical (X nodes, U controls, V stage points) from a scaled decision vector."""
         w = np.asarray(w, float).ravel() * self.dv_scale
         N = self.N
         blocks = w[:N * self.nb].reshape(N, self.nb)
-        X = np.vstack([blocks[:, :self.nxo], w[N * self.nb:]])
+        X = np.vstack([blocks[:, :self.nxo], w[N * self.nb:N * self.nb + self.nxo]])
         U = blocks[:, self.nxo:self.nxo + self.nuc]
         V = blocks[:, self.nxo + self.nuc:].reshape(N, self.npts, self.npt)
         return X, U, V

@@ -138,6 +138,7 @@ class Document(BaseModel):
     smoothing: dict[str, Any] = {}
     path: dict[str, Any] | None = None
     ocp: dict[str, Any] | None = None
+    design: dict[str, Annotated[list[Real], Field(min_length=2, max_length=2)]] | None = None
 
 
 _SECTIONS = {"front": UnitParams, "rear": UnitParams, "joint": JointParams,
@@ -322,6 +323,8 @@ def read_toml(path: str | Path) -> dict:
 
 def require_steering(s: Scenario) -> Steering:
     """The ``[steering]`` table checked against the layout (for simulations)."""
+    if s.doc.design:
+        raise ScenarioError(f"{s.source}: design: co-design is for optimize scenarios only")
     st = s.doc.steering
     if st is None:
         raise ScenarioError(f"{s.source}: steering: missing required table [steering]")

@@ -18,6 +18,10 @@ Every length is at most 5 km and the path at most 10 km (:data:`OCP_LIMITS`); a 
 the vehicle cannot turn, or one tighter than the corridor, is refused before any work
 (:func:`ocp.problem.check_reach`).
 
+``[design]`` (co-design): scenario keys with ``[min, max]``, e.g. ``"front.bias" =
+[-0.1, 0.1]`` or ``"drivetrain.torque_split" = [0.3, 0.7]`` (with ``inter_unit =
+"split"``): static NLP variables optimised together with the steering.
+
 ``[ocp]``: ``objective`` (a term name or a table of weights, terms ``slip``,
 ``torque``, ``steering``, ``time``), ``tolerance`` (m; default 0.1 full size, 0.02
 scale model), ``zeta_max`` (deg, 45), ``rate_max`` (deg/s, 10), ``free_bias``
@@ -255,10 +259,14 @@ def problem_from_scenario(s: Scenario, check: bool = True):
                      free_speed=os_.free_speed, terminal=os_.terminal,
                      eps_max=os_.eps_max, eps_rate_max=os_.eps_rate_max,
                      hitch_max=math.radians(os_.hitch_max),
+                     design={k: tuple(v) for k, v in (s.doc.design or {}).items()},
                      speed_bounds=(os_.speed_min or 0.5 * s.doc.speed,
                                    os_.speed_max or 1.5 * s.doc.speed))
     except ValueError as err:
-        raise ScenarioError(f"{src}: ocp: {err}") from None
+        where = "" if str(err).startswith("design.") else "ocp: "
+        raise ScenarioError(f"{src}: {where}{err}") from None
+    if pr.design and os_.solver != "ipopt":
+        raise ScenarioError(f"{src}: ocp.solver: co-design ([design]) needs 'ipopt'")
     try:
         if check:
             check_reach(pr)

@@ -23,6 +23,8 @@ STEADY_COLUMNS = ("input", "status", "zeta_deg", "eps", "R_m", "R_over_L", "beta
 
 def sweep_values(s: Scenario) -> tuple[str, list[float]]:
     """The swept input of the scenario: ("zeta", rad values) or ("eps", values)."""
+    if s.doc.design:
+        raise ScenarioError(f"{s.source}: design: co-design is for optimize scenarios only")
     sw = s.doc.sweep
     if sw is None or (sw.zeta is None and sw.eps is None):
         raise ScenarioError(f"{s.source}: sweep: missing required table [sweep] with "

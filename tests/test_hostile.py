@@ -70,6 +70,7 @@ def test_scenario_is_a_folder(tmp_path, capsys):
 
 @pytest.mark.parametrize("extra,needle", [
     ("[initial]\nvx = nan\n", "initial.vx"),
+    ("[design]\n\"front.bias\" = [-0.1, 0.1]\n", "design: co-design is for optimize"),
     ("[initial]\nvy = inf\n", "initial.vy"),
     ("[initial]\ntheta = 1e300\n", "initial.theta"),
     ("[initial]\nzeta = 1.6\n", "initial.zeta"),
@@ -159,6 +160,13 @@ def test_sweep_values(tmp_path, capsys, base, old, new, needle):
     ("intervals = 30", "intervals = 30\nfree_speed = true\nspeed_min = 3.0", "ocp"),
     ("intervals = 30", "intervals = 30.5", "ocp.intervals"),
     ("intervals = 30", "intervals = 30\nterminal = \"parked\"", "ocp.terminal"),
+    ("intervals = 30", "intervals = 30\n[design]\n\"front.colour\" = [0.0, 1.0]",
+     "design.front.colour: not a design variable"),
+    ("intervals = 30", "intervals = 30\n[design]\n\"front.bias\" = [0.1, -0.1]",
+     "design.front.bias"),
+    ("intervals = 30", "intervals = 30\n[design]\n\"front.bias\" = [0.1]", "design.front.bias"),
+    ("intervals = 30", "intervals = 30\nsolver = \"fatrop\"\n[design]\n\"front.bias\" = "
+                       "[-0.1, 0.1]", "ocp.solver"),
 ])
 def test_ocp_values(tmp_path, capsys, old, new, needle):
     assert_refused(tmp_path, capsys, "optimize", OCP.replace(old, new), needle)

@@ -215,3 +215,32 @@ def test_a_reused_nlp_runs_the_given_problems_differential_bias(full):
     assert np.allclose(F / (full.front.mass * full.terrain.gravity), 0.05, atol=1e-6)
     assert reused.summary["terms_nlp"]["slip"] == pytest.approx(
         fresh.summary["terms_nlp"]["slip"], rel=1e-6)
+
+
+def test_codesign_is_at_least_as_good_as_the_best_grid_point(full):
+    # the front bias as a static NLP variable, against a grid of fixed biases: the
+    # co-designed optimum must be no worse than the best grid point, and within one grid
+    # spacing of it
+    import dataclasses
+
+    path = lane_change(3.5, 30.0)
+    grid = (-0.05, 0.0, 0.05)
+    slip = {}
+    for b in grid:
+        vb = dataclasses.replace(full, front=dataclasses.replace(full.front, bias=b))
+        r = solve(Problem(vb, path, 2.0), MultipleShooting(20), resimulate=False)
+        assert r.success
+        slip[b] = r.summary["terms_nlp"]["slip"]
+    cd = solve(Problem(full, path, 2.0, design={"front.bias": (-0.05, 0.05)}),
+               MultipleShooting(20))
+    assert cd.success, cd.summary["status"]
+    best = min(slip, key=slip.get)
+    assert cd.summary["terms_nlp"]["slip"] <= slip[best] * (1 + 1e-6)
+    assert abs(cd.summary["design"]["front.bias"] - best) <= 0.05
+    # the optimum is applied in the outputs and in the re-simulation
+    assert np.allclose(cd["u_bias_front"], cd.summary["design"]["front.bias"])
+    assert cd.summary["resim_error_m"] < cd.summary["resim_limit_m"]
+    with pytest.raises(ValueError, match="not a design variable"):
+        Problem(full, path, 2.0, design={"front.colour": (0.0, 1.0)})
+    with pytest.raises(ValueError, match="split"):
+        Problem(full, path, 2.0, design={"drivetrain.torque_split": (0.3, 0.7)})
