@@ -23,6 +23,10 @@ straights, arcs and clothoids), and a node sits on every breakpoint, so that the
 curvature is smooth inside every interval; the collocation polynomial could not
 follow a curvature jump inside one.
 
+Co-design (``Problem.design``): static variables, appended after x_N, replace the
+chosen vehicle parameters in p and the chosen inputs (differential biases) in every
+interval.
+
 The decision variables are ordered stage by stage (x_k, u_k, stage variables of k,
 x_{k+1}, ...) and scaled to order one; the constraints are ordered per stage with
 an ``equality`` flag vector, as FATROP's structure detection needs. Vehicle

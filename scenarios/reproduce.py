@@ -46,6 +46,8 @@ def _write_rows(path, rows: list[dict], columns, extra: dict | None = None):
 OCP_CASES = [f"ocp_{case}_{obj}" for case in ("lane_change", "turn90", "uturn")
              for obj in ("slip", "torque")]
 COMPARE_CASES = ["compare_lane_change", "compare_turn90", "compare_uturn"]
+STUDY_CASES = ["study_split_bias", "study_joint_position"]
+CODESIGN_CASE = "codesign_split_bias"
 
 
 def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
@@ -56,7 +58,8 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
     """
     steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12"]
     n_sens = 1 + 2 * len(paper.SENSITIVITY)
-    total = len(steps) + 1 + (0 if quick else n_sens + len(OCP_CASES) + len(COMPARE_CASES))
+    total = len(steps) + 1 + (0 if quick else n_sens + len(OCP_CASES) + len(COMPARE_CASES)
+                              + len(STUDY_CASES) + 1)
     bar = tqdm(total=total, desc="reproduce", unit="step", leave=False)
     data = {}
     with staged_output(out_dir) as out:
@@ -68,8 +71,9 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
         sens = [] if quick else paper.sensitivity(progress=bar.update)
         ocp_rows = [] if quick else _ocp_examples(out, bar)
         comparisons = {} if quick else _compare_examples(out, bar)
+        studies = {} if quick else _study_examples(out, bar)
         bar.set_postfix_str("report")
-        _write_all(out, data, sens, ocp_rows, comparisons)
+        _write_all(out, data, sens, ocp_rows, comparisons, studies)
         bar.update()
     bar.close()
     return [c for d in data.values() for c in d["claims"]]
@@ -145,7 +149,33 @@ def _compare_examples(out, bar) -> dict:
     return done
 
 
-def _write_all(out, data, sens, ocp_rows=(), comparisons=None):
+def _study_examples(out, bar) -> dict:
+    """The shipped design studies and the co-design (results/studies/)."""
+    from ocp.solver import solve
+    from studies import load_study, run_study_folder
+
+    from .loader import load_scenario
+    from .ocp_run import problem_from_scenario
+
+    done = {}
+    for name in STUDY_CASES:
+        bar.set_postfix_str(name)
+        study = load_study(paper.CASES / f"{name}.toml")
+        folder = out / "studies" / name
+        res = run_study_folder(study, folder, workers=2, timing=False)
+        (folder / "study.sqlite").unlink()  # the table is study.csv; the database is a
+        done[name] = (study, res["rows"])  # run's working file
+        bar.update()
+    bar.set_postfix_str(CODESIGN_CASE)
+    s = load_scenario(paper.CASES / f"{CODESIGN_CASE}.toml")
+    pr, tr, spec = problem_from_scenario(s)
+    r = solve(pr, tr, solver=spec.solver)
+    done[CODESIGN_CASE] = r.summary
+    bar.update()
+    return done
+
+
+def _write_all(out, data, sens, ocp_rows=(), comparisons=None, studies=None):
     from .steady_run import STEADY_COLUMNS
 
     d6, d7, d10, d11, d12 = (data[k] for k in ("fig06", "fig07_08", "fig10", "fig11", "fig12"))
@@ -187,7 +217,8 @@ def _write_all(out, data, sens, ocp_rows=(), comparisons=None):
     claims = [c for d in data.values() for c in d["claims"]]
     write_json(out / "claims.json", {"claims": [c.__dict__ for c in claims]})
     (out / "README.md").write_text(_report(data, sens, claims) + _ocp_report(ocp_rows)
-                                   + _compare_report(comparisons or {}))
+                                   + _compare_report(comparisons or {})
+                                   + _study_report(studies or {}))
 
 
 def _fmt(x, n=3):
@@ -555,6 +586,65 @@ def _verdict(ok: dict) -> str:
             f"that of {best_fg[0]}. With every layout steered optimally, the paper's "
             f"conclusion for the sprocket forces {how(rf)}; for the track slip it "
             f"{how(rs)}.")
+
+
+def _study_report(studies: dict) -> str:
+    """The design studies and the co-design, measured in this run."""
+    if not studies:
+        return ""
+    sb_study, sb_rows = studies["study_split_bias"]
+    jp_study, jp_rows = studies["study_joint_position"]
+    cd = studies[CODESIGN_CASE]
+    ok = [r for r in sb_rows if r["status"] == "ok"]
+    best = min(ok, key=lambda r: r["metrics"]["slip_energy_J"])
+    L = ["", "## Differential design studies (`atvsteer study`) and co-design", "",
+         "### Torque split x front differential bias on the lane change (optimal slip)", "",
+         "The full-size articulated vehicle with an inter-unit differential (`split`): a "
+         "grid of the torque split lambda (front share of the sprocket force) and the "
+         "front unit's bias, every point an optimal-steering solve of the lane change "
+         "(minimal slip), all through one NLP per worker (`study_split_bias.toml`). "
+         "Slip energy (J) of the re-simulated optimum:", "",
+         "| lambda \\ front bias | " + " | ".join(
+             f"{b:g}" for b in sb_study.design.variables["front.bias"]) + " |",
+         "|" + "---|" * (1 + len(sb_study.design.variables["front.bias"]))]
+    for lam in sb_study.design.variables["drivetrain.torque_split"]:
+        cells = []
+        for b in sb_study.design.variables["front.bias"]:
+            r = next(r for r in sb_rows if r["point"] == {"drivetrain.torque_split": lam,
+                                                            "front.bias": b})
+            cells.append(f"{r['metrics']['slip_energy_J']:.1f}" if r["status"] == "ok"
+                         else r["status"])
+        L.append(f"| {lam:g} | " + " | ".join(cells) + " |")
+    d = cd["design"]
+    L += ["", f"Best grid point: lambda = {best['point']['drivetrain.torque_split']:g}, "
+          f"front bias {best['point']['front.bias']:g}, slip energy "
+          f"{best['metrics']['slip_energy_J']:.1f} J. **Co-design** "
+          f"(`codesign_split_bias.toml`: lambda and both biases as static variables of one "
+          f"NLP, {cd['iterations']} iterations, {'converged' if cd['success'] else 'FAILED'}"
+          f"): lambda = {d['drivetrain.torque_split']:.3f}, front bias "
+          f"{d['front.bias']:.4f}, rear bias {d['rear.bias']:.4f}, slip energy "
+          f"{cd['slip_energy_J']:.1f} J (re-simulated; resim_error_m "
+          f"{cd['resim_error_m']:.1e}). Slip is smallest with open differentials (bias "
+          "near 0) and an even split: a bias forces a track force difference that the "
+          "articulated vehicle does not need to steer.", "",
+          "![split x bias](studies/study_split_bias/study_heatmap.png)", "",
+          "Data: `studies/study_split_bias/study.csv`; figures: "
+          "[against lambda](studies/study_split_bias/study_drivetrain.torque_split.png), "
+          "[against the bias](studies/study_split_bias/study_front.bias.png), "
+          "[Pareto front of slip and peak F/G](studies/study_split_bias/study_pareto.png).",
+          "", "### Joint position on the 90-degree turn (optimal slip)", "",
+          "l / (l + l') with l + l' = 6.24 m fixed (`study_joint_position.toml`):", "",
+          "| l (m) | l' (m) | l/(l+l') | status | slip energy J | peak F/G |",
+          "|---|---|---|---|---|---|"]
+    for r in jp_rows:
+        lf, lr = r["point"]["joint.front_to_joint"], r["point"]["joint.joint_to_rear"]
+        m = r["metrics"]
+        L.append(f"| {lf:g} | {lr:g} | {lf / (lf + lr):.2f} | {r['status']} | "
+                 + (f"{m['slip_energy_J']:.4g} | {m['optimal.peak_FG']:.3f} |"
+                    if r["status"] == "ok" else "n/a | n/a |"))
+    L += ["", "Data: `studies/study_joint_position/study.csv`; figure: "
+          "[against l](studies/study_joint_position/study_joint.front_to_joint.png).", ""]
+    return "\n".join(L) + "\n"
 
 
 def _rear_brakes(runs12) -> str:

@@ -32,14 +32,13 @@ def plot_metric(rows, variable: str, metrics: list[str]):
         y = np.array([r["metrics"][m] for r in good])
         order = np.argsort(x)
         ax.plot(x[order], y[order], "o", ms=4, color="C0", label="ok")
-        if bad:
+        if bad:  # a legend only where there is something to tell apart
             lo = float(np.min(y)) if len(y) else 0.0
             ax.plot([r["point"][variable] for r in bad], [lo] * len(bad), "x", color="C3",
                     label=f"{len(bad)} failed")
+            ax.legend(fontsize=7)
         ax.set_ylabel(m, fontsize=8)
         ax.grid(True, alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
     axes[-1, 0].set_xlabel(variable)
     return fig
 
@@ -92,14 +91,17 @@ def plot_pareto(rows, a: str, b: str):
     return fig
 
 
-def write_study_figures(out, rows, variables, metrics, pareto=None) -> None:
-    """``study_<variable>.png`` per variable, ``study_heatmap.png``, ``study_pareto.png``."""
+def write_study_figures(out, rows, variables, metrics, pareto=None, kind="grid") -> None:
+    """``study_<variable>.png`` per variable, ``study_heatmap.png``, ``study_pareto.png``.
+
+    No heat map for a ``list`` design: its variables move together, there is no plane.
+    """
     from scenarios.output import save_figure
 
     numeric = [v for v in variables if any(_num(r["point"][v]) for r in rows)]
     for v in numeric:
         save_figure(plot_metric(rows, v, list(metrics)), out / f"study_{v}.png")
-    if len(numeric) >= 2 and metrics:
+    if len(numeric) >= 2 and metrics and kind != "list":
         save_figure(plot_heatmap(rows, numeric[0], numeric[1], metrics[0]),
                     out / "study_heatmap.png")
     if pareto:

@@ -74,17 +74,21 @@ class Store:
                         "wall_time_s": wall, "error": err})
         return out
 
-    def export_csv(self, path: str | Path, variables, metrics) -> None:
-        """``study.csv``: index, variables, status, the metrics, wall time, error."""
+    def export_csv(self, path: str | Path, variables, metrics, timing: bool = True) -> None:
+        """``study.csv``: index, variables, status, the metrics, wall time, error.
+
+        ``timing=False`` leaves the wall time out (a file that reruns reproduce exactly).
+        """
         with open(path, "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["idx", *variables, "status", *metrics, "wall_time_s",
-                        "scenario_hash", "error"])
+            w.writerow(["idx", *variables, "status", *metrics,
+                        *(["wall_time_s"] if timing else []), "scenario_hash", "error"])
             for r in self.rows():
                 vals = [r["metrics"].get(m) for m in metrics]
                 w.writerow([r["idx"], *(r["point"][v] for v in variables), r["status"],
-                            *("" if v is None else v for v in vals),
-                            f"{r['wall_time_s']:.4g}", r["scenario_hash"], r["error"]])
+                            *("" if v is None else f"{v:.10g}" for v in vals),
+                            *([f"{r['wall_time_s']:.4g}"] if timing else []),
+                            r["scenario_hash"], r["error"]])
 
     def close(self) -> None:
         """Close the database."""

@@ -116,7 +116,7 @@ def load_study(path) -> Study:
 
 
 def run_study_folder(study: Study, out, workers: int = 1, progress=None,
-                     dask: str | None = None) -> dict:
+                     dask: str | None = None, timing: bool = True) -> dict:
     """Run the study into ``out``: ``study.sqlite`` (resumable), ``study.csv``, figures.
 
     ``workers`` processes of a local pool, or with ``dask`` the scheduler address of a
@@ -138,14 +138,14 @@ def run_study_folder(study: Study, out, workers: int = 1, progress=None,
         variables = list(study.design.variables)
         names = sorted({m for r in rows for m in r["metrics"]})
         keep = study.spec.metrics or names
-        store.export_csv(out / "study.csv", variables, keep)
+        store.export_csv(out / "study.csv", variables, keep, timing)
     finally:
         store.close()
     from .plots import write_study_figures
 
-    write_study_figures(out, rows, variables, keep, study.spec.pareto)
+    write_study_figures(out, rows, variables, keep, study.spec.pareto, study.design.kind)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "error")}
-    return {"points": len(study.tasks), "run_now": n_run, **counts}
+    return {"points": len(study.tasks), "run_now": n_run, **counts, "rows": rows}
 
 
 def _check_metrics(study: Study, store: Store, out: Path, created: bool) -> None:

@@ -134,3 +134,51 @@ def test_dask_local_cluster_gives_the_rows_of_the_process_pool(tmp_path):
     assert run_study_dask(study.tasks[:2], dask, "local") == 2
     assert run_study_dask(study.tasks, dask, "local") == 2  # resumes: the other two
     assert _metrics(dask.rows()) == _metrics(pool.rows())
+
+
+def test_structural_choices_are_design_variables(tmp_path):
+    # locked against split inter-unit coupling: two structures, two models, both rows
+    text = _study(tmp_path, 'kind = "grid"\n[design.variables]\n'
+                            '"drivetrain.inter_unit" = ["locked", "split"]')
+    (tmp_path / "study.toml").write_text(text)
+    study = load_study(tmp_path / "study.toml")
+    store = Store(tmp_path / "x.sqlite")
+    run_study(study.tasks, store)
+    rows = store.rows()
+    assert [r["point"]["drivetrain.inter_unit"] for r in rows] == ["locked", "split"]
+    assert all(r["status"] == "ok" for r in rows)
+    assert rows[0]["scenario_hash"] != rows[1]["scenario_hash"]
+
+
+def test_a_study_killed_midway_resumes_to_the_uninterrupted_database(tmp_path):
+    import signal
+    import sqlite3
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "base.toml").write_text(BASE.replace("duration = 2.0", "duration = 20.0"))
+    (tmp_path / "s.toml").write_text('base = "base.toml"\n[design]\nkind = "lhs"\nsamples = 12\n'
+                                     '[design.variables]\n"terrain.mu0" = [0.5, 0.9]\n')
+    cmd = [sys.executable, "-m", "scenarios.cli", "study", str(tmp_path / "s.toml")]
+    proc = subprocess.Popen(cmd + ["--out", str(tmp_path / "killed")],
+                            stderr=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
+    db = tmp_path / "killed" / "study.sqlite"
+    n = 0
+    for _ in range(600):  # until a few rows are in, then kill it hard
+        time.sleep(0.05)
+        if db.exists():
+            try:
+                n = sqlite3.connect(db).execute("SELECT COUNT(*) FROM points").fetchone()[0]
+            except sqlite3.OperationalError:
+                n = 0
+            if n >= 3:
+                break
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert 3 <= n < 12, n
+    assert subprocess.run(cmd + ["--out", str(tmp_path / "killed")]).returncode == 0
+    assert subprocess.run(cmd + ["--out", str(tmp_path / "whole")]).returncode == 0
+    killed, whole = Store(db), Store(tmp_path / "whole" / "study.sqlite")
+    assert len(killed.rows()) == 12
+    assert _metrics(killed.rows()) == _metrics(whole.rows())
