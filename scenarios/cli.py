@@ -86,6 +86,16 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= 64:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer from 1 to 64")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``atvsteer``."""
     p = _Parser(prog="atvsteer", description="Steering of articulated tracked vehicles")
@@ -100,8 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     st = sub.add_parser("study", help="a design study: a grid, list or Latin hypercube")
     st.add_argument("scenario", help="study TOML file")
     st.add_argument("--out", required=True, help="output directory (resumable)")
-    st.add_argument("--workers", type=int, default=1, choices=range(1, 65), metavar="N",
-                    help="worker processes (default 1: this process)")
+    st.add_argument("--workers", type=_workers, default=1, metavar="N",
+                    help="worker processes, 1 to 64 (default 1: this process)")
     st.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run on a Dask distributed scheduler (or 'local': a LocalCluster)")
     rp = sub.add_parser("reproduce", help="reproduce the paper's figures")

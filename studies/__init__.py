@@ -2,13 +2,14 @@
 
 :class:`Design` samples the design variables (grid, list, Latin hypercube);
 :func:`load_study` reads a study file and validates every point's scenario;
-:func:`run_study_folder` runs the points without a row (a killed study resumes) into
-``study.sqlite`` and writes ``study.csv`` and the figures (:mod:`studies.plots`,
-imported on demand).
+:func:`run_study_folder` runs the points without a row (a killed study resumes), in a
+local process pool (:func:`run_study`) or on a Dask distributed cluster
+(:func:`run_study_dask`), into ``study.sqlite``, and writes ``study.csv`` and the
+figures (:mod:`studies.plots`, imported on demand).
 """
 
 from .design import DESIGN_KINDS, Design, apply_point, point_key
-from .runner import run_point, run_study
+from .runner import run_point, run_study, run_study_dask
 from .store import Store
 from .study import Study, StudySpec, load_study, run_study_folder
 
@@ -23,5 +24,6 @@ __all__ = [
     "point_key",
     "run_point",
     "run_study",
+    "run_study_dask",
     "run_study_folder",
 ]
