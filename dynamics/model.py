@@ -24,7 +24,7 @@ import numpy as np
 
 from .params import Vehicle
 
-__all__ = ["Model", "build_model", "STATE_NAMES"]
+__all__ = ["Model", "build_model", "param_value", "STATE_NAMES"]
 
 #: State names of the two-unit layouts; the single vehicle has the first six.
 STATE_NAMES: tuple[str, ...] = ("X", "Y", "theta", "vx", "vy", "r", "zeta", "zeta_rate")
@@ -158,6 +158,11 @@ class Model:
 def _structure(v: Vehicle):
     return (v.layout, v.inter_unit,
             tuple((v.unit(u).road_wheels, v.unit(u).drive) for u in v.units))
+
+
+def param_value(v: Vehicle, name: str) -> float:
+    """Value of parameter ``name`` (one of :attr:`Model.param_names`) of vehicle ``v``."""
+    return _param_value(v, name)
 
 
 def _param_value(v: Vehicle, name: str) -> float:

@@ -42,7 +42,7 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from dynamics.model import Model, build_model
+from dynamics.model import Model, build_model, param_value
 
 from .collocation import radau_tableau
 from .layouts import Layout, layout_for
@@ -81,13 +81,9 @@ class MultipleShooting:
 
 
 def _design_value(vehicle, key: str) -> float:
-    section, _, leaf = key.partition(".")
-    if section in ("front", "rear"):
-        u = vehicle.unit(section)
-        return u.iz if leaf == "yaw_inertia" else getattr(u, leaf)
-    if section == "drivetrain":
-        return getattr(vehicle, leaf)
-    return getattr(getattr(vehicle, section), leaf)
+    """The vehicle's value of a co-design key (the start of its NLP variable)."""
+    kind, name = design_target(vehicle, key)
+    return vehicle.unit(name[5:]).bias if kind == "input" else param_value(vehicle, name)
 
 
 def _node_grid(path, N: int) -> np.ndarray:
