@@ -182,3 +182,45 @@ def test_a_study_killed_midway_resumes_to_the_uninterrupted_database(tmp_path):
     killed, whole = Store(db), Store(tmp_path / "whole" / "study.sqlite")
     assert len(killed.rows()) == 12
     assert _metrics(killed.rows()) == _metrics(whole.rows())
+
+
+def test_a_dask_worker_that_dies_midway_costs_no_row(tmp_path):
+    # a worker is killed while the points run: its point is run again elsewhere and the
+    # study still has exactly one row per point, equal to the process pool's
+    import os
+    import threading
+    import time
+
+    from distributed import Client, LocalCluster
+
+    from studies.runner import run_study_dask
+
+    (tmp_path / "base.toml").write_text(BASE.replace("duration = 2.0", "duration = 30.0"))
+    (tmp_path / "s.toml").write_text('base = "base.toml"\n[design]\nkind = "lhs"\nsamples = 8\n'
+                                     '[design.variables]\n"terrain.mu0" = [0.5, 0.9]\n')
+    study = load_study(tmp_path / "s.toml")
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        store = Store(tmp_path / "d.sqlite")
+        box = {}
+        th = threading.Thread(target=lambda: box.update(
+            n=run_study_dask(study.tasks, Store(tmp_path / "d.sqlite"),
+                             cluster.scheduler_address)))
+        th.start()
+        killed = False
+        for _ in range(400):  # kill one worker once it is busy
+            time.sleep(0.05)
+            busy = [w for w, ts in client.processing().items() if ts]
+            if busy:
+                killed = True
+                try:
+                    client.run(os._exit, 1, workers=[busy[0]])
+                except OSError:  # the worker died during the call: that is the point
+                    pass
+                break
+        th.join(timeout=300)
+        assert killed and box.get("n") == 8
+    pool = Store(tmp_path / "p.sqlite")
+    run_study(study.tasks, pool, workers=2)
+    assert len(store.rows()) == 8
+    assert _metrics(store.rows()) == _metrics(pool.rows())
