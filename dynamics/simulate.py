@@ -61,7 +61,7 @@ def _joint_events(model: Model, res: SimResult, p, warn: bool) -> SimResult:
         if warn and hit.size:
             warnings.warn(f"the steering reached the joint stop ({math.degrees(lim):.4g} deg) "
                           f"at t = {res.t[hit[0]]:.3g} s and was held there",
-                          JointStopWarning, stacklevel=3)
+                          JointStopWarning, stacklevel=4)
         return res
     over = np.flatnonzero(np.abs(zeta) >= lim)
     if over.size:
@@ -296,7 +296,7 @@ def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool =
     if warn and n and np.min(cols["min_load"]) < 0:
         k = int(np.argmin(cols["min_load"]))
         warnings.warn(f"a road wheel lifts: min load {cols['min_load'][k]:.4g} N at "
-                      f"t = {t[k]:.3g} s", WheelLiftWarning, stacklevel=3)
+                      f"t = {t[k]:.3g} s", WheelLiftWarning, stacklevel=4)
     return SimResult(t=t, columns=cols, success=True, stats=stats)
 
 
