@@ -24,7 +24,7 @@ import numpy as np
 
 from .params import Vehicle
 
-__all__ = ["Model", "build_model", "param_value", "STATE_NAMES"]
+__all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES"]
 
 #: State names of the two-unit layouts; the single vehicle has the first six.
 STATE_NAMES: tuple[str, ...] = ("X", "Y", "theta", "vx", "vy", "r", "zeta", "zeta_rate")
@@ -125,7 +125,7 @@ class Model:
         ``vehicle`` must have the same structure (layout, road wheels, drives).
         """
         v = self.vehicle if vehicle is None else vehicle
-        if _structure(v) != _structure(self.vehicle):
+        if structure(v) != structure(self.vehicle):
             raise ValueError("vehicle structure differs from the model's; build a new model")
         return np.array([_param_value(v, name) for name in self.param_names], dtype=float)
 
@@ -155,7 +155,11 @@ class Model:
         return np.array(values)
 
 
-def _structure(v: Vehicle):
+def structure(v: Vehicle) -> tuple:
+    """What a model is built for (layout, coupling, road wheels and drive of each unit).
+
+    Vehicles with equal structure share a model; their numbers differ only in p.
+    """
     return (v.layout, v.inter_unit,
             tuple((v.unit(u).road_wheels, v.unit(u).drive) for u in v.units))
 

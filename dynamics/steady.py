@@ -214,6 +214,11 @@ class SteadySolver:
     #: lands on one or another of them depending on round-off.
     MAX_STEP = {"articulated": math.radians(0.5), "coupled": 0.002, "single": 0.002}
 
+    @classmethod
+    def continuation_steps(cls, layout: str, a: float, b: float) -> int:
+        """Steps of a continuation walk from input ``a`` to ``b`` (before any retry)."""
+        return max(1, math.ceil(abs(b - a) / cls.MAX_STEP[layout]))
+
     def _continue(self, a, b, w):
         """Walk from input a (solution w) to b in steps no larger than MAX_STEP.
 
@@ -221,7 +226,7 @@ class SteadySolver:
         on another steady state, e.g. a jackknifed one); a failing walk is retried
         with 4 and 16 times smaller steps.
         """
-        base = max(1, math.ceil(abs(b - a) / self.MAX_STEP[self.layout]))
+        base = self.continuation_steps(self.layout, a, b)
         res = math.nan
         for k in (base, 4 * base, 16 * base):
             ws, good = w, True

@@ -25,7 +25,7 @@ import numpy as np
 from dynamics.model import build_model
 
 from .baseline import PurePursuit
-from .problem import PathReachError, Problem, check_reach
+from .problem import PathReachError, Problem, check_reach, windowed_curvature
 from .solver import RESIM_LIMIT, BaselineError, OcpResult, run_metrics, solve
 from .transcription import MultipleShooting
 
@@ -102,12 +102,7 @@ def steady_reach(problem: Problem, model, steps: int = 40) -> tuple[float, str]:
 
 def _path_radius(problem: Problem) -> float:
     """Smallest radius of the path averaged over one contact length, m (as check_reach)."""
-    path, L = problem.path, problem.vehicle.front.contact_length
-    s, h = path.s, path.heading
-    lo = np.searchsorted(s, s - L / 2)
-    hi = np.minimum(np.searchsorted(s, s + L / 2), len(s) - 1)
-    k = np.abs(h[hi] - h[lo]) / np.maximum(s[hi] - s[lo], 1e-12)
-    return 1 / max(float(np.max(k)), 1e-12)
+    return 1 / max(float(np.max(windowed_curvature(problem))), 1e-12)
 
 
 def _row(layout, kind, status, reason, metrics=None, tol=math.nan, objective=math.nan,

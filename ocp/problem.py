@@ -19,7 +19,7 @@ from dynamics.params import Vehicle
 from .path import Path
 
 __all__ = ["Problem", "OBJECTIVES", "TERMINALS", "PathReachError", "check_reach",
-           "min_turn_radius"]
+           "min_turn_radius", "reach_text", "windowed_curvature"]
 
 #: End conditions of the front CG at the end of the path.
 TERMINALS = ("free", "on_path")
@@ -316,22 +316,32 @@ def check_reach(problem: Problem) -> None:
             f"radius {1 / kap[k]:.3g} m at s = {s[k]:.3g} m is not larger than the corridor "
             f"half-width {tol:g} m (a cusp, reversal or hairpin); the lateral offset is "
             "not defined there")
-    L = problem.vehicle.front.contact_length
-    heading = path.heading
-    lo = np.searchsorted(s, s - L / 2)
-    hi = np.minimum(np.searchsorted(s, s + L / 2), len(s) - 1)
-    span = np.maximum(s[hi] - s[lo], 1e-12)
-    mean_k = np.abs(heading[hi] - heading[lo]) / span
+    mean_k = windowed_curvature(problem)
     k = int(np.argmax(mean_k))
     r_min = min_turn_radius(problem)
     if mean_k[k] > 0 and 1 / mean_k[k] + 4 * tol < r_min:
         raise PathReachError(
             f"radius {1 / mean_k[k]:.3g} m at s = {s[k]:.3g} m is below the vehicle's "
-            f"smallest turning radius {r_min:.3g} m ({_reach_text(problem)}), even cutting "
+            f"smallest turning radius {r_min:.3g} m ({reach_text(problem)}), even cutting "
             f"inside the +-{tol:g} m corridor")
 
 
-def _reach_text(problem: Problem) -> str:
+def windowed_curvature(problem: Problem):
+    """|curvature| of the path averaged over one front contact length, at each grid point.
+
+    The heading change across a window of length L centred on each point, over the
+    window's length (shorter at the ends): a kink shorter than L can be cut.
+    """
+    import numpy as np
+
+    s, h, L = problem.path.s, problem.path.heading, problem.vehicle.front.contact_length
+    lo = np.searchsorted(s, s - L / 2)
+    hi = np.minimum(np.searchsorted(s, s + L / 2), len(s) - 1)
+    return np.abs(h[hi] - h[lo]) / np.maximum(s[hi] - s[lo], 1e-12)
+
+
+def reach_text(problem: Problem) -> str:
+    """What bounds the vehicle's reach, in words (for messages)."""
     if problem.vehicle.layout == "articulated":
         return f"articulation up to {math.degrees(problem.zeta_reach):.3g} deg"
     return f"track speed ratio up to {problem.eps_max:g}, no slip"

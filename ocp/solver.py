@@ -205,7 +205,7 @@ def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict
     c, t = sim.columns, sim.t
     v = problem.vehicle
     units = v.units
-    par = {n: val for n, val in zip(("front.tread",), (v.front.tread,), strict=True)}
+    par = {"front.tread": v.front.tread}  # the one parameter the integrands read
     integ = integrands(v.layout, units, c.__getitem__, par.__getitem__)
     forces = [k for k in c if k.startswith("F_") and not k.startswith("FG")]
     trap = {k: float(np.trapezoid(np.broadcast_to(val, t.shape), t)) for k, val in

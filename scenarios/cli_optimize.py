@@ -10,7 +10,6 @@ written, with the diagnostics in ``summary.json``).
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 
@@ -44,7 +43,7 @@ def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
     from ocp.baseline import PurePursuit
     from ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
-    from ocp.problem import min_turn_radius
+    from ocp.problem import min_turn_radius, reach_text
     from ocp.solver import BaselineError, solve
 
     s = load_scenario(args.scenario)
@@ -82,6 +81,19 @@ def cmd_optimize(args) -> int:
         save_figure(plot_ocp_forces(res, f"{s.name}: sprocket forces"), out / "forces.png")
         save_figure(plot_ocp_slip(res, f"{s.name}: slip power"), out / "slip_power.png")
     sm = res.summary
+    if not res.success:
+        print(f"error: {s.name}: {sm['status']}; solver status {sm['solver_status']}, "
+              f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, constraint "
+              f"violation {sm['constraint_violation']:.2e}, resim_error_m = "
+              f"{sm['resim_error_m']:.2e}; diagnostics written to {args.out}", file=sys.stderr)
+        if sm["solver_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed"):
+            r_path = 1 / max(float(abs(problem.path.kappa).max()), 1e-12)
+            bound = "ocp.zeta_max" if problem.vehicle.layout == "articulated" else "ocp.eps_max"
+            print(f"hint: the path's smallest radius is {r_path:.3g} m, the vehicle's smallest "
+                  f"no-slip turning radius {min_turn_radius(problem):.3g} m "
+                  f"({reach_text(problem)}); a wider corridor (ocp.tolerance), a larger "
+                  f"{bound} or an easier path may help", file=sys.stderr)
+        return 1
     ob = sm["objective"]
     tol = sm["tolerance_m"]
     dev_b = sm["baseline"].get("max_corridor_deviation_m", float("nan"))
@@ -93,18 +105,5 @@ def cmd_optimize(args) -> int:
             f"{ob['improvement_vs_baseline_percent']:.1f} % lower{base_note}), "
             f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, resim_error_m = "
             f"{sm['resim_error_m']:.2e}; wrote {args.out}")
-    if not res.success:
-        print(f"error: {s.name}: {sm['status']}; solver status {sm['solver_status']}, "
-              f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, constraint "
-              f"violation {sm['constraint_violation']:.2e}, resim_error_m = "
-              f"{sm['resim_error_m']:.2e}; diagnostics written to {args.out}", file=sys.stderr)
-        if sm["solver_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed"):
-            r_path = 1 / max(float(abs(problem.path.kappa).max()), 1e-12)
-            print(f"hint: the path's smallest radius is {r_path:.3g} m, the vehicle's smallest "
-                  f"no-slip turning radius {min_turn_radius(problem):.3g} m (ocp.zeta_max "
-                  f"{math.degrees(problem.zeta_reach):.3g} deg); a wider corridor "
-                  "(ocp.tolerance), a larger ocp.zeta_max or an easier path may help",
-                  file=sys.stderr)
-        return 1
     print(line)
     return 0

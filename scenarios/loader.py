@@ -61,7 +61,7 @@ LIMITS = {
 #: Plausible ranges of the ``[initial]`` states (SI units, angles in rad); the
 #: articulation angle is further bounded by ``joint.articulation_limit``.
 INITIAL_RANGE = {"X": 1e5, "Y": 1e5, "theta": 2 * math.pi, "vx": 30.0, "vy": 30.0,
-                 "r": 10.0, "zeta": math.pi / 2, "zeta_rate": 10.0}
+                 "r": 10.0, "zeta_rate": 10.0}
 
 
 class Steering(BaseModel):
@@ -247,9 +247,7 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
     for key, val in doc.initial.items():
         if key not in states:
             raise ScenarioError(f"initial.{key}: unknown state{did_you_mean(key, states)}")
-        lim = INITIAL_RANGE[key]
-        if key == "zeta":
-            lim = vehicle.joint.articulation_limit
+        lim = vehicle.joint.articulation_limit if key == "zeta" else INITIAL_RANGE[key]
         if abs(val) > lim:
             unit = {"X": "m", "Y": "m", "vx": "m/s", "vy": "m/s", "r": "rad/s",
                     "zeta_rate": "rad/s"}.get(key, "rad")

@@ -56,9 +56,9 @@ def sweep_values(s: Scenario) -> tuple[str, list[float]]:
 
 def continuation_steps(layout: str, values) -> int:
     """Continuation steps a sweep walks (from straight running, then value to value)."""
-    step = SteadySolver.MAX_STEP[layout]
     walk = [0.0 if layout == "articulated" else 1.0, *values]
-    return sum(max(1, math.ceil(abs(b - a) / step)) for a, b in zip(walk[:-1], walk[1:]))
+    return sum(SteadySolver.continuation_steps(layout, a, b)
+               for a, b in zip(walk[:-1], walk[1:], strict=False))
 
 
 def steady_rows(points: list[SteadyPoint], kind: str, s: Scenario) -> list[dict]:

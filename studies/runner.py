@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -25,15 +24,10 @@ COMMANDS = ("simulate", "steady", "optimize")
 _BUILT: dict = {}
 
 
-def _structure(v) -> tuple:
-    return (v.layout, v.inter_unit, tuple((v.unit(u).road_wheels, v.unit(u).drive)
-                                          for u in v.units))
-
-
 def _model(v):
-    from dynamics.model import build_model
+    from dynamics.model import build_model, structure
 
-    key = ("model", _structure(v))
+    key = ("model", structure(v))
     if key not in _BUILT:
         _BUILT[key] = build_model(v)
     return _BUILT[key]
@@ -47,7 +41,7 @@ def _flat(d: dict, prefix: str = "") -> dict:
             out.update(_flat(v, name + "."))
         elif isinstance(v, bool):
             out[name] = float(v)
-        elif isinstance(v, (int, float)) and v is not None:
+        elif isinstance(v, (int, float)):
             out[name] = float(v)
     return out
 
@@ -75,13 +69,14 @@ def _steady(s):
 
 
 def _optimize(s):
+    from dynamics.model import structure
     from ocp.baseline import PurePursuit
     from ocp.solver import solve
     from scenarios.ocp_run import problem_from_scenario
 
     pr, tr, spec = problem_from_scenario(s)
     model = _model(s.vehicle)
-    key = ("nlp", _structure(s.vehicle), tr, round(pr.path.length, 9),
+    key = ("nlp", structure(s.vehicle), tr, round(pr.path.length, 9),
            tuple(round(b, 9) for b in pr.path.breakpoints))
     T = _BUILT.get(key)
     if T is None:
@@ -191,8 +186,3 @@ def run_study_dask(tasks: list[dict], store, address: str, progress=None,
         if cluster is not None:
             cluster.close()
     return len(todo)
-
-
-def finite(x) -> bool:
-    """Whether ``x`` is a finite number."""
-    return isinstance(x, (int, float)) and math.isfinite(x)

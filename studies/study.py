@@ -34,7 +34,7 @@ from scenarios.errors import ScenarioError, clean_loc, short_repr
 from scenarios.loader import parse_scenario, read_toml
 
 from .design import Design, apply_point, point_key
-from .runner import COMMANDS, run_study, run_study_dask
+from .runner import run_study, run_study_dask
 from .store import Store
 
 __all__ = ["StudySpec", "Study", "load_study", "run_study_folder"]
@@ -100,7 +100,6 @@ def load_study(path) -> Study:
     base = read_toml(base_path)
     command = spec.command or ("optimize" if "path" in base else
                                "steady" if "sweep" in base else "simulate")
-    assert command in COMMANDS
     tasks = []
     for idx, point in enumerate(design.points()):
         scen = apply_point(base, point)
