@@ -71,13 +71,15 @@ def cmd_simulate(args) -> int:
 def _commands():
     """The sub-commands (imported here: they pull in the solver and plotting layers)."""
     from .cli_compare import cmd_compare
+    from .cli_linearize import cmd_linearize
     from .cli_optimize import cmd_optimize
     from .cli_steady import cmd_steady
     from .cli_study import cmd_study
     from .reproduce import cmd_reproduce
 
     return {"simulate": cmd_simulate, "steady": cmd_steady, "optimize": cmd_optimize,
-            "compare": cmd_compare, "study": cmd_study, "reproduce": cmd_reproduce}
+            "compare": cmd_compare, "study": cmd_study,
+            "linearize": cmd_linearize, "reproduce": cmd_reproduce}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -103,7 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
     for name, helptext in (("simulate", "simulate a scenario"),
                            ("steady", "steady turning sweep of a scenario"),
                            ("optimize", "optimal steering on a path"),
-                           ("compare", "every layout steered optimally on one path")):
+                           ("compare", "every layout steered optimally on one path"),
+                           ("linearize", "steering response: poles, gains, Bode, steps")):
         sp = sub.add_parser(name, help=helptext)
         sp.add_argument("scenario", help="scenario TOML file")
         sp.add_argument("--out", required=True, help="output directory")

@@ -139,6 +139,9 @@ class Document(BaseModel):
     path: dict[str, Any] | None = None
     ocp: dict[str, Any] | None = None
     design: dict[str, Annotated[list[Real], Field(min_length=2, max_length=2)]] | None = None
+    linearize: dict[str, Any] | None = None
+    track: dict[str, Any] | None = None
+    robustness: dict[str, Any] | None = None
 
 
 _SECTIONS = {"front": UnitParams, "rear": UnitParams, "joint": JointParams,
