@@ -49,9 +49,9 @@ from .programs import constant
 from .simulate import simulate
 from .steady import SteadySolver
 
-__all__ = ["OperatingPoint", "operating_point", "linearize", "modes", "steering_input",
-           "steering_tf", "steady_gain", "path_errors", "step_inputs", "STEERING_INPUT",
-           "DEFAULT_OUTPUTS", "StepComparison", "step_comparison",
+__all__ = ["frenet_rates", "OperatingPoint", "operating_point", "linearize", "modes",
+           "steering_input", "steering_tf", "steady_gain", "path_errors", "step_inputs",
+           "STEERING_INPUT", "DEFAULT_OUTPUTS", "StepComparison", "step_comparison",
            "default_step"]
 
 #: The steering input of each layout (see the module docstring).
@@ -129,6 +129,18 @@ def operating_point(model: Model, speed: float, steer: float | None = None,
                           float(out["beta_front"]))
 
 
+def frenet_rates(e_y, e_psi, vx, vy, r, kappa):
+    """Path-error kinematics of the front CG (CasADi symbols or numbers).
+
+    For lateral offset ``e_y`` (m, left +) and heading error ``e_psi`` (rad) from a
+    path of curvature ``kappa`` (1/m) and the body-frame velocities of the front unit:
+    returns (d e_y / dt, d e_psi / dt, d s / dt), with
+    ds/dt = (vx cos e_psi - vy sin e_psi) / (1 - kappa e_y).
+    """
+    sdot = (vx * ca.cos(e_psi) - vy * ca.sin(e_psi)) / (1 - kappa * e_y)
+    return vx * ca.sin(e_psi) + vy * ca.cos(e_psi), r - kappa * sdot, sdot
+
+
 def steering_input(layout: str) -> str:
     """Name of the steering input of the state-space model of ``layout``."""
     return STEERING_INPUT[layout]
@@ -158,9 +170,8 @@ def _jacobian_function(model: Model, outputs: tuple[str, ...]) -> ca.Function:
     st = {n: xl[k] for k, n in enumerate(states)}
     xm = ca.vertcat(*[st.get(n, 0) for n in model.state_names])  # pose zero: not needed
     xdot, y, _ = model.closed(xm, u, p)
-    e_y, e_psi, vx, vy = st["e_y"], st["e_psi"], st["vx"], st["vy"]
-    sdot = (vx * ca.cos(e_psi) - vy * ca.sin(e_psi)) / (1 - kap * e_y)
-    rate = {"e_y": vx * ca.sin(e_psi) + vy * ca.cos(e_psi), "e_psi": st["r"] - kap * sdot}
+    de_y, de_psi, _ = frenet_rates(st["e_y"], st["e_psi"], st["vx"], st["vy"], st["r"], kap)
+    rate = {"e_y": de_y, "e_psi": de_psi}
     for n in states[2:]:
         rate[n] = xdot[model.state_names.index(n)]
     f = ca.vertcat(*[rate[n] for n in states])

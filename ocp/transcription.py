@@ -42,6 +42,7 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
+from dynamics.linear import frenet_rates
 from dynamics.model import Model, build_model, param_value
 
 from .collocation import radau_tableau
@@ -179,10 +180,9 @@ class Transcribed:
         u_full = ca.vertcat(*lay.model_inputs(m, ufix, st.__getitem__, ctl.__getitem__))
         xm = ca.vertcat(*[st.get(n, 0) for n in m.state_names])  # pose: not needed
         res, alg, xdot, y, loads = m.implicit(xm, z, w, u_full, p)
-        e_y, e_psi, vx, vy = st["e_y"], st["e_psi"], st["vx"], st["vy"]
-        sdot = (vx * ca.cos(e_psi) - vy * ca.sin(e_psi)) / (1 - kap * e_y)
-        rate = {"e_y": vx * ca.sin(e_psi) + vy * ca.cos(e_psi), "e_psi": st["r"] - kap * sdot,
-                "t": 1}
+        de_y, de_psi, sdot = frenet_rates(st["e_y"], st["e_psi"], st["vx"], st["vy"], st["r"],
+                                          kap)
+        rate = {"e_y": de_y, "e_psi": de_psi, "t": 1}
         rate.update({n: xdot[m.state_names.index(n)] for n in lay.model_states})
         rate.update({a: ctl[c] for a, c in lay.actuators.items()})
         dX = ca.vertcat(*[rate[n] for n in self.states]) / sdot

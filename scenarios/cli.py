@@ -75,11 +75,12 @@ def _commands():
     from .cli_optimize import cmd_optimize
     from .cli_steady import cmd_steady
     from .cli_study import cmd_study
+    from .cli_track import cmd_track
     from .reproduce import cmd_reproduce
 
     return {"simulate": cmd_simulate, "steady": cmd_steady, "optimize": cmd_optimize,
             "compare": cmd_compare, "study": cmd_study,
-            "linearize": cmd_linearize, "reproduce": cmd_reproduce}
+            "linearize": cmd_linearize, "track": cmd_track, "reproduce": cmd_reproduce}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -117,6 +118,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="worker processes, 1 to 64 (default 1: this process)")
     st.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run on a Dask distributed scheduler (or 'local': a LocalCluster)")
+    tk = sub.add_parser("track", help="an optimal profile tracked by an LQR, open loop and "
+                        "pure pursuit; Monte Carlo robustness")
+    tk.add_argument("scenario", help="scenario TOML file with [path], [ocp] and [track]")
+    tk.add_argument("--out", required=True, help="output directory")
+    tk.add_argument("--workers", type=_workers, default=1, metavar="N",
+                    help="worker processes of the Monte Carlo, 1 to 64 (default 1)")
+    tk.add_argument("--dask", metavar="ADDRESS", default=None,
+                    help="run the Monte Carlo on a Dask scheduler (or 'local')")
     rp = sub.add_parser("reproduce", help="reproduce the paper's figures")
     rp.add_argument("--out", default="results", help="output directory (default results)")
     rp.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")

@@ -94,11 +94,30 @@ def _optimize(s):
     return res.success, m, "" if res.success else sm["status"]
 
 
+def _track(s, task):
+    from ocp.baseline import PurePursuit
+    from ocp.tracking import track
+    from scenarios.ocp_run import problem_from_scenario
+
+    truth, _, _ = problem_from_scenario(s, check=False)
+    out = track(truth, _model(s.vehicle), task["reference"], PurePursuit(**{
+        k: v for k, v in task["controller"].items() if v is not None}))
+    m = {}
+    for name, (_, met) in out.items():
+        m.update(_flat(met, f"{name}."))
+    ok = all(met["reached_end"] for _, met in out.values())
+    msg = "" if ok else "; ".join(f"{n}: {run.stats.get('message')}" for n, (run, met) in
+                                  out.items() if not met["reached_end"])
+    return ok, m, msg
+
+
 def run_point(task: dict) -> dict:
     """Run one design point; return its row (never raises: an error is in the row).
 
     ``task``: ``key``, ``idx``, ``point``, ``command``, ``scenario`` (the scenario as a
-    dict, with the point applied) and ``source`` (for messages).
+    dict, with the point applied) and ``source`` (for messages); a ``track`` task (a
+    Monte Carlo sample of :mod:`ocp.tracking`) also ``reference`` (the profile) and
+    ``controller`` (the pure-pursuit settings).
     """
     from scenarios.loader import parse_scenario
 
@@ -108,8 +127,11 @@ def run_point(task: dict) -> dict:
         s = parse_scenario(task["scenario"], task["source"])
         row["scenario_hash"] = hashlib.sha256(json.dumps(
             s.resolved(), sort_keys=True, default=str).encode()).hexdigest()
-        ok, metrics, message = {"simulate": _simulate, "steady": _steady,
-                                "optimize": _optimize}[task["command"]](s)
+        if task["command"] == "track":  # a Monte Carlo sample: the profile is in the task
+            ok, metrics, message = _track(s, task)
+        else:
+            ok, metrics, message = {"simulate": _simulate, "steady": _steady,
+                                    "optimize": _optimize}[task["command"]](s)
         row.update(status="ok" if ok else "failed", metrics=metrics, error=message)
     except KeyboardInterrupt:
         raise

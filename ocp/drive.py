@@ -1,0 +1,138 @@
+"""A feedback controller driving a path: the sampled-data loop, written once.
+
+Every ``dt`` seconds the front CG is projected on the path (arc length s, lateral
+offset e_y, heading error e_psi) and a *policy* returns the model inputs at the start
+and at the end of the period (equal for a zero-order hold; a ramp where an actuator
+state such as the track speed difference moves at a constant rate within the period).
+The vehicle is integrated by IDAS over each period. The run ends when the front CG
+reaches the end of the path, or after four times the nominal driving time.
+
+The pure-pursuit baseline (:mod:`ocp.baseline`) and the LQR tracking controller
+(:mod:`ocp.tracking`) are policies of this loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dynamics.interrupt import check
+from dynamics.model import Model
+from dynamics.simulate import SimResult, ZohStepper, result_from_states
+
+from .problem import Problem
+
+__all__ = ["drive", "Observation"]
+
+
+class Observation:
+    """What a policy sees at the start of a control period.
+
+    Attributes
+    ----------
+    t : float
+        Time, s.
+    x : ndarray
+        Model state (pose in the ground frame).
+    s, e_y, e_psi : float
+        The front CG's arc length on the path (m), lateral offset (m, left +) and
+        heading error (rad).
+    state : dict
+        The model state by name.
+    """
+
+    __slots__ = ("t", "x", "s", "e_y", "e_psi", "state")
+
+    def __init__(self, t, x, s, e_y, e_psi, names):
+        self.t, self.x, self.s, self.e_y, self.e_psi = t, x, s, e_y, e_psi
+        self.state = dict(zip(names, x, strict=True))
+
+
+def drive(problem: Problem, model: Model, policy, dt: float, p=None, substeps: int = 1,
+          x0=None, stats: dict | None = None, columns=None) -> SimResult:
+    """Drive ``problem.path`` with ``policy``; return the run with path columns.
+
+    Parameters
+    ----------
+    problem : Problem
+        Path, speed and vehicle (its parameters unless ``p`` is given).
+    model : Model
+        Of the problem's vehicle structure.
+    policy : callable
+        ``policy(obs) -> (u, u_end)``: model inputs at the start and the end of the
+        period (:class:`Observation`).
+    dt : float
+        Control period, s.
+    p : ndarray, optional
+        Parameter vector (default: the problem's vehicle).
+    substeps : int
+        Output points per control period.
+    x0 : ndarray, optional
+        Start state (default: at the path's start pose, vx = V0, everything else 0).
+    stats : dict, optional
+        Added to the result's statistics.
+    columns : callable, optional
+        ``columns(result)`` adds policy columns to the result (e.g. actuator states).
+
+    Returns
+    -------
+    SimResult
+        With ``s_path`` and ``e_y`` (the projection of the front CG on the path);
+        ``success`` if the end of the path was reached.
+    """
+    pr, path = problem, problem.path
+    p = model.p_value(pr.vehicle) if p is None else np.asarray(p, float)
+    ix = {n: k for k, n in enumerate(model.state_names)}
+    if x0 is None:
+        x = np.zeros(model.nx)
+        X0, Y0, th0 = path.pose(0.0)
+        x[ix["X"]], x[ix["Y"]], x[ix["theta"]], x[ix["vx"]] = X0, Y0, th0, pr.speed
+    else:
+        x = np.asarray(x0, float).copy()
+    stepper = ZohStepper(model, "idas", substeps, rtol=1e-8, atol=1e-9)
+    t, s_now = 0.0, 0.0
+    t_max = 4.0 * path.length / pr.speed
+    message = "ok"
+    # before the run: straight running at V0 (the row at t = 0 shows these inputs)
+    u0 = model.default_inputs(pr.speed, pr.vehicle)
+    z = np.array(model.solve_z(model.z_guess(x, u0, p), x, u0, p)).ravel()
+    ts, xs, zs, us = [0.0], [x], [z], [u0]
+    while True:
+        s_arr, e_arr = path.to_frenet(x[ix["X"]], x[ix["Y"]], s_hint=s_now)
+        s_now = float(s_arr[0])
+        if s_now >= path.length - 1e-9 or t >= t_max:
+            break
+        e_psi = float(np.angle(np.exp(1j * (x[ix["theta"]] - path.pose(s_now)[2]))))
+        u, u_end = policy(Observation(t, x, s_now, float(e_arr[0]), e_psi,
+                                      model.state_names))
+        u, u_end = np.asarray(u, float), np.asarray(u_end, float)
+        try:
+            X, Z = stepper.step(x, z, u, dt, p, u_end)
+        except RuntimeError as err:
+            check()
+            message = f"integration failed at t = {t:.3g} s ({err!s:.60})"
+            break
+        frac = np.arange(1, substeps + 1) / substeps
+        ts += list(t + dt * frac)
+        xs += list(X)
+        zs += list(Z)
+        us += list(u + frac[:, None] * (u_end - u))
+        x, z, t = X[-1], Z[-1], t + dt
+    res = result_from_states(model, ts, xs, zs, us, p, {"message": message, **(stats or {})},
+                             warn=False)
+    s_all, e_all = path.to_frenet(res["x_front"], res["y_front"],
+                                  s_hint=np.linspace(0, s_now, len(res.t)))
+    res.columns["s_path"] = s_all
+    res.columns["e_y"] = e_all
+    if columns is not None:
+        columns(res)
+    res.success = message == "ok" and s_now >= path.length - 1e-9
+    if not res.success and message == "ok":
+        res.stats["message"] = f"did not reach the end of the path in {t_max:.3g} s"
+    return res
+
+
+def wrap(a: float) -> float:
+    """Angle ``a`` (rad) wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi

@@ -1,0 +1,396 @@
+"""Closed-loop tracking of an optimal steering profile: an LQR scheduled along the path.
+
+An optimal solution (:func:`ocp.solver.solve`) is a profile: the states and controls
+of the layout (:mod:`ocp.layouts`) at the nodes of the path's arc length s. Played
+back against time (open loop) it holds only on the terrain the optimiser assumed. A
+tracking controller closes the loop around it:
+
+    u(s) = u*(s) - K(s) (x - x*(s)),
+
+with s the front CG's arc length on the path (the profile is scheduled by where the
+vehicle is, not by the clock), x the layout's states in the path's Frenet frame
+(e_y, e_psi, the body-frame velocities, the joint's angle and rate, the skid-steering
+actuator dv) and u the steering control (``steer_rate`` or ``dv_rate``; any other
+control, e.g. a free bias, follows the profile). K(s) is python-control's ``lqr`` of the
+path-error dynamics in time, linearised about the profile at every node (frozen-time
+LQR, interpolated linearly in s between nodes), with Bryson's weights: the corridor
+half-width for e_y, :data:`E_PSI_SCALE` for e_psi, the layout's scales for the other
+states, the control bound for the control (:class:`LqrWeights` multiplies them).
+
+:func:`track` drives one vehicle (the *truth*, which may differ from the vehicle the
+optimiser assumed) with each strategy of :data:`STRATEGIES`: the open-loop profile in
+time, the profile with the LQR, and the pure-pursuit baseline.
+
+Planning margin: a profile that is optimal in a corridor rides its edge wherever the
+corridor is active, so that any tracking error at all leaves it. The profile to track
+is therefore planned in a corridor narrowed by a margin (constraint tightening, as in
+robust MPC; ``[track] margin`` of a scenario) and the runs are judged on the full one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import casadi as ca
+import numpy as np
+
+from dynamics.interrupt import interruptible
+from dynamics.linear import frenet_rates
+from dynamics.model import Model
+from dynamics.simulate import SimResult, simulate_zoh
+
+from .baseline import PurePursuit, run_baseline
+from .drive import drive, wrap
+from .layouts import Layout, layout_for
+from .problem import Problem
+from .solver import run_metrics
+
+__all__ = ["LqrWeights", "Reference", "reference_from", "track", "run_lqr", "run_open_loop",
+           "tracking_metrics", "plan_and_track", "TrackResult", "STRATEGIES", "E_PSI_SCALE"]
+
+#: The strategies compared by :func:`track`.
+STRATEGIES = ("open_loop", "lqr", "pure_pursuit")
+
+#: Heading error that weighs as much as a lateral offset of the corridor half-width, rad.
+E_PSI_SCALE = 0.05
+
+
+@dataclasses.dataclass(frozen=True)
+class LqrWeights:
+    """Weights of the tracking LQR, each multiplying Bryson's rule (see module docstring).
+
+    Attributes
+    ----------
+    e_y, e_psi : float
+        On the lateral offset and the heading error.
+    motion : float
+        On each other state (velocities, joint, actuator).
+    control : float
+        On the steering control.
+    dt : float
+        Control period, s.
+    """
+
+    e_y: float = 1.0
+    e_psi: float = 1.0
+    motion: float = 0.01
+    control: float = 1.0
+    dt: float = 0.05
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            val = getattr(self, f.name)
+            if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+                raise ValueError(f"{f.name} = {val!r}: must be a finite number > 0")
+
+
+@dataclasses.dataclass
+class Reference:
+    """An optimal profile on the path, with the LQR gains scheduled along it.
+
+    Plain arrays (it pickles, as a study worker receives it).
+
+    Attributes
+    ----------
+    layout : str
+    s : ndarray
+        Node arc lengths, m (N + 1).
+    t : ndarray
+        Node times of the profile, s.
+    states : tuple of str
+        The layout's states without ``t`` (the LQR's state).
+    X : ndarray
+        Profile states at the nodes, (N + 1, len(states)).
+    controls : tuple of str
+    U : ndarray
+        Controls of each interval, (N, len(controls)).
+    steer : str
+        The control the LQR acts on.
+    gains : ndarray
+        K at each node, (N + 1, len(states)).
+    lqr_failed : int
+        Nodes where ``lqr`` failed (their gain is the nearest node's).
+    weights : LqrWeights
+    """
+
+    layout: str
+    s: np.ndarray
+    t: np.ndarray
+    states: tuple
+    X: np.ndarray
+    controls: tuple
+    U: np.ndarray
+    steer: str
+    gains: np.ndarray
+    lqr_failed: int
+    weights: LqrWeights
+
+    def at(self, s: float):
+        """(x*(s), u*(s), K(s)): states and gain interpolated, controls of the interval."""
+        s = min(max(s, self.s[0]), self.s[-1])
+        k = min(int(np.searchsorted(self.s, s, side="right")) - 1, len(self.U) - 1)
+        a = (s - self.s[k]) / (self.s[k + 1] - self.s[k])
+        x = (1 - a) * self.X[k] + a * self.X[k + 1]
+        K = (1 - a) * self.gains[k] + a * self.gains[k + 1]
+        return x, self.U[k], K
+
+
+def _error_dynamics(model: Model, layout: Layout):
+    """``f(x, u, ufix, p, kappa) -> (A, B)``: Jacobians of the path-error dynamics in time."""
+    key = ("tracking", layout.states, layout.controls)
+    if key in model.cache:
+        return model.cache[key]
+    names = tuple(n for n in layout.states if n != "t")
+    x = ca.MX.sym("x", len(names))
+    u = ca.MX.sym("u", len(layout.controls))
+    ufix = ca.MX.sym("ufix", model.nu)
+    p = ca.MX.sym("p", len(model.param_names))
+    kap = ca.MX.sym("kappa")
+    st = {n: x[k] for k, n in enumerate(names)}
+    ct = {n: u[k] for k, n in enumerate(layout.controls)}
+    uin = ca.vertcat(*layout.model_inputs(model, ca.vertsplit(ufix), st.__getitem__,
+                                          ct.__getitem__))
+    xm = ca.vertcat(*[st.get(n, 0) for n in model.state_names])
+    xdot = model.closed(xm, uin, p)[0]
+    de_y, de_psi, _ = frenet_rates(st["e_y"], st["e_psi"], st["vx"], st["vy"], st["r"], kap)
+    rate = {"e_y": de_y, "e_psi": de_psi}
+    rate.update({n: xdot[model.state_names.index(n)] for n in layout.model_states})
+    rate.update({a: ct[c] for a, c in layout.actuators.items()})
+    f = ca.vertcat(*[rate[n] for n in names])
+    fn = ca.Function("error_dynamics", [x, u, ufix, p, kap],
+                     [ca.jacobian(f, x), ca.jacobian(f, u)])
+    model.cache[key] = fn
+    return fn
+
+
+def reference_from(result, problem: Problem, model: Model,
+                   weights: LqrWeights = LqrWeights()) -> Reference:
+    """The profile of an optimal ``result`` of ``problem`` and its LQR gains.
+
+    ``result`` is an :class:`~ocp.solver.OcpResult` (its node columns are used).
+    """
+    import control  # heavy: imported where it is used
+
+    lay = layout_for(problem, model)
+    names = tuple(n for n in lay.states if n != "t")
+    c = result.columns
+    s = np.asarray(c["s"], float)
+    X = np.column_stack([c[n] for n in names])
+    U = np.column_stack([c[f"u_{n}"] for n in lay.controls])[:-1]
+    steer = "steer_rate" if problem.vehicle.layout == "articulated" else "dv_rate"
+    j = lay.controls.index(steer)
+    fn = _error_dynamics(model, lay)
+    ufix = model.default_inputs(problem.speed, problem.vehicle)
+    p = model.p_value(problem.vehicle)
+    kappa = problem.path.curvature(s)
+    scale = {n: lay.scale[n] for n in names}
+    scale["e_y"], scale["e_psi"] = problem.tolerance, E_PSI_SCALE
+    w = {"e_y": weights.e_y, "e_psi": weights.e_psi}
+    Q = np.diag([w.get(n, weights.motion) / scale[n] ** 2 for n in names])
+    R = np.array([[weights.control / lay.upper[steer] ** 2]])
+    gains = np.full((len(s), len(names)), np.nan)
+    for k in range(len(s)):
+        A, B = (np.array(a, float) for a in fn(X[k], U[min(k, len(U) - 1)], ufix, p,
+                                                kappa[k]))
+        try:
+            K, _, _ = control.lqr(A, B[:, [j]], Q, R)
+            gains[k] = np.asarray(K).ravel()
+        except Exception:  # noqa: BLE001 - python-control raises several kinds here
+            continue
+    ok = np.flatnonzero(np.all(np.isfinite(gains), axis=1))
+    if not len(ok):
+        raise ValueError("the LQR failed at every node of the profile (not stabilisable)")
+    failed = len(s) - len(ok)
+    for k in range(len(s)):
+        if not np.all(np.isfinite(gains[k])):
+            gains[k] = gains[ok[np.argmin(np.abs(ok - k))]]
+    return Reference(problem.vehicle.layout, s, np.asarray(c["t"], float), names, X,
+                     lay.controls, U, steer, gains, failed, weights)
+
+
+def run_open_loop(problem: Problem, model: Model, ref: Reference, p=None) -> SimResult:
+    """The profile's controls played back in time on the vehicle ``p`` (default: problem's).
+
+    The actuator states ramp as in the profile (first-order hold); the fixed inputs
+    (mean track speed, biases) are the problem's. Path columns added.
+    """
+    lay = layout_for(problem, model)
+    ufix = model.default_inputs(problem.speed, problem.vehicle)
+    p = model.p_value(problem.vehicle) if p is None else np.asarray(p, float)
+
+    def inputs(k, kx):
+        st = dict(zip(ref.states, ref.X[kx], strict=True))
+        ct = dict(zip(ref.controls, ref.U[k], strict=True))
+        return lay.model_inputs(model, ufix, st.__getitem__, ct.__getitem__)
+
+    N = len(ref.U)
+    u0 = np.array([inputs(k, k) for k in range(N)], float)
+    u1 = np.array([inputs(k, k + 1) for k in range(N)], float)
+    x0 = np.zeros(model.nx)
+    ix = {n: k for k, n in enumerate(model.state_names)}
+    X0, Y0, th0 = problem.path.pose(0.0)
+    st0 = dict(zip(ref.states, ref.X[0], strict=True))
+    for n in model.state_names:
+        if n in st0:
+            x0[ix[n]] = st0[n]
+    x0[ix["X"]], x0[ix["Y"]] = problem.path.to_cartesian(0.0, st0["e_y"])
+    x0[ix["theta"]] = th0 + st0["e_psi"]
+    res = simulate_zoh(model, np.diff(ref.t), u0, x0, p, method="idas", substeps=3,
+                       warn=False, inputs_end=u1)
+    s_hint = np.interp(res.t, ref.t, ref.s)
+    res.columns["s_path"], res.columns["e_y"] = problem.path.to_frenet(
+        res["x_front"], res["y_front"], s_hint=s_hint)
+    reached = bool(res.success and res.columns["s_path"][-1] >= problem.path.length - 0.05)
+    if res.success and not reached:
+        res.stats["message"] = (f"the profile ended {problem.path.length - res['s_path'][-1]:.3g}"
+                                " m before the end of the path")
+    res.success = reached
+    return res
+
+
+@interruptible()
+def run_lqr(problem: Problem, model: Model, ref: Reference, p=None,
+            substeps: int = 1) -> SimResult:
+    """Drive the path with the profile and the LQR (:func:`ocp.drive.drive`).
+
+    ``p``: the vehicle driven (default: the problem's). The steering control is clipped
+    to the problem's bounds (and dv to +-dv_max).
+    """
+    lay = layout_for(problem, model)
+    ufix = model.default_inputs(problem.speed, problem.vehicle)
+    dt = ref.weights.dt
+    j = ref.controls.index(ref.steer)
+    lo, hi = lay.lower[ref.steer], lay.upper[ref.steer]
+    act = {"dv": 0.0, "u": [np.zeros(len(ref.controls))]}
+    skid = "dv" in lay.actuators
+    i_psi = ref.states.index("e_psi")
+
+    def policy(obs):
+        xs, us, K = ref.at(obs.s)
+        cur = {"e_y": obs.e_y, "e_psi": obs.e_psi, "dv": act["dv"], **obs.state}
+        x = np.array([cur[n] for n in ref.states])
+        dx = x - xs
+        dx[i_psi] = wrap(dx[i_psi])
+        u = us.copy()
+        u[j] = float(np.clip(us[j] - K @ dx, lo, hi))
+        state = dict(zip(ref.states, x, strict=True))
+        ct = dict(zip(ref.controls, u, strict=True))
+        u_start = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
+        if skid:
+            dv1 = float(np.clip(act["dv"] + u[j] * dt, -problem.dv_max, problem.dv_max))
+            u[j] = (dv1 - act["dv"]) / dt
+            state["dv"] = dv1
+            act["dv"] = dv1
+        u_end = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
+        act["u"] += [u.copy()] * substeps
+        return u_start, u_end
+
+    def columns(res):
+        U = np.array(act["u"][:len(res.t)])
+        if len(U) > 1:
+            U[0] = U[1]
+        for k, n in enumerate(ref.controls):
+            if f"u_{n}" not in res.columns:
+                res.columns[f"u_{n}"] = U[:, k]
+        if skid:
+            res.columns["dv"] = res.columns["u_vt_right"] - res.columns["u_vt_left"]
+
+    return drive(problem, model, policy, dt, p=p, substeps=substeps,
+                 stats={"controller": "lqr", "weights": dataclasses.asdict(ref.weights),
+                        "lqr_failed_nodes": ref.lqr_failed}, columns=columns)
+
+
+def tracking_metrics(run: SimResult, problem: Problem) -> dict:
+    """Corridor and energy figures of one run (plain floats).
+
+    ``max_abs_e_y_m``, ``p95_abs_e_y_m`` (95th percentile of |e_y| over the run's
+    samples, in time), ``outside_share`` (share of the run's time outside the corridor),
+    ``in_corridor``, ``reached_end``, and :func:`ocp.solver.run_metrics` (slip energy,
+    peak sprocket force, ...).
+    """
+    e = np.abs(run["e_y"])
+    t = run.t
+    tol = problem.tolerance
+    dt = np.diff(t)
+    out_t = float(np.sum(dt * ((e[1:] > tol) | (e[:-1] > tol)))) if len(t) > 1 else 0.0
+    m = run_metrics(run, problem, problem.vehicle.total_weight)
+    m.update({"max_abs_e_y_m": float(np.max(e)),
+              "p95_abs_e_y_m": float(np.percentile(e, 95)),
+              "outside_share": out_t / float(t[-1] - t[0]) if len(t) > 1 else 0.0,
+              "in_corridor": bool(np.max(e) <= tol * (1 + 1e-6)),
+              "reached_end": bool(run.success),
+              "final_s_m": float(run["s_path"][-1])})
+    return m
+
+
+def track(problem: Problem, model: Model, ref: Reference,
+          controller: PurePursuit = PurePursuit(), strategies=STRATEGIES) -> dict:
+    """Each strategy driving the vehicle of ``problem`` along its path.
+
+    ``problem`` is the vehicle as it is (the *truth*): the profile's path and structure,
+    with other parameter values or another speed than the optimiser assumed; its
+    corridor judges the runs. Returns strategy -> (SimResult, metrics).
+    """
+    if problem.vehicle.layout != ref.layout or abs(problem.path.length - ref.s[-1]) > 1e-6:
+        raise ValueError(f"the profile is for a {ref.layout} vehicle on a path of "
+                         f"{ref.s[-1]:.6g} m, not a {problem.vehicle.layout} one on "
+                         f"{problem.path.length:.6g} m")
+    p = model.p_value(problem.vehicle)
+    out = {}
+    for name in strategies:
+        if name == "open_loop":
+            run = run_open_loop(problem, model, ref, p)
+        elif name == "lqr":
+            run = run_lqr(problem, model, ref, p)
+        elif name == "pure_pursuit":
+            run = run_baseline(problem, model, controller, p=p)
+        else:
+            raise ValueError(f"strategy {name!r}: allowed are {', '.join(STRATEGIES)}")
+        out[name] = (run, tracking_metrics(run, problem))
+    return out
+
+
+@dataclasses.dataclass
+class TrackResult:
+    """An optimal profile planned, tracked by each strategy on the truth.
+
+    Attributes
+    ----------
+    optimal : OcpResult
+        The planning solve (in the narrowed corridor).
+    reference : Reference or None
+        The profile and its gains (None if the solve failed).
+    runs : dict
+        Strategy -> (SimResult, metrics) on the truth (empty if the solve failed).
+    """
+
+    optimal: object
+    reference: Reference | None
+    runs: dict
+
+
+@interruptible()
+def plan_and_track(plan: Problem, truth: Problem, transcription=None, *,
+                   weights: LqrWeights = LqrWeights(), controller: PurePursuit = PurePursuit(),
+                   model: Model | None = None, progress=None, **solve_options) -> TrackResult:
+    """Solve ``plan`` (the optimiser's assumptions), then track the profile on ``truth``.
+
+    ``solve_options`` go to :func:`ocp.solver.solve` (solver, max_iter, ...). A failed
+    solve is returned as it is, with no reference and no runs: a profile that is no
+    solution is not tracked.
+    """
+    from dynamics.model import build_model
+
+    from .solver import solve
+
+    say = progress or (lambda stage: None)
+    model = model or build_model(plan.vehicle)
+    res = solve(plan, transcription, model=model, controller=controller, progress=progress,
+                **solve_options)
+    if not res.success:
+        return TrackResult(res, None, {})
+    say("LQR gains along the profile")
+    ref = reference_from(res, plan, model, weights)
+    say("tracking on the truth: open loop, LQR, pure pursuit")
+    return TrackResult(res, ref, track(truth, model, ref, controller))

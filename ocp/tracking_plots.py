@@ -1,0 +1,116 @@
+"""Figures of a tracking comparison and of its Monte Carlo robustness study.
+
+Each function takes results (runs, rows) and returns the figure; none runs anything.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynamics.plots import subplots
+
+__all__ = ["plot_track_offsets", "plot_track_controls", "plot_track_forces",
+           "plot_robustness", "LABELS"]
+
+#: How each strategy is named in figures and tables.
+LABELS = {"open_loop": "optimal, open loop", "lqr": "optimal + LQR",
+          "pure_pursuit": "pure pursuit"}
+_STYLE = {"open_loop": dict(color="C3", ls="--"), "lqr": dict(color="C0", ls="-"),
+          "pure_pursuit": dict(color="C2", ls="-.")}
+
+
+def plot_track_offsets(runs: dict, ref, tolerance: float, plan_tolerance: float,
+                       title: str = ""):
+    """Lateral offset from the path against arc length, the corridor shaded.
+
+    ``runs``: strategy -> SimResult; ``ref``: the profile (its nodes drawn as dots).
+    """
+    fig, ax = subplots(figsize=(8, 4.2))
+    ax.axhspan(-tolerance * 100, tolerance * 100, color="0.85", label="corridor")
+    if plan_tolerance < tolerance:
+        for sgn in (-1, 1):
+            ax.axhline(sgn * plan_tolerance * 100, color="0.55", lw=0.8, ls=":",
+                       label="planning corridor" if sgn > 0 else None)
+    ax.plot(ref.s, ref.X[:, ref.states.index("e_y")] * 100, ".", color="0.3", ms=3,
+            label="optimal profile (nodes)")
+    for name, run in runs.items():
+        ax.plot(run["s_path"], run["e_y"] * 100, lw=1.3, label=LABELS[name], **_STYLE[name])
+    ax.set_xlabel("arc length s (m)")
+    ax.set_ylabel("lateral offset e_y (cm)")
+    ax.grid(True, alpha=0.3)
+    ax.set_ylim(-tolerance * 160, tolerance * 160)
+    ax.legend(fontsize=7, ncol=2, loc="lower left")
+    ax.set_title(title or "Lateral offset of the front CG")
+    return fig
+
+
+def plot_track_controls(runs: dict, ref, title: str = ""):
+    """The steering control of each strategy against arc length, over the profile's."""
+    fig, ax = subplots(figsize=(8, 3.8))
+    j = ref.controls.index(ref.steer)
+    deg = ref.steer == "steer_rate"
+    f = 180 / np.pi if deg else 1.0
+    ax.step(ref.s[:-1], ref.U[:, j] * f, where="post", color="0.3", lw=0.9,
+            label="optimal profile")
+    for name, run in runs.items():
+        ax.plot(run["s_path"], run[f"u_{ref.steer}"] * f, lw=1.1, label=LABELS[name],
+                **_STYLE[name])
+    ax.set_xlabel("arc length s (m)")
+    ax.set_ylabel("steer_rate (deg/s)" if deg else "dv_rate (m/s^2)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title or "Steering control")
+    return fig
+
+
+def plot_track_forces(runs: dict, units, title: str = ""):
+    """Sprocket forces of the front unit (and the rear's) against arc length."""
+    fig, axes = subplots(len(units), 1, figsize=(8, 2.8 * len(units)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, unit in zip(axes, units, strict=True):
+        for name, run in runs.items():
+            fl, fr = run[f"F_{unit}_left"], run[f"F_{unit}_right"]
+            # a differential with bias 0 gives equal forces: one line, not a hidden one
+            same = np.max(np.abs(fr - fl)) <= 1e-6 * max(np.max(np.abs(fl)), 1.0)
+            sides = (("left = right", fl, 1.2),) if same else (("left", fl, 1.2),
+                                                                ("right", fr, 0.7))
+            for side, f, lw in sides:
+                ax.plot(run["s_path"], f / 1e3, lw=lw, label=f"{LABELS[name]}, {side}",
+                        **_STYLE[name])
+        ax.set_ylabel(f"{unit} sprocket\nforce (kN)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=6, ncol=3)
+    axes[-1].set_xlabel("arc length s (m)")
+    axes[0].set_title(title or "Sprocket forces (thick: left track, thin: right track)")
+    return fig
+
+
+def plot_robustness(rows, strategies, tolerance: float, title: str = ""):
+    """Histograms over the Monte Carlo samples: peak |e_y|, slip energy, peak force.
+
+    ``rows``: study rows whose metrics are ``<strategy>.<metric>``.
+    """
+    fig, axes = subplots(3, 1, figsize=(7, 8))
+    what = (("max_abs_e_y_m", 100, "peak |e_y| of a run (cm)"),
+            ("slip", 1e-3, "slip energy (kJ)"),
+            ("peak_sprocket_force_N", 1e-3, "peak sprocket force (kN)"))
+    ok = [r for r in rows if r["status"] != "error"]
+    for ax, (metric, f, label) in zip(axes, what, strict=True):
+        data = {s: np.array([r["metrics"].get(f"{s}.{metric}", np.nan) for r in ok]) * f
+                for s in strategies}
+        vals = np.concatenate([d[np.isfinite(d)] for d in data.values()] or [np.zeros(0)])
+        if len(vals) == 0:
+            continue
+        bins = np.linspace(vals.min(), vals.max() + 1e-12, 31)
+        for s, d in data.items():
+            d = d[np.isfinite(d)]
+            ax.hist(d, bins=bins, histtype="step", lw=1.5, label=LABELS[s],
+                    color=_STYLE[s]["color"])
+        if metric == "max_abs_e_y_m":
+            ax.axvline(tolerance * 100, color="k", lw=1.0, ls=":", label="corridor edge")
+        ax.set_xlabel(label)
+        ax.set_ylabel("samples")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[0].set_title(title or f"Robustness over {len(ok)} samples")
+    return fig

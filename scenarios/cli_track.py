@@ -1,0 +1,138 @@
+"""``atvsteer track SCENARIO --out DIR [--workers N | --dask ADDRESS]``: closed-loop tracking.
+
+Plans the optimal profile (``[path]``, ``[ocp]``, corridor narrowed by
+``track.margin``), computes the LQR gains along it and drives the truth
+(``[track.truth]``) with the open-loop profile, the profile plus LQR and the
+pure-pursuit baseline (:mod:`ocp.tracking`). With ``[robustness]`` every Monte Carlo
+sample is driven by the three, through the study machinery (resumable store).
+
+Writes ``track.csv`` (one row per strategy), ``open_loop.csv``, ``lqr.csv``,
+``pure_pursuit.csv`` (time series), ``gains.csv``, ``optimal/`` (the planning solve, as
+``atvsteer optimize`` writes it), ``summary.json``, ``offsets.png``, ``controls.png``,
+``forces.png``; with ``[robustness]`` also ``robustness.csv``,
+``robustness_summary.csv``, ``robustness.png`` and ``robustness.sqlite``. Exit status 1
+if the planning solve failed (its diagnostics are written).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from .output import save_figure, staged_output, write_json
+
+__all__ = ["cmd_track"]
+
+_KEEP = ("max_abs_e_y_m", "p95_abs_e_y_m", "outside_share", "in_corridor", "reached_end",
+         "slip", "peak_sprocket_force_N", "peak_FG", "time")
+
+
+def cmd_track(args) -> int:
+    """Entry of ``atvsteer track``."""
+    import dataclasses
+
+    from tqdm import tqdm
+
+    from ocp.baseline import PurePursuit
+    from ocp.tracking import STRATEGIES, plan_and_track
+    from ocp.tracking_plots import (
+        LABELS,
+        plot_robustness,
+        plot_track_controls,
+        plot_track_forces,
+        plot_track_offsets,
+    )
+
+    from .cli import SIM_COLUMNS, SIM_COLUMNS_TWO
+    from .cli_optimize import stage_printer
+    from .track_run import ROBUSTNESS_METRICS, load_track, robustness_tasks, summarise, write_csv
+
+    job = load_track(args.scenario)
+    s = job.scenario
+    say = stage_printer(s.name)
+    ctl = PurePursuit(lookahead=job.ocp.lookahead, gain=job.ocp.gain)
+    res = plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
+                         controller=ctl, progress=say, solver=job.ocp.solver,
+                         max_iter=job.ocp.max_iter, max_wall_time=job.ocp.max_wall_time)
+    head = {"scenario": s.resolved(), "scenario_file": str(s.source),
+            "margin": job.spec.margin, "corridor_m": job.truth.tolerance,
+            "planning_corridor_m": job.plan.tolerance, "truth": job.spec.truth}
+    if res.reference is None:
+        with staged_output(args.out) as out:
+            (out / "optimal").mkdir()
+            res.optimal.save(out / "optimal")
+            write_json(out / "summary.json", {**head, "success": False,
+                                              "status": res.optimal.summary["status"]})
+        sm = res.optimal.summary
+        print(f"error: {s.name}: the planning solve failed ({sm['status']}; solver status "
+              f"{sm['solver_status']}, {sm['iterations']} iterations): no profile to track; "
+              f"diagnostics written to {args.out}", file=sys.stderr)
+        return 1
+    ref = res.reference
+    rows_mc, summary_mc = [], []
+    if job.robustness is not None:
+        tasks = robustness_tasks(job, ref)
+        say(f"Monte Carlo: {len(tasks)} samples x {len(STRATEGIES)} strategies")
+        from studies.robustness import run_robustness
+
+        from .output import check_output_place
+
+        out_dir = check_output_place(args.out)
+        with tqdm(total=len(tasks), desc="robustness", unit="sample", delay=2.0,
+                  leave=False) as bar:
+            rows_mc = run_robustness(tasks, out_dir, workers=args.workers, dask=args.dask,
+                                     progress=bar.update)
+        summary_mc = summarise(rows_mc, job.truth.tolerance)
+    track_rows = [{"strategy": n, **{k: met[k] for k in _KEEP}}
+                  for n, (_, met) in res.runs.items()]
+    cols = ["t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"], "s_path", "e_y"]
+    with staged_output(args.out) as out:
+        (out / "optimal").mkdir()
+        res.optimal.save(out / "optimal")
+        write_csv(out / "track.csv", track_rows)
+        for name, (run, _) in res.runs.items():
+            keep = [c for c in cols if c in run.columns]
+            keep += [c for c in run.columns if c.startswith("u_") and c not in keep]
+            run.save(out / f"{name}.csv", keep)
+        gains = [{"s": float(sv), **{f"K_{n}": float(ref.gains[k, j]) for j, n in
+                                     enumerate(ref.states)}} for k, sv in enumerate(ref.s)]
+        write_csv(out / "gains.csv", gains)
+        runs = {n: run for n, (run, _) in res.runs.items()}
+        save_figure(plot_track_offsets(runs, ref, job.truth.tolerance, job.plan.tolerance,
+                                       f"{s.name}: tracking on the truth"), out / "offsets.png")
+        save_figure(plot_track_controls(runs, ref), out / "controls.png")
+        save_figure(plot_track_forces(runs, job.truth.vehicle.units), out / "forces.png")
+        if job.robustness is not None:
+            flat = []
+            for r in rows_mc:
+                row = {"idx": r["idx"], **r["point"], "status": r["status"]}
+                for st in STRATEGIES:
+                    for m in (*ROBUSTNESS_METRICS, "in_corridor", "reached_end"):
+                        row[f"{st}.{m}"] = r["metrics"].get(f"{st}.{m}", float("nan"))
+                row["error"] = r["error"]
+                flat.append(row)
+            write_csv(out / "robustness.csv", flat)
+            write_csv(out / "robustness_summary.csv", summary_mc)
+            save_figure(plot_robustness(rows_mc, STRATEGIES, job.truth.tolerance,
+                                        f"{s.name}: robustness over {len(rows_mc)} samples"),
+                        out / "robustness.png")
+        write_json(out / "summary.json", {
+            **head, "success": True, "lqr_failed_nodes": ref.lqr_failed,
+            "weights": dataclasses.asdict(job.weights),
+            "optimal": {k: res.optimal.summary[k] for k in
+                        ("status", "iterations", "solve_wall_time_s", "slip_energy_J",
+                         "max_corridor_deviation_resim_m")},
+            "strategies": {n: met for n, (_, met) in res.runs.items()},
+            "robustness": {"samples": len(rows_mc), "summary": summary_mc,
+                           "vary": job.robustness.vary if job.robustness else None,
+                           "seed": job.robustness.seed if job.robustness else None}})
+    for n, (_, met) in res.runs.items():
+        where = "inside" if met["in_corridor"] else "OUTSIDE"
+        print(f"{s.name}: {LABELS[n]:18s} peak |e_y| = {met['max_abs_e_y_m']:.4f} m "
+              f"({where} +-{job.truth.tolerance:g} m), slip {met['slip']:.4g} J, peak "
+              f"sprocket force {met['peak_sprocket_force_N']:.4g} N")
+    for row in summary_mc:
+        print(f"{s.name}: robustness {LABELS[row['strategy']]:18s} violation rate "
+              f"{row['violation_rate']:.1%}, p95 peak |e_y| {row['p95_max_abs_e_y_m']:.4f} m, "
+              f"mean slip {row['mean_slip_J']:.4g} J")
+    print(f"wrote {args.out}")
+    return 0

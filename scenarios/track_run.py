@@ -1,0 +1,256 @@
+"""``[track]`` and ``[robustness]`` of an optimize scenario: tracking an optimal profile.
+
+```toml
+[track]
+margin = 0.05           # share of the corridor half-width kept free when planning
+dt = 0.05               # control period of the LQR, s
+weights = { e_y = 1.0, e_psi = 1.0, motion = 0.01, control = 1.0 }  # x Bryson's rule
+[track.truth]           # the vehicle as it is, where the optimiser assumed otherwise
+"terrain.mu0" = 0.49    # scenario keys -> values (also "speed")
+
+[robustness]            # a Monte Carlo over the truth, run by the study machinery
+samples = 200
+seed = 0
+[robustness.vary]       # factors on the nominal values (see studies.montecarlo)
+"terrain.mu0" = { uniform = [0.6, 1.1] }
+"terrain.slip_constant" = { normal = 0.15 }
+mass = { normal = 0.1 }
+cg_height = { uniform = [0.9, 1.2] }
+speed = { normal = 0.05 }
+```
+
+The optimal profile is planned on the scenario's vehicle in the corridor narrowed by
+``margin`` and judged on the full corridor. The truth of ``[track.truth]`` and every
+Monte Carlo sample are validated as scenarios before any work.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field, Strict
+
+from ocp.tracking import STRATEGIES, LqrWeights
+
+from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
+from .loader import Scenario, parse_scenario, read_toml
+from .ocp_run import problem_from_scenario
+
+__all__ = ["TrackSpec", "RobustnessSpec", "TrackJob", "load_track", "robustness_tasks",
+           "ROBUSTNESS_METRICS"]
+
+_W = {f.name: f.default for f in dataclasses.fields(LqrWeights)}
+Weight = Annotated[float, Strict(), Field(gt=0, le=1e6, allow_inf_nan=False)]
+_F = ConfigDict(extra="forbid")
+
+#: Per-strategy figures summarised over a Monte Carlo (see :func:`summarise`).
+ROBUSTNESS_METRICS = ("max_abs_e_y_m", "p95_abs_e_y_m", "outside_share", "slip",
+                      "peak_sprocket_force_N")
+
+
+class _Weights(BaseModel):
+    model_config = _F
+    e_y: Weight = _W["e_y"]
+    e_psi: Weight = _W["e_psi"]
+    motion: Weight = _W["motion"]
+    control: Weight = _W["control"]
+
+
+class TrackSpec(BaseModel):
+    """``[track]`` (see the module docstring)."""
+
+    model_config = _F
+    margin: Annotated[float, Strict(), Field(ge=0, le=0.5, allow_inf_nan=False)] = 0.05
+    dt: Annotated[float, Strict(), Field(ge=0.005, le=0.5, allow_inf_nan=False)] = _W["dt"]
+    weights: _Weights = _Weights()
+    truth: dict[str, float | int] = {}
+
+
+class RobustnessSpec(BaseModel):
+    """``[robustness]`` (see the module docstring)."""
+
+    model_config = _F
+    samples: Annotated[int, Strict(), Field(ge=1, le=100_000)] = 200
+    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    vary: dict[str, dict]
+
+
+@dataclasses.dataclass
+class TrackJob:
+    """A validated tracking scenario: the planning problem, the truth, the samples."""
+
+    scenario: Scenario
+    plan: object  # ocp.problem.Problem, corridor narrowed by the margin
+    truth: object  # ocp.problem.Problem, the vehicle as it is, full corridor
+    transcription: object
+    ocp: object  # OcpSpec
+    spec: TrackSpec
+    weights: LqrWeights
+    robustness: RobustnessSpec | None
+    samples: list  # scenario dicts of the Monte Carlo samples (validated)
+    points: list  # their sampled values
+    data: dict  # the scenario file's dict
+
+
+def _err(src, section, err, model) -> ScenarioError:
+    e = err.errors()[0]
+    key = ".".join([section, *clean_loc(e["loc"])])
+    if e["type"] == "extra_forbidden":
+        return ScenarioError(f"{src}: {key}: unknown key"
+                             f"{did_you_mean(str(e['loc'][-1]), model.model_fields)}")
+    if e["type"] == "missing":
+        return ScenarioError(f"{src}: {key}: missing required key")
+    return ScenarioError(f"{src}: {key}: {e['msg']}, got {short_repr(e.get('input'))}")
+
+
+def _apply(data: dict, values: dict) -> dict:
+    from studies.design import apply_point
+
+    out = apply_point(data, values)
+    for k in ("track", "robustness"):
+        out.pop(k, None)
+    return out
+
+
+def _nominal(s: Scenario):
+    res = s.resolved()
+
+    def value(key: str):
+        if key == "speed":
+            return s.doc.speed
+        section, _, leaf = key.partition(".")
+        if section not in ("front", "rear", "joint", "terrain", "smoothing"):
+            return None
+        v = (res.get(section) or {}).get(leaf)
+        return v if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+    return value
+
+
+def load_track(path) -> TrackJob:
+    """Read and validate a tracking scenario, its truth and its Monte Carlo samples.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the offending key or value.
+    """
+    from studies.montecarlo import GROUPS, MonteCarlo
+
+    data = read_toml(path)
+    src = str(path)
+    s = parse_scenario(data, src)
+    if s.doc.track is None and s.doc.robustness is None:
+        raise ScenarioError(f"{src}: track: missing required table [track] (or "
+                            "[robustness])")
+    try:
+        spec = TrackSpec.model_validate(s.doc.track or {})
+    except pydantic.ValidationError as err:
+        raise _err(src, "track", err, TrackSpec) from None
+    base_pr, tr, ocp = problem_from_scenario(s)
+    plan = dataclasses.replace(base_pr, tolerance=base_pr.tolerance * (1 - spec.margin))
+    weights = LqrWeights(**spec.weights.model_dump(), dt=spec.dt)
+    nominal = _nominal(s)
+    for key, val in spec.truth.items():
+        if key in ("layout", "preset") or (key != "speed" and nominal(key) is None):
+            raise ScenarioError(f"{src}: track.truth.{key}: no numeric parameter of this "
+                                "vehicle (e.g. terrain.mu0, front.mass, speed)")
+    try:
+        truth_s = parse_scenario(_apply(data, spec.truth), src)
+    except ScenarioError as err:
+        raise ScenarioError(f"track.truth: {err}") from None
+    truth, _, _ = problem_from_scenario(truth_s, check=False)
+    rob, samples, points = None, [], []
+    if s.doc.robustness is not None:
+        try:
+            rob = RobustnessSpec.model_validate(s.doc.robustness)
+        except pydantic.ValidationError as err:
+            raise _err(src, "robustness", err, RobustnessSpec) from None
+        for key in rob.vary:
+            if key not in GROUPS and nominal(key) is None:
+                raise ScenarioError(f"{src}: robustness.vary.{key}: no numeric parameter "
+                                    "of this vehicle (allowed: scenario keys such as "
+                                    "terrain.mu0, speed, and the groups "
+                                    f"{', '.join(GROUPS)})")
+        try:
+            mc = MonteCarlo(dict(rob.vary), rob.samples, rob.seed)
+        except ValueError as err:
+            raise ScenarioError(f"{src}: robustness.{err}") from None
+        for k, pt in enumerate(mc.points(nominal)):
+            scen = _apply(data, pt)
+            try:
+                parse_scenario(scen, src)
+            except ScenarioError as err:
+                raise ScenarioError(f"robustness sample {k} {pt}: {err}") from None
+            samples.append(scen)
+            points.append(pt)
+    return TrackJob(s, plan, truth, tr, ocp, spec, weights, rob, samples, points, data)
+
+
+def reference_digest(ref) -> str:
+    """A short hash of a profile and its gains (a sample's row belongs to one profile)."""
+    h = hashlib.sha256()
+    for a in (ref.s, ref.X, ref.U, ref.gains):
+        h.update(np.ascontiguousarray(a, float).tobytes())
+    return h.hexdigest()[:12]
+
+
+def robustness_tasks(job: TrackJob, ref) -> list[dict]:
+    """One study task per Monte Carlo sample, each carrying the profile (it pickles)."""
+    from studies.design import point_key
+
+    digest = reference_digest(ref)
+    ctl = {"lookahead": job.ocp.lookahead, "gain": job.ocp.gain}
+    return [{"key": f"{point_key(pt)}-{digest}", "idx": k, "point": pt, "command": "track",
+             "scenario": scen, "source": job.scenario.source, "reference": ref,
+             "controller": ctl}
+            for k, (pt, scen) in enumerate(zip(job.points, job.samples, strict=True))]
+
+
+def summarise(rows, tolerance: float) -> list[dict]:
+    """Per strategy over the samples: corridor violation rate and percentiles.
+
+    ``violation_rate``: share of the samples whose run left the corridor (or did not
+    reach the path's end); ``p95_max_abs_e_y_m``: the 95th percentile over the samples
+    of each run's peak |e_y|; mean and 95th percentile of the slip energy.
+    """
+    ok = [r for r in rows if r["status"] != "error"]
+    out = []
+    for st in STRATEGIES:
+        def col(m, st=st):
+            return np.array([r["metrics"].get(f"{st}.{m}", math.nan) for r in ok], float)
+
+        inside = col("in_corridor")
+        reached = col("reached_end")
+        bad = (inside < 0.5) | (reached < 0.5) | ~np.isfinite(inside)
+        e = col("max_abs_e_y_m")
+        slip = col("slip")
+        fin = np.isfinite(e)
+        out.append({"strategy": st, "samples": len(ok),
+                    "violation_rate": float(np.mean(bad)) if len(ok) else math.nan,
+                    "not_reached_end": int(np.sum(reached < 0.5)),
+                    "p95_max_abs_e_y_m": float(np.percentile(e[fin], 95)) if fin.any()
+                    else math.nan,
+                    "mean_max_abs_e_y_m": float(np.mean(e[fin])) if fin.any() else math.nan,
+                    "mean_slip_J": float(np.nanmean(slip)) if fin.any() else math.nan,
+                    "p95_slip_J": float(np.nanpercentile(slip, 95)) if fin.any() else math.nan,
+                    "corridor_m": tolerance})
+    return out
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """Rows of dicts as CSV (every key, first-seen order)."""
+    import csv
+
+    names = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, names, restval="")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.8g}" if isinstance(v, float) else v) for k, v in r.items()})

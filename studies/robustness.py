@@ -1,0 +1,42 @@
+"""Monte Carlo robustness of tracking: the samples run as study points.
+
+Each sample (:mod:`studies.montecarlo`) is one task of :func:`studies.runner.run_point`
+(command ``track``): the truth's scenario and the profile to track. The rows go to a
+SQLite store, committed as they finish, so a killed run resumes where it stopped; a
+sample's key includes a digest of the profile, so rows of another profile are never
+taken for this one's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .runner import run_study, run_study_dask
+from .store import Store
+
+__all__ = ["run_robustness", "STORE_NAME"]
+
+#: The store's file name in the output folder.
+STORE_NAME = "robustness.sqlite"
+
+
+def run_robustness(tasks: list[dict], folder, workers: int = 1, dask: str | None = None,
+                   progress=None) -> list[dict]:
+    """Run the samples without a row in ``folder``'s store; return this profile's rows.
+
+    ``workers`` local processes, or a Dask scheduler address (``"local"``: a
+    LocalCluster of two workers).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    store = Store(folder / STORE_NAME)
+    try:
+        if dask:
+            run_study_dask(tasks, store, dask, progress)
+        else:
+            run_study(tasks, store, workers, progress)
+        keys = {t["key"] for t in tasks}
+        rows = [r for r in store.rows() if r["key"] in keys]
+    finally:
+        store.close()
+    return sorted(rows, key=lambda r: r["idx"])
