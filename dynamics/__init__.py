@@ -2,10 +2,21 @@
 
 Parameters and presets (:mod:`dynamics.params`), the symbolic model
 (:mod:`dynamics.model`), input programs (:mod:`dynamics.programs`), the simulator
-(:mod:`dynamics.simulate`), steady turning (:mod:`dynamics.steady`) and plots
-(:mod:`dynamics.plots`, imported on demand: it loads matplotlib).
+(:mod:`dynamics.simulate`), steady turning (:mod:`dynamics.steady`), the linearised
+steering response (:mod:`dynamics.linear`, :mod:`dynamics.response`; python-control is
+imported when a state-space model is made) and plots (:mod:`dynamics.plots`,
+:mod:`dynamics.response_plots`, imported on demand: they load matplotlib).
 """
 
+from .linear import (
+    OperatingPoint,
+    linearize,
+    modes,
+    operating_point,
+    steady_gain,
+    steering_tf,
+    step_comparison,
+)
 from .model import STATE_NAMES, Model, build_model
 from .params import (
     ASSUMED,
@@ -19,6 +30,7 @@ from .params import (
     vehicle_from_preset,
 )
 from .programs import Program, constant, ramp_hold, track_ramp
+from .response import ResponseSweep, response_sweep
 from .simulate import SimResult, initial_state, simulate, simulate_zoh, summary
 from .steady import SteadyPoint, SteadySolver, kinematic_radius, track_speeds
 
@@ -28,6 +40,15 @@ __all__ = [
     "STATE_NAMES",
     "JointParams",
     "Model",
+    "OperatingPoint",
+    "ResponseSweep",
+    "linearize",
+    "modes",
+    "operating_point",
+    "response_sweep",
+    "steady_gain",
+    "steering_tf",
+    "step_comparison",
     "Program",
     "SimResult",
     "SmoothingParams",

@@ -48,18 +48,24 @@ OCP_CASES = [f"ocp_{case}_{obj}" for case in ("lane_change", "turn90", "uturn")
 COMPARE_CASES = ["compare_lane_change", "compare_turn90", "compare_uturn"]
 STUDY_CASES = ["study_split_bias", "study_joint_position"]
 CODESIGN_CASE = "codesign_split_bias"
+RESPONSE_CASES = {"articulated": "response_articulated", "coupled": "response_coupled",
+                  "single": "response_single"}
+TRACK_CASE = "track_lane_change"
+#: Monte Carlo samples of the tracking case with ``--quick`` (the file's number otherwise).
+QUICK_SAMPLES = 4
 
 
 def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
     """Run all cases and write the results into ``out_dir`` (staged, then moved).
 
-    ``quick`` leaves out the sensitivity study, the optimal-steering examples and the
-    layout comparisons.
+    ``quick`` leaves out the sensitivity study, the optimal-steering examples, the
+    layout comparisons and the design studies, and runs the tracking Monte Carlo with
+    :data:`QUICK_SAMPLES` samples.
     """
     steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12"]
     n_sens = 1 + 2 * len(paper.SENSITIVITY)
-    total = len(steps) + 1 + (0 if quick else n_sens + len(OCP_CASES) + len(COMPARE_CASES)
-                              + len(STUDY_CASES) + 1)
+    total = len(steps) + 1 + len(RESPONSE_CASES) + 1 + (
+        0 if quick else n_sens + len(OCP_CASES) + len(COMPARE_CASES) + len(STUDY_CASES) + 1)
     bar = tqdm(total=total, desc="reproduce", unit="step", leave=False)
     data = {}
     with staged_output(out_dir) as out:
@@ -72,8 +78,12 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
         ocp_rows = [] if quick else _ocp_examples(out, bar)
         comparisons = {} if quick else _compare_examples(out, bar)
         studies = {} if quick else _study_examples(out, bar)
+        response = _response_examples(out, bar)
+        tracking = _tracking_example(out, bar, QUICK_SAMPLES if quick else None)
         bar.set_postfix_str("report")
         _write_all(out, data, sens, ocp_rows, comparisons, studies)
+        with open(out / "README.md", "a") as fh:
+            fh.write(_response_report(response) + _tracking_report(tracking))
         bar.update()
     bar.close()
     return [c for d in data.values() for c in d["claims"]]
@@ -173,6 +183,183 @@ def _study_examples(out, bar) -> dict:
     done[CODESIGN_CASE] = r.summary
     bar.update()
     return done
+
+
+def _response_examples(out, bar) -> dict:
+    """Steering response of the three layouts at full size (results/response/)."""
+    from dynamics.response_plots import plot_layout_gains
+
+    from .linearize_run import run_linearize, write_linearize
+    from .loader import load_scenario
+
+    done = {}
+    for layout, name in RESPONSE_CASES.items():
+        bar.set_postfix_str(name)
+        s = load_scenario(paper.CASES / f"{name}.toml")
+        sweep = run_linearize(s)
+        folder = out / "response" / layout
+        folder.mkdir(parents=True, exist_ok=True)
+        write_linearize(folder, sweep, name)
+        done[layout] = sweep
+        bar.update()
+    save_figure(plot_layout_gains(done, "Full size, straight running: steering response"),
+                out / "response" / "layouts.png")
+    return done
+
+
+def _tracking_example(out, bar, samples=None) -> dict:
+    """The lane change tracked on a slipperier terrain, and its Monte Carlo (tracking/)."""
+    import dataclasses
+
+    from ocp.baseline import PurePursuit
+    from ocp.tracking import STRATEGIES, plan_and_track
+    from ocp.tracking_plots import (
+        plot_robustness,
+        plot_track_controls,
+        plot_track_forces,
+        plot_track_offsets,
+    )
+    from studies.robustness import STORE_NAME, run_robustness
+
+    from .track_run import load_track, robustness_tasks, summarise
+
+    bar.set_postfix_str(TRACK_CASE)
+    job = load_track(paper.CASES / f"{TRACK_CASE}.toml")
+    if samples is not None:
+        job = dataclasses.replace(job, samples=job.samples[:samples],
+                                  points=job.points[:samples])
+    ctl = PurePursuit(lookahead=job.ocp.lookahead, gain=job.ocp.gain)
+    res = plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
+                         controller=ctl, solver=job.ocp.solver, max_iter=job.ocp.max_iter,
+                         max_wall_time=job.ocp.max_wall_time)
+    folder = out / "tracking"
+    folder.mkdir(parents=True, exist_ok=True)
+    if res.reference is None:
+        bar.update()
+        return {"job": job, "result": res, "rows": [], "summary": []}
+    runs = {n: run for n, (run, _) in res.runs.items()}
+    save_figure(plot_track_offsets(runs, res.reference, job.truth.tolerance,
+                                   job.plan.tolerance, f"{TRACK_CASE}: mu0 = "
+                                   f"{job.truth.vehicle.terrain.mu0:g} (planned at "
+                                   f"{job.plan.vehicle.terrain.mu0:g})"), folder / "offsets.png")
+    save_figure(plot_track_controls(runs, res.reference), folder / "controls.png")
+    save_figure(plot_track_forces(runs, job.truth.vehicle.units), folder / "forces.png")
+    rows = run_robustness(robustness_tasks(job, res.reference), folder, workers=2)
+    (folder / STORE_NAME).unlink()  # a working file of the run, not a result
+    summary = summarise(rows, job.truth.tolerance)
+    save_figure(plot_robustness(rows, STRATEGIES, job.truth.tolerance,
+                                f"{TRACK_CASE}: robustness over {len(rows)} samples"),
+                folder / "robustness.png")
+    from .track_run import write_csv
+
+    write_csv(folder / "robustness_summary.csv", summary)
+    write_csv(folder / "track.csv", [{"strategy": n, **{k: met[k] for k in (
+        "max_abs_e_y_m", "in_corridor", "slip", "peak_sprocket_force_N")}}
+        for n, (_, met) in res.runs.items()])
+    bar.update()
+    return {"job": job, "result": res, "rows": rows, "summary": summary}
+
+
+def _response_report(resp: dict) -> str:
+    """Steering response of the three layouts, measured in this run."""
+    if not resp:
+        return ""
+    L = ["", "## Steering response (`atvsteer linearize`)", "",
+         "Each layout at full size, linearised about straight running and a steady turn "
+         "from 1 to 10 m/s (`response_*.toml`): a python-control state-space model with "
+         "named signals (`dynamics.linear`). The steering input is the articulation angle "
+         "(articulated, through its rate servo) or the track speed difference dv "
+         "(skid-steered single and coupled). Yaw-rate gain is the steady yaw rate per "
+         "unit of steering; the largest real part is that of the vehicle's own poles "
+         "(the articulated layout's neutral steering mode at 0 left out).", "",
+         "| layout | steering | V0 (m/s) | yaw-rate gain | lat. acc. gain | largest real "
+         "part (1/s) | least damping | status |", "|---|---|---|---|---|---|---|---|"]
+    for layout, sw in resp.items():
+        unit = "per rad" if layout == "articulated" else "per m/s"
+        for r in sw.rows():
+            if r["speed_m_s"] not in (1.0, 5.0, 10.0):
+                continue
+            st = (f"zeta {r['steer']:g} deg" if layout == "articulated"
+                  else f"eps {r['steer']:g}")
+            L.append(f"| {layout} | {st} | {r['speed_m_s']:g} | "
+                     f"{_fmt(r.get('yaw_rate_front_gain'))} 1/s {unit} | "
+                     f"{_fmt(r.get('ay_front_gain'))} | {_fmt(r.get('max_real_pole_1_s'))} | "
+                     f"{_fmt(r.get('least_damping'), 2)} | {r['status']} |")
+    unstable = [(lay, r["speed_m_s"], r["steer"]) for lay, sw in resp.items()
+                for r in sw.rows() if r["status"] == "unstable"]
+    worst = max((r.get("step_error_yaw_rate_front", math.nan) for sw in resp.values()
+                 for r in sw.rows() if r["status"] == "ok"), default=math.nan)
+    if unstable:
+        lay, v, st = min(unstable, key=lambda u: u[1])
+        lays = sorted({u[0] for u in unstable})
+        L += ["", f"Unstable steady motions: {len(unstable)} (layouts: {', '.join(lays)}); "
+              f"the slowest at {v:g} m/s ({lay}, steer {st:g}), where a pair of complex "
+              "poles crosses into the right half-plane (see the gains figures)."]
+    L += ["", f"The linear models agree with the nonlinear simulation of the same small "
+          f"step: the largest relative error in yaw rate over 5 s at a stable point is "
+          f"{worst:.2%}.", "",
+          "![steering response of the layouts](response/layouts.png)", "",
+          "Per layout (`response/<layout>/`): [articulated pole map](response/articulated/"
+          "pole_map.png), [Bode plot](response/articulated/bode_yaw_rate.png), [step "
+          "responses, linear over nonlinear](response/articulated/step.png), [gains and "
+          "damping against speed](response/articulated/gains.png); the same for "
+          "[coupled](response/coupled/gains.png) and [single](response/single/gains.png); "
+          "tables `response.csv`, `poles.csv`, `transfer_functions.txt`.", ""]
+    return "\n".join(L) + "\n"
+
+
+def _tracking_report(tr: dict) -> str:
+    """The tracking comparison and its Monte Carlo, measured in this run."""
+    from ocp.tracking_plots import LABELS
+
+    if not tr:
+        return ""
+    job, res = tr["job"], tr["result"]
+    L = ["", "## Closed-loop tracking and robustness (`atvsteer track`)", ""]
+    if res.reference is None:
+        return "\n".join(L + [f"The planning solve failed: {res.optimal.summary['status']}.",
+                              ""]) + "\n"
+    tol, plan_tol = job.truth.tolerance, job.plan.tolerance
+    L += [f"The full-size lane change (`{TRACK_CASE}.toml`) is planned for minimal slip at "
+          f"mu0 = {job.plan.vehicle.terrain.mu0:g} in the corridor narrowed by "
+          f"{job.spec.margin:.0%} (+-{plan_tol:g} m: an optimum rides the edge of its "
+          "corridor, so some room is kept for the tracking error), then driven on "
+          f"mu0 = {job.truth.vehicle.terrain.mu0:g} (30 % lower) and judged on the full "
+          f"+-{tol:g} m corridor. The LQR (python-control `lqr` of the path-error "
+          "dynamics linearised at every node of the profile, scheduled by arc length) "
+          "corrects the profile's articulation rate:", "",
+          "| strategy | peak abs e_y (m) | in the corridor | slip energy (J) | peak sprocket "
+          "force (N) |", "|---|---|---|---|---|"]
+    for n, (_, m) in res.runs.items():
+        L.append(f"| {LABELS[n]} | {m['max_abs_e_y_m']:.4f} | "
+                 f"{'yes' if m['in_corridor'] else 'no'} | {m['slip']:.0f} | "
+                 f"{m['peak_sprocket_force_N']:.0f} |")
+    vary = ", ".join(f"{k} {next(iter(d))} {next(iter(d.values()))}" for k, d in
+                     job.robustness.vary.items())
+    L += ["", "![tracking on the slipperier terrain](tracking/offsets.png)", "",
+          f"**Monte Carlo** over {len(tr['rows'])} samples (seed {job.robustness.seed}; "
+          f"factors on the nominal values: {vary}), every sample driven by the three "
+          "strategies through the study machinery (two worker processes):", "",
+          "| strategy | corridor violation rate | 95th percentile of the peak abs e_y (m) "
+          "| mean slip energy (J) | 95th percentile of the slip energy (J) |",
+          "|---|---|---|---|---|"]
+    for r in tr["summary"]:
+        L.append(f"| {LABELS[r['strategy']]} | {r['violation_rate']:.1%} | "
+                 f"{r['p95_max_abs_e_y_m']:.4f} | {r['mean_slip_J']:.0f} | "
+                 f"{r['p95_slip_J']:.0f} |")
+    sm = {r["strategy"]: r for r in tr["summary"]}
+    ol, lq, pp = (sm[k] for k in ("open_loop", "lqr", "pure_pursuit"))
+    L += ["", f"The open-loop profile is a function of time: on another speed or terrain "
+          f"the steering comes at another place, and {ol['violation_rate']:.0%} of its "
+          f"runs leave the corridor. Scheduled by where the vehicle is and corrected by "
+          f"the LQR, the same profile leaves it in {lq['violation_rate']:.0%} of the "
+          f"samples, at a mean slip energy {lq['mean_slip_J'] / pp['mean_slip_J']:.2f} "
+          f"times that of pure pursuit (which leaves it in {pp['violation_rate']:.0%}).",
+          "",
+          "![robustness histograms](tracking/robustness.png)", "",
+          "Data: `tracking/robustness_summary.csv`, `tracking/track.csv`; figures: "
+          "[controls](tracking/controls.png), [sprocket forces](tracking/forces.png).", ""]
+    return "\n".join(L) + "\n"
 
 
 def _write_all(out, data, sens, ocp_rows=(), comparisons=None, studies=None):

@@ -5,17 +5,24 @@
 :func:`run_study_folder` runs the points without a row (a killed study resumes), in a
 local process pool (:func:`run_study`) or on a Dask distributed cluster
 (:func:`run_study_dask`), into ``study.sqlite``, and writes ``study.csv`` and the
-figures (:mod:`studies.plots`, imported on demand).
+figures (:mod:`studies.plots`, imported on demand). :class:`MonteCarlo` samples
+uncertain parameters as factors on their nominal values; :func:`run_robustness` runs
+tracking samples (:mod:`ocp.tracking`) through the same store and runners.
 """
 
 from .design import DESIGN_KINDS, Design, apply_point, point_key
+from .montecarlo import GROUPS, MonteCarlo
+from .robustness import run_robustness
 from .runner import run_point, run_study, run_study_dask
 from .store import Store
 from .study import Study, StudySpec, load_study, run_study_folder
 
 __all__ = [
     "DESIGN_KINDS",
+    "GROUPS",
     "Design",
+    "MonteCarlo",
+    "run_robustness",
     "Store",
     "Study",
     "StudySpec",

@@ -105,10 +105,11 @@ def _track(s, task):
     m = {}
     for name, (_, met) in out.items():
         m.update(_flat(met, f"{name}."))
-    ok = all(met["reached_end"] for _, met in out.values())
-    msg = "" if ok else "; ".join(f"{n}: {run.stats.get('message')}" for n, (run, met) in
-                                  out.items() if not met["reached_end"])
-    return ok, m, msg
+    # a run that did not reach the path's end (an open-loop profile that ends short of
+    # it) is a result, in its metrics; an integration that failed is a failed sample
+    bad = {n: run.stats.get("message", "") for n, (run, _) in out.items()
+           if "failed" in str(run.stats.get("message", ""))}
+    return not bad, m, "; ".join(f"{n}: {msg}" for n, msg in bad.items())
 
 
 def run_point(task: dict) -> dict:

@@ -160,3 +160,70 @@ def test_optimize_failure_exits_1_and_keeps_diagnostics(tmp_path, monkeypatch):
     summ = json.loads((out / "summary.json").read_text())
     assert summ["success"] is False and summ["iterations"] == 2
     assert "did not converge" in summ["status"]
+
+
+LINEARIZE = """
+layout = "coupled"
+preset = "full_size"
+speed = 4.0
+[linearize]
+speeds = [2.0, 6.0]
+steer = [1.0, 1.2]
+"""
+
+
+def test_linearize_writes_tables_and_figures(tmp_path):
+    import csv
+
+    out = tmp_path / "out"
+    assert main(["linearize", str(_write(tmp_path, LINEARIZE)), "--out", str(out)]) == 0
+    for f in ("response.csv", "poles.csv", "transfer_functions.txt", "summary.json",
+              "pole_map.png", "bode_yaw_rate.png", "bode_lateral_acceleration.png",
+              "step.png", "gains.png"):
+        assert (out / f).exists(), f
+    rows = list(csv.DictReader(open(out / "response.csv")))
+    assert [(float(r["speed_m_s"]), float(r["steer"])) for r in rows] == [
+        (2.0, 1.0), (2.0, 1.2), (6.0, 1.0), (6.0, 1.2)]
+    # the coupled vehicle loses its stability in the tight turn at speed (measured:
+    # largest real part of a pole +0.02 1/s at 6 m/s, eps = 1.2)
+    status = {(r["speed_m_s"], r["steer"]): r["status"] for r in rows}
+    assert status["2", "1"] == "ok" and status["6", "1.2"] == "unstable"
+    poles = list(csv.DictReader(open(out / "poles.csv")))
+    assert {p["block"] for p in poles} == {"vehicle", "path"}
+    assert len(poles) == 4 * 7  # seven states of the coupled layout per point
+
+
+TRACK = ocp_lane_change(40) + """
+[track]
+margin = 0.05
+[track.truth]
+"terrain.mu0" = 0.49
+[robustness]
+samples = 2
+[robustness.vary]
+"terrain.mu0" = { uniform = [0.7, 1.0] }
+speed = { normal = 0.02 }
+"""
+
+
+def test_track_writes_the_comparison_and_the_monte_carlo(tmp_path, capsys):
+    import csv
+
+    out = tmp_path / "out"
+    assert main(["track", str(_write(tmp_path, TRACK)), "--out", str(out)]) == 0
+    for f in ("track.csv", "open_loop.csv", "lqr.csv", "pure_pursuit.csv", "gains.csv",
+              "optimal/solution.csv", "summary.json", "offsets.png", "controls.png",
+              "forces.png", "robustness.csv", "robustness_summary.csv", "robustness.png",
+              "robustness.sqlite"):
+        assert (out / f).exists(), f
+    rows = {r["strategy"]: r for r in csv.DictReader(open(out / "track.csv"))}
+    assert set(rows) == {"open_loop", "lqr", "pure_pursuit"}
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["corridor_m"] == 0.1 and summ["planning_corridor_m"] == pytest.approx(0.095)
+    assert summ["truth"] == {"terrain.mu0": 0.49}
+    assert len(summ["robustness"]["summary"]) == 3
+    mc = list(csv.DictReader(open(out / "robustness.csv")))
+    assert len(mc) == 2 and all(r["status"] == "ok" for r in mc)
+    assert "lqr.max_abs_e_y_m" in mc[0] and "terrain.mu0" in mc[0]
+    text = capsys.readouterr().out
+    assert "optimal + LQR" in text and "violation rate" in text

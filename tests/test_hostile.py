@@ -363,3 +363,59 @@ def test_path_at_the_edge_of_reach_fails_honestly(tmp_path, capsys):
     assert lines[-1].startswith("hint: the path's smallest radius is 7.3 m")
     summ = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summ["success"] is False
+
+
+# --- linearize and track ----------------------------------------------------------------
+
+LIN = SIM.replace("[steering]\nrate = 3.6\n", "") + "[linearize]\nspeeds = [0.1, 0.2]\n"
+
+
+@pytest.mark.parametrize("old,new,needle", [
+    ("speeds = [0.1, 0.2]", "speeds = [0.1, 0.2]\nfoo = 1", "linearize.foo: unknown key"),
+    ("speeds = [0.1, 0.2]", "speeds = []", "linearize.speeds"),
+    ("speeds = [0.1, 0.2]", "speeds = [0.1, 99.0]", "linearize.speeds.1"),
+    ("speeds = [0.1, 0.2]", "speeds = [0.1]\nsteer = [90.0]", "linearize.steer.0"),
+    ("speeds = [0.1, 0.2]", "speeds = [0.1]\nomega = [10.0, 1.0]", "linearize.omega"),
+    ("speeds = [0.1, 0.2]", "speeds = [0.1]\nstep = 0.5", "linearize.step"),
+    ("speeds = [0.1, 0.2]", "speeds = [0.1]\nstep_duration = 1e9", "linearize.step_duration"),
+    ("speeds = [0.1, 0.2]", "speeds = [" + ", ".join(["0.1"] * 100) + "]\nsteer = [" +
+     ", ".join(["1.0"] * 5) + "]", "operating points"),
+])
+def test_linearize_values(tmp_path, capsys, old, new, needle):
+    assert_refused(tmp_path, capsys, "linearize", LIN.replace(old, new), needle)
+
+
+def test_linearize_skid_steer_is_a_ratio(tmp_path, capsys):
+    text = COUPLED.replace("[steering]\nratio = 1.2\nrise_time = 1.0\n", "") + \
+        "[linearize]\nsteer = [0.0]\n"
+    assert_refused(tmp_path, capsys, "linearize", text, "linearize.steer.0")
+
+
+TRK = OCP + "[track]\nmargin = 0.05\n"
+
+
+@pytest.mark.parametrize("extra,needle", [
+    ("", "track: missing required table"),
+    ("[track]\nmargin = 0.9\n", "track.margin"),
+    ("[track]\nweights = { e_y = -1.0 }\n", "track.weights.e_y"),
+    ("[track]\nbogus = 1\n", "track.bogus: unknown key"),
+    ("[track.truth]\n\"terrain.mu00\" = 0.4\n", "track.truth.terrain.mu00"),
+    ("[track.truth]\n\"terrain.mu0\" = -0.4\n", "track.truth: terrain: mu0 = -0.4"),
+    ("[track]\n[robustness]\nsamples = 2\n", "robustness.vary: missing required key"),
+    ("[track]\n[robustness]\n[robustness.vary]\n\"terrain.mu0\" = { normal = 2.0 }\n",
+     "standard deviation"),
+    ("[track]\n[robustness]\n[robustness.vary]\nwheels = { normal = 0.1 }\n",
+     "robustness.vary.wheels"),
+    ("[track]\n[robustness]\nsamples = 0\n[robustness.vary]\nmass = { normal = 0.1 }\n",
+     "robustness.samples"),
+    ("[track]\n[robustness]\n[robustness.vary]\n\"front.road_wheels\" = { normal = 0.1 }\n",
+     "road_wheels"),
+])
+def test_track_values(tmp_path, capsys, extra, needle):
+    assert_refused(tmp_path, capsys, "track", OCP + extra, needle)
+
+
+def test_track_sample_with_an_impossible_value_is_refused(tmp_path, capsys):
+    text = TRK + "[robustness]\nsamples = 50\n[robustness.vary]\n" \
+        "\"terrain.mu0\" = { uniform = [0.05, 5.0] }\n"
+    assert_refused(tmp_path, capsys, "track", text, "robustness sample")
