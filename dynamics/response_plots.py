@@ -139,28 +139,37 @@ def plot_step(sweep, outputs=("yaw_rate_front", "ay_front", "e_y"), limit: int =
     return fig
 
 
-def plot_gains(sweep, title: str = ""):
-    """Yaw-rate gain, least damping and largest real pole against speed, per steering."""
+def plot_gains(sweep, title: str = "", against: str = "speed"):
+    """Yaw-rate gain, least damping and largest real pole, one line per speed or steer.
+
+    ``against="speed"``: against the mean track speed, a line per steady steering;
+    ``against="steer"``: against the steady articulation angle or speed ratio, a line
+    per speed.
+    """
     pts = _solved(sweep)
-    steers = sorted({p.row["steer"] for p in pts})
+    by_speed = against == "speed"
+    groups = sorted({p.row["steer"] if by_speed else p.op.speed for p in pts})
     fig, axes = subplots(3, 1, figsize=(7, 7.5), sharex=True)
-    for k, st in enumerate(steers):
-        sel = sorted((p for p in pts if p.row["steer"] == st), key=lambda p: p.op.speed)
-        V = [p.op.speed for p in sel]
-        lab = _steer_text(sweep, st)
-        axes[0].plot(V, [p.row["yaw_rate_front_gain"] for p in sel], "o-", color=f"C{k}",
+    for k, g in enumerate(groups):
+        sel = [p for p in pts if (p.row["steer"] if by_speed else p.op.speed) == g]
+        sel.sort(key=lambda p: p.op.speed if by_speed else p.row["steer"])
+        xs = [p.op.speed if by_speed else p.row["steer"] for p in sel]
+        lab = _steer_text(sweep, g) if by_speed else f"{g:g} m/s"
+        axes[0].plot(xs, [p.row["yaw_rate_front_gain"] for p in sel], "o-", color=f"C{k % 10}",
                      label=lab)
-        axes[1].plot(V, [p.row["least_damping"] for p in sel], "o-", color=f"C{k}")
-        axes[2].plot(V, [p.row["max_real_pole_1_s"] for p in sel], "o-", color=f"C{k}")
+        axes[1].plot(xs, [p.row["least_damping"] for p in sel], "o-", color=f"C{k % 10}")
+        axes[2].plot(xs, [p.row["max_real_pole_1_s"] for p in sel], "o-", color=f"C{k % 10}")
     axes[0].set_ylabel(f"yaw-rate gain\n(1/s per {_UNIT_IN[sweep.steering]})")
     axes[1].set_ylabel("least damping ratio\n(complex poles)")
     axes[2].set_ylabel("largest real part\nof a pole (1/s)")
     axes[2].axhline(0, color="0.3", lw=0.8)
-    axes[2].set_xlabel("Mean track speed V0 (m/s)")
+    axes[2].set_xlabel("Mean track speed V0 (m/s)" if by_speed else (
+        "Steady articulation angle zeta (deg)" if sweep.layout == "articulated"
+        else "Steady track speed ratio eps"))
     for a in axes:
         a.grid(True, alpha=0.3)
     if pts:
-        axes[0].legend(fontsize=8)
+        axes[0].legend(fontsize=7, ncol=2)
     if not any(math.isfinite(p.row["least_damping"]) for p in pts):
         axes[1].text(0.5, 0.5, "no complex poles: every mode is real", ha="center",
                      va="center", transform=axes[1].transAxes, color="0.4")

@@ -3,7 +3,8 @@
 Writes ``response.csv`` (per operating point: steady motion, gains, stability, step
 errors), ``poles.csv``, ``transfer_functions.txt``, ``summary.json`` and the figures
 ``pole_map.png``, ``bode_yaw_rate.png``, ``bode_lateral_acceleration.png``,
-``step.png`` and ``gains.png``.
+``step.png`` and ``gains.png`` (against speed; with more than two steady steering
+inputs also ``gains_steer.png``, against them).
 """
 
 from __future__ import annotations

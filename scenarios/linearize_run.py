@@ -126,3 +126,6 @@ def write_linearize(out, sweep: ResponseSweep, name: str) -> None:
     save_figure(plot_bode(sweep, "ay_front"), out / "bode_lateral_acceleration.png")
     save_figure(plot_step(sweep), out / "step.png")
     save_figure(plot_gains(sweep, f"{name}: steering response"), out / "gains.png")
+    if len({r["steer"] for r in sweep.rows()}) > 2:
+        save_figure(plot_gains(sweep, f"{name}: steering response", against="steer"),
+                    out / "gains_steer.png")

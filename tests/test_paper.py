@@ -81,3 +81,20 @@ def test_fig11_rear_runs_outside_the_front_path():
     c = claim("fig11", "the front unit pulls the rear one")
     assert c.holds, c.measured
     assert all(v < 0 for v in data("fig11")["offsets"].values())
+
+
+@pytest.mark.slow
+def test_reproduce_quick_writes_the_report_with_every_section(tmp_path):
+    from scenarios.cli import main
+
+    out = tmp_path / "results"
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
+    text = (out / "README.md").read_text()
+    for head in ("## Steering response (`atvsteer linearize`)",
+                 "## Closed-loop tracking and robustness (`atvsteer track`)"):
+        assert head in text
+    for f in ("response/layouts.png", "response/articulated/pole_map.png",
+              "response/coupled/response.csv", "tracking/offsets.png",
+              "tracking/robustness.png", "tracking/robustness_summary.csv"):
+        assert (out / f).exists(), f
+    assert not (out / "tracking" / "robustness.sqlite").exists()
