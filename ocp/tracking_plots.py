@@ -101,7 +101,12 @@ def plot_robustness(rows, strategies, tolerance: float, title: str = ""):
         vals = np.concatenate([d[np.isfinite(d)] for d in data.values()] or [np.zeros(0)])
         if len(vals) == 0:
             continue
-        bins = np.linspace(vals.min(), vals.max() + 1e-12, 31)
+        lo, hi = vals.min(), vals.max()
+        wide = lo > 0 and hi / lo > 20  # a long tail: logarithmic bins keep both ends legible
+        bins = np.geomspace(lo, hi * (1 + 1e-9), 41) if wide else np.linspace(
+            lo, hi + 1e-12, 31)
+        if wide:
+            ax.set_xscale("log")
         for s, d in data.items():
             d = d[np.isfinite(d)]
             ax.hist(d, bins=bins, histtype="step", lw=1.5, label=LABELS[s],

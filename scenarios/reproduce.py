@@ -287,17 +287,26 @@ def _response_report(resp: dict) -> str:
                      f"{_fmt(r.get('least_damping'), 2)} | {r['status']} |")
     unstable = [(lay, r["speed_m_s"], r["steer"]) for lay, sw in resp.items()
                 for r in sw.rows() if r["status"] == "unstable"]
-    worst = max((r.get("step_error_yaw_rate_front", math.nan) for sw in resp.values()
-                 for r in sw.rows() if r["status"] == "ok"), default=math.nan)
+    errs = [(r.get("step_error_yaw_rate_front", math.nan), lay, r) for lay, sw in
+            resp.items() for r in sw.rows() if r["status"] == "ok"]
+    errs = [e for e in errs if math.isfinite(e[0])]
+    worst = max(errs, key=lambda e: e[0]) if errs else (math.nan, "", {})
+    below = sum(e[0] < 0.02 for e in errs)
     if unstable:
         lay, v, st = min(unstable, key=lambda u: u[1])
         lays = sorted({u[0] for u in unstable})
         L += ["", f"Unstable steady motions: {len(unstable)} (layouts: {', '.join(lays)}); "
               f"the slowest at {v:g} m/s ({lay}, steer {st:g}), where a pair of complex "
               "poles crosses into the right half-plane (see the gains figures)."]
-    L += ["", f"The linear models agree with the nonlinear simulation of the same small "
-          f"step: the largest relative error in yaw rate over 5 s at a stable point is "
-          f"{worst:.2%}.", "",
+    w_err, w_lay, w_row = worst
+    L += ["", f"The linear models against the nonlinear simulation of the same small step "
+          f"(0.001 rad/s of articulation rate, or dv = 0.002 V0): the relative error in "
+          f"yaw rate over 5 s is below 2 % at {below} of the {len(errs)} stable points; "
+          f"the largest, {w_err:.2%}, is the {w_lay} layout at "
+          f"{w_row.get('speed_m_s', math.nan):g} m/s, steer {w_row.get('steer', math.nan):g} "
+          f"(its slowest pole at {w_row.get('max_real_pole_1_s', math.nan):.2f} 1/s, where "
+          "the step response drifts furthest from the operating point; the error is of "
+          "first order in the step: it halves with the step).", "",
           "![steering response of the layouts](response/layouts.png)", "",
           "Per layout (`response/<layout>/`): [articulated pole map](response/articulated/"
           "pole_map.png), [Bode plot](response/articulated/bode_yaw_rate.png), [step "

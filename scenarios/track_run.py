@@ -149,6 +149,10 @@ def load_track(path) -> TrackJob:
     if s.doc.track is None and s.doc.robustness is None:
         raise ScenarioError(f"{src}: track: missing required table [track] (or "
                             "[robustness])")
+    if s.doc.design:
+        raise ScenarioError(f"{src}: design: a co-design profile is not tracked here; "
+                            "optimise the design first, set its values in the scenario, "
+                            "then track")
     try:
         spec = TrackSpec.model_validate(s.doc.track or {})
     except pydantic.ValidationError as err:

@@ -419,3 +419,8 @@ def test_track_sample_with_an_impossible_value_is_refused(tmp_path, capsys):
     text = TRK + "[robustness]\nsamples = 50\n[robustness.vary]\n" \
         "\"terrain.mu0\" = { uniform = [0.05, 5.0] }\n"
     assert_refused(tmp_path, capsys, "track", text, "robustness sample")
+
+
+def test_track_refuses_a_co_design(tmp_path, capsys):
+    text = TRK + '[design]\n"front.bias" = [-0.1, 0.1]\n'
+    assert_refused(tmp_path, capsys, "track", text, "design: a co-design profile")

@@ -193,3 +193,28 @@ seed = 5
     keys = {t["key"] for t in robustness_tasks(job, other)}
     assert not keys & store.done()
     store.close()
+
+
+def test_skid_steering_lqr_corrects_the_track_speed_difference():
+    """Single unit: on mu0 30 % lower the LQR follows its profile far closer than open loop."""
+    from ocp.solver import solve
+
+    text = ocp_lane_change(40).replace('layout = "articulated"', 'layout = "single"')
+    s = parse_scenario(__import__("tomllib").loads(text), "lane")
+    pr, tr, _ = problem_from_scenario(s)
+    plan = dataclasses.replace(pr, tolerance=pr.tolerance * (1 - MARGIN))
+    model = build_model(s.vehicle)
+    res = solve(plan, tr, model=model)
+    assert res.success
+    ref = reference_from(res, plan, model)
+    assert ref.steer == "dv_rate" and "dv" in ref.states
+    out = track(_with_mu(pr, 0.7), model, ref, strategies=("open_loop", "lqr"))
+    e_ref = ref.X[:, ref.states.index("e_y")]
+
+    def tracking_error(run):
+        return np.max(np.abs(run["e_y"] - np.interp(run["s_path"], ref.s, e_ref)))
+
+    ol, lqr = (out[k][0] for k in ("open_loop", "lqr"))
+    assert tracking_error(lqr) < 0.3 * tracking_error(ol)
+    assert out["lqr"][1]["in_corridor"] and not out["open_loop"][1]["in_corridor"]
+    assert np.max(np.abs(lqr["dv"])) <= plan.dv_max + 1e-12
