@@ -101,10 +101,14 @@ def plot_robustness(rows, strategies, tolerance: float, title: str = ""):
         vals = np.concatenate([d[np.isfinite(d)] for d in data.values()] or [np.zeros(0)])
         if len(vals) == 0:
             continue
-        lo, hi = vals.min(), vals.max()
+        lo, hi = vals.min(), vals.max() * (1 + 1e-9)
         wide = lo > 0 and hi / lo > 20  # a long tail: logarithmic bins keep both ends legible
-        bins = np.geomspace(lo, hi * (1 + 1e-9), 41) if wide else np.linspace(
-            lo, hi + 1e-12, 31)
+        space = np.geomspace if wide else np.linspace
+        edge = tolerance * f if metric == "max_abs_e_y_m" else None
+        if edge is not None and lo < edge < hi:  # the corridor edge is a bin edge
+            bins = np.unique(np.concatenate([space(lo, edge, 16), space(edge, hi, 26)]))
+        else:
+            bins = space(lo, hi, 41 if wide else 31)
         if wide:
             ax.set_xscale("log")
         for s, d in data.items():
