@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import csv
+
 import numpy as np
 
-__all__ = ["to_jsonable"]
+__all__ = ["to_jsonable", "write_rows"]
 
 
 def to_jsonable(obj):
@@ -27,3 +29,18 @@ def to_jsonable(obj):
         f = float(obj)
         return f if np.isfinite(f) else None
     return obj
+
+
+def write_rows(path, rows: list[dict], digits: int = 10, missing: str = "nan") -> None:
+    """Rows of dicts as CSV: every key that any row has, in first-seen order.
+
+    Floats with ``digits`` significant digits; a key a row lacks is written as
+    ``missing``.
+    """
+    names = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, names, restval=missing)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.{digits}g}" if isinstance(v, float) else v)
+                        for k, v in r.items()})

@@ -10,7 +10,6 @@ The result is a :class:`ResponseSweep` of plain rows and arrays, saved as CSV.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from pathlib import Path
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .interrupt import check, interruptible
+from .io import write_rows
 from .linear import (
     OperatingPoint,
     linearize,
@@ -92,8 +92,8 @@ class ResponseSweep:
     def save(self, folder) -> None:
         """Write ``response.csv``, ``poles.csv`` and ``transfer_functions.txt``."""
         folder = Path(folder)
-        _write_csv(folder / "response.csv", self.rows())
-        _write_csv(folder / "poles.csv", self.pole_rows())
+        write_rows(folder / "response.csv", self.rows())
+        write_rows(folder / "poles.csv", self.pole_rows())
         lines = []
         for p in self.points:
             for name, G in p.tf.items():
@@ -102,15 +102,6 @@ class ResponseSweep:
                 lines.append(str(G).strip())
                 lines.append("")
         (folder / "transfer_functions.txt").write_text("\n".join(lines))
-
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    names = list(dict.fromkeys(k for r in rows for k in r))  # every key, first-seen order
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, names, restval="nan")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
 
 
 def _summary(poles):

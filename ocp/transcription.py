@@ -212,8 +212,11 @@ class Transcribed:
         kap = ca.SX.sym("kap", self.npts)
         p = ca.SX.sym("p", len(m.param_names))
         ufix = ca.SX.sym("ufix", m.nu)
-        u_phys = uc * self.u_scale
-        xs = ca.DM(self.x_scale)
+        # the scales are an input, not constants: the stage function is then the same
+        # for every problem of one structure (its compiled code is cached by structure)
+        sc = ca.SX.sym("scale", self.nxo + self.nuc + self.npt)
+        xs, us, ps = sc[:self.nxo], sc[self.nxo:self.nxo + self.nuc], sc[self.nxo + self.nuc:]
+        u_phys = uc * us
         X0 = x0 * xs
         hs = h / self.ms
         eq, ineq, terms = [], [], ca.DM.zeros(len(TERMS))
@@ -221,7 +224,7 @@ class Transcribed:
             pts = []
             for i in range(self.d):
                 q = (sub * self.d + i) * self.npt
-                blk = V[q:q + self.npt] * ca.DM(self.pt_scale)
+                blk = V[q:q + self.npt] * ps
                 pts.append((blk[:self.nxo], blk[self.nxo:self.nxo + self.nz],
                             blk[self.nxo + self.nz:]))
             evals = [self._point(X, z, w, u_phys, ufix, kap[sub * self.d + i], p)
@@ -234,10 +237,15 @@ class Transcribed:
             terms = terms + hs * sum(self.b[i] * evals[i][3] for i in range(self.d))
             X0 = pts[-1][0]
         xnext = X0 / xs
-        return ca.Function("stage", [x0, uc, V, h, kap, p, ufix],
+        return ca.Function("stage", [x0, uc, V, h, kap, p, ufix, sc],
                            [ca.vertcat(*eq), ca.vertcat(*ineq), xnext, terms],
-                           ["x0", "u", "V", "h", "kap", "p", "ufix"],
+                           ["x0", "u", "V", "h", "kap", "p", "ufix", "scale"],
                            ["eq", "ineq", "xnext", "terms"])
+
+    @property
+    def stage_scale(self) -> np.ndarray:
+        """The ``scale`` input of the stage function: x, u and stage-point scales."""
+        return np.concatenate([self.x_scale, self.u_scale, self.pt_scale])
 
     # --- NLP ------------------------------------------------------------------------
     def _build(self):
@@ -272,7 +280,8 @@ class Transcribed:
         kapm = ca.reshape(parts["kap"], self.npts, N)
         F = self.stage.map(N, "serial")
         hrow = ca.reshape(parts["h"], 1, N)
-        eq, ineq, xnext, terms = F(Xk, Uk, Vk, hrow, kapm, p_eff, ufix_eff)
+        eq, ineq, xnext, terms = F(Xk, Uk, Vk, hrow, kapm, p_eff, ufix_eff,
+                                   ca.DM(self.stage_scale))
         Xnext = ca.horzcat(Xk[:, 1:], xN)
         gap = Xnext - xnext
         self.n_eq, self.n_ineq = eq.shape[0], ineq.shape[0]

@@ -36,6 +36,7 @@ import numpy as np
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
+from dynamics.io import write_rows
 from ocp.tracking import STRATEGIES, LqrWeights
 
 from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
@@ -249,12 +250,5 @@ def summarise(rows, tolerance: float) -> list[dict]:
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
-    """Rows of dicts as CSV (every key, first-seen order)."""
-    import csv
-
-    names = list(dict.fromkeys(k for r in rows for k in r))
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, names, restval="")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.8g}" if isinstance(v, float) else v) for k, v in r.items()})
+    """Rows of dicts as CSV (every key, first-seen order; 8 significant digits)."""
+    write_rows(path, rows, digits=8, missing="")
