@@ -120,7 +120,7 @@ def _row(layout, kind, status, reason, metrics=None, tol=math.nan, objective=mat
 
 def compare(problems: dict, transcription: MultipleShooting | None = None, *,
             solver: str = "ipopt", controller: PurePursuit = PurePursuit(),
-            max_iter: int | None = None, progress=None) -> Comparison:
+            max_iter: int | None = None, progress=None, compile: bool = True) -> Comparison:
     """Solve each layout's problem and tabulate optimal and baseline runs.
 
     Parameters
@@ -138,6 +138,8 @@ def compare(problems: dict, transcription: MultipleShooting | None = None, *,
         Iteration cap of each solver attempt (default :data:`ocp.solver.MAX_ITER`).
     progress : callable, optional
         ``progress(text)`` as each layout starts.
+    compile : bool
+        Compiled stage derivatives (see :func:`ocp.solver.solve`).
     """
     say = progress or (lambda text: None)
     rows, results = [], {}
@@ -161,7 +163,7 @@ def compare(problems: dict, transcription: MultipleShooting | None = None, *,
         kw = {} if max_iter is None else {"max_iter": max_iter}
         try:
             res: OcpResult = solve(pr, transcription, solver=solver, controller=controller,
-                                   model=model, **kw)
+                                   model=model, compile=compile, **kw)
         except BaselineError as err:
             base_m = run_metrics(err.baseline, pr, pr.vehicle.total_weight)
             why = f"{err}: no initial guess"

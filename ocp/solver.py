@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import subprocess
 import time
 from pathlib import Path as FsPath
 
@@ -30,8 +31,8 @@ from .baseline import PurePursuit, run_baseline
 from .problem import OBJECTIVES, Problem, check_reach, integrands, vehicle_with
 from .transcription import TERMS, MultipleShooting, Transcribed
 
-__all__ = ["OcpResult", "solve", "make_solver", "guess_from_simulation", "run_metrics",
-           "BaselineError", "MAX_ITER", "MAX_WALL_TIME"]
+__all__ = ["OcpResult", "solve", "make_solver", "stage_code", "guess_from_simulation",
+           "run_metrics", "BaselineError", "MAX_ITER", "MAX_WALL_TIME"]
 
 RESIM_FACTOR = 10
 RESIM_LIMIT = 0.05  # of the tolerance
@@ -128,10 +129,45 @@ class OcpResult:
         return cls(cols, bool(summary.get("success")), summary, resim, base, nlp)
 
 
+def stage_code(T: Transcribed, solver: str = "ipopt", compile: bool = True):
+    """The compiled stage derivatives for ``T`` (:mod:`ocp.compiled`), or None, and why.
+
+    Kept on ``T`` (and shared by its rebound copies). Returns (CompiledStage or None,
+    a dict for the summary: ``status``, ``key``, ``compile_s``).
+    """
+    if not compile:
+        return None, {"status": "uncompiled (compile = false)"}
+    if solver != "ipopt":
+        return None, {"status": "uncompiled (compiled derivatives are given to IPOPT only)"}
+    if T.nd:
+        return None, {"status": "uncompiled (co-design variables)"}
+    if "compiled" in T.solvers:
+        cs = T.solvers["compiled"]
+        return cs, {"status": "loaded" if cs else "uncompiled (no C compiler found)",
+                    "key": cs.key if cs else None, "compile_s": 0.0}
+    from .compiled import compiled_stage
+
+    try:
+        cs = compiled_stage(T)
+    except (OSError, subprocess.CalledProcessError) as err:
+        msg = getattr(err, "stderr", b"") or str(err).encode()
+        return None, {"status": f"uncompiled (the C compiler failed: "
+                                f"{' '.join(msg.decode(errors='replace').split())[:120]})"}
+    T.solvers["compiled"] = cs
+    if cs is None:
+        return None, {"status": "uncompiled (no C compiler found)"}
+    return cs, {"status": cs.status, "key": cs.key, "compile_s": cs.compile_s,
+                "library": cs.path}
+
+
 def make_solver(T: Transcribed, solver: str = "ipopt", warm: bool = False,
-                options: dict | None = None):
-    """An ``nlpsol`` for ``T`` (cached on it): IPOPT (exact Hessian) or FATROP."""
-    key = (solver, warm, json.dumps(options or {}, sort_keys=True))
+                options: dict | None = None, compiled=None):
+    """An ``nlpsol`` for ``T`` (cached on it): IPOPT (exact Hessian) or FATROP.
+
+    ``compiled``: a :class:`~ocp.compiled.CompiledStage`; IPOPT then evaluates the
+    gradient, the constraint Jacobian and the Lagrangian Hessian through it.
+    """
+    key = (solver, warm, json.dumps(options or {}, sort_keys=True), compiled is not None)
     cache = T.solvers
     if key in cache:
         return cache[key]
@@ -152,6 +188,12 @@ def make_solver(T: Transcribed, solver: str = "ipopt", warm: bool = False,
     else:
         raise ValueError(f"solver = {solver!r}: allowed are 'ipopt', 'fatrop'")
     opts.update(options or {})
+    if compiled is not None:
+        from .compiled import nlp_options
+
+        if "compiled_nlp" not in cache:
+            cache["compiled_nlp"] = nlp_options(T, compiled)
+        opts.update(cache["compiled_nlp"])
     cache[key] = ca.nlpsol("ocp", solver, T.nlp, opts)
     return cache[key]
 
@@ -242,8 +284,8 @@ def _violation(T: Transcribed, sol_x, g) -> float:
     return float(max(np.max(vg, initial=0.0), np.max(vx, initial=0.0)))
 
 
-def _run_solver(T, solver, P, w0, lam=None, warm=False, options=None):
-    S = make_solver(T, solver, warm, options)
+def _run_solver(T, solver, P, w0, lam=None, warm=False, options=None, compiled=None):
+    S = make_solver(T, solver, warm, options, compiled)
     args = dict(x0=w0, p=P, lbx=T.lbx, ubx=T.ubx, lbg=T.lbg, ubg=T.ubg)
     if lam is not None:
         args["lam_x0"], args["lam_g0"] = lam
@@ -269,8 +311,8 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
           baseline: SimResult | None = None, model: Model | None = None,
           transcribed: Transcribed | None = None, controller: PurePursuit = PurePursuit(),
           homotopy: bool = True, resimulate: bool = True, options: dict | None = None,
-          max_iter: int = MAX_ITER, max_wall_time: float = MAX_WALL_TIME, progress=None
-          ) -> OcpResult:
+          max_iter: int = MAX_ITER, max_wall_time: float = MAX_WALL_TIME, progress=None,
+          compile: bool = True) -> OcpResult:
     """Solve ``problem`` under ``transcription`` and check the answer.
 
     Parameters
@@ -307,6 +349,11 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     progress : callable, optional
         ``progress(stage)`` is called with a short text as each stage starts
         (baseline, build, solve, re-simulation).
+    compile : bool
+        Evaluate IPOPT's derivatives through compiled stage code (:mod:`ocp.compiled`,
+        cached on disk by structure; compiled now on a cache miss). Without a C
+        compiler, with FATROP or with co-design the NLP is solved uncompiled; the
+        summary's ``stage_code`` says which and why.
 
     Raises
     ------
@@ -333,6 +380,9 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     # ones it was built for (rebind checks that the structure is the same)
     T = transcribed.rebind(problem) if transcribed is not None else \
         (transcription or MultipleShooting()).build(problem, model)
+    cs, code_info = stage_code(T, solver, compile)
+    if cs is not None and code_info["status"] == "compiled":
+        say(f"compiled the stage derivatives in {cs.compile_s:.1f} s (cached for reuse)")
     t_build = time.perf_counter() - t_start
     t0 = time.perf_counter()
     say("baseline controller driving the path")
@@ -349,11 +399,11 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     if warm_from is not None and warm_from.nlp_solution:
         ns = warm_from.nlp_solution
         sol, info = _run_solver(T, solver, P, ns["x"], (ns["lam_x"], ns["lam_g"]), True,
-                                options)
+                                options, cs)
         info["start"] = "warm"
         attempts.append(info)
     else:
-        sol, info = _run_solver(T, solver, P, w_guess, options=options)
+        sol, info = _run_solver(T, solver, P, w_guess, options=options, compiled=cs)
         info["start"] = "baseline"
         attempts.append(info)
         spent = sum(a["solve_wall_s"] for a in attempts)
@@ -363,12 +413,13 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
             i_eps = T.p_layout_index("p") + model.param_names.index("smoothing.slip_eps")
             P_h = P.copy()
             P_h[i_eps] *= 10
-            sol_h, info_h = _run_solver(T, solver, P_h, w_guess, options=options)
+            sol_h, info_h = _run_solver(T, solver, P_h, w_guess, options=options,
+                                        compiled=cs)
             info_h["start"] = "baseline, eps_v x 10"
             attempts.append(info_h)
             if info_h["converged"]:
                 sol, info = _run_solver(T, solver, P, sol_h["x"],
-                                        (sol_h["lam_x"], sol_h["lam_g"]), True, options)
+                                        (sol_h["lam_x"], sol_h["lam_g"]), True, options, cs)
                 info["start"] = "homotopy from eps_v x 10"
                 attempts.append(info)
     X, U, V = T.unpack(sol["x"])
@@ -377,6 +428,7 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     res = _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
                     t_base, solver, resimulate)
     res.summary["wall_time_s"] = time.perf_counter() - t_start
+    res.summary["stage_code"] = code_info
     return res
 
 

@@ -30,7 +30,7 @@ def cmd_compare(args) -> int:
     name = Path(args.scenario).stem
     cmp = compare(problems, tr, solver=spec.solver, max_iter=spec.max_iter,
                   controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain),
-                  progress=stage_printer(name))
+                  progress=stage_printer(name), compile=spec.compile)
     with staged_output(args.out) as out:
         write_comparison(out, cmp, problems, name)
         write_json(out / "summary.json", {

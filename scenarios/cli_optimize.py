@@ -52,7 +52,8 @@ def cmd_optimize(args) -> int:
     try:
         res = solve(problem, transcription, solver=spec.solver,
                     controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain),
-                    max_iter=spec.max_iter, max_wall_time=spec.max_wall_time, progress=say)
+                    max_iter=spec.max_iter, max_wall_time=spec.max_wall_time, progress=say,
+                    compile=spec.compile)
     except BaselineError as err:
         # no initial guess: write what the controller drove and say why (exit 1)
         with staged_output(args.out) as out:

@@ -52,7 +52,8 @@ def cmd_track(args) -> int:
     ctl = PurePursuit(lookahead=job.ocp.lookahead, gain=job.ocp.gain)
     res = plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
                          controller=ctl, progress=say, solver=job.ocp.solver,
-                         max_iter=job.ocp.max_iter, max_wall_time=job.ocp.max_wall_time)
+                         max_iter=job.ocp.max_iter, max_wall_time=job.ocp.max_wall_time,
+                         compile=job.ocp.compile)
     head = {"scenario": s.resolved(), "scenario_file": str(s.source),
             "margin": job.spec.margin, "corridor_m": job.truth.tolerance,
             "planning_corridor_m": job.plan.tolerance, "truth": job.spec.truth}

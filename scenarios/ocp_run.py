@@ -33,7 +33,8 @@ at the end), ``eps_max`` (3) and ``eps_rate_max`` (1/s, 0.5) for skid steering (
 coupled), ``hitch_max`` (deg, 60) for the coupled layout, ``max_iter`` and
 ``max_wall_time`` (s) of each solver attempt (defaults
 :data:`ocp.solver.MAX_ITER`, :data:`ocp.solver.MAX_WALL_TIME`), ``lookahead`` and
-``gain`` of the baseline controller.
+``gain`` of the baseline controller, ``compile`` (true: IPOPT's derivatives through
+compiled stage code cached on disk, :mod:`ocp.compiled`).
 """
 
 from __future__ import annotations
@@ -156,6 +157,7 @@ class OcpSpec(BaseModel):
                                                 allow_inf_nan=False)] | None = None
     gain: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] = \
         PurePursuit.gain
+    compile: bool = True
 
 
 def _fmt(err: pydantic.ValidationError, section: str, model) -> str:

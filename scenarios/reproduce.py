@@ -104,7 +104,7 @@ def _ocp_examples(out, bar) -> list[dict]:
         bar.set_postfix_str(name)
         s = load_scenario(paper.CASES / f"{name}.toml")
         pr, tr, spec = problem_from_scenario(s)
-        r = solve(pr, tr, solver=spec.solver,
+        r = solve(pr, tr, solver=spec.solver, compile=spec.compile,
                   controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
         sm = r.summary
         save_figure(plot_ocp_path(r, pr.path, pr.tolerance, f"{name}: minimal "
@@ -149,7 +149,7 @@ def _compare_examples(out, bar) -> dict:
     for name in COMPARE_CASES:
         bar.set_postfix_str(name)
         problems, tr, spec = load_comparison(paper.CASES / f"{name}.toml")
-        cmp = compare(problems, tr, solver=spec.solver,
+        cmp = compare(problems, tr, solver=spec.solver, compile=spec.compile,
                       controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
         folder = out / "compare" / name
         folder.mkdir(parents=True, exist_ok=True)
@@ -179,7 +179,7 @@ def _study_examples(out, bar) -> dict:
     bar.set_postfix_str(CODESIGN_CASE)
     s = load_scenario(paper.CASES / f"{CODESIGN_CASE}.toml")
     pr, tr, spec = problem_from_scenario(s)
-    r = solve(pr, tr, solver=spec.solver)
+    r = solve(pr, tr, solver=spec.solver, compile=spec.compile)
     done[CODESIGN_CASE] = r.summary
     bar.update()
     return done
@@ -231,7 +231,7 @@ def _tracking_example(out, bar, samples=None) -> dict:
     ctl = PurePursuit(lookahead=job.ocp.lookahead, gain=job.ocp.gain)
     res = plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
                          controller=ctl, solver=job.ocp.solver, max_iter=job.ocp.max_iter,
-                         max_wall_time=job.ocp.max_wall_time)
+                         max_wall_time=job.ocp.max_wall_time, compile=job.ocp.compile)
     folder = out / "tracking"
     folder.mkdir(parents=True, exist_ok=True)
     if res.reference is None:

@@ -82,6 +82,7 @@ def _optimize(s):
     if T is None:
         T = _BUILT[key] = tr.build(pr, model)
     res = solve(pr, transcribed=T, solver=spec.solver, max_iter=spec.max_iter,
+                compile=spec.compile,
                 max_wall_time=spec.max_wall_time,
                 controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
     sm = res.summary

@@ -21,6 +21,26 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(skip)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _compiled_stage_cache(tmp_path_factory):
+    """One fresh cache of compiled stage code for the whole test session.
+
+    So the tests never read or fill the user's cache, and each structure is compiled
+    once per session (subprocesses inherit the variable).
+    """
+    import os
+
+    from ocp.compiled import CACHE_ENV
+
+    old = os.environ.get(CACHE_ENV)
+    os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("stage_cache"))
+    yield
+    if old is None:
+        os.environ.pop(CACHE_ENV, None)
+    else:
+        os.environ[CACHE_ENV] = old
+
+
 @functools.cache
 def model_for(preset="scale_model", layout="articulated", **overrides):
     """A cached model; overrides are (section, ((key, value), ...)) pairs."""

@@ -1,0 +1,282 @@
+"""Compiled stage derivatives: the NLP's per-interval work in C, cached on disk.
+
+IPOPT spends its time in derivatives: the constraint Jacobian and the Hessian of the
+Lagrangian, each a sum over the intervals of the same stage function
+(:meth:`ocp.transcription.Transcribed._stage_function`). This module writes, for one
+interval, the stage outputs, the gradient of the weighted objective terms, the
+Jacobian of the stage's constraint rows and the upper triangle of the stage
+Lagrangian's Hessian as one SX function, generates its C code with CasADi's code
+generator, compiles it with the system C compiler, and loads it with
+``casadi.external``. The NLP then gets its ``grad_f``, ``jac_g`` and ``hess_lag``
+(the ``nlpsol`` options of IPOPT) assembled from that function mapped over the
+intervals: block-diagonal pieces, the continuity identities and the control-rate
+regularisation, which is quadratic and differentiated by CasADi as before.
+
+The compiled library is cached in :func:`cache_dir` under a hash of the stage function
+(:func:`structure_key`), which depends on the model's structure and the
+transcription's (layout, drives, road wheels, substeps, degree), not on parameter
+values, scales or the number of intervals: a second run of any scenario of the same
+structure, and every worker of a study, loads it instead of compiling it. Where no C
+compiler is found the NLP is solved uncompiled and the summary says so.
+
+Scope: IPOPT without co-design (static design variables couple every interval; the
+compiled path refuses them and the solver falls back to the uncompiled NLP).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import inspect
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["CompiledStage", "compiled_stage", "cache_dir", "find_compiler", "nlp_options",
+           "CACHE_ENV", "OPT_LEVEL"]
+
+#: Environment variable naming the cache folder.
+CACHE_ENV = "ATVSTEER_CACHE"
+#: Optimisation level of the compiler (-O1: a fraction of -O2's compile time, most of
+#: its speed on this straight-line code).
+OPT_LEVEL = "-O1"
+
+
+def cache_dir() -> Path:
+    """Where compiled stage libraries are kept.
+
+    ``$ATVSTEER_CACHE`` if set, else ``$XDG_CACHE_HOME/atvsteer``, else
+    ``~/.cache/atvsteer``.
+    """
+    env = os.environ.get(CACHE_ENV)
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "atvsteer"
+
+
+def find_compiler() -> str | None:
+    """The system C compiler (``$CC``, else cc, gcc or clang on the PATH), or None."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+@dataclasses.dataclass
+class CompiledStage:
+    """A loaded stage-derivative library and how it was obtained.
+
+    Attributes
+    ----------
+    fn : casadi.Function
+        ``stage_derivs(x0, u, V, h, kap, p, ufix, scale, wt, lam_x, lam_eq, lam_ineq)
+        -> (eq, ineq, xnext, terms, grad, jac, hess)``.
+    status : str
+        "cache hit" or "compiled".
+    key : str
+        The cache key (:func:`structure_key`).
+    path : str
+        The shared library.
+    compile_s : float
+        Wall time of code generation and compilation in this call (0 on a cache hit), s.
+    """
+
+    fn: ca.Function
+    status: str
+    key: str
+    path: str
+    compile_s: float
+
+
+def stage_derivatives(T) -> ca.Function:
+    """The SX function of one interval's outputs and derivatives (see module docstring).
+
+    Inputs: the stage function's, then ``wt`` (weights of the objective terms), and the
+    multipliers of ``xnext``, ``eq`` and ``ineq``. Outputs: the stage outputs, the
+    gradient of ``wt . terms`` with respect to the block (x0, u, V), the Jacobian of
+    (xnext, eq, ineq) with respect to it, and the upper triangle of the Hessian of
+    ``wt . terms + lam_x . xnext + lam_eq . eq + lam_ineq . ineq``.
+    """
+    st = T.stage
+    args = [ca.SX.sym(st.name_in(i), st.sparsity_in(i)) for i in range(st.n_in())]
+    eq, ineq, xnext, terms = st(*args)
+    z = ca.vertcat(args[0], args[1], args[2])
+    wt = ca.SX.sym("wt", terms.numel())
+    lx = ca.SX.sym("lam_x", xnext.numel())
+    le = ca.SX.sym("lam_eq", eq.numel())
+    li = ca.SX.sym("lam_ineq", ineq.numel())
+    obj = ca.dot(wt, terms)
+    lag = obj + ca.dot(lx, xnext) + ca.dot(le, eq) + ca.dot(li, ineq)
+    jac = ca.jacobian(ca.vertcat(xnext, eq, ineq), z)
+    grad = ca.gradient(obj, z)
+    hess = ca.triu(ca.hessian(lag, z)[0])
+    names = [st.name_in(i) for i in range(st.n_in())] + ["wt", "lam_x", "lam_eq", "lam_ineq"]
+    return ca.Function("stage_derivs", [*args, wt, lx, le, li],
+                       [eq, ineq, xnext, terms, grad, jac, hess], names,
+                       ["eq", "ineq", "xnext", "terms", "grad", "jac", "hess"])
+
+
+def structure_key(T) -> str:
+    """The cache key of ``T``'s stage code: a hash of its stage function and the recipe.
+
+    The stage function (CasADi's serialisation of its expression graph) holds the
+    model's and the transcription's structure and no parameter value, scale or number
+    of intervals; the recipe is the source of :func:`stage_derivatives`, the compiler
+    flags and the CasADi version.
+    """
+    h = hashlib.sha256(T.stage.serialize().encode())
+    h.update(inspect.getsource(stage_derivatives).encode())
+    h.update(f"{OPT_LEVEL} casadi {ca.__version__}".encode())
+    return h.hexdigest()[:20]
+
+
+def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
+    """The compiled stage derivatives of ``T``, from the cache or compiled now.
+
+    Returns None where no C compiler is found. The library is written to a temporary
+    name and renamed into place, so concurrent workers never load a half-written file.
+    """
+    cc = find_compiler()
+    if cc is None:
+        return None
+    t0 = time.perf_counter()
+    key = structure_key(T)
+    folder = Path(cache) if cache is not None else cache_dir()
+    lib = folder / f"stage_{key}.so"
+    if lib.exists():
+        return CompiledStage(ca.external("stage_derivs", str(lib)), "cache hit", key,
+                             str(lib), 0.0)
+    folder.mkdir(parents=True, exist_ok=True)
+    D = stage_derivatives(T)
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        cg = ca.CodeGenerator("stage_derivs.c", {"with_header": False})
+        cg.add(D)
+        cg.generate(tmp + os.sep)
+        out = Path(tmp) / "stage.so"
+        subprocess.run([cc, "-shared", "-fPIC", OPT_LEVEL, str(Path(tmp) / "stage_derivs.c"),
+                        "-o", str(out), "-lm"], check=True, capture_output=True)
+        os.replace(out, lib)
+    return CompiledStage(ca.external("stage_derivs", str(lib)), "compiled", key, str(lib),
+                         time.perf_counter() - t0)
+
+
+def nlp_options(T, cs: CompiledStage) -> dict:
+    """``nlpsol`` options ``grad_f``, ``jac_g``, ``hess_lag`` of ``T`` from ``cs``.
+
+    Assembled in MX from ``cs.fn`` mapped over the intervals; the gradient and Hessian
+    of the control-rate regularisation come from CasADi's AD of the NLP's own
+    expression (it is quadratic and cheap).
+    """
+    if T.nd:
+        raise ValueError("compiled stage derivatives do not cover co-design variables")
+    N, nxo, nuc, nb = T.N, T.nxo, T.nuc, T.nb
+    n_eq, n_ineq = T.n_eq, T.n_ineq
+    W, P = T.nlp["x"], T.nlp["p"]
+    parts, k = {}, 0
+    for name, n in T.p_layout.items():
+        parts[name] = P[k:k + n]
+        k += n
+    blocks = ca.reshape(W[:N * nb], nb, N)
+    Xk, Uk, Vk = blocks[:nxo, :], blocks[nxo:nxo + nuc, :], blocks[nxo + nuc:, :]
+    hrow = ca.reshape(parts["h"], 1, N)
+    kapm = ca.reshape(parts["kap"], T.npts, N)
+    wt = parts["weights"] / parts["term_scale"]
+    sc = ca.DM(T.stage_scale)
+    F = cs.fn.map(N, "serial")
+    ng = T.nlp["g"].numel()
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", ng)
+    # multipliers per interval: stage 0 has [gap, init, eq, ineq], later [gap, eq, ineq]
+    n0 = 2 * nxo + n_eq + n_ineq
+    per = nxo + n_eq + n_ineq
+    L0 = lam_g[:n0]
+    Lr = ca.reshape(lam_g[n0:], per, N - 1) if N > 1 else ca.MX(per, 0)
+    lgap = ca.horzcat(L0[:nxo], Lr[:nxo, :])
+    leq = ca.horzcat(L0[2 * nxo:2 * nxo + n_eq], Lr[nxo:nxo + n_eq, :])
+    lin = ca.horzcat(L0[2 * nxo + n_eq:], Lr[nxo + n_eq:, :])
+    zero_lam = ca.MX(nxo, N), ca.MX(n_eq, N), ca.MX(n_ineq, N)
+    f_reg = _regularisation(T, W, P)
+    # objective and gradient
+    out = F(Xk, Uk, Vk, hrow, kapm, parts["p"], parts["ufix"], sc, wt, *zero_lam)
+    f = ca.dot(wt, ca.sum2(out[3])) + f_reg
+    grad = ca.vertcat(ca.reshape(out[4], -1, 1), ca.MX(nxo, 1)) + ca.gradient(f_reg, W)
+    grad_f = ca.Function("nlp_grad_f", [W, P], [f, grad], ["x", "p"], ["f", "grad"])
+    # constraint Jacobian: block rows per interval, then the continuity identities
+    jac_blocks = ca.horzsplit(out[5], nb) if N > 1 else [out[5]]
+    rows = []
+    for k, J in enumerate(jac_blocks):
+        pieces = [-J[:nxo, :]]
+        if k == 0:
+            pieces.append(ca.MX(nxo, nb))
+        pieces.append(J[nxo:, :])
+        rows.append(ca.vertcat(*pieces))
+    J_main = ca.horzcat(ca.diagcat(*rows), ca.MX(ng, nxo))
+    C = ca.DM(_identities(T))
+    g = _constraints(T, Xk, W[N * nb:N * nb + nxo], parts["x0"], out[0], out[1], out[2])
+    jac_g = ca.Function("nlp_jac_g", [W, P], [g, J_main + C], ["x", "p"], ["g", "jac"])
+    # Hessian of the Lagrangian (upper triangle): stage blocks and the regularisation
+    outl = F(Xk, Uk, Vk, hrow, kapm, parts["p"], parts["ufix"], sc, lam_f * wt, -lgap, leq,
+             lin)
+    hess_blocks = ca.horzsplit(outl[6], nb) if N > 1 else [outl[6]]
+    H_main = ca.diagcat(*hess_blocks, ca.MX(nxo, nxo))
+    H_reg = ca.triu(ca.hessian(f_reg, W)[0])
+    hess = ca.Function("nlp_hess_l", [W, P, lam_f, lam_g], [H_main + lam_f * H_reg],
+                       ["x", "p", "lam_f", "lam_g"], ["hess"])
+    return {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess}
+
+
+def _constraints(T, Xk, xN, x0, eq, ineq, xnext):
+    """The NLP's constraint vector from the stage outputs (ordered as in its build)."""
+    N = T.N
+    gap = ca.horzcat(Xk[:, 1:], xN) - xnext
+    init = Xk[:, 0] - x0 / ca.DM(T.x_scale)
+    G = ca.vertcat(gap, eq, ineq)
+    g0 = ca.vertcat(gap[:, 0], init, eq[:, 0], ineq[:, 0])
+    return ca.vertcat(g0, ca.reshape(G[:, 1:], -1, 1)) if N > 1 else g0
+
+
+def _regularisation(T, W, P):
+    """The control-rate regularisation of the NLP's objective, as in its build."""
+    N, nxo, nuc, nb = T.N, T.nxo, T.nuc, T.nb
+    parts, k = {}, 0
+    for name, n in T.p_layout.items():
+        parts[name] = P[k:k + n]
+        k += n
+    blocks = ca.reshape(W[:N * nb], nb, N)
+    Uk = blocks[nxo:nxo + nuc, :]
+    hrow = ca.reshape(parts["h"], 1, N)
+    dU = Uk[:, 1:] - Uk[:, :-1]
+    hmid = (hrow[:, 1:] + hrow[:, :-1]) / 2
+    return parts["reg"] * T.problem.path.length * ca.sum2(ca.sum1(dU**2) / hmid)
+
+
+def _identities(T) -> np.ndarray:
+    """The constant part of the constraint Jacobian.
+
+    +I of x_{k+1} in the continuity gap of interval k, +I of x_0 in the start condition.
+    """
+    N, nxo, nb = T.N, T.nxo, T.nb
+    n_eq, n_ineq = T.n_eq, T.n_ineq
+    ng = T.nlp["g"].numel()
+    nw = T.nlp["x"].numel()
+    rows, cols = [], []
+    r = 0
+    for k in range(N):
+        col_next = (k + 1) * nb if k + 1 < N else N * nb
+        rows += list(range(r, r + nxo))
+        cols += list(range(col_next, col_next + nxo))
+        if k == 0:
+            rows += list(range(r + nxo, r + 2 * nxo))
+            cols += list(range(0, nxo))
+            r += 2 * nxo + n_eq + n_ineq
+        else:
+            r += nxo + n_eq + n_ineq
+    sp = ca.Sparsity.triplet(ng, nw, rows, cols)
+    return ca.DM(sp, 1.0)

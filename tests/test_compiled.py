@@ -1,0 +1,128 @@
+"""Compiled stage derivatives (ocp.compiled): the same NLP, its derivatives in C, cached.
+
+Against CasADi's own derivatives of the uncompiled NLP at one point, then the same
+optimum, the cache reused by another problem of the structure and by another process,
+and the fallbacks.
+"""
+
+import dataclasses
+import os
+import subprocess
+import sys
+import tomllib
+
+import casadi as ca
+import numpy as np
+import pytest
+from texts import ocp_lane_change
+
+from dynamics.model import build_model
+from ocp import compiled
+from ocp.baseline import run_baseline
+from ocp.solver import guess_from_simulation, solve, stage_code
+from ocp.transcription import TERMS
+from scenarios.loader import parse_scenario
+from scenarios.ocp_run import problem_from_scenario
+
+
+def _problem(layout="articulated", intervals=20, **ocp):
+    text = ocp_lane_change(intervals).replace('layout = "articulated"', f'layout = "{layout}"')
+    d = tomllib.loads(text)
+    d["ocp"].update(ocp)
+    s = parse_scenario(d, "lane")
+    pr, tr, _ = problem_from_scenario(s)
+    return pr, tr, build_model(s.vehicle)
+
+
+@pytest.mark.parametrize("layout", ["articulated", "single"])
+def test_compiled_derivatives_equal_casadis_own(layout):
+    pr, tr, model = _problem(layout)
+    T = tr.build(pr, model)
+    cs, info = stage_code(T)
+    assert cs is not None, info
+    opts = compiled.nlp_options(T, cs)
+    w = guess_from_simulation(T, run_baseline(pr, model))
+    scales = np.maximum(np.abs(T.terms(w, np.ones(len(TERMS)))), 1e-9)
+    P = T.parameters(scales)
+    ref = ca.nlpsol("ref", "ipopt", T.nlp, {"print_time": False, "ipopt.print_level": 0})
+    lam = np.random.default_rng(3).normal(size=T.nlp["g"].numel())
+    f0, g0 = (np.array(a).ravel() for a in ref.get_function("nlp_grad_f")(w, P))
+    f1, g1 = (np.array(a).ravel() for a in opts["grad_f"](w, P))
+    np.testing.assert_allclose(f1, f0, rtol=1e-12)
+    np.testing.assert_allclose(g1, g0, rtol=1e-9, atol=1e-12 * np.max(np.abs(g0)))
+    ga, Ja = ref.get_function("nlp_jac_g")(w, P)
+    gb, Jb = opts["jac_g"](w, P)
+    np.testing.assert_allclose(np.array(gb).ravel(), np.array(ga).ravel(), atol=1e-12)
+    Ja, Jb = (np.array(ca.densify(J)) for J in (Ja, Jb))
+    np.testing.assert_allclose(Jb, Ja, rtol=1e-9, atol=1e-11 * np.max(np.abs(Ja)))
+    Ha = np.array(ca.densify(ref.get_function("nlp_hess_l")(w, P, 0.7, lam)))
+    Hb = np.array(ca.densify(opts["hess_lag"](w, P, 0.7, lam)))
+    assert not np.any(np.tril(Hb, -1))  # IPOPT's upper triangle
+    np.testing.assert_allclose(Hb, np.triu(Ha), rtol=1e-8, atol=1e-10 * np.max(np.abs(Ha)))
+
+
+def test_compiled_and_uncompiled_give_the_same_optimum():
+    pr, tr, model = _problem()
+    a = solve(pr, tr, model=model, compile=False)
+    b = solve(pr, tr, model=model, compile=True)
+    assert a.success and b.success
+    assert a.summary["stage_code"]["status"].startswith("uncompiled")
+    assert b.summary["stage_code"]["status"] in ("compiled", "cache hit")
+    fa, fb = a.summary["objective"]["value_nlp"], b.summary["objective"]["value_nlp"]
+    assert abs(fa - fb) <= 1e-8 * abs(fa)
+    assert a.summary["iterations"] == b.summary["iterations"]
+
+
+def test_another_problem_of_the_structure_reuses_the_cache(monkeypatch):
+    """Other parameter values, another speed and corridor: no new compile."""
+    pr, tr, model = _problem()
+    first = solve(pr, tr, model=model)
+    assert first.success
+    n_libs = len(list(compiled.cache_dir().glob("stage_*.so")))
+
+    def no_compiler(*a, **k):
+        raise AssertionError("compiled again")
+
+    monkeypatch.setattr(compiled.subprocess, "run", no_compiler)
+    v = pr.vehicle
+    other = dataclasses.replace(pr, speed=2.5, tolerance=0.15, vehicle=dataclasses.replace(
+        v, terrain=dataclasses.replace(v.terrain, mu0=0.55)))
+    res = solve(other, tr, model=model)  # a fresh transcription: the cache on disk
+    assert res.success and res.summary["stage_code"]["status"] == "cache hit"
+    assert len(list(compiled.cache_dir().glob("stage_*.so"))) == n_libs
+
+
+def test_the_cache_survives_a_process_restart():
+    pr, tr, model = _problem()
+    stage_code(tr.build(pr, model))  # compiled or found here
+    code = (
+        "import tomllib, sys\n"
+        "sys.path.insert(0, 'tests')\n"
+        "from texts import ocp_lane_change\n"
+        "from scenarios.loader import parse_scenario\n"
+        "from scenarios.ocp_run import problem_from_scenario\n"
+        "from ocp.solver import stage_code\n"
+        "s = parse_scenario(tomllib.loads(ocp_lane_change(20)), 'lane')\n"
+        "pr, tr, _ = problem_from_scenario(s)\n"
+        "print(stage_code(tr.build(pr))[1]['status'])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=os.environ.copy(), cwd=os.path.dirname(os.path.dirname(
+                             os.path.abspath(__file__))), timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "cache hit"
+
+
+def test_without_a_compiler_the_nlp_is_solved_uncompiled(monkeypatch):
+    monkeypatch.setattr(compiled, "find_compiler", lambda: None)
+    pr, tr, model = _problem(intervals=10)
+    res = solve(pr, tr, model=model)
+    assert res.success
+    assert res.summary["stage_code"]["status"] == "uncompiled (no C compiler found)"
+
+
+def test_fatrop_and_co_design_stay_uncompiled():
+    pr, tr, model = _problem(intervals=10)
+    T = tr.build(pr, model)
+    assert stage_code(T, "fatrop")[1]["status"].startswith("uncompiled (compiled derivatives")
+    cd = dataclasses.replace(pr, design={"front.bias": (-0.1, 0.1)})
+    assert stage_code(tr.build(cd, model))[1]["status"] == "uncompiled (co-design variables)"
