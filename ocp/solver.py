@@ -153,6 +153,7 @@ def stage_code(T: Transcribed, solver: str = "ipopt", compile: bool = True):
         msg = getattr(err, "stderr", b"") or str(err).encode()
         return None, {"status": f"uncompiled (the C compiler failed: "
                                 f"{' '.join(msg.decode(errors='replace').split())[:120]})"}
+    check()  # a Ctrl-C while the compiler ran: stop now
     T.solvers["compiled"] = cs
     if cs is None:
         return None, {"status": "uncompiled (no C compiler found)"}
