@@ -1,0 +1,135 @@
+"""Success suite: optimal steering on random paths, and why it fails where it fails.
+
+Random paths from a seed: a straight lead-in, then 2 to 4 pieces of clothoids, arcs and
+straights, with curvatures within the layout's reach (at most 0.6 of the largest
+curvature of a steady turn within its steering bound, from the steady solver, and of
+the no-slip one); a path the reach check refuses is drawn
+again (counted, not a failure). Each path is solved for one layout (articulated,
+single, coupled in turn), one preset (full size at 2 m/s, corridor 0.1 m; scale model
+at 0.2 m/s, corridor 0.02 m) and one objective (slip, torque) in turn, with the
+compiled stage derivatives. Each case is counted as converged cold (the first attempt
+from the baseline), after the homotopy, or not at all, with the reason.
+
+Run: ``python benchmarks/bench_success.py [count] [N] [seed]`` (default 200 100 0).
+Goal (issue 11): at least 99 % converged, every failure reported with its reason.
+"""
+
+import collections
+import math
+import os
+import sys
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from dynamics import vehicle_from_preset  # noqa: E402
+from dynamics.model import build_model  # noqa: E402
+from ocp.compare import steady_reach  # noqa: E402
+from ocp.path import from_segments  # noqa: E402
+from ocp.problem import PathReachError, Problem, check_reach, min_turn_radius  # noqa: E402
+from ocp.solver import BaselineError, solve  # noqa: E402
+from ocp.transcription import MultipleShooting  # noqa: E402
+
+LAYOUTS = ("articulated", "single", "coupled")
+PRESETS = {"full_size": (2.0, 0.1), "scale_model": (0.2, 0.02)}
+OBJECTIVES = ("slip", "torque")
+
+
+def random_path(rng, k_max: float, scale: float):
+    """A random path: lead-in, then clothoids, arcs and straights (lengths x ``scale``)."""
+    segs = [{"kind": "straight", "length": 3.0 * scale}]
+    k = 0.0
+    for _ in range(rng.integers(2, 5)):
+        kind = rng.choice(["clothoid", "arc", "straight"], p=[0.5, 0.3, 0.2])
+        if kind == "clothoid":
+            k1 = float(rng.uniform(-k_max, k_max))
+            segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 12)) * scale,
+                         "k0": k, "k1": k1})
+            k = k1
+        elif kind == "arc" and abs(k) > 0.05 * k_max:
+            ang = math.degrees(float(rng.uniform(4, 12)) * scale * abs(k))
+            segs.append({"kind": "arc", "radius": 1 / abs(k), "angle": math.copysign(ang, k)})
+        else:
+            if abs(k) > 1e-12:  # back to straight first
+                segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 10)) * scale,
+                             "k0": k, "k1": 0.0})
+                k = 0.0
+            segs.append({"kind": "straight", "length": float(rng.uniform(2, 8)) * scale})
+    if abs(k) > 1e-12:
+        segs.append({"kind": "clothoid", "length": 6.0 * scale, "k0": k, "k1": 0.0})
+    segs.append({"kind": "straight", "length": 2.0 * scale})
+    return from_segments(segs)
+
+
+_REACH = {}
+
+
+def reach(problem) -> float:
+    """Smallest steady turning radius of the layout and preset (steady solver), m."""
+    key = (problem.vehicle.layout, problem.speed)
+    if key not in _REACH:
+        _REACH[key] = steady_reach(problem, build_model(problem.vehicle))[0]
+    return _REACH[key]
+
+
+def main(count: int, N: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    tally = collections.Counter()
+    failures, redrawn = [], 0
+    t_all = time.perf_counter()
+    for i in range(count):
+        layout = LAYOUTS[i % 3]
+        preset = list(PRESETS)[(i // 3) % 2]
+        objective = OBJECTIVES[(i // 6) % 2]
+        speed, tol = PRESETS[preset]
+        v = vehicle_from_preset(preset, layout)
+        scale = 1.0 if preset == "full_size" else 0.1
+        probe = Problem(v, from_segments([{"kind": "straight", "length": 10 * scale}]), speed,
+                        {objective: 1.0}, tolerance=tol)
+        k_max = 0.6 / max(min_turn_radius(probe), reach(probe))
+        for _ in range(20):
+            pr = Problem(v, random_path(rng, k_max, scale), speed, {objective: 1.0},
+                         tolerance=tol)
+            try:
+                check_reach(pr)
+                break
+            except PathReachError:
+                redrawn += 1
+        case = f"{i:3d} {layout:11s} {preset:11s} {objective:6s} L = {pr.path.length:5.1f} m"
+        try:
+            r = solve(pr, MultipleShooting(N), max_wall_time=300)
+        except BaselineError as err:
+            tally["failed"] += 1
+            failures.append(f"{case}: {err}")
+            print(f"{case}: FAILED ({err})", flush=True)
+            continue
+        sm = r.summary
+        if r.success and len(sm["attempts"]) == 1:
+            kind = "cold"
+        elif r.success:
+            kind = "homotopy"
+        else:
+            kind = "failed"
+            failures.append(f"{case}: {sm['status']} (attempts: "
+                            + ", ".join(f"{a['start']}: {a['status']} after {a['iterations']}"
+                                        for a in sm["attempts"]) + ")")
+        tally[kind] += 1
+        print(f"{case}: {kind:8s} {sm['iterations']:3d} iterations, "
+              f"{sm['solve_wall_time_s']:6.2f} s solve", flush=True)
+    n = sum(tally.values())
+    ok = tally["cold"] + tally["homotopy"]
+    print(f"\n{n} cases at N = {N} (seed {seed}, {redrawn} paths redrawn by the reach check), "
+          f"{time.perf_counter() - t_all:.0f} s: converged cold {tally['cold']} "
+          f"({tally['cold'] / n:.1%}), after the homotopy {tally['homotopy']} "
+          f"({tally['homotopy'] / n:.1%}), not at all {tally['failed']} "
+          f"({tally['failed'] / n:.1%}); goal 99 % converged: "
+          f"{'met' if ok >= 0.99 * n else 'MISSED'} ({ok / n:.1%})")
+    for f in failures:
+        print("  failure:", f)
+
+
+if __name__ == "__main__":
+    a = [int(x) for x in sys.argv[1:]]
+    main(*(a + [200, 100, 0][len(a):]))
