@@ -244,3 +244,29 @@ def test_codesign_is_at_least_as_good_as_the_best_grid_point(full):
         Problem(full, path, 2.0, design={"front.colour": (0.0, 1.0)})
     with pytest.raises(ValueError, match="split"):
         Problem(full, path, 2.0, design={"drivetrain.torque_split": (0.3, 0.7)})
+
+
+def _double_lane_change():
+    """3.5 m over 25 m and back (the held-out case of issue 11)."""
+    from ocp.path import Path
+
+    a, b = lane_change(3.5, 25.0), lane_change(-3.5, 25.0)
+    return Path.from_curvature(np.concatenate([a.s, a.s[-1] + b.s[1:]]),
+                               np.concatenate([a.kappa, b.kappa[1:]]),
+                               description={"kind": "double_lane_change"})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", ["lane_change", "double_lane_change"])
+def test_fine_grids_converge(full, path):
+    """N = 400: the lane change and the double lane change converge from the baseline.
+
+    Measured (compiled stage code, 2026-12-13): the double lane change takes 16, 16, 20
+    and 18 iterations at N = 50, 100, 200, 400 (2.5 s of IPOPT at N = 400).
+    """
+    p = lane_change(3.5, 30.0) if path == "lane_change" else _double_lane_change()
+    pr = Problem(full, p, 2.0)
+    res = solve(pr, MultipleShooting(400))
+    assert res.success, res.summary["status"]
+    assert res.summary["iterations"] < 60
+    assert res.summary["optimal_in_corridor"]
