@@ -88,7 +88,8 @@ def rockit_lane_change(pr, model, T, w_guess, scales, expand):
     slip = y[model.index("slip_power")] / sdot
     ocp.add_objective(ocp.integral(slip) / scales[TERMS.index("slip")])
     ocp.method(DirectCollocation(N=N, M=1, degree=3, scheme="radau"))
-    ocp.solver("ipopt", {"expand": expand, "print_time": False, "ipopt.print_level": 0,
+    ocp.solver("ipopt", {"expand": expand, "print_time": False, "record_time": True,
+                         "ipopt.print_level": 0,
                          "ipopt.sb": "yes", "ipopt.tol": 1e-8, "ipopt.max_iter": 500})
     aug = ocp._transcribed  # transcribe now, to write the guess into its variables
     meth, opti = aug._method, aug._method.opti
