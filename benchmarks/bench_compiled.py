@@ -2,9 +2,10 @@
 
 The full-size lane change (3.5 m over 30 m at 2 m/s, minimal slip, N intervals):
 build (transcription, stage code, ``nlpsol``) plus cold solve from the baseline run,
-for the uncompiled NLP, for the compiled one with an empty cache (it compiles), with
-the cache filled (a second run, a study worker), and a warm re-solve (primal and dual
-start). Prints the ratios measured in this run. Goals (issue 11): warm cache under 1 s,
+for the uncompiled NLP, for the compiled one with an empty cache (it compiles the quick
+library, -O0, and starts the optimised one in the background), with the cache filled
+(a later run, once the optimised library is there), and a warm re-solve (primal and
+dual start). Prints the ratios measured in this run. Goals (issue 11): warm cache under 1 s,
 empty cache under the uncompiled build plus solve, warm re-solve under 0.1 s.
 
 Run: ``python benchmarks/bench_compiled.py [N]`` (default 100).
@@ -52,6 +53,13 @@ def main(N: int) -> None:
         rows = {}
         rows["uncompiled"] = _run(pr, model, base, N, False, warm_from=True)
         rows["compiled, empty cache"] = _run(pr, model, base, N, True)
+        key = rows["compiled, empty cache"][2]["key"]
+        best = os.path.join(tmp, f"stage_{key}{compiled.OPT_LEVEL}.so")
+        t0 = time.perf_counter()
+        while not os.path.exists(best) and time.perf_counter() - t0 < 300:
+            time.sleep(0.2)  # the optimised build, in the background
+        print(f"the background {compiled.OPT_LEVEL} build was ready "
+              f"{time.perf_counter() - t0:.1f} s after the first run ended")
         rows["compiled, cache filled"] = _run(pr, model, base, N, True, warm_from=True)
     print(f"lane change, N = {N}, IPOPT, one core")
     print(f"{'':24s} {'build s':>8s} {'solve s':>8s} {'total s':>8s} {'iter':>5s} "

@@ -29,6 +29,7 @@ import dataclasses
 import hashlib
 import inspect
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -39,13 +40,16 @@ import casadi as ca
 import numpy as np
 
 __all__ = ["CompiledStage", "compiled_stage", "cache_dir", "find_compiler", "nlp_options",
-           "CACHE_ENV", "OPT_LEVEL"]
+           "structure_key", "upgrade", "CACHE_ENV", "OPT_LEVEL", "QUICK_LEVEL"]
 
 #: Environment variable naming the cache folder.
 CACHE_ENV = "ATVSTEER_CACHE"
-#: Optimisation level of the compiler (-O1: a fraction of -O2's compile time, most of
-#: its speed on this straight-line code).
+#: Optimisation level of the library kept for later runs (-O1: half of -O2's compile
+#: time, most of its speed on this straight-line code), compiled in the background.
 OPT_LEVEL = "-O1"
+#: Optimisation level of the compile a first run waits for (-O0: half of -O1's compile
+#: time, derivatives about half as fast).
+QUICK_LEVEL = "-O0"
 
 
 def cache_dir() -> Path:
@@ -86,6 +90,8 @@ class CompiledStage:
         The shared library.
     compile_s : float
         Wall time of code generation and compilation in this call (0 on a cache hit), s.
+    level : str
+        The compiler's optimisation level of the loaded library.
     """
 
     fn: ca.Function
@@ -93,6 +99,7 @@ class CompiledStage:
     key: str
     path: str
     compile_s: float
+    level: str = ""
 
 
 def stage_derivatives(T) -> ca.Function:
@@ -128,20 +135,25 @@ def structure_key(T) -> str:
 
     The stage function (CasADi's serialisation of its expression graph) holds the
     model's and the transcription's structure and no parameter value, scale or number
-    of intervals; the recipe is the source of :func:`stage_derivatives`, the compiler
-    flags and the CasADi version.
+    of intervals; the recipe is the source of :func:`stage_derivatives` and the CasADi
+    version (the optimisation level is in the library's file name).
     """
     h = hashlib.sha256(T.stage.serialize().encode())
     h.update(inspect.getsource(stage_derivatives).encode())
-    h.update(f"{OPT_LEVEL} casadi {ca.__version__}".encode())
+    h.update(f"casadi {ca.__version__}".encode())
     return h.hexdigest()[:20]
 
 
 def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
     """The compiled stage derivatives of ``T``, from the cache or compiled now.
 
-    Returns None where no C compiler is found. The library is written to a temporary
-    name and renamed into place, so concurrent workers never load a half-written file.
+    A cache hit loads the optimised library (:data:`OPT_LEVEL`) if it is there, else
+    the quick one (:data:`QUICK_LEVEL`). On a miss the C code is compiled quickly, now,
+    and once more optimised by a detached background process that puts its library
+    into the cache when done, for later runs: so the first run of a structure pays
+    only the quick compile. Returns None where no C compiler is found. Libraries are
+    written to temporary names and renamed into place, so concurrent workers never load
+    a half-written file.
     """
     cc = find_compiler()
     if cc is None:
@@ -149,22 +161,46 @@ def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
     t0 = time.perf_counter()
     key = structure_key(T)
     folder = Path(cache) if cache is not None else cache_dir()
-    lib = folder / f"stage_{key}.so"
-    if lib.exists():
-        return CompiledStage(ca.external("stage_derivs", str(lib)), "cache hit", key,
-                             str(lib), 0.0)
+    best, quick = _library(folder, key, OPT_LEVEL), _library(folder, key, QUICK_LEVEL)
+    for lib, level in ((best, OPT_LEVEL), (quick, QUICK_LEVEL)):
+        if lib.exists():
+            return CompiledStage(ca.external("stage_derivs", str(lib)), "cache hit", key,
+                                 str(lib), 0.0, level)
     folder.mkdir(parents=True, exist_ok=True)
-    D = stage_derivatives(T)
+    src = folder / f"stage_{key}.c"
+    if not src.exists():
+        cg = ca.CodeGenerator(f"stage_{key}_{os.getpid()}.c", {"with_header": False})
+        cg.add(stage_derivatives(T))
+        cg.generate(str(folder) + os.sep)
+        os.replace(folder / f"stage_{key}_{os.getpid()}.c", src)
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        cg = ca.CodeGenerator("stage_derivs.c", {"with_header": False})
-        cg.add(D)
-        cg.generate(tmp + os.sep)
         out = Path(tmp) / "stage.so"
-        subprocess.run([cc, "-shared", "-fPIC", OPT_LEVEL, str(Path(tmp) / "stage_derivs.c"),
-                        "-o", str(out), "-lm"], check=True, capture_output=True)
-        os.replace(out, lib)
-    return CompiledStage(ca.external("stage_derivs", str(lib)), "compiled", key, str(lib),
-                         time.perf_counter() - t0)
+        subprocess.run([cc, "-shared", "-fPIC", QUICK_LEVEL, str(src), "-o", str(out), "-lm"],
+                       check=True, capture_output=True)
+        os.replace(out, quick)
+    # the optimised library, for later runs: compiled apart from this process
+    part = folder / f".stage_{key}{OPT_LEVEL}.{os.getpid()}.so"
+    cmd = (f"{shlex.quote(cc)} -shared -fPIC {OPT_LEVEL} {shlex.quote(str(src))} -o "
+           f"{shlex.quote(str(part))} -lm && mv -f {shlex.quote(str(part))} "
+           f"{shlex.quote(str(best))}; rm -f {shlex.quote(str(part))}")
+    subprocess.Popen(["/bin/sh", "-c", cmd], stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                     start_new_session=True)
+    return CompiledStage(ca.external("stage_derivs", str(quick)), "compiled", key, str(quick),
+                         time.perf_counter() - t0, QUICK_LEVEL)
+
+
+def upgrade(cs: CompiledStage) -> CompiledStage | None:
+    """The optimised library of ``cs``'s structure if it has appeared since, else None."""
+    best = Path(cs.path).with_name(f"stage_{cs.key}{OPT_LEVEL}.so")
+    if cs.level == OPT_LEVEL or not best.exists():
+        return None
+    return CompiledStage(ca.external("stage_derivs", str(best)), "cache hit", cs.key,
+                         str(best), 0.0, OPT_LEVEL)
+
+
+def _library(folder: Path, key: str, level: str) -> Path:
+    return folder / f"stage_{key}{level}.so"
 
 
 def nlp_options(T, cs: CompiledStage) -> dict:

@@ -141,11 +141,20 @@ def stage_code(T: Transcribed, solver: str = "ipopt", compile: bool = True):
         return None, {"status": "uncompiled (compiled derivatives are given to IPOPT only)"}
     if T.nd:
         return None, {"status": "uncompiled (co-design variables)"}
+    from .compiled import OPT_LEVEL, compiled_stage, upgrade
+
     if "compiled" in T.solvers:
         cs = T.solvers["compiled"]
+        if cs is not None and cs.level != OPT_LEVEL:
+            better = upgrade(cs)  # the background build has finished: use it from now on
+            if better is not None:
+                for k in [k for k in T.solvers if k == "compiled_nlp" or
+                          (isinstance(k, tuple) and k[-1] is True)]:
+                    del T.solvers[k]
+                T.solvers["compiled"] = cs = better
         return cs, {"status": "loaded" if cs else "uncompiled (no C compiler found)",
-                    "key": cs.key if cs else None, "compile_s": 0.0}
-    from .compiled import compiled_stage
+                    "key": cs.key if cs else None, "compile_s": 0.0,
+                    "level": cs.level if cs else None}
 
     try:
         cs = compiled_stage(T)
@@ -158,7 +167,7 @@ def stage_code(T: Transcribed, solver: str = "ipopt", compile: bool = True):
     if cs is None:
         return None, {"status": "uncompiled (no C compiler found)"}
     return cs, {"status": cs.status, "key": cs.key, "compile_s": cs.compile_s,
-                "library": cs.path}
+                "library": cs.path, "level": cs.level}
 
 
 def make_solver(T: Transcribed, solver: str = "ipopt", warm: bool = False,
@@ -383,7 +392,8 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
         (transcription or MultipleShooting()).build(problem, model)
     cs, code_info = stage_code(T, solver, compile)
     if cs is not None and code_info["status"] == "compiled":
-        say(f"compiled the stage derivatives in {cs.compile_s:.1f} s (cached for reuse)")
+        say(f"compiled the stage derivatives in {cs.compile_s:.1f} s ({cs.level}; an "
+            "optimised build for later runs goes on in the background)")
     t_build = time.perf_counter() - t_start
     t0 = time.perf_counter()
     say("baseline controller driving the path")

@@ -78,18 +78,19 @@ def test_another_problem_of_the_structure_reuses_the_cache(monkeypatch):
     pr, tr, model = _problem()
     first = solve(pr, tr, model=model)
     assert first.success
-    n_libs = len(list(compiled.cache_dir().glob("stage_*.so")))
+    n_libs = len(list(compiled.cache_dir().glob(f"stage_*{compiled.QUICK_LEVEL}.so")))
 
     def no_compiler(*a, **k):
         raise AssertionError("compiled again")
 
     monkeypatch.setattr(compiled.subprocess, "run", no_compiler)
+    monkeypatch.setattr(compiled.subprocess, "Popen", no_compiler)
     v = pr.vehicle
     other = dataclasses.replace(pr, speed=2.5, tolerance=0.15, vehicle=dataclasses.replace(
         v, terrain=dataclasses.replace(v.terrain, mu0=0.55)))
     res = solve(other, tr, model=model)  # a fresh transcription: the cache on disk
     assert res.success and res.summary["stage_code"]["status"] == "cache hit"
-    assert len(list(compiled.cache_dir().glob("stage_*.so"))) == n_libs
+    assert len(list(compiled.cache_dir().glob(f"stage_*{compiled.QUICK_LEVEL}.so"))) == n_libs
 
 
 def test_the_cache_survives_a_process_restart():
@@ -126,3 +127,27 @@ def test_fatrop_and_co_design_stay_uncompiled():
     assert stage_code(T, "fatrop")[1]["status"].startswith("uncompiled (compiled derivatives")
     cd = dataclasses.replace(pr, design={"front.bias": (-0.1, 0.1)})
     assert stage_code(tr.build(cd, model))[1]["status"] == "uncompiled (co-design variables)"
+
+
+def test_a_cache_miss_compiles_quickly_now_and_optimised_for_later(tmp_path):
+    """The first load is the quick library; the background build replaces it later."""
+    import time
+
+    pr, tr, model = _problem("single", intervals=10)
+    first = compiled.compiled_stage(tr.build(pr, model), cache=tmp_path)
+    assert first.status == "compiled" and first.level == compiled.QUICK_LEVEL
+    best = tmp_path / f"stage_{first.key}{compiled.OPT_LEVEL}.so"
+    for _ in range(240):  # the optimised compile runs apart (seconds)
+        if best.exists():
+            break
+        time.sleep(0.5)
+    assert best.exists(), "the background compile did not finish in 2 minutes"
+    again = compiled.compiled_stage(tr.build(pr, model), cache=tmp_path)
+    assert again.status == "cache hit" and again.level == compiled.OPT_LEVEL
+    assert not list(tmp_path.glob(".stage_*"))  # no partial file left
+    # an NLP that loaded the quick library (a study worker) moves to the optimised one
+    T = tr.build(pr, model)
+    T.solvers["compiled"] = first
+    cs, info = stage_code(T)
+    assert cs.level == compiled.OPT_LEVEL and info["level"] == compiled.OPT_LEVEL
+    assert solve(pr, transcribed=T, model=model).success
