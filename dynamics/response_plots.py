@@ -120,7 +120,7 @@ def plot_step(sweep, outputs=("yaw_rate_front", "ay_front", "e_y"), limit: int =
     axes = np.atleast_1d(axes)
     for k, p in enumerate(pts):
         st = p.step
-        lab = f"{p.op.speed:g} m/s, {_steer_text(sweep, p.row['steer'])}"
+        lab = f"{p.op.speed:g} m/s, {_steer_text(sweep, p.row['steer'])}, step {st.size:g}"
         for ax, out in zip(axes, outputs, strict=True):
             ax.plot(st.t, st.nonlinear[out], color=f"C{k}", lw=1.6,
                     label=f"{lab} nonlinear" if out == outputs[0] else None)
@@ -132,9 +132,8 @@ def plot_step(sweep, outputs=("yaw_rate_front", "ay_front", "e_y"), limit: int =
     axes[-1].set_xlabel("Time (s)")
     if pts:
         axes[0].legend(fontsize=7)
-        size = pts[0].step.size
-        unit = "rad/s in steer_rate" if sweep.layout == "articulated" else "m/s in dv"
-        axes[0].set_title(title or f"Step of {size:g} {unit}: change from the steady motion",
+        unit = "steer_rate (rad/s)" if sweep.layout == "articulated" else "dv (m/s)"
+        axes[0].set_title(title or f"Step of {unit}: change from the steady motion",
                           fontsize=10)
     return fig
 
