@@ -271,6 +271,11 @@ class SteadySolver:
         """
         import control  # heavy (about 2 s): imported where it is used
 
+        A, B = self._jacobians(x, u)
+        return control.ss(A, B, np.eye(len(A)), np.zeros((len(A), self.model.nu)))
+
+    def _jacobians(self, x, u):
+        """State and input matrices of :meth:`linearize` (numpy arrays)."""
         m = self.model
         keep = [3, 4, 5] + ([6, 7] if m.nx == 8 else [])
         if self.layout == "articulated":
@@ -282,12 +287,14 @@ class SteadySolver:
         xdot = m.closed(xs, us, self.p)[0]
         J = ca.Function("J", [xs, us], [ca.jacobian(xdot, xs), ca.jacobian(xdot, us)])
         A, B = (np.array(a) for a in J(x, u))
-        A, B = A[np.ix_(keep, keep)], B[keep, :]
-        return control.ss(A, B, np.eye(len(keep)), np.zeros((len(keep), m.nu)))
+        return A[np.ix_(keep, keep)], B[keep, :]
 
     def max_real_eigenvalue(self, x, u) -> float:
-        """Largest real part of the poles of :meth:`linearize`, 1/s."""
-        return float(np.max(np.real(self.linearize(x, u).poles())))
+        """Largest real part of the poles of :meth:`linearize`, 1/s.
+
+        The eigenvalues of its state matrix (numpy; python-control is not needed).
+        """
+        return float(np.max(np.real(np.linalg.eigvals(self._jacobians(x, u)[0]))))
 
     def zeta_for_radius(self, radius: float) -> SteadyPoint:
         """Articulated only: the steady turn whose front-CG radius is ``radius`` (m).
