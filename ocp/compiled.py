@@ -37,7 +37,6 @@ import time
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
 __all__ = ["CompiledStage", "compiled_stage", "cache_dir", "find_compiler", "nlp_options",
            "structure_key", "upgrade", "CACHE_ENV", "OPT_LEVEL", "QUICK_LEVEL"]
@@ -212,15 +211,11 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     """
     if T.nd:
         raise ValueError("compiled stage derivatives do not cover co-design variables")
-    N, nxo, nuc, nb = T.N, T.nxo, T.nuc, T.nb
+    N, nxo, nb = T.N, T.nxo, T.nb
     n_eq, n_ineq = T.n_eq, T.n_ineq
     W, P = T.nlp["x"], T.nlp["p"]
-    parts, k = {}, 0
-    for name, n in T.p_layout.items():
-        parts[name] = P[k:k + n]
-        k += n
-    blocks = ca.reshape(W[:N * nb], nb, N)
-    Xk, Uk, Vk = blocks[:nxo, :], blocks[nxo:nxo + nuc, :], blocks[nxo + nuc:, :]
+    parts = T.parameter_parts(P)
+    Xk, Uk, Vk, xN = T.variable_parts(W)
     hrow = ca.reshape(parts["h"], 1, N)
     kapm = ca.reshape(parts["kap"], T.npts, N)
     wt = parts["weights"] / parts["term_scale"]
@@ -238,7 +233,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     leq = ca.horzcat(L0[2 * nxo:2 * nxo + n_eq], Lr[nxo:nxo + n_eq, :])
     lin = ca.horzcat(L0[2 * nxo + n_eq:], Lr[nxo + n_eq:, :])
     zero_lam = ca.MX(nxo, N), ca.MX(n_eq, N), ca.MX(n_ineq, N)
-    f_reg = _regularisation(T, W, P)
+    f_reg = T.regularisation(Uk, hrow, parts["reg"])
     # objective and gradient
     out = F(Xk, Uk, Vk, hrow, kapm, parts["p"], parts["ufix"], sc, wt, *zero_lam)
     f = ca.dot(wt, ca.sum2(out[3])) + f_reg
@@ -254,8 +249,8 @@ def nlp_options(T, cs: CompiledStage) -> dict:
         pieces.append(J[nxo:, :])
         rows.append(ca.vertcat(*pieces))
     J_main = ca.horzcat(ca.diagcat(*rows), ca.MX(ng, nxo))
-    C = ca.DM(_identities(T))
-    g = _constraints(T, Xk, W[N * nb:N * nb + nxo], parts["x0"], out[0], out[1], out[2])
+    C = _identities(T)
+    g = T.constraints(Xk, xN, parts["x0"], out[0], out[1], out[2])
     jac_g = ca.Function("nlp_jac_g", [W, P], [g, J_main + C], ["x", "p"], ["g", "jac"])
     # Hessian of the Lagrangian (upper triangle): stage blocks and the regularisation
     outl = F(Xk, Uk, Vk, hrow, kapm, parts["p"], parts["ufix"], sc, lam_f * wt, -lgap, leq,
@@ -268,32 +263,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     return {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess}
 
 
-def _constraints(T, Xk, xN, x0, eq, ineq, xnext):
-    """The NLP's constraint vector from the stage outputs (ordered as in its build)."""
-    N = T.N
-    gap = ca.horzcat(Xk[:, 1:], xN) - xnext
-    init = Xk[:, 0] - x0 / ca.DM(T.x_scale)
-    G = ca.vertcat(gap, eq, ineq)
-    g0 = ca.vertcat(gap[:, 0], init, eq[:, 0], ineq[:, 0])
-    return ca.vertcat(g0, ca.reshape(G[:, 1:], -1, 1)) if N > 1 else g0
-
-
-def _regularisation(T, W, P):
-    """The control-rate regularisation of the NLP's objective, as in its build."""
-    N, nxo, nuc, nb = T.N, T.nxo, T.nuc, T.nb
-    parts, k = {}, 0
-    for name, n in T.p_layout.items():
-        parts[name] = P[k:k + n]
-        k += n
-    blocks = ca.reshape(W[:N * nb], nb, N)
-    Uk = blocks[nxo:nxo + nuc, :]
-    hrow = ca.reshape(parts["h"], 1, N)
-    dU = Uk[:, 1:] - Uk[:, :-1]
-    hmid = (hrow[:, 1:] + hrow[:, :-1]) / 2
-    return parts["reg"] * T.problem.path.length * ca.sum2(ca.sum1(dU**2) / hmid)
-
-
-def _identities(T) -> np.ndarray:
+def _identities(T) -> ca.DM:
     """The constant part of the constraint Jacobian.
 
     +I of x_{k+1} in the continuity gap of interval k, +I of x_0 in the start condition.

@@ -257,16 +257,9 @@ class Transcribed:
                          "kap": N * self.npts, "term_scale": len(TERMS),
                          "weights": len(TERMS), "reg": 1}
         P = ca.MX.sym("P", sum(self.p_layout.values()))
-        parts, k = {}, 0
-        for name, n in self.p_layout.items():
-            parts[name] = P[k:k + n]
-            k += n
+        parts = self.parameter_parts(P)
         W = ca.MX.sym("w", N * self.nb + self.nxo + self.nd)
-        blocks = ca.reshape(W[:N * self.nb], self.nb, N)
-        Xk = blocks[:self.nxo, :]
-        Uk = blocks[self.nxo:self.nxo + self.nuc, :]
-        Vk = blocks[self.nxo + self.nuc:, :]
-        xN = W[N * self.nb:N * self.nb + self.nxo]
+        Xk, Uk, Vk, xN = self.variable_parts(W)
         d = W[N * self.nb + self.nxo:] * ca.DM(self.d_scale) if self.nd else None
         p_eff, ufix_eff = parts["p"], parts["ufix"]
         if self.nd:  # co-design: these parameters and inputs are decision variables
@@ -282,14 +275,8 @@ class Transcribed:
         hrow = ca.reshape(parts["h"], 1, N)
         eq, ineq, xnext, terms = F(Xk, Uk, Vk, hrow, kapm, p_eff, ufix_eff,
                                    ca.DM(self.stage_scale))
-        Xnext = ca.horzcat(Xk[:, 1:], xN)
-        gap = Xnext - xnext
         self.n_eq, self.n_ineq = eq.shape[0], ineq.shape[0]
-        init = Xk[:, 0] - parts["x0"] / ca.DM(self.x_scale)
-        # per stage: gap, (init at k = 0), stage equalities, stage inequalities
-        G = ca.vertcat(gap, eq, ineq)
-        g0 = ca.vertcat(gap[:, 0], init, eq[:, 0], ineq[:, 0])
-        g = ca.vertcat(g0, ca.reshape(G[:, 1:], -1, 1)) if N > 1 else g0
+        g = self.constraints(Xk, xN, parts["x0"], eq, ineq, xnext)
         per = [True] * self.nxo + [True] * self.n_eq + [False] * self.n_ineq
         self.equality = ([True] * self.nxo + [True] * self.nxo + [True] * self.n_eq
                          + [False] * self.n_ineq + per * (N - 1))
@@ -303,12 +290,42 @@ class Transcribed:
         tot = ca.sum2(terms)
         self.terms_fn = ca.Function("terms", [W, P], [tot])
         f = ca.dot(parts["weights"], tot / parts["term_scale"])
-        dU = Uk[:, 1:] - Uk[:, :-1]
-        L = self.problem.path.length
-        hmid = (hrow[:, 1:] + hrow[:, :-1]) / 2
-        f = f + parts["reg"] * L * ca.sum2(ca.sum1(dU**2) / hmid)
+        f = f + self.regularisation(Uk, hrow, parts["reg"])
         self.nlp = {"x": W, "p": P, "f": f, "g": g}
         self._bounds()
+
+    def parameter_parts(self, P) -> dict:
+        """The NLP parameter vector ``P`` split into its named blocks (:attr:`p_layout`)."""
+        parts, k = {}, 0
+        for name, n in self.p_layout.items():
+            parts[name] = P[k:k + n]
+            k += n
+        return parts
+
+    def variable_parts(self, W):
+        """(X_k, U_k, V_k as columns per interval, x_N) of the decision vector ``W``."""
+        N, nxo, nuc, nb = self.N, self.nxo, self.nuc, self.nb
+        blocks = ca.reshape(W[:N * nb], nb, N)
+        return (blocks[:nxo, :], blocks[nxo:nxo + nuc, :], blocks[nxo + nuc:, :],
+                W[N * nb:N * nb + nxo])
+
+    def constraints(self, Xk, xN, x0, eq, ineq, xnext):
+        """The constraint vector from the stage outputs, ordered per interval.
+
+        Interval 0: continuity gap, start condition, stage equalities, inequalities;
+        every later interval: gap, equalities, inequalities (FATROP's stage order).
+        """
+        gap = ca.horzcat(Xk[:, 1:], xN) - xnext
+        init = Xk[:, 0] - x0 / ca.DM(self.x_scale)
+        G = ca.vertcat(gap, eq, ineq)
+        g0 = ca.vertcat(gap[:, 0], init, eq[:, 0], ineq[:, 0])
+        return ca.vertcat(g0, ca.reshape(G[:, 1:], -1, 1)) if self.N > 1 else g0
+
+    def regularisation(self, Uk, hrow, reg):
+        """The control-rate penalty: reg L sum_k |U_{k+1} - U_k|^2 / mean(h_k, h_{k+1})."""
+        dU = Uk[:, 1:] - Uk[:, :-1]
+        hmid = (hrow[:, 1:] + hrow[:, :-1]) / 2
+        return reg * self.problem.path.length * ca.sum2(ca.sum1(dU**2) / hmid)
 
     def _bounds(self):
         pr, lay = self.problem, self.layout
