@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import difflib
 
-__all__ = ["ScenarioError", "did_you_mean", "short_repr", "clean_loc"]
+__all__ = ["ScenarioError", "did_you_mean", "short_repr", "clean_loc", "validation_line"]
 
 
 class ScenarioError(ValueError):
@@ -38,3 +38,21 @@ def clean_loc(loc) -> list[str]:
             continue
         out.append(text)
     return out
+
+
+def validation_line(err, section: str = "", allowed=None) -> str:
+    """One line for the first error of a pydantic ``ValidationError`` of table ``section``.
+
+    ``allowed`` gives the keys suggested for an unknown key: the allowed names, or a
+    callable of the error's location returning them (nested tables); None suggests
+    nothing. A missing key and a bad value name the key and, for a value, what it got.
+    """
+    e = err.errors()[0]
+    key = ".".join(([section] if section else []) + clean_loc(e["loc"]))
+    if e["type"] == "extra_forbidden":
+        names = allowed(e["loc"]) if callable(allowed) else allowed
+        hint = "" if names is None else did_you_mean(str(e["loc"][-1]), names)
+        return f"{key}: unknown key{hint}"
+    if e["type"] == "missing":
+        return f"{key}: missing required key"
+    return f"{key}: {e['msg']}, got {short_repr(e.get('input'))}"

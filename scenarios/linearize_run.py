@@ -24,7 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict
 from dynamics.model import build_model
 from dynamics.response import ResponseSweep, response_sweep
 
-from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
+from .errors import ScenarioError, validation_line
 from .loader import LIMITS, Scenario
 
 __all__ = ["LinearizeSpec", "linearize_spec", "run_linearize", "write_linearize"]
@@ -61,14 +61,8 @@ def linearize_spec(s: Scenario) -> tuple[LinearizeSpec, list[float], list[float]
     try:
         spec = LinearizeSpec.model_validate(s.doc.linearize or {})
     except pydantic.ValidationError as err:
-        e = err.errors()[0]
-        key = ".".join(["linearize", *clean_loc(e["loc"])])
-        if e["type"] == "extra_forbidden":
-            raise ScenarioError(f"{src}: {key}: unknown key"
-                                f"{did_you_mean(str(e['loc'][-1]), LinearizeSpec.model_fields)}"
-                                ) from None
-        raise ScenarioError(f"{src}: {key}: {e['msg']}, got {short_repr(e.get('input'))}"
-                            ) from None
+        raise ScenarioError(f"{src}: " + validation_line(err, "linearize",
+                                                         LinearizeSpec.model_fields)) from None
     lo, hi = spec.omega
     if not lo < hi:
         raise ScenarioError(f"{src}: linearize.omega: [{lo:g}, {hi:g}] must be increasing")

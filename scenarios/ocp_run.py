@@ -52,7 +52,7 @@ from ocp.problem import PathReachError, Problem, check_reach
 from ocp.solver import MAX_ITER, MAX_WALL_TIME
 from ocp.transcription import MultipleShooting
 
-from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
+from .errors import ScenarioError, validation_line
 from .loader import Scenario
 
 __all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "OCP_LIMITS"]
@@ -161,15 +161,8 @@ class OcpSpec(BaseModel):
 
 
 def _fmt(err: pydantic.ValidationError, section: str, model) -> str:
-    e = err.errors()[0]
-    key = ".".join([section, *clean_loc(e["loc"])])
-    if e["type"] == "extra_forbidden":
-        leaf = str(e["loc"][-1])
-        allowed = model.model_fields if len(e["loc"]) == 1 else Segment.model_fields
-        return f"{key}: unknown key{did_you_mean(leaf, allowed)}"
-    if e["type"] == "missing":
-        return f"{key}: missing required key"
-    return f"{key}: {e['msg']}, got {short_repr(e.get('input'))}"
+    return validation_line(err, section, lambda loc: model.model_fields if len(loc) == 1
+                           else Segment.model_fields)
 
 
 def problem_from_scenario(s: Scenario, check: bool = True):

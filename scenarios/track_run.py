@@ -39,7 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict
 from dynamics.io import write_rows
 from ocp.tracking import STRATEGIES, LqrWeights
 
-from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
+from .errors import ScenarioError, validation_line
 from .loader import Scenario, parse_scenario, read_toml
 from .ocp_run import problem_from_scenario
 
@@ -100,14 +100,7 @@ class TrackJob:
 
 
 def _err(src, section, err, model) -> ScenarioError:
-    e = err.errors()[0]
-    key = ".".join([section, *clean_loc(e["loc"])])
-    if e["type"] == "extra_forbidden":
-        return ScenarioError(f"{src}: {key}: unknown key"
-                             f"{did_you_mean(str(e['loc'][-1]), model.model_fields)}")
-    if e["type"] == "missing":
-        return ScenarioError(f"{src}: {key}: missing required key")
-    return ScenarioError(f"{src}: {key}: {e['msg']}, got {short_repr(e.get('input'))}")
+    return ScenarioError(f"{src}: {validation_line(err, section, model.model_fields)}")
 
 
 def _apply(data: dict, values: dict) -> dict:

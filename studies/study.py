@@ -30,7 +30,7 @@ from typing import Annotated, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
-from scenarios.errors import ScenarioError, clean_loc, short_repr
+from scenarios.errors import ScenarioError, validation_line
 from scenarios.loader import parse_scenario, read_toml
 
 from .design import Design, apply_point, point_key
@@ -83,14 +83,7 @@ def load_study(path) -> Study:
     try:
         spec = StudySpec.model_validate(data)
     except pydantic.ValidationError as err:
-        e = err.errors()[0]
-        key = ".".join(clean_loc(e["loc"]))
-        if e["type"] == "extra_forbidden":
-            raise ScenarioError(f"{path}: {key}: unknown key") from None
-        if e["type"] == "missing":
-            raise ScenarioError(f"{path}: {key}: missing required key") from None
-        raise ScenarioError(f"{path}: {key}: {e['msg']}, got {short_repr(e.get('input'))}"
-                            ) from None
+        raise ScenarioError(f"{path}: {validation_line(err)}") from None
     try:
         design = Design(spec.design.kind, dict(spec.design.variables), spec.design.samples,
                         spec.design.seed)
