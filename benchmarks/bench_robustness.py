@@ -11,9 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ocp.baseline import PurePursuit
-from ocp.tracking import plan_and_track
-from scenarios.track_run import load_track, robustness_tasks, summarise
+from scenarios.track_run import load_track, plan_job, robustness_tasks, summarise
 from studies.robustness import run_robustness
 
 CASE = Path(__file__).resolve().parents[1] / "scenarios" / "cases" / "track_lane_change.toml"
@@ -23,8 +21,7 @@ def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 200
     job = load_track(CASE)
     t0 = time.perf_counter()
-    res = plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
-                         controller=PurePursuit(lookahead=job.ocp.lookahead, gain=job.ocp.gain))
+    res = plan_job(job)
     t_plan = time.perf_counter() - t0
     tasks = robustness_tasks(job, res.reference)[:n]
     with tempfile.TemporaryDirectory() as tmp:

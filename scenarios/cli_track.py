@@ -32,28 +32,25 @@ def cmd_track(args) -> int:
 
     from tqdm import tqdm
 
-    from ocp.baseline import PurePursuit
-    from ocp.tracking import STRATEGIES, plan_and_track
-    from ocp.tracking_plots import (
-        LABELS,
-        plot_robustness,
-        plot_track_controls,
-        plot_track_forces,
-        plot_track_offsets,
-    )
+    from ocp.tracking import STRATEGIES
+    from ocp.tracking_plots import LABELS, plot_robustness
 
     from .cli import SIM_COLUMNS, SIM_COLUMNS_TWO
     from .cli_optimize import stage_printer
-    from .track_run import ROBUSTNESS_METRICS, load_track, robustness_tasks, summarise, write_csv
+    from .track_run import (
+        ROBUSTNESS_METRICS,
+        load_track,
+        plan_job,
+        robustness_tasks,
+        save_track_figures,
+        summarise,
+        write_csv,
+    )
 
     job = load_track(args.scenario)
     s = job.scenario
     say = stage_printer(s.name)
-    ctl = PurePursuit(lookahead=job.ocp.lookahead, gain=job.ocp.gain)
-    res = plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
-                         controller=ctl, progress=say, solver=job.ocp.solver,
-                         max_iter=job.ocp.max_iter, max_wall_time=job.ocp.max_wall_time,
-                         compile=job.ocp.compile)
+    res = plan_job(job, progress=say)
     head = {"scenario": s.resolved(), "scenario_file": str(s.source),
             "margin": job.spec.margin, "corridor_m": job.truth.tolerance,
             "planning_corridor_m": job.plan.tolerance, "truth": job.spec.truth}
@@ -97,11 +94,7 @@ def cmd_track(args) -> int:
         gains = [{"s": float(sv), **{f"K_{n}": float(ref.gains[k, j]) for j, n in
                                      enumerate(ref.states)}} for k, sv in enumerate(ref.s)]
         write_csv(out / "gains.csv", gains)
-        runs = {n: run for n, (run, _) in res.runs.items()}
-        save_figure(plot_track_offsets(runs, ref, job.truth.tolerance, job.plan.tolerance,
-                                       f"{s.name}: tracking on the truth"), out / "offsets.png")
-        save_figure(plot_track_controls(runs, ref), out / "controls.png")
-        save_figure(plot_track_forces(runs, job.truth.vehicle.units), out / "forces.png")
+        save_track_figures(out, job, res, f"{s.name}: tracking on the truth")
         if job.robustness is not None:
             flat = []
             for r in rows_mc:

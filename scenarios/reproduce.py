@@ -211,47 +211,39 @@ def _tracking_example(out, bar, samples=None) -> dict:
     """The lane change tracked on a slipperier terrain, and its Monte Carlo (tracking/)."""
     import dataclasses
 
-    from ocp.baseline import PurePursuit
-    from ocp.tracking import STRATEGIES, plan_and_track
-    from ocp.tracking_plots import (
-        plot_robustness,
-        plot_track_controls,
-        plot_track_forces,
-        plot_track_offsets,
-    )
+    from ocp.tracking import STRATEGIES
+    from ocp.tracking_plots import plot_robustness
     from studies.robustness import STORE_NAME, run_robustness
 
-    from .track_run import load_track, robustness_tasks, summarise
+    from .track_run import (
+        load_track,
+        plan_job,
+        robustness_tasks,
+        save_track_figures,
+        summarise,
+        write_csv,
+    )
 
     bar.set_postfix_str(TRACK_CASE)
     job = load_track(paper.CASES / f"{TRACK_CASE}.toml")
     if samples is not None:
         job = dataclasses.replace(job, samples=job.samples[:samples],
                                   points=job.points[:samples])
-    ctl = PurePursuit(lookahead=job.ocp.lookahead, gain=job.ocp.gain)
-    res = plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
-                         controller=ctl, solver=job.ocp.solver, max_iter=job.ocp.max_iter,
-                         max_wall_time=job.ocp.max_wall_time, compile=job.ocp.compile)
+    res = plan_job(job)
     folder = out / "tracking"
     folder.mkdir(parents=True, exist_ok=True)
     if res.reference is None:
         bar.update()
         return {"job": job, "result": res, "rows": [], "summary": []}
-    runs = {n: run for n, (run, _) in res.runs.items()}
-    save_figure(plot_track_offsets(runs, res.reference, job.truth.tolerance,
-                                   job.plan.tolerance, f"{TRACK_CASE}: mu0 = "
-                                   f"{job.truth.vehicle.terrain.mu0:g} (planned at "
-                                   f"{job.plan.vehicle.terrain.mu0:g})"), folder / "offsets.png")
-    save_figure(plot_track_controls(runs, res.reference), folder / "controls.png")
-    save_figure(plot_track_forces(runs, job.truth.vehicle.units), folder / "forces.png")
+    save_track_figures(folder, job, res, f"{TRACK_CASE}: mu0 = "
+                       f"{job.truth.vehicle.terrain.mu0:g} (planned at "
+                       f"{job.plan.vehicle.terrain.mu0:g})")
     rows = run_robustness(robustness_tasks(job, res.reference), folder, workers=2)
     (folder / STORE_NAME).unlink()  # a working file of the run, not a result
     summary = summarise(rows, job.truth.tolerance)
     save_figure(plot_robustness(rows, STRATEGIES, job.truth.tolerance,
                                 f"{TRACK_CASE}: robustness over {len(rows)} samples"),
                 folder / "robustness.png")
-    from .track_run import write_csv
-
     write_csv(folder / "robustness_summary.csv", summary)
     write_csv(folder / "track.csv", [{"strategy": n, **{k: met[k] for k in (
         "max_abs_e_y_m", "in_corridor", "slip", "peak_sprocket_force_N")}}

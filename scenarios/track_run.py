@@ -37,14 +37,15 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from dynamics.io import write_rows
-from ocp.tracking import STRATEGIES, LqrWeights
+from ocp.baseline import PurePursuit
+from ocp.tracking import STRATEGIES, LqrWeights, plan_and_track
 
 from .errors import ScenarioError, validation_line
 from .loader import Scenario, parse_scenario, read_toml
 from .ocp_run import problem_from_scenario
 
 __all__ = ["TrackSpec", "RobustnessSpec", "TrackJob", "load_track", "robustness_tasks",
-           "ROBUSTNESS_METRICS"]
+           "plan_job", "save_track_figures", "ROBUSTNESS_METRICS"]
 
 _W = {f.name: f.default for f in dataclasses.fields(LqrWeights)}
 Weight = Annotated[float, Strict(), Field(gt=0, le=1e6, allow_inf_nan=False)]
@@ -189,6 +190,32 @@ def load_track(path) -> TrackJob:
             samples.append(scen)
             points.append(pt)
     return TrackJob(s, plan, truth, tr, ocp, spec, weights, rob, samples, points, data)
+
+
+def plan_job(job: TrackJob, progress=None):
+    """Plan the job's profile and track it on its truth, with the scenario's settings.
+
+    :func:`ocp.tracking.plan_and_track` with the baseline controller, the LQR weights
+    and the solver options of the scenario.
+    """
+    o = job.ocp
+    return plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
+                          controller=PurePursuit(lookahead=o.lookahead, gain=o.gain),
+                          progress=progress, solver=o.solver, max_iter=o.max_iter,
+                          max_wall_time=o.max_wall_time, compile=o.compile)
+
+
+def save_track_figures(out: Path, job: TrackJob, res, title: str) -> None:
+    """``offsets.png`` (titled ``title``), ``controls.png`` and ``forces.png`` of a result."""
+    from ocp.tracking_plots import plot_track_controls, plot_track_forces, plot_track_offsets
+
+    from .output import save_figure
+
+    runs = {n: run for n, (run, _) in res.runs.items()}
+    save_figure(plot_track_offsets(runs, res.reference, job.truth.tolerance,
+                                   job.plan.tolerance, title), out / "offsets.png")
+    save_figure(plot_track_controls(runs, res.reference), out / "controls.png")
+    save_figure(plot_track_forces(runs, job.truth.vehicle.units), out / "forces.png")
 
 
 def reference_digest(ref) -> str:
