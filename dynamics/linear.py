@@ -283,18 +283,17 @@ def steering_tf(sys, output: str, layout: str, tau: float | None = None):
         sub = control.ss(np.asarray(sub.A)[np.ix_(keep, keep)], np.asarray(sub.B)[keep],
                          C[:, keep], sub.D)
     G = control.ss2tf(sub)
-    if layout != "articulated":
-        G = control.minreal(G, tol=1e-9 * max(1.0, float(np.max(np.abs(sys.A)))),
-                            verbose=False)
-        G.input_labels, G.output_labels = ["dv"], [output]
-        return G
-    if tau is None:
-        raise ValueError("articulated: give the servo time constant tau (s)")
-    Gz = G * control.tf([tau, 1.0, 0.0], [1.0])
-    Gz = control.minreal(Gz, tol=1e-7 * max(1.0, float(np.max(np.abs(sys.A)))),
-                         verbose=False)
-    Gz.input_labels, Gz.output_labels = ["zeta"], [output]
-    return Gz
+    scale = max(1.0, float(np.max(np.abs(sys.A))))
+    if layout == "articulated":
+        if tau is None:
+            raise ValueError("articulated: give the servo time constant tau (s)")
+        G, inp, tol = G * control.tf([tau, 1.0, 0.0], [1.0]), "zeta", 1e-7 * scale
+    else:
+        inp, tol = "dv", 1e-9 * scale
+    G = control.minreal(G, tol=tol, verbose=False)
+    # named, so that its printed form does not carry python-control's running counter
+    return control.tf(G.num, G.den, inputs=[inp], outputs=[output],
+                      name=f"{output}_per_{inp}")
 
 
 def steady_gain(sys, output: str, layout: str) -> float:
