@@ -10,7 +10,9 @@ at 0.2 m/s, corridor 0.02 m) and one objective (slip, torque) in turn, with the
 compiled stage derivatives. Each case is counted as converged cold (the first attempt
 from the baseline), after the homotopy, or not at all, with the reason.
 
-Run: ``python benchmarks/bench_success.py [count] [N] [seed]`` (default 200 100 0).
+Run: ``python benchmarks/bench_success.py [count] [N] [seed] [only]`` (default 200 100 0;
+``only``, a comma-separated list of case numbers, solves those cases alone, the paths
+drawn as in the whole suite).
 Goal (issue 11): at least 99 % converged, every failure reported with its reason.
 """
 
@@ -74,7 +76,7 @@ def reach(problem) -> float:
     return _REACH[key]
 
 
-def main(count: int, N: int, seed: int) -> None:
+def main(count: int, N: int, seed: int, only: set[int] | None = None) -> None:
     rng = np.random.default_rng(seed)
     tally = collections.Counter()
     failures, redrawn = [], 0
@@ -98,6 +100,8 @@ def main(count: int, N: int, seed: int) -> None:
             except PathReachError:
                 redrawn += 1
         case = f"{i:3d} {layout:11s} {preset:11s} {objective:6s} L = {pr.path.length:5.1f} m"
+        if only is not None and i not in only:
+            continue
         try:
             r = solve(pr, MultipleShooting(N), max_wall_time=300)
         except BaselineError as err:
@@ -131,5 +135,6 @@ def main(count: int, N: int, seed: int) -> None:
 
 
 if __name__ == "__main__":
-    a = [int(x) for x in sys.argv[1:]]
-    main(*(a + [200, 100, 0][len(a):]))
+    a = [int(x) for x in sys.argv[1:4]]
+    picked = {int(x) for x in sys.argv[4].split(",")} if len(sys.argv) > 4 else None
+    main(*(a + [200, 100, 0][len(a):]), only=picked)

@@ -23,6 +23,7 @@ import numpy as np
 
 from .interrupt import check, interruptible
 from .model import Model
+from .modelcode import RADAU, ModelCode, model_code
 from .programs import Program
 
 __all__ = ["SimResult", "simulate", "simulate_zoh", "ZohStepper", "initial_state",
@@ -169,7 +170,8 @@ def _is_sample(t: float, times: np.ndarray) -> bool:
 def simulate(model: Model, program: Program, duration: float, sample_dt: float,
              x0: np.ndarray | None = None, p: np.ndarray | None = None, *,
              method: str = "idas", rtol: float = 1e-10, atol: float = 1e-11,
-             step: float = 0.01, warn: bool = True, progress=None) -> SimResult:
+             step: float = 0.01, warn: bool = True, progress=None,
+             compile: bool = True) -> SimResult:
     """Integrate ``model`` under ``program`` from ``x0`` for ``duration`` seconds.
 
     Parameters
@@ -197,6 +199,10 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         (:class:`JointStopWarning`) if the steering reached the joint stop.
     progress : callable, optional
         Called as ``progress(t)`` with the simulated time reached after each segment.
+    compile : bool
+        Use the model code compiled to C (:mod:`dynamics.modelcode`) for IDAS and the
+        outputs when it is in the cache; on a miss its build starts in the background
+        and this run is uncompiled. ``stats["model_code"]`` says which it was.
 
     Returns
     -------
@@ -212,18 +218,23 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
     x0 = initial_state(model, speed) if x0 is None else np.asarray(x0, float)
     times, segs = _segments(duration, sample_dt, program.breakpoints)
     start = time.perf_counter()
+    code = _model_code(model, program, compile) if method == "idas" else ModelCode(RADAU)
     q = ca.DM(program.q)
-    u0 = program.values([0.0])[0]
+    u0 = _inputs(model, program, np.zeros(1))[0]
     zk = np.array(model.z_guess(x0, u0, p)).ravel()
     xk = x0
     xs, zs = [xk], [zk]
     success, message = True, "ok"
     for a, b, inside in segs:
         grid = [0.0, *(inside - a), b - a]
-        integ, dae, opts = _integrator(model, program, method, rtol, atol, step, grid)
-        pq = ca.vertcat(a, q, p)
+        integ, dae, opts = _integrator(model, program, method, rtol, atol, step, grid, code)
+        pq = np.concatenate([[a], program.q, p])
         try:
-            res = integ(x0=xk, z0=zk, p=pq)
+            if isinstance(integ, ca.Function):
+                res = _call(model, integ, {"x0": xk, "z0": zk, "p": pq}, ("xf", "zf"))
+            else:
+                res = integ(x0=xk, z0=zk, p=pq)
+                res = {k: np.array(res[k]).T for k in ("xf", "zf")}
         except RuntimeError as err:
             check()  # a Ctrl-C that CasADi reported as a failure
             # keep what can be had: redo the segment one sample interval at a time
@@ -232,12 +243,11 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
             zs += good_z
             t_fail = a + grid[len(good_x)] if len(good_x) < len(grid) else b
             success = False
-            code = re.search(r'returned "?(\w+)"?', str(err))
+            found = re.search(r'returned "?(\w+)"?', str(err))
             message = (f"integrator failed after t = {t_fail:g} s "
-                       f"({code.group(1) if code else str(err).splitlines()[-1][-80:]})")
+                       f"({found.group(1) if found else str(err).splitlines()[-1][-80:]})")
             break
-        xf = np.array(res["xf"]).T
-        zf = np.array(res["zf"]).T
+        xf, zf = res["xf"], res["zf"]
         keep = len(inside) + (1 if _is_sample(b, times) else 0)  # a breakpoint may fall
         xs += list(xf[:keep])  # between samples: integrate to it, do not write it
         zs += list(zf[:keep])
@@ -249,23 +259,27 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
     X = np.array(xs)
     Z = np.array(zs, dtype=float).reshape(n_ok, model.nz)
     t_ok = times[:n_ok]
-    U = program.values(t_ok)
+    U = _inputs(model, program, t_ok)
     stats = {"method": method, "rtol": rtol, "atol": atol, "integrate_s": t_int,
-             "message": message}
+             "message": message, "model_code": code.status}
     if method == "radau":
         stats["step_s"] = step
-    res = result_from_states(model, t_ok, X, Z, U, p, stats, warn=warn, start=start)
+    res = result_from_states(model, t_ok, X, Z, U, p, stats, warn=warn, start=start,
+                             outputs=code.outputs)
     res.success = success and n_ok == len(times)
     return _joint_events(model, res, p, warn)
 
 
 def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool = True,
-                       start: float | None = None) -> SimResult:
+                       start: float | None = None,
+                       outputs: ca.Function | None = None) -> SimResult:
     """Build a :class:`SimResult` from states, algebraic unknowns and inputs at samples.
 
     The algebraic unknowns are Newton-corrected (:func:`_polish`) and every model output
-    is evaluated at each sample. ``stats`` gets ``wall_time_s`` (from ``start``, a
-    ``time.perf_counter()`` value, if given) and ``simulated_s``.
+    is evaluated at each sample (by ``outputs``, a function of the signature of
+    ``model.dae`` such as its compiled code, default ``model.dae``). ``stats`` gets
+    ``wall_time_s`` (from ``start``, a ``time.perf_counter()`` value, if given) and
+    ``simulated_s``.
     """
     t = np.asarray(t, float)
     n = len(t)
@@ -273,7 +287,7 @@ def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool =
     Z = np.asarray(Z, float).reshape(n, model.nz)
     U = np.asarray(U, float).reshape(n, model.nu)
     P = np.tile(np.asarray(p, float).reshape(-1, 1), (1, n))
-    Z, ALG, Y = _polish(model, X, Z, U, P) if n else (Z, Z, np.zeros((0, len(
+    Z, ALG, Y = _polish(model, X, Z, U, P, outputs=outputs) if n else (Z, Z, np.zeros((0, len(
         model.output_names))))
     cols: dict[str, np.ndarray] = {}
     for k, name in enumerate(model.state_names):
@@ -414,20 +428,22 @@ def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "
     return _joint_events(model, res, p, warn)
 
 
-def _polish(model, X, Z, U, P, tol=5e-10):
+def _polish(model, X, Z, U, P, tol=5e-10, outputs=None):
     """Newton-correct the algebraic unknowns at the samples; return (Z, alg, Y).
 
     The integrator's z between its steps is interpolated, so its drivetrain residual is
     only near the integration tolerance (about 3e-10 per unit weight at the default
     rtol = 1e-10, 1e-7 at rtol = 1e-8). Rows above ``tol``, half the 1e-9 that MODEL.md
     asks, get one exact Newton step (quadratic convergence from there); a row still
-    above ``tol`` is handed to CasADi's rootfinder.
+    above ``tol`` is handed to CasADi's rootfinder. ``outputs`` evaluates the model at
+    the samples (default ``model.dae``).
     """
     n = len(X)
-    ev = model.dae.map(n)(X.T, Z.T, U.T, P)
+    fn = _mapped(model, model.dae if outputs is None else outputs, n)
+    ev = _call(model, fn, {"x": X, "z": Z, "u": U, "p": P.T}, ("alg", "y"))
     Zn = Z.copy()
-    ALG = np.array(ev[1]).T.reshape(n, model.nz)
-    Y = np.array(ev[2]).T
+    ALG = ev["alg"].reshape(n, model.nz)
+    Y = ev["y"]
     bad = np.flatnonzero(np.max(np.abs(ALG), axis=1, initial=0.0) > tol)
     if bad.size:
         zb, ab, yb = (np.array(a).T for a in model.newton_step.map(bad.size)(
@@ -454,13 +470,93 @@ def _dae(model: Model, program: Program):
     return {"x": x, "z": z, "p": ca.vertcat(t0, q, p), "t": tau, "ode": xdot, "alg": alg}
 
 
-def _integrator(model, program, method, rtol, atol, step, grid):
-    """An integrator over ``grid`` for this model and program form, cached on the model."""
-    key = ("integrator", program.key, len(program.q), method, rtol, atol, step,
-           tuple(np.round(grid, 12)))
+def _call(model: Model, fn: ca.Function, inputs: dict, outputs: tuple[str, ...]) -> dict:
+    """Evaluate ``fn`` on numpy arrays through its buffer: no DM conversions.
+
+    The buffer (and with it the function's work memory, an IDAS instance for an
+    integrator) is kept on the model.
+
+    ``inputs`` and the returned ``outputs`` are numpy arrays laid out as CasADi's
+    column-major matrices, that is transposed: an (n1, n2) input or output is an
+    (n2, n1) array (rows = columns of the CasADi matrix, e.g. samples). Inputs not named
+    are zero; every input and output used must be dense.
+    """
+    key = ("buffer", id(fn))
     if key not in model.cache:
-        dae = model.cache.setdefault(("dae", program.key, len(program.q)),
-                                     _dae(model, program))
+        model.cache[key] = (fn, *fn.buffer())  # holding fn keeps its id unique
+    _, buf, evaluate = model.cache[key]
+    keep = []
+    for name, val in inputs.items():
+        i = fn.index_in(name)
+        arr = np.ascontiguousarray(val, dtype=float)
+        if arr.size != fn.nnz_in(i) or not fn.sparsity_in(i).is_dense():
+            raise ValueError(f"{fn.name()}: input {name!r} must be dense with "
+                             f"{fn.nnz_in(i)} values, got {arr.size}")
+        keep.append(arr)
+        buf.set_arg(i, memoryview(arr))
+    res = {}
+    for name in outputs:
+        i = fn.index_out(name)
+        sp = fn.sparsity_out(i)
+        if not sp.is_dense():
+            raise ValueError(f"{fn.name()}: output {name!r} must be dense")
+        res[name] = np.zeros((sp.size2(), sp.size1()))
+        buf.set_res(i, memoryview(res[name]))
+    evaluate()
+    if buf.ret():
+        raise RuntimeError(f"{fn.name()} returned {buf.ret()}")
+    return res
+
+
+def _mapped(model: Model, fn: ca.Function, n: int) -> ca.Function:
+    """``fn.map(n)``, kept on the model."""
+    key = ("map", fn.name(), id(fn), n)
+    if key not in model.cache:
+        model.cache[key] = fn.map(n)
+    return model.cache[key]
+
+
+def _inputs(model: Model, program: Program, times) -> np.ndarray:
+    """The program's inputs at ``times`` (s), shape (len(times), nu)."""
+    key = ("inputs", program.key, len(program.q), len(times))
+    if key not in model.cache:
+        t = ca.SX.sym("t")
+        q = ca.SX.sym("q", len(program.q))
+        model.cache[key] = ca.Function("u", [t, q], [program.fn(t, q)]).map(len(times))
+    fn = model.cache[key]
+    args = {"i0": np.asarray(times, float), "i1": np.tile(program.q, (len(times), 1))}
+    return _call(model, fn, args, ("o0",))["o0"].reshape(len(times), model.nu)
+
+
+def _program_dae(model: Model, program: Program) -> dict:
+    return model.cache.setdefault(("dae", program.key, len(program.q)), _dae(model, program))
+
+
+def _model_code(model: Model, program: Program, enabled: bool) -> ModelCode:
+    """The compiled code of this model and program form, kept on the model.
+
+    A library being built in the background is looked for again at every call (a file
+    test) until it is there.
+    """
+    ckey = ("code", program.key, len(program.q), enabled)
+    code = model.cache.get(ckey)
+    if code is None or code.ready:
+        code = model.cache[ckey] = model_code(model, _program_dae(model, program),
+                                              enabled=enabled)
+    return code
+
+
+def _integrator(model, program, method, rtol, atol, step, grid, code: ModelCode | None = None):
+    """An integrator over ``grid`` for this model and program form, cached on the model.
+
+    With ``code`` (IDAS only) the integrator evaluates the compiled DAE and Jacobian.
+    """
+    key = ("integrator", program.key, len(program.q), method, rtol, atol, step,
+           tuple(np.round(grid, 12)), code is not None and code.loaded)
+    if key not in model.cache:
+        dae = _program_dae(model, program)
+        if code is not None and code.loaded and method == "idas":
+            dae = code.dae
         if method == "idas":
             opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 200000}
             integ = ca.integrator("sim", "idas", dae, 0.0, grid[1:], opts)

@@ -26,50 +26,30 @@ compiled path refuses them and the solver falls back to the uncompiled NLP).
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import inspect
-import os
-import shlex
-import shutil
-import subprocess
-import tempfile
 import time
 from pathlib import Path
 
 import casadi as ca
 
+from dynamics.codegen import (
+    CACHE_ENV,
+    OPT_LEVEL,
+    QUICK_LEVEL,
+    cache_dir,
+    compile_in_background,
+    compile_now,
+    find_compiler,
+    function_key,
+    library_path,
+    write_source,
+)
+
 __all__ = ["CompiledStage", "compiled_stage", "cache_dir", "find_compiler", "nlp_options",
            "structure_key", "upgrade", "CACHE_ENV", "OPT_LEVEL", "QUICK_LEVEL"]
 
-#: Environment variable naming the cache folder.
-CACHE_ENV = "ATVSTEER_CACHE"
-#: Optimisation level of the library kept for later runs (-O1: half of -O2's compile
-#: time, most of its speed on this straight-line code), compiled in the background.
-OPT_LEVEL = "-O1"
-#: Optimisation level of the compile a first run waits for (-O0: half of -O1's compile
-#: time, derivatives about half as fast).
-QUICK_LEVEL = "-O0"
-
-
-def cache_dir() -> Path:
-    """Where compiled stage libraries are kept.
-
-    ``$ATVSTEER_CACHE`` if set, else ``$XDG_CACHE_HOME/atvsteer``, else
-    ``~/.cache/atvsteer``.
-    """
-    env = os.environ.get(CACHE_ENV)
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "atvsteer"
-
-
-def find_compiler() -> str | None:
-    """The system C compiler (``$CC``, else cc, gcc or clang on the PATH), or None."""
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
+#: File-name prefix of the stage libraries in the cache.
+PREFIX = "stage"
 
 
 @dataclasses.dataclass
@@ -137,10 +117,7 @@ def structure_key(T) -> str:
     of intervals; the recipe is the source of :func:`stage_derivatives` and the CasADi
     version (the optimisation level is in the library's file name).
     """
-    h = hashlib.sha256(T.stage.serialize().encode())
-    h.update(inspect.getsource(stage_derivatives).encode())
-    h.update(f"casadi {ca.__version__}".encode())
-    return h.hexdigest()[:20]
+    return function_key([T.stage], inspect.getsource(stage_derivatives))
 
 
 def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
@@ -160,46 +137,27 @@ def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
     t0 = time.perf_counter()
     key = structure_key(T)
     folder = Path(cache) if cache is not None else cache_dir()
-    best, quick = _library(folder, key, OPT_LEVEL), _library(folder, key, QUICK_LEVEL)
+    best = library_path(folder, PREFIX, key, OPT_LEVEL)
+    quick = library_path(folder, PREFIX, key, QUICK_LEVEL)
     for lib, level in ((best, OPT_LEVEL), (quick, QUICK_LEVEL)):
         if lib.exists():
             return CompiledStage(ca.external("stage_derivs", str(lib)), "cache hit", key,
                                  str(lib), 0.0, level)
-    folder.mkdir(parents=True, exist_ok=True)
-    src = folder / f"stage_{key}.c"
-    if not src.exists():
-        cg = ca.CodeGenerator(f"stage_{key}_{os.getpid()}.c", {"with_header": False})
-        cg.add(stage_derivatives(T))
-        cg.generate(str(folder) + os.sep)
-        os.replace(folder / f"stage_{key}_{os.getpid()}.c", src)
-    with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        out = Path(tmp) / "stage.so"
-        subprocess.run([cc, "-shared", "-fPIC", QUICK_LEVEL, str(src), "-o", str(out), "-lm"],
-                       check=True, capture_output=True)
-        os.replace(out, quick)
+    src = write_source(folder, PREFIX, key, [stage_derivatives(T)])
+    compile_now(cc, src, quick, QUICK_LEVEL)
     # the optimised library, for later runs: compiled apart from this process
-    part = folder / f".stage_{key}{OPT_LEVEL}.{os.getpid()}.so"
-    cmd = (f"{shlex.quote(cc)} -shared -fPIC {OPT_LEVEL} {shlex.quote(str(src))} -o "
-           f"{shlex.quote(str(part))} -lm && mv -f {shlex.quote(str(part))} "
-           f"{shlex.quote(str(best))}; rm -f {shlex.quote(str(part))}")
-    subprocess.Popen(["/bin/sh", "-c", cmd], stdin=subprocess.DEVNULL,
-                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                     start_new_session=True)
+    compile_in_background(cc, src, best, OPT_LEVEL)
     return CompiledStage(ca.external("stage_derivs", str(quick)), "compiled", key, str(quick),
                          time.perf_counter() - t0, QUICK_LEVEL)
 
 
 def upgrade(cs: CompiledStage) -> CompiledStage | None:
     """The optimised library of ``cs``'s structure if it has appeared since, else None."""
-    best = Path(cs.path).with_name(f"stage_{cs.key}{OPT_LEVEL}.so")
+    best = library_path(Path(cs.path).parent, PREFIX, cs.key, OPT_LEVEL)
     if cs.level == OPT_LEVEL or not best.exists():
         return None
     return CompiledStage(ca.external("stage_derivs", str(best)), "cache hit", cs.key,
                          str(best), 0.0, OPT_LEVEL)
-
-
-def _library(folder: Path, key: str, level: str) -> Path:
-    return folder / f"stage_{key}{level}.so"
 
 
 def nlp_options(T, cs: CompiledStage) -> dict:

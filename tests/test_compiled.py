@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from texts import ocp_lane_change
 
+from dynamics import codegen
 from dynamics.model import build_model
 from ocp import compiled
 from ocp.baseline import run_baseline
@@ -83,8 +84,8 @@ def test_another_problem_of_the_structure_reuses_the_cache(monkeypatch):
     def no_compiler(*a, **k):
         raise AssertionError("compiled again")
 
-    monkeypatch.setattr(compiled.subprocess, "run", no_compiler)
-    monkeypatch.setattr(compiled.subprocess, "Popen", no_compiler)
+    monkeypatch.setattr(codegen.subprocess, "run", no_compiler)
+    monkeypatch.setattr(codegen.subprocess, "Popen", no_compiler)
     v = pr.vehicle
     other = dataclasses.replace(pr, speed=2.5, tolerance=0.15, vehicle=dataclasses.replace(
         v, terrain=dataclasses.replace(v.terrain, mu0=0.55)))

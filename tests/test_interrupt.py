@@ -25,13 +25,13 @@ hold = 20.0
 """
 
 
-def _start(tmp_path, command, text):
+def _start(tmp_path, command, text, **env_extra):
     scen = tmp_path / "s.toml"
     scen.write_text(text)
     out = tmp_path / "out"
     out.mkdir()
     (out / "earlier.csv").write_text("earlier result\n")
-    env = dict(os.environ, ATVSTEER_PROGRESS="1")
+    env = dict(os.environ, ATVSTEER_PROGRESS="1", **env_extra)
     proc = subprocess.Popen([sys.executable, "-m", "scenarios.cli", command, str(scen),
                              "--out", str(out)], stderr=subprocess.PIPE, text=True, env=env)
     return proc, out
@@ -62,8 +62,11 @@ def test_sigint_during_ipopt_solve(tmp_path):
     _assert_interrupted(proc, out, tmp_path)
 
 
-def test_sigint_during_a_long_integration(tmp_path):
-    proc, out = _start(tmp_path, "simulate", LONG_SIM)
+def test_sigint_during_a_long_integration(tmp_path, tmp_path_factory):
+    # an empty cache of compiled code, so the run is uncompiled: about 6 s for LONG_SIM
+    # (the compiled model code, once built, runs it in under a second)
+    cache = str(tmp_path_factory.mktemp("empty_cache"))
+    proc, out = _start(tmp_path, "simulate", LONG_SIM, ATVSTEER_CACHE=cache)
     time.sleep(4.0)  # imports, model build, then IDAS
     assert proc.poll() is None, "the simulation finished before the interrupt"
     _assert_interrupted(proc, out, tmp_path)
