@@ -59,14 +59,14 @@ def _wait_for_library(cache: Path, before: set) -> float:
 
 
 def main():
-    cases = [("fig11 scale 3.6 deg/s 15 s", "scale_model", 0.2, 3.6, 15.0),
-             ("fig6 full 4 deg/s 10 s", "full_size", 2.0, 4.0, 10.0)]
+    cases = [("fig11 scale 3.6 deg/s 15 s", "scale_model", 0.2, 3.6, 15.0, GOAL),
+             ("fig6 full 4 deg/s 10 s", "full_size", 2.0, 4.0, 10.0, None)]
     print(f"{'case':28s} {'empty x':>8s} {'cold x':>8s} {'warm x':>8s} {'uncomp. x':>10s} "
-          f"{'integrate x':>12s} {'warm ms':>8s}  goal {GOAL:.0f}x (warm)")
+          f"{'integrate x':>12s} {'warm ms':>8s}  goal: Fig. 11 warm {GOAL:.0f}x")
     with tempfile.TemporaryDirectory() as tmp:
         cache = Path(tmp)
         os.environ[codegen.CACHE_ENV] = tmp
-        for label, preset, speed, rate, T in cases:
+        for label, preset, speed, rate, T, goal in cases:
             vehicle = vehicle_from_preset(preset, "articulated")
             m = build_model(vehicle)
             prog = ramp_hold(m, speed, np.deg2rad(rate))
@@ -74,8 +74,8 @@ def main():
             t0 = time.perf_counter()
             r0 = simulate(m, prog, T, 0.05)
             empty = time.perf_counter() - t0
-            assert r0.stats["model_code"] == modelcode.BUILDING, r0.stats["model_code"]
-            waited = _wait_for_library(cache, before)
+            built = r0.stats["model_code"] == modelcode.BUILDING  # else: same structure
+            waited = _wait_for_library(cache, before) if built else 0.0
             m = build_model(vehicle)
             t0 = time.perf_counter()
             r1 = simulate(m, prog, T, 0.05)
@@ -86,10 +86,14 @@ def main():
             plain_warm, plain = best_of(
                 lambda: simulate(m, prog, T, 0.05, compile=False), 7)  # noqa: B023
             same = all(np.array_equal(res[n], plain[n]) for n in plain.names)
-            print(f"{label:28s} {T / empty:8.0f} {T / cold:8.0f} {T / warm:8.0f} "
+            empty_x = f"{T / empty:8.0f}" if built else f"{'(hit)':>8s}"
+            note = (f"library built {waited:.1f} s after the first call" if built else
+                    "the library of the case above serves (same structure)")
+            print(f"{label:28s} {empty_x} {T / cold:8.0f} {T / warm:8.0f} "
                   f"{T / plain_warm:10.0f} {T / integ:12.0f} {warm * 1e3:8.2f}  "
-                  f"{'met' if T / warm >= GOAL else 'missed'}; compiled = uncompiled to the "
-                  f"last bit: {same}; library built {waited:.1f} s after the first call")
+                  f"{'' if goal is None else ('met; ' if T / warm >= goal else 'MISSED; ')}"
+                  f"compiled = uncompiled to the "
+                  f"last bit: {same}; {note}")
     m = build_model(vehicle_from_preset("full_size", "articulated"))
     x = np.array([0.0, 0, 0.1, 2.0, 0.01, 0.1, 0.2, 0.05])
     z = np.array(m.z_guess(x, m.default_inputs(2.0), m.p_value())).ravel()
