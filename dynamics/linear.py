@@ -29,7 +29,7 @@ The steering input (:data:`STEERING_INPUT`):
   the steering response is stated per articulation angle zeta (as a driver's steering
   wheel sets the angle through a flow-metering steering valve), through the servo,
   zeta(s) = u(s) / (s (tau_s s + 1)), so G_zeta(s) = G_u(s) s (tau_s s + 1). An
-  assumption where MODEL.md is silent.
+  assumption where docs/model.md is silent.
 - single and coupled (skid steering): the track speed difference ``dv`` = V_t2 - V_t1
   at constant mean track speed (V_t1,2 = V0 -/+ dv / 2), m/s; an extra input of the
   state-space model beside ``vt_left`` and ``vt_right``.

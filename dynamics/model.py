@@ -1,4 +1,4 @@
-"""The plane-motion model of MODEL.md sections 1-7, written symbolically in CasADi.
+"""The plane-motion model of docs/model.md sections 1-7, written symbolically in CasADi.
 
 :func:`build_model` turns a :class:`~dynamics.params.Vehicle` into a :class:`Model`:
 a semi-explicit DAE ``dae(x, z, u, p) -> (xdot, alg, y, loads)`` in which the
@@ -185,7 +185,7 @@ def _stop_limited(command, zeta, limit, tau):
     Within ``|command| / k`` of the stop the servo follows the position command
     k (limit - zeta) instead (k = 1 / (4 tau_s), so that the servo, a first-order lag on
     the rate, approaches the stop critically damped and never passes it); elsewhere the
-    command is unchanged. An assumption where MODEL.md is silent: a real joint has a
+    command is unchanged. An assumption where docs/model.md is silent: a real joint has a
     stop, and the servo saturates at it (issue 8).
     """
     k = 1.0 / (4.0 * tau)
@@ -310,7 +310,7 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter):
 
 
 def build_model(vehicle: Vehicle) -> Model:
-    """Build the symbolic model of ``vehicle`` (MODEL.md sections 1-7).
+    """Build the symbolic model of ``vehicle`` (docs/model.md sections 1-7).
 
     Parameters
     ----------
@@ -329,7 +329,7 @@ def build_model(vehicle: Vehicle) -> Model:
     commanded articulation rate u_zeta, rad/s), ``speed`` (mean track speed V0 of the
     differential units, m/s), ``bias_front`` / ``bias_rear`` (differential bias b of
     that unit), ``vt_left`` / ``vt_right`` (track speeds of units in "tracks" mode; a
-    rear unit in that mode runs the front unit's, MODEL.md section 6).
+    rear unit in that mode runs the front unit's, docs/model.md section 6).
 
     With inter-unit "split" the algebraic unknown ``mean_shift`` d gives the mean
     track speeds V0 + d (front) and V0 - d (rear), so their sum is 2 V0.

@@ -1,7 +1,7 @@
 """Vehicle parameters: frozen dataclasses with units, validation and the paper's presets.
 
 Every numeric field is in SI units. Values marked *assumed* in the presets are not
-given by Watanabe & Kitano (1986); they are the defaults of ``MODEL.md`` section 8
+given by Watanabe & Kitano (1986); they are the defaults of ``docs/model.md`` section 8
 and can be overridden from a scenario file.
 """
 
@@ -85,11 +85,11 @@ class UnitParams:
         n, road wheels per track side (>= 2).
     yaw_inertia : float or None
         Iz, yaw moment of inertia about the CG, kg m^2. ``None`` means the
-        assumed rule ``m (L^2 + B^2) / 12`` (MODEL.md section 8).
+        assumed rule ``m (L^2 + B^2) / 12`` (docs/model.md section 8).
     internal_friction : float
         F_f, internal friction force of a sprocket, N (assumed 0).
     drive : {"differential", "tracks", "free"}
-        Drive mode of the unit (MODEL.md section 6).
+        Drive mode of the unit (docs/model.md section 6).
     bias : float
         b, differential bias, dimensionless: F_2 - F_1 = b m g.
     """
@@ -148,7 +148,7 @@ class JointParams:
         zeta_stop, largest articulation (hitch) angle |zeta| before the units touch,
         rad (assumed 85 deg = 1.4835 rad; the paper's scale model is tested up to
         80 deg). The articulated vehicle's joint has a stop there: the rate servo
-        saturates (MODEL.md's servo with a position limit, see
+        saturates (docs/model.md's servo with a position limit, see
         :func:`dynamics.model.build_model`). A coupled vehicle whose hitch angle
         reaches it has jackknifed: the simulator ends the run there.
     """
@@ -206,7 +206,7 @@ class TerrainParams:
 
 @dataclasses.dataclass(frozen=True)
 class SmoothingParams:
-    """Smoothing speeds of the friction and resistance laws (MODEL.md section 3), m/s."""
+    """Smoothing speeds of the friction and resistance laws (docs/model.md section 3), m/s."""
 
     __pydantic_config__ = _STRICT
 
@@ -236,7 +236,7 @@ class Vehicle:
     terrain : TerrainParams
     smoothing : SmoothingParams
     inter_unit : {"locked", "split"}
-        Coupling of the two units' mean track speeds (MODEL.md section 6).
+        Coupling of the two units' mean track speeds (docs/model.md section 6).
     torque_split : float
         lambda, share of the total sprocket force taken by the front unit in
         "split" mode, dimensionless in (0, 1).
@@ -291,7 +291,7 @@ class Vehicle:
         return sum(self.weight(u) for u in self.units)
 
 
-# --- presets (MODEL.md section 8) -------------------------------------------------------
+# --- presets (docs/model.md section 8) ---------------------------------------------------
 
 #: Named parameter sets, section -> key -> value. Keys missing here take the dataclass
 #: defaults. ``ASSUMED`` lists the values the paper does not give.
@@ -314,7 +314,7 @@ PRESETS: dict[str, dict[str, dict[str, float]]] = {
     },
 }
 
-#: Parameters of the presets that the paper does not give (MODEL.md section 8, marked *).
+#: Parameters of the presets that the paper does not give (docs/model.md section 8, marked *).
 ASSUMED: tuple[str, ...] = (
     "front.yaw_inertia", "rear.yaw_inertia", "front.internal_friction",
     "rear.internal_friction", "joint.height", "joint.servo_time_constant",
@@ -322,7 +322,7 @@ ASSUMED: tuple[str, ...] = (
     "terrain.slip_constant", "terrain.rolling_resistance",
 )
 
-#: Default drive per layout and unit (MODEL.md section 6).
+#: Default drive per layout and unit (docs/model.md section 6).
 DEFAULT_DRIVE: dict[str, dict[str, str]] = {
     "articulated": {"front": "differential", "rear": "differential"},
     "coupled": {"front": "tracks", "rear": "free"},

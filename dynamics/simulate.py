@@ -190,7 +190,7 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         Error-controlled BDF (IDAS) or fixed-step Radau IIA collocation, 3 stages.
     rtol, atol : float
         IDAS tolerances (default 1e-10 and 1e-11: the drivetrain residual at the
-        written rows is then already below the 1e-9 of MODEL.md for nearly all rows,
+        written rows is then already below the 1e-9 of docs/model.md for nearly all rows,
         and measured no slower than 1e-8 with a Newton correction of every row).
     step : float
         Radau step, s (rounded down so that it divides each sample interval).
@@ -433,7 +433,7 @@ def _polish(model, X, Z, U, P, tol=5e-10, outputs=None):
 
     The integrator's z between its steps is interpolated, so its drivetrain residual is
     only near the integration tolerance (about 3e-10 per unit weight at the default
-    rtol = 1e-10, 1e-7 at rtol = 1e-8). Rows above ``tol``, half the 1e-9 that MODEL.md
+    rtol = 1e-10, 1e-7 at rtol = 1e-8). Rows above ``tol``, half the 1e-9 that docs/model.md
     asks, get one exact Newton step (quadratic convergence from there); a row still
     above ``tol`` is handed to CasADi's rootfinder. ``outputs`` evaluates the model at
     the samples (default ``model.dae``).

@@ -1,6 +1,6 @@
 """Scenario files (TOML): schema, validation and the resolved scenario.
 
-A scenario names a layout and a preset, overrides any parameter of MODEL.md section 8
+A scenario names a layout and a preset, overrides any parameter of docs/model.md section 8
 in its ``[front]``, ``[rear]``, ``[joint]``, ``[terrain]`` and ``[smoothing]`` tables,
 and says what to run (``[steering]`` for simulations, ``[sweep]`` for steady turning,
 ``[path]`` and ``[ocp]`` for optimal steering). Validation uses pydantic on the

@@ -1,4 +1,4 @@
-"""The paper's cases (MODEL.md section 9): run them and measure the paper's claims.
+"""The paper's cases (docs/model.md section 9): run them and measure the paper's claims.
 
 Everything here returns data (simulation results, steady tables, claim records); the
 figures are drawn by :mod:`scenarios.figures` and the report written by
@@ -31,7 +31,7 @@ __all__ = ["CASES", "REAR_DRIVES", "SENSITIVITY", "SENSITIVITY_METRICS", "Claim"
 
 CASES = Path(__file__).parent / "cases"
 
-#: The three readings of the coupled vehicle's rear drive (MODEL.md section 6).
+#: The three readings of the coupled vehicle's rear drive (docs/model.md section 6).
 REAR_DRIVES = {"free": "towed rear (free)", "differential": "driven rear (differential)",
                "tracks": "skid-steered rear (tracks)"}
 

@@ -424,8 +424,8 @@ def _report(data, sens, claims) -> str:
         "# Reproduction of Watanabe & Kitano (1986), Figs. 6, 7, 8, 10, 11, 12",
         "",
         "Made by `atvsteer reproduce --out results` (nothing here is edited by hand). The "
-        "model is the one of `MODEL.md`; the paper gives no friction law constants, joint "
-        "height or yaw inertia, so these are assumed values (MODEL.md section 8): "
+        "model is the one of `docs/model.md`; the paper gives no friction law constants, joint "
+        "height or yaw inertia, so these are assumed values (docs/model.md section 8): "
         f"full size mu0 = {fs['terrain']['mu0']}, scale model mu0 = {sm['terrain']['mu0']}, "
         f"K = {fs['terrain']['slip_constant']:g}, f_r = {fs['terrain']['rolling_resistance']}, "
         f"Hh = {fs['joint']['height']} m (full size) and {sm['joint']['height']} m (scale "
@@ -538,7 +538,7 @@ def _report(data, sens, claims) -> str:
         "**Known difference:** the paper finds the articulated vehicle's slip considerably "
         "smaller than the coupled one's; the model gives it only a few per cent smaller "
         "than that of the coupled vehicle with a towed rear. Why, as far as the model "
-        "shows: with the friction law of MODEL.md section 3 on hard ground, the slip "
+        "shows: with the friction law of docs/model.md section 3 on hard ground, the slip "
         "power of a steady turn is mostly the lateral scrubbing of each unit's contact "
         "patch (slip speed r x_i along the track), which every tracked unit turning at "
         "yaw rate r has, however it is steered; articulation removes the longitudinal "

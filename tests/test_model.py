@@ -1,4 +1,4 @@
-"""Exact identities of the model (MODEL.md sections 4, 5, 7) and its derivatives."""
+"""Exact identities of the model (docs/model.md sections 4, 5, 7) and its derivatives."""
 
 import casadi as ca
 import numpy as np

@@ -1,0 +1,204 @@
+"""Animated GIFs of runs: the units' outlines and tracks moving in the plane.
+
+:func:`save_animation` takes one or more time series (a simulation, the re-simulation
+of an optimal steering, every layout of a comparison), the vehicles that made them, and
+optionally the path with its corridor, and writes a GIF with matplotlib's Pillow
+writer. Left: the plane, the corridor shaded, the path, each unit's hull and its two
+track footprints at the current time, the front CG's trace so far. Right, against
+time: the articulation (or hitch) angle and the front unit's sprocket forces F/G, with
+a marker at the current time. It draws on a figure of its own (no pyplot, no backend
+chosen) and runs no solver.
+
+The outlines are drawn to scale from the vehicle's parameters: each unit's track
+footprints are its contact length L long, centred at y = +-B/2, a quarter of the tread
+wide; its hull is 1.15 L long and spans the tracks (an assumption for the picture only:
+the model has no hull dimensions). For two units a line joins the CGs through the joint
+(l behind the front CG, l' ahead of the rear one).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .params import UnitParams, Vehicle
+from .plots import subplots
+from .simulate import SimResult
+
+__all__ = ["save_animation", "frame_indices", "unit_outline", "DEFAULT_FRAMES", "DEFAULT_FPS"]
+
+#: Frames of a GIF unless asked otherwise (at most one per sample of the run).
+DEFAULT_FRAMES = 48
+#: Frames per second of a GIF.
+DEFAULT_FPS = 12
+#: Hull length over contact length, and track width over tread (picture only).
+HULL_OVER_CONTACT = 1.15
+TRACK_OVER_TREAD = 0.25
+
+
+def frame_indices(t: np.ndarray, frames: int) -> np.ndarray:
+    """Sample indices of ``frames`` frames spread evenly in time (first and last kept)."""
+    t = np.asarray(t, float)
+    if frames < 2:
+        raise ValueError(f"frames = {frames}: at least 2 are needed")
+    n = min(frames, len(t))
+    want = np.linspace(t[0], t[-1], n)
+    idx = np.searchsorted(t, want).clip(0, len(t) - 1)
+    return np.unique(idx)
+
+
+def _rect(cx, cy, yaw, length, width, dx=0.0, dy=0.0) -> np.ndarray:
+    """Corners (4, 2) of a length x width rectangle centred at (dx, dy) in a body frame."""
+    x = np.array([1, 1, -1, -1]) * length / 2 + dx
+    y = np.array([1, -1, -1, 1]) * width / 2 + dy
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.column_stack([cx + c * x - s * y, cy + s * x + c * y])
+
+
+def unit_outline(unit: UnitParams, x: float, y: float, yaw: float):
+    """Hull and left and right track footprints of a unit at CG (x, y) and ``yaw``.
+
+    Returns three (4, 2) corner arrays in the ground frame (m).
+    """
+    L, B = unit.contact_length, unit.tread
+    w = TRACK_OVER_TREAD * B
+    hull = _rect(x, y, yaw, HULL_OVER_CONTACT * L, B + w)
+    left = _rect(x, y, yaw, L, w, dy=B / 2)
+    right = _rect(x, y, yaw, L, w, dy=-B / 2)
+    return hull, left, right
+
+
+def _units(vehicle: Vehicle, run: SimResult):
+    """(unit params, x, y, yaw columns) of the units present in ``run``."""
+    out = [(vehicle.front, run["x_front"], run["y_front"], run["yaw_front"])]
+    if vehicle.rear is not None and "x_rear" in run.columns:
+        out.append((vehicle.rear, run["x_rear"], run["y_rear"], run["yaw_rear"]))
+    return out
+
+
+def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], path,
+                   *, corridor=None, frames: int = DEFAULT_FRAMES, fps: int = DEFAULT_FPS,
+                   title: str = "", dpi: int = 64) -> int:
+    """Write an animated GIF of ``runs`` to ``path``; return the number of frames.
+
+    Parameters
+    ----------
+    runs : dict of str to SimResult
+        Label -> time series with the model's outputs (``x_front``, ``yaw_front``, ...,
+        ``FG_front_left``; ``zeta`` for two units). All are shown at the same times,
+        from the earliest start to the latest end; a run that ended earlier stays at
+        its last sample.
+    vehicles : dict of str to Vehicle
+        Label -> the vehicle of that run (for its outlines).
+    path : str or pathlib.Path
+        The GIF to write.
+    corridor : tuple (path, tolerance), optional
+        An :class:`ocp.path.Path` (its ``s``, ``x``, ``y`` and ``to_cartesian``) and the
+        corridor half-width (m), drawn shaded.
+    frames, fps : int
+        Number of frames (at most one per sample of the longest run) and frame rate.
+    title : str
+        Figure title.
+    dpi : int
+        Resolution of the frames.
+    """
+    from matplotlib.animation import PillowWriter
+    from matplotlib.patches import Polygon
+
+    if not runs:
+        raise ValueError("no run to animate")
+    missing = [k for k in runs if k not in vehicles]
+    if missing:
+        raise ValueError(f"no vehicle for run(s) {', '.join(missing)}")
+    longest = max(runs.values(), key=lambda r: r.t[-1] - r.t[0])
+    t_frames = longest.t[frame_indices(longest.t, frames)]
+    fig, axes = subplots(2, 2, figsize=(11, 5.6), gridspec_kw={"width_ratios": [1.6, 1]})
+    gs = axes[0, 0].get_gridspec()
+    for ax in axes[:, 0]:
+        ax.remove()
+    plane = fig.add_subplot(gs[:, 0])
+    ang_ax, force_ax = axes[0, 1], axes[1, 1]
+    # the plane: corridor, path, full traces faint, then the moving parts
+    xs, ys = [], []
+    if corridor is not None:
+        ref, tol = corridor
+        s = ref.s
+        lx, ly = ref.to_cartesian(s, np.full_like(s, tol))
+        rx, ry = ref.to_cartesian(s, np.full_like(s, -tol))
+        plane.fill(np.concatenate([lx, rx[::-1]]), np.concatenate([ly, ry[::-1]]),
+                   color="C2", alpha=0.3, lw=0, label=f"corridor +-{tol:g} m")
+        plane.plot(ref.x, ref.y, "k-", lw=0.6, label="path")
+        xs += [lx, rx]
+        ys += [ly, ry]
+    moving = []
+    for k, (label, run) in enumerate(runs.items()):
+        color = f"C{k}" if k < 2 else f"C{k + 1}"  # C2 is the corridor's
+        units = _units(vehicles[label], run)
+        for unit, x, y, _ in units:
+            reach = HULL_OVER_CONTACT * unit.contact_length
+            xs += [x - reach, x + reach]
+            ys += [y - reach, y + reach]
+        plane.plot(run["x_front"], run["y_front"], "-", color=color, lw=0.6, alpha=0.35)
+        trace, = plane.plot([], [], "-", color=color, lw=1.4, label=f"{label}: front CG")
+        patches = []
+        for _ in units:
+            hull = Polygon(np.zeros((4, 2)), closed=True, fc=color, alpha=0.25, ec=color)
+            left = Polygon(np.zeros((4, 2)), closed=True, fc="0.2", ec="none", alpha=0.8)
+            right = Polygon(np.zeros((4, 2)), closed=True, fc="0.2", ec="none", alpha=0.8)
+            for p in (hull, left, right):
+                plane.add_patch(p)
+            patches.append((hull, left, right))
+        link, = plane.plot([], [], "-", color=color, lw=1.5) if len(units) == 2 else (None,)
+        moving.append((run, vehicles[label], units, trace, patches, link, color))
+    # the view holds every unit at every time (the patches are not in the data limits)
+    plane.update_datalim(np.column_stack([np.concatenate(xs), np.concatenate(ys)]))
+    plane.set_aspect("equal", adjustable="datalim")
+    plane.autoscale_view()
+    plane.set_xlabel("X (m)")
+    plane.set_ylabel("Y (m)")
+    plane.grid(True, alpha=0.3)
+    plane.legend(loc="best", fontsize=8)
+    clock = plane.text(0.02, 0.97, "", transform=plane.transAxes, va="top", fontsize=9)
+    # against time: the articulation angle and the front sprocket forces
+    for run, vehicle, units, *_, color in moving:
+        if "zeta" in run.columns:
+            ang_ax.plot(run.t, np.degrees(run["zeta"]), "-", color=color)
+        force_ax.plot(run.t, run["FG_front_left"], "-", color=color, lw=1.2)
+        force_ax.plot(run.t, run["FG_front_right"], "--", color=color, lw=1.2)
+    has_angle = any("zeta" in r.columns for r in runs.values())
+    ang_ax.set_ylabel("articulation angle (deg)" if has_angle else "no joint")
+    ang_ax.grid(True, alpha=0.3)
+    force_ax.set_ylabel("front F/G (left -, right --)")
+    force_ax.set_xlabel("t (s)")
+    force_ax.grid(True, alpha=0.3)
+    now = [ax.axvline(t_frames[0], color="0.3", lw=0.8) for ax in (ang_ax, force_ax)]
+    fig.suptitle(title or ", ".join(runs))
+    fig.tight_layout()
+
+    def draw(t_now: float) -> None:
+        for run, vehicle, units, trace, patches, link, _ in moving:
+            i = min(int(np.searchsorted(run.t, t_now)), len(run.t) - 1)
+            trace.set_data(run["x_front"][:i + 1], run["y_front"][:i + 1])
+            for (unit, x, y, yaw), polys in zip(units, patches, strict=True):
+                for poly, corners in zip(polys, unit_outline(unit, x[i], y[i], yaw[i]),
+                                         strict=True):
+                    poly.set_xy(corners)
+            if link is not None:
+                (_, xf, yf, yawf), (_, xr, yr, yawr) = units
+                j = vehicle.joint
+                jx = xf[i] - j.front_to_joint * math.cos(yawf[i])
+                jy = yf[i] - j.front_to_joint * math.sin(yawf[i])
+                link.set_data([xf[i], jx, xr[i]], [yf[i], jy, yr[i]])
+        for line in now:
+            line.set_xdata([t_now, t_now])
+        clock.set_text(f"t = {t_now:.1f} s")
+
+    out = Path(path)
+    writer = PillowWriter(fps=fps)
+    with writer.saving(fig, str(out), dpi):
+        for t_now in t_frames:
+            draw(float(t_now))
+            writer.grab_frame()
+    return len(t_frames)
