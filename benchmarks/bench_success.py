@@ -76,11 +76,10 @@ def reach(problem) -> float:
     return _REACH[key]
 
 
-def main(count: int, N: int, seed: int, only: set[int] | None = None) -> None:
+def draw_cases(count: int, seed: int):
+    """The suite's cases in order: (number, label, problem, paths redrawn so far)."""
     rng = np.random.default_rng(seed)
-    tally = collections.Counter()
-    failures, redrawn = [], 0
-    t_all = time.perf_counter()
+    redrawn = 0
     for i in range(count):
         layout = LAYOUTS[i % 3]
         preset = list(PRESETS)[(i // 3) % 2]
@@ -100,6 +99,14 @@ def main(count: int, N: int, seed: int, only: set[int] | None = None) -> None:
             except PathReachError:
                 redrawn += 1
         case = f"{i:3d} {layout:11s} {preset:11s} {objective:6s} L = {pr.path.length:5.1f} m"
+        yield i, case, pr, redrawn
+
+
+def main(count: int, N: int, seed: int, only: set[int] | None = None) -> None:
+    tally = collections.Counter()
+    failures, redrawn = [], 0
+    t_all = time.perf_counter()
+    for i, case, pr, redrawn in draw_cases(count, seed):
         if only is not None and i not in only:
             continue
         try:
