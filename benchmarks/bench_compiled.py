@@ -18,13 +18,13 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from dynamics import build_model, vehicle_from_preset  # noqa: E402
-from ocp import compiled  # noqa: E402
-from ocp.baseline import run_baseline  # noqa: E402
-from ocp.path import lane_change  # noqa: E402
-from ocp.problem import Problem  # noqa: E402
-from ocp.solver import make_solver, solve, stage_code  # noqa: E402
-from ocp.transcription import MultipleShooting  # noqa: E402
+from atvsteer.dynamics import build_model, vehicle_from_preset  # noqa: E402
+from atvsteer.ocp import compiled  # noqa: E402
+from atvsteer.ocp.baseline import run_baseline  # noqa: E402
+from atvsteer.ocp.path import lane_change  # noqa: E402
+from atvsteer.ocp.problem import Problem  # noqa: E402
+from atvsteer.ocp.solver import make_solver, solve, stage_code  # noqa: E402
+from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
 
 
 def _run(pr, model, base, N, compile_, warm_from=None):

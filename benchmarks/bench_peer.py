@@ -29,12 +29,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
-from dynamics import build_model, vehicle_from_preset  # noqa: E402
-from ocp.baseline import run_baseline  # noqa: E402
-from ocp.path import lane_change  # noqa: E402
-from ocp.problem import Problem  # noqa: E402
-from ocp.solver import guess_from_simulation, solve  # noqa: E402
-from ocp.transcription import TERMS, MultipleShooting  # noqa: E402
+from atvsteer.dynamics import build_model, vehicle_from_preset  # noqa: E402
+from atvsteer.ocp.baseline import run_baseline  # noqa: E402
+from atvsteer.ocp.path import lane_change  # noqa: E402
+from atvsteer.ocp.problem import Problem  # noqa: E402
+from atvsteer.ocp.solver import guess_from_simulation, solve  # noqa: E402
+from atvsteer.ocp.transcription import TERMS, MultipleShooting  # noqa: E402
 
 
 def rockit_lane_change(pr, model, T, w_guess, scales, expand):

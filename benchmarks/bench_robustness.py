@@ -11,8 +11,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from scenarios.track_run import load_track, plan_job, robustness_tasks, summarise
-from studies.robustness import run_robustness
+from atvsteer.scenarios.track_run import load_track, plan_job, robustness_tasks, summarise
+from atvsteer.studies.robustness import run_robustness
 
 CASE = Path(__file__).resolve().parents[1] / "scenarios" / "cases" / "track_lane_change.toml"
 

@@ -31,9 +31,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from dynamics import build_model, codegen, modelcode, vehicle_from_preset  # noqa: E402
-from dynamics.programs import ramp_hold  # noqa: E402
-from dynamics.simulate import simulate  # noqa: E402
+from atvsteer.dynamics import build_model, codegen, modelcode, vehicle_from_preset  # noqa: E402
+from atvsteer.dynamics.programs import ramp_hold  # noqa: E402
+from atvsteer.dynamics.simulate import simulate  # noqa: E402
 
 GOAL = 2000.0
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from studies import (  # noqa: E402
+from atvsteer.studies import (  # noqa: E402
     Store,
     load_study,
     run_study,

@@ -26,13 +26,13 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from dynamics import vehicle_from_preset  # noqa: E402
-from dynamics.model import build_model  # noqa: E402
-from ocp.compare import steady_reach  # noqa: E402
-from ocp.path import from_segments  # noqa: E402
-from ocp.problem import PathReachError, Problem, check_reach, min_turn_radius  # noqa: E402
-from ocp.solver import BaselineError, solve  # noqa: E402
-from ocp.transcription import MultipleShooting  # noqa: E402
+from atvsteer.dynamics import vehicle_from_preset  # noqa: E402
+from atvsteer.dynamics.model import build_model  # noqa: E402
+from atvsteer.ocp.compare import steady_reach  # noqa: E402
+from atvsteer.ocp.path import from_segments  # noqa: E402
+from atvsteer.ocp.problem import PathReachError, Problem, check_reach, min_turn_radius  # noqa: E402
+from atvsteer.ocp.solver import BaselineError, solve  # noqa: E402
+from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
 
 LAYOUTS = ("articulated", "single", "coupled")
 PRESETS = {"full_size": (2.0, 0.1), "scale_model": (0.2, 0.02)}

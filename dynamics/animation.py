@@ -4,10 +4,13 @@
 of an optimal steering, every layout of a comparison), the vehicles that made them, and
 optionally the path with its corridor, and writes a GIF with matplotlib's Pillow
 writer. Left: the plane, the corridor shaded, the path, each unit's hull and its two
-track footprints at the current time, the front CG's trace so far. Right, against
-time: the articulation (or hitch) angle and the front unit's sprocket forces F/G, with
-a marker at the current time. It draws on a figure of its own (no pyplot, no backend
-chosen) and runs no solver.
+track footprints at the current time, the front CG's trace so far. Where the run is
+much longer than the vehicle the view follows the vehicle (a window of about two
+vehicle lengths), so that the units and a narrow corridor stay visible. Right, against
+time: the articulation (or hitch) angle, the front unit's sprocket forces F/G and, with
+a corridor, the front CG's lateral offset inside it at its true width, with a marker at
+the current time. It draws on a figure of its own (no pyplot, no backend chosen) and
+runs no solver.
 
 The outlines are drawn to scale from the vehicle's parameters: each unit's track
 footprints are its contact length L long, centred at y = +-B/2, a quarter of the tread
@@ -70,6 +73,15 @@ def unit_outline(unit: UnitParams, x: float, y: float, yaw: float):
     return hull, left, right
 
 
+def _length(vehicle: Vehicle) -> float:
+    """Overall length of the vehicle's outline, m (both hulls and the joint between)."""
+    n = HULL_OVER_CONTACT * vehicle.front.contact_length / 2
+    if vehicle.rear is None or vehicle.joint is None:
+        return 2 * n
+    r = HULL_OVER_CONTACT * vehicle.rear.contact_length / 2
+    return n + vehicle.joint.front_to_joint + vehicle.joint.joint_to_rear + r
+
+
 def _units(vehicle: Vehicle, run: SimResult):
     """(unit params, x, y, yaw columns) of the units present in ``run``."""
     out = [(vehicle.front, run["x_front"], run["y_front"], run["yaw_front"])]
@@ -114,12 +126,19 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
         raise ValueError(f"no vehicle for run(s) {', '.join(missing)}")
     longest = max(runs.values(), key=lambda r: r.t[-1] - r.t[0])
     t_frames = longest.t[frame_indices(longest.t, frames)]
-    fig, axes = subplots(2, 2, figsize=(11, 5.6), gridspec_kw={"width_ratios": [1.6, 1]})
+    offsets = corridor is not None and all("e_y" in r.columns for r in runs.values())
+    rows = 3 if offsets else 2
+    fig, axes = subplots(rows, 2, figsize=(11, 6.0), gridspec_kw={"width_ratios": [1.4, 1]})
     gs = axes[0, 0].get_gridspec()
     for ax in axes[:, 0]:
         ax.remove()
     plane = fig.add_subplot(gs[:, 0])
     ang_ax, force_ax = axes[0, 1], axes[1, 1]
+    side = [ang_ax, force_ax]
+    if offsets:
+        ey_ax = axes[2, 1]
+        side.append(ey_ax)
+        ey_ax.axhspan(-corridor[1] * 100, corridor[1] * 100, color="C2", alpha=0.3, lw=0)
     # the plane: corridor, path, full traces faint, then the moving parts
     xs, ys = [], []
     if corridor is not None:
@@ -133,9 +152,11 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
         xs += [lx, rx]
         ys += [ly, ry]
     moving = []
+    size = 0.0  # the longest vehicle, m
     for k, (label, run) in enumerate(runs.items()):
         color = f"C{k}" if k < 2 else f"C{k + 1}"  # C2 is the corridor's
         units = _units(vehicles[label], run)
+        size = max(size, _length(vehicles[label]))
         for unit, x, y, _ in units:
             reach = HULL_OVER_CONTACT * unit.contact_length
             xs += [x - reach, x + reach]
@@ -152,10 +173,16 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
             patches.append((hull, left, right))
         link, = plane.plot([], [], "-", color=color, lw=1.5) if len(units) == 2 else (None,)
         moving.append((run, vehicles[label], units, trace, patches, link, color))
-    # the view holds every unit at every time (the patches are not in the data limits)
-    plane.update_datalim(np.column_stack([np.concatenate(xs), np.concatenate(ys)]))
-    plane.set_aspect("equal", adjustable="datalim")
-    plane.autoscale_view()
+    # the view: everything at every time, or a window that follows the vehicle
+    allx, ally = np.concatenate(xs), np.concatenate(ys)
+    half = 1.1 * size
+    follow = max(np.ptp(allx), np.ptp(ally)) > 1.5 * (2 * half)
+    if follow:
+        plane.set_aspect("equal", adjustable="box")
+    else:
+        plane.update_datalim(np.column_stack([allx, ally]))
+        plane.set_aspect("equal", adjustable="datalim")
+        plane.autoscale_view()
     plane.set_xlabel("X (m)")
     plane.set_ylabel("Y (m)")
     plane.grid(True, alpha=0.3)
@@ -168,18 +195,27 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
         force_ax.plot(run.t, run["FG_front_left"], "-", color=color, lw=1.2)
         force_ax.plot(run.t, run["FG_front_right"], "--", color=color, lw=1.2)
     has_angle = any("zeta" in r.columns for r in runs.values())
-    ang_ax.set_ylabel("articulation angle (deg)" if has_angle else "no joint")
+    ang_ax.set_title("articulation angle (deg)" if has_angle else "(no joint)", fontsize=9)
     ang_ax.grid(True, alpha=0.3)
-    force_ax.set_ylabel("front F/G (left -, right --)")
-    force_ax.set_xlabel("t (s)")
+    force_ax.set_title("front sprocket forces F/G (left solid, right dashed)", fontsize=9)
     force_ax.grid(True, alpha=0.3)
-    now = [ax.axvline(t_frames[0], color="0.3", lw=0.8) for ax in (ang_ax, force_ax)]
+    if offsets:
+        for run, *_, color in moving:
+            ey_ax.plot(run.t, run["e_y"] * 100, "-", color=color, lw=1.2)
+        ey_ax.set_title("front CG offset e_y (cm), corridor shaded", fontsize=9)
+        ey_ax.grid(True, alpha=0.3)
+    side[-1].set_xlabel("t (s)")
+    for ax in side[:-1]:
+        ax.tick_params(labelbottom=False)
+    now = [ax.axvline(t_frames[0], color="0.3", lw=0.8) for ax in side]
     fig.suptitle(title or ", ".join(runs))
     fig.tight_layout()
 
     def draw(t_now: float) -> None:
+        centre = []
         for run, vehicle, units, trace, patches, link, _ in moving:
             i = min(int(np.searchsorted(run.t, t_now)), len(run.t) - 1)
+            centre.append((run["x_front"][i], run["y_front"][i]))
             trace.set_data(run["x_front"][:i + 1], run["y_front"][:i + 1])
             for (unit, x, y, yaw), polys in zip(units, patches, strict=True):
                 for poly, corners in zip(polys, unit_outline(unit, x[i], y[i], yaw[i]),
@@ -191,6 +227,12 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
                 jx = xf[i] - j.front_to_joint * math.cos(yawf[i])
                 jy = yf[i] - j.front_to_joint * math.sin(yawf[i])
                 link.set_data([xf[i], jx, xr[i]], [yf[i], jy, yr[i]])
+        if follow:
+            cx, cy = np.mean(centre, axis=0)
+            spread = max(np.ptp([c[0] for c in centre]), np.ptp([c[1] for c in centre]))
+            h = half + spread / 2
+            plane.set_xlim(cx - h, cx + h)
+            plane.set_ylim(cy - h, cy + h)
         for line in now:
             line.set_xdata([t_now, t_now])
         clock.set_text(f"t = {t_now:.1f} s")

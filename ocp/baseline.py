@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 
-from dynamics.interrupt import interruptible
-from dynamics.model import Model
-from dynamics.simulate import SimResult
+from atvsteer.dynamics.interrupt import interruptible
+from atvsteer.dynamics.model import Model
+from atvsteer.dynamics.simulate import SimResult
 
 from .drive import drive
 from .problem import Problem

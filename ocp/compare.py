@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from dynamics.model import build_model
+from atvsteer.dynamics.model import build_model
 
 from .baseline import PurePursuit
 from .problem import PathReachError, Problem, check_reach, windowed_curvature
@@ -86,7 +86,7 @@ def steady_reach(problem: Problem, model, steps: int = 40) -> tuple[float, str]:
     of a steady turn that exists (``ok`` or ``unstable``). Returns (radius, what was
     swept); the radius is ``inf`` if no steady turn was found.
     """
-    from dynamics.steady import SteadySolver
+    from atvsteer.dynamics.steady import SteadySolver
 
     solver = SteadySolver(model, problem.speed)
     if problem.vehicle.layout == "articulated":

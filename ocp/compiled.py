@@ -32,7 +32,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from dynamics.codegen import (
+from atvsteer.dynamics.codegen import (
     CACHE_ENV,
     OPT_LEVEL,
     QUICK_LEVEL,

@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 
-from dynamics.interrupt import check
-from dynamics.model import Model
-from dynamics.simulate import SimResult, ZohStepper, result_from_states
+from atvsteer.dynamics.interrupt import check
+from atvsteer.dynamics.model import Model
+from atvsteer.dynamics.simulate import SimResult, ZohStepper, result_from_states
 
 from .problem import Problem
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from dynamics.model import Model
+from atvsteer.dynamics.model import Model
 
 from .problem import Problem
 

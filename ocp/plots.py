@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynamics.plots import subplots
+from atvsteer.dynamics.plots import subplots
 
 __all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_slip",
            "plot_compare_paths", "plot_compare_controls", "plot_compare_forces",

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from dynamics.params import Vehicle
+from atvsteer.dynamics.params import Vehicle
 
 from .path import Path
 

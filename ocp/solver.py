@@ -22,10 +22,10 @@ from pathlib import Path as FsPath
 import casadi as ca
 import numpy as np
 
-from dynamics.interrupt import check, interruptible
-from dynamics.io import to_jsonable
-from dynamics.model import Model, build_model
-from dynamics.simulate import SimResult, simulate_zoh
+from atvsteer.dynamics.interrupt import check, interruptible
+from atvsteer.dynamics.io import to_jsonable
+from atvsteer.dynamics.model import Model, build_model
+from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import PurePursuit, run_baseline
 from .problem import OBJECTIVES, Problem, check_reach, integrands, vehicle_with

@@ -35,10 +35,10 @@ import math
 import casadi as ca
 import numpy as np
 
-from dynamics.interrupt import interruptible
-from dynamics.linear import frenet_rates
-from dynamics.model import Model
-from dynamics.simulate import SimResult, simulate_zoh
+from atvsteer.dynamics.interrupt import interruptible
+from atvsteer.dynamics.linear import frenet_rates
+from atvsteer.dynamics.model import Model
+from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import PurePursuit, run_baseline
 from .drive import drive, wrap
@@ -380,7 +380,7 @@ def plan_and_track(plan: Problem, truth: Problem, transcription=None, *,
     solve is returned as it is, with no reference and no runs: a profile that is no
     solution is not tracked.
     """
-    from dynamics.model import build_model
+    from atvsteer.dynamics.model import build_model
 
     from .solver import solve
 

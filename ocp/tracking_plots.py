@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynamics.plots import subplots
+from atvsteer.dynamics.plots import subplots
 
 __all__ = ["plot_track_offsets", "plot_track_controls", "plot_track_forces",
            "plot_robustness", "LABELS"]

@@ -42,8 +42,8 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from dynamics.linear import frenet_rates
-from dynamics.model import Model, build_model, param_value
+from atvsteer.dynamics.linear import frenet_rates
+from atvsteer.dynamics.model import Model, build_model, param_value
 
 from .collocation import radau_tableau
 from .layouts import Layout, layout_for

@@ -31,8 +31,8 @@ def cmd_simulate(args) -> int:
     """``atvsteer simulate SCENARIO --out DIR``."""
     from tqdm import tqdm
 
-    from dynamics.plots import plot_articulation, plot_forces, plot_paths, plot_slip_power
-    from dynamics.simulate import JointStopWarning, WheelLiftWarning, summary
+    from atvsteer.dynamics.plots import plot_articulation, plot_forces, plot_paths, plot_slip_power
+    from atvsteer.dynamics.simulate import JointStopWarning, WheelLiftWarning, summary
 
     from .loader import load_scenario, require_steering
     from .output import save_figure, staged_output, write_json
@@ -59,6 +59,11 @@ def cmd_simulate(args) -> int:
         save_figure(plot_forces(res, f"{s.name}: sprocket forces"), out / "forces.png")
         save_figure(plot_articulation(res, f"{s.name}: articulation"), out / "articulation.png")
         save_figure(plot_slip_power(res, f"{s.name}: slip power"), out / "slip_power.png")
+        if args.animate:
+            from .cli_optimize import stage_printer
+
+            write_animation(out, {s.vehicle.layout: res}, {s.vehicle.layout: s.vehicle},
+                            title=s.name, say=stage_printer(s.name))
     if not res.success:
         what = "run stopped" if "jackknife" in res.stats["message"] else "integration failed"
         print(f"error: {what}: {res.stats['message']}; wrote {args.out}", file=sys.stderr)
@@ -66,6 +71,16 @@ def cmd_simulate(args) -> int:
     print(f"{s.name}: {res.stats['simulated_s']:g} s simulated in "
           f"{res.stats['wall_time_s']:.3f} s wall; wrote {args.out}")
     return 0
+
+
+def write_animation(out, runs: dict, vehicles: dict, corridor=None, title: str = "",
+                    say=None) -> None:
+    """Write ``animation.gif`` of ``runs`` into the output folder ``out`` (``--animate``)."""
+    from atvsteer.dynamics.animation import save_animation
+
+    if say is not None:
+        say("writing animation.gif")
+    save_animation(runs, vehicles, out / "animation.gif", corridor=corridor, title=title)
 
 
 def _commands():
@@ -99,34 +114,76 @@ def _workers(text: str) -> int:
     return n
 
 
+#: An example command line of each sub-command, shown by its ``--help`` (the scenario
+#: files are the repository's, ``scenarios/cases/``).
+EXAMPLES = {
+    "simulate": "atvsteer simulate scenarios/cases/fig11_articulated.toml --out out/fig11 "
+                "--animate",
+    "steady": "atvsteer steady scenarios/cases/fig10_articulated.toml --out out/fig10",
+    "optimize": "atvsteer optimize scenarios/cases/ocp_lane_change_slip.toml --out out/lane "
+                "--animate",
+    "compare": "atvsteer compare scenarios/cases/compare_lane_change.toml --out out/compare",
+    "linearize": "atvsteer linearize scenarios/cases/response_articulated.toml "
+                 "--out out/response",
+    "study": "atvsteer study scenarios/cases/study_split_bias.toml --out out/study "
+             "--workers 2",
+    "track": "atvsteer track scenarios/cases/track_lane_change.toml --out out/track "
+             "--workers 2",
+    "reproduce": "atvsteer reproduce --out results",
+}
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("atvsteer")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``atvsteer``."""
-    p = _Parser(prog="atvsteer", description="Steering of articulated tracked vehicles")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = _Parser(prog="atvsteer", description="Steering design of articulated, coupled and "
+                "single tracked vehicles\n(the model of Watanabe & Kitano 1986, in CasADi).",
+                epilog="Example: " + EXAMPLES["simulate"] + "\nEach command's --help shows "
+                "an example; the model is stated in docs/model.md.",
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"atvsteer {_version()}")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
+
+    def add(name, helptext):
+        return sub.add_parser(name, help=helptext, description=helptext[0].upper()
+                              + helptext[1:] + ".", epilog=f"example:\n  {EXAMPLES[name]}",
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+
     for name, helptext in (("simulate", "simulate a scenario"),
                            ("steady", "steady turning sweep of a scenario"),
                            ("optimize", "optimal steering on a path"),
                            ("compare", "every layout steered optimally on one path"),
                            ("linearize", "steering response: poles, gains, Bode, steps")):
-        sp = sub.add_parser(name, help=helptext)
+        sp = add(name, helptext)
         sp.add_argument("scenario", help="scenario TOML file")
         sp.add_argument("--out", required=True, help="output directory")
-    st = sub.add_parser("study", help="a design study: a grid, list or Latin hypercube")
+        if name in ("simulate", "optimize", "compare"):
+            sp.add_argument("--animate", action="store_true",
+                            help="also write animation.gif: the units moving along the path")
+    st = add("study", "a design study: a grid, list or Latin hypercube")
     st.add_argument("scenario", help="study TOML file")
     st.add_argument("--out", required=True, help="output directory (resumable)")
     st.add_argument("--workers", type=_workers, default=1, metavar="N",
                     help="worker processes, 1 to 64 (default 1: this process)")
     st.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run on a Dask distributed scheduler (or 'local': a LocalCluster)")
-    tk = sub.add_parser("track", help="an optimal profile tracked by an LQR, open loop and "
-                        "pure pursuit; Monte Carlo robustness")
+    tk = add("track", "an optimal profile tracked by an LQR, open loop and pure pursuit; "
+             "Monte Carlo robustness")
     tk.add_argument("scenario", help="scenario TOML file with [path], [ocp] and [track]")
     tk.add_argument("--out", required=True, help="output directory")
     tk.add_argument("--workers", type=_workers, default=1, metavar="N",
                     help="worker processes of the Monte Carlo, 1 to 64 (default 1)")
     tk.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run the Monte Carlo on a Dask scheduler (or 'local')")
-    rp = sub.add_parser("reproduce", help="reproduce the paper's figures")
+    rp = add("reproduce", "reproduce the paper's figures and every example into results/")
     rp.add_argument("--out", default="results", help="output directory (default results)")
     rp.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")
     return p
@@ -141,12 +198,16 @@ def main(argv=None) -> int:
     output untouched). No traceback reaches the user: an unexpected error is reported
     in one line (set ``ATVSTEER_DEBUG=1`` to see the traceback).
     """
-    from dynamics.interrupt import interrupted, interruptible
+    from atvsteer.dynamics.interrupt import interrupted, interruptible
 
     from .errors import ScenarioError
     from .output import check_output_place
 
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:  # a bare ``atvsteer``: the usage and the commands
+        parser.print_help()
+        return 0
     try:
         with interruptible():
             check_output_place(args.out)

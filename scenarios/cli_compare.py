@@ -23,16 +23,25 @@ __all__ = ["cmd_compare"]
 
 def cmd_compare(args) -> int:
     """Entry of ``atvsteer compare``."""
-    from ocp.baseline import PurePursuit
-    from ocp.compare import compare
+    from atvsteer.ocp.baseline import PurePursuit
+    from atvsteer.ocp.compare import compare
 
     problems, tr, spec = load_comparison(args.scenario)
     name = Path(args.scenario).stem
+    say = stage_printer(name)
     cmp = compare(problems, tr, solver=spec.solver, max_iter=spec.max_iter,
                   controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain),
-                  progress=stage_printer(name), compile=spec.compile)
+                  progress=say, compile=spec.compile)
     with staged_output(args.out) as out:
         write_comparison(out, cmp, problems, name)
+        runs = {k: r.resim for k, r in cmp.results.items() if r.resim is not None}
+        if args.animate and runs:
+            from .cli import write_animation
+
+            first = next(iter(problems.values()))
+            write_animation(out, runs, {k: problems[k].vehicle for k in runs},
+                            corridor=(first.path, first.tolerance),
+                            title=f"{name}: every layout's optimum", say=say)
         write_json(out / "summary.json", {
             "scenario_file": str(args.scenario),
             "rows": cmp.rows, "winners": cmp.winners(),

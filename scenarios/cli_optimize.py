@@ -41,10 +41,10 @@ def stage_printer(name: str):
 
 def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
-    from ocp.baseline import PurePursuit
-    from ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
-    from ocp.problem import min_turn_radius, reach_text
-    from ocp.solver import BaselineError, solve
+    from atvsteer.ocp.baseline import PurePursuit
+    from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
+    from atvsteer.ocp.problem import min_turn_radius, reach_text
+    from atvsteer.ocp.solver import BaselineError, solve
 
     s = load_scenario(args.scenario)
     problem, transcription, spec = problem_from_scenario(s)
@@ -81,6 +81,13 @@ def cmd_optimize(args) -> int:
         save_figure(plot_ocp_controls(res, f"{s.name}: controls"), out / "controls.png")
         save_figure(plot_ocp_forces(res, f"{s.name}: sprocket forces"), out / "forces.png")
         save_figure(plot_ocp_slip(res, f"{s.name}: slip power"), out / "slip_power.png")
+        if args.animate and res.resim is not None:
+            from .cli import write_animation
+
+            write_animation(out, {"optimal (re-simulated)": res.resim},
+                            {"optimal (re-simulated)": problem.vehicle},
+                            corridor=(problem.path, problem.tolerance),
+                            title=f"{s.name}: {problem.objective_name}", say=say)
     sm = res.summary
     if not res.success:
         print(f"error: {s.name}: {sm['status']}; solver status {sm['solver_status']}, "

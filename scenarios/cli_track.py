@@ -32,8 +32,8 @@ def cmd_track(args) -> int:
 
     from tqdm import tqdm
 
-    from ocp.tracking import STRATEGIES
-    from ocp.tracking_plots import LABELS, plot_robustness
+    from atvsteer.ocp.tracking import STRATEGIES
+    from atvsteer.ocp.tracking_plots import LABELS, plot_robustness
 
     from .cli import SIM_COLUMNS, SIM_COLUMNS_TWO
     from .cli_optimize import stage_printer
@@ -70,7 +70,7 @@ def cmd_track(args) -> int:
     if job.robustness is not None:
         tasks = robustness_tasks(job, ref)
         say(f"Monte Carlo: {len(tasks)} samples x {len(STRATEGIES)} strategies")
-        from studies.robustness import run_robustness
+        from atvsteer.studies.robustness import run_robustness
 
         from .output import check_output_place
 

@@ -36,7 +36,7 @@ from typing import Annotated, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
-from ocp.compare import METRICS, VARIANTS
+from atvsteer.ocp.compare import METRICS, VARIANTS
 
 from .errors import ScenarioError, clean_loc, short_repr
 from .loader import parse_scenario, read_toml
@@ -126,7 +126,7 @@ def write_comparison(out, comparison, problems, title: str) -> str:
     The figures: paths in the corridor, steering inputs, front-unit sprocket forces
     F/G, slip power per unit weight (every optimum re-simulated; a failed one dotted).
     """
-    from ocp.plots import (
+    from atvsteer.ocp.plots import (
         plot_compare_controls,
         plot_compare_forces,
         plot_compare_paths,

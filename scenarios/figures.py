@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynamics.plots import subplots
+from atvsteer.dynamics.plots import subplots
 
 from .paper import REAR_DRIVES
 from .steady_run import steady_force_curves

@@ -21,8 +21,8 @@ import numpy as np
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
-from dynamics.model import build_model
-from dynamics.response import ResponseSweep, response_sweep
+from atvsteer.dynamics.model import build_model
+from atvsteer.dynamics.response import ResponseSweep, response_sweep
 
 from .errors import ScenarioError, validation_line
 from .loader import LIMITS, Scenario
@@ -110,7 +110,7 @@ def run_linearize(s: Scenario, progress=None) -> ResponseSweep:
 
 def write_linearize(out, sweep: ResponseSweep, name: str) -> None:
     """Tables and figures of a sweep into the folder ``out``."""
-    from dynamics.response_plots import plot_bode, plot_gains, plot_pole_map, plot_step
+    from atvsteer.dynamics.response_plots import plot_bode, plot_gains, plot_pole_map, plot_step
 
     from .output import save_figure
 

@@ -24,7 +24,7 @@ from typing import Annotated, Any, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
-from dynamics.params import (
+from atvsteer.dynamics.params import (
     JointParams,
     SmoothingParams,
     TerrainParams,

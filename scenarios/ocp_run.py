@@ -46,11 +46,11 @@ from typing import Annotated, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
-from ocp.baseline import PurePursuit
-from ocp.path import Path, path_from_spec
-from ocp.problem import PathReachError, Problem, check_reach
-from ocp.solver import MAX_ITER, MAX_WALL_TIME
-from ocp.transcription import MultipleShooting
+from atvsteer.ocp.baseline import PurePursuit
+from atvsteer.ocp.path import Path, path_from_spec
+from atvsteer.ocp.problem import PathReachError, Problem, check_reach
+from atvsteer.ocp.solver import MAX_ITER, MAX_WALL_TIME
+from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validation_line
 from .loader import Scenario

@@ -21,8 +21,8 @@ import signal
 import tempfile
 from pathlib import Path
 
-from dynamics.interrupt import check
-from dynamics.io import to_jsonable
+from atvsteer.dynamics.interrupt import check
+from atvsteer.dynamics.io import to_jsonable
 
 from .errors import ScenarioError
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from dynamics.model import build_model
-from dynamics.simulate import SimResult
-from dynamics.steady import SteadySolver
+from atvsteer.dynamics.model import build_model
+from atvsteer.dynamics.simulate import SimResult
+from atvsteer.dynamics.steady import SteadySolver
 
 from .loader import Scenario, parse_scenario
 from .run import run_simulation
@@ -386,7 +386,7 @@ def sensitivity(progress=None) -> list[dict]:
     Returns one row per run: parameter, level, value, and the metrics of
     :data:`SENSITIVITY_METRICS`. ``progress`` (optional) is called after each run.
     """
-    from dynamics.params import PRESETS
+    from atvsteer.dynamics.params import PRESETS
 
     unit = PRESETS["scale_model"]["unit"]
     iz_rule = unit["mass"] * (unit["contact_length"] ** 2 + unit["tread"] ** 2) / 12

@@ -13,7 +13,7 @@ import math
 
 from tqdm import tqdm
 
-from dynamics.params import ASSUMED, PRESETS, JointParams
+from atvsteer.dynamics.params import ASSUMED, PRESETS, JointParams
 
 from . import figures, paper
 from .output import save_figure, staged_output, write_json
@@ -90,10 +90,11 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
 
 
 def _ocp_examples(out, bar) -> list[dict]:
-    """Solve the optimal-steering acceptance scenarios; path figures and a table."""
-    from ocp.baseline import PurePursuit
-    from ocp.plots import plot_ocp_controls, plot_ocp_path
-    from ocp.solver import solve
+    """Solve the optimal-steering acceptance scenarios; path figures, GIFs and a table."""
+    from atvsteer.dynamics.animation import save_animation
+    from atvsteer.ocp.baseline import PurePursuit
+    from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_path
+    from atvsteer.ocp.solver import solve
 
     from .loader import load_scenario
     from .ocp_run import problem_from_scenario
@@ -111,6 +112,11 @@ def _ocp_examples(out, bar) -> list[dict]:
                                   f"{pr.objective_name}"), out / "ocp" / f"{name}_path.png")
         save_figure(plot_ocp_controls(r, f"{name}: controls"),
                     out / "ocp" / f"{name}_controls.png")
+        if r.resim is not None:
+            label = "optimal (re-simulated)"
+            save_animation({label: r.resim}, {label: pr.vehicle}, out / "ocp" / f"{name}.gif",
+                           corridor=(pr.path, pr.tolerance),
+                           title=f"{name}: minimal {pr.objective_name}")
         rows.append({"scenario": name, "objective": pr.objective_name,
                      "success": sm["success"], "solver_status": sm["solver_status"],
                      "iterations": sm["iterations"], "intervals": tr.intervals,
@@ -140,8 +146,8 @@ def _ocp_examples(out, bar) -> list[dict]:
 
 def _compare_examples(out, bar) -> dict:
     """Every layout steered optimally on the three comparison tasks (results/compare/)."""
-    from ocp.baseline import PurePursuit
-    from ocp.compare import compare
+    from atvsteer.ocp.baseline import PurePursuit
+    from atvsteer.ocp.compare import compare
 
     from .compare_run import load_comparison, write_comparison
 
@@ -161,8 +167,8 @@ def _compare_examples(out, bar) -> dict:
 
 def _study_examples(out, bar) -> dict:
     """The shipped design studies and the co-design (results/studies/)."""
-    from ocp.solver import solve
-    from studies import load_study, run_study_folder
+    from atvsteer.ocp.solver import solve
+    from atvsteer.studies import load_study, run_study_folder
 
     from .loader import load_scenario
     from .ocp_run import problem_from_scenario
@@ -187,7 +193,7 @@ def _study_examples(out, bar) -> dict:
 
 def _response_examples(out, bar) -> dict:
     """Steering response of the three layouts at full size (results/response/)."""
-    from dynamics.response_plots import plot_layout_gains
+    from atvsteer.dynamics.response_plots import plot_layout_gains
 
     from .linearize_run import run_linearize, write_linearize
     from .loader import load_scenario
@@ -211,9 +217,9 @@ def _tracking_example(out, bar, samples=None) -> dict:
     """The lane change tracked on a slipperier terrain, and its Monte Carlo (tracking/)."""
     import dataclasses
 
-    from ocp.tracking import STRATEGIES
-    from ocp.tracking_plots import plot_robustness
-    from studies.robustness import STORE_NAME, run_robustness
+    from atvsteer.ocp.tracking import STRATEGIES
+    from atvsteer.ocp.tracking_plots import plot_robustness
+    from atvsteer.studies.robustness import STORE_NAME, run_robustness
 
     from .track_run import (
         load_track,
@@ -311,7 +317,7 @@ def _response_report(resp: dict) -> str:
 
 def _tracking_report(tr: dict) -> str:
     """The tracking comparison and its Monte Carlo, measured in this run."""
-    from ocp.tracking_plots import LABELS
+    from atvsteer.ocp.tracking_plots import LABELS
 
     if not tr:
         return ""
@@ -693,8 +699,13 @@ def _ocp_report(rows) -> str:
     L += ["", "Paths (nodes over the re-simulation, baseline in grey): "
           + ", ".join(f"[{r['scenario']}](ocp/{r['scenario']}_path.png)" for r in rows)
           + "; controls: " + ", ".join(f"[{r['scenario']}](ocp/{r['scenario']}_controls.png)"
-                                       for r in rows) + ". Data: `ocp/summary.csv`.", "",
-          "![lane change, slip](ocp/ocp_lane_change_slip_path.png)", ""]
+                                       for r in rows)
+          + "; animations (the units moving along the path in the corridor, the articulation "
+          "angle and the front sprocket forces beside): "
+          + ", ".join(f"[{r['scenario']}](ocp/{r['scenario']}.gif)" for r in rows)
+          + ". Data: `ocp/summary.csv`.", "",
+          "![lane change, slip](ocp/ocp_lane_change_slip_path.png)", "",
+          "![lane change, slip, animated](ocp/ocp_lane_change_slip.gif)", ""]
     return "\n".join(L) + "\n"
 
 
@@ -737,7 +748,7 @@ def _compare_report(comparisons: dict) -> str:
 
 def _compare_table(cmp) -> list[str]:
     """A comparison's table as Markdown lines (optimal and baseline rows)."""
-    from ocp.compare import METRICS
+    from atvsteer.ocp.compare import METRICS
 
     short = {"slip_energy_per_weight_m": "slip/G (J/N)", "torque": "int (F/G)^2 (s)",
              "peak_FG": "peak \\|F\\|/G", "peak_dF_FG": "peak \\|F2-F1\\|/G",

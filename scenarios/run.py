@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
-from dynamics.model import Model, build_model
-from dynamics.programs import Program, ramp_hold, track_ramp
-from dynamics.simulate import SimResult, initial_state, simulate
+from atvsteer.dynamics.model import Model, build_model
+from atvsteer.dynamics.programs import Program, ramp_hold, track_ramp
+from atvsteer.dynamics.simulate import SimResult, initial_state, simulate
 
 from .loader import Scenario, require_steering
 

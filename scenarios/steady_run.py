@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
-from dynamics.model import build_model
-from dynamics.plots import subplots
-from dynamics.steady import SteadyPoint, SteadySolver
+from atvsteer.dynamics.model import build_model
+from atvsteer.dynamics.plots import subplots
+from atvsteer.dynamics.steady import SteadyPoint, SteadySolver
 
 from .errors import ScenarioError
 from .loader import LIMITS, Scenario

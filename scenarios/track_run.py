@@ -36,9 +36,9 @@ import numpy as np
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
-from dynamics.io import write_rows
-from ocp.baseline import PurePursuit
-from ocp.tracking import STRATEGIES, LqrWeights, plan_and_track
+from atvsteer.dynamics.io import write_rows
+from atvsteer.ocp.baseline import PurePursuit
+from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, plan_and_track
 
 from .errors import ScenarioError, validation_line
 from .loader import Scenario, parse_scenario, read_toml
@@ -105,7 +105,7 @@ def _err(src, section, err, model) -> ScenarioError:
 
 
 def _apply(data: dict, values: dict) -> dict:
-    from studies.design import apply_point
+    from atvsteer.studies.design import apply_point
 
     out = apply_point(data, values)
     for k in ("track", "robustness"):
@@ -136,7 +136,7 @@ def load_track(path) -> TrackJob:
     ScenarioError
         One line naming the offending key or value.
     """
-    from studies.montecarlo import GROUPS, MonteCarlo
+    from atvsteer.studies.montecarlo import GROUPS, MonteCarlo
 
     data = read_toml(path)
     src = str(path)
@@ -207,7 +207,11 @@ def plan_job(job: TrackJob, progress=None):
 
 def save_track_figures(out: Path, job: TrackJob, res, title: str) -> None:
     """``offsets.png`` (titled ``title``), ``controls.png`` and ``forces.png`` of a result."""
-    from ocp.tracking_plots import plot_track_controls, plot_track_forces, plot_track_offsets
+    from atvsteer.ocp.tracking_plots import (
+        plot_track_controls,
+        plot_track_forces,
+        plot_track_offsets,
+    )
 
     from .output import save_figure
 
@@ -228,7 +232,7 @@ def reference_digest(ref) -> str:
 
 def robustness_tasks(job: TrackJob, ref) -> list[dict]:
     """One study task per Monte Carlo sample, each carrying the profile (it pickles)."""
-    from studies.design import point_key
+    from atvsteer.studies.design import point_key
 
     digest = reference_digest(ref)
     ctl = {"lookahead": job.ocp.lookahead, "gain": job.ocp.gain}

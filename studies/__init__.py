@@ -15,7 +15,7 @@ from .montecarlo import GROUPS, MonteCarlo
 from .robustness import run_robustness
 from .runner import run_point, run_study, run_study_dask
 from .store import Store
-from .study import Study, StudySpec, load_study, run_study_folder
+from .study import Study, StudySpec, command_of, load_study, run_study_folder, study_tasks
 
 __all__ = [
     "DESIGN_KINDS",
@@ -27,10 +27,12 @@ __all__ = [
     "Study",
     "StudySpec",
     "apply_point",
+    "command_of",
     "load_study",
     "point_key",
     "run_point",
     "run_study",
     "run_study_dask",
     "run_study_folder",
+    "study_tasks",
 ]

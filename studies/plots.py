@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from dynamics.plots import subplots
+from atvsteer.dynamics.plots import subplots
 
 __all__ = ["plot_metric", "plot_heatmap", "plot_pareto", "write_study_figures"]
 
@@ -96,7 +96,7 @@ def write_study_figures(out, rows, variables, metrics, pareto=None, kind="grid")
 
     No heat map for a ``list`` design: its variables move together, there is no plane.
     """
-    from scenarios.output import save_figure
+    from atvsteer.scenarios.output import save_figure
 
     numeric = [v for v in variables if any(_num(r["point"][v]) for r in rows)]
     for v in numeric:

@@ -25,7 +25,7 @@ _BUILT: dict = {}
 
 
 def _model(v):
-    from dynamics.model import build_model, structure
+    from atvsteer.dynamics.model import build_model, structure
 
     key = ("model", structure(v))
     if key not in _BUILT:
@@ -47,8 +47,8 @@ def _flat(d: dict, prefix: str = "") -> dict:
 
 
 def _simulate(s):
-    from dynamics.simulate import summary
-    from scenarios.run import run_simulation
+    from atvsteer.dynamics.simulate import summary
+    from atvsteer.scenarios.run import run_simulation
 
     res, _ = run_simulation(s, _model(s.vehicle))
     m = _flat({k: v for k, v in summary(res).items() if k not in ("integrator", "final")})
@@ -57,8 +57,8 @@ def _simulate(s):
 
 
 def _steady(s):
-    from dynamics.steady import SteadySolver
-    from scenarios.steady_run import steady_rows, sweep_values
+    from atvsteer.dynamics.steady import SteadySolver
+    from atvsteer.scenarios.steady_run import steady_rows, sweep_values
 
     kind, values = sweep_values(s)
     solver = SteadySolver(_model(s.vehicle), s.doc.speed, vehicle=s.vehicle)
@@ -69,10 +69,10 @@ def _steady(s):
 
 
 def _optimize(s):
-    from dynamics.model import structure
-    from ocp.baseline import PurePursuit
-    from ocp.solver import solve
-    from scenarios.ocp_run import problem_from_scenario
+    from atvsteer.dynamics.model import structure
+    from atvsteer.ocp.baseline import PurePursuit
+    from atvsteer.ocp.solver import solve
+    from atvsteer.scenarios.ocp_run import problem_from_scenario
 
     pr, tr, spec = problem_from_scenario(s)
     model = _model(s.vehicle)
@@ -96,9 +96,9 @@ def _optimize(s):
 
 
 def _track(s, task):
-    from ocp.baseline import PurePursuit
-    from ocp.tracking import track
-    from scenarios.ocp_run import problem_from_scenario
+    from atvsteer.ocp.baseline import PurePursuit
+    from atvsteer.ocp.tracking import track
+    from atvsteer.scenarios.ocp_run import problem_from_scenario
 
     truth, _, _ = problem_from_scenario(s, check=False)
     out = track(truth, _model(s.vehicle), task["reference"], PurePursuit(**{
@@ -121,7 +121,7 @@ def run_point(task: dict) -> dict:
     Monte Carlo sample of :mod:`ocp.tracking`) also ``reference`` (the profile) and
     ``controller`` (the pure-pursuit settings).
     """
-    from scenarios.loader import parse_scenario
+    from atvsteer.scenarios.loader import parse_scenario
 
     t0 = time.perf_counter()
     row = {k: task[k] for k in ("key", "idx", "point")}

@@ -30,14 +30,14 @@ from typing import Annotated, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
-from scenarios.errors import ScenarioError, validation_line
-from scenarios.loader import parse_scenario, read_toml
+from atvsteer.scenarios.errors import ScenarioError, validation_line
+from atvsteer.scenarios.loader import parse_scenario, read_toml
 
 from .design import Design, apply_point, point_key
 from .runner import run_study, run_study_dask
 from .store import Store
 
-__all__ = ["StudySpec", "Study", "load_study", "run_study_folder"]
+__all__ = ["study_tasks", "command_of", "StudySpec", "Study", "load_study", "run_study_folder"]
 
 
 class _DesignSpec(BaseModel):
@@ -91,20 +91,46 @@ def load_study(path) -> Study:
         raise ScenarioError(f"{path}: design.{err}") from None
     base_path = (path.parent / spec.base).resolve()
     base = read_toml(base_path)
-    command = spec.command or ("optimize" if "path" in base else
-                               "steady" if "sweep" in base else "simulate")
+    command = spec.command or command_of(base)
+    try:
+        tasks = study_tasks(base, design, command, str(base_path))
+    except ScenarioError as err:
+        raise ScenarioError(f"{path}: {err}") from None
+    return Study(spec, design, command, tasks, str(path))
+
+
+def command_of(base: dict) -> str:
+    """The command a base scenario asks for: optimize with a path, steady with a sweep."""
+    return "optimize" if "path" in base else "steady" if "sweep" in base else "simulate"
+
+
+def study_tasks(base: dict, design: Design, command: str | None = None,
+                source: str = "<study>") -> list[dict]:
+    """The tasks of a study: ``base`` (a scenario as a dict) at every point of ``design``.
+
+    Every point's scenario is validated before any runs. ``command`` defaults to
+    :func:`command_of` ``(base)``; ``source`` names the base in messages. The tasks go
+    to :func:`~studies.runner.run_study` (or ``run_study_dask``) with a
+    :class:`~studies.store.Store`.
+
+    Raises
+    ------
+    ScenarioError
+        A point whose scenario is invalid, or two equal points.
+    """
+    command = command or command_of(base)
     tasks = []
     for idx, point in enumerate(design.points()):
         scen = apply_point(base, point)
         try:
-            parse_scenario(scen, str(base_path))  # every point valid before any runs
+            parse_scenario(scen, source)  # every point valid before any runs
         except ScenarioError as err:
-            raise ScenarioError(f"{path}: design point {idx} {point}: {err}") from None
+            raise ScenarioError(f"design point {idx} {point}: {err}") from None
         tasks.append({"key": point_key(point), "idx": idx, "point": point,
-                      "command": command, "scenario": scen, "source": str(base_path)})
+                      "command": command, "scenario": scen, "source": source})
     if len({t["key"] for t in tasks}) != len(tasks):
-        raise ScenarioError(f"{path}: design: two points are the same")
-    return Study(spec, design, command, tasks, str(path))
+        raise ScenarioError("design: two points are the same")
+    return tasks
 
 
 def run_study_folder(study: Study, out, workers: int = 1, progress=None,

@@ -5,7 +5,7 @@ import functools
 import numpy as np
 import pytest
 
-from dynamics import build_model, vehicle_from_preset
+from atvsteer.dynamics import build_model, vehicle_from_preset
 
 
 def pytest_addoption(parser):
@@ -30,7 +30,7 @@ def _compiled_stage_cache(tmp_path_factory):
     """
     import os
 
-    from ocp.compiled import CACHE_ENV
+    from atvsteer.ocp.compiled import CACHE_ENV
 
     old = os.environ.get(CACHE_ENV)
     os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("stage_cache"))

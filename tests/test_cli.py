@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from texts import ocp_lane_change
 
-from scenarios.cli import main
+from atvsteer.scenarios.cli import main
 
 GOOD = """
 layout = "articulated"
@@ -66,7 +66,7 @@ def assert_bad_input(tmp_path, command, text, needle):
     """Run the command in a fresh process: exit 2, one line naming ``needle``, no files."""
     out = tmp_path / "out"
     path = _write(tmp_path, text)
-    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", command, str(path),
+    proc = subprocess.run([sys.executable, "-m", "atvsteer.scenarios.cli", command, str(path),
                            "--out", str(out)], capture_output=True, text=True)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
@@ -94,9 +94,56 @@ def test_wheel_lift_warns_on_stderr(tmp_path, capsys):
 OCP = ocp_lane_change(30)
 
 
+def test_simulate_animate_writes_a_gif_of_every_frame(tmp_path):
+    from PIL import Image
+
+    from atvsteer.dynamics.animation import DEFAULT_FRAMES
+
+    out = tmp_path / "out"
+    assert main(["simulate", str(_write(tmp_path, GOOD)), "--out", str(out), "--animate"]) == 0
+    with Image.open(out / "animation.gif") as gif:
+        assert gif.n_frames == DEFAULT_FRAMES  # 61 samples, 48 frames spread over them
+
+
+def test_version_prints_the_installed_version():
+    from importlib.metadata import version
+
+    proc = subprocess.run([sys.executable, "-m", "atvsteer.scenarios.cli", "--version"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0
+    assert proc.stdout.strip() == f"atvsteer {version('atvsteer')}"
+
+
+def test_bare_command_prints_the_usage(capsys):
+    from atvsteer.scenarios.cli import EXAMPLES
+
+    assert main([]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("usage: atvsteer")
+    for name in EXAMPLES:
+        assert name in text
+
+
+@pytest.mark.parametrize("command", ["simulate", "steady", "optimize", "compare", "linearize",
+                                     "study", "track", "reproduce"])
+def test_every_help_shows_an_example(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    example = text.split("example:")[1].strip().splitlines()[0]
+    assert example.startswith(f"atvsteer {command} ")
+    if command != "reproduce":  # the example's scenario file exists in the repository
+        from pathlib import Path
+
+        case = example.split()[2]
+        assert (Path(__file__).parents[1] / case).exists(), case
+
+
 def test_optimize_writes_outputs(tmp_path):
     out = tmp_path / "o"
-    assert main(["optimize", str(_write(tmp_path, OCP)), "--out", str(out)]) == 0
+    assert main(["optimize", str(_write(tmp_path, OCP)), "--out", str(out), "--animate"]) == 0
+    assert (out / "animation.gif").exists()
     for f in ("solution.csv", "summary.json", "resim.csv", "baseline.csv", "path.png",
               "controls.png", "forces.png", "slip_power.png", "nlp_solution.npz"):
         assert (out / f).exists(), f
@@ -145,7 +192,7 @@ def test_steady_writes_rows_for_every_input(tmp_path):
 
 
 def test_optimize_failure_exits_1_and_keeps_diagnostics(tmp_path, monkeypatch):
-    import ocp.solver as solve_mod
+    import atvsteer.ocp.solver as solve_mod
 
     real = solve_mod.solve
 

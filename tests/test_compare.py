@@ -107,9 +107,9 @@ def test_compare_bad_input(tmp_path, capsys, old, new, needle):
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["compare_lane_change", "compare_turn90", "compare_uturn"])
 def test_acceptance_every_layout_converges_or_says_why(case):
-    from ocp.compare import compare
-    from scenarios.compare_run import load_comparison
-    from scenarios.paper import CASES
+    from atvsteer.ocp.compare import compare
+    from atvsteer.scenarios.compare_run import load_comparison
+    from atvsteer.scenarios.paper import CASES
 
     problems, tr, spec = load_comparison(CASES / f"{case}.toml")
     cmp = compare(problems, tr)

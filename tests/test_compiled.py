@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from texts import ocp_lane_change
 
-from dynamics import codegen
-from dynamics.model import build_model
-from ocp import compiled
-from ocp.baseline import run_baseline
-from ocp.solver import guess_from_simulation, solve, stage_code
-from ocp.transcription import TERMS
-from scenarios.loader import parse_scenario
-from scenarios.ocp_run import problem_from_scenario
+from atvsteer.dynamics import codegen
+from atvsteer.dynamics.model import build_model
+from atvsteer.ocp import compiled
+from atvsteer.ocp.baseline import run_baseline
+from atvsteer.ocp.solver import guess_from_simulation, solve, stage_code
+from atvsteer.ocp.transcription import TERMS
+from atvsteer.scenarios.loader import parse_scenario
+from atvsteer.scenarios.ocp_run import problem_from_scenario
 
 
 def _problem(layout="articulated", intervals=20, **ocp):
@@ -101,9 +101,9 @@ def test_the_cache_survives_a_process_restart():
         "import tomllib, sys\n"
         "sys.path.insert(0, 'tests')\n"
         "from texts import ocp_lane_change\n"
-        "from scenarios.loader import parse_scenario\n"
-        "from scenarios.ocp_run import problem_from_scenario\n"
-        "from ocp.solver import stage_code\n"
+        "from atvsteer.scenarios.loader import parse_scenario\n"
+        "from atvsteer.scenarios.ocp_run import problem_from_scenario\n"
+        "from atvsteer.ocp.solver import stage_code\n"
         "s = parse_scenario(tomllib.loads(ocp_lane_change(20)), 'lane')\n"
         "pr, tr, _ = problem_from_scenario(s)\n"
         "print(stage_code(tr.build(pr))[1]['status'])\n")

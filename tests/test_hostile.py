@@ -11,7 +11,7 @@ import math
 import pytest
 from texts import SIM, ocp_lane_change
 
-from scenarios.cli import main
+from atvsteer.scenarios.cli import main
 
 COUPLED = SIM.replace('layout = "articulated"', 'layout = "coupled"').replace(
     "rate = 3.6", "ratio = 1.2\nrise_time = 1.0")
@@ -265,10 +265,10 @@ def test_impossible_paths(tmp_path, capsys, path_table, needle):
 
 
 def test_impossible_path_is_refused_by_the_library_too():
-    from dynamics.params import vehicle_from_preset
-    from ocp.path import arc
-    from ocp.problem import PathReachError, Problem
-    from ocp.solver import solve
+    from atvsteer.dynamics.params import vehicle_from_preset
+    from atvsteer.ocp.path import arc
+    from atvsteer.ocp.problem import PathReachError, Problem
+    from atvsteer.ocp.solver import solve
 
     pr = Problem(vehicle=vehicle_from_preset("full_size", "articulated"),
                  path=arc(1.0, 90.0, lead_in=2.0), speed=2.0)
@@ -321,7 +321,7 @@ def test_bad_input_leaves_earlier_output_untouched(tmp_path, capsys):
 
 
 def test_failure_during_the_run_cleans_up(tmp_path, capsys, monkeypatch):
-    import scenarios.run as run_mod
+    import atvsteer.scenarios.run as run_mod
 
     def boom(*a, **k):
         raise RuntimeError("a bug deep inside")
@@ -333,7 +333,7 @@ def test_failure_during_the_run_cleans_up(tmp_path, capsys, monkeypatch):
 
 
 def test_baseline_failure_exits_1_with_diagnostics(tmp_path, capsys, monkeypatch):
-    import ocp.solver as solver_mod
+    import atvsteer.ocp.solver as solver_mod
 
     real = solver_mod.run_baseline
 

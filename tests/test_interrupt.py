@@ -9,7 +9,7 @@ import time
 import pytest
 from texts import ocp_lane_change
 
-from dynamics.interrupt import check, interrupted, interruptible
+from atvsteer.dynamics.interrupt import check, interrupted, interruptible
 
 OCP = ocp_lane_change(400)
 
@@ -32,7 +32,7 @@ def _start(tmp_path, command, text, **env_extra):
     out.mkdir()
     (out / "earlier.csv").write_text("earlier result\n")
     env = dict(os.environ, ATVSTEER_PROGRESS="1", **env_extra)
-    proc = subprocess.Popen([sys.executable, "-m", "scenarios.cli", command, str(scen),
+    proc = subprocess.Popen([sys.executable, "-m", "atvsteer.scenarios.cli", command, str(scen),
                              "--out", str(out)], stderr=subprocess.PIPE, text=True, env=env)
     return proc, out
 

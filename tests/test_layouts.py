@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from dynamics import build_model, vehicle_from_preset
-from dynamics.steady import SteadySolver
-from ocp.layouts import layout_for
-from ocp.path import arc, lane_change, straight
-from ocp.problem import Problem
-from ocp.solver import solve
-from ocp.transcription import MultipleShooting
+from atvsteer.dynamics import build_model, vehicle_from_preset
+from atvsteer.dynamics.steady import SteadySolver
+from atvsteer.ocp.layouts import layout_for
+from atvsteer.ocp.path import arc, lane_change, straight
+from atvsteer.ocp.problem import Problem
+from atvsteer.ocp.solver import solve
+from atvsteer.ocp.transcription import MultipleShooting
 
 LAYOUTS = {
     "articulated": ("articulated", {}),

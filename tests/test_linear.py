@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from conftest import model_for
 
-from dynamics import linear
-from dynamics.steady import SteadySolver, track_speeds
+from atvsteer.dynamics import linear
+from atvsteer.dynamics.steady import SteadySolver, track_speeds
 
 #: (layout, steady steering) at full size and 5 m/s: straight and a turn of each layout
 CASES = [("articulated", None), ("articulated", math.radians(20)), ("coupled", None),

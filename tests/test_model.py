@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import model_for, random_point
 
-from dynamics import build_model, vehicle_from_preset
+from atvsteer.dynamics import build_model, vehicle_from_preset
 
 
 def _eval(model, x, z, u, p=None):

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dynamics import build_model, codegen, modelcode, vehicle_from_preset
-from dynamics.programs import track_ramp
-from dynamics.simulate import simulate
+from atvsteer.dynamics import build_model, codegen, modelcode, vehicle_from_preset
+from atvsteer.dynamics.programs import track_ramp
+from atvsteer.dynamics.simulate import simulate
 
 
 def _model():
@@ -80,9 +80,9 @@ def test_other_parameter_values_reuse_the_library(built):
 
 def test_library_survives_a_process_restart(built):
     cache, _, _ = built
-    script = ("from dynamics import build_model, vehicle_from_preset\n"
-              "from dynamics.programs import track_ramp\n"
-              "from dynamics.simulate import simulate\n"
+    script = ("from atvsteer.dynamics import build_model, vehicle_from_preset\n"
+              "from atvsteer.dynamics.programs import track_ramp\n"
+              "from atvsteer.dynamics.simulate import simulate\n"
               "m = build_model(vehicle_from_preset('scale_model', 'coupled'))\n"
               "print(simulate(m, track_ramp(m, 0.2, 1.18, 2.0), 3.0, 0.05)"
               ".stats['model_code'])\n")

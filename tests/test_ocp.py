@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from dynamics import build_model, vehicle_from_preset
-from dynamics.steady import SteadySolver
-from ocp.path import arc, lane_change, straight
-from ocp.problem import Problem
-from ocp.solver import OcpResult, solve
-from ocp.transcription import MultipleShooting
+from atvsteer.dynamics import build_model, vehicle_from_preset
+from atvsteer.dynamics.steady import SteadySolver
+from atvsteer.ocp.path import arc, lane_change, straight
+from atvsteer.ocp.problem import Problem
+from atvsteer.ocp.solver import OcpResult, solve
+from atvsteer.ocp.transcription import MultipleShooting
 
 
 @pytest.fixture(scope="module")
@@ -188,7 +188,7 @@ def test_a_reused_nlp_solves_the_problem_it_is_given(full):
 def test_a_used_model_pickles():
     import pickle
 
-    from dynamics import ramp_hold, simulate
+    from atvsteer.dynamics import ramp_hold, simulate
 
     m = build_model(vehicle_from_preset("scale_model", "articulated"))
     r1 = simulate(m, ramp_hold(m, 0.2, 0.05), 1.0, 0.1)
@@ -248,7 +248,7 @@ def test_codesign_is_at_least_as_good_as_the_best_grid_point(full):
 
 def _double_lane_change():
     """3.5 m over 25 m and back (the held-out case of issue 11)."""
-    from ocp.path import Path
+    from atvsteer.ocp.path import Path
 
     a, b = lane_change(3.5, 25.0), lane_change(-3.5, 25.0)
     return Path.from_curvature(np.concatenate([a.s, a.s[-1] + b.s[1:]]),

@@ -2,8 +2,8 @@
 
 import pytest
 
-from scenarios.errors import ScenarioError
-from scenarios.output import MANIFEST, check_output_place, staged_output
+from atvsteer.scenarios.errors import ScenarioError
+from atvsteer.scenarios.output import MANIFEST, check_output_place, staged_output
 
 
 def _run(out, files):

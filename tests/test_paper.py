@@ -9,7 +9,7 @@ import functools
 
 import pytest
 
-from scenarios import paper
+from atvsteer.scenarios import paper
 
 
 @functools.cache
@@ -85,7 +85,7 @@ def test_fig11_rear_runs_outside_the_front_path():
 
 @pytest.mark.slow
 def test_reproduce_quick_writes_the_report_with_every_section(tmp_path):
-    from scenarios.cli import main
+    from atvsteer.scenarios.cli import main
 
     out = tmp_path / "results"
     assert main(["reproduce", "--quick", "--out", str(out)]) == 0

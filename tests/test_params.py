@@ -2,7 +2,7 @@
 
 import pytest
 
-from dynamics import ASSUMED, PRESETS, UnitParams, vehicle_from_preset
+from atvsteer.dynamics import ASSUMED, PRESETS, UnitParams, vehicle_from_preset
 
 
 def test_presets_match_tables():

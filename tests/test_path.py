@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ocp.path import arc, from_segments, from_waypoints, lane_change, path_from_spec, turn
+from atvsteer.ocp.path import arc, from_segments, from_waypoints, lane_change, path_from_spec, turn
 
 
 def test_lane_change_geometry():

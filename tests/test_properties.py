@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from scenarios.cli import main
+from atvsteer.scenarios.cli import main
 
 LIMIT_S = 60
 

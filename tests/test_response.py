@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import model_for
 
-from dynamics.response import response_sweep
+from atvsteer.dynamics.response import response_sweep
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,7 @@ def test_save_writes_every_pole_and_point(sweep, tmp_path):
 
 
 def test_figures_are_drawn_from_the_sweep(sweep):
-    from dynamics.response_plots import plot_bode, plot_gains, plot_pole_map, plot_step
+    from atvsteer.dynamics.response_plots import plot_bode, plot_gains, plot_pole_map, plot_step
 
     assert len(plot_pole_map(sweep).axes) == 2  # the map and its colour bar
     fig = plot_bode(sweep, "ay_front", steer=1.2)

@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from scenarios import load_scenario
-from scenarios.cli import main
-from scenarios.paper import CASES
+from atvsteer.scenarios import load_scenario
+from atvsteer.scenarios.cli import main
+from atvsteer.scenarios.paper import CASES
 
 NAMES = [f"ocp_{case}_{obj}" for case in ("lane_change", "turn90", "uturn")
          for obj in ("slip", "torque")]

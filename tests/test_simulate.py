@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from conftest import model_for
 
-from dynamics.programs import constant, ramp_hold, track_ramp
-from dynamics.simulate import SimResult, WheelLiftWarning, simulate, summary
+from atvsteer.dynamics.programs import constant, ramp_hold, track_ramp
+from atvsteer.dynamics.simulate import SimResult, WheelLiftWarning, simulate, summary
 
 
 def test_straight_running_articulated():

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from conftest import model_for
 
-from dynamics.programs import ramp_hold, track_ramp
-from dynamics.simulate import simulate
-from dynamics.steady import SteadySolver, kinematic_radius
+from atvsteer.dynamics.programs import ramp_hold, track_ramp
+from atvsteer.dynamics.simulate import simulate
+from atvsteer.dynamics.steady import SteadySolver, kinematic_radius
 
 
 def test_articulated_steady_matches_long_simulation():

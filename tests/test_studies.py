@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from test_hostile import run_cli
 
-from scenarios.loader import read_toml
-from studies import Design, Store, load_study, point_key, run_study, run_study_folder
-from studies.runner import run_point
+from atvsteer.scenarios.loader import read_toml
+from atvsteer.studies import Design, Store, load_study, point_key, run_study, run_study_folder
+from atvsteer.studies.runner import run_point
 
 BASE = """
 layout = "articulated"
@@ -127,7 +127,7 @@ def test_dask_local_cluster_gives_the_rows_of_the_process_pool(tmp_path):
                             '"terrain.mu0" = [0.6, 0.8]')
     (tmp_path / "study.toml").write_text(text)
     study = load_study(tmp_path / "study.toml")
-    from studies.runner import run_study_dask
+    from atvsteer.studies.runner import run_study_dask
 
     pool, dask = Store(tmp_path / "p.sqlite"), Store(tmp_path / "d.sqlite")
     run_study(study.tasks, pool, workers=2)
@@ -160,7 +160,7 @@ def test_a_study_killed_midway_resumes_to_the_uninterrupted_database(tmp_path):
     (tmp_path / "base.toml").write_text(BASE.replace("duration = 2.0", "duration = 20.0"))
     (tmp_path / "s.toml").write_text('base = "base.toml"\n[design]\nkind = "lhs"\nsamples = 12\n'
                                      '[design.variables]\n"terrain.mu0" = [0.5, 0.9]\n')
-    cmd = [sys.executable, "-m", "scenarios.cli", "study", str(tmp_path / "s.toml")]
+    cmd = [sys.executable, "-m", "atvsteer.scenarios.cli", "study", str(tmp_path / "s.toml")]
     proc = subprocess.Popen(cmd + ["--out", str(tmp_path / "killed")],
                             stderr=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
     db = tmp_path / "killed" / "study.sqlite"
@@ -193,7 +193,7 @@ def test_a_dask_worker_that_dies_midway_costs_no_row(tmp_path):
 
     from distributed import Client, LocalCluster
 
-    from studies.runner import run_study_dask
+    from atvsteer.studies.runner import run_study_dask
 
     (tmp_path / "base.toml").write_text(BASE.replace("duration = 2.0", "duration = 30.0"))
     (tmp_path / "s.toml").write_text('base = "base.toml"\n[design]\nkind = "lhs"\nsamples = 8\n'

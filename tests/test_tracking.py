@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from texts import ocp_lane_change
 
-from dynamics.model import build_model
-from ocp.drive import drive
-from ocp.path import straight
-from ocp.tracking import LqrWeights, reference_from, run_lqr, track
-from scenarios.loader import parse_scenario
-from scenarios.ocp_run import problem_from_scenario
-from studies.montecarlo import MonteCarlo
+from atvsteer.dynamics.model import build_model
+from atvsteer.ocp.drive import drive
+from atvsteer.ocp.path import straight
+from atvsteer.ocp.tracking import LqrWeights, reference_from, run_lqr, track
+from atvsteer.scenarios.loader import parse_scenario
+from atvsteer.scenarios.ocp_run import problem_from_scenario
+from atvsteer.studies.montecarlo import MonteCarlo
 
 MARGIN = 0.05
 
@@ -31,7 +31,7 @@ def _with_mu(problem, factor):
 
 @pytest.fixture(scope="module")
 def planned():
-    from ocp.solver import solve
+    from atvsteer.ocp.solver import solve
 
     s = parse_scenario(__import__("tomllib").loads(ocp_lane_change(60)), "lane")
     pr, tr, _ = problem_from_scenario(s)
@@ -82,8 +82,8 @@ def test_gains_are_those_of_python_control_lqr(planned):
     import control
 
     pr, plan, model, res, ref = planned
-    from ocp.layouts import layout_for
-    from ocp.tracking import E_PSI_SCALE, _error_dynamics
+    from atvsteer.ocp.layouts import layout_for
+    from atvsteer.ocp.tracking import E_PSI_SCALE, _error_dynamics
 
     lay = layout_for(plan, model)
     k = 20
@@ -165,10 +165,10 @@ def test_monte_carlo_refuses_bad_distributions(variables, needle):
 
 def test_robustness_rows_resume_and_belong_to_one_profile(planned, tmp_path):
     """A second run computes nothing; another profile's samples get their own rows."""
-    from scenarios.track_run import load_track, robustness_tasks
-    from studies.robustness import run_robustness
-    from studies.runner import run_study
-    from studies.store import Store
+    from atvsteer.scenarios.track_run import load_track, robustness_tasks
+    from atvsteer.studies.robustness import run_robustness
+    from atvsteer.studies.runner import run_study
+    from atvsteer.studies.store import Store
 
     pr, plan, model, res, ref = planned
     text = ocp_lane_change(60) + """
@@ -197,7 +197,7 @@ seed = 5
 
 def test_skid_steering_lqr_corrects_the_track_speed_difference():
     """Single unit: on mu0 30 % lower the LQR follows its profile far closer than open loop."""
-    from ocp.solver import solve
+    from atvsteer.ocp.solver import solve
 
     text = ocp_lane_change(40).replace('layout = "articulated"', 'layout = "single"')
     s = parse_scenario(__import__("tomllib").loads(text), "lane")

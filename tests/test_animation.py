@@ -1,0 +1,69 @@
+"""Animations of runs: frames, outlines to scale, several runs in one GIF."""
+
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from atvsteer.dynamics import build_model, vehicle_from_preset
+from atvsteer.dynamics.animation import (
+    HULL_OVER_CONTACT,
+    frame_indices,
+    save_animation,
+    unit_outline,
+)
+from atvsteer.dynamics.programs import ramp_hold, track_ramp
+from atvsteer.dynamics.simulate import simulate
+from atvsteer.ocp.path import lane_change
+
+
+def test_frame_indices_spread_over_the_run_and_keep_both_ends():
+    t = np.linspace(0.0, 10.0, 201)
+    idx = frame_indices(t, 25)
+    assert len(idx) == 25 and idx[0] == 0 and idx[-1] == 200
+    assert np.all(np.diff(t[idx]) > 0.35) and np.all(np.diff(t[idx]) < 0.46)
+    assert len(frame_indices(t[:10], 25)) == 10  # never more frames than samples
+    with pytest.raises(ValueError, match="frames"):
+        frame_indices(t, 1)
+
+
+def test_unit_outline_is_to_scale_and_turns_with_the_yaw():
+    unit = vehicle_from_preset("full_size", "single").front
+    yaw = math.radians(30.0)
+    hull, left, right = unit_outline(unit, 2.0, -1.0, yaw)
+    np.testing.assert_allclose(hull.mean(axis=0), [2.0, -1.0], atol=1e-12)
+    side = np.linalg.norm(hull[0] - hull[3])  # front-left to rear-left corner
+    assert side == pytest.approx(HULL_OVER_CONTACT * unit.contact_length)
+    to_left = left.mean(axis=0) - [2.0, -1.0]  # the left track is at +B/2 to the left
+    np.testing.assert_allclose(to_left, unit.tread / 2 * np.array(
+        [-math.sin(yaw), math.cos(yaw)]), atol=1e-12)
+    np.testing.assert_allclose(right.mean(axis=0) - [2.0, -1.0], -to_left, atol=1e-12)
+
+
+def test_two_runs_in_one_gif_with_the_corridor(tmp_path):
+    runs, vehicles = {}, {}
+    for layout in ("articulated", "coupled"):
+        v = vehicle_from_preset("scale_model", layout)
+        m = build_model(v)
+        prog = ramp_hold(m, 0.2, 0.05) if layout == "articulated" else track_ramp(
+            m, 0.2, 1.1, 1.0)
+        runs[layout], vehicles[layout] = simulate(m, prog, 2.0, 0.1), v
+    path = lane_change(0.1, 0.4, lead_in=0.05, lead_out=0.05)
+    n = save_animation(runs, vehicles, tmp_path / "a.gif", corridor=(path, 0.02), frames=8)
+    assert n == 8
+    with Image.open(tmp_path / "a.gif") as gif:
+        assert gif.n_frames == 8
+        first = np.asarray(gif.convert("RGB"))
+        gif.seek(7)
+        last = np.asarray(gif.convert("RGB"))
+    assert np.any(first != last)  # the units moved
+
+
+def test_a_run_without_its_vehicle_is_refused(tmp_path):
+    v = vehicle_from_preset("scale_model", "single")
+    m = build_model(v)
+    run = simulate(m, track_ramp(m, 0.2, 1.1, 1.0), 1.0, 0.1)
+    with pytest.raises(ValueError, match="no vehicle for run"):
+        save_animation({"a": run}, {"b": v}, tmp_path / "a.gif")
+    assert not (tmp_path / "a.gif").exists()
