@@ -8,7 +8,8 @@ again (counted, not a failure). Each path is solved for one layout (articulated,
 single, coupled in turn), one preset (full size at 2 m/s, corridor 0.1 m; scale model
 at 0.2 m/s, corridor 0.02 m) and one objective (slip, torque) in turn, with the
 compiled stage derivatives. Each case is counted as converged cold (the first attempt
-from the baseline), after the homotopy, or not at all, with the reason.
+from the baseline), after the mesh continuation (the same problem on half the intervals
+first), after the eps_v homotopy, or not at all, with the reason.
 
 Run: ``python benchmarks/bench_success.py [count] [N] [seed] [only]`` (default 200 100 0;
 ``only``, a comma-separated list of case numbers, solves those cases alone, the paths
@@ -119,8 +120,8 @@ def main(count: int, N: int, seed: int, only: set[int] | None = None) -> None:
         sm = r.summary
         if r.success and len(sm["attempts"]) == 1:
             kind = "cold"
-        elif r.success:
-            kind = "homotopy"
+        elif r.success:  # the fallback whose attempt converged last
+            kind = "mesh" if sm["attempts"][-1]["start"].startswith("mesh") else "homotopy"
         else:
             kind = "failed"
             failures.append(f"{case}: {sm['status']} (attempts: "
@@ -130,10 +131,11 @@ def main(count: int, N: int, seed: int, only: set[int] | None = None) -> None:
         print(f"{case}: {kind:8s} {sm['iterations']:3d} iterations, "
               f"{sm['solve_wall_time_s']:6.2f} s solve", flush=True)
     n = sum(tally.values())
-    ok = tally["cold"] + tally["homotopy"]
+    ok = tally["cold"] + tally["mesh"] + tally["homotopy"]
     print(f"\n{n} cases at N = {N} (seed {seed}, {redrawn} paths redrawn by the reach check), "
           f"{time.perf_counter() - t_all:.0f} s: converged cold {tally['cold']} "
-          f"({tally['cold'] / n:.1%}), after the homotopy {tally['homotopy']} "
+          f"({tally['cold'] / n:.1%}), after the mesh continuation {tally['mesh']} "
+          f"({tally['mesh'] / n:.1%}), after the homotopy {tally['homotopy']} "
           f"({tally['homotopy'] / n:.1%}), not at all {tally['failed']} "
           f"({tally['failed'] / n:.1%}); goal 99 % converged: "
           f"{'met' if ok >= 0.99 * n else 'MISSED'} ({ok / n:.1%})")

@@ -1,8 +1,10 @@
 """Solving a transcribed problem: initial guess, IPOPT or FATROP, checks, result.
 
 :func:`solve` runs the baseline controller on the path (the initial guess and the
-reference), builds the NLP, solves it (IPOPT by default; FATROP as an option), tries
-a homotopy on the friction smoothing speed eps_v if a cold solve fails, and then
+reference), builds the NLP, solves it (IPOPT by default; FATROP as an option), and if
+a cold solve fails tries a mesh continuation (the same problem on half the intervals,
+its re-simulated optimum as the start of the fine one) and then a homotopy on the
+friction smoothing speed eps_v; then it
 checks the answer independently: the optimal controls are re-simulated by the
 simulator (CasADi's Radau IIA collocation integrator in time, with 10 times as many
 steps per interval as the optimiser used) and the largest distance between the
@@ -40,6 +42,9 @@ RESIM_LIMIT = 0.05  # of the tolerance
 MAX_ITER = 500
 #: Wall-time cap of each solver attempt, s; no new attempt (homotopy) starts after it.
 MAX_WALL_TIME = 600.0
+#: Fewest intervals of a coarse grid of the mesh continuation: a grid of N intervals
+#: falls back on N // 2 only if N // 2 is at least this.
+MESH_MIN_INTERVALS = 20
 
 
 class BaselineError(RuntimeError):
@@ -322,7 +327,7 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
           transcribed: Transcribed | None = None, controller: PurePursuit = PurePursuit(),
           homotopy: bool = True, resimulate: bool = True, options: dict | None = None,
           max_iter: int = MAX_ITER, max_wall_time: float = MAX_WALL_TIME, progress=None,
-          compile: bool = True) -> OcpResult:
+          compile: bool = True, mesh: bool = True) -> OcpResult:
     """Solve ``problem`` under ``transcription`` and check the answer.
 
     Parameters
@@ -342,7 +347,15 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
         A built NLP to reuse (its solver is cached on it), for ``problem`` or for
         another problem of the same structure (:meth:`Transcribed.rebind`).
     homotopy : bool
-        If a cold solve fails, solve with eps_v 10 times larger and continue from there.
+        If a cold solve (and the mesh continuation) fails, solve with eps_v 10 times
+        larger and continue from there.
+    mesh : bool
+        If a cold solve fails, solve the problem on half the intervals (by this same
+        function, so recursively down to :data:`MESH_MIN_INTERVALS`), and start the
+        fine grid from the coarse optimum's re-simulation (the objective scaled as in
+        the cold attempt, so both attempts solve the same NLP). Measured on the random
+        paths of ``benchmarks/bench_success.py``, where the cold N = 100 solve failed
+        the N = 50 one converged.
     resimulate : bool
         Re-simulate the optimal controls (the honesty check; needed for success).
     model : Model, optional
@@ -417,6 +430,29 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
         sol, info = _run_solver(T, solver, P, w_guess, options=options, compiled=cs)
         info["start"] = "baseline"
         attempts.append(info)
+        spent = sum(a["solve_wall_s"] for a in attempts)
+        coarse_n = T.N // 2
+        if not info["converged"] and mesh and coarse_n >= MESH_MIN_INTERVALS \
+                and not T.nd and spent < max_wall_time \
+                and info["status"] != "Maximum_WallTime_Exceeded":
+            say(f"not converged: mesh continuation from {coarse_n} intervals")
+            coarse = solve(problem, dataclasses.replace(T.tr, intervals=coarse_n),
+                           solver=solver, baseline=base, model=model, controller=controller,
+                           homotopy=homotopy, options=options, max_iter=max_iter,
+                           max_wall_time=max_wall_time - spent, compile=compile, mesh=mesh)
+            csm = coarse.summary
+            attempts.append({"start": f"coarse grid of {coarse_n} intervals (baseline)",
+                             "status": csm["solver_status"], "converged": coarse.success,
+                             "iterations": csm["iterations"],
+                             "solve_wall_s": csm["solve_wall_time_s"],
+                             "constraint_violation": csm["constraint_violation"]})
+            if coarse.success and coarse.resim is not None and coarse.resim.success:
+                sol_m, info_m = _run_solver(T, solver, P, guess_from_simulation(T, coarse.resim),
+                                            options=options, compiled=cs)
+                info_m["start"] = f"mesh continuation from {coarse_n} intervals"
+                attempts.append(info_m)
+                if info_m["converged"] or not np.isfinite(info["constraint_violation"]):
+                    sol, info = sol_m, info_m
         spent = sum(a["solve_wall_s"] for a in attempts)
         if not info["converged"] and homotopy and spent < max_wall_time \
                 and info["status"] != "Maximum_WallTime_Exceeded":
@@ -515,6 +551,10 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         s_r, e_r = problem.path.to_frenet(resim["x_front"], resim["y_front"],
                                           s_hint=np.interp(resim.t, t_nodes, T.node_s()))
         resim.columns["s_path"], resim.columns["e_y"] = s_r, e_r
+        if "dv" in T.states:  # the skid-steering actuator state and its rate, as the
+            dv = resim["u_vt_right"] - resim["u_vt_left"]  # baseline has them
+            resim.columns["dv"] = dv
+            resim.columns["u_dv_rate"] = np.gradient(dv, resim.t) if len(dv) > 1 else 0 * dv
         resim_dev = float(np.max(np.abs(e_r)))
     base_m = run_metrics(base, problem, W)
     opt_m = run_metrics(resim, problem, W) if resim is not None else {}
