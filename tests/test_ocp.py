@@ -262,12 +262,14 @@ def test_fine_grids_converge(full, path):
     """N = 400: the lane change and the double lane change converge from the baseline.
 
     Measured (compiled stage code, 2026-12-13): the double lane change takes 16, 16, 20
-    and 18 iterations at N = 50, 100, 200, 400 (2.5 s of IPOPT at N = 400).
+    and 18 iterations at N = 50, 100, 200, 400 (2.5 s of IPOPT at N = 400), all cold (no
+    mesh continuation or homotopy needed).
     """
     p = lane_change(3.5, 30.0) if path == "lane_change" else _double_lane_change()
     pr = Problem(full, p, 2.0)
     res = solve(pr, MultipleShooting(400))
     assert res.success, res.summary["status"]
+    assert [a["start"] for a in res.summary["attempts"]] == ["baseline"]  # cold
     assert res.summary["iterations"] < 60
     assert res.summary["optimal_in_corridor"]
 
