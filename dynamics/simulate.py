@@ -474,7 +474,8 @@ def _call(model: Model, fn: ca.Function, inputs: dict, outputs: tuple[str, ...])
     """Evaluate ``fn`` on numpy arrays through its buffer: no DM conversions.
 
     The buffer (and with it the function's work memory, an IDAS instance for an
-    integrator) is kept on the model.
+    integrator) is kept on the model, so one model must not simulate in two threads at
+    once (processes, as the study runners use, each have their own model).
 
     ``inputs`` and the returned ``outputs`` are numpy arrays laid out as CasADi's
     column-major matrices, that is transposed: an (n1, n2) input or output is an
