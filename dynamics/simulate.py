@@ -530,7 +530,11 @@ def _inputs(model: Model, program: Program, times) -> np.ndarray:
 
 
 def _program_dae(model: Model, program: Program) -> dict:
-    return model.cache.setdefault(("dae", program.key, len(program.q)), _dae(model, program))
+    """The DAE of this model and program form, built once and kept on the model."""
+    key = ("dae", program.key, len(program.q))
+    if key not in model.cache:
+        model.cache[key] = _dae(model, program)
+    return model.cache[key]
 
 
 def _model_code(model: Model, program: Program, enabled: bool) -> ModelCode:
