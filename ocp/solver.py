@@ -391,6 +391,7 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     if problem.design and solver != "ipopt":
         raise ValueError("co-design (Problem.design) needs solver = 'ipopt': its static "
                          "variables are outside FATROP's stage structure")
+    given = options  # as the caller gave them: a coarse grid sets its own caps from these
     options = dict(options or {})
     key = "ipopt" if solver == "ipopt" else "fatrop"
     options.setdefault(f"{key}.max_iter", int(max_iter))
@@ -438,7 +439,7 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
             say(f"not converged: mesh continuation from {coarse_n} intervals")
             coarse = solve(problem, dataclasses.replace(T.tr, intervals=coarse_n),
                            solver=solver, baseline=base, model=model, controller=controller,
-                           homotopy=homotopy, options=options, max_iter=max_iter,
+                           homotopy=homotopy, options=given, max_iter=max_iter,
                            max_wall_time=max_wall_time - spent, compile=compile, mesh=mesh)
             csm = coarse.summary
             attempts.append({"start": f"coarse grid of {coarse_n} intervals (baseline)",
