@@ -33,13 +33,14 @@ _API = {
                  "PRESETS", "ASSUMED", "vehicle_from_preset", "Model", "build_model",
                  "Program", "constant", "ramp_hold", "track_ramp", "SimResult", "simulate",
                  "simulate_zoh", "SteadySolver", "SteadyPoint", "linearize", "modes",
-                 "steering_tf", "response_sweep"),
+                 "steering_tf", "response_sweep", "operating_point"),
     "ocp": ("Path", "from_segments", "lane_change", "straight", "arc", "turn",
             "from_waypoints", "Problem", "MultipleShooting", "OcpResult", "solve",
             "run_baseline", "PurePursuit", "compare", "Comparison", "plan_and_track",
-            "track", "Reference", "LqrWeights"),
-    "studies": ("Design", "Store", "load_study", "study_tasks", "run_study",
-                "run_study_folder", "MonteCarlo"),
+            "track", "Reference", "LqrWeights", "SolveOptions", "LayoutSpec", "register"),
+    "studies": ("Design", "Store", "run_study", "run_study_dask", "MonteCarlo"),
+    "scenarios": ("load_scenario", "load_study", "study_tasks", "run_study_folder",
+                  "run_point"),
 }
 _WHERE = {name: sub for sub, names in _API.items() for name in names}
 

@@ -11,6 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from atvsteer.scenarios.points import run_point  # noqa: E402
 from atvsteer.scenarios.track_run import load_track, plan_job, robustness_tasks, summarise
 from atvsteer.studies.robustness import run_robustness
 
@@ -26,10 +27,10 @@ def main() -> None:
     tasks = robustness_tasks(job, res.reference)[:n]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        run_robustness(tasks[:10], Path(tmp) / "one", workers=1)
+        run_robustness(tasks[:10], Path(tmp) / "one", run_point, workers=1)
         t_one = (time.perf_counter() - t0) / 10
         t0 = time.perf_counter()
-        rows = run_robustness(tasks, Path(tmp) / "two", workers=2)
+        rows = run_robustness(tasks, Path(tmp) / "two", run_point, workers=2)
         t_two = time.perf_counter() - t0
     ok = sum(r["status"] == "ok" for r in rows)
     print(f"plan + LQR gains + nominal tracking: {t_plan:.1f} s")

@@ -19,12 +19,10 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from atvsteer.studies import (  # noqa: E402
-    Store,
-    load_study,
-    run_study,
-    runner,  # noqa: E402
-)
+from atvsteer.scenarios import points  # noqa: E402
+from atvsteer.scenarios.points import run_point  # noqa: E402
+from atvsteer.scenarios.study_run import load_study  # noqa: E402
+from atvsteer.studies import Store, run_study  # noqa: E402
 
 STEADY_BASE = """
 layout = "coupled"
@@ -60,7 +58,7 @@ def main(n_steady: int, n_opt: int):
                     '[design.variables]\n"terrain.mu0" = [0.5, 0.9]\n'
                     '"terrain.slip_constant" = [10.0, 20.0]\n"front.cg_height" = [0.08, 0.14]')
         t0 = time.perf_counter()
-        run_study(st.tasks, Store(tmp / "steady.sqlite"), workers=2)
+        run_study(st.tasks, Store(tmp / "steady.sqlite"), run_point, workers=2)
         t = time.perf_counter() - t0
         print(f"steady study: {n_steady} points on 2 workers in {t:.1f} s, "
               f"{n_steady / t:.2f} points/s; goal 1,000 points under 600 s: "
@@ -70,12 +68,12 @@ def main(n_steady: int, n_opt: int):
                                               for k in range(n_opt)])
         op = _study(tmp, OCP_BASE, f'kind = "grid"\n[design.variables]\n"front.bias" = [{bias}]')
         t0 = time.perf_counter()
-        run_study(op.tasks, Store(tmp / "reuse.sqlite"), workers=1)
+        run_study(op.tasks, Store(tmp / "reuse.sqlite"), run_point, workers=1)
         t_reuse = (time.perf_counter() - t0) / n_opt
         t0 = time.perf_counter()
         for task in op.tasks:
-            runner._BUILT.clear()  # a fresh build for every point
-            runner.run_point(task)
+            points._BUILT.clear()  # a fresh build for every point
+            run_point(task)
         t_fresh = (time.perf_counter() - t0) / n_opt
         print(f"optimize study: {t_reuse:.2f} s per point with NLP reuse, {t_fresh:.2f} s "
               f"fresh (ratio {t_reuse / t_fresh:.2f}; goal under 0.5: "

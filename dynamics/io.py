@@ -6,7 +6,7 @@ import csv
 
 import numpy as np
 
-__all__ = ["to_jsonable", "write_rows"]
+__all__ = ["to_jsonable", "write_rows", "save_figure"]
 
 
 def to_jsonable(obj):
@@ -44,3 +44,9 @@ def write_rows(path, rows: list[dict], digits: int = 10, missing: str = "nan") -
         for r in rows:
             w.writerow({k: (f"{v:.{digits}g}" if isinstance(v, float) else v)
                         for k, v in r.items()})
+
+
+def save_figure(fig, path) -> None:
+    """Save a matplotlib figure as PNG (fixed metadata, so reruns give equal files)."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata={"Software": None})

@@ -45,6 +45,7 @@ import numpy as np
 
 from .model import Model
 from .params import Vehicle
+from .pathframe import body_states, frenet_rates, path_frame_rates
 from .programs import constant
 from .simulate import simulate
 from .steady import SteadySolver
@@ -129,26 +130,13 @@ def operating_point(model: Model, speed: float, steer: float | None = None,
                           float(out["beta_front"]))
 
 
-def frenet_rates(e_y, e_psi, vx, vy, r, kappa):
-    """Path-error kinematics of the front CG (CasADi symbols or numbers).
-
-    For lateral offset ``e_y`` (m, left +) and heading error ``e_psi`` (rad) from a
-    path of curvature ``kappa`` (1/m) and the body-frame velocities of the front unit:
-    returns (d e_y / dt, d e_psi / dt, d s / dt), with
-    ds/dt = (vx cos e_psi - vy sin e_psi) / (1 - kappa e_y).
-    """
-    sdot = (vx * ca.cos(e_psi) - vy * ca.sin(e_psi)) / (1 - kappa * e_y)
-    return vx * ca.sin(e_psi) + vy * ca.cos(e_psi), r - kappa * sdot, sdot
-
-
 def steering_input(layout: str) -> str:
     """Name of the steering input of the state-space model of ``layout``."""
     return STEERING_INPUT[layout]
 
 
 def _names(model: Model, outputs):
-    two = model.nx == 8
-    states = ("e_y", "e_psi", "vx", "vy", "r") + (("zeta", "zeta_rate") if two else ())
+    states = ("e_y", "e_psi", *body_states(model.state_names))
     if outputs is None:
         outputs = [n for n in DEFAULT_OUTPUTS if n in model.output_names or n in states]
     for n in outputs:
@@ -170,11 +158,8 @@ def _jacobian_function(model: Model, outputs: tuple[str, ...]) -> ca.Function:
     st = {n: xl[k] for k, n in enumerate(states)}
     xm = ca.vertcat(*[st.get(n, 0) for n in model.state_names])  # pose zero: not needed
     xdot, y, _ = model.closed(xm, u, p)
-    de_y, de_psi, _ = frenet_rates(st["e_y"], st["e_psi"], st["vx"], st["vy"], st["r"], kap)
-    rate = {"e_y": de_y, "e_psi": de_psi}
-    for n in states[2:]:
-        rate[n] = xdot[model.state_names.index(n)]
-    f = ca.vertcat(*[rate[n] for n in states])
+    f, _ = path_frame_rates(states, st, {n: xdot[model.state_names.index(n)]
+                                         for n in states[2:]}, {}, kap)
     yo = ca.vertcat(*[st[n] if n in st else y[model.index(n)] for n in outputs])
     fn = ca.Function("linear", [xl, u, p, kap],
                      [ca.jacobian(f, xl), ca.jacobian(f, u), ca.jacobian(yo, xl),
@@ -237,10 +222,7 @@ def _matrices(model, op, vehicle, outputs):
 
 def _x_linear(model: Model, op: OperatingPoint) -> np.ndarray:
     x = dict(zip(model.state_names, op.x, strict=True))
-    vals = [0.0, -op.beta, x["vx"], x["vy"], x["r"]]
-    if model.nx == 8:
-        vals += [x["zeta"], x["zeta_rate"]]
-    return np.array(vals)
+    return np.array([0.0, -op.beta, *(x[n] for n in body_states(model.state_names))])
 
 
 def modes(sys) -> list[dict]:

@@ -24,10 +24,17 @@ import numpy as np
 
 from .params import Vehicle
 
-__all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES"]
+__all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES", "state_names_of"]
 
 #: State names of the two-unit layouts; the single vehicle has the first six.
 STATE_NAMES: tuple[str, ...] = ("X", "Y", "theta", "vx", "vy", "r", "zeta", "zeta_rate")
+
+
+
+def state_names_of(layout: str) -> tuple[str, ...]:
+    """The model's state names of vehicle layout ``layout`` (the joint's with two units)."""
+    return STATE_NAMES if layout != "single" else STATE_NAMES[:6]
+
 
 _UNIT_KEYS = ("contact_length", "tread", "mass", "cg_height", "yaw_inertia",
               "internal_friction")
@@ -336,8 +343,8 @@ def build_model(vehicle: Vehicle) -> Model:
     """
     v = vehicle
     two = v.layout != "single"
-    nx = 8 if two else 6
-    state_names = STATE_NAMES[:nx]
+    state_names = state_names_of(v.layout)
+    nx = len(state_names)
     input_names = _input_names(v)
     alg_names = _alg_names(v)
     param_names = _param_names(v)

@@ -275,7 +275,7 @@ class Vehicle:
     @property
     def units(self) -> tuple[str, ...]:
         """Names of the units present: ``("front",)`` or ``("front", "rear")``."""
-        return ("front",) if self.layout == "single" else ("front", "rear")
+        return UNITS[self.layout]
 
     def unit(self, name: str) -> UnitParams:
         """Return the parameters of unit ``name`` ("front" or "rear")."""
@@ -289,6 +289,11 @@ class Vehicle:
     def total_weight(self) -> float:
         """Sum of the unit weights, N."""
         return sum(self.weight(u) for u in self.units)
+
+
+#: The units of each layout.
+UNITS: dict[str, tuple[str, ...]] = {"articulated": ("front", "rear"),
+                                     "coupled": ("front", "rear"), "single": ("front",)}
 
 
 # --- presets (docs/model.md section 8) ---------------------------------------------------

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 import atvsteer as atv
-from atvsteer.studies import study_tasks
 from atvsteer.studies.plots import plot_metric
 
 BASE = {"layout": "articulated", "preset": "scale_model", "duration": 12.0, "speed": 0.2,
@@ -31,11 +30,11 @@ def main(out: Path, quick: bool = False, workers: int = 1) -> list[Path]:
     """Run the bias study into ``out`` and write its figure; return the figure's path."""
     biases = np.linspace(-0.1, 0.1, 3 if quick else 9).round(4).tolist()
     design = atv.Design("grid", {"front.bias": biases})
-    tasks = study_tasks(BASE, design)
+    tasks = atv.study_tasks(BASE, design)
     out.mkdir(parents=True, exist_ok=True)
     store = atv.Store(out / "bias_study.sqlite")  # a rerun only runs missing points
     try:
-        atv.run_study(tasks, store, workers=workers)
+        atv.run_study(tasks, store, atv.run_point, workers=workers)
         rows = store.rows()
     finally:
         store.close()

@@ -24,7 +24,7 @@ import numpy as np
 
 from atvsteer.dynamics.model import build_model
 
-from .baseline import PurePursuit
+from .options import SolveOptions
 from .problem import PathReachError, Problem, check_reach, windowed_curvature
 from .solver import RESIM_LIMIT, BaselineError, OcpResult, run_metrics, solve
 from .transcription import MultipleShooting
@@ -81,20 +81,15 @@ class Comparison:
 def steady_reach(problem: Problem, model, steps: int = 40) -> tuple[float, str]:
     """Smallest steady turning radius of the front CG within the steering bound, m.
 
-    Sweeps the steady solver from straight running to the bound (articulation angle up
-    to ``zeta_reach``, or speed ratio up to ``eps_max``) and keeps the smallest radius
+    Sweeps the steady solver from straight running to the layout's steering bound
+    (:meth:`~ocp.layouts.LayoutSpec.steady_sweep`) and keeps the smallest radius
     of a steady turn that exists (``ok`` or ``unstable``). Returns (radius, what was
     swept); the radius is ``inf`` if no steady turn was found.
     """
     from atvsteer.dynamics.steady import SteadySolver
 
     solver = SteadySolver(model, problem.speed)
-    if problem.vehicle.layout == "articulated":
-        values = np.linspace(0.0, problem.zeta_reach, steps + 1)[1:]
-        what = f"articulation up to {math.degrees(problem.zeta_reach):.3g} deg"
-    else:
-        values = np.linspace(1.0, problem.eps_max, steps + 1)[1:]
-        what = f"speed ratio up to {problem.eps_max:g}"
+    values, what = problem.spec.steady_sweep(problem, steps)
     radii = [p.outputs["turn_radius_front"] for p in solver.sweep(values)
              if p.status in ("ok", "unstable")]
     return (min(radii) if radii else math.inf), what
@@ -118,9 +113,8 @@ def _row(layout, kind, status, reason, metrics=None, tol=math.nan, objective=mat
     return row
 
 
-def compare(problems: dict, transcription: MultipleShooting | None = None, *,
-            solver: str = "ipopt", controller: PurePursuit = PurePursuit(),
-            max_iter: int | None = None, progress=None, compile: bool = True) -> Comparison:
+def compare(problems: dict, transcription: MultipleShooting | None = None,
+            options: SolveOptions | None = None, *, progress=None) -> Comparison:
     """Solve each layout's problem and tabulate optimal and baseline runs.
 
     Parameters
@@ -130,16 +124,11 @@ def compare(problems: dict, transcription: MultipleShooting | None = None, *,
         speed, corridor and objective for all.
     transcription : MultipleShooting, optional
         The same for every layout (default 100 intervals).
-    solver : {"ipopt", "fatrop"}
-        NLP solver.
-    controller : PurePursuit
-        Settings of every layout's baseline controller.
-    max_iter : int, optional
-        Iteration cap of each solver attempt (default :data:`ocp.solver.MAX_ITER`).
+    options : SolveOptions, optional
+        How every layout is solved (solver, caps, baseline controller, ...), the same
+        for all.
     progress : callable, optional
         ``progress(text)`` as each layout starts.
-    compile : bool
-        Compiled stage derivatives (see :func:`ocp.solver.solve`).
     """
     say = progress or (lambda text: None)
     rows, results = [], {}
@@ -160,10 +149,8 @@ def compare(problems: dict, transcription: MultipleShooting | None = None, *,
                    f"cutting inside the +-{tol:g} m corridor")
             rows += [_row(name, k, "infeasible", why) for k in ("optimal", "baseline")]
             continue
-        kw = {} if max_iter is None else {"max_iter": max_iter}
         try:
-            res: OcpResult = solve(pr, transcription, solver=solver, controller=controller,
-                                   model=model, compile=compile, **kw)
+            res: OcpResult = solve(pr, transcription, options, model=model)
         except BaselineError as err:
             base_m = run_metrics(err.baseline, pr, pr.vehicle.total_weight)
             why = f"{err}: no initial guess"

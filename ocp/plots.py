@@ -61,66 +61,58 @@ def plot_ocp_path(res, path, tolerance: float, title: str = ""):
     return fig
 
 
-def plot_ocp_controls(res, title: str = ""):
+def _spec(res):
+    """The layout declaration of a result (its summary names the layout)."""
+    from .layouts import get_layout
+
+    return get_layout(res.summary["layout"])
+
+
+def plot_ocp_controls(res, title: str = "", ax=None):
     """Controls (piecewise constant) and the steering state against time.
 
-    Articulated: the commanded articulation rate (and freed biases) and the articulation
-    angle; skid steering: the rate of the track speed difference and the speed ratio.
+    What is drawn is the layout's (:meth:`~ocp.layouts.LayoutSpec.control_series`,
+    :meth:`~ocp.layouts.LayoutSpec.steering_series`): articulated, the commanded
+    articulation rate (and freed biases) and the articulation angle; skid steering,
+    the rate of the track speed difference and the speed ratio. ``ax``: two axes to
+    draw into (controls, steering state); default a new figure.
     """
-    if "u_steer_rate" not in res.columns:
-        return _plot_skid_controls(res, title)
-    fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True)
+    spec = _spec(res)
+    fig, (ax, bx) = _axes_pair(ax, figsize=(9, 6))
     t = res["t"]
-    ax.step(t, np.rad2deg(res["u_steer_rate"]), "C0-", where="post",
-            label="commanded articulation rate (deg/s), optimal")
+    first, *extra = spec.control_series()
+    ax.step(t, first.values(res.columns), "C0-", where="post", label=f"{first.label}, optimal")
     if res.baseline is not None:
-        ax.plot(res.baseline.t, np.rad2deg(res.baseline["u_steer_rate"]), color="0.6", lw=1,
+        ax.plot(res.baseline.t, first.values(res.baseline.columns), color="0.6", lw=1,
                 label="baseline")
-    for k, name in enumerate(("bias_front", "bias_rear")):
-        col = f"u_{name}"
-        if col in res.columns and np.ptp(res[col]) > 0:
-            ax.step(t, 100 * res[col], f"C{k + 2}-", where="post", label=f"{name} (%)")
-    ax.set_ylabel("controls")
+    for k, ser in enumerate(extra):
+        if ser.column in res.columns and np.ptp(res[ser.column]) > 0:
+            ax.step(t, ser.values(res.columns), f"C{k + 2}-", where="post", label=ser.label)
+    ax.set_ylabel(spec.controls_label)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
+    st = spec.steering_series()
     if res.resim is not None:
-        bx.plot(res.resim.t, np.rad2deg(res.resim["zeta"]), "C0-", lw=1,
-                label="zeta, re-simulated")
-    bx.plot(t, np.rad2deg(res["zeta"]), "C0o", ms=2.5, label="zeta, nodes")
+        bx.plot(res.resim.t, st.values(res.resim.columns), "C0-", lw=1,
+                label=f"{st.short}, re-simulated")
+    bx.plot(t, st.values(res.columns), "C0o", ms=2.5, label=f"{st.short}, nodes")
     if res.baseline is not None:
-        bx.plot(res.baseline.t, np.rad2deg(res.baseline["zeta"]), color="0.6", lw=1,
+        bx.plot(res.baseline.t, st.values(res.baseline.columns), color="0.6", lw=1,
                 label="baseline")
     bx.set_xlabel("time t (s)")
-    bx.set_ylabel("articulation angle (deg)")
+    bx.set_ylabel(st.label)
     bx.grid(True, alpha=0.3)
     bx.legend(fontsize=7)
     fig.suptitle(title or "Optimal controls")
     return fig
 
 
-def _plot_skid_controls(res, title):
-    fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True)
-    t = res["t"]
-    ax.step(t, res["u_dv_rate"], "C0-", where="post",
-            label="rate of the track speed difference (m/s^2), optimal")
-    if res.baseline is not None:
-        ax.plot(res.baseline.t, res.baseline["u_dv_rate"], color="0.6", lw=1, label="baseline")
-    ax.set_ylabel("control")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
-    if res.resim is not None:
-        bx.plot(res.resim.t, res.resim["u_vt_right"] / res.resim["u_vt_left"], "C0-", lw=1,
-                label="eps, re-simulated")
-    bx.plot(t, res["u_vt_right"] / res["u_vt_left"], "C0o", ms=2.5, label="eps, nodes")
-    if res.baseline is not None:
-        bx.plot(res.baseline.t, res.baseline["u_vt_right"] / res.baseline["u_vt_left"],
-                color="0.6", lw=1, label="baseline")
-    bx.set_xlabel("time t (s)")
-    bx.set_ylabel("track speed ratio eps = V2/V1")
-    bx.grid(True, alpha=0.3)
-    bx.legend(fontsize=7)
-    fig.suptitle(title or "Optimal controls")
-    return fig
+def _axes_pair(ax, **kw):
+    """(figure, (upper, lower)): the given pair of axes, or a new figure of two rows."""
+    if ax is not None:
+        upper, lower = ax
+        return upper.figure, (upper, lower)
+    return subplots(2, 1, sharex=True, **kw)
 
 
 def plot_ocp_forces(res, title: str = ""):
@@ -208,22 +200,30 @@ def plot_compare_paths(results: dict, path, tolerance: float, title: str = ""):
 
 
 def plot_compare_controls(results: dict, title: str = ""):
-    """Steering inputs against time: articulation angle, and the track speed ratio."""
-    fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True)
-    used = {ax: False, bx: False}
-    ax.set_ylabel("articulation angle zeta (deg)")
-    bx.set_ylabel("track speed ratio eps = V2/V1")
+    """Steering inputs against time: one panel per kind of steering of the layouts.
+
+    The panels are the registered layouts' :attr:`~ocp.layouts.LayoutSpec.steering_panel`
+    labels (articulation angle; track speed ratio), each layout in its own panel.
+    """
+    from .layouts import LAYOUTS
+
+    panels = list(dict.fromkeys(s.steering_panel for s in LAYOUTS.values()))
+    fig, axes = subplots(len(panels), 1, figsize=(9, 3 * len(panels)), sharex=True)
+    axes = np.atleast_1d(axes)
+    by_label = dict(zip(panels, axes, strict=True))
+    used = dict.fromkeys(axes, False)
+    for label, a in by_label.items():
+        a.set_ylabel(label)
     for k, (name, res) in enumerate(results.items()):
         if res.resim is None:
             continue
-        r = res.resim
-        if "u_steer_rate" in r.columns:
-            ax.plot(r.t, np.rad2deg(r["zeta"]), label=name, **_style(k, res.success))
-            used[ax] = True
-        else:
-            bx.plot(r.t, r["u_vt_right"] / r["u_vt_left"], label=name, **_style(k, res.success))
-            used[bx] = True
-    for a in (ax, bx):
+        spec = _spec(res)
+        a = by_label[spec.steering_panel]
+        a.plot(res.resim.t, spec.steering_series().values(res.resim.columns), label=name,
+               **_style(k, res.success))
+        used[a] = True
+    ax, bx = axes[0], axes[-1]
+    for a in axes:
         a.grid(True, alpha=0.3)
         if used[a]:
             a.legend(fontsize=7)

@@ -16,6 +16,7 @@ import math
 
 from atvsteer.dynamics.params import Vehicle
 
+from .layouts import LAYOUT_OPTIONS, LayoutSpec, get_layout, option_owners
 from .path import Path
 
 __all__ = ["Problem", "OBJECTIVES", "TERMINALS", "PathReachError", "check_reach",
@@ -39,28 +40,17 @@ OBJECTIVES = {
 }
 
 
-def steering_torque(layout: str, get, par):
-    """The torque that steers the vehicle, N m: one definition for every layout.
-
-    Articulated: the joint torque M of the steering actuator. Skid steering (single,
-    coupled): the yaw moment (F_2 - F_1) B / 2 that the front unit's track force
-    difference makes. ``get(name)`` returns a model output, ``par(name)`` a parameter
-    (CasADi symbols in the NLP, numpy arrays in the metrics of a run).
-    """
-    if layout == "articulated":
-        return get("joint_torque")
-    return (get("F_front_right") - get("F_front_left")) * par("front.tread") / 2
-
-
-def integrands(layout: str, units, get, par) -> dict:
+def integrands(spec, units, get, par) -> dict:
     """Integrand of each objective term (:data:`OBJECTIVES`) in time, per second.
 
+    ``spec`` is the problem's layout (:attr:`Problem.spec`: it says what the steering
+    torque is); ``get(name)`` returns a model output, ``par(name)`` a parameter.
     Defined once and used both in the NLP (symbolic) and in the metrics of the
     re-simulated and baseline runs (numeric), so that both measure the same thing.
     """
     fg = sum(get(f"FG_{u}_{sd}") ** 2 for u in units for sd in ("left", "right"))
     return {"slip": get("slip_power"), "torque": fg,
-            "steering": steering_torque(layout, get, par) ** 2, "time": 1.0 + 0.0 * fg}
+            "steering": spec.steering_torque(get, par) ** 2, "time": 1.0 + 0.0 * fg}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,13 +103,19 @@ class Problem:
         Co-design: scenario keys (``front.bias``, ``rear.bias``,
         ``drivetrain.torque_split``, ``joint.front_to_joint``, ...) -> (min, max): static
         NLP variables optimised with the steering (see :func:`design_target`).
+    layout : str
+        The registered optimal-steering layout (:mod:`ocp.layouts`); empty: the one
+        named as the vehicle's layout.
 
     Notes
     -----
-    The controls of each layout are in :mod:`ocp.layouts`: the commanded articulation
-    rate (articulated; with ``free_bias`` the differential biases, with ``free_speed``
-    the mean track speed), the rate of change of the track speed difference (single and
-    coupled; the difference itself is a state, bounded by ``eps_max``).
+    The controls of each layout are declared in :mod:`ocp.layouts`: the commanded
+    articulation rate (articulated; with ``free_bias`` the differential biases, with
+    ``free_speed`` the mean track speed), the rate of change of the track speed
+    difference (single and coupled; the difference itself is a state, bounded by
+    ``eps_max``). The options of :data:`~ocp.layouts.LAYOUT_OPTIONS` belong to the
+    layouts that list them; another layout refuses them at a value other than the
+    default.
     """
 
     vehicle: Vehicle
@@ -139,21 +135,18 @@ class Problem:
     eps_rate_max: float = 0.5
     hitch_max: float = math.radians(60.0)
     design: dict = dataclasses.field(default_factory=dict)
+    layout: str = ""
 
     def __post_init__(self):
         v = self.vehicle
-        if v.layout == "articulated":
-            for u in v.units:
-                if v.unit(u).drive != "differential":
-                    raise ValueError(f"{u}.drive must be 'differential' for optimal steering "
-                                     "of the articulated layout")
-        else:
-            if v.front.drive != "tracks":
-                raise ValueError(f"front.drive must be 'tracks' (skid steering) for optimal "
-                                 f"steering of the {v.layout} layout")
-            if self.free_bias or self.free_speed:
-                raise ValueError("free_bias and free_speed are options of the articulated "
-                                 f"layout, not of {v.layout!r}")
+        spec = self.spec  # raises for a layout that is not registered
+        spec.check(self)
+        for name in LAYOUT_OPTIONS:
+            if name not in spec.options and getattr(self, name) != _DEFAULTS[name]:
+                owners = option_owners(name)
+                raise ValueError(f"{name} is an option of the {' and '.join(owners)} "
+                                 f"layout{'s' if len(owners) > 1 else ''}, not of "
+                                 f"{spec.name!r}")
         if not (self.eps_max > 1 and math.isfinite(self.eps_max)):
             raise ValueError(f"eps_max = {self.eps_max!r} must be a finite number > 1")
         if not (self.eps_rate_max > 0 and math.isfinite(self.eps_rate_max)):
@@ -183,6 +176,16 @@ class Problem:
                              "0 < min <= speed <= max")
 
     @property
+    def spec(self) -> LayoutSpec:
+        """The layout's declaration (:mod:`ocp.layouts`)."""
+        return get_layout(self.layout or self.vehicle.layout)
+
+    @property
+    def layout_name(self) -> str:
+        """The name of the problem's layout."""
+        return self.spec.name
+
+    @property
     def zeta_reach(self) -> float:
         """Largest articulation angle the problem may use, rad: its bound and the joint stop."""
         return min(self.zeta_max, self.vehicle.joint.articulation_limit)
@@ -206,17 +209,9 @@ class Problem:
         terms = [k if w == 1 else f"{w:g}*{k}" for k, w in self.objective.items() if w > 0]
         return "+".join(terms)
 
-    def control_names(self, input_names) -> tuple[str, ...]:  # articulated only
-        """The model inputs that are controls of this problem."""
-        out = []
-        for name in input_names:
-            if name == "steer_rate":
-                out.append(name)
-            elif name.startswith("bias_") and self.free_bias:
-                out.append(name)
-            elif name == "speed" and self.free_speed:
-                out.append(name)
-        return tuple(out)
+
+#: The defaults of the layout options (to tell an option that was set).
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Problem) if f.name in LAYOUT_OPTIONS}
 
 
 def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
@@ -270,19 +265,12 @@ def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:
 def min_turn_radius(problem: Problem) -> float:
     """Smallest no-slip turning radius of the front CG within the problem's bounds, m.
 
-    Articulated: R = (l' + l cos zeta) / sin zeta at the largest usable angle
-    (:attr:`Problem.zeta_reach`). Skid steering: R = V0 B / dv_max, the front unit
-    turning at r = dv_max / B. Slip makes the real radius at speed larger (much larger
-    for skid steering: :func:`steady_reach` gives that one), so this is an optimistic
-    reach.
+    Declared by the layout (articulated: at the largest usable articulation angle;
+    skid steering: the front unit turning at r = dv_max / B). Slip makes the real
+    radius at speed larger (much larger for skid steering: the steady sweep of
+    :func:`~ocp.compare.steady_reach` gives that one), so this is an optimistic reach.
     """
-    v = problem.vehicle
-    if v.layout != "articulated":
-        # skid steering: r = dv / B at the largest track speed difference
-        return problem.speed * v.front.tread / problem.dv_max
-    j = v.joint
-    z = problem.zeta_reach
-    return (j.joint_to_rear + j.front_to_joint * math.cos(z)) / math.sin(z)
+    return problem.spec.min_turn_radius(problem)
 
 
 def check_reach(problem: Problem) -> None:
@@ -342,6 +330,4 @@ def windowed_curvature(problem: Problem):
 
 def reach_text(problem: Problem) -> str:
     """What bounds the vehicle's reach, in words (for messages)."""
-    if problem.vehicle.layout == "articulated":
-        return f"articulation up to {math.degrees(problem.zeta_reach):.3g} deg"
-    return f"track speed ratio up to {problem.eps_max:g}, no slip"
+    return problem.spec.reach_text(problem)

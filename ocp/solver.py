@@ -21,7 +21,6 @@ import subprocess
 import time
 from pathlib import Path as FsPath
 
-import casadi as ca
 import numpy as np
 
 from atvsteer.dynamics.interrupt import check, interruptible
@@ -29,22 +28,19 @@ from atvsteer.dynamics.io import to_jsonable
 from atvsteer.dynamics.model import Model, build_model
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
-from .baseline import PurePursuit, run_baseline
+from .baseline import run_baseline
+from .mesh import MESH_MIN_INTERVALS
+from .options import MAX_ITER, MAX_WALL_TIME, SolveOptions
 from .problem import OBJECTIVES, Problem, check_reach, integrands, vehicle_with
+from .strategies import FALLBACKS, Attempts, cold, make_solver, warm
 from .transcription import TERMS, MultipleShooting, Transcribed
 
 __all__ = ["OcpResult", "solve", "make_solver", "stage_code", "guess_from_simulation",
-           "run_metrics", "BaselineError", "MAX_ITER", "MAX_WALL_TIME"]
+           "run_metrics", "BaselineError", "MAX_ITER", "MAX_WALL_TIME", "SolveOptions",
+           "MESH_MIN_INTERVALS"]
 
 RESIM_FACTOR = 10
 RESIM_LIMIT = 0.05  # of the tolerance
-#: Iteration cap of each solver attempt (the shipped cases need 10-50).
-MAX_ITER = 500
-#: Wall-time cap of each solver attempt, s; no new attempt (homotopy) starts after it.
-MAX_WALL_TIME = 600.0
-#: Fewest intervals of a coarse grid of the mesh continuation: a grid of N intervals
-#: falls back on N // 2 only if N // 2 is at least this.
-MESH_MIN_INTERVALS = 20
 
 
 class BaselineError(RuntimeError):
@@ -175,44 +171,6 @@ def stage_code(T: Transcribed, solver: str = "ipopt", compile: bool = True):
                 "library": cs.path, "level": cs.level}
 
 
-def make_solver(T: Transcribed, solver: str = "ipopt", warm: bool = False,
-                options: dict | None = None, compiled=None):
-    """An ``nlpsol`` for ``T`` (cached on it): IPOPT (exact Hessian) or FATROP.
-
-    ``compiled``: a :class:`~ocp.compiled.CompiledStage`; IPOPT then evaluates the
-    gradient, the constraint Jacobian and the Lagrangian Hessian through it.
-    """
-    key = (solver, warm, json.dumps(options or {}, sort_keys=True), compiled is not None)
-    cache = T.solvers
-    if key in cache:
-        return cache[key]
-    if solver == "ipopt":
-        opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                "ipopt.max_iter": MAX_ITER, "ipopt.max_wall_time": MAX_WALL_TIME,
-                "ipopt.tol": 1e-8}
-        if warm:
-            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
-                         "ipopt.warm_start_bound_push": 1e-6,
-                         "ipopt.warm_start_mult_bound_push": 1e-6})
-    elif solver == "fatrop":
-        opts = {"print_time": False, "structure_detection": "auto",
-                "equality": T.equality, "fatrop.print_level": 0, "fatrop.max_iter": MAX_ITER,
-                "fatrop.tol": 1e-8}
-        if warm:
-            opts["fatrop.mu_init"] = 1e-4
-    else:
-        raise ValueError(f"solver = {solver!r}: allowed are 'ipopt', 'fatrop'")
-    opts.update(options or {})
-    if compiled is not None:
-        from .compiled import nlp_options
-
-        if "compiled_nlp" not in cache:
-            cache["compiled_nlp"] = nlp_options(T, compiled)
-        opts.update(cache["compiled_nlp"])
-    cache[key] = ca.nlpsol("ocp", solver, T.nlp, opts)
-    return cache[key]
-
-
 def guess_from_simulation(T: Transcribed, sim: SimResult) -> np.ndarray:
     """Scaled decision vector sampled from a simulation that drove the path.
 
@@ -263,7 +221,7 @@ def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict
     v = problem.vehicle
     units = v.units
     par = {"front.tread": v.front.tread}  # the one parameter the integrands read
-    integ = integrands(v.layout, units, c.__getitem__, par.__getitem__)
+    integ = integrands(problem.spec, units, c.__getitem__, par.__getitem__)
     forces = [k for k in c if k.startswith("F_") and not k.startswith("FG")]
     trap = {k: float(np.trapezoid(np.broadcast_to(val, t.shape), t)) for k, val in
             integ.items()}
@@ -291,43 +249,11 @@ def _objective(metrics: dict, problem: Problem, scales: np.ndarray) -> float:
                      for k, t in enumerate(TERMS)))
 
 
-def _violation(T: Transcribed, sol_x, g) -> float:
-    g = np.asarray(g).ravel()
-    x = np.asarray(sol_x).ravel()
-    vg = np.maximum(np.maximum(T.lbg - g, g - T.ubg), 0.0)
-    vx = np.maximum(np.maximum(T.lbx - x, x - T.ubx), 0.0) * T.dv_scale
-    return float(max(np.max(vg, initial=0.0), np.max(vx, initial=0.0)))
-
-
-def _run_solver(T, solver, P, w0, lam=None, warm=False, options=None, compiled=None):
-    S = make_solver(T, solver, warm, options, compiled)
-    args = dict(x0=w0, p=P, lbx=T.lbx, ubx=T.ubx, lbg=T.lbg, ubg=T.ubg)
-    if lam is not None:
-        args["lam_x0"], args["lam_g0"] = lam
-    t0 = time.perf_counter()
-    sol = S(**args)
-    check()  # IPOPT and FATROP report a Ctrl-C as a failed solve: stop, do not retry
-    wall = time.perf_counter() - t0
-    st = S.stats()
-    status = st.get("return_status", "unknown")
-    # IPOPT: only a full success counts (not "Solved_To_Acceptable_Level"); FATROP
-    # reports an integer code and CasADi's success flag
-    ok = status == "Solve_Succeeded" if solver == "ipopt" else bool(st.get("success", False))
-    if solver == "fatrop":
-        status = f"fatrop return code {status} ({'success' if ok else 'not converged'})"
-    return sol, {"status": status, "converged": ok, "iterations": int(st.get("iter_count", -1)),
-                 "solve_wall_s": wall,
-                 "constraint_violation": _violation(T, sol["x"], sol["g"])}
-
-
 @interruptible()
-def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
-          solver: str = "ipopt", warm_from: OcpResult | None = None,
+def solve(problem: Problem, transcription: MultipleShooting | None = None,
+          options: SolveOptions | None = None, *, warm_from: OcpResult | None = None,
           baseline: SimResult | None = None, model: Model | None = None,
-          transcribed: Transcribed | None = None, controller: PurePursuit = PurePursuit(),
-          homotopy: bool = True, resimulate: bool = True, options: dict | None = None,
-          max_iter: int = MAX_ITER, max_wall_time: float = MAX_WALL_TIME, progress=None,
-          compile: bool = True, mesh: bool = True) -> OcpResult:
+          transcribed: Transcribed | None = None, progress=None, **changes) -> OcpResult:
     """Solve ``problem`` under ``transcription`` and check the answer.
 
     Parameters
@@ -336,47 +262,33 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
         The path-following problem.
     transcription : MultipleShooting, optional
         Default ``MultipleShooting(intervals=100)``.
-    solver : {"ipopt", "fatrop"}
-        NLP solver.
+    options : SolveOptions, optional
+        How to solve (solver, caps, compiled derivatives, baseline controller,
+        fallbacks, re-simulation); default ``SolveOptions()``.
     warm_from : OcpResult, optional
         A solution of the same transcription to start from (primal and dual, with
         the solver's warm-start options).
     baseline : SimResult, optional
-        A baseline run to reuse (else the pure-pursuit controller is run).
+        A baseline run to reuse (else the options' pure-pursuit controller is run).
+    model : Model, optional
+        A built model of ``problem.vehicle`` to reuse.
     transcribed : Transcribed, optional
         A built NLP to reuse (its solver is cached on it), for ``problem`` or for
         another problem of the same structure (:meth:`Transcribed.rebind`).
-    homotopy : bool
-        If a cold solve (and the mesh continuation) fails, solve with eps_v 10 times
-        larger and continue from there.
-    mesh : bool
-        If a cold solve fails, solve the problem on half the intervals (by this same
-        function, so recursively down to :data:`MESH_MIN_INTERVALS`), and start the
-        fine grid from the coarse optimum's re-simulation (the objective scaled as in
-        the cold attempt, so both attempts solve the same NLP). Measured on the random
-        paths of ``benchmarks/bench_success.py``, where the cold N = 100 solve failed
-        the N = 50 one converged.
-    resimulate : bool
-        Re-simulate the optimal controls (the honesty check; needed for success).
-    model : Model, optional
-        A built model of ``problem.vehicle`` to reuse.
-    controller : PurePursuit
-        Settings of the baseline controller.
-    options : dict, optional
-        Extra ``nlpsol`` options (e.g. ``{"ipopt.tol": 1e-6}``).
-    max_iter : int
-        Iteration cap of each solver attempt.
-    max_wall_time : float
-        Wall-time cap of each attempt, s (IPOPT's ``max_wall_time``; FATROP has its
-        iteration cap only); no further attempt starts once the solve has used it.
     progress : callable, optional
         ``progress(stage)`` is called with a short text as each stage starts
         (baseline, build, solve, re-simulation).
-    compile : bool
-        Evaluate IPOPT's derivatives through compiled stage code (:mod:`ocp.compiled`,
-        cached on disk by structure; compiled now on a cache miss). Without a C
-        compiler, with FATROP or with co-design the NLP is solved uncompiled; the
-        summary's ``stage_code`` says which and why.
+    **changes
+        Fields of :class:`SolveOptions` to change for this call (``max_iter=50``).
+
+    Notes
+    -----
+    The attempts are the strategies of :mod:`ocp.strategies`: a cold start from the
+    baseline (or a warm start), then, while none has converged and the wall-time cap
+    is not used up, the mesh continuation (:mod:`ocp.mesh`; the same problem on half
+    the intervals, recursively down to :data:`~ocp.mesh.MESH_MIN_INTERVALS`) and the
+    eps_v homotopy. Without a C compiler, with FATROP or with co-design the NLP is
+    solved uncompiled; the summary's ``stage_code`` says which and why.
 
     Raises
     ------
@@ -386,17 +298,13 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     BaselineError
         The baseline controller could not drive the path (no initial guess).
     """
+    opts = (options or SolveOptions()).replace(**changes) if changes else \
+        (options or SolveOptions())
     say = progress or (lambda stage: None)
     check_reach(problem)
-    if problem.design and solver != "ipopt":
+    if problem.design and opts.solver != "ipopt":
         raise ValueError("co-design (Problem.design) needs solver = 'ipopt': its static "
                          "variables are outside FATROP's stage structure")
-    given = options  # as the caller gave them: a coarse grid sets its own caps from these
-    options = dict(options or {})
-    key = "ipopt" if solver == "ipopt" else "fatrop"
-    options.setdefault(f"{key}.max_iter", int(max_iter))
-    if solver == "ipopt":
-        options.setdefault("ipopt.max_wall_time", float(max_wall_time))
     t_start = time.perf_counter()
     say("building the NLP")
     model = model or (transcribed.model if transcribed else build_model(problem.vehicle))
@@ -404,77 +312,37 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None, *,
     # ones it was built for (rebind checks that the structure is the same)
     T = transcribed.rebind(problem) if transcribed is not None else \
         (transcription or MultipleShooting()).build(problem, model)
-    cs, code_info = stage_code(T, solver, compile)
+    cs, code_info = stage_code(T, opts.solver, opts.compile)
     if cs is not None and code_info["status"] == "compiled":
         say(f"compiled the stage derivatives in {cs.compile_s:.1f} s ({cs.level}; an "
             "optimised build for later runs goes on in the background)")
     t_build = time.perf_counter() - t_start
     t0 = time.perf_counter()
     say("baseline controller driving the path")
-    base = baseline if baseline is not None else run_baseline(problem, model, controller)
+    base = baseline if baseline is not None else run_baseline(problem, model, opts.controller)
     t_base = time.perf_counter() - t0
     if not base.success:
         raise BaselineError(f"baseline controller failed: {base.stats.get('message')}", base)
     w_guess = guess_from_simulation(T, base)
     raw = T.terms(w_guess, np.ones(len(TERMS)))
     scales = np.maximum(np.abs(raw), 1e-9)
-    P = T.parameters(scales)
-    attempts = []
-    say(f"solving with {solver} (at most {max_iter} iterations, {max_wall_time:g} s)")
+    at = Attempts(T, T.parameters(scales), w_guess, opts, cs, problem, model, base, scales,
+                  say)
+    say(f"solving with {opts.solver} (at most {opts.max_iter} iterations, "
+        f"{opts.max_wall_time:g} s)")
     if warm_from is not None and warm_from.nlp_solution:
-        ns = warm_from.nlp_solution
-        sol, info = _run_solver(T, solver, P, ns["x"], (ns["lam_x"], ns["lam_g"]), True,
-                                options, cs)
-        info["start"] = "warm"
-        attempts.append(info)
+        sol, info = warm(at, warm_from)
     else:
-        sol, info = _run_solver(T, solver, P, w_guess, options=options, compiled=cs)
-        info["start"] = "baseline"
-        attempts.append(info)
-        spent = sum(a["solve_wall_s"] for a in attempts)
-        coarse_n = T.N // 2
-        if not info["converged"] and mesh and coarse_n >= MESH_MIN_INTERVALS \
-                and not T.nd and spent < max_wall_time \
-                and info["status"] != "Maximum_WallTime_Exceeded":
-            say(f"not converged: mesh continuation from {coarse_n} intervals")
-            coarse = solve(problem, dataclasses.replace(T.tr, intervals=coarse_n),
-                           solver=solver, baseline=base, model=model, controller=controller,
-                           homotopy=homotopy, options=given, max_iter=max_iter,
-                           max_wall_time=max_wall_time - spent, compile=compile, mesh=mesh)
-            csm = coarse.summary
-            attempts.append({"start": f"coarse grid of {coarse_n} intervals (baseline)",
-                             "status": csm["solver_status"], "converged": coarse.success,
-                             "iterations": csm["iterations"],
-                             "solve_wall_s": csm["solve_wall_time_s"],
-                             "constraint_violation": csm["constraint_violation"]})
-            if coarse.success and coarse.resim is not None and coarse.resim.success:
-                sol_m, info_m = _run_solver(T, solver, P, guess_from_simulation(T, coarse.resim),
-                                            options=options, compiled=cs)
-                info_m["start"] = f"mesh continuation from {coarse_n} intervals"
-                attempts.append(info_m)
-                if info_m["converged"] or not np.isfinite(info["constraint_violation"]):
-                    sol, info = sol_m, info_m
-        spent = sum(a["solve_wall_s"] for a in attempts)
-        if not info["converged"] and homotopy and spent < max_wall_time \
-                and info["status"] != "Maximum_WallTime_Exceeded":
-            say("not converged: homotopy from eps_v x 10")
-            i_eps = T.p_layout_index("p") + model.param_names.index("smoothing.slip_eps")
-            P_h = P.copy()
-            P_h[i_eps] *= 10
-            sol_h, info_h = _run_solver(T, solver, P_h, w_guess, options=options,
-                                        compiled=cs)
-            info_h["start"] = "baseline, eps_v x 10"
-            attempts.append(info_h)
-            if info_h["converged"]:
-                sol, info = _run_solver(T, solver, P, sol_h["x"],
-                                        (sol_h["lam_x"], sol_h["lam_g"]), True, options, cs)
-                info["start"] = "homotopy from eps_v x 10"
-                attempts.append(info)
+        sol, info = cold(at)
+        for fallback in FALLBACKS:
+            if info["converged"] or not at.budget_left(info):
+                break
+            sol, info = fallback(at, sol, info)
     X, U, V = T.unpack(sol["x"])
-    if resimulate:
+    if opts.resimulate:
         say("re-simulating the optimal controls")
-    res = _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
-                    t_base, solver, resimulate)
+    res = _assemble(T, problem, model, X, U, V, sol, info, at.log, scales, base, t_build,
+                    t_base, opts.solver, opts.resimulate)
     res.summary["wall_time_s"] = time.perf_counter() - t_start
     res.summary["stage_code"] = code_info
     return res
@@ -552,10 +420,12 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         s_r, e_r = problem.path.to_frenet(resim["x_front"], resim["y_front"],
                                           s_hint=np.interp(resim.t, t_nodes, T.node_s()))
         resim.columns["s_path"], resim.columns["e_y"] = s_r, e_r
-        if "dv" in T.states:  # the skid-steering actuator state and its rate, as the
-            dv = resim["u_vt_right"] - resim["u_vt_left"]  # baseline has them
-            resim.columns["dv"] = dv
-            resim.columns["u_dv_rate"] = np.gradient(dv, resim.t) if len(dv) > 1 else 0 * dv
+        # the layout's actuator states and their rates, as the baseline has them
+        acts = T.layout.spec.actuator_columns(resim.columns)
+        for a, c in T.layout.actuators.items():
+            resim.columns[a] = acts[a]
+            resim.columns[f"u_{c}"] = np.gradient(acts[a], resim.t) if len(acts[a]) > 1 \
+                else 0 * acts[a]
         resim_dev = float(np.max(np.abs(e_r)))
     base_m = run_metrics(base, problem, W)
     opt_m = run_metrics(resim, problem, W) if resim is not None else {}
@@ -605,7 +475,7 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
                                      <= problem.tolerance * (1 + 1e-6)),
         "optimal_in_corridor": bool(resim_dev <= problem.tolerance * (1 + RESIM_LIMIT)),
         "final_time_s": float(t_nodes[-1]),
-        "layout": problem.vehicle.layout,
+        "layout": problem.layout_name,
         "design": design,
         "transcription": T.size,
         "controls": list(T.controls),

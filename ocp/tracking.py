@@ -36,8 +36,8 @@ import casadi as ca
 import numpy as np
 
 from atvsteer.dynamics.interrupt import interruptible
-from atvsteer.dynamics.linear import frenet_rates
 from atvsteer.dynamics.model import Model
+from atvsteer.dynamics.pathframe import path_frame_rates
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import PurePursuit, run_baseline
@@ -138,10 +138,10 @@ class Reference:
 
 def _error_dynamics(model: Model, layout: Layout):
     """``f(x, u, ufix, p, kappa) -> (A, B)``: Jacobians of the path-error dynamics in time."""
-    key = ("tracking", layout.states, layout.controls)
+    names = layout.spec.lqr_states(layout)
+    key = ("tracking", layout.name, names, layout.controls)
     if key in model.cache:
         return model.cache[key]
-    names = tuple(n for n in layout.states if n != "t")
     x = ca.MX.sym("x", len(names))
     u = ca.MX.sym("u", len(layout.controls))
     ufix = ca.MX.sym("ufix", model.nu)
@@ -153,11 +153,9 @@ def _error_dynamics(model: Model, layout: Layout):
                                           ct.__getitem__))
     xm = ca.vertcat(*[st.get(n, 0) for n in model.state_names])
     xdot = model.closed(xm, uin, p)[0]
-    de_y, de_psi, _ = frenet_rates(st["e_y"], st["e_psi"], st["vx"], st["vy"], st["r"], kap)
-    rate = {"e_y": de_y, "e_psi": de_psi}
-    rate.update({n: xdot[model.state_names.index(n)] for n in layout.model_states})
-    rate.update({a: ct[c] for a, c in layout.actuators.items()})
-    f = ca.vertcat(*[rate[n] for n in names])
+    f, _ = path_frame_rates(names, st, {n: xdot[model.state_names.index(n)]
+                                        for n in layout.model_states},
+                            {a: ct[c] for a, c in layout.actuators.items()}, kap)
     fn = ca.Function("error_dynamics", [x, u, ufix, p, kap],
                      [ca.jacobian(f, x), ca.jacobian(f, u)])
     model.cache[key] = fn
@@ -173,12 +171,12 @@ def reference_from(result, problem: Problem, model: Model,
     import control  # heavy: imported where it is used
 
     lay = layout_for(problem, model)
-    names = tuple(n for n in lay.states if n != "t")
+    names = lay.spec.lqr_states(lay)
     c = result.columns
     s = np.asarray(c["s"], float)
     X = np.column_stack([c[n] for n in names])
     U = np.column_stack([c[f"u_{n}"] for n in lay.controls])[:-1]
-    steer = "steer_rate" if problem.vehicle.layout == "articulated" else "dv_rate"
+    steer = lay.steer
     j = lay.controls.index(steer)
     fn = _error_dynamics(model, lay)
     ufix = model.default_inputs(problem.speed, problem.vehicle)
@@ -205,7 +203,7 @@ def reference_from(result, problem: Problem, model: Model,
     for k in range(len(s)):
         if not np.all(np.isfinite(gains[k])):
             gains[k] = gains[ok[np.argmin(np.abs(ok - k))]]
-    return Reference(problem.vehicle.layout, s, np.asarray(c["t"], float), names, X,
+    return Reference(problem.layout_name, s, np.asarray(c["t"], float), names, X,
                      lay.controls, U, steer, gains, failed, weights)
 
 
@@ -262,13 +260,16 @@ def run_lqr(problem: Problem, model: Model, ref: Reference, p=None,
     dt = ref.weights.dt
     j = ref.controls.index(ref.steer)
     lo, hi = lay.lower[ref.steer], lay.upper[ref.steer]
-    act = {"dv": 0.0, "u": [np.zeros(len(ref.controls))]}
-    skid = "dv" in lay.actuators
+    # the layout's actuator states (each integrated over the period at its control's
+    # rate, within its bounds) and the controls applied
+    acts = {a: 0.0 for a in lay.actuators}
+    ic = {a: ref.controls.index(c) for a, c in lay.actuators.items()}
+    applied = [np.zeros(len(ref.controls))]
     i_psi = ref.states.index("e_psi")
 
     def policy(obs):
         xs, us, K = ref.at(obs.s)
-        cur = {"e_y": obs.e_y, "e_psi": obs.e_psi, "dv": act["dv"], **obs.state}
+        cur = {"e_y": obs.e_y, "e_psi": obs.e_psi, **acts, **obs.state}
         x = np.array([cur[n] for n in ref.states])
         dx = x - xs
         dx[i_psi] = wrap(dx[i_psi])
@@ -277,24 +278,22 @@ def run_lqr(problem: Problem, model: Model, ref: Reference, p=None,
         state = dict(zip(ref.states, x, strict=True))
         ct = dict(zip(ref.controls, u, strict=True))
         u_start = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
-        if skid:
-            dv1 = float(np.clip(act["dv"] + u[j] * dt, -problem.dv_max, problem.dv_max))
-            u[j] = (dv1 - act["dv"]) / dt
-            state["dv"] = dv1
-            act["dv"] = dv1
+        for a, k in ic.items():
+            a1 = float(np.clip(acts[a] + u[k] * dt, lay.lower[a], lay.upper[a]))
+            u[k] = (a1 - acts[a]) / dt
+            state[a] = acts[a] = a1
         u_end = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
-        act["u"] += [u.copy()] * substeps
+        applied.extend([u.copy()] * substeps)
         return u_start, u_end
 
     def columns(res):
-        U = np.array(act["u"][:len(res.t)])
+        U = np.array(applied[:len(res.t)])
         if len(U) > 1:
             U[0] = U[1]
         for k, n in enumerate(ref.controls):
             if f"u_{n}" not in res.columns:
                 res.columns[f"u_{n}"] = U[:, k]
-        if skid:
-            res.columns["dv"] = res.columns["u_vt_right"] - res.columns["u_vt_left"]
+        res.columns.update(lay.spec.actuator_columns(res.columns))
 
     return drive(problem, model, policy, dt, p=p, substeps=substeps,
                  stats={"controller": "lqr", "weights": dataclasses.asdict(ref.weights),
@@ -332,9 +331,9 @@ def track(problem: Problem, model: Model, ref: Reference,
     with other parameter values or another speed than the optimiser assumed; its
     corridor judges the runs. Returns strategy -> (SimResult, metrics).
     """
-    if problem.vehicle.layout != ref.layout or abs(problem.path.length - ref.s[-1]) > 1e-6:
-        raise ValueError(f"the profile is for a {ref.layout} vehicle on a path of "
-                         f"{ref.s[-1]:.6g} m, not a {problem.vehicle.layout} one on "
+    if problem.layout_name != ref.layout or abs(problem.path.length - ref.s[-1]) > 1e-6:
+        raise ValueError(f"the profile is for the {ref.layout} layout on a path of "
+                         f"{ref.s[-1]:.6g} m, not the {problem.layout_name} one on "
                          f"{problem.path.length:.6g} m")
     p = model.p_value(problem.vehicle)
     out = {}
@@ -371,23 +370,25 @@ class TrackResult:
 
 
 @interruptible()
-def plan_and_track(plan: Problem, truth: Problem, transcription=None, *,
-                   weights: LqrWeights = LqrWeights(), controller: PurePursuit = PurePursuit(),
-                   model: Model | None = None, progress=None, **solve_options) -> TrackResult:
+def plan_and_track(plan: Problem, truth: Problem, transcription=None, options=None, *,
+                   weights: LqrWeights = LqrWeights(), model: Model | None = None,
+                   progress=None) -> TrackResult:
     """Solve ``plan`` (the optimiser's assumptions), then track the profile on ``truth``.
 
-    ``solve_options`` go to :func:`ocp.solver.solve` (solver, max_iter, ...). A failed
-    solve is returned as it is, with no reference and no runs: a profile that is no
-    solution is not tracked.
+    ``options``: the :class:`~ocp.options.SolveOptions` of the solve (its controller is
+    also the pure-pursuit strategy of the tracking). A failed solve is returned as it
+    is, with no reference and no runs: a profile that is no solution is not tracked.
     """
     from atvsteer.dynamics.model import build_model
 
+    from .options import SolveOptions
     from .solver import solve
 
     say = progress or (lambda stage: None)
+    options = options or SolveOptions()
+    controller = options.controller
     model = model or build_model(plan.vehicle)
-    res = solve(plan, transcription, model=model, controller=controller, progress=progress,
-                **solve_options)
+    res = solve(plan, transcription, options, model=model, progress=progress)
     if not res.success:
         return TrackResult(res, None, {})
     say("LQR gains along the profile")

@@ -42,8 +42,8 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from atvsteer.dynamics.linear import frenet_rates
 from atvsteer.dynamics.model import Model, build_model, param_value
+from atvsteer.dynamics.pathframe import path_frame_rates
 
 from .collocation import radau_tableau
 from .layouts import Layout, layout_for
@@ -180,14 +180,12 @@ class Transcribed:
         u_full = ca.vertcat(*lay.model_inputs(m, ufix, st.__getitem__, ctl.__getitem__))
         xm = ca.vertcat(*[st.get(n, 0) for n in m.state_names])  # pose: not needed
         res, alg, xdot, y, loads = m.implicit(xm, z, w, u_full, p)
-        de_y, de_psi, sdot = frenet_rates(st["e_y"], st["e_psi"], st["vx"], st["vy"], st["r"],
-                                          kap)
-        rate = {"e_y": de_y, "e_psi": de_psi, "t": 1}
-        rate.update({n: xdot[m.state_names.index(n)] for n in lay.model_states})
-        rate.update({a: ctl[c] for a, c in lay.actuators.items()})
-        dX = ca.vertcat(*[rate[n] for n in self.states]) / sdot
+        rates, sdot = path_frame_rates(
+            self.states, st, {n: xdot[m.state_names.index(n)] for n in lay.model_states},
+            {a: ctl[c] for a, c in lay.actuators.items()}, kap)
+        dX = rates / sdot
         idx = {n: k for k, n in enumerate(m.output_names)}
-        integ = integrands(lay.name, m.vehicle.units, lambda n: y[idx[n]],
+        integ = integrands(lay.spec, m.vehicle.units, lambda n: y[idx[n]],
                            lambda n: p[m.param_names.index(n)])
         terms = ca.vertcat(*[integ[t] for t in TERMS]) / sdot
         # end wheels of each track (the minimum of the linear load distribution)
@@ -364,6 +362,9 @@ class Transcribed:
         if tuple(problem.design) != self.design:
             raise ValueError(f"problem co-designs {tuple(problem.design)}, the transcription "
                              f"{self.design}")
+        if lay.spec != self.layout.spec:
+            raise ValueError(f"problem has the {lay.name} layout, the transcription the "
+                             f"{self.layout.name} one")
         if lay.states != self.states or lay.controls != self.controls:
             raise ValueError(f"problem has states {lay.states} and controls {lay.controls}, "
                              f"the transcription {self.states} and {self.controls}")

@@ -13,19 +13,6 @@ import warnings
 
 __all__ = ["main"]
 
-SIM_COLUMNS = ("x_front", "y_front", "yaw_front", "vx_front", "vy_front", "yaw_rate_front",
-               "vt_front_left", "vt_front_right", "F_front_left", "F_front_right",
-               "slip_power", "sprocket_power", "min_load")
-SIM_COLUMNS_TWO = ("x_rear", "y_rear", "yaw_rear", "zeta", "zeta_rate", "vt_rear_left",
-                   "vt_rear_right", "F_rear_left", "F_rear_right", "joint_torque")
-
-
-def sim_columns(names) -> list[str]:
-    """Columns of ``timeseries.csv``: the required ones first, then every other output."""
-    first = list(SIM_COLUMNS) + [c for c in SIM_COLUMNS_TWO if c in names]
-    states = {"X", "Y", "theta", "vx", "vy", "r"}
-    return first + [n for n in names if n not in first and n not in states]
-
 
 def cmd_simulate(args) -> int:
     """``atvsteer simulate SCENARIO --out DIR``."""
@@ -34,6 +21,7 @@ def cmd_simulate(args) -> int:
     from atvsteer.dynamics.plots import plot_articulation, plot_forces, plot_paths, plot_slip_power
     from atvsteer.dynamics.simulate import JointStopWarning, WheelLiftWarning, summary
 
+    from .console import sim_columns
     from .loader import load_scenario, require_steering
     from .output import save_figure, staged_output, write_json
     from .run import run_simulation
@@ -60,7 +48,7 @@ def cmd_simulate(args) -> int:
         save_figure(plot_articulation(res, f"{s.name}: articulation"), out / "articulation.png")
         save_figure(plot_slip_power(res, f"{s.name}: slip power"), out / "slip_power.png")
         if args.animate:
-            from .cli_optimize import stage_printer
+            from .console import stage_printer, write_animation
 
             write_animation(out, {s.vehicle.layout: res}, {s.vehicle.layout: s.vehicle},
                             title=s.name, say=stage_printer(s.name))
@@ -71,16 +59,6 @@ def cmd_simulate(args) -> int:
     print(f"{s.name}: {res.stats['simulated_s']:g} s simulated in "
           f"{res.stats['wall_time_s']:.3f} s wall; wrote {args.out}")
     return 0
-
-
-def write_animation(out, runs: dict, vehicles: dict, corridor=None, title: str = "",
-                    say=None) -> None:
-    """Write ``animation.gif`` of ``runs`` into the output folder ``out`` (``--animate``)."""
-    from atvsteer.dynamics.animation import save_animation
-
-    if say is not None:
-        say("writing animation.gif")
-    save_animation(runs, vehicles, out / "animation.gif", corridor=corridor, title=title)
 
 
 def _commands():

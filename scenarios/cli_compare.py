@@ -14,8 +14,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .cli_optimize import stage_printer
 from .compare_run import load_comparison, write_comparison
+from .console import stage_printer, write_animation
 from .output import staged_output, write_json
 
 __all__ = ["cmd_compare"]
@@ -23,21 +23,16 @@ __all__ = ["cmd_compare"]
 
 def cmd_compare(args) -> int:
     """Entry of ``atvsteer compare``."""
-    from atvsteer.ocp.baseline import PurePursuit
     from atvsteer.ocp.compare import compare
 
-    problems, tr, spec = load_comparison(args.scenario)
+    problems, tr, options = load_comparison(args.scenario)
     name = Path(args.scenario).stem
     say = stage_printer(name)
-    cmp = compare(problems, tr, solver=spec.solver, max_iter=spec.max_iter,
-                  controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain),
-                  progress=say, compile=spec.compile)
+    cmp = compare(problems, tr, options, progress=say)
     with staged_output(args.out) as out:
         write_comparison(out, cmp, problems, name)
         runs = {k: r.resim for k, r in cmp.results.items() if r.resim is not None}
         if args.animate and runs:
-            from .cli import write_animation
-
             first = next(iter(problems.values()))
             write_animation(out, runs, {k: problems[k].vehicle for k in runs},
                             corridor=(first.path, first.tolerance),

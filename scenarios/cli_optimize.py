@@ -10,50 +10,27 @@ written, with the diagnostics in ``summary.json``).
 
 from __future__ import annotations
 
-import os
 import sys
 
-from .cli import SIM_COLUMNS, SIM_COLUMNS_TWO
+from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer, write_animation
 from .loader import load_scenario
 from .ocp_run import problem_from_scenario
 from .output import save_figure, staged_output, write_json
 
-__all__ = ["cmd_optimize", "stage_printer"]
-
-
-def stage_printer(name: str):
-    """A ``progress(stage)`` callback: one line per stage on stderr.
-
-    Only on a terminal, or where the environment sets ``ATVSTEER_PROGRESS=1`` (logs).
-    """
-    import time
-
-    start = time.perf_counter()
-    tty = sys.stderr.isatty() or os.environ.get("ATVSTEER_PROGRESS") == "1"
-
-    def say(stage: str) -> None:
-        if tty:
-            print(f"{name}: [{time.perf_counter() - start:6.1f} s] {stage} ...", file=sys.stderr,
-                  flush=True)
-
-    return say
+__all__ = ["cmd_optimize"]
 
 
 def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
-    from atvsteer.ocp.baseline import PurePursuit
     from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
     from atvsteer.ocp.problem import min_turn_radius, reach_text
     from atvsteer.ocp.solver import BaselineError, solve
 
     s = load_scenario(args.scenario)
-    problem, transcription, spec = problem_from_scenario(s)
+    problem, transcription, options = problem_from_scenario(s)
     say = stage_printer(s.name)
     try:
-        res = solve(problem, transcription, solver=spec.solver,
-                    controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain),
-                    max_iter=spec.max_iter, max_wall_time=spec.max_wall_time, progress=say,
-                    compile=spec.compile)
+        res = solve(problem, transcription, options, progress=say)
     except BaselineError as err:
         # no initial guess: write what the controller drove and say why (exit 1)
         with staged_output(args.out) as out:
@@ -82,8 +59,6 @@ def cmd_optimize(args) -> int:
         save_figure(plot_ocp_forces(res, f"{s.name}: sprocket forces"), out / "forces.png")
         save_figure(plot_ocp_slip(res, f"{s.name}: slip power"), out / "slip_power.png")
         if args.animate and res.resim is not None:
-            from .cli import write_animation
-
             write_animation(out, {"optimal (re-simulated)": res.resim},
                             {"optimal (re-simulated)": problem.vehicle},
                             corridor=(problem.path, problem.tolerance),
@@ -96,7 +71,7 @@ def cmd_optimize(args) -> int:
               f"{sm['resim_error_m']:.2e}; diagnostics written to {args.out}", file=sys.stderr)
         if sm["solver_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed"):
             r_path = 1 / max(float(abs(problem.path.kappa).max()), 1e-12)
-            bound = "ocp.zeta_max" if problem.vehicle.layout == "articulated" else "ocp.eps_max"
+            bound = f"ocp.{problem.spec.reach_option}"
             print(f"hint: the path's smallest radius is {r_path:.3g} m, the vehicle's smallest "
                   f"no-slip turning radius {min_turn_radius(problem):.3g} m "
                   f"({reach_text(problem)}); a wider corridor (ocp.tolerance), a larger "

@@ -20,7 +20,7 @@ def cmd_study(args) -> int:
     """Entry of ``atvsteer study``."""
     from tqdm import tqdm
 
-    from atvsteer.studies import load_study, run_study_folder
+    from .study_run import load_study, run_study_folder
 
     study = load_study(args.scenario)
     with tqdm(total=len(study.tasks), desc="study", unit="pt", delay=2.0, leave=False) as bar:

@@ -35,8 +35,7 @@ def cmd_track(args) -> int:
     from atvsteer.ocp.tracking import STRATEGIES
     from atvsteer.ocp.tracking_plots import LABELS, plot_robustness
 
-    from .cli import SIM_COLUMNS, SIM_COLUMNS_TWO
-    from .cli_optimize import stage_printer
+    from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer
     from .track_run import (
         ROBUSTNESS_METRICS,
         load_track,
@@ -73,12 +72,13 @@ def cmd_track(args) -> int:
         from atvsteer.studies.robustness import run_robustness
 
         from .output import check_output_place
+        from .points import run_point
 
         out_dir = check_output_place(args.out)
         with tqdm(total=len(tasks), desc="robustness", unit="sample", delay=2.0,
                   leave=False) as bar:
-            rows_mc = run_robustness(tasks, out_dir, workers=args.workers, dask=args.dask,
-                                     progress=bar.update)
+            rows_mc = run_robustness(tasks, out_dir, run_point, workers=args.workers,
+                                     dask=args.dask, progress=bar.update)
         summary_mc = summarise(rows_mc, job.truth.tolerance)
     track_rows = [{"strategy": n, **{k: met[k] for k in _KEEP}}
                   for n, (_, met) in res.runs.items()]

@@ -36,18 +36,18 @@ from typing import Annotated, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
+from atvsteer.dynamics.params import UNITS
 from atvsteer.ocp.compare import METRICS, VARIANTS
 
 from .errors import ScenarioError, clean_loc, short_repr
 from .loader import parse_scenario, read_toml
-from .ocp_run import OcpSpec, problem_from_scenario
+from .ocp_run import OcpSpec, foreign_keys, problem_from_scenario
 from .ocp_run import _fmt as _fmt_ocp
 
 __all__ = ["CompareSpec", "load_comparison", "write_comparison", "COMPARE_COLUMNS"]
 
-_ART_ONLY = ("zeta_max", "rate_max", "free_bias", "bias_max", "free_speed", "speed_min",
-             "speed_max")
-_SKID_ONLY = ("eps_max", "eps_rate_max")
+#: The sections of a scenario that describe a unit.
+UNIT_SECTIONS = ("front", "rear")
 
 COMPARE_COLUMNS = ("layout", "kind", "status", "in_corridor", "max_dev_m", "objective",
                    *METRICS, "reason")
@@ -61,7 +61,7 @@ class CompareSpec(BaseModel):
 
 
 def load_comparison(path):
-    """Read a comparison file; return ({variant: Problem}, MultipleShooting, OcpSpec).
+    """Read a comparison file; return ({variant: Problem}, MultipleShooting, SolveOptions).
 
     Raises
     ------
@@ -96,15 +96,13 @@ def load_comparison(path):
         layout, drive = VARIANTS[name]
         d = copy.deepcopy(data)
         d["layout"] = layout
-        if layout == "single":
-            d.pop("rear", None)
+        for section in set(UNIT_SECTIONS) - set(UNITS[layout]):
+            d.pop(section, None)  # [rear] and [joint] go with the rear unit
             d.pop("joint", None)
         if drive is not None:
             d.setdefault("rear", {})["drive"] = drive
         ocp = d.setdefault("ocp", {})
-        drop = (_SKID_ONLY if layout == "articulated" else _ART_ONLY) + (
-            () if layout == "coupled" else ("hitch_max",))
-        for key in drop:
+        for key in foreign_keys(layout, ocp):  # the keys of other kinds of steering
             ocp.pop(key, None)
         s = parse_scenario(d, src)
         pr, tr, os_ = problem_from_scenario(s, check=False)

@@ -23,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.dynamics.model import build_model
 from atvsteer.dynamics.response import ResponseSweep, response_sweep
+from atvsteer.dynamics.steering import steering_of
 
 from .errors import ScenarioError, validation_line
 from .loader import LIMITS, Scenario
@@ -67,15 +68,15 @@ def linearize_spec(s: Scenario) -> tuple[LinearizeSpec, list[float], list[float]
     if not lo < hi:
         raise ScenarioError(f"{src}: linearize.omega: [{lo:g}, {hi:g}] must be increasing")
     speeds = spec.speeds or [s.doc.speed]
-    art = s.doc.layout == "articulated"
-    steers = spec.steer if spec.steer is not None else [0.0 if art else 1.0]
-    if art:
+    kind = steering_of(s.doc.layout)
+    steers = spec.steer if spec.steer is not None else [kind.from_si(kind.straight)]
+    if kind.jointed:
         lim = math.degrees(s.vehicle.joint.articulation_limit)
         for k, z in enumerate(steers):
             if not abs(z) < lim:
                 raise ScenarioError(f"{src}: linearize.steer.{k}: {z:g} deg is beyond the "
                                     f"joint stop (joint.articulation_limit = {lim:.4g} deg)")
-        steers_si = [math.radians(z) for z in steers]
+        steers_si = [kind.to_si(z) for z in steers]
     else:
         for k, e in enumerate(steers):
             if not LIMITS["eps_min"] <= e <= LIMITS["eps_max"]:
@@ -87,13 +88,9 @@ def linearize_spec(s: Scenario) -> tuple[LinearizeSpec, list[float], list[float]
         raise ScenarioError(f"{src}: linearize: {len(speeds)} speeds x {len(steers)} steers "
                             f"= {len(speeds) * len(steers)} operating points, more than the "
                             f"limit of {MAX_POINTS}")
-    if spec.step is not None and not art and spec.step > 0.1 * min(speeds):
-        raise ScenarioError(f"{src}: linearize.step: {spec.step:g} m/s of track speed "
-                            f"difference is not small at {min(speeds):g} m/s (at most 10 % "
-                            "of the slowest speed)")
-    if spec.step is not None and art and spec.step > 0.1:
-        raise ScenarioError(f"{src}: linearize.step: {spec.step:g} rad/s is not a small "
-                            "articulation rate step (at most 0.1)")
+    why = kind.step_error(spec.step, speeds) if spec.step is not None else None
+    if why:
+        raise ScenarioError(f"{src}: linearize.step: {why}")
     return spec, [float(v) for v in speeds], steers_si
 
 

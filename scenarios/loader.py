@@ -24,6 +24,7 @@ from typing import Annotated, Any, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
+from atvsteer.dynamics.model import state_names_of
 from atvsteer.dynamics.params import (
     JointParams,
     SmoothingParams,
@@ -32,6 +33,7 @@ from atvsteer.dynamics.params import (
     Vehicle,
     preset_sections,
 )
+from atvsteer.dynamics.steering import steering_of
 
 from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 
@@ -245,8 +247,7 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
             torque_split=doc.drivetrain.torque_split)
     except ValueError as err:
         raise ScenarioError(f"vehicle: {err}") from None
-    states = ("X", "Y", "theta", "vx", "vy", "r") + (
-        ("zeta", "zeta_rate") if doc.layout != "single" else ())
+    states = state_names_of(doc.layout)
     for key, val in doc.initial.items():
         if key not in states:
             raise ScenarioError(f"initial.{key}: unknown state{did_you_mean(key, states)}")
@@ -331,22 +332,18 @@ def require_steering(s: Scenario) -> Steering:
         raise ScenarioError(f"{s.source}: steering: missing required table [steering]")
     if s.doc.duration is None:
         raise ScenarioError(f"{s.source}: duration: missing required key")
-    if s.doc.layout == "articulated":
-        if st.rate is None:
-            raise ScenarioError(f"{s.source}: steering.rate: missing required key (deg/s)")
-        for k in ("ratio", "rise_time"):
-            if getattr(st, k) is not None:
-                raise ScenarioError(f"{s.source}: steering.{k}: not used by an articulated "
-                                    "vehicle (allowed: rate, hold)")
+    kind = steering_of(s.doc.layout)
+    first = kind.program_keys[0]
+    if getattr(st, first) is None:
+        unit = " (deg/s)" if kind.unit == "deg" else ""
+        raise ScenarioError(f"{s.source}: steering.{first}: missing required key{unit}")
+    for k in Steering.model_fields:
+        if k not in kind.program_keys and getattr(st, k) is not None:
+            raise ScenarioError(f"{s.source}: steering.{k}: not used by layout "
+                                f"{s.doc.layout!r} (allowed: {', '.join(kind.program_keys)})")
+    if kind.jointed and st.hold is not None:
         lim = math.degrees(s.vehicle.joint.articulation_limit)
-        if st.hold is not None and st.hold > lim:
+        if st.hold > lim:
             raise ScenarioError(f"{s.source}: steering.hold = {st.hold:g} deg is beyond the "
                                 f"joint stop (joint.articulation_limit = {lim:.4g} deg)")
-    else:
-        if st.ratio is None:
-            raise ScenarioError(f"{s.source}: steering.ratio: missing required key")
-        for k in ("rate", "hold"):
-            if getattr(st, k) is not None:
-                raise ScenarioError(f"{s.source}: steering.{k}: not used by layout "
-                                    f"{s.doc.layout!r} (allowed: ratio, rise_time)")
     return st

@@ -47,15 +47,17 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.ocp.baseline import PurePursuit
+from atvsteer.ocp.layouts import LAYOUT_OPTIONS, get_layout, option_owners
+from atvsteer.ocp.options import MAX_ITER, MAX_WALL_TIME, SolveOptions
 from atvsteer.ocp.path import Path, path_from_spec
 from atvsteer.ocp.problem import PathReachError, Problem, check_reach
-from atvsteer.ocp.solver import MAX_ITER, MAX_WALL_TIME
 from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validation_line
 from .loader import Scenario
 
-__all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "OCP_LIMITS"]
+__all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "solve_options", "OCP_LIMITS",
+           "OPTION_KEYS", "layout_keys", "foreign_keys"]
 
 #: Limits on the size of an optimal-steering run, checked before any work: lengths and
 #: radii of a path (m), its length, its driving time at the scenario's speed (the
@@ -160,13 +162,51 @@ class OcpSpec(BaseModel):
     compile: bool = True
 
 
+#: The ``[ocp]`` keys of each layout option of :class:`ocp.problem.Problem` (the layouts
+#: declare which options they take: :attr:`ocp.layouts.LayoutSpec.options`).
+OPTION_KEYS = {"zeta_max": ("zeta_max",), "rate_max": ("rate_max",),
+               "free_bias": ("free_bias",), "bias_max": ("bias_max",),
+               "free_speed": ("free_speed",), "speed_bounds": ("speed_min", "speed_max"),
+               "eps_max": ("eps_max",), "eps_rate_max": ("eps_rate_max",),
+               "hitch_max": ("hitch_max",)}
+
+
+def layout_keys(layout: str) -> tuple[str, ...]:
+    """The layout-specific ``[ocp]`` keys that ``layout`` accepts."""
+    return tuple(k for o in get_layout(layout).options for k in OPTION_KEYS[o])
+
+
+def foreign_keys(layout: str, table: dict) -> list[str]:
+    """The keys of ``table`` (an ``[ocp]`` table) that belong to other layouts only."""
+    own = set(layout_keys(layout))
+    return [k for o in LAYOUT_OPTIONS for k in OPTION_KEYS[o] if k in table and k not in own]
+
+
+def _layout_options(os_: OcpSpec, layout: str, speed: float) -> dict:
+    """The Problem options of ``layout`` from the table (SI units)."""
+    values = {"zeta_max": math.radians(os_.zeta_max), "rate_max": math.radians(os_.rate_max),
+              "free_bias": os_.free_bias, "bias_max": os_.bias_max,
+              "free_speed": os_.free_speed,
+              "speed_bounds": (os_.speed_min or 0.5 * speed, os_.speed_max or 1.5 * speed),
+              "eps_max": os_.eps_max, "eps_rate_max": os_.eps_rate_max,
+              "hitch_max": math.radians(os_.hitch_max)}
+    return {o: values[o] for o in get_layout(layout).options}
+
+
+def solve_options(os_: OcpSpec) -> SolveOptions:
+    """The :class:`~ocp.options.SolveOptions` of an ``[ocp]`` table: made once, here."""
+    return SolveOptions(solver=os_.solver, max_iter=os_.max_iter,
+                        max_wall_time=os_.max_wall_time, compile=os_.compile,
+                        controller=PurePursuit(lookahead=os_.lookahead, gain=os_.gain))
+
+
 def _fmt(err: pydantic.ValidationError, section: str, model) -> str:
     return validation_line(err, section, lambda loc: model.model_fields if len(loc) == 1
                            else Segment.model_fields)
 
 
 def problem_from_scenario(s: Scenario, check: bool = True):
-    """Validate ``[path]`` and ``[ocp]``; return (Problem, MultipleShooting, OcpSpec).
+    """Validate ``[path]`` and ``[ocp]``; return (Problem, MultipleShooting, SolveOptions).
 
     ``check`` also refuses a path beyond the vehicle's reach
     (:func:`ocp.problem.check_reach`); a comparison checks that itself, per layout.
@@ -191,15 +231,15 @@ def problem_from_scenario(s: Scenario, check: bool = True):
         os_ = OcpSpec.model_validate(s.doc.ocp or {})
     except pydantic.ValidationError as err:
         raise ScenarioError(f"{src}: {_fmt(err, 'ocp', OcpSpec)}") from None
-    if s.doc.layout != "articulated":
-        art_only = [k for k in ("zeta_max", "rate_max", "free_bias", "bias_max", "free_speed",
-                                "speed_min", "speed_max") if k in (s.doc.ocp or {})]
-        if art_only:
-            raise ScenarioError(f"{src}: ocp.{art_only[0]}: an option of the articulated "
-                                f"layout, not of {s.doc.layout!r} (skid steering: eps_max, "
-                                "eps_rate_max; coupled also hitch_max)")
-    if s.doc.layout != "coupled" and "hitch_max" in (s.doc.ocp or {}):
-        raise ScenarioError(f"{src}: ocp.hitch_max: an option of the coupled layout only")
+    layout = s.doc.layout
+    foreign = foreign_keys(layout, s.doc.ocp or {})
+    if foreign:
+        key = foreign[0]
+        owner = next(o for o, keys in OPTION_KEYS.items() if key in keys)
+        own = layout_keys(layout)
+        raise ScenarioError(f"{src}: ocp.{key}: an option of the "
+                            f"{' and '.join(option_owners(owner))} layout, not of "
+                            f"{layout!r} (its own: {', '.join(own) or 'none'})")
     seg_keys = {"straight": ("length",), "arc": ("radius", "angle"),
                 "clothoid": ("length", "k0", "k1")}
     for k, seg in enumerate(ps.segments or ()):
@@ -234,29 +274,21 @@ def problem_from_scenario(s: Scenario, check: bool = True):
         raise ScenarioError(f"{src}: ocp.intervals: {os_.intervals} intervals x "
                             f"{os_.substeps} substeps = {stages} Radau steps, more than the "
                             f"limit of {OCP_LIMITS['stages']}")
-    if s.doc.layout == "coupled" and os_.hitch_max > math.degrees(
-            s.vehicle.joint.articulation_limit):
-        raise ScenarioError(f"{src}: ocp.hitch_max = {os_.hitch_max:g} deg is beyond the "
-                            f"joint limit (joint.articulation_limit = "
-                            f"{math.degrees(s.vehicle.joint.articulation_limit):.4g} deg)")
-    if s.doc.layout == "articulated" and os_.zeta_max > math.degrees(
-            s.vehicle.joint.articulation_limit):
-        raise ScenarioError(f"{src}: ocp.zeta_max = {os_.zeta_max:g} deg is beyond the joint "
-                            f"stop (joint.articulation_limit = "
-                            f"{math.degrees(s.vehicle.joint.articulation_limit):.4g} deg)")
+    own = get_layout(layout).options
+    lim = math.degrees(s.vehicle.joint.articulation_limit) if s.vehicle.joint else math.inf
+    for key, what in (("hitch_max", "beyond the joint limit"), ("zeta_max", "beyond the joint "
+                                                                "stop")):
+        if key in own and getattr(os_, key) > lim:
+            raise ScenarioError(f"{src}: ocp.{key} = {getattr(os_, key):g} deg is {what} "
+                                f"(joint.articulation_limit = {lim:.4g} deg)")
     tol = os_.tolerance if os_.tolerance is not None else (
         0.02 if s.doc.preset == "scale_model" else 0.1)
     try:
         pr = Problem(vehicle=s.vehicle, path=path, speed=s.doc.speed, objective=objective,
                      regularization=os_.regularization, tolerance=tol,
-                     zeta_max=math.radians(os_.zeta_max), rate_max=math.radians(os_.rate_max),
-                     free_bias=os_.free_bias, bias_max=os_.bias_max,
-                     free_speed=os_.free_speed, terminal=os_.terminal,
-                     eps_max=os_.eps_max, eps_rate_max=os_.eps_rate_max,
-                     hitch_max=math.radians(os_.hitch_max),
+                     terminal=os_.terminal,
                      design={k: tuple(v) for k, v in (s.doc.design or {}).items()},
-                     speed_bounds=(os_.speed_min or 0.5 * s.doc.speed,
-                                   os_.speed_max or 1.5 * s.doc.speed))
+                     **_layout_options(os_, layout, s.doc.speed))
     except ValueError as err:
         where = "" if str(err).startswith("design.") else "ocp: "
         raise ScenarioError(f"{src}: {where}{err}") from None
@@ -267,4 +299,4 @@ def problem_from_scenario(s: Scenario, check: bool = True):
             check_reach(pr)
     except PathReachError as err:
         raise ScenarioError(f"{src}: path: {err}") from None
-    return pr, MultipleShooting(os_.intervals, os_.substeps), os_
+    return pr, MultipleShooting(os_.intervals, os_.substeps), solve_options(os_)

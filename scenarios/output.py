@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 
 from atvsteer.dynamics.interrupt import check
-from atvsteer.dynamics.io import to_jsonable
+from atvsteer.dynamics.io import save_figure, to_jsonable
 
 from .errors import ScenarioError
 
@@ -125,9 +125,3 @@ def _commit(stage: Path, out: Path) -> None:
 def write_json(path: Path, data: dict) -> None:
     """Write ``data`` as indented JSON; non-finite floats become null."""
     path.write_text(json.dumps(to_jsonable(data), indent=2, allow_nan=False) + "\n")
-
-
-def save_figure(fig, path: Path) -> None:
-    """Save a matplotlib figure as PNG (fixed metadata, so reruns give equal files)."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=110, metadata={"Software": None})

@@ -14,6 +14,7 @@ import math
 from tqdm import tqdm
 
 from atvsteer.dynamics.params import ASSUMED, PRESETS, JointParams
+from atvsteer.dynamics.steering import steering_of
 
 from . import figures, paper
 from .output import save_figure, staged_output, write_json
@@ -92,7 +93,6 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
 def _ocp_examples(out, bar) -> list[dict]:
     """Solve the optimal-steering acceptance scenarios; path figures, GIFs and a table."""
     from atvsteer.dynamics.animation import save_animation
-    from atvsteer.ocp.baseline import PurePursuit
     from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_path
     from atvsteer.ocp.solver import solve
 
@@ -104,9 +104,8 @@ def _ocp_examples(out, bar) -> list[dict]:
     for name in OCP_CASES:
         bar.set_postfix_str(name)
         s = load_scenario(paper.CASES / f"{name}.toml")
-        pr, tr, spec = problem_from_scenario(s)
-        r = solve(pr, tr, solver=spec.solver, compile=spec.compile,
-                  controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
+        pr, tr, options = problem_from_scenario(s)
+        r = solve(pr, tr, options)
         sm = r.summary
         save_figure(plot_ocp_path(r, pr.path, pr.tolerance, f"{name}: minimal "
                                   f"{pr.objective_name}"), out / "ocp" / f"{name}_path.png")
@@ -146,7 +145,6 @@ def _ocp_examples(out, bar) -> list[dict]:
 
 def _compare_examples(out, bar) -> dict:
     """Every layout steered optimally on the three comparison tasks (results/compare/)."""
-    from atvsteer.ocp.baseline import PurePursuit
     from atvsteer.ocp.compare import compare
 
     from .compare_run import load_comparison, write_comparison
@@ -154,9 +152,8 @@ def _compare_examples(out, bar) -> dict:
     done = {}
     for name in COMPARE_CASES:
         bar.set_postfix_str(name)
-        problems, tr, spec = load_comparison(paper.CASES / f"{name}.toml")
-        cmp = compare(problems, tr, solver=spec.solver, compile=spec.compile,
-                      controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
+        problems, tr, options = load_comparison(paper.CASES / f"{name}.toml")
+        cmp = compare(problems, tr, options)
         folder = out / "compare" / name
         folder.mkdir(parents=True, exist_ok=True)
         write_comparison(folder, cmp, problems, name)
@@ -168,10 +165,10 @@ def _compare_examples(out, bar) -> dict:
 def _study_examples(out, bar) -> dict:
     """The shipped design studies and the co-design (results/studies/)."""
     from atvsteer.ocp.solver import solve
-    from atvsteer.studies import load_study, run_study_folder
 
     from .loader import load_scenario
     from .ocp_run import problem_from_scenario
+    from .study_run import load_study, run_study_folder
 
     done = {}
     for name in STUDY_CASES:
@@ -184,8 +181,8 @@ def _study_examples(out, bar) -> dict:
         bar.update()
     bar.set_postfix_str(CODESIGN_CASE)
     s = load_scenario(paper.CASES / f"{CODESIGN_CASE}.toml")
-    pr, tr, spec = problem_from_scenario(s)
-    r = solve(pr, tr, solver=spec.solver, compile=spec.compile)
+    pr, tr, options = problem_from_scenario(s)
+    r = solve(pr, tr, options)
     done[CODESIGN_CASE] = r.summary
     bar.update()
     return done
@@ -221,6 +218,7 @@ def _tracking_example(out, bar, samples=None) -> dict:
     from atvsteer.ocp.tracking_plots import plot_robustness
     from atvsteer.studies.robustness import STORE_NAME, run_robustness
 
+    from .points import run_point
     from .track_run import (
         load_track,
         plan_job,
@@ -244,7 +242,7 @@ def _tracking_example(out, bar, samples=None) -> dict:
     save_track_figures(folder, job, res, f"{TRACK_CASE}: mu0 = "
                        f"{job.truth.vehicle.terrain.mu0:g} (planned at "
                        f"{job.plan.vehicle.terrain.mu0:g})")
-    rows = run_robustness(robustness_tasks(job, res.reference), folder, workers=2)
+    rows = run_robustness(robustness_tasks(job, res.reference), folder, run_point, workers=2)
     (folder / STORE_NAME).unlink()  # a working file of the run, not a result
     summary = summarise(rows, job.truth.tolerance)
     save_figure(plot_robustness(rows, STRATEGIES, job.truth.tolerance,
@@ -273,12 +271,12 @@ def _response_report(resp: dict) -> str:
          "| layout | steering | V0 (m/s) | yaw-rate gain | lat. acc. gain | largest real "
          "part (1/s) | least damping | status |", "|---|---|---|---|---|---|---|---|"]
     for layout, sw in resp.items():
-        unit = "per rad" if layout == "articulated" else "per m/s"
+        kind = steering_of(layout)
+        unit = kind.gain_unit
         for r in sw.rows():
             if r["speed_m_s"] not in (1.0, 5.0, 10.0):
                 continue
-            st = (f"zeta {r['steer']:g} deg" if layout == "articulated"
-                  else f"eps {r['steer']:g}")
+            st = kind.describe(r["steer"])
             L.append(f"| {layout} | {st} | {r['speed_m_s']:g} | "
                      f"{_fmt(r.get('yaw_rate_front_gain'))} 1/s {unit} | "
                      f"{_fmt(r.get('ay_front_gain'))} | {_fmt(r.get('max_real_pole_1_s'))} | "

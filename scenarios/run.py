@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 from atvsteer.dynamics.model import Model, build_model
-from atvsteer.dynamics.programs import Program, ramp_hold, track_ramp
+from atvsteer.dynamics.programs import Program
 from atvsteer.dynamics.simulate import SimResult, initial_state, simulate
+from atvsteer.dynamics.steering import steering_of
 
 from .loader import Scenario, require_steering
 
@@ -19,10 +18,7 @@ def program_for(s: Scenario, model: Model) -> Program:
     speed = s.doc.speed
     biases = {u: s.vehicle.unit(u).bias for u in s.vehicle.units
               if s.vehicle.unit(u).drive == "differential"}
-    if s.doc.layout == "articulated":
-        hold = math.radians(st.hold) if st.hold is not None else None
-        return ramp_hold(model, speed, math.radians(st.rate), hold, biases)
-    return track_ramp(model, speed, st.ratio, st.rise_time or 0.0, biases)
+    return steering_of(s.doc.layout).program(model, speed, st, biases)
 
 
 def run_simulation(s: Scenario, model: Model | None = None,

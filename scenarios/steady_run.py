@@ -7,6 +7,7 @@ import math
 from atvsteer.dynamics.model import build_model
 from atvsteer.dynamics.plots import subplots
 from atvsteer.dynamics.steady import SteadyPoint, SteadySolver
+from atvsteer.dynamics.steering import steering_of
 
 from .errors import ScenarioError
 from .loader import LIMITS, Scenario
@@ -29,23 +30,21 @@ def sweep_values(s: Scenario) -> tuple[str, list[float]]:
     if sw is None or (sw.zeta is None and sw.eps is None):
         raise ScenarioError(f"{s.source}: sweep: missing required table [sweep] with "
                             "zeta = [...] (deg, articulated) or eps = [...]")
-    if s.doc.layout == "articulated":
-        if sw.zeta is None or sw.eps is not None:
-            raise ScenarioError(f"{s.source}: sweep: an articulated vehicle sweeps zeta "
-                                "(deg), not eps")
+    st = steering_of(s.doc.layout)
+    kind = st.variable
+    other = next(k for k in ("zeta", "eps") if k != kind)
+    if getattr(sw, kind) is None or getattr(sw, other) is not None:
+        unit = f" ({st.unit})" if st.unit else ""
+        raise ScenarioError(f"{s.source}: sweep: layout {s.doc.layout!r} sweeps "
+                            f"{kind}{unit}, not {other}")
+    if st.jointed:
         lim = math.degrees(s.vehicle.joint.articulation_limit)
-        bad = [z for z in sw.zeta if abs(z) > lim]
+        bad = [z for z in getattr(sw, kind) if abs(z) > lim]
         if bad:
-            raise ScenarioError(f"{s.source}: sweep.zeta = {bad[0]:g} deg is beyond the joint "
-                                f"stop: values must lie in [-{lim:.4g}, {lim:.4g}] deg "
+            raise ScenarioError(f"{s.source}: sweep.{kind} = {bad[0]:g} deg is beyond the "
+                                f"joint stop: values must lie in [-{lim:.4g}, {lim:.4g}] deg "
                                 "(joint.articulation_limit)")
-        values = [math.radians(z) for z in sw.zeta]
-        kind = "zeta"
-    else:
-        if sw.eps is None or sw.zeta is not None:
-            raise ScenarioError(f"{s.source}: sweep: layout {s.doc.layout!r} sweeps eps, "
-                                "not zeta")
-        values, kind = list(sw.eps), "eps"
+    values = [st.to_si(z) for z in getattr(sw, kind)]
     steps = continuation_steps(s.doc.layout, values)
     if steps > LIMITS["continuation_steps"]:
         raise ScenarioError(f"{s.source}: sweep.{kind}: the sweep needs {steps} continuation "
@@ -56,7 +55,7 @@ def sweep_values(s: Scenario) -> tuple[str, list[float]]:
 
 def continuation_steps(layout: str, values) -> int:
     """Continuation steps a sweep walks (from straight running, then value to value)."""
-    walk = [0.0 if layout == "articulated" else 1.0, *values]
+    walk = [steering_of(layout).straight, *values]
     return sum(SteadySolver.continuation_steps(layout, a, b)
                for a, b in zip(walk[:-1], walk[1:], strict=False))
 
@@ -86,11 +85,11 @@ def steady_rows(points: list[SteadyPoint], kind: str, s: Scenario) -> list[dict]
                "FG_rear_left": num("FG_rear_left"), "FG_rear_right": num("FG_rear_right"),
                "slip_power_W": num("slip_power"),
                "slip_power_front_W": num("slip_power_front"),
-               "slip_power_rear_W": num("slip_power_rear") if v.layout != "single" else 0.0,
+               "slip_power_rear_W": num("slip_power_rear") if "rear" in v.units else 0.0,
                "slip_power_per_weight": num("slip_power") / v.total_weight,
                "joint_torque": num("joint_torque"), "min_load": num("min_load"),
                "max_real_eig": pt.max_real_eig, "residual": pt.residual}
-        if v.layout == "single":
+        if "rear" not in v.units:  # no joint: no angle
             row["zeta_deg"] = 0.0
         rows.append(row)
     return rows

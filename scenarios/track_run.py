@@ -37,8 +37,10 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.dynamics.io import write_rows
-from atvsteer.ocp.baseline import PurePursuit
+from atvsteer.ocp.options import SolveOptions
+from atvsteer.ocp.problem import Problem
 from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, plan_and_track
+from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validation_line
 from .loader import Scenario, parse_scenario, read_toml
@@ -88,10 +90,10 @@ class TrackJob:
     """A validated tracking scenario: the planning problem, the truth, the samples."""
 
     scenario: Scenario
-    plan: object  # ocp.problem.Problem, corridor narrowed by the margin
-    truth: object  # ocp.problem.Problem, the vehicle as it is, full corridor
-    transcription: object
-    ocp: object  # OcpSpec
+    plan: Problem  # corridor narrowed by the margin
+    truth: Problem  # the vehicle as it is, full corridor
+    transcription: MultipleShooting
+    options: SolveOptions  # of the scenario's [ocp]
     spec: TrackSpec
     weights: LqrWeights
     robustness: RobustnessSpec | None
@@ -152,7 +154,7 @@ def load_track(path) -> TrackJob:
         spec = TrackSpec.model_validate(s.doc.track or {})
     except pydantic.ValidationError as err:
         raise _err(src, "track", err, TrackSpec) from None
-    base_pr, tr, ocp = problem_from_scenario(s)
+    base_pr, tr, options = problem_from_scenario(s)
     plan = dataclasses.replace(base_pr, tolerance=base_pr.tolerance * (1 - spec.margin))
     weights = LqrWeights(**spec.weights.model_dump(), dt=spec.dt)
     nominal = _nominal(s)
@@ -189,7 +191,7 @@ def load_track(path) -> TrackJob:
                 raise ScenarioError(f"robustness sample {k} {pt}: {err}") from None
             samples.append(scen)
             points.append(pt)
-    return TrackJob(s, plan, truth, tr, ocp, spec, weights, rob, samples, points, data)
+    return TrackJob(s, plan, truth, tr, options, spec, weights, rob, samples, points, data)
 
 
 def plan_job(job: TrackJob, progress=None):
@@ -198,11 +200,8 @@ def plan_job(job: TrackJob, progress=None):
     :func:`ocp.tracking.plan_and_track` with the baseline controller, the LQR weights
     and the solver options of the scenario.
     """
-    o = job.ocp
-    return plan_and_track(job.plan, job.truth, job.transcription, weights=job.weights,
-                          controller=PurePursuit(lookahead=o.lookahead, gain=o.gain),
-                          progress=progress, solver=o.solver, max_iter=o.max_iter,
-                          max_wall_time=o.max_wall_time, compile=o.compile)
+    return plan_and_track(job.plan, job.truth, job.transcription, job.options,
+                          weights=job.weights, progress=progress)
 
 
 def save_track_figures(out: Path, job: TrackJob, res, title: str) -> None:
@@ -235,7 +234,7 @@ def robustness_tasks(job: TrackJob, ref) -> list[dict]:
     from atvsteer.studies.design import point_key
 
     digest = reference_digest(ref)
-    ctl = {"lookahead": job.ocp.lookahead, "gain": job.ocp.gain}
+    ctl = {"lookahead": job.options.controller.lookahead, "gain": job.options.controller.gain}
     return [{"key": f"{point_key(pt)}-{digest}", "idx": k, "point": pt, "command": "track",
              "scenario": scen, "source": job.scenario.source, "reference": ref,
              "controller": ctl}

@@ -1,21 +1,21 @@
-"""Design studies: design spaces, study files, a resumable SQLite store, a process pool.
+"""Design studies: design spaces, a resumable SQLite store, a process pool, Dask.
 
 :class:`Design` samples the design variables (grid, list, Latin hypercube);
-:func:`load_study` reads a study file and validates every point's scenario;
-:func:`run_study_folder` runs the points without a row (a killed study resumes), in a
-local process pool (:func:`run_study`) or on a Dask distributed cluster
-(:func:`run_study_dask`), into ``study.sqlite``, and writes ``study.csv`` and the
-figures (:mod:`studies.plots`, imported on demand). :class:`MonteCarlo` samples
-uncertain parameters as factors on their nominal values; :func:`run_robustness` runs
-tracking samples (:mod:`ocp.tracking`) through the same store and runners.
+:func:`run_study` runs the tasks without a row in a :class:`Store` (a killed study
+resumes) through a point runner it is given, in a local process pool, or on a Dask
+distributed cluster (:func:`run_study_dask`); figures are in :mod:`studies.plots`
+(imported on demand). :class:`MonteCarlo` samples uncertain parameters as factors on
+their nominal values; :func:`run_robustness` runs tracking samples through the same
+store and runners. This room knows no scenario file: the study files, the tasks made
+from them and the point runner are :mod:`atvsteer.scenarios.study_run` and
+:mod:`atvsteer.scenarios.points`.
 """
 
 from .design import DESIGN_KINDS, Design, apply_point, point_key
 from .montecarlo import GROUPS, MonteCarlo
 from .robustness import run_robustness
-from .runner import run_point, run_study, run_study_dask
+from .runner import run_study, run_study_dask
 from .store import Store
-from .study import Study, StudySpec, command_of, load_study, run_study_folder, study_tasks
 
 __all__ = [
     "DESIGN_KINDS",
@@ -24,15 +24,8 @@ __all__ = [
     "MonteCarlo",
     "run_robustness",
     "Store",
-    "Study",
-    "StudySpec",
     "apply_point",
-    "command_of",
-    "load_study",
     "point_key",
-    "run_point",
     "run_study",
     "run_study_dask",
-    "run_study_folder",
-    "study_tasks",
 ]

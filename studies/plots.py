@@ -96,7 +96,7 @@ def write_study_figures(out, rows, variables, metrics, pareto=None, kind="grid")
 
     No heat map for a ``list`` design: its variables move together, there is no plane.
     """
-    from atvsteer.scenarios.output import save_figure
+    from atvsteer.dynamics.io import save_figure
 
     numeric = [v for v in variables if any(_num(r["point"][v]) for r in rows)]
     for v in numeric:

@@ -1,10 +1,11 @@
 """Monte Carlo robustness of tracking: the samples run as study points.
 
-Each sample (:mod:`studies.montecarlo`) is one task of :func:`studies.runner.run_point`
-(command ``track``): the truth's scenario and the profile to track. The rows go to a
-SQLite store, committed as they finish, so a killed run resumes where it stopped; a
-sample's key includes a digest of the profile, so rows of another profile are never
-taken for this one's.
+Each sample (:mod:`studies.montecarlo`) is one task of the point runner it is given
+(the application's: :func:`atvsteer.scenarios.points.run_point`, command ``track``):
+the truth's scenario and the profile to track. The rows go to a SQLite store,
+committed as they finish, so a killed run resumes where it stopped; a sample's key
+includes a digest of the profile, so rows of another profile are never taken for this
+one's.
 """
 
 from __future__ import annotations
@@ -20,10 +21,11 @@ __all__ = ["run_robustness", "STORE_NAME"]
 STORE_NAME = "robustness.sqlite"
 
 
-def run_robustness(tasks: list[dict], folder, workers: int = 1, dask: str | None = None,
-                   progress=None) -> list[dict]:
+def run_robustness(tasks: list[dict], folder, runner, workers: int = 1,
+                   dask: str | None = None, progress=None) -> list[dict]:
     """Run the samples without a row in ``folder``'s store; return this profile's rows.
 
+    ``runner(task) -> row`` runs one sample (the application's point runner);
     ``workers`` local processes, or a Dask scheduler address (``"local"``: a
     LocalCluster of two workers).
     """
@@ -32,9 +34,9 @@ def run_robustness(tasks: list[dict], folder, workers: int = 1, dask: str | None
     store = Store(folder / STORE_NAME)
     try:
         if dask:
-            run_study_dask(tasks, store, dask, progress)
+            run_study_dask(tasks, store, dask, runner, progress)
         else:
-            run_study(tasks, store, workers, progress)
+            run_study(tasks, store, runner, workers, progress)
         keys = {t["key"] for t in tasks}
         rows = [r for r in store.rows() if r["key"] in keys]
     finally:

@@ -1,155 +1,27 @@
-"""Running the points of a study: one function per point, local process pool.
+"""Running the points of a study: a point runner over a local process pool or Dask.
 
-:func:`run_point` takes a picklable task (the point's scenario as a plain dict) and
-returns its row; inside a worker process the built model, or the built NLP, of each
-structure is kept and every later point of the same structure runs through its
-parameter vector p (the NLP through :meth:`ocp.transcription.Transcribed.rebind`, which
-refuses another structure), so nothing is rebuilt per point. :func:`run_study` runs
-the points that have no row yet, in a process pool (CasADi's linear solvers are not
-thread-safe) or in this process for one worker, and commits each row as it arrives.
+A *point runner* is a picklable function ``runner(task) -> row`` that never raises (an
+error is in its row): the application's (:func:`atvsteer.scenarios.points.run_point`
+runs a scenario's command) or any other. :func:`run_study` runs the tasks that have no
+row in the store yet, in a process pool (CasADi's linear solvers are not thread-safe)
+or in this process for one worker, and commits each row as it arrives;
+:func:`run_study_dask` does the same on a Dask distributed cluster. Nothing here knows
+what a task holds but its ``key``.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-__all__ = ["run_point", "run_study", "run_study_dask", "COMMANDS"]
-
-COMMANDS = ("simulate", "steady", "optimize")
-
-#: Built models and NLPs of this process, by structure (see module docstring).
-_BUILT: dict = {}
+__all__ = ["run_study", "run_study_dask"]
 
 
-def _model(v):
-    from atvsteer.dynamics.model import build_model, structure
-
-    key = ("model", structure(v))
-    if key not in _BUILT:
-        _BUILT[key] = build_model(v)
-    return _BUILT[key]
-
-
-def _flat(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        name = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flat(v, name + "."))
-        elif isinstance(v, bool):
-            out[name] = float(v)
-        elif isinstance(v, (int, float)):
-            out[name] = float(v)
-    return out
-
-
-def _simulate(s):
-    from atvsteer.dynamics.simulate import summary
-    from atvsteer.scenarios.run import run_simulation
-
-    res, _ = run_simulation(s, _model(s.vehicle))
-    m = _flat({k: v for k, v in summary(res).items() if k not in ("integrator", "final")})
-    m.update(_flat(summary(res)["final"], "final."))
-    return res.success, m, "" if res.success else res.stats["message"]
-
-
-def _steady(s):
-    from atvsteer.dynamics.steady import SteadySolver
-    from atvsteer.scenarios.steady_run import steady_rows, sweep_values
-
-    kind, values = sweep_values(s)
-    solver = SteadySolver(_model(s.vehicle), s.doc.speed, vehicle=s.vehicle)
-    row = steady_rows(solver.sweep(values), kind, s)[-1]  # the last swept input
-    ok = row["status"] in ("ok", "unstable")
-    m = {k: float(v) for k, v in row.items() if isinstance(v, (int, float))}
-    return ok, m, "" if ok else f"steady turn: {row['status']}"
-
-
-def _optimize(s):
-    from atvsteer.dynamics.model import structure
-    from atvsteer.ocp.baseline import PurePursuit
-    from atvsteer.ocp.solver import solve
-    from atvsteer.scenarios.ocp_run import problem_from_scenario
-
-    pr, tr, spec = problem_from_scenario(s)
-    model = _model(s.vehicle)
-    key = ("nlp", structure(s.vehicle), tr, round(pr.path.length, 9),
-           tuple(round(b, 9) for b in pr.path.breakpoints))
-    T = _BUILT.get(key)
-    if T is None:
-        T = _BUILT[key] = tr.build(pr, model)
-    res = solve(pr, transcribed=T, solver=spec.solver, max_iter=spec.max_iter,
-                compile=spec.compile,
-                max_wall_time=spec.max_wall_time,
-                controller=PurePursuit(lookahead=spec.lookahead, gain=spec.gain))
-    sm = res.summary
-    m = _flat({k: sm[k] for k in ("optimal", "baseline")}, "")
-    m.update({"objective": sm["objective"]["value_resim"],
-              "objective_baseline": sm["objective"]["value_baseline"],
-              "slip_energy_J": sm["slip_energy_J"], "iterations": float(sm["iterations"]),
-              "resim_error_m": sm["resim_error_m"],
-              "max_corridor_deviation_m": sm["max_corridor_deviation_m"]})
-    return res.success, m, "" if res.success else sm["status"]
-
-
-def _track(s, task):
-    from atvsteer.ocp.baseline import PurePursuit
-    from atvsteer.ocp.tracking import track
-    from atvsteer.scenarios.ocp_run import problem_from_scenario
-
-    truth, _, _ = problem_from_scenario(s, check=False)
-    out = track(truth, _model(s.vehicle), task["reference"], PurePursuit(**{
-        k: v for k, v in task["controller"].items() if v is not None}))
-    m = {}
-    for name, (_, met) in out.items():
-        m.update(_flat(met, f"{name}."))
-    # a run that did not reach the path's end (an open-loop profile that ends short of
-    # it) is a result, in its metrics; an integration that failed is a failed sample
-    bad = {n: run.stats.get("message", "") for n, (run, _) in out.items()
-           if "failed" in str(run.stats.get("message", ""))}
-    return not bad, m, "; ".join(f"{n}: {msg}" for n, msg in bad.items())
-
-
-def run_point(task: dict) -> dict:
-    """Run one design point; return its row (never raises: an error is in the row).
-
-    ``task``: ``key``, ``idx``, ``point``, ``command``, ``scenario`` (the scenario as a
-    dict, with the point applied) and ``source`` (for messages); a ``track`` task (a
-    Monte Carlo sample of :mod:`ocp.tracking`) also ``reference`` (the profile) and
-    ``controller`` (the pure-pursuit settings).
-    """
-    from atvsteer.scenarios.loader import parse_scenario
-
-    t0 = time.perf_counter()
-    row = {k: task[k] for k in ("key", "idx", "point")}
-    try:
-        s = parse_scenario(task["scenario"], task["source"])
-        row["scenario_hash"] = hashlib.sha256(json.dumps(
-            s.resolved(), sort_keys=True, default=str).encode()).hexdigest()
-        if task["command"] == "track":  # a Monte Carlo sample: the profile is in the task
-            ok, metrics, message = _track(s, task)
-        else:
-            ok, metrics, message = {"simulate": _simulate, "steady": _steady,
-                                    "optimize": _optimize}[task["command"]](s)
-        row.update(status="ok" if ok else "failed", metrics=metrics, error=message)
-    except KeyboardInterrupt:
-        raise
-    except Exception as err:  # the point's row says what went wrong
-        row.setdefault("scenario_hash", "")
-        row.update(status="error", metrics={},
-                   error=f"{type(err).__name__}: {' '.join(str(err).split())[:300]}")
-    row["wall_time_s"] = time.perf_counter() - t0
-    return row
-
-
-def run_study(tasks: list[dict], store, workers: int = 1, progress=None) -> int:
+def run_study(tasks: list[dict], store, runner, workers: int = 1, progress=None) -> int:
     """Run the tasks whose key has no row in ``store``; return how many were run.
 
-    ``progress()`` is called once per finished point. One worker runs in this process;
-    more run in a pool of processes, each keeping its built models and NLPs.
+    ``runner(task) -> row`` runs one task. ``progress()`` is called once per finished
+    point. One worker runs in this process; more run in a pool of processes, each
+    keeping what the runner keeps (built models and NLPs).
     """
     done = store.done()
     todo = [t for t in tasks if t["key"] not in done]
@@ -158,11 +30,11 @@ def run_study(tasks: list[dict], store, workers: int = 1, progress=None) -> int:
     tick = progress or (lambda: None)
     if workers <= 1:
         for t in todo:
-            store.add(run_point(t))
+            store.add(runner(t))
             tick()
         return len(todo)
     with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
-        futures = [pool.submit(run_point, t) for t in todo]
+        futures = [pool.submit(runner, t) for t in todo]
         try:
             for f in as_completed(futures):
                 store.add(f.result())
@@ -174,7 +46,7 @@ def run_study(tasks: list[dict], store, workers: int = 1, progress=None) -> int:
     return len(todo)
 
 
-def run_study_dask(tasks: list[dict], store, address: str, progress=None,
+def run_study_dask(tasks: list[dict], store, address: str, runner, progress=None,
                    retries: int = 3) -> int:
     """Run the tasks without a row on a Dask distributed cluster; return how many ran.
 
@@ -200,7 +72,7 @@ def run_study_dask(tasks: list[dict], store, address: str, progress=None,
     else:
         client = Client(address)
     try:
-        futures = [client.submit(run_point, t, key=f"point-{t['key']}", retries=retries,
+        futures = [client.submit(runner, t, key=f"point-{t['key']}", retries=retries,
                                  pure=False) for t in todo]
         for f in dask_completed(futures):
             store.add(f.result())

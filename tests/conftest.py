@@ -41,6 +41,12 @@ def _compiled_stage_cache(tmp_path_factory):
         os.environ[CACHE_ENV] = old
 
 
+@pytest.fixture(scope="session")
+def full():
+    """The full-size articulated vehicle (the paper's Table 1)."""
+    return vehicle_from_preset("full_size", "articulated")
+
+
 @functools.cache
 def model_for(preset="scale_model", layout="articulated", **overrides):
     """A cached model; overrides are (section, ((key, value), ...)) pairs."""

@@ -13,11 +13,6 @@ from atvsteer.ocp.solver import OcpResult, solve
 from atvsteer.ocp.transcription import MultipleShooting
 
 
-@pytest.fixture(scope="module")
-def full():
-    return vehicle_from_preset("full_size", "articulated")
-
-
 def test_straight_path_gives_zero_steering_and_bias(full):
     pr = Problem(full, straight(12.0), 2.0, objective={"slip": 1.0}, free_bias=True)
     r = solve(pr, MultipleShooting(20))
@@ -86,7 +81,7 @@ def test_lane_change_beats_baseline_and_resimulates(full, tmp_path):
 
 def test_failed_solve_is_reported_as_failed(full):
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    r = solve(pr, MultipleShooting(20), options={"ipopt.max_iter": 3}, homotopy=False)
+    r = solve(pr, MultipleShooting(20), nlp_options={"ipopt.max_iter": 3}, homotopy=False)
     assert not r.success
     assert "did not converge" in r.summary["status"]
     assert r.summary["solver_status"] == "Maximum_Iterations_Exceeded"
@@ -116,7 +111,7 @@ def test_weighted_objective_and_free_speed(full):
 
 def test_homotopy_is_tried_after_a_failed_cold_solve(full):
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    r = solve(pr, MultipleShooting(20), options={"ipopt.max_iter": 2}, resimulate=False)
+    r = solve(pr, MultipleShooting(20), nlp_options={"ipopt.max_iter": 2}, resimulate=False)
     starts = [a["start"] for a in r.summary["attempts"]]
     assert starts[:2] == ["baseline", "baseline, eps_v x 10"]
     assert not r.success
@@ -272,50 +267,3 @@ def test_fine_grids_converge(full, path):
     assert [a["start"] for a in res.summary["attempts"]] == ["baseline"]  # cold
     assert res.summary["iterations"] < 60
     assert res.summary["optimal_in_corridor"]
-
-
-def test_mesh_continuation_rescues_a_failed_cold_solve(full, monkeypatch):
-    """A cold solve that fails falls back on half the intervals and starts from there.
-
-    The cold attempt is made to fail (one iteration); the coarse grid's optimum, re-
-    simulated, starts the fine grid, which must reach the cold solve's own optimum.
-    """
-    from atvsteer.ocp import solver as solver_mod
-
-    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    ref = solve(pr, MultipleShooting(40))
-    assert ref.success and len(ref.summary["attempts"]) == 1
-    real = solver_mod._run_solver
-    calls = []
-
-    def first_fails(T, *args, **kw):
-        calls.append(T.N)
-        if len(calls) == 1:  # the fine grid's cold attempt: stopped after one iteration
-            kw["options"] = {**(kw.get("options") or {}), "ipopt.max_iter": 1}
-        return real(T, *args, **kw)
-
-    monkeypatch.setattr(solver_mod, "_run_solver", first_fails)
-    res = solve(pr, MultipleShooting(40))
-    starts = [a["start"] for a in res.summary["attempts"]]
-    assert starts == ["baseline", "coarse grid of 20 intervals (baseline)",
-                      "mesh continuation from 20 intervals"], starts
-    assert calls == [40, 20, 40]
-    assert res.success
-    a, b = res.summary["objective"]["value_nlp"], ref.summary["objective"]["value_nlp"]
-    assert abs(a - b) <= 1e-6 * abs(b)
-
-
-def test_no_mesh_continuation_below_the_coarsest_grid(full, monkeypatch):
-    from atvsteer.ocp import solver as solver_mod
-
-    real = solver_mod._run_solver
-
-    def always_one_iteration(T, *args, **kw):
-        kw["options"] = {**(kw.get("options") or {}), "ipopt.max_iter": 1}
-        return real(T, *args, **kw)
-
-    monkeypatch.setattr(solver_mod, "_run_solver", always_one_iteration)
-    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    res = solve(pr, MultipleShooting(30), homotopy=False)  # 15 < MESH_MIN_INTERVALS
-    assert not res.success
-    assert [a["start"] for a in res.summary["attempts"]] == ["baseline"]

@@ -5,8 +5,9 @@ import pytest
 from test_hostile import run_cli
 
 from atvsteer.scenarios.loader import read_toml
-from atvsteer.studies import Design, Store, load_study, point_key, run_study, run_study_folder
-from atvsteer.studies.runner import run_point
+from atvsteer.scenarios.points import run_point
+from atvsteer.scenarios.study_run import load_study, run_study_folder
+from atvsteer.studies import Design, Store, point_key, run_study
 
 BASE = """
 layout = "articulated"
@@ -53,11 +54,11 @@ def test_killed_study_resumes_to_the_same_database(tmp_path):
     (tmp_path / "study.toml").write_text(text)
     study = load_study(tmp_path / "study.toml")
     whole = Store(tmp_path / "whole.sqlite")
-    assert run_study(study.tasks, whole) == 6
+    assert run_study(study.tasks, whole, run_point) == 6
     part = Store(tmp_path / "part.sqlite")
-    assert run_study(study.tasks[:4], part) == 4  # "killed" after four points
-    assert run_study(study.tasks, part) == 2  # the rerun computes only the rest
-    assert run_study(study.tasks, part) == 0
+    assert run_study(study.tasks[:4], part, run_point) == 4  # "killed" after four points
+    assert run_study(study.tasks, part, run_point) == 2  # the rerun computes only the rest
+    assert run_study(study.tasks, part, run_point) == 0
     assert _metrics(part.rows()) == _metrics(whole.rows())
     # the bias is a design variable: the reused model must run each point's own bias
     slip = {r["point"]["front.bias"]: r["metrics"]["slip_energy_J"] for r in whole.rows()
@@ -71,8 +72,8 @@ def test_process_pool_gives_the_rows_of_a_serial_run(tmp_path):
     (tmp_path / "study.toml").write_text(text)
     study = load_study(tmp_path / "study.toml")
     serial, pool = Store(tmp_path / "s.sqlite"), Store(tmp_path / "p.sqlite")
-    run_study(study.tasks, serial, workers=1)
-    run_study(study.tasks, pool, workers=2)
+    run_study(study.tasks, serial, run_point, workers=1)
+    run_study(study.tasks, pool, run_point, workers=2)
     assert _metrics(pool.rows()) == _metrics(serial.rows())
 
 
@@ -130,9 +131,9 @@ def test_dask_local_cluster_gives_the_rows_of_the_process_pool(tmp_path):
     from atvsteer.studies.runner import run_study_dask
 
     pool, dask = Store(tmp_path / "p.sqlite"), Store(tmp_path / "d.sqlite")
-    run_study(study.tasks, pool, workers=2)
-    assert run_study_dask(study.tasks[:2], dask, "local") == 2
-    assert run_study_dask(study.tasks, dask, "local") == 2  # resumes: the other two
+    run_study(study.tasks, pool, run_point, workers=2)
+    assert run_study_dask(study.tasks[:2], dask, "local", run_point) == 2
+    assert run_study_dask(study.tasks, dask, "local", run_point) == 2  # resumes: the other two
     assert _metrics(dask.rows()) == _metrics(pool.rows())
 
 
@@ -143,7 +144,7 @@ def test_structural_choices_are_design_variables(tmp_path):
     (tmp_path / "study.toml").write_text(text)
     study = load_study(tmp_path / "study.toml")
     store = Store(tmp_path / "x.sqlite")
-    run_study(study.tasks, store)
+    run_study(study.tasks, store, run_point)
     rows = store.rows()
     assert [r["point"]["drivetrain.inter_unit"] for r in rows] == ["locked", "split"]
     assert all(r["status"] == "ok" for r in rows)
@@ -205,7 +206,7 @@ def test_a_dask_worker_that_dies_midway_costs_no_row(tmp_path):
         box = {}
         th = threading.Thread(target=lambda: box.update(
             n=run_study_dask(study.tasks, Store(tmp_path / "d.sqlite"),
-                             cluster.scheduler_address)))
+                             cluster.scheduler_address, run_point)))
         th.start()
         killed = False
         for _ in range(400):  # kill one worker once it is busy
@@ -221,6 +222,6 @@ def test_a_dask_worker_that_dies_midway_costs_no_row(tmp_path):
         th.join(timeout=300)
         assert killed and box.get("n") == 8
     pool = Store(tmp_path / "p.sqlite")
-    run_study(study.tasks, pool, workers=2)
+    run_study(study.tasks, pool, run_point, workers=2)
     assert len(store.rows()) == 8
     assert _metrics(store.rows()) == _metrics(pool.rows())

@@ -165,6 +165,7 @@ def test_monte_carlo_refuses_bad_distributions(variables, needle):
 
 def test_robustness_rows_resume_and_belong_to_one_profile(planned, tmp_path):
     """A second run computes nothing; another profile's samples get their own rows."""
+    from atvsteer.scenarios.points import run_point
     from atvsteer.scenarios.track_run import load_track, robustness_tasks
     from atvsteer.studies.robustness import run_robustness
     from atvsteer.studies.runner import run_study
@@ -184,11 +185,11 @@ seed = 5
     path.write_text(text)
     job = load_track(path)
     tasks = robustness_tasks(job, ref)
-    rows = run_robustness(tasks, tmp_path / "out")
+    rows = run_robustness(tasks, tmp_path / "out", run_point)
     assert [r["status"] for r in rows] == ["ok", "ok"]
     assert rows[0]["metrics"]["lqr.in_corridor"] == 1.0
     store = Store(tmp_path / "out" / "robustness.sqlite")
-    assert run_study(tasks, store) == 0  # resumed: nothing to run
+    assert run_study(tasks, store, run_point) == 0  # resumed: nothing to run
     other = dataclasses.replace(ref, gains=ref.gains * 1.01)
     keys = {t["key"] for t in robustness_tasks(job, other)}
     assert not keys & store.done()

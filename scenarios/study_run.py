@@ -30,12 +30,13 @@ from typing import Annotated, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
-from atvsteer.scenarios.errors import ScenarioError, validation_line
-from atvsteer.scenarios.loader import parse_scenario, read_toml
+from atvsteer.studies.design import Design, apply_point, point_key
+from atvsteer.studies.runner import run_study, run_study_dask
+from atvsteer.studies.store import Store
 
-from .design import Design, apply_point, point_key
-from .runner import run_study, run_study_dask
-from .store import Store
+from .errors import ScenarioError, validation_line
+from .loader import parse_scenario, read_toml
+from .points import run_point
 
 __all__ = ["study_tasks", "command_of", "StudySpec", "Study", "load_study", "run_study_folder"]
 
@@ -110,7 +111,7 @@ def study_tasks(base: dict, design: Design, command: str | None = None,
 
     Every point's scenario is validated before any runs. ``command`` defaults to
     :func:`command_of` ``(base)``; ``source`` names the base in messages. The tasks go
-    to :func:`~studies.runner.run_study` (or ``run_study_dask``) with a
+    to :func:`~atvsteer.studies.run_study` (or ``run_study_dask``, with :func:`run_point`) with a
     :class:`~studies.store.Store`.
 
     Raises
@@ -149,9 +150,9 @@ def run_study_folder(study: Study, out, workers: int = 1, progress=None,
         if study.spec.metrics:
             _check_metrics(study, store, out, created)
         if dask:
-            n_run = run_study_dask(study.tasks, store, dask, progress)
+            n_run = run_study_dask(study.tasks, store, dask, run_point, progress)
         else:
-            n_run = run_study(study.tasks, store, workers, progress)
+            n_run = run_study(study.tasks, store, run_point, workers, progress)
         rows = store.rows()
         variables = list(study.design.variables)
         names = sorted({m for r in rows for m in r["metrics"]})
@@ -159,7 +160,7 @@ def run_study_folder(study: Study, out, workers: int = 1, progress=None,
         store.export_csv(out / "study.csv", variables, keep, timing)
     finally:
         store.close()
-    from .plots import write_study_figures
+    from atvsteer.studies.plots import write_study_figures
 
     write_study_figures(out, rows, variables, keep, study.spec.pareto, study.design.kind)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "error")}
@@ -174,8 +175,6 @@ def _check_metrics(study: Study, store: Store, out: Path, created: bool) -> None
     """
     rows = [r for r in store.rows() if r["status"] != "error"]
     if not rows:
-        from .runner import run_point
-
         row = run_point(study.tasks[0])
         if row["status"] == "error":
             return  # the point's error is its row; the names cannot be checked yet

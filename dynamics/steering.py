@@ -1,0 +1,103 @@
+"""How each vehicle layout is steered, declared once for simulations and steady turns.
+
+The optimal-steering layouts (:mod:`atvsteer.ocp.layouts`) declare what an optimal
+control problem needs; this module declares what a simulation, a steady sweep and a
+linearisation need: the steering variable held in a steady turn (the articulation
+angle zeta, or the track speed ratio eps = V_t2 / V_t1), its value at straight
+running, its unit in a scenario file, the keys of the ``[steering]`` table, and the
+input program they make.
+
+- articulation (the articulated layout): zeta in deg in scenarios (rad inside), the
+  program ``ramp_hold`` (``[steering] rate``, ``hold``);
+- skid steering (single and coupled): eps, dimensionless, the program ``track_ramp``
+  (``[steering] ratio``, ``rise_time``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from .programs import ramp_hold, track_ramp
+
+__all__ = ["SteeringKind", "ARTICULATION", "SKID", "STEERING", "steering_of"]
+
+
+@dataclasses.dataclass(frozen=True)
+class SteeringKind:
+    """The steering of one kind of vehicle.
+
+    Attributes
+    ----------
+    name : str
+        ``articulation`` or ``skid``.
+    variable : str
+        The steering variable of a steady turn (``zeta`` or ``eps``).
+    straight : float
+        Its value at straight running (SI).
+    unit : str
+        Its unit in scenario files (``deg``, or empty).
+    label : str
+        Its name in figures and messages.
+    program_keys : tuple of str
+        Keys of a scenario's ``[steering]`` table; the first is required.
+    jointed : bool
+        Whether the variable is bounded by the joint stop (joint.articulation_limit).
+    gain_unit : str
+        Unit of a steady gain per unit of steering input (``per rad``, ``per m/s``).
+    step_limit : str
+        What a small step of the linearisation's steering input is, for messages.
+    """
+
+    name: str
+    variable: str
+    straight: float
+    unit: str
+    label: str
+    program_keys: tuple[str, ...]
+    jointed: bool
+    gain_unit: str
+    step_limit: str
+
+    def to_si(self, value: float) -> float:
+        """A scenario value (deg or dimensionless) in SI (rad or dimensionless)."""
+        return math.radians(value) if self.unit == "deg" else float(value)
+
+    def from_si(self, value: float) -> float:
+        """An SI value in scenario units."""
+        return math.degrees(value) if self.unit == "deg" else float(value)
+
+    def describe(self, value: float) -> str:
+        """``zeta 12 deg`` or ``eps 1.5``: a steady turn (scenario units) in words."""
+        return f"{self.variable} {value:g}{' ' + self.unit if self.unit else ''}"
+
+    def step_error(self, step: float, speeds) -> str | None:
+        """Why ``step`` is no small step of the steering input at ``speeds``, or None."""
+        if self.name == "articulation":
+            return None if step <= 0.1 else (f"{step:g} rad/s is not a small articulation "
+                                             "rate step (at most 0.1)")
+        slowest = min(speeds)
+        return None if step <= 0.1 * slowest else (
+            f"{step:g} m/s of track speed difference is not small at {slowest:g} m/s (at "
+            "most 10 % of the slowest speed)")
+
+    def program(self, model, speed: float, table, biases: dict):
+        """The input program of a ``[steering]`` table (values in scenario units)."""
+        if self.name == "articulation":
+            hold = self.to_si(table.hold) if table.hold is not None else None
+            return ramp_hold(model, speed, math.radians(table.rate), hold, biases)
+        return track_ramp(model, speed, table.ratio, table.rise_time or 0.0, biases)
+
+
+ARTICULATION = SteeringKind("articulation", "zeta", 0.0, "deg", "articulation angle zeta",
+                            ("rate", "hold"), True, "per rad", "0.1 rad/s")
+SKID = SteeringKind("skid", "eps", 1.0, "", "track speed ratio eps = V2/V1",
+                    ("ratio", "rise_time"), False, "per m/s", "10 % of the slowest speed")
+
+#: The steering of each vehicle layout.
+STEERING = {"articulated": ARTICULATION, "coupled": SKID, "single": SKID}
+
+
+def steering_of(layout: str) -> SteeringKind:
+    """The :class:`SteeringKind` of vehicle layout ``layout``."""
+    return STEERING[layout]
