@@ -1,4 +1,7 @@
-"""Figures of a simulation result. Each function takes a result and returns the figure."""
+"""Figures of a simulation result. Each function takes a result and returns the figure.
+
+Each takes ``ax=``: the axes to draw into, else it makes a new figure.
+"""
 
 from __future__ import annotations
 
@@ -9,14 +12,20 @@ from .simulate import SimResult
 __all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power", "subplots"]
 
 
-def subplots(*args, figsize=None, **kwargs):
+def subplots(*args, figsize=None, ax=None, **kwargs):
     """A figure and its axes, as ``pyplot.subplots`` makes them, without pyplot.
 
     The figure belongs to no backend and no GUI (it renders with Agg when saved) and
     lives as long as a reference to it: plotting never changes matplotlib's global
-    state, and importing a plotting module selects no backend.
+    state, and importing a plotting module selects no backend. ``ax``: axes given by
+    the caller (one, or as many as the figure would have) are returned with their
+    figure instead, so that a plot can draw into a figure of the caller's.
     """
     from matplotlib.figure import Figure
+
+    if ax is not None:
+        first = ax if hasattr(ax, "figure") else next(iter(np.ravel(ax)))
+        return first.figure, ax
 
     fig = Figure(figsize=figsize)
     return fig, fig.subplots(*args, **kwargs)
@@ -26,9 +35,9 @@ def _two(res: SimResult) -> bool:
     return "x_rear" in res.columns
 
 
-def plot_paths(res: SimResult, title: str = ""):
+def plot_paths(res: SimResult, title: str = "", ax=None):
     """Paths of the CGs in the ground frame (m), equal axes."""
-    fig, ax = subplots(figsize=(6, 5))
+    fig, ax = subplots(figsize=(6, 5), ax=ax)
     ax.plot(res["x_front"], res["y_front"], label="front CG")
     if _two(res):
         ax.plot(res["x_rear"], res["y_rear"], "--", label="rear CG")
@@ -41,9 +50,9 @@ def plot_paths(res: SimResult, title: str = ""):
     return fig
 
 
-def plot_forces(res: SimResult, title: str = ""):
+def plot_forces(res: SimResult, title: str = "", ax=None):
     """Sprocket forces per unit weight F/G of every track against time."""
-    fig, ax = subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4), ax=ax)
     units = ("front", "rear") if _two(res) else ("front",)
     for unit, ls in zip(units, ("-", "--"), strict=False):
         for side, label in (("left", "F1/G (left)"), ("right", "F2/G (right)")):
@@ -57,9 +66,9 @@ def plot_forces(res: SimResult, title: str = ""):
     return fig
 
 
-def plot_articulation(res: SimResult, title: str = ""):
+def plot_articulation(res: SimResult, title: str = "", ax=None):
     """Articulation (hitch) angle and its rate against time, deg and deg/s."""
-    fig, ax = subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4), ax=ax)
     if _two(res):
         ax.plot(res.t, np.rad2deg(res["zeta"]), label="zeta (deg)")
         ax.plot(res.t, np.rad2deg(res["zeta_rate"]), "--", label="d zeta/dt (deg/s)")
@@ -73,9 +82,9 @@ def plot_articulation(res: SimResult, title: str = ""):
     return fig
 
 
-def plot_slip_power(res: SimResult, title: str = ""):
+def plot_slip_power(res: SimResult, title: str = "", ax=None):
     """Slip power (W) against time, with the sprocket power for scale."""
-    fig, ax = subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4), ax=ax)
     ax.plot(res.t, res["slip_power"], label="slip power")
     ax.plot(res.t, res["sprocket_power"], "--", label="sprocket power")
     ax.set_xlabel("time t (s)")

@@ -3,6 +3,9 @@
 Laid out as python-control draws them: a pole map in the complex plane, Bode plots
 (magnitude in dB and phase in degrees over a logarithmic frequency axis), step
 responses. Each function takes the sweep and returns the figure; none solves anything.
+
+Every function returns its figure and takes ``ax=``: the axes to draw into (as many
+as its figure has), else it makes a new figure.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ def _solved(sweep):
     return [p for p in sweep.points if p.op is not None]
 
 
-def plot_pole_map(sweep, title: str = ""):
+def plot_pole_map(sweep, title: str = "", ax=None):
     """Poles of the vehicle block in the complex plane, coloured by speed.
 
     One marker per steady steering input; the path-error poles (a double pole at 0 in
@@ -44,7 +47,7 @@ def plot_pole_map(sweep, title: str = ""):
     cmap = cm.viridis
     steers = sorted({p.row["steer"] for p in pts})
     markers = "xo^sdv<>"
-    fig, ax = subplots(figsize=(7, 5))
+    fig, ax = subplots(figsize=(7, 5), ax=ax)
     allp = np.array([complex(m["real"], m["imag"]) for p in pts for m in p.poles
                      if m["block"] == "vehicle"])
     cut = 3 * np.percentile(np.abs(allp), 60) if len(allp) else np.inf
@@ -79,7 +82,7 @@ def plot_pole_map(sweep, title: str = ""):
 
 
 def plot_bode(sweep, output: str = "yaw_rate_front", steer: float | None = None,
-              title: str = ""):
+              title: str = "", ax=None):
     """Bode plot of ``output`` per steering input at each speed (one steady steering).
 
     ``steer``: which steady steering of the sweep (default: the first).
@@ -88,7 +91,7 @@ def plot_bode(sweep, output: str = "yaw_rate_front", steer: float | None = None,
     if steer is None and pts:
         steer = pts[0].row["steer"]
     pts = [p for p in pts if p.row["steer"] == steer]
-    fig, (am, ap) = subplots(2, 1, figsize=(7, 6), sharex=True)
+    fig, (am, ap) = subplots(2, 1, figsize=(7, 6), sharex=True, ax=ax)
     for k, p in enumerate(pts):
         b = p.bode
         am.semilogx(b["omega"], 20 * np.log10(np.maximum(b[output]["mag"], 1e-300)),
@@ -108,7 +111,7 @@ def plot_bode(sweep, output: str = "yaw_rate_front", steer: float | None = None,
 
 
 def plot_step(sweep, outputs=("yaw_rate_front", "ay_front", "e_y"), limit: int = 3,
-              title: str = ""):
+              title: str = "", ax=None):
     """Step responses: the linear model (dashed) over the nonlinear simulation (solid).
 
     Up to ``limit`` operating points (spread over the sweep), one panel per output.
@@ -116,7 +119,7 @@ def plot_step(sweep, outputs=("yaw_rate_front", "ay_front", "e_y"), limit: int =
     pts = [p for p in _solved(sweep) if p.step is not None]
     if len(pts) > limit:
         pts = [pts[i] for i in np.linspace(0, len(pts) - 1, limit).round().astype(int)]
-    fig, axes = subplots(len(outputs), 1, figsize=(7, 2.4 * len(outputs)), sharex=True)
+    fig, axes = subplots(len(outputs), 1, figsize=(7, 2.4 * len(outputs)), sharex=True, ax=ax)
     axes = np.atleast_1d(axes)
     for k, p in enumerate(pts):
         st = p.step
@@ -138,7 +141,7 @@ def plot_step(sweep, outputs=("yaw_rate_front", "ay_front", "e_y"), limit: int =
     return fig
 
 
-def plot_gains(sweep, title: str = "", against: str = "speed"):
+def plot_gains(sweep, title: str = "", against: str = "speed", ax=None):
     """Yaw-rate gain, least damping and largest real pole, one line per speed or steer.
 
     ``against="speed"``: against the mean track speed, a line per steady steering;
@@ -148,7 +151,7 @@ def plot_gains(sweep, title: str = "", against: str = "speed"):
     pts = _solved(sweep)
     by_speed = against == "speed"
     groups = sorted({p.row["steer"] if by_speed else p.op.speed for p in pts})
-    fig, axes = subplots(3, 1, figsize=(7, 7.5), sharex=True)
+    fig, axes = subplots(3, 1, figsize=(7, 7.5), sharex=True, ax=ax)
     for k, g in enumerate(groups):
         sel = [p for p in pts if (p.row["steer"] if by_speed else p.op.speed) == g]
         sel.sort(key=lambda p: p.op.speed if by_speed else p.row["steer"])
@@ -176,14 +179,14 @@ def plot_gains(sweep, title: str = "", against: str = "speed"):
     return fig
 
 
-def plot_layout_gains(sweeps: dict, title: str = ""):
+def plot_layout_gains(sweeps: dict, title: str = "", ax=None):
     """Straight-running response of several layouts against speed.
 
     ``sweeps``: layout name -> :class:`ResponseSweep` (straight running included).
     Upper: lateral-acceleration gain per unit steering (each layout in its own
     steering unit, so the axis is logarithmic); lower: largest real part of a pole.
     """
-    fig, axes = subplots(2, 1, figsize=(7, 6), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(7, 6), sharex=True, ax=ax)
     for k, (name, sw) in enumerate(sweeps.items()):
         sel = sorted((p for p in _solved(sw) if p.op.kappa == 0), key=lambda p: p.op.speed)
         V = [p.op.speed for p in sel]

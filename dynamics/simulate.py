@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from .interrupt import check, interruptible
+from .io import write_columns
 from .model import Model
 from .modelcode import RADAU, ModelCode, model_code
 from .programs import Program
@@ -112,9 +113,7 @@ class SimResult:
     def save(self, path: str | Path, columns: list[str] | None = None) -> None:
         """Write ``t`` and ``columns`` (default all) to CSV with a header row."""
         names = list(self.columns) if columns is None else list(columns)
-        data = np.column_stack([self.t] + [self.columns[n] for n in names])
-        np.savetxt(path, data, delimiter=",", header=",".join(["t", *names]), comments="",
-                   fmt="%.10g")
+        write_columns(path, {"t": self.t, **{n: self.columns[n] for n in names}})
 
     @classmethod
     def load(cls, path: str | Path) -> SimResult:

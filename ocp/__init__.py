@@ -2,9 +2,12 @@
 
 The problem (:class:`Problem`: path, objective, bounds) is kept apart from its
 transcription (:class:`MultipleShooting`: intervals, Radau IIA steps); :func:`solve`
-joins them, starts from the pure-pursuit baseline (:func:`run_baseline`) and checks the
-answer by re-simulation. Each layout's states, controls and bounds are named in
-:mod:`ocp.layouts`; :func:`compare` steers every layout optimally on one task.
+joins them under :class:`SolveOptions`, starts from the pure-pursuit baseline
+(:func:`run_baseline`), falls back on the strategies of :mod:`ocp.strategies` and
+:mod:`ocp.mesh`, and checks the answer by re-simulation (:class:`OcpSummary`). Each
+layout is declared once in :mod:`ocp.layouts` (:class:`LayoutSpec`, :func:`register`);
+:func:`compare` steers every layout optimally on one task. The NLP itself
+(:mod:`ocp.transcription`, :func:`ocp.strategies.make_solver`) is one level down.
 :mod:`ocp.tracking` closes the loop around an optimal profile (a path-scheduled LQR,
 :func:`plan_and_track`), in the sampled-data loop of :func:`drive`. Plots are in
 :mod:`ocp.plots` and :mod:`ocp.tracking_plots` (imported on demand).
@@ -13,7 +16,8 @@ answer by re-simulation. Each layout's states, controls and bounds are named in
 from .baseline import PurePursuit, run_baseline, zeta_for_curvature
 from .compare import METRICS, VARIANTS, Comparison, compare
 from .drive import Observation, drive
-from .layouts import Layout, layout_for
+from .layouts import LAYOUTS, Layout, LayoutSpec, Variable, layout_for, register
+from .options import SolveOptions
 from .path import (
     PATH_KINDS,
     Path,
@@ -26,7 +30,8 @@ from .path import (
     turn,
 )
 from .problem import OBJECTIVES, PathReachError, Problem, check_reach, integrands
-from .solver import BaselineError, OcpResult, make_solver, solve
+from .solver import BaselineError, OcpResult, solve
+from .summary import Attempt, OcpSummary
 from .tracking import (
     STRATEGIES,
     LqrWeights,
@@ -39,7 +44,7 @@ from .tracking import (
     track,
     tracking_metrics,
 )
-from .transcription import MultipleShooting, Transcribed
+from .transcription import MultipleShooting
 
 __all__ = [
     "STRATEGIES",
@@ -58,7 +63,14 @@ __all__ = [
     "VARIANTS",
     "BaselineError",
     "Comparison",
+    "LAYOUTS",
     "Layout",
+    "LayoutSpec",
+    "Variable",
+    "register",
+    "SolveOptions",
+    "Attempt",
+    "OcpSummary",
     "PathReachError",
     "check_reach",
     "compare",
@@ -71,12 +83,10 @@ __all__ = [
     "Path",
     "Problem",
     "PurePursuit",
-    "Transcribed",
     "arc",
     "from_segments",
     "from_waypoints",
     "lane_change",
-    "make_solver",
     "path_from_spec",
     "run_baseline",
     "solve",

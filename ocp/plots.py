@@ -1,7 +1,8 @@
 """Figures of an optimal steering result: the optimiser's nodes over the re-simulation.
 
 Each function takes an :class:`~ocp.solver.OcpResult` (and the path for the corridor)
-and returns the figure; none runs a solver. Lines are the independent re-simulation
+and returns the figure; none runs a solver. Each takes ``ax=``: the axes to draw into
+(as many as its figure has), else it makes a new figure. Lines are the independent re-simulation
 of the optimal controls, markers the optimiser's nodes, grey the baseline controller.
 """
 
@@ -16,9 +17,13 @@ __all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_sl
            "plot_compare_slip"]
 
 
-def _path_axes(path, tolerance: float, color):
-    """A figure with the plane (the corridor filled, the path) above, e_y below."""
-    fig, (ax, bx) = subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]})
+def _path_axes(path, tolerance: float, color, ax=None):
+    """A figure with the plane (the corridor filled, the path) above, e_y below.
+
+    ``ax``: the two axes to draw into (default a new figure).
+    """
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]},
+                             ax=ax)
     s = path.s
     lx, ly = path.to_cartesian(s, np.full_like(s, tolerance))
     rx, ry = path.to_cartesian(s, np.full_like(s, -tolerance))
@@ -28,9 +33,9 @@ def _path_axes(path, tolerance: float, color):
     return fig, (ax, bx)
 
 
-def plot_ocp_path(res, path, tolerance: float, title: str = ""):
+def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None):
     """Path with its corridor, both CGs (re-simulated), the nodes, the baseline."""
-    fig, (ax, bx) = _path_axes(path, tolerance, "C2")
+    fig, (ax, bx) = _path_axes(path, tolerance, "C2", ax)
     if res.baseline is not None:
         ax.plot(res.baseline["x_front"], res.baseline["y_front"], "-", color="0.6", lw=1,
                 label="baseline front CG")
@@ -78,7 +83,7 @@ def plot_ocp_controls(res, title: str = "", ax=None):
     draw into (controls, steering state); default a new figure.
     """
     spec = _spec(res)
-    fig, (ax, bx) = _axes_pair(ax, figsize=(9, 6))
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True, ax=ax)
     t = res["t"]
     first, *extra = spec.control_series()
     ax.step(t, first.values(res.columns), "C0-", where="post", label=f"{first.label}, optimal")
@@ -107,17 +112,9 @@ def plot_ocp_controls(res, title: str = "", ax=None):
     return fig
 
 
-def _axes_pair(ax, **kw):
-    """(figure, (upper, lower)): the given pair of axes, or a new figure of two rows."""
-    if ax is not None:
-        upper, lower = ax
-        return upper.figure, (upper, lower)
-    return subplots(2, 1, sharex=True, **kw)
-
-
-def plot_ocp_forces(res, title: str = ""):
+def plot_ocp_forces(res, title: str = "", ax=None):
     """Sprocket forces F/G of every track against time."""
-    fig, ax = subplots(figsize=(9, 5))
+    fig, ax = subplots(figsize=(9, 5), ax=ax)
     tracks = [(u, s) for u in ("front", "rear") for s in ("left", "right")
               if f"FG_{u}_{s}" in res.columns]
     for k, (u, s) in enumerate(tracks):
@@ -136,9 +133,9 @@ def plot_ocp_forces(res, title: str = ""):
     return fig
 
 
-def plot_ocp_slip(res, title: str = ""):
+def plot_ocp_slip(res, title: str = "", ax=None):
     """Slip power against time, optimal (re-simulated and nodes) and baseline."""
-    fig, ax = subplots(figsize=(9, 4.5))
+    fig, ax = subplots(figsize=(9, 4.5), ax=ax)
     if res.resim is not None:
         ax.plot(res.resim.t, res.resim["slip_power"], "C0-", lw=1, label="optimal (re-sim.)")
     ax.plot(res["t"], res["slip_power"], "C0o", ms=2.5, label="optimiser nodes")
@@ -171,13 +168,13 @@ def _style(k: int, success: bool = True) -> dict:
             "lw": 1.4 if success else 0.8, "alpha": 1.0 if success else 0.6}
 
 
-def plot_compare_paths(results: dict, path, tolerance: float, title: str = ""):
+def plot_compare_paths(results: dict, path, tolerance: float, title: str = "", ax=None):
     """Front-CG paths of every layout's optimum (re-simulated) in the corridor.
 
     Upper panel: the paths in the plane; lower panel: the lateral offset from the path
     against arc length, where the corridor is visible at its true width.
     """
-    fig, (ax, bx) = _path_axes(path, tolerance, "0.5")
+    fig, (ax, bx) = _path_axes(path, tolerance, "0.5", ax)
     bx.axhspan(-tolerance * 100, tolerance * 100, color="0.5", alpha=0.25)
     for k, (name, res) in enumerate(results.items()):
         if res.resim is None:
@@ -199,7 +196,7 @@ def plot_compare_paths(results: dict, path, tolerance: float, title: str = ""):
     return fig
 
 
-def plot_compare_controls(results: dict, title: str = ""):
+def plot_compare_controls(results: dict, title: str = "", ax=None):
     """Steering inputs against time: one panel per kind of steering of the layouts.
 
     The panels are the registered layouts' :attr:`~ocp.layouts.LayoutSpec.steering_panel`
@@ -208,7 +205,7 @@ def plot_compare_controls(results: dict, title: str = ""):
     from .layouts import LAYOUTS
 
     panels = list(dict.fromkeys(s.steering_panel for s in LAYOUTS.values()))
-    fig, axes = subplots(len(panels), 1, figsize=(9, 3 * len(panels)), sharex=True)
+    fig, axes = subplots(len(panels), 1, figsize=(9, 3 * len(panels)), sharex=True, ax=ax)
     axes = np.atleast_1d(axes)
     by_label = dict(zip(panels, axes, strict=True))
     used = dict.fromkeys(axes, False)
@@ -235,9 +232,9 @@ def plot_compare_controls(results: dict, title: str = ""):
     return fig
 
 
-def plot_compare_forces(results: dict, title: str = ""):
+def plot_compare_forces(results: dict, title: str = "", ax=None):
     """Sprocket forces F/G of each layout's front unit: left track above, right below."""
-    fig, (ax, bx) = subplots(2, 1, figsize=(9, 7), sharex=True)
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, 7), sharex=True, ax=ax)
     for k, (name, res) in enumerate(results.items()):
         if res.resim is None:
             continue
@@ -254,9 +251,9 @@ def plot_compare_forces(results: dict, title: str = ""):
     return fig
 
 
-def plot_compare_slip(results: dict, weights: dict, title: str = ""):
+def plot_compare_slip(results: dict, weights: dict, title: str = "", ax=None):
     """Slip power per unit weight (W/N = m/s) of each layout's optimum along the path."""
-    fig, ax = subplots(figsize=(9, 4.5))
+    fig, ax = subplots(figsize=(9, 4.5), ax=ax)
     for k, (name, res) in enumerate(results.items()):
         if res.resim is None:
             continue

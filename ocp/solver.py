@@ -24,7 +24,7 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from atvsteer.dynamics.interrupt import check, interruptible
-from atvsteer.dynamics.io import to_jsonable
+from atvsteer.dynamics.io import to_jsonable, write_columns
 from atvsteer.dynamics.model import Model, build_model
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
@@ -33,6 +33,7 @@ from .mesh import MESH_MIN_INTERVALS
 from .options import MAX_ITER, MAX_WALL_TIME, SolveOptions
 from .problem import OBJECTIVES, Problem, check_reach, integrands, vehicle_with
 from .strategies import FALLBACKS, Attempts, cold, make_solver, warm
+from .summary import Attempt, Objective, OcpSummary
 from .transcription import TERMS, MultipleShooting, Transcribed
 
 __all__ = ["OcpResult", "solve", "make_solver", "stage_code", "guess_from_simulation",
@@ -70,9 +71,10 @@ class OcpResult:
         repeats the last interval's).
     success : bool
         Solver converged and the re-simulation agrees (see module docstring).
-    summary : dict
+    summary : OcpSummary
         Status, objective, energies, corridor deviation, iterations, times, baseline
-        values, ``resim_error_m`` (plain JSON types).
+        values, ``resim_error_m`` (:class:`~ocp.summary.OcpSummary`, read like the dict
+        of ``summary.json``).
     resim : SimResult or None
         The independent re-simulation of the optimal controls.
     baseline : SimResult or None
@@ -83,7 +85,7 @@ class OcpResult:
 
     columns: dict
     success: bool
-    summary: dict
+    summary: OcpSummary
     resim: SimResult | None = None
     baseline: SimResult | None = None
     nlp_solution: dict = dataclasses.field(default_factory=dict)
@@ -99,10 +101,7 @@ class OcpResult:
         ``nlp_solution.npz``.
         """
         folder = FsPath(folder)
-        names = list(self.columns)
-        data = np.column_stack([self.columns[n] for n in names])
-        np.savetxt(folder / "solution.csv", data, delimiter=",", header=",".join(names),
-                   comments="", fmt="%.10g")
+        write_columns(folder / "solution.csv", self.columns)
         (folder / "summary.json").write_text(json.dumps(to_jsonable(self.summary), indent=2,
                                                         allow_nan=False) + "\n")
         if self.resim is not None:
@@ -120,7 +119,7 @@ class OcpResult:
             header = fh.readline().strip().split(",")
         data = np.loadtxt(folder / "solution.csv", delimiter=",", skiprows=1, ndmin=2)
         cols = {n: data[:, k] for k, n in enumerate(header)}
-        summary = json.loads((folder / "summary.json").read_text())
+        summary = OcpSummary.from_dict(json.loads((folder / "summary.json").read_text()))
         resim = SimResult.load(folder / "resim.csv") if (folder / "resim.csv").exists() \
             else None
         base = SimResult.load(folder / "baseline.csv") if (folder / "baseline.csv").exists() \
@@ -343,8 +342,8 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
         say("re-simulating the optimal controls")
     res = _assemble(T, problem, model, X, U, V, sol, info, at.log, scales, base, t_build,
                     t_base, opts.solver, opts.resimulate)
-    res.summary["wall_time_s"] = time.perf_counter() - t_start
-    res.summary["stage_code"] = code_info
+    res.summary.wall_time_s = time.perf_counter() - t_start
+    res.summary.stage_code = code_info
     return res
 
 
@@ -443,43 +442,41 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
                        f"(limit {RESIM_LIMIT * problem.tolerance:.3g} m)")
     else:
         status_text = "ok"
-    summary = {
-        "success": success, "status": status_text, "solver": solver,
-        "solver_status": info["status"], "iterations": info["iterations"],
-        "constraint_violation": info["constraint_violation"],
-        "solve_wall_time_s": sum(a["solve_wall_s"] for a in attempts),
-        "build_wall_time_s": t_build, "baseline_wall_time_s": t_base,
-        "attempts": attempts,
-        "objective": {"name": problem.objective_name, "terms": dict(problem.objective),
-                      "value_nlp": float(sol["f"]),
-                      "value_resim": obj_opt, "value_baseline": obj_base,
-                      "improvement_vs_baseline_percent":
-                          100 * (1 - obj_opt / obj_base) if obj_base else np.nan,
-                      "term_scales": dict(zip(TERMS, scales, strict=True)),
-                      "units": OBJECTIVES},
-        "terms_nlp": dict(zip(TERMS, terms, strict=True)),
-        "optimal": opt_m, "baseline": base_m,
-        "slip_energy_J": opt_m.get("slip", np.nan),
-        "peak_sprocket_force_N": opt_m.get("peak_sprocket_force_N", np.nan),
-        "max_corridor_deviation_m": float(np.max(np.abs(cols["e_y"]))),
-        "max_corridor_deviation_resim_m": resim_dev,
-        "resim_error_m": resim_err, "resim_limit_m": RESIM_LIMIT * problem.tolerance,
-        "resim_steps_per_interval": RESIM_FACTOR * T.ms,
-        "tolerance_m": problem.tolerance, "path_length_m": problem.path.length,
-        "terminal": problem.terminal,
-        "final_e_y_m": float(cols["e_y"][-1]),
-        "final_e_psi_rad": float(cols["e_psi"][-1]),
+    summary = OcpSummary(
+        success=success, status=status_text, solver=solver, solver_status=info["status"],
+        iterations=info["iterations"], constraint_violation=info["constraint_violation"],
+        solve_wall_time_s=sum(a["solve_wall_s"] for a in attempts),
+        build_wall_time_s=t_build, baseline_wall_time_s=t_base,
+        attempts=[Attempt.from_dict(a) for a in attempts],
+        objective=Objective(
+            name=problem.objective_name, terms=dict(problem.objective),
+            value_nlp=float(sol["f"]), value_resim=obj_opt, value_baseline=obj_base,
+            improvement_vs_baseline_percent=100 * (1 - obj_opt / obj_base) if obj_base
+            else np.nan,
+            term_scales=dict(zip(TERMS, scales, strict=True)), units=OBJECTIVES),
+        terms_nlp=dict(zip(TERMS, terms, strict=True)),
+        optimal=opt_m, baseline=base_m,
+        slip_energy_J=opt_m.get("slip", np.nan),
+        peak_sprocket_force_N=opt_m.get("peak_sprocket_force_N", np.nan),
+        max_corridor_deviation_m=float(np.max(np.abs(cols["e_y"]))),
+        max_corridor_deviation_resim_m=resim_dev,
+        resim_error_m=resim_err, resim_limit_m=RESIM_LIMIT * problem.tolerance,
+        resim_steps_per_interval=RESIM_FACTOR * T.ms,
+        tolerance_m=problem.tolerance, path_length_m=problem.path.length,
+        terminal=problem.terminal,
+        final_e_y_m=float(cols["e_y"][-1]),
+        final_e_psi_rad=float(cols["e_psi"][-1]),
         # honest comparisons: does each side stay in the corridor? (the re-simulation
         # may differ from the nodes by up to resim_limit_m)
-        "baseline_in_corridor": bool(base_m.get("max_corridor_deviation_m", np.inf)
-                                     <= problem.tolerance * (1 + 1e-6)),
-        "optimal_in_corridor": bool(resim_dev <= problem.tolerance * (1 + RESIM_LIMIT)),
-        "final_time_s": float(t_nodes[-1]),
-        "layout": problem.layout_name,
-        "design": design,
-        "transcription": T.size,
-        "controls": list(T.controls),
-    }
+        baseline_in_corridor=bool(base_m.get("max_corridor_deviation_m", np.inf)
+                                  <= problem.tolerance * (1 + 1e-6)),
+        optimal_in_corridor=bool(resim_dev <= problem.tolerance * (1 + RESIM_LIMIT)),
+        final_time_s=float(t_nodes[-1]),
+        layout=problem.layout_name,
+        design=design,
+        transcription=T.size,
+        controls=list(T.controls),
+    )
     nlp = {"x": np.array(sol["x"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel(),
            "lam_g": np.array(sol["lam_g"]).ravel()}
     return OcpResult(cols, success, summary, resim, base, nlp)

@@ -1,6 +1,9 @@
 """Figures of a tracking comparison and of its Monte Carlo robustness study.
 
 Each function takes results (runs, rows) and returns the figure; none runs anything.
+
+Every function returns its figure and takes ``ax=``: the axes to draw into (as many
+as its figure has), else it makes a new figure.
 """
 
 from __future__ import annotations
@@ -20,12 +23,12 @@ _STYLE = {"open_loop": dict(color="C3", ls="--"), "lqr": dict(color="C0", ls="-"
 
 
 def plot_track_offsets(runs: dict, ref, tolerance: float, plan_tolerance: float,
-                       title: str = ""):
+                       title: str = "", ax=None):
     """Lateral offset from the path against arc length, the corridor shaded.
 
     ``runs``: strategy -> SimResult; ``ref``: the profile (its nodes drawn as dots).
     """
-    fig, ax = subplots(figsize=(8, 4.2))
+    fig, ax = subplots(figsize=(8, 4.2), ax=ax)
     ax.axhspan(-tolerance * 100, tolerance * 100, color="0.85", label="corridor")
     if plan_tolerance < tolerance:
         for sgn in (-1, 1):
@@ -44,9 +47,9 @@ def plot_track_offsets(runs: dict, ref, tolerance: float, plan_tolerance: float,
     return fig
 
 
-def plot_track_controls(runs: dict, ref, title: str = ""):
+def plot_track_controls(runs: dict, ref, title: str = "", ax=None):
     """The steering control of each strategy against arc length, over the profile's."""
-    fig, ax = subplots(figsize=(8, 3.8))
+    fig, ax = subplots(figsize=(8, 3.8), ax=ax)
     j = ref.controls.index(ref.steer)
     deg = ref.steer == "steer_rate"
     f = 180 / np.pi if deg else 1.0
@@ -63,9 +66,9 @@ def plot_track_controls(runs: dict, ref, title: str = ""):
     return fig
 
 
-def plot_track_forces(runs: dict, units, title: str = ""):
+def plot_track_forces(runs: dict, units, title: str = "", ax=None):
     """Sprocket forces of the front unit (and the rear's) against arc length."""
-    fig, axes = subplots(len(units), 1, figsize=(8, 2.8 * len(units)), sharex=True)
+    fig, axes = subplots(len(units), 1, figsize=(8, 2.8 * len(units)), sharex=True, ax=ax)
     axes = np.atleast_1d(axes)
     for ax, unit in zip(axes, units, strict=True):
         for name, run in runs.items():
@@ -85,12 +88,12 @@ def plot_track_forces(runs: dict, units, title: str = ""):
     return fig
 
 
-def plot_robustness(rows, strategies, tolerance: float, title: str = ""):
+def plot_robustness(rows, strategies, tolerance: float, title: str = "", ax=None):
     """Histograms over the Monte Carlo samples: peak |e_y|, slip energy, peak force.
 
     ``rows``: study rows whose metrics are ``<strategy>.<metric>``.
     """
-    fig, axes = subplots(3, 1, figsize=(7, 8))
+    fig, axes = subplots(3, 1, figsize=(7, 8), ax=ax)
     what = (("max_abs_e_y_m", 100, "peak |e_y| of a run (cm)"),
             ("slip", 1e-3, "slip energy (kJ)"),
             ("peak_sprocket_force_N", 1e-3, "peak sprocket force (kN)"))

@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .compare_run import load_comparison, write_comparison
+from .compare_run import run_comparison, write_comparison
 from .console import stage_printer, write_animation
 from .output import staged_output, write_json
 
@@ -23,12 +23,9 @@ __all__ = ["cmd_compare"]
 
 def cmd_compare(args) -> int:
     """Entry of ``atvsteer compare``."""
-    from atvsteer.ocp.compare import compare
-
-    problems, tr, options = load_comparison(args.scenario)
     name = Path(args.scenario).stem
     say = stage_printer(name)
-    cmp = compare(problems, tr, options, progress=say)
+    cmp, problems = run_comparison(args.scenario, progress=say)
     with staged_output(args.out) as out:
         write_comparison(out, cmp, problems, name)
         runs = {k: r.resim for k, r in cmp.results.items() if r.resim is not None}

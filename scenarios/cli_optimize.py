@@ -14,7 +14,7 @@ import sys
 
 from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer, write_animation
 from .loader import load_scenario
-from .ocp_run import problem_from_scenario
+from .ocp_run import problem_from_scenario, run_optimize
 from .output import save_figure, staged_output, write_json
 
 __all__ = ["cmd_optimize"]
@@ -24,13 +24,13 @@ def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
     from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
     from atvsteer.ocp.problem import min_turn_radius, reach_text
-    from atvsteer.ocp.solver import BaselineError, solve
+    from atvsteer.ocp.solver import BaselineError
 
     s = load_scenario(args.scenario)
-    problem, transcription, options = problem_from_scenario(s)
+    problem, _, _ = problem_from_scenario(s)  # bad input exits 2 before any work
     say = stage_printer(s.name)
     try:
-        res = solve(problem, transcription, options, progress=say)
+        problem, _, res = run_optimize(s, progress=say)
     except BaselineError as err:
         # no initial guess: write what the controller drove and say why (exit 1)
         with staged_output(args.out) as out:

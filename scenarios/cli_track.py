@@ -22,10 +22,6 @@ from .output import save_figure, staged_output, write_json
 
 __all__ = ["cmd_track"]
 
-_KEEP = ("max_abs_e_y_m", "p95_abs_e_y_m", "outside_share", "in_corridor", "reached_end",
-         "slip", "peak_sprocket_force_N", "peak_FG", "time")
-
-
 def cmd_track(args) -> int:
     """Entry of ``atvsteer track``."""
     import dataclasses
@@ -43,6 +39,7 @@ def cmd_track(args) -> int:
         robustness_tasks,
         save_track_figures,
         summarise,
+        track_table,
         write_csv,
     )
 
@@ -80,13 +77,11 @@ def cmd_track(args) -> int:
             rows_mc = run_robustness(tasks, out_dir, run_point, workers=args.workers,
                                      dask=args.dask, progress=bar.update)
         summary_mc = summarise(rows_mc, job.truth.tolerance)
-    track_rows = [{"strategy": n, **{k: met[k] for k in _KEEP}}
-                  for n, (_, met) in res.runs.items()]
     cols = ["t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"], "s_path", "e_y"]
     with staged_output(args.out) as out:
         (out / "optimal").mkdir()
         res.optimal.save(out / "optimal")
-        write_csv(out / "track.csv", track_rows)
+        write_csv(out / "track.csv", track_table(res))
         for name, (run, _) in res.runs.items():
             keep = [c for c in cols if c in run.columns]
             keep += [c for c in run.columns if c.startswith("u_") and c not in keep]

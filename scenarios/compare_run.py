@@ -29,13 +29,13 @@ keys of ``[ocp]`` that belong to one kind of steering apply where they mean some
 from __future__ import annotations
 
 import copy
-import csv
 import math
 from typing import Annotated, Literal
 
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
+from atvsteer.dynamics.io import write_rows
 from atvsteer.dynamics.params import UNITS
 from atvsteer.ocp.compare import METRICS, VARIANTS
 
@@ -44,7 +44,8 @@ from .loader import parse_scenario, read_toml
 from .ocp_run import OcpSpec, foreign_keys, problem_from_scenario
 from .ocp_run import _fmt as _fmt_ocp
 
-__all__ = ["CompareSpec", "load_comparison", "write_comparison", "COMPARE_COLUMNS"]
+__all__ = ["CompareSpec", "load_comparison", "run_comparison", "write_comparison",
+           "COMPARE_COLUMNS"]
 
 #: The sections of a scenario that describe a unit.
 UNIT_SECTIONS = ("front", "rear")
@@ -110,6 +111,18 @@ def load_comparison(path):
     return problems, tr, os_
 
 
+def run_comparison(path, progress=None):
+    """``atvsteer compare``'s run: load the file, steer every layout; (Comparison, problems).
+
+    The command and ``reproduce`` call this and :func:`write_comparison`, so both write
+    the same files.
+    """
+    from atvsteer.ocp.compare import compare
+
+    problems, tr, options = load_comparison(path)
+    return compare(problems, tr, options, progress=progress), problems
+
+
 def _fmt(v, n=4):
     if isinstance(v, bool):
         return "yes" if v else "no"
@@ -134,12 +147,7 @@ def write_comparison(out, comparison, problems, title: str) -> str:
     from .output import save_figure
 
     rows = comparison.rows
-    with open(out / "compare.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(COMPARE_COLUMNS)
-        for r in rows:
-            w.writerow([r[c] if isinstance(r[c], (str, bool)) else f"{r[c]:.8g}"
-                        for c in COMPARE_COLUMNS])
+    write_rows(out / "compare.csv", rows, COMPARE_COLUMNS)
     any_pr = next(iter(problems.values()))
     table = _markdown(comparison, problems, title)
     (out / "compare.md").write_text(table)

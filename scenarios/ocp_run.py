@@ -56,7 +56,8 @@ from atvsteer.ocp.transcription import MultipleShooting
 from .errors import ScenarioError, validation_line
 from .loader import Scenario
 
-__all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "solve_options", "OCP_LIMITS",
+__all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "solve_options", "run_optimize",
+           "OCP_LIMITS",
            "OPTION_KEYS", "layout_keys", "foreign_keys"]
 
 #: Limits on the size of an optimal-steering run, checked before any work: lengths and
@@ -300,3 +301,16 @@ def problem_from_scenario(s: Scenario, check: bool = True):
     except PathReachError as err:
         raise ScenarioError(f"{src}: path: {err}") from None
     return pr, MultipleShooting(os_.intervals, os_.substeps), solve_options(os_)
+
+
+def run_optimize(s: Scenario, progress=None):
+    """``atvsteer optimize``'s run: (Problem, MultipleShooting, OcpResult) of a scenario.
+
+    The command, ``reproduce`` and the co-design call this; the solve gets the
+    scenario's :class:`~ocp.options.SolveOptions` whole. Raises
+    :class:`~ocp.solver.BaselineError` when the baseline cannot drive the path.
+    """
+    from atvsteer.ocp.solver import solve
+
+    problem, transcription, options = problem_from_scenario(s)
+    return problem, transcription, solve(problem, transcription, options, progress=progress)

@@ -31,6 +31,17 @@ __all__ = ["CASES", "REAR_DRIVES", "SENSITIVITY", "SENSITIVITY_METRICS", "Claim"
 
 CASES = Path(__file__).parent / "cases"
 
+#: The cases of ``atvsteer reproduce`` besides the paper's figures (scenarios/cases/).
+OCP_CASES = [f"ocp_{case}_{obj}" for case in ("lane_change", "turn90", "uturn")
+             for obj in ("slip", "torque")]
+COMPARE_CASES = ["compare_lane_change", "compare_turn90", "compare_uturn"]
+STUDY_CASES = ["study_split_bias", "study_joint_position"]
+CODESIGN_CASE = "codesign_split_bias"
+RESPONSE_CASES = {"articulated": "response_articulated", "coupled": "response_coupled",
+                  "single": "response_single"}
+TRACK_CASE = "track_lane_change"
+
+
 #: The three readings of the coupled vehicle's rear drive (docs/model.md section 6).
 REAR_DRIVES = {"free": "towed rear (free)", "differential": "driven rear (differential)",
                "tracks": "skid-steered rear (tracks)"}

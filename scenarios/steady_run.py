@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from atvsteer.dynamics.io import write_rows
 from atvsteer.dynamics.model import build_model
 from atvsteer.dynamics.plots import subplots
 from atvsteer.dynamics.steady import SteadyPoint, SteadySolver
@@ -109,11 +110,7 @@ def run_steady(s: Scenario) -> tuple[list[dict], str]:
 
 def write_steady_csv(rows: list[dict], path) -> None:
     """Write the rows with a header; missing values as ``nan``."""
-    with open(path, "w") as fh:
-        fh.write(",".join(STEADY_COLUMNS) + "\n")
-        for r in rows:
-            vals = [r[c] if isinstance(r[c], str) else f"{r[c]:.10g}" for c in STEADY_COLUMNS]
-            fh.write(",".join(vals) + "\n")
+    write_rows(path, rows, STEADY_COLUMNS)
 
 
 def steady_force_curves(ax, label: str, rows: list[dict], color: str) -> list[dict]:

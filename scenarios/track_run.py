@@ -47,7 +47,8 @@ from .loader import Scenario, parse_scenario, read_toml
 from .ocp_run import problem_from_scenario
 
 __all__ = ["TrackSpec", "RobustnessSpec", "TrackJob", "load_track", "robustness_tasks",
-           "plan_job", "save_track_figures", "ROBUSTNESS_METRICS"]
+           "plan_job", "save_track_figures", "ROBUSTNESS_METRICS", "TRACK_COLUMNS", "track_table",
+           "summarise", "write_csv"]
 
 _W = {f.name: f.default for f in dataclasses.fields(LqrWeights)}
 Weight = Annotated[float, Strict(), Field(gt=0, le=1e6, allow_inf_nan=False)]
@@ -272,6 +273,17 @@ def summarise(rows, tolerance: float) -> list[dict]:
     return out
 
 
+#: The columns of ``track.csv`` (one row per strategy), for the command and the report.
+TRACK_COLUMNS = ("max_abs_e_y_m", "p95_abs_e_y_m", "outside_share", "in_corridor",
+                 "reached_end", "slip", "peak_sprocket_force_N", "peak_FG", "time")
+
+
+def track_table(res) -> list[dict]:
+    """The rows of ``track.csv``: each strategy's :data:`TRACK_COLUMNS`."""
+    return [{"strategy": n, **{k: met[k] for k in TRACK_COLUMNS}}
+            for n, (_, met) in res.runs.items()]
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
-    """Rows of dicts as CSV (every key, first-seen order; 8 significant digits)."""
-    write_rows(path, rows, digits=8, missing="")
+    """Rows of dicts as CSV (every key, first-seen order; a missing value empty)."""
+    write_rows(path, rows, missing="")

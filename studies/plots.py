@@ -2,6 +2,9 @@
 
 Each function takes the study's rows (see :class:`studies.store.Store`) and returns
 the figure; failed points are drawn as crosses at the bottom of their panel.
+
+Every function returns its figure and takes ``ax=``: the axes to draw into (as many
+as its figure has), else it makes a new figure.
 """
 
 from __future__ import annotations
@@ -19,11 +22,11 @@ def _num(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def plot_metric(rows, variable: str, metrics: list[str]):
+def plot_metric(rows, variable: str, metrics: list[str], ax=None):
     """Each metric (a panel each, at most 6) against ``variable``; ok points only."""
     metrics = metrics[:6]
     n = max(1, len(metrics))
-    fig, axes = subplots(n, 1, figsize=(7, 2.4 * n + 0.6), sharex=True, squeeze=False)
+    fig, axes = subplots(n, 1, figsize=(7, 2.4 * n + 0.6), sharex=True, squeeze=False, ax=ax)
     for ax, m in zip(axes[:, 0], metrics, strict=False):
         good = [r for r in rows if r["status"] == "ok" and _num(r["metrics"].get(m))
                 and _num(r["point"][variable])]
@@ -43,9 +46,9 @@ def plot_metric(rows, variable: str, metrics: list[str]):
     return fig
 
 
-def plot_heatmap(rows, vx: str, vy: str, metric: str):
+def plot_heatmap(rows, vx: str, vy: str, metric: str, ax=None):
     """``metric`` over two variables (scattered points coloured by value)."""
-    fig, ax = subplots(figsize=(6.5, 5))
+    fig, ax = subplots(figsize=(6.5, 5), ax=ax)
     good = [r for r in rows if r["status"] == "ok" and _num(r["metrics"].get(metric))]
     if good:
         sc = ax.scatter([r["point"][vx] for r in good], [r["point"][vy] for r in good],
@@ -73,9 +76,9 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
     return np.array(keep, int)
 
 
-def plot_pareto(rows, a: str, b: str):
+def plot_pareto(rows, a: str, b: str, ax=None):
     """The ok points in the plane of two metrics, the Pareto front (both minimised)."""
-    fig, ax = subplots(figsize=(6.5, 5))
+    fig, ax = subplots(figsize=(6.5, 5), ax=ax)
     good = [r for r in rows if r["status"] == "ok" and _num(r["metrics"].get(a))
             and _num(r["metrics"].get(b))]
     P = np.array([[r["metrics"][a], r["metrics"][b]] for r in good]).reshape(-1, 2)

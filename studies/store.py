@@ -10,11 +10,12 @@ so a killed study keeps what it finished and a rerun computes only the missing p
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import sqlite3
 from pathlib import Path
+
+from atvsteer.dynamics.io import write_rows
 
 __all__ = ["Store"]
 
@@ -79,16 +80,12 @@ class Store:
 
         ``timing=False`` leaves the wall time out (a file that reruns reproduce exactly).
         """
-        with open(path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["idx", *variables, "status", *metrics,
-                        *(["wall_time_s"] if timing else []), "scenario_hash", "error"])
-            for r in self.rows():
-                vals = [r["metrics"].get(m) for m in metrics]
-                w.writerow([r["idx"], *(r["point"][v] for v in variables), r["status"],
-                            *("" if v is None else f"{v:.10g}" for v in vals),
-                            *([f"{r['wall_time_s']:.4g}"] if timing else []),
-                            r["scenario_hash"], r["error"]])
+        cols = ["idx", *variables, "status", *metrics, *(["wall_time_s"] if timing else []),
+                "scenario_hash", "error"]
+        write_rows(path, [{"idx": r["idx"], **r["point"], "status": r["status"],
+                           **{m: r["metrics"].get(m) for m in metrics},
+                           "wall_time_s": r["wall_time_s"], "scenario_hash": r["scenario_hash"],
+                           "error": r["error"]} for r in self.rows()], cols, missing="")
 
     def close(self) -> None:
         """Close the database."""

@@ -191,22 +191,15 @@ def test_steady_writes_rows_for_every_input(tmp_path):
     assert (out / "steady.png").exists() and (out / "steady.json").exists()
 
 
-def test_optimize_failure_exits_1_and_keeps_diagnostics(tmp_path, monkeypatch):
-    import atvsteer.ocp.solver as solve_mod
-
-    real = solve_mod.solve
-
-    def capped(*a, **k):  # a solver that runs out of iterations must be reported failed
-        k["options"] = {"ipopt.max_iter": 2}
-        k["homotopy"] = False
-        return real(*a, **k)
-
-    monkeypatch.setattr(solve_mod, "solve", capped)
+def test_optimize_failure_exits_1_and_keeps_diagnostics(tmp_path):
+    # a solver that runs out of iterations (every attempt capped at 2) is reported failed
     out = tmp_path / "o"
-    assert main(["optimize", str(_write(tmp_path, OCP)), "--out", str(out)]) == 1
+    text = OCP + "max_iter = 2\n"  # OCP ends in its [ocp] table
+    assert main(["optimize", str(_write(tmp_path, text)), "--out", str(out)]) == 1
     summ = json.loads((out / "summary.json").read_text())
     assert summ["success"] is False and summ["iterations"] == 2
     assert "did not converge" in summ["status"]
+    assert all(a["iterations"] <= 2 for a in summ["attempts"] if "coarse" not in a["start"])
 
 
 LINEARIZE = """

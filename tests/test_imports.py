@@ -1,0 +1,117 @@
+"""The rooms' dependencies, read from the source: the library never imports the application.
+
+- ``dynamics/``, ``ocp/`` and ``studies/`` import nothing from ``scenarios``;
+- ``dynamics/`` imports nothing from ``ocp`` or ``studies``;
+- no command module (``scenarios/cli_*.py``, ``reproduce.py``) imports another one, and
+  the imports among the ``scenarios`` modules have no cycle;
+- outside the layout declarations (``ocp/layouts/``), nothing in ``ocp/``, ``scenarios/``
+  or ``studies/`` asks which layout it has.
+"""
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ROOMS = ("dynamics", "ocp", "studies", "scenarios")
+
+
+def _module(path: Path) -> str:
+    rel = path.relative_to(ROOT).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return "atvsteer." + ".".join(parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """Every module ``path`` imports (anywhere in it, also inside functions), absolute."""
+    tree = ast.parse(path.read_text())
+    mod = _module(path)
+    package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                name = ".".join(base + ([node.module] if node.module else []))
+            else:
+                name = node.module
+            out.add(name)
+            out.update(f"{name}.{a.name}" for a in node.names)
+    return out
+
+
+def _files(room: str):
+    return sorted((ROOT / room).rglob("*.py"))
+
+
+@pytest.mark.parametrize("room,forbidden", [
+    ("dynamics", ("atvsteer.ocp", "atvsteer.studies", "atvsteer.scenarios")),
+    ("ocp", ("atvsteer.studies", "atvsteer.scenarios")),
+    ("studies", ("atvsteer.scenarios",)),
+])
+def test_library_rooms_do_not_import_the_application(room, forbidden):
+    bad = [(p.name, m) for p in _files(room) for m in _imports(p)
+           if m.startswith(forbidden)]
+    assert not bad, bad
+
+
+def test_no_command_module_imports_another():
+    commands = {p.stem for p in _files("scenarios") if p.stem.startswith("cli_")}
+    commands.add("reproduce")
+    for p in _files("scenarios"):
+        if p.stem == "cli":  # the dispatcher imports each command
+            continue
+        bad = {m.split(".")[2] for m in _imports(p)
+               if m.startswith("atvsteer.scenarios.") and m.split(".")[2] in commands
+               and m.split(".")[2] != p.stem}
+        assert not bad, (p.name, bad)
+
+
+def test_no_import_cycle_among_the_scenarios_modules():
+    mods = {p.stem: p for p in _files("scenarios") if p.stem != "__init__"}
+    graph = {name: {m.split(".")[2] for m in _imports(p)
+                    if m.startswith("atvsteer.scenarios.") and m.split(".")[2] in mods}
+             for name, p in mods.items()}
+    state = {}
+
+    def visit(n, stack):
+        state[n] = "open"
+        for m in graph[n]:
+            if state.get(m) == "open":
+                raise AssertionError(f"import cycle: {' -> '.join([*stack, n, m])}")
+            if m not in state:
+                visit(m, [*stack, n])
+        state[n] = "done"
+
+    for n in graph:
+        if n not in state:
+            visit(n, [])
+
+
+def test_nothing_outside_the_layout_declarations_asks_for_the_layout():
+    pattern = re.compile(r"layout ==|layout !=|\.layout in\b")
+    hits = []
+    for room in ("ocp", "scenarios", "studies"):
+        for p in _files(room):
+            if "layouts" in p.relative_to(ROOT).parts:
+                continue
+            for k, line in enumerate(p.read_text().splitlines(), 1):
+                if pattern.search(line):
+                    hits.append(f"{p.relative_to(ROOT)}:{k}: {line.strip()}")
+    assert not hits, hits
+
+
+def test_the_layout_is_probed_by_no_name():
+    """No ``"dv" in ...`` or ``"u_steer_rate" in ...`` probe of which names exist."""
+    pattern = re.compile(r'"(dv|dv_rate|steer_rate|u_steer_rate|u_dv_rate)" (not )?in ')
+    hits = [f"{p.relative_to(ROOT)}:{k}" for room in ("ocp", "scenarios", "studies")
+            for p in _files(room) if "layouts" not in p.relative_to(ROOT).parts
+            for k, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    assert not hits, hits
