@@ -13,11 +13,11 @@ SKIP = shutil.ignore_patterns(".git", ".venv", "results", "build", "*.egg-info",
 def test_install_puts_only_atvsteer_at_the_top(tmp_path):
     src = tmp_path / "src"
     shutil.copytree(ROOT, src, ignore=SKIP)  # a clean copy: no build files in the clone
-    # pip builds in an isolated environment with the build-system requirements of
-    # pyproject.toml (setuptools, wheel) from the package index
+    # no build isolation: pip builds with the setuptools and wheel of this environment
+    # (the [test] extra installs them), so the test needs no package index
     target = tmp_path / "site"
-    cmd = [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
-           str(src)]
+    cmd = [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
+           "--no-index", "--target", str(target), str(src)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     top = sorted(p.name for p in target.iterdir())

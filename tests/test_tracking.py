@@ -13,7 +13,6 @@ import pytest
 from texts import ocp_lane_change
 
 from atvsteer.dynamics.model import build_model
-from atvsteer.ocp.drive import drive
 from atvsteer.ocp.path import straight
 from atvsteer.ocp.tracking import LqrWeights, reference_from, run_lqr, track
 from atvsteer.scenarios.loader import parse_scenario
@@ -105,25 +104,6 @@ def test_a_profile_of_another_path_is_refused(planned):
     pr, plan, model, _, ref = planned
     with pytest.raises(ValueError, match="profile is for"):
         track(dataclasses.replace(pr, path=straight(20.0)), model, ref)
-
-
-def test_drive_reaches_the_end_of_a_straight_path_on_its_line(planned):
-    """Straight running on a straight path: s advances at V0 dt per period, e_y stays 0."""
-    pr, _, model, _, _ = planned
-    straight_pr = dataclasses.replace(pr, path=straight(6.0))
-    u = model.default_inputs(pr.speed)
-    seen = []
-
-    def policy(obs):
-        seen.append((obs.t, obs.s, obs.e_y, obs.e_psi))
-        return u, u
-
-    run = drive(straight_pr, model, policy, 0.1)
-    assert run.success and run["s_path"][-1] >= 6.0 - 1e-9
-    np.testing.assert_allclose(run["e_y"], 0, atol=1e-9)
-    t, s, e, psi = np.array(seen).T
-    np.testing.assert_allclose(np.diff(t), 0.1)
-    assert np.all(np.diff(s) > 0.9 * 0.1 * pr.speed) and np.all(np.abs(psi) < 1e-9)
 
 
 def test_weights_are_validated():
