@@ -24,11 +24,22 @@ import numpy as np
 
 from .params import Vehicle
 
-__all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES", "state_names_of"]
+__all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES", "state_names_of",
+           "bias_input", "bias_unit"]
 
 #: State names of the two-unit layouts; the single vehicle has the first six.
 STATE_NAMES: tuple[str, ...] = ("X", "Y", "theta", "vx", "vy", "r", "zeta", "zeta_rate")
 
+
+
+def bias_input(unit: str) -> str:
+    """The name of the model input of ``unit``'s differential bias (``bias_front``)."""
+    return f"bias_{unit}"
+
+
+def bias_unit(name: str) -> str | None:
+    """The unit whose differential bias the input ``name`` is, or None."""
+    return name[len("bias_"):] if name.startswith("bias_") else None
 
 
 def state_names_of(layout: str) -> tuple[str, ...]:
@@ -155,8 +166,8 @@ class Model:
                 values.append(0.0)
             elif name in ("speed", "vt_left", "vt_right"):
                 values.append(speed)
-            elif name.startswith("bias_"):
-                values.append(v.unit(name[5:]).bias)
+            elif bias_unit(name):
+                values.append(v.unit(bias_unit(name)).bias)
             else:  # pragma: no cover - all names handled above
                 raise KeyError(name)
         return np.array(values)
@@ -213,7 +224,7 @@ def _input_names(v: Vehicle) -> tuple[str, ...]:
         names.append("speed")
     for u in v.units:
         if v.unit(u).drive == "differential":
-            names.append(f"bias_{u}")
+            names.append(bias_input(u))
     if "tracks" in drives:
         names += ["vt_left", "vt_right"]
     return tuple(names)
@@ -466,7 +477,7 @@ def build_model(vehicle: Vehicle) -> Model:
         G = unitp[name]["mass"] * g
         drive = v.unit(name).drive
         if drive == "differential":
-            alg.append((sprocket[name][1] - sprocket[name][0] - U[f"bias_{name}"] * G) / G)
+            alg.append((sprocket[name][1] - sprocket[name][0] - U[bias_input(name)] * G) / G)
         elif drive == "free":
             alg += [sprocket[name][0] / G, sprocket[name][1] / G]
     if v.inter_unit == "split":

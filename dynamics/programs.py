@@ -14,7 +14,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from .model import Model
+from .model import Model, bias_input
 
 __all__ = ["Program", "constant", "ramp_hold", "track_ramp"]
 
@@ -62,7 +62,7 @@ class Program:
 def _base(model: Model, speed: float, biases: dict | None):
     base = dict(zip(model.input_names, model.default_inputs(speed), strict=True))
     for unit, b in (biases or {}).items():
-        base[f"bias_{unit}"] = b
+        base[bias_input(unit)] = b
     return base
 
 

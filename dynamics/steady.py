@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from .interrupt import check, interruptible
-from .model import Model
+from .model import Model, bias_unit
 
 __all__ = ["SteadyPoint", "SteadySolver", "kinematic_radius", "track_speeds"]
 
@@ -127,8 +127,8 @@ class SteadySolver:
         for k, name in enumerate(names):
             if name == "speed":
                 u[k] = speed
-            elif name.startswith("bias_"):
-                u[k] = self.vehicle.unit(name[5:]).bias
+            elif bias_unit(name):
+                u[k] = self.vehicle.unit(bias_unit(name)).bias
             elif name == "steer_rate":
                 u[k] = 0.0
         if "vt_left" in names:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from atvsteer.dynamics.model import bias_input
 from atvsteer.dynamics.params import Vehicle
 
 from .layouts import LAYOUT_OPTIONS, LayoutSpec, get_layout, option_owners
@@ -226,7 +227,7 @@ def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
     if leaf == "bias" and section in vehicle.units:
         if vehicle.unit(section).drive != "differential":
             raise ValueError(f"design.{key}: the {section} unit has no differential")
-        return "input", f"bias_{section}"
+        return "input", bias_input(section)
     if key == "drivetrain.torque_split":
         if vehicle.inter_unit != "split":
             raise ValueError("design.drivetrain.torque_split needs drivetrain.inter_unit = "

@@ -42,7 +42,7 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from atvsteer.dynamics.model import Model, build_model, param_value
+from atvsteer.dynamics.model import Model, bias_unit, build_model, param_value
 from atvsteer.dynamics.pathframe import path_frame_rates
 
 from .collocation import radau_tableau
@@ -84,7 +84,7 @@ class MultipleShooting:
 def _design_value(vehicle, key: str) -> float:
     """The vehicle's value of a co-design key (the start of its NLP variable)."""
     kind, name = design_target(vehicle, key)
-    return vehicle.unit(name[5:]).bias if kind == "input" else param_value(vehicle, name)
+    return vehicle.unit(bias_unit(name)).bias if kind == "input" else param_value(vehicle, name)
 
 
 def _node_grid(path, N: int) -> np.ndarray:

@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from atvsteer.dynamics.model import bias_input, bias_unit
+
 from .base import LayoutSpec, Series, Variable, pursuit_curvature
 
 __all__ = ["Articulated", "zeta_for_curvature"]
@@ -60,7 +62,7 @@ class Articulated(LayoutSpec):
         for name in input_names:
             if name == "steer_rate":
                 out.append(name)
-            elif name.startswith("bias_") and problem.free_bias:
+            elif bias_unit(name) and problem.free_bias:
                 out.append(name)
             elif name == "speed" and problem.free_speed:
                 out.append(name)
@@ -84,7 +86,7 @@ class Articulated(LayoutSpec):
                 var[name] = Variable(name, "m/s", lo, hi, pr.speed, "mean track speed")
             else:
                 var[name] = Variable(name, "-", -pr.bias_max, pr.bias_max, pr.bias_max,
-                                     f"differential bias of the {name[5:]} unit")
+                                     f"differential bias of the {bias_unit(name)} unit")
         return self.assemble(pr, model, ("vx", "vy", "r", "zeta", "zeta_rate"), {}, controls,
                              "steer_rate", var)
 
@@ -130,7 +132,7 @@ class Articulated(LayoutSpec):
         return [Series("u_steer_rate", lambda c: np.rad2deg(c["u_steer_rate"]),
                        "commanded articulation rate (deg/s)"),
                 *(Series(f"u_{b}", lambda c, b=b: 100 * c[f"u_{b}"], f"{b} (%)")
-                  for b in ("bias_front", "bias_rear"))]
+                  for b in map(bias_input, ("front", "rear")))]
 
     def steering_series(self):
         """The articulation angle, deg."""
