@@ -44,7 +44,7 @@ from .baseline import PurePursuit, run_baseline
 from .drive import drive, wrap
 from .layouts import Layout, layout_for
 from .problem import Problem
-from .solver import run_metrics
+from .solver import OcpResult, run_metrics
 
 __all__ = ["LqrWeights", "Reference", "reference_from", "track", "run_lqr", "run_open_loop",
            "tracking_metrics", "plan_and_track", "TrackResult", "STRATEGIES", "E_PSI_SCALE"]
@@ -364,7 +364,7 @@ class TrackResult:
         Strategy -> (SimResult, metrics) on the truth (empty if the solve failed).
     """
 
-    optimal: object
+    optimal: OcpResult
     reference: Reference | None
     runs: dict
 
