@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import sys
 
-from .output import save_figure, staged_output, write_json
+from .output import staged_output, write_json
 
 __all__ = ["cmd_track"]
+
+
 
 def cmd_track(args) -> int:
     """Entry of ``atvsteer track``."""
@@ -29,28 +31,35 @@ def cmd_track(args) -> int:
     from tqdm import tqdm
 
     from atvsteer.ocp.tracking import STRATEGIES
-    from atvsteer.ocp.tracking_plots import LABELS, plot_robustness
+    from atvsteer.ocp.tracking_plots import LABELS
 
     from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer
-    from .track_run import (
-        ROBUSTNESS_METRICS,
-        load_track,
-        plan_job,
-        robustness_tasks,
-        save_track_figures,
-        summarise,
-        track_table,
-        write_csv,
-    )
+    from .output import check_output_place
+    from .track_run import ROBUSTNESS_METRICS, load_track, run_track, write_csv, write_track_tables
 
     job = load_track(args.scenario)
     s = job.scenario
     say = stage_printer(s.name)
-    res = plan_job(job, progress=say)
+    out_dir = check_output_place(args.out) if job.robustness is not None else None
+    bar = {}  # the Monte Carlo's progress bar, from its first finished sample on
+
+    def tick():
+        if "bar" not in bar:
+            bar["bar"] = tqdm(total=len(job.samples), desc="robustness", unit="sample",
+                              initial=0, leave=False)
+        bar["bar"].update()
+
+    try:
+        run = run_track(job, out_dir, workers=args.workers, dask=args.dask, progress=say,
+                        sample_progress=tick)
+    finally:
+        if "bar" in bar:
+            bar["bar"].close()
+    res = run.result
     head = {"scenario": s.resolved(), "scenario_file": str(s.source),
             "margin": job.spec.margin, "corridor_m": job.truth.tolerance,
             "planning_corridor_m": job.plan.tolerance, "truth": job.spec.truth}
-    if res.reference is None:
+    if not run.success:
         with staged_output(args.out) as out:
             (out / "optimal").mkdir()
             res.optimal.save(out / "optimal")
@@ -62,34 +71,19 @@ def cmd_track(args) -> int:
               f"diagnostics written to {args.out}", file=sys.stderr)
         return 1
     ref = res.reference
-    rows_mc, summary_mc = [], []
-    if job.robustness is not None:
-        tasks = robustness_tasks(job, ref)
-        say(f"Monte Carlo: {len(tasks)} samples x {len(STRATEGIES)} strategies")
-        from atvsteer.studies.robustness import run_robustness
-
-        from .output import check_output_place
-        from .points import run_point
-
-        out_dir = check_output_place(args.out)
-        with tqdm(total=len(tasks), desc="robustness", unit="sample", delay=2.0,
-                  leave=False) as bar:
-            rows_mc = run_robustness(tasks, out_dir, run_point, workers=args.workers,
-                                     dask=args.dask, progress=bar.update)
-        summary_mc = summarise(rows_mc, job.truth.tolerance)
+    rows_mc, summary_mc = run.rows, run.summary
     cols = ["t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"], "s_path", "e_y"]
     with staged_output(args.out) as out:
         (out / "optimal").mkdir()
         res.optimal.save(out / "optimal")
-        write_csv(out / "track.csv", track_table(res))
-        for name, (run, _) in res.runs.items():
-            keep = [c for c in cols if c in run.columns]
-            keep += [c for c in run.columns if c.startswith("u_") and c not in keep]
-            run.save(out / f"{name}.csv", keep)
+        for name, (series, _) in res.runs.items():
+            keep = [c for c in cols if c in series.columns]
+            keep += [c for c in series.columns if c.startswith("u_") and c not in keep]
+            series.save(out / f"{name}.csv", keep)
         gains = [{"s": float(sv), **{f"K_{n}": float(ref.gains[k, j]) for j, n in
                                      enumerate(ref.states)}} for k, sv in enumerate(ref.s)]
         write_csv(out / "gains.csv", gains)
-        save_track_figures(out, job, res, f"{s.name}: tracking on the truth")
+        write_track_tables(out, run, f"{s.name}: tracking on the truth")
         if job.robustness is not None:
             flat = []
             for r in rows_mc:
@@ -100,10 +94,6 @@ def cmd_track(args) -> int:
                 row["error"] = r["error"]
                 flat.append(row)
             write_csv(out / "robustness.csv", flat)
-            write_csv(out / "robustness_summary.csv", summary_mc)
-            save_figure(plot_robustness(rows_mc, STRATEGIES, job.truth.tolerance,
-                                        f"{s.name}: robustness over {len(rows_mc)} samples"),
-                        out / "robustness.png")
         write_json(out / "summary.json", {
             **head, "success": True, "lqr_failed_nodes": ref.lqr_failed,
             "weights": dataclasses.asdict(job.weights),

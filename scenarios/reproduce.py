@@ -172,49 +172,35 @@ def _response_examples(out, bar) -> dict:
 
 
 def _tracking_example(out, bar, samples=None) -> dict:
-    """The lane change tracked on a slipperier terrain, and its Monte Carlo (tracking/)."""
+    """The lane change tracked on a slipperier terrain, and its Monte Carlo (tracking/).
+
+    The run and the tables of ``atvsteer track`` (:func:`.track_run.run_track`,
+    :func:`.track_run.write_track_tables`); the command's other files (time series,
+    gains, the planning solve, ``summary.json``) hold wall times and paths, so that a
+    rerun would not give the same files, and are left out of ``results/``.
+    """
     import dataclasses
 
-    from atvsteer.ocp.tracking import STRATEGIES
-    from atvsteer.ocp.tracking_plots import plot_robustness
-    from atvsteer.studies.robustness import STORE_NAME, run_robustness
+    from atvsteer.studies.robustness import STORE_NAME
 
-    from .points import run_point
-    from .track_run import (
-        load_track,
-        plan_job,
-        robustness_tasks,
-        save_track_figures,
-        summarise,
-        track_table,
-        write_csv,
-    )
+    from .track_run import load_track, run_track, write_track_tables
 
     bar.set_postfix_str(paper.TRACK_CASE)
     job = load_track(paper.CASES / f"{paper.TRACK_CASE}.toml")
     if samples is not None:
         job = dataclasses.replace(job, samples=job.samples[:samples],
                                   points=job.points[:samples])
-    res = plan_job(job)
     folder = out / "tracking"
     folder.mkdir(parents=True, exist_ok=True)
-    if res.reference is None:
-        bar.update()
-        return {"job": job, "result": res, "rows": [], "summary": []}
-    save_track_figures(folder, job, res, f"{paper.TRACK_CASE}: mu0 = "
-                       f"{job.truth.vehicle.terrain.mu0:g} (planned at "
-                       f"{job.plan.vehicle.terrain.mu0:g})")
-    rows = run_robustness(robustness_tasks(job, res.reference), folder, run_point, workers=2)
-    (folder / STORE_NAME).unlink()  # a working file of the run, not a result
-    summary = summarise(rows, job.truth.tolerance)
-    save_figure(plot_robustness(rows, STRATEGIES, job.truth.tolerance,
-                                f"{paper.TRACK_CASE}: robustness over {len(rows)} samples"),
-                folder / "robustness.png")
-    write_csv(folder / "robustness_summary.csv", summary)
-    write_csv(folder / "track.csv", track_table(res))
+    run = run_track(job, folder, workers=2)
+    if (folder / STORE_NAME).exists():
+        (folder / STORE_NAME).unlink()  # a working file of the run, not a result
+    if run.success:
+        write_track_tables(folder, run, f"{paper.TRACK_CASE}: mu0 = "
+                           f"{job.truth.vehicle.terrain.mu0:g} (planned at "
+                           f"{job.plan.vehicle.terrain.mu0:g})")
     bar.update()
-    return {"job": job, "result": res, "rows": rows, "summary": summary}
-
+    return {"job": job, "result": run.result, "rows": run.rows, "summary": run.summary}
 
 def _write_all(out, data, sens, ocp_rows=(), comparisons=None, studies=None):
     from .steady_run import STEADY_COLUMNS

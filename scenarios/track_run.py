@@ -39,7 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict
 from atvsteer.dynamics.io import write_rows
 from atvsteer.ocp.options import SolveOptions
 from atvsteer.ocp.problem import Problem
-from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, plan_and_track
+from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, TrackResult, plan_and_track
 from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validation_line
@@ -48,7 +48,7 @@ from .ocp_run import problem_from_scenario
 
 __all__ = ["TrackSpec", "RobustnessSpec", "TrackJob", "load_track", "robustness_tasks",
            "plan_job", "save_track_figures", "ROBUSTNESS_METRICS", "TRACK_COLUMNS", "track_table",
-           "summarise", "write_csv"]
+           "summarise", "write_csv", "TrackRun", "run_track", "write_track_tables"]
 
 _W = {f.name: f.default for f in dataclasses.fields(LqrWeights)}
 Weight = Annotated[float, Strict(), Field(gt=0, le=1e6, allow_inf_nan=False)]
@@ -203,6 +203,79 @@ def plan_job(job: TrackJob, progress=None):
     """
     return plan_and_track(job.plan, job.truth, job.transcription, job.options,
                           weights=job.weights, progress=progress)
+
+
+@dataclasses.dataclass
+class TrackRun:
+    """What ``atvsteer track`` measured: the planning solve, the runs, the Monte Carlo.
+
+    Attributes
+    ----------
+    job : TrackJob
+    result : TrackResult
+        The planning solve, the profile and each strategy's run on the truth.
+    rows : list of dict
+        The Monte Carlo rows, one per sample (empty without ``[robustness]`` or when
+        the planning solve failed).
+    summary : list of dict
+        Per strategy over the samples (:func:`summarise`).
+    """
+
+    job: TrackJob
+    result: TrackResult
+    rows: list
+    summary: list
+
+    @property
+    def success(self) -> bool:
+        """Whether the planning solve gave a profile to track."""
+        return self.result.reference is not None
+
+
+def run_track(job: TrackJob, store_dir, workers: int = 1, dask: str | None = None,
+              progress=None, sample_progress=None) -> TrackRun:
+    """``atvsteer track``'s run: plan, track, and the Monte Carlo samples if any.
+
+    The samples' rows go to the resumable store in ``store_dir``
+    (:func:`atvsteer.studies.run_robustness` with the point runner of
+    :mod:`.points`); ``progress(stage)`` per stage, ``sample_progress()`` per sample.
+    The command and ``reproduce`` both call this and :func:`write_track_tables`.
+    """
+    from atvsteer.studies.robustness import run_robustness
+
+    from .points import run_point
+
+    say = progress or (lambda stage: None)
+    res = plan_job(job, progress=progress)
+    rows, summary = [], []
+    if res.reference is not None and job.robustness is not None:
+        tasks = robustness_tasks(job, res.reference)
+        say(f"Monte Carlo: {len(tasks)} samples x {len(STRATEGIES)} strategies")
+        rows = run_robustness(tasks, store_dir, run_point, workers=workers, dask=dask,
+                              progress=sample_progress)
+        summary = summarise(rows, job.truth.tolerance)
+    return TrackRun(job, res, rows, summary)
+
+
+def write_track_tables(out: Path, run: TrackRun, title: str) -> None:
+    """The deterministic part of a tracking run's files (no times, no paths).
+
+    ``track.csv`` (:data:`TRACK_COLUMNS` per strategy), ``offsets.png`` (titled
+    ``title``), ``controls.png``, ``forces.png``; with a Monte Carlo also
+    ``robustness_summary.csv`` and ``robustness.png``.
+    """
+    from atvsteer.ocp.tracking_plots import plot_robustness
+
+    from .output import save_figure
+
+    job, res = run.job, run.result
+    save_track_figures(out, job, res, title)
+    if run.rows:
+        save_figure(plot_robustness(run.rows, STRATEGIES, job.truth.tolerance,
+                                    f"{job.scenario.name}: robustness over {len(run.rows)} "
+                                    "samples"), out / "robustness.png")
+        write_csv(out / "robustness_summary.csv", run.summary)
+    write_csv(out / "track.csv", track_table(res))
 
 
 def save_track_figures(out: Path, job: TrackJob, res, title: str) -> None:
