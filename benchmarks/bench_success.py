@@ -73,7 +73,7 @@ def reach(problem) -> float:
     """Smallest steady turning radius of the layout and preset (steady solver), m."""
     key = (problem.vehicle.layout, problem.speed)
     if key not in _REACH:
-        _REACH[key] = steady_reach(problem, build_model(problem.vehicle))[0]
+        _REACH[key] = steady_reach(problem, build_model(problem.vehicle)).radius
     return _REACH[key]
 
 

@@ -117,7 +117,8 @@ class SteadySolver:
         self._nw = nw
         self._g = ca.Function("steady_eqs", [w, ca.vertcat(s, pp)], [eqs])
         self._rf = ca.rootfinder("steady", "newton", self._g,
-                                 {"abstol": 1e-11, "max_iter": 60, "error_on_fail": False})
+                                 {"abstol": 1e-11, "max_iter": 60, "error_on_fail": False,
+                                  "show_eval_warnings": False})
         self._parts = ca.Function("parts", [w, s], [x, z, u])
 
     def _assemble(self, w, s, speed):
@@ -207,6 +208,32 @@ class SteadySolver:
             if ok2:
                 w, res, ok = w2, res2, ok2
         return self._point(value, w, res, ok)
+
+    def multistart(self, value: float, angles=()) -> list[SteadyPoint]:
+        """Every distinct steady turn at input ``value`` found from several starts.
+
+        Newton starts from the kinematic guess and, for the coupled vehicle (whose
+        hitch angle is an unknown), from the kinematic guess with each hitch angle of
+        ``angles`` (rad) in its place, so that branches a continuation from straight
+        running does not reach are found too. Solutions closer than 1e-6 in the
+        unknowns are one; each is classified as :meth:`solve` does (``ok``,
+        ``unstable``, ...); failed starts are left out.
+        """
+        w0 = self.guess(value)
+        starts = [w0]
+        if self.layout == "coupled":
+            for a in angles:
+                w = w0.copy()
+                w[3] = a
+                starts.append(w)
+        found, points = [], []
+        for w in starts:
+            ws, res, ok = self._solve(value, w)
+            if not ok or any(np.max(np.abs(ws - f)) < 1e-6 for f in found):
+                continue
+            found.append(ws)
+            points.append(self._point(value, ws, res, ok))
+        return points
 
     #: Largest continuation step: 0.5 deg of articulation or 0.002 of steering ratio.
     #: Small, because the coupled vehicle with a skid-steered rear has a nearly neutral

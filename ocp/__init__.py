@@ -30,7 +30,7 @@ from .path import (
     turn,
 )
 from .problem import OBJECTIVES, PathReachError, Problem, check_reach, integrands
-from .solver import BaselineError, OcpResult, solve
+from .solver import OcpResult, solve
 from .summary import Attempt, OcpSummary
 from .tracking import (
     STRATEGIES,
@@ -61,7 +61,6 @@ __all__ = [
     "tracking_metrics",
     "METRICS",
     "VARIANTS",
-    "BaselineError",
     "Comparison",
     "LAYOUTS",
     "Layout",

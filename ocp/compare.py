@@ -1,18 +1,24 @@
 """Layouts compared on one task: each steered optimally, each with its baseline.
 
 :func:`compare` takes one problem per layout (same path, speed, corridor, objective),
-checks each layout's reach, solves it, and returns a :class:`Comparison`: one row per
-layout and input kind (``optimal`` or ``baseline``), with its status, the reason when it
-is not ``ok``, whether the run stayed in the corridor, and the metrics per unit weight
-of :func:`~ocp.solver.run_metrics`. A layout that cannot follow the path gets a row that
-says why; it never stops the comparison.
+checks each layout's no-slip reach, solves it, and returns a :class:`Comparison`: one
+row per layout and input kind (``optimal`` or ``baseline``), with its status, the
+reason when it is not ``ok``, whether the run stayed in the corridor, the start of the
+solve (``guess``) and the metrics per unit weight of :func:`~ocp.solver.run_metrics`.
+A layout that cannot follow the path gets a row that says why; it never stops the
+comparison.
 
-Statuses: ``ok``; ``infeasible`` (the path asks for a turn beyond the layout's reach,
-found before solving: the no-slip reach of :func:`~ocp.problem.check_reach`, or for a
-skid-steered or articulated vehicle the smallest steady turning radius of the steady
-solver within the steering bound; or the solver found the problem locally infeasible);
-``not_converged`` (the solver stopped without a solution, or the baseline controller
-could not drive the path, so there was no initial guess).
+Every row within the no-slip reach is attempted: a baseline that cannot drive the
+path only changes the optimiser's start (the kinematic guess, :mod:`ocp.guess`).
+Statuses: ``ok``; ``infeasible`` (the path asks for a turn beyond the no-slip reach of
+:func:`~ocp.problem.check_reach`, a bound no steering within the problem's bounds can
+beat, found before solving; or the solver found the problem locally infeasible);
+``not_converged`` (the solver stopped without a solution). A failed solve's reason
+names the tightest steady turn found (:func:`steady_reach`), a hint, never a verdict.
+
+Winners: per metric, the best ``ok`` optimal row inside its corridor, counted only over
+metrics every compared layout can vary and that mean the same for all of them
+(:meth:`Comparison.excluded` says which were left out, and why).
 """
 
 from __future__ import annotations
@@ -25,8 +31,8 @@ import numpy as np
 from atvsteer.dynamics.model import build_model
 
 from .options import SolveOptions
-from .problem import PathReachError, Problem, check_reach, windowed_curvature
-from .solver import RESIM_LIMIT, BaselineError, OcpResult, run_metrics, solve
+from .problem import PathReachError, Problem, check_reach
+from .solver import RESIM_LIMIT, OcpResult, solve
 from .transcription import MultipleShooting
 
 __all__ = ["Comparison", "compare", "METRICS", "VARIANTS", "steady_reach"]
@@ -65,45 +71,123 @@ class Comparison:
 
     rows: list
     results: dict
+    fixed: dict = dataclasses.field(default_factory=dict)
+    torques: dict = dataclasses.field(default_factory=dict)
+
+    def _good(self) -> list:
+        return [r for r in self.rows if r["kind"] == "optimal" and r["status"] == "ok"
+                and r["in_corridor"]]
+
+    def excluded(self) -> dict:
+        """Metrics that decide no winner here: metric -> why (in words).
+
+        A metric that one of the compared layouts fixes by construction
+        (:meth:`~ocp.layouts.LayoutSpec.fixed_metrics`), and the steering effort where
+        the compared layouts' steering torques are different quantities.
+        """
+        names = [r["layout"] for r in self._good()]
+        out = {}
+        for n in names:
+            for m, why in self.fixed.get(n, {}).items():
+                out.setdefault(m, why)
+        kinds = {self.torques.get(n) for n in names}
+        if len(kinds) > 1:
+            out["steering_effort_s"] = ("it sets " + " against ".join(sorted(kinds)) +
+                                        ": different quantities")
+        return out
 
     def winners(self) -> dict:
-        """Per metric: the layout of the best ``ok`` optimal row inside its corridor."""
-        good = [r for r in self.rows if r["kind"] == "optimal" and r["status"] == "ok"
-                and r["in_corridor"]]
+        """Per metric that is not :meth:`excluded`: the best ``ok`` optimal row's layout.
+
+        Only rows inside their corridor count.
+        """
+        good, skip = self._good(), self.excluded()
         out = {}
         for m, (_, better) in METRICS.items():
             vals = [(r[m], r["layout"]) for r in good if np.isfinite(r[m])]
-            if vals:
+            if vals and m not in skip:
                 out[m] = (min if better == "lower" else max)(vals)[1]
         return out
 
 
-def steady_reach(problem: Problem, model, steps: int = 40) -> tuple[float, str]:
-    """Smallest steady turning radius of the front CG within the steering bound, m.
+@dataclasses.dataclass(frozen=True)
+class SteadyReach:
+    """The tightest steady turn found within a layout's bounds.
 
-    Sweeps the steady solver from straight running to the layout's steering bound
-    (:meth:`~ocp.layouts.LayoutSpec.steady_sweep`) and keeps the smallest radius
-    of a steady turn that exists (``ok`` or ``unstable``). Returns (radius, what was
-    swept); the radius is ``inf`` if no steady turn was found.
+    Attributes
+    ----------
+    radius : float
+        Front-CG turning radius, m (inf if no steady turn was found).
+    steer : float
+        The steady input that gives it (articulation angle in rad, or speed ratio).
+    angle : float
+        Its articulation or hitch angle, rad (0 for a single unit).
+    status : str
+        The steady solver's classification (``ok`` or ``unstable``).
+    swept : str
+        What was searched, in words.
+    """
+
+    radius: float
+    steer: float
+    angle: float
+    status: str
+    swept: str
+
+    def text(self) -> str:
+        """The turn in words, for reasons and hints."""
+        if not math.isfinite(self.radius):
+            return f"no steady turn found ({self.swept})"
+        return (f"the smallest steady turn found has R = {self.radius:.3g} m at input "
+                f"{self.steer:.3g}, angle {math.degrees(self.angle):.3g} deg, "
+                f"{self.status} ({self.swept})")
+
+
+#: Hitch angles (fractions of the layout's bound) that start the steady search.
+_STARTS = np.linspace(-1.0, 1.0, 9)
+
+
+def steady_reach(problem: Problem, model, steps: int = 40) -> SteadyReach:
+    """The smallest steady turning radius of the front CG within the layout's bounds.
+
+    For each input from straight running to the layout's steering bound
+    (:meth:`~ocp.layouts.LayoutSpec.steady_sweep`), every steady turn that Newton
+    finds from several starts (:meth:`~dynamics.steady.SteadySolver.multistart`: the
+    kinematic guess and, for a hitch angle that is an unknown, nine starts across its
+    bound) and that exists (``ok`` or ``unstable``) and keeps the model states within
+    the layout's bounds (the hitch angle within ``hitch_max``) is kept; the smallest
+    radius wins. A search, not a proof: a turn it does not find may exist, so a
+    comparison uses it as a hint, never as a reason to skip a solve.
     """
     from atvsteer.dynamics.steady import SteadySolver
 
-    solver = SteadySolver(model, problem.speed)
+    solver = SteadySolver(model, problem.speed, vehicle=problem.vehicle)
     values, what = problem.spec.steady_sweep(problem, steps)
-    radii = [p.outputs["turn_radius_front"] for p in solver.sweep(values)
-             if p.status in ("ok", "unstable")]
-    return (min(radii) if radii else math.inf), what
-
-
-def _path_radius(problem: Problem) -> float:
-    """Smallest radius of the path averaged over one contact length, m (as check_reach)."""
-    return 1 / max(float(np.max(windowed_curvature(problem))), 1e-12)
+    lay = problem.spec.variables(problem, model)
+    bounded = [(k, lay.lower[n], lay.upper[n]) for k, n in enumerate(model.state_names)
+               if n in lay.variables and n in lay.model_states]
+    i_z = model.state_names.index("zeta") if "zeta" in model.state_names else None
+    hitch = lay.upper.get("zeta", 0.0) if i_z is not None else 0.0
+    best = SteadyReach(math.inf, math.nan, math.nan, "", what)
+    for val in values:
+        for pt in solver.multistart(val, _STARTS * (hitch if math.isfinite(hitch) else 1.0)):
+            if pt.status not in ("ok", "unstable"):
+                continue
+            if any(not lo - 1e-9 <= pt.x[k] <= hi + 1e-9 for k, lo, hi in bounded):
+                continue
+            R = abs(pt.outputs["turn_radius_front"])
+            if R < best.radius:
+                best = SteadyReach(float(R), float(val),
+                                   float(pt.x[i_z]) if i_z is not None else 0.0,
+                                   pt.status, what)
+    return best
 
 
 def _row(layout, kind, status, reason, metrics=None, tol=math.nan, objective=math.nan,
-         slack=1e-6):
+         slack=1e-6, guess=""):
     row = {"layout": layout, "kind": kind, "status": status, "reason": reason,
-           "in_corridor": False, "max_dev_m": math.nan, "objective": objective}
+           "in_corridor": False, "max_dev_m": math.nan, "objective": objective,
+           "guess": guess}
     row.update(dict.fromkeys(METRICS, math.nan))
     if metrics:
         dev = metrics.get("max_corridor_deviation_m", math.nan)
@@ -131,52 +215,46 @@ def compare(problems: dict, transcription: MultipleShooting | None = None,
         ``progress(text)`` as each layout starts.
     """
     say = progress or (lambda text: None)
-    rows, results = [], {}
+    rows, results, fixed, torques = [], {}, {}, {}
     for name, pr in problems.items():
         say(name)
         tol = pr.tolerance
+        fixed[name] = pr.spec.fixed_metrics(pr)
+        torques[name] = pr.spec.steering_torque_name
         try:
             check_reach(pr)
         except PathReachError as err:
             rows += [_row(name, k, "infeasible", str(err)) for k in ("optimal", "baseline")]
             continue
         model = build_model(pr.vehicle)
-        r_steady, what = steady_reach(pr, model)
-        r_path = _path_radius(pr)
-        if r_steady > r_path + 4 * tol:
-            why = (f"the path's radius {r_path:.3g} m is below the smallest steady turning "
-                   f"radius {r_steady:.3g} m of this layout ({what}, steady solver), even "
-                   f"cutting inside the +-{tol:g} m corridor")
-            rows += [_row(name, k, "infeasible", why) for k in ("optimal", "baseline")]
-            continue
-        try:
-            res: OcpResult = solve(pr, transcription, options, model=model)
-        except BaselineError as err:
-            base_m = run_metrics(err.baseline, pr, pr.vehicle.total_weight)
-            why = f"{err}: no initial guess"
-            rows.append(_row(name, "optimal", "not_converged", why))
-            rows.append(_row(name, "baseline", "not_converged",
-                             str(err.baseline.stats.get("message")), base_m, tol))
-            continue
+        res: OcpResult = solve(pr, transcription, options, model=model)
         results[name] = res
         sm = res.summary
         if res.success:
             status, reason = "ok", ""
-        elif sm["solver_status"] == "Infeasible_Problem_Detected":
-            status = "infeasible"
-            reason = ("the solver found no profile that keeps the corridor (IPOPT: locally "
-                      "infeasible)")
         else:
-            status, reason = "not_converged", sm["status"]
+            hint = steady_reach(pr, model).text()
+            if sm["solver_status"] == "Infeasible_Problem_Detected":
+                status = "infeasible"
+                reason = ("the solver found no profile that keeps the corridor (IPOPT: "
+                          f"locally infeasible, from the {sm['guess']} guess); {hint}")
+            else:
+                status, reason = "not_converged", (f"{sm['status']} (from the {sm['guess']} "
+                                                   f"guess); {hint}")
         ob = sm["objective"]
         # the re-simulation may differ from the nodes by up to RESIM_LIMIT of the corridor
         rows.append(_row(name, "optimal", status, reason, sm["optimal"] or None, tol,
-                         ob["value_resim"], slack=RESIM_LIMIT))
-        dev_b = sm["baseline"].get("max_corridor_deviation_m", math.nan)
-        b_reason = "" if dev_b <= tol * (1 + 1e-6) else (
-            f"left the corridor by {dev_b - tol:.3g} m")
-        rows.append(_row(name, "baseline", "ok", b_reason, sm["baseline"], tol,
-                         ob["value_baseline"]))
+                         ob["value_resim"], slack=RESIM_LIMIT, guess=sm["guess"]))
+        if sm["baseline_reached_end"]:
+            dev_b = sm["baseline"].get("max_corridor_deviation_m", math.nan)
+            b_reason = "" if dev_b <= tol * (1 + 1e-6) else (
+                f"left the corridor by {dev_b - tol:.3g} m")
+            rows.append(_row(name, "baseline", "ok", b_reason, sm["baseline"], tol,
+                             ob["value_baseline"]))
+        else:  # its metrics cover part of the path only: no numbers
+            rows.append(_row(name, "baseline", "not_converged",
+                             f"did not reach the end of the path "
+                             f"({res.baseline.stats.get('message')})"))
         if status != "ok":  # a failed optimum: its numbers are no solution
             rows[-2].update(dict.fromkeys(METRICS, math.nan), objective=math.nan)
-    return Comparison(rows, results)
+    return Comparison(rows, results, fixed, torques)

@@ -34,7 +34,7 @@ def mesh_continuation(at, sol, info):
                    o.replace(max_wall_time=o.max_wall_time - at.spent),
                    baseline=at.baseline, model=at.model)
     csm = coarse.summary
-    at.log.append({"start": f"coarse grid of {coarse_n} intervals (baseline)",
+    at.log.append({"start": f"coarse grid of {coarse_n} intervals ({csm['guess']})",
                    "status": csm["solver_status"], "converged": coarse.success,
                    "iterations": csm["iterations"], "solve_wall_s": csm["solve_wall_time_s"],
                    "constraint_violation": csm["constraint_violation"]})

@@ -29,6 +29,8 @@ from atvsteer.dynamics.model import Model, build_model
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import run_baseline
+from .guess import kinematic_run
+from .layouts import layout_for
 from .mesh import MESH_MIN_INTERVALS
 from .options import MAX_ITER, MAX_WALL_TIME, SolveOptions
 from .problem import OBJECTIVES, Problem, check_reach, integrands, vehicle_with
@@ -37,25 +39,11 @@ from .summary import Attempt, Objective, OcpSummary
 from .transcription import TERMS, MultipleShooting, Transcribed
 
 __all__ = ["OcpResult", "solve", "make_solver", "stage_code", "guess_from_simulation",
-           "run_metrics", "BaselineError", "MAX_ITER", "MAX_WALL_TIME", "SolveOptions",
+           "run_metrics", "replay", "MAX_ITER", "MAX_WALL_TIME", "SolveOptions",
            "MESH_MIN_INTERVALS"]
 
 RESIM_FACTOR = 10
 RESIM_LIMIT = 0.05  # of the tolerance
-
-
-class BaselineError(RuntimeError):
-    """The baseline controller could not drive the path: no initial guess.
-
-    Attributes
-    ----------
-    baseline : SimResult
-        What the controller drove before it failed (its diagnostics).
-    """
-
-    def __init__(self, message: str, baseline: SimResult):
-        super().__init__(message)
-        self.baseline = baseline
 
 
 @dataclasses.dataclass
@@ -94,21 +82,23 @@ class OcpResult:
         """Column ``name`` at the nodes."""
         return self.columns[name]
 
-    def save(self, folder) -> None:
+    def save(self, folder, summary: bool = True, nlp: bool = True) -> None:
         """Write the result into ``folder``.
 
-        Files: ``solution.csv``, ``summary.json``, ``resim.csv``, ``baseline.csv`` and
-        ``nlp_solution.npz``.
+        Files: ``solution.csv``, ``summary.json`` (unless ``summary`` is false),
+        ``resim.csv``, ``baseline.csv`` and ``nlp_solution.npz`` (unless ``nlp`` is
+        false).
         """
         folder = FsPath(folder)
         write_columns(folder / "solution.csv", self.columns)
-        (folder / "summary.json").write_text(json.dumps(to_jsonable(self.summary), indent=2,
-                                                        allow_nan=False) + "\n")
+        if summary:
+            (folder / "summary.json").write_text(json.dumps(to_jsonable(self.summary),
+                                                            indent=2, allow_nan=False) + "\n")
         if self.resim is not None:
             self.resim.save(folder / "resim.csv")
         if self.baseline is not None:
             self.baseline.save(folder / "baseline.csv")
-        if self.nlp_solution:
+        if nlp and self.nlp_solution:
             np.savez(folder / "nlp_solution.npz", **self.nlp_solution)
 
     @classmethod
@@ -268,7 +258,10 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
         A solution of the same transcription to start from (primal and dual, with
         the solver's warm-start options).
     baseline : SimResult, optional
-        A baseline run to reuse (else the options' pure-pursuit controller is run).
+        A baseline run to reuse (else the options' pure-pursuit controller is run). If
+        it did not reach the end of the path, the optimiser starts from the kinematic
+        guess instead (:func:`ocp.guess.kinematic_run`); the summary's ``guess`` says
+        which start was used and ``baseline_reached_end`` whether the baseline made it.
     model : Model, optional
         A built model of ``problem.vehicle`` to reuse.
     transcribed : Transcribed, optional
@@ -294,8 +287,6 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
     PathReachError
         The path is tighter than the vehicle or the corridor allows
         (:func:`~ocp.problem.check_reach`), found before any work.
-    BaselineError
-        The baseline controller could not drive the path (no initial guess).
     """
     opts = (options or SolveOptions()).replace(**changes) if changes else \
         (options or SolveOptions())
@@ -320,13 +311,17 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
     say("baseline controller driving the path")
     base = baseline if baseline is not None else run_baseline(problem, model, opts.controller)
     t_base = time.perf_counter() - t0
-    if not base.success:
-        raise BaselineError(f"baseline controller failed: {base.stats.get('message')}", base)
-    w_guess = guess_from_simulation(T, base)
+    if base.success:
+        start, guess = base, "baseline"
+    else:  # a failed guess is not a failed problem: start from the path's geometry
+        say(f"the baseline did not reach the end ({base.stats.get('message')}): starting "
+            "from the kinematic guess")
+        start, guess = kinematic_run(problem, model), "kinematic"
+    w_guess = guess_from_simulation(T, start)
     raw = T.terms(w_guess, np.ones(len(TERMS)))
     scales = np.maximum(np.abs(raw), 1e-9)
     at = Attempts(T, T.parameters(scales), w_guess, opts, cs, problem, model, base, scales,
-                  say)
+                  say, guess=guess)
     say(f"solving with {opts.solver} (at most {opts.max_iter} iterations, "
         f"{opts.max_wall_time:g} s)")
     if warm_from is not None and warm_from.nlp_solution:
@@ -341,10 +336,54 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
     if opts.resimulate:
         say("re-simulating the optimal controls")
     res = _assemble(T, problem, model, X, U, V, sol, info, at.log, scales, base, t_build,
-                    t_base, opts.solver, opts.resimulate)
+                    t_base, opts.solver, opts.resimulate, guess)
     res.summary.wall_time_s = time.perf_counter() - t_start
     res.summary.stage_code = code_info
     return res
+
+
+def replay(columns: dict, problem: Problem, model: Model, substeps: int = RESIM_FACTOR,
+           vehicle=None) -> SimResult:
+    """The node controls of a solution played back on the vehicle (the re-simulation).
+
+    ``columns``: a solution's node columns (:attr:`OcpResult.columns`, or its
+    ``solution.csv``): ``t``, ``s``, the layout's states and controls and the model's
+    inputs ``u_<name>``. Each interval is integrated by the simulator's Radau IIA steps
+    (``substeps`` per interval) from the inputs at its start node to those at its end,
+    which differ where an actuator state ramps (the layout's
+    :meth:`~ocp.layouts.Layout.model_inputs`). ``vehicle``: the vehicle driven (default
+    the problem's; a co-designed one). Returns the run with the path columns ``s_path``
+    and ``e_y`` and the layout's actuator states and their rates, as the baseline has
+    them.
+    """
+    vehicle = problem.vehicle if vehicle is None else vehicle
+    lay = layout_for(problem, model)
+    t = np.asarray(columns["t"], float)
+    X = np.column_stack([columns[n] for n in lay.states])
+    U = np.column_stack([columns[f"u_{c}"] for c in lay.controls]) if lay.controls else \
+        np.zeros((len(t), 0))
+    ufix = model.default_inputs(problem.speed, vehicle)
+    uf = np.column_stack([columns[f"u_{n}"] for n in model.input_names])[:-1]
+    u_end = []
+    for k in range(len(t) - 1):  # at node k + 1, still under the controls of interval k
+        st = dict(zip(lay.states, X[k + 1], strict=True))
+        ct = dict(zip(lay.controls, U[k], strict=True))
+        u_end.append(lay.model_inputs(model, ufix, st.__getitem__, ct.__getitem__))
+    u_end = np.array(u_end, float).reshape(len(t) - 1, model.nu)
+    path, s = problem.path, np.asarray(columns["s"], float)
+    st0 = {n: X[0, k] for k, n in enumerate(lay.states)}
+    px, py = path.to_cartesian(s[:1], X[:1, lay.index("e_y")])
+    pose = {"X": px[0], "Y": py[0], "theta": path.pose(s[:1])[2][0] + st0["e_psi"]}
+    x0 = np.array([pose[n] if n in pose else st0[n] for n in model.state_names], float)
+    run = simulate_zoh(model, np.diff(t), uf, x0, model.p_value(vehicle), method="radau",
+                       substeps=substeps, warn=False, inputs_end=u_end)
+    s_r, e_r = path.to_frenet(run["x_front"], run["y_front"], s_hint=np.interp(run.t, t, s))
+    run.columns["s_path"], run.columns["e_y"] = s_r, e_r
+    acts = lay.spec.actuator_columns(run.columns)
+    for a, c in lay.actuators.items():
+        run.columns[a] = acts[a]
+        run.columns[f"u_{c}"] = np.gradient(acts[a], run.t) if len(acts[a]) > 1 else 0 * acts[a]
+    return run
 
 
 def _inputs(T, model, X, U, vehicle):
@@ -381,7 +420,7 @@ def _node_outputs(T, model, X, U, p, vehicle):
 
 
 def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
-              t_base, solver, resimulate):
+              t_base, solver, resimulate, guess="baseline"):
     design = T.design_values(sol["x"])
     vehicle = vehicle_with(problem.vehicle, design)  # the co-designed vehicle, if any
     p = model.p_value(vehicle)
@@ -408,27 +447,17 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
     else:
         resim_skipped = False
     if resimulate:
-        x0 = xm[0].copy()
-        resim = simulate_zoh(model, durations, uf[:-1], x0, p, method="radau",
-                             substeps=RESIM_FACTOR * T.ms, warn=False, inputs_end=u_end)
+        resim = replay(cols, problem, model, RESIM_FACTOR * T.ms, vehicle)
         idx = np.arange(0, len(resim.t), RESIM_FACTOR * T.ms)
         if resim.success and len(idx) == T.N + 1:
             dx = resim["x_front"][idx] - cols["x_front"]
             dy = resim["y_front"][idx] - cols["y_front"]
             resim_err = float(np.max(np.hypot(dx, dy)))
-        s_r, e_r = problem.path.to_frenet(resim["x_front"], resim["y_front"],
-                                          s_hint=np.interp(resim.t, t_nodes, T.node_s()))
-        resim.columns["s_path"], resim.columns["e_y"] = s_r, e_r
-        # the layout's actuator states and their rates, as the baseline has them
-        acts = T.layout.spec.actuator_columns(resim.columns)
-        for a, c in T.layout.actuators.items():
-            resim.columns[a] = acts[a]
-            resim.columns[f"u_{c}"] = np.gradient(acts[a], resim.t) if len(acts[a]) > 1 \
-                else 0 * acts[a]
-        resim_dev = float(np.max(np.abs(e_r)))
+        resim_dev = float(np.max(np.abs(resim["e_y"])))
     base_m = run_metrics(base, problem, W)
     opt_m = run_metrics(resim, problem, W) if resim is not None else {}
-    obj_base = _objective(base_m, problem, scales)
+    # a baseline that did not reach the end has no objective to compare with
+    obj_base = _objective(base_m, problem, scales) if base.success else np.nan
     obj_opt = _objective(opt_m, problem, scales) if opt_m else np.nan
     converged = info["converged"]
     resim_ok = bool(np.isfinite(resim_err) and resim_err < RESIM_LIMIT * problem.tolerance)
@@ -451,8 +480,8 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         objective=Objective(
             name=problem.objective_name, terms=dict(problem.objective),
             value_nlp=float(sol["f"]), value_resim=obj_opt, value_baseline=obj_base,
-            improvement_vs_baseline_percent=100 * (1 - obj_opt / obj_base) if obj_base
-            else np.nan,
+            improvement_vs_baseline_percent=100 * (1 - obj_opt / obj_base)
+            if obj_base and np.isfinite(obj_base) else np.nan,
             term_scales=dict(zip(TERMS, scales, strict=True)), units=OBJECTIVES),
         terms_nlp=dict(zip(TERMS, terms, strict=True)),
         optimal=opt_m, baseline=base_m,
@@ -468,7 +497,8 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         final_e_psi_rad=float(cols["e_psi"][-1]),
         # honest comparisons: does each side stay in the corridor? (the re-simulation
         # may differ from the nodes by up to resim_limit_m)
-        baseline_in_corridor=bool(base_m.get("max_corridor_deviation_m", np.inf)
+        baseline_in_corridor=bool(base.success and base_m.get("max_corridor_deviation_m",
+                                                              np.inf)
                                   <= problem.tolerance * (1 + 1e-6)),
         optimal_in_corridor=bool(resim_dev <= problem.tolerance * (1 + RESIM_LIMIT)),
         final_time_s=float(t_nodes[-1]),
@@ -476,6 +506,7 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         design=design,
         transcription=T.size,
         controls=list(T.controls),
+        guess=guess, baseline_reached_end=bool(base.success),
     )
     nlp = {"x": np.array(sol["x"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel(),
            "lam_g": np.array(sol["lam_g"]).ravel()}

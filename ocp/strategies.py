@@ -93,6 +93,8 @@ class Attempts:
         The solve's problem, model, baseline run and objective term scales.
     say : callable
         Progress text.
+    guess : str
+        What ``w_guess`` was made from: ``baseline`` or ``kinematic``.
     log : list of dict
         One entry per attempt: ``start``, ``status``, ``converged``, ``iterations``,
         ``solve_wall_s``, ``constraint_violation``.
@@ -108,6 +110,7 @@ class Attempts:
     baseline: object
     scales: np.ndarray
     say: object
+    guess: str = "baseline"
     log: list = dataclasses.field(default_factory=list)
 
     @property
@@ -148,8 +151,8 @@ class Attempts:
 
 
 def cold(at: Attempts):
-    """From the baseline's guess."""
-    return at.run("baseline", at.w_guess)
+    """From the guess (the baseline's run, or the kinematic guess)."""
+    return at.run(at.guess, at.w_guess)
 
 
 def warm(at: Attempts, previous):
@@ -167,7 +170,7 @@ def homotopy(at: Attempts, sol, info):
     i_eps = T.p_layout_index("p") + at.model.param_names.index("smoothing.slip_eps")
     P_h = at.P.copy()
     P_h[i_eps] *= 10
-    sol_h, info_h = at.run("baseline, eps_v x 10", at.w_guess, P=P_h)
+    sol_h, info_h = at.run(f"{at.guess}, eps_v x 10", at.w_guess, P=P_h)
     if info_h["converged"]:
         return at.run("homotopy from eps_v x 10", sol_h["x"],
                       (sol_h["lam_x"], sol_h["lam_g"]), True)

@@ -141,6 +141,12 @@ class OcpSummary(Mapping):
     transcription : dict
         Sizes of the NLP.
     controls : list of str
+    guess : str
+        The start of the first attempt: ``baseline`` (the pure-pursuit run) or
+        ``kinematic`` (no-slip steady turns along the path, when the baseline did not
+        reach the end: :mod:`ocp.guess`).
+    baseline_reached_end : bool
+        Whether the baseline drove the whole path (if not, its objective is NaN).
     wall_time_s : float
         The whole call, s.
     stage_code : dict
@@ -182,6 +188,8 @@ class OcpSummary(Mapping):
     design: dict
     transcription: dict
     controls: list
+    guess: str = "baseline"
+    baseline_reached_end: bool = True
     wall_time_s: float = math.nan
     stage_code: dict = dataclasses.field(default_factory=dict)
     extra: dict = dataclasses.field(default_factory=dict)
@@ -210,7 +218,7 @@ class OcpSummary(Mapping):
         kw = {k: d[k] for k in names if k in d}
         kw["attempts"] = [Attempt.from_dict(a) for a in d.get("attempts", [])]
         kw["objective"] = Objective.from_dict(d["objective"])
-        for k in ("constraint_violation", "resim_error_m", "slip_energy_J",
+        for k in ("constraint_violation", "resim_error_m", "slip_energy_J", "final_time_s",
                   "peak_sprocket_force_N", "max_corridor_deviation_resim_m", "wall_time_s"):
             if k in kw:
                 kw[k] = _num(kw[k])

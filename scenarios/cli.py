@@ -66,6 +66,7 @@ def _commands():
     from .cli_compare import cmd_compare
     from .cli_linearize import cmd_linearize
     from .cli_optimize import cmd_optimize
+    from .cli_replay import cmd_replay
     from .cli_steady import cmd_steady
     from .cli_study import cmd_study
     from .cli_track import cmd_track
@@ -73,7 +74,8 @@ def _commands():
 
     return {"simulate": cmd_simulate, "steady": cmd_steady, "optimize": cmd_optimize,
             "compare": cmd_compare, "study": cmd_study,
-            "linearize": cmd_linearize, "track": cmd_track, "reproduce": cmd_reproduce}
+            "linearize": cmd_linearize, "track": cmd_track, "replay": cmd_replay,
+            "reproduce": cmd_reproduce}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -107,6 +109,7 @@ EXAMPLES = {
              "--workers 2",
     "track": "atvsteer track scenarios/cases/track_lane_change.toml --out out/track "
              "--workers 2",
+    "replay": "atvsteer replay out/compare/articulated --out out/replay",
     "reproduce": "atvsteer reproduce --out results",
 }
 
@@ -161,6 +164,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="worker processes of the Monte Carlo, 1 to 64 (default 1)")
     tk.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run the Monte Carlo on a Dask scheduler (or 'local')")
+    rl = add("replay", "play an optimal solution's controls back on its vehicle")
+    rl.add_argument("folder", help="a folder of 'atvsteer optimize', or of one layout of "
+                    "'atvsteer compare'")
+    rl.add_argument("--out", required=True, help="output directory")
     rp = add("reproduce", "reproduce the paper's figures and every example into results/")
     rp.add_argument("--out", default="results", help="output directory (default results)")
     rp.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")

@@ -25,9 +25,10 @@ def cmd_compare(args) -> int:
     """Entry of ``atvsteer compare``."""
     name = Path(args.scenario).stem
     say = stage_printer(name)
-    cmp, problems = run_comparison(args.scenario, progress=say)
+    run = run_comparison(args.scenario, progress=say)
+    cmp, problems = run.comparison, run.problems
     with staged_output(args.out) as out:
-        write_comparison(out, cmp, problems, name)
+        write_comparison(out, run, name)
         runs = {k: r.resim for k, r in cmp.results.items() if r.resim is not None}
         if args.animate and runs:
             first = next(iter(problems.values()))

@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 
 from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer, write_animation
-from .loader import load_scenario
+from .loader import load_scenario, read_toml
 from .ocp_run import problem_from_scenario, run_optimize
 from .output import save_figure, staged_output, write_json
 
@@ -24,23 +24,11 @@ def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
     from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
     from atvsteer.ocp.problem import min_turn_radius, reach_text
-    from atvsteer.ocp.solver import BaselineError
 
     s = load_scenario(args.scenario)
-    problem, _, _ = problem_from_scenario(s)  # bad input exits 2 before any work
+    problem_from_scenario(s)  # bad input exits 2 before any work
     say = stage_printer(s.name)
-    try:
-        problem, _, res = run_optimize(s, progress=say)
-    except BaselineError as err:
-        # no initial guess: write what the controller drove and say why (exit 1)
-        with staged_output(args.out) as out:
-            err.baseline.save(out / "baseline.csv")
-            write_json(out / "summary.json", {
-                "success": False, "status": str(err), "scenario": s.resolved(),
-                "scenario_file": str(s.source), "path": problem.path.description,
-                "baseline_message": err.baseline.stats.get("message")})
-        print(f"error: {s.name}: {err}; wrote {args.out}", file=sys.stderr)
-        return 1
+    problem, _, res = run_optimize(s, progress=say)
     first = ["s", "t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"],
              "e_y", "e_psi"]
     first += [c for c in res.columns if c.startswith("u_")]
@@ -48,6 +36,7 @@ def cmd_optimize(args) -> int:
     res.columns = {c: res.columns[c] for c in order if c in res.columns}
     with staged_output(args.out) as out:
         res.save(out)
+        write_json(out / "scenario.json", read_toml(args.scenario))  # for atvsteer replay
         summ = dict(res.summary)
         summ["scenario"] = s.resolved()
         summ["scenario_file"] = str(s.source)
@@ -80,12 +69,18 @@ def cmd_optimize(args) -> int:
     ob = sm["objective"]
     tol = sm["tolerance_m"]
     dev_b = sm["baseline"].get("max_corridor_deviation_m", float("nan"))
-    base_note = ("" if dev_b <= tol * (1 + 1e-6) else
-                 f"; the baseline left the +-{tol:g} m corridor by {dev_b - tol:.3g} m, so it "
-                 "is no feasible reference")
+    if not sm["baseline_reached_end"]:
+        against = (f"the baseline did not reach the end of the path "
+                   f"({res.baseline.stats.get('message')}): started from the kinematic "
+                   "guess, no baseline to compare with")
+    else:
+        base_note = ("" if dev_b <= tol * (1 + 1e-6) else
+                     f"; the baseline left the +-{tol:g} m corridor by {dev_b - tol:.3g} m, "
+                     "so it is no feasible reference")
+        against = (f"baseline {ob['value_baseline']:.4g}, "
+                   f"{ob['improvement_vs_baseline_percent']:.1f} % lower{base_note}")
     line = (f"{s.name}: {sm['status']}; {ob['name']} = {ob['value_resim']:.4g} "
-            f"(baseline {ob['value_baseline']:.4g}, "
-            f"{ob['improvement_vs_baseline_percent']:.1f} % lower{base_note}), "
+            f"({against}), "
             f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, resim_error_m = "
             f"{sm['resim_error_m']:.2e}; wrote {args.out}")
     print(line)

@@ -29,6 +29,8 @@ keys of ``[ocp]`` that belong to one kind of steering apply where they mean some
 from __future__ import annotations
 
 import copy
+import dataclasses
+import json
 import math
 from typing import Annotated, Literal
 
@@ -37,21 +39,21 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from atvsteer.dynamics.io import write_rows
 from atvsteer.dynamics.params import UNITS
-from atvsteer.ocp.compare import METRICS, VARIANTS
+from atvsteer.ocp.compare import METRICS, VARIANTS, Comparison
 
 from .errors import ScenarioError, clean_loc, short_repr
 from .loader import parse_scenario, read_toml
 from .ocp_run import OcpSpec, foreign_keys, problem_from_scenario
 from .ocp_run import _fmt as _fmt_ocp
 
-__all__ = ["CompareSpec", "load_comparison", "run_comparison", "write_comparison",
-           "COMPARE_COLUMNS"]
+__all__ = ["CompareSpec", "CompareRun", "load_comparison", "run_comparison",
+           "write_comparison", "COMPARE_COLUMNS"]
 
 #: The sections of a scenario that describe a unit.
 UNIT_SECTIONS = ("front", "rear")
 
 COMPARE_COLUMNS = ("layout", "kind", "status", "in_corridor", "max_dev_m", "objective",
-                   *METRICS, "reason")
+                   *METRICS, "guess", "reason")
 
 
 class CompareSpec(BaseModel):
@@ -61,8 +63,11 @@ class CompareSpec(BaseModel):
     layouts: Annotated[list[Literal[tuple(VARIANTS)]], Field(min_length=1)] = list(VARIANTS)
 
 
-def load_comparison(path):
+def load_comparison(path, scenarios: dict | None = None):
     """Read a comparison file; return ({variant: Problem}, MultipleShooting, SolveOptions).
+
+    ``scenarios``, if given, receives each variant's scenario as a plain dict (what a
+    scenario file of that layout alone would hold: its ``scenario.json``).
 
     Raises
     ------
@@ -108,19 +113,40 @@ def load_comparison(path):
         s = parse_scenario(d, src)
         pr, tr, os_ = problem_from_scenario(s, check=False)
         problems[name] = pr
+        if scenarios is not None:
+            scenarios[name] = d
     return problems, tr, os_
 
 
-def run_comparison(path, progress=None):
-    """``atvsteer compare``'s run: load the file, steer every layout; (Comparison, problems).
+@dataclasses.dataclass
+class CompareRun:
+    """A comparison and what it was made of.
+
+    Attributes
+    ----------
+    comparison : Comparison
+    problems : dict
+        Variant -> its Problem.
+    scenarios : dict
+        Variant -> its scenario as a plain dict (written as ``<variant>/scenario.json``).
+    """
+
+    comparison: Comparison
+    problems: dict
+    scenarios: dict
+
+
+def run_comparison(path, progress=None) -> CompareRun:
+    """``atvsteer compare``'s run: load the file and steer every layout.
 
     The command and ``reproduce`` call this and :func:`write_comparison`, so both write
     the same files.
     """
     from atvsteer.ocp.compare import compare
 
-    problems, tr, options = load_comparison(path)
-    return compare(problems, tr, options, progress=progress), problems
+    scenarios = {}
+    problems, tr, options = load_comparison(path, scenarios)
+    return CompareRun(compare(problems, tr, options, progress=progress), problems, scenarios)
 
 
 def _fmt(v, n=4):
@@ -131,12 +157,20 @@ def _fmt(v, n=4):
     return "n/a" if v is None or not math.isfinite(v) else f"{v:.{n}g}"
 
 
-def write_comparison(out, comparison, problems, title: str) -> str:
-    """Write compare.csv, compare.md and the four figures into ``out``; return the table.
+def write_comparison(out, run: CompareRun, title: str) -> str:
+    """Write a comparison into ``out``; return the table (``compare.md``).
 
-    The figures: paths in the corridor, steering inputs, front-unit sprocket forces
-    F/G, slip power per unit weight (every optimum re-simulated; a failed one dotted).
+    ``compare.csv``, ``compare.md``, the four figures (paths in the corridor, steering
+    inputs, front-unit sprocket forces F/G, slip power per unit weight; every optimum
+    re-simulated, a failed one dotted) and, per solved layout, a folder
+    ``<layout>/`` with the optimiser's nodes, the re-simulation and the baseline run in
+    ``atvsteer optimize``'s schema (``solution.csv``, ``resim.csv``, ``baseline.csv``)
+    and the layout's scenario (``scenario.json``), so that ``atvsteer replay
+    <out>/<layout>`` plays its optimum back. (No per-layout ``summary.json``: its wall
+    times would make every rerun's files differ; the command's ``summary.json`` holds
+    every layout's.)
     """
+    comparison, problems = run.comparison, run.problems
     from atvsteer.ocp.plots import (
         plot_compare_controls,
         plot_compare_forces,
@@ -160,6 +194,11 @@ def write_comparison(out, comparison, problems, title: str) -> str:
     weights = {n: pr.vehicle.total_weight for n, pr in problems.items()}
     save_figure(plot_compare_slip(res, weights, f"{title}: slip power"),
                 out / "compare_slip.png")
+    for name, r in res.items():
+        folder = out / name
+        folder.mkdir(exist_ok=True)
+        r.save(folder, summary=False, nlp=False)
+        (folder / "scenario.json").write_text(json.dumps(run.scenarios[name], indent=2) + "\n")
     return table
 
 
@@ -180,14 +219,19 @@ def _markdown(comparison, problems, title) -> str:
         L.append("| " + " | ".join([r["layout"], r["kind"], r["status"],
                                     _fmt(r["in_corridor"])]
                                    + [_fmt(r[m]) for m in METRICS] + [r["reason"] or ""]) + " |")
-    win = comparison.winners()
+    win, skip = comparison.winners(), comparison.excluded()
     L += ["", "Winner per metric (optimal rows that are `ok` and inside the corridor):", ""]
     for m, (desc, better) in METRICS.items():
-        L.append(f"- {desc} ({better} is better): {win.get(m, 'none')}")
+        if m in skip:
+            L.append(f"- {desc}: not counted, {skip[m]}")
+        else:
+            L.append(f"- {desc} ({better} is better): {win.get(m, 'none')}")
     art = [r for r in comparison.rows if r["layout"] == "articulated" and r["kind"] == "optimal"]
     if art and art[0]["status"] == "ok":
+        counted = len(METRICS) - len(skip)
         wins = [METRICS[m][0] for m, who in win.items() if who == "articulated"]
         L += ["", "Does the articulated vehicle still win when every layout is steered "
-              "optimally? " + (f"It wins on {len(wins)} of {len(METRICS)} metrics: "
-                               + "; ".join(wins) + "." if wins else "It wins on none.")]
+              "optimally? " + (f"It wins on {len(wins)} of the {counted} metrics counted: "
+                               + "; ".join(wins) + "." if wins else "It wins on none of the "
+                               f"{counted} metrics counted.")]
     return "\n".join(L) + "\n"

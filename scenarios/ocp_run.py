@@ -57,6 +57,7 @@ from .errors import ScenarioError, validation_line
 from .loader import Scenario
 
 __all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "solve_options", "run_optimize",
+           "run_replay",
            "OCP_LIMITS",
            "OPTION_KEYS", "layout_keys", "foreign_keys"]
 
@@ -314,3 +315,51 @@ def run_optimize(s: Scenario, progress=None):
 
     problem, transcription, options = problem_from_scenario(s)
     return problem, transcription, solve(problem, transcription, options, progress=progress)
+
+
+def run_replay(folder):
+    """``atvsteer replay``'s run: a solution folder's node controls played back.
+
+    ``folder`` holds ``scenario.json`` (the scenario as a dict; written by ``optimize``
+    and by ``compare`` per layout) and ``solution.csv``. Returns (Scenario, Problem,
+    node columns, the replayed run: :func:`ocp.solver.replay`, the re-simulation's
+    integrator and steps).
+
+    Raises
+    ------
+    ScenarioError
+        A missing or unreadable file, or an invalid scenario (one line).
+    """
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from atvsteer.dynamics.model import build_model
+    from atvsteer.ocp.solver import RESIM_FACTOR, replay
+
+    from .loader import parse_scenario
+
+    folder = Path(folder)
+    for name in ("scenario.json", "solution.csv"):
+        if not (folder / name).is_file():
+            raise ScenarioError(f"{folder}: {name}: missing (a folder written by "
+                                "'atvsteer optimize' or by 'atvsteer compare' per layout)")
+    try:
+        data = json.loads((folder / "scenario.json").read_text())
+        with open(folder / "solution.csv") as fh:
+            header = fh.readline().strip().split(",")
+        table = np.loadtxt(folder / "solution.csv", delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError, UnicodeDecodeError) as err:
+        raise ScenarioError(f"{folder}: cannot read the solution ({err})") from None
+    if table.shape[1] != len(header) or table.shape[0] < 2:
+        raise ScenarioError(f"{folder}: solution.csv: {table.shape[0]} rows of "
+                            f"{table.shape[1]} values under {len(header)} names")
+    s = parse_scenario(data, str(folder / "scenario.json"))
+    problem, tr, _ = problem_from_scenario(s, check=False)
+    columns = {n: table[:, k] for k, n in enumerate(header)}
+    missing = [n for n in ("t", "s", "e_y", "e_psi") if n not in columns]
+    if missing:
+        raise ScenarioError(f"{folder}: solution.csv: column {missing[0]!r} missing")
+    run = replay(columns, problem, build_model(problem.vehicle), RESIM_FACTOR * tr.substeps)
+    return s, problem, columns, run

@@ -15,7 +15,7 @@ import hashlib
 import json
 import time
 
-__all__ = ["run_point", "COMMANDS"]
+__all__ = ["run_point", "scenario_hash", "COMMANDS"]
 
 COMMANDS = ("simulate", "steady", "optimize")
 
@@ -85,9 +85,9 @@ def _optimize(s):
     res = solve(pr, options=options, transcribed=T)
     sm = res.summary
     m = _flat({k: sm[k] for k in ("optimal", "baseline")}, "")
-    m.update({"objective": sm["objective"]["value_resim"],
-              "objective_baseline": sm["objective"]["value_baseline"],
-              "slip_energy_J": sm["slip_energy_J"], "iterations": float(sm["iterations"]),
+    # no "objective": it is each point's own baseline-normalised value, so it would rank
+    # points by their baselines; the terms themselves are optimal.slip, optimal.torque, ...
+    m.update({"slip_energy_J": sm["slip_energy_J"], "iterations": float(sm["iterations"]),
               "resim_error_m": sm["resim_error_m"],
               "max_corridor_deviation_m": sm["max_corridor_deviation_m"]})
     return res.success, m, "" if res.success else sm["status"]
@@ -112,6 +112,16 @@ def _track(s, task):
     return not bad, m, "; ".join(f"{n}: {msg}" for n, msg in bad.items())
 
 
+def scenario_hash(s) -> str:
+    """SHA-256 of a scenario as resolved (every parameter as used, defaults included).
+
+    A study's row belongs to a design point *and* this hash: a row of a changed base
+    scenario is not taken for the current one.
+    """
+    return hashlib.sha256(json.dumps(s.resolved(), sort_keys=True,
+                                     default=str).encode()).hexdigest()
+
+
 def run_point(task: dict) -> dict:
     """Run one design point; return its row (never raises: an error is in the row).
 
@@ -126,8 +136,7 @@ def run_point(task: dict) -> dict:
     row = {k: task[k] for k in ("key", "idx", "point")}
     try:
         s = parse_scenario(task["scenario"], task["source"])
-        row["scenario_hash"] = hashlib.sha256(json.dumps(
-            s.resolved(), sort_keys=True, default=str).encode()).hexdigest()
+        row["scenario_hash"] = scenario_hash(s)
         if task["command"] == "track":  # a Monte Carlo sample: the profile is in the task
             ok, metrics, message = _track(s, task)
         else:

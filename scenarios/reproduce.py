@@ -117,10 +117,11 @@ def _compare_examples(out, bar) -> dict:
     done = {}
     for name in paper.COMPARE_CASES:
         bar.set_postfix_str(name)
-        cmp, problems = run_comparison(paper.CASES / f"{name}.toml")
+        run = run_comparison(paper.CASES / f"{name}.toml")
+        cmp, problems = run.comparison, run.problems
         folder = out / "compare" / name
         folder.mkdir(parents=True, exist_ok=True)
-        write_comparison(folder, cmp, problems, name)
+        write_comparison(folder, run, name)
         done[name] = (cmp, problems)
         bar.update()
     return done

@@ -36,7 +36,7 @@ from atvsteer.studies.store import Store
 
 from .errors import ScenarioError, validation_line
 from .loader import parse_scenario, read_toml
-from .points import run_point
+from .points import run_point, scenario_hash
 
 __all__ = ["study_tasks", "command_of", "StudySpec", "Study", "load_study", "run_study_folder"]
 
@@ -124,11 +124,12 @@ def study_tasks(base: dict, design: Design, command: str | None = None,
     for idx, point in enumerate(design.points()):
         scen = apply_point(base, point)
         try:
-            parse_scenario(scen, source)  # every point valid before any runs
+            s = parse_scenario(scen, source)  # every point valid before any runs
         except ScenarioError as err:
             raise ScenarioError(f"design point {idx} {point}: {err}") from None
         tasks.append({"key": point_key(point), "idx": idx, "point": point,
-                      "command": command, "scenario": scen, "source": source})
+                      "command": command, "scenario": scen, "source": source,
+                      "scenario_hash": scenario_hash(s)})
     if len({t["key"] for t in tasks}) != len(tasks):
         raise ScenarioError("design: two points are the same")
     return tasks
@@ -153,11 +154,11 @@ def run_study_folder(study: Study, out, workers: int = 1, progress=None,
             n_run = run_study_dask(study.tasks, store, dask, run_point, progress)
         else:
             n_run = run_study(study.tasks, store, run_point, workers, progress)
-        rows = store.rows()
+        rows = store.rows(study.tasks)  # the current design's rows only
         variables = list(study.design.variables)
         names = sorted({m for r in rows for m in r["metrics"]})
         keep = study.spec.metrics or names
-        store.export_csv(out / "study.csv", variables, keep, timing)
+        store.export_csv(out / "study.csv", variables, keep, timing, study.tasks)
     finally:
         store.close()
     from atvsteer.studies.plots import write_study_figures
@@ -173,7 +174,7 @@ def _check_metrics(study: Study, store: Store, out: Path, created: bool) -> None
     The metric names come from a finished row, or from the first point, run now and
     stored; if a name is unknown, a folder this run created is removed again.
     """
-    rows = [r for r in store.rows() if r["status"] != "error"]
+    rows = [r for r in store.rows(study.tasks) if r["status"] != "error"]
     if not rows:
         row = run_point(study.tasks[0])
         if row["status"] == "error":

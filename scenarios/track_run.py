@@ -309,9 +309,12 @@ def robustness_tasks(job: TrackJob, ref) -> list[dict]:
 
     digest = reference_digest(ref)
     ctl = {"lookahead": job.options.controller.lookahead, "gain": job.options.controller.gain}
+    from .points import scenario_hash
+
+    src = job.scenario.source
     return [{"key": f"{point_key(pt)}-{digest}", "idx": k, "point": pt, "command": "track",
-             "scenario": scen, "source": job.scenario.source, "reference": ref,
-             "controller": ctl}
+             "scenario": scen, "source": src, "reference": ref, "controller": ctl,
+             "scenario_hash": scenario_hash(parse_scenario(scen, src))}
             for k, (pt, scen) in enumerate(zip(job.points, job.samples, strict=True))]
 
 

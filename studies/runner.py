@@ -17,14 +17,16 @@ __all__ = ["run_study", "run_study_dask"]
 
 
 def run_study(tasks: list[dict], store, runner, workers: int = 1, progress=None) -> int:
-    """Run the tasks whose key has no row in ``store``; return how many were run.
+    """Run the tasks without a current row in ``store``; return how many were run.
+
+    A task's row is current when its key and, if the task carries one, its
+    ``scenario_hash`` match (:meth:`Store.todo`); a stale row is replaced.
 
     ``runner(task) -> row`` runs one task. ``progress()`` is called once per finished
     point. One worker runs in this process; more run in a pool of processes, each
     keeping what the runner keeps (built models and NLPs).
     """
-    done = store.done()
-    todo = [t for t in tasks if t["key"] not in done]
+    todo = store.todo(tasks)
     if not todo:
         return 0
     tick = progress or (lambda: None)
@@ -59,8 +61,7 @@ def run_study_dask(tasks: list[dict], store, address: str, runner, progress=None
     from distributed import Client, LocalCluster
     from distributed import as_completed as dask_completed
 
-    done = store.done()
-    todo = [t for t in tasks if t["key"] not in done]
+    todo = store.todo(tasks)
     if not todo:
         return 0
     tick = progress or (lambda: None)

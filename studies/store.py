@@ -6,6 +6,13 @@ Columns: ``key`` (the point's hash, :func:`~studies.design.point_key`; unique),
 run ended but did not succeed, ``error``: it raised), ``metrics`` (JSON),
 ``wall_time_s`` and ``error`` (the error text). Every row is committed as it arrives,
 so a killed study keeps what it finished and a rerun computes only the missing points.
+
+The keying rule: a task (a dict with ``key`` and, from a study file, the
+``scenario_hash`` of its resolved scenario) is done when the store holds a row of its
+key *and* its hash. A row of the same point made from another scenario (the base or
+the study file changed) is stale: the point is run again and its new row replaces the
+old one. Rows of points no longer in the design stay in the database but are not
+reported (:meth:`Store.rows` and :meth:`Store.export_csv` take the current tasks).
 """
 
 from __future__ import annotations
@@ -54,18 +61,28 @@ class Store:
         """Keys of the points that have a row."""
         return {r[0] for r in self.db.execute("SELECT key FROM points")}
 
+    def todo(self, tasks: list[dict]) -> list[dict]:
+        """The tasks without a current row (see the keying rule in the module docstring)."""
+        have = dict(self.db.execute("SELECT key, scenario_hash FROM points"))
+        return [t for t in tasks if t["key"] not in have
+                or ("scenario_hash" in t and have[t["key"]] != t["scenario_hash"])]
+
     def add(self, row: dict) -> None:
-        """Record one point (a second row for the same key is refused by SQLite)."""
+        """Record one point; a row of the same key (a stale one) is replaced."""
         self.db.execute(
-            "INSERT INTO points (key, idx, point, scenario_hash, status, metrics, "
+            "INSERT OR REPLACE INTO points (key, idx, point, scenario_hash, status, metrics, "
             "wall_time_s, error) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
             (row["key"], row["idx"], _json(row["point"]), row["scenario_hash"],
              row["status"], _json(row["metrics"]), float(row["wall_time_s"]),
              row.get("error", "")))
         self.db.commit()
 
-    def rows(self) -> list[dict]:
-        """Every row, in design order, with ``point`` and ``metrics`` as dicts."""
+    def rows(self, tasks: list[dict] | None = None) -> list[dict]:
+        """Every row, in design order, with ``point`` and ``metrics`` as dicts.
+
+        ``tasks``: only the current rows of these tasks (their key, and their hash where
+        they carry one), in the tasks' order.
+        """
         out = []
         for key, idx, point, h, status, metrics, wall, err in self.db.execute(
                 "SELECT key, idx, point, scenario_hash, status, metrics, wall_time_s, error "
@@ -73,19 +90,27 @@ class Store:
             out.append({"key": key, "idx": idx, "point": json.loads(point),
                         "scenario_hash": h, "status": status, "metrics": json.loads(metrics),
                         "wall_time_s": wall, "error": err})
+        if tasks is not None:
+            by_key = {r["key"]: r for r in out}
+            out = [by_key[t["key"]] for t in tasks if t["key"] in by_key
+                   and by_key[t["key"]]["scenario_hash"] == t.get("scenario_hash",
+                                                                  by_key[t["key"]][
+                                                                      "scenario_hash"])]
         return out
 
-    def export_csv(self, path: str | Path, variables, metrics, timing: bool = True) -> None:
+    def export_csv(self, path: str | Path, variables, metrics, timing: bool = True,
+                   tasks: list[dict] | None = None) -> None:
         """``study.csv``: index, variables, status, the metrics, wall time, error.
 
-        ``timing=False`` leaves the wall time out (a file that reruns reproduce exactly).
+        ``timing=False`` leaves the wall time out (a file that reruns reproduce exactly);
+        ``tasks``: the rows of these tasks only (:meth:`rows`).
         """
         cols = ["idx", *variables, "status", *metrics, *(["wall_time_s"] if timing else []),
                 "scenario_hash", "error"]
         write_rows(path, [{"idx": r["idx"], **r["point"], "status": r["status"],
                            **{m: r["metrics"].get(m) for m in metrics},
                            "wall_time_s": r["wall_time_s"], "scenario_hash": r["scenario_hash"],
-                           "error": r["error"]} for r in self.rows()], cols, missing="")
+                           "error": r["error"]} for r in self.rows(tasks)], cols, missing="")
 
     def close(self) -> None:
         """Close the database."""

@@ -125,7 +125,7 @@ def test_bare_command_prints_the_usage(capsys):
 
 
 @pytest.mark.parametrize("command", ["simulate", "steady", "optimize", "compare", "linearize",
-                                     "study", "track", "reproduce"])
+                                     "study", "track", "replay", "reproduce"])
 def test_every_help_shows_an_example(command, capsys):
     with pytest.raises(SystemExit) as exc:
         main([command, "--help"])
@@ -133,7 +133,7 @@ def test_every_help_shows_an_example(command, capsys):
     text = capsys.readouterr().out
     example = text.split("example:")[1].strip().splitlines()[0]
     assert example.startswith(f"atvsteer {command} ")
-    if command != "reproduce":  # the example's scenario file exists in the repository
+    if command not in ("reproduce", "replay"):  # the example's file is in the repository
         from pathlib import Path
 
         case = example.split()[2]

@@ -2,6 +2,7 @@
 
 import csv
 
+import numpy as np
 import pytest
 from test_hostile import assert_refused, run_cli
 
@@ -64,18 +65,25 @@ def test_compare_writes_table_figures_and_winners(tmp_path, capsys):
     assert "Winner per metric" in md and "Does the articulated vehicle still win" in md
 
 
-def test_a_layout_beyond_its_reach_is_reported_not_crashed(tmp_path, capsys):
-    # the coupled vehicle with a skid-steered rear turns wide: its smallest steady radius
-    # (steady solver, eps up to 3) is far above the U-turn's 2 m
+def test_a_row_whose_baseline_fails_is_still_attempted(tmp_path, capsys):
+    """The coupled vehicle with a skid-steered rear on the scale-model U-turn of 2 m.
+
+    Steady turns down to R = 0.99 m exist for it (eps 1.8, hitch 56.9 deg: the steady
+    search over the whole hitch range finds them), so the row is solved, not skipped.
+    Its baseline spins out of the path, so the optimiser starts from the kinematic
+    guess, and what the row says is what the optimiser said.
+    """
     code, lines = run_cli(tmp_path, capsys, "compare", UTURN)
-    assert code == 0, lines
     rows = {(r["layout"], r["kind"]): r for r in _rows(tmp_path / "out")}
-    bad = rows["coupled_tracks", "optimal"]
-    assert bad["status"] == "infeasible"
-    assert "smallest steady turning radius" in bad["reason"]
-    assert rows["coupled_tracks", "baseline"]["status"] == "infeasible"
+    opt, base = rows["coupled_tracks", "optimal"], rows["coupled_tracks", "baseline"]
+    assert opt["guess"] == "kinematic"
+    assert base["status"] == "not_converged" and "did not reach the end" in base["reason"]
+    if opt["status"] != "ok":
+        assert ("IPOPT" in opt["reason"] or "solver" in opt["reason"]), opt["reason"]
+        assert "the smallest steady turn found has R = 0.989 m" in opt["reason"]
+        assert any(f"coupled_tracks: {opt['status']}" in line for line in lines)
     assert rows["single", "optimal"]["status"] == "ok"
-    assert any("coupled_tracks: infeasible" in line for line in lines)
+    assert code == (1 if opt["status"] == "not_converged" else 0), lines
 
 
 def test_kinematic_reach_is_checked_per_layout(tmp_path, capsys):
@@ -111,8 +119,8 @@ def test_acceptance_every_layout_converges_or_says_why(case):
     from atvsteer.scenarios.compare_run import load_comparison
     from atvsteer.scenarios.paper import CASES
 
-    problems, tr, spec = load_comparison(CASES / f"{case}.toml")
-    cmp = compare(problems, tr)
+    problems, tr, options = load_comparison(CASES / f"{case}.toml")
+    cmp = compare(problems, tr, options)
     for r in cmp.rows:
         if r["kind"] != "optimal":
             continue
@@ -121,6 +129,97 @@ def test_acceptance_every_layout_converges_or_says_why(case):
             assert r["reason"], r["layout"]
             continue
         sm = cmp.results[r["layout"]].summary
-        assert sm["objective"]["value_resim"] <= sm["objective"]["value_baseline"]
+        if sm["baseline_reached_end"]:
+            assert sm["objective"]["value_resim"] <= sm["objective"]["value_baseline"]
         assert sm["resim_error_m"] < 0.05 * sm["tolerance_m"]
         assert r["in_corridor"]
+
+
+def test_the_steady_search_finds_the_stable_tight_turns_of_the_towed_tracks():
+    """coupled_tracks at 0.2 m/s (scale model): the branch continued from straight
+    running turns wide (R > 5 m); starting across the hitch range finds the turns of
+    R = 3.25, 1.43 and 0.99 m at speed ratios 1.2, 1.5 and 1.8 (hitch 18.9, 41.2 and
+    56.9 deg), within the 60 deg hitch bound, as an independent implementation gives."""
+    import math
+
+    from atvsteer.dynamics import build_model
+    from atvsteer.dynamics.steady import SteadySolver
+    from atvsteer.ocp.compare import steady_reach
+    from atvsteer.scenarios.compare_run import load_comparison
+    from atvsteer.scenarios.paper import CASES
+
+    problems, _, _ = load_comparison(CASES / "compare_uturn.toml")
+    pr = problems["coupled_tracks"]
+    model = build_model(pr.vehicle)
+    reach = steady_reach(pr, model)
+    assert reach.radius == pytest.approx(0.99, abs=0.01)
+    assert reach.steer == pytest.approx(1.8) and reach.status == "ok"
+    assert math.degrees(reach.angle) == pytest.approx(56.9, abs=0.2)
+    sv = SteadySolver(model, pr.speed)
+    for eps, R, hitch in ((1.2, 3.25, 18.9), (1.5, 1.43, 41.2), (1.8, 0.99, 56.9)):
+        pts = [p for p in sv.multistart(eps, np.linspace(-1, 1, 9) * pr.hitch_max)
+               if p.status == "ok" and abs(p.x[6]) <= pr.hitch_max]
+        assert any(abs(p.outputs["turn_radius_front"] - R) < 0.01
+                   and abs(math.degrees(p.x[6]) - hitch) < 0.2 for p in pts), (eps, pts)
+
+
+def test_a_metric_fixed_or_incomparable_by_construction_wins_nothing():
+    from atvsteer.ocp.compare import METRICS, Comparison
+
+    def row(layout, **m):
+        r = {"layout": layout, "kind": "optimal", "status": "ok", "in_corridor": True}
+        r.update(dict.fromkeys(METRICS, 1.0))
+        r.update(m)
+        return r
+
+    rows = [row("articulated", peak_dF_FG=5e-10, steering_effort_s=0.1, torque=0.5),
+            row("single", peak_dF_FG=0.3, steering_effort_s=0.9, torque=0.8)]
+    fixed = {"articulated": {"peak_dF_FG": "the differentials fix F2 - F1"}, "single": {}}
+    torques = {"articulated": "the joint torque M", "single": "the yaw moment"}
+    cmp = Comparison(rows, {}, fixed, torques)
+    win, skip = cmp.winners(), cmp.excluded()
+    assert set(skip) == {"peak_dF_FG", "steering_effort_s"}
+    assert "peak_dF_FG" not in win and "steering_effort_s" not in win
+    assert win["torque"] == "articulated"
+    # between layouts with the same steering torque, the effort counts again
+    same = Comparison(rows, {}, {}, {"articulated": "M", "single": "M"})
+    assert same.winners()["steering_effort_s"] == "articulated"
+
+
+def test_compare_writes_each_layout_and_replay_plays_it_back(tmp_path, capsys):
+    import json
+
+    from atvsteer.dynamics.simulate import SimResult
+    from atvsteer.scenarios.cli import main
+
+    code, lines = run_cli(tmp_path, capsys, "compare", LANE)
+    assert code == 0, lines
+    out = tmp_path / "out"
+    md = (out / "compare.md").read_text()
+    assert "peak |F2 - F1|/G of a unit: not counted, the differentials fix" in md
+    assert "steering effort" in md and "not counted, it sets" in md
+    for lay in ("articulated", "single"):
+        for f in ("solution.csv", "resim.csv", "baseline.csv", "scenario.json"):
+            assert (out / lay / f).exists(), (lay, f)
+        assert json.loads((out / lay / "scenario.json").read_text())["layout"] == lay
+    rep = tmp_path / "rep"
+    assert main(["replay", str(out / "single"), "--out", str(rep)]) == 0
+    played = SimResult.load(rep / "timeseries.csv")
+    resim = SimResult.load(out / "single" / "resim.csv")
+    assert len(played.t) == len(resim.t)
+    np.testing.assert_allclose(played.t, resim.t, atol=1e-9)
+    dist = np.hypot(played["x_front"] - resim["x_front"], played["y_front"] - resim["y_front"])
+    assert np.max(dist) < 1e-6
+    summ = json.loads((rep / "summary.json").read_text())
+    assert summ["reached_end"] and summ["in_corridor"] and summ["layout"] == "single"
+    assert summ["max_distance_from_nodes_m"] < 0.05 * 0.1
+
+
+def test_replay_of_a_folder_without_a_solution_is_refused(tmp_path, capsys):
+    from atvsteer.scenarios.cli import main
+
+    (tmp_path / "empty").mkdir()
+    code = main(["replay", str(tmp_path / "empty"), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "scenario.json: missing" in err[0]
+    assert not (tmp_path / "o").exists()

@@ -332,7 +332,9 @@ def test_failure_during_the_run_cleans_up(tmp_path, capsys, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
 
 
-def test_baseline_failure_exits_1_with_diagnostics(tmp_path, capsys, monkeypatch):
+def test_a_failed_baseline_is_no_failed_problem(tmp_path, capsys, monkeypatch):
+    """The baseline is only a start: when it fails the optimiser starts from the
+    kinematic guess, and the summary says so (no objective against a partial run)."""
     import atvsteer.ocp.solver as solver_mod
 
     real = solver_mod.run_baseline
@@ -345,9 +347,13 @@ def test_baseline_failure_exits_1_with_diagnostics(tmp_path, capsys, monkeypatch
 
     monkeypatch.setattr(solver_mod, "run_baseline", failing)
     code, lines = run_cli(tmp_path, capsys, "optimize", OCP)
-    assert code == 1 and "baseline controller failed" in lines[-1]
     summ = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summ["success"] is False and "baseline" in summ["status"]
+    assert summ["guess"] == "kinematic" and summ["baseline_reached_end"] is False
+    assert summ["attempts"][0]["start"] == "kinematic"
+    assert summ["objective"]["value_baseline"] is None  # NaN: no full baseline run
+    assert summ["baseline_in_corridor"] is False
+    assert code == (0 if summ["success"] else 1), lines
+    assert summ["success"], summ["status"]
     assert (tmp_path / "out" / "baseline.csv").exists()
 
 

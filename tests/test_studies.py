@@ -225,3 +225,45 @@ def test_a_dask_worker_that_dies_midway_costs_no_row(tmp_path):
     run_study(study.tasks, pool, run_point, workers=2)
     assert len(store.rows()) == 8
     assert _metrics(store.rows()) == _metrics(pool.rows())
+
+
+def test_a_changed_base_scenario_reruns_its_points(tmp_path):
+    """Rows are keyed by the design point and the resolved scenario's hash: after the
+    base changes, a rerun into the same folder recomputes every point (no stale row)."""
+    text = _study(tmp_path, 'kind = "list"\n[design.variables]\n"front.bias" = [0.0, 0.05]')
+    (tmp_path / "study.toml").write_text(text)
+    out = tmp_path / "out"
+    first = run_study_folder(load_study(tmp_path / "study.toml"), out, timing=False)
+    assert first["run_now"] == 2
+    again = run_study_folder(load_study(tmp_path / "study.toml"), out, timing=False)
+    assert again["run_now"] == 0  # nothing changed: nothing to run
+    (tmp_path / "base.toml").write_text(BASE.replace("speed = 0.2", "speed = 0.3"))
+    changed = run_study_folder(load_study(tmp_path / "study.toml"), out, timing=False)
+    assert changed["run_now"] == 2 and changed["ok"] == 2
+    new_hashes = {t["key"]: t["scenario_hash"]
+                  for t in load_study(tmp_path / "study.toml").tasks}
+    store = Store(out / "study.sqlite")
+    try:
+        rows = store.rows()
+    finally:
+        store.close()
+    assert len(rows) == 2  # one row per point, the stale ones replaced
+    assert all(r["scenario_hash"] == new_hashes[r["key"]] for r in rows)
+    assert {r["point"]["front.bias"] for r in first["rows"]} == {0.0, 0.05}
+    speed = [r["metrics"]["final.vx_front"] for r in changed["rows"]]
+    assert all(v > 0.25 for v in speed), speed  # the 0.3 m/s runs, not the 0.2 m/s ones
+
+
+def test_a_shrunk_design_reports_its_own_points_only(tmp_path):
+    text = _study(tmp_path, 'kind = "list"\n[design.variables]\n"front.bias" = '
+                            '[0.0, 0.02, 0.04, 0.06]')
+    (tmp_path / "study.toml").write_text(text)
+    out = tmp_path / "out"
+    run_study_folder(load_study(tmp_path / "study.toml"), out, timing=False)
+    (tmp_path / "study.toml").write_text(text.replace("[0.0, 0.02, 0.04, 0.06]",
+                                                      "[0.0, 0.02, 0.03]"))
+    res = run_study_folder(load_study(tmp_path / "study.toml"), out, timing=False)
+    assert res["points"] == 3 and res["run_now"] == 1 and res["ok"] == 3
+    with open(out / "study.csv") as fh:
+        biases = [line.split(",")[1] for line in fh.read().splitlines()[1:]]
+    assert biases == ["0", "0.02", "0.03"]

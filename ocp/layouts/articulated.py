@@ -90,9 +90,20 @@ class Articulated(LayoutSpec):
         return self.assemble(pr, model, ("vx", "vy", "r", "zeta", "zeta_rate"), {}, controls,
                              "steer_rate", var)
 
+    steering_torque_name = "the joint torque M"
+
     def steering_torque(self, get, par):
         """The joint torque M of the steering actuator, N m."""
         return get("joint_torque")
+
+    def fixed_metrics(self, problem) -> dict:
+        """With fixed biases each differential sets F2 - F1 = b G of its unit."""
+        if problem.free_bias:
+            return {}
+        v = problem.vehicle
+        b = ", ".join(f"{u} {v.unit(u).bias:g}" for u in v.units)
+        return {"peak_dF_FG": f"the differentials fix F2 - F1 = b G of each unit "
+                              f"(b: {b}) for the articulated layout"}
 
     def min_turn_radius(self, problem) -> float:
         """R = (l' + l cos zeta) / sin zeta at the largest usable angle (zeta_reach)."""
@@ -126,6 +137,14 @@ class Articulated(LayoutSpec):
             return u, u
 
         return policy, None
+
+    def kinematic(self, problem, t, kappa):
+        """The no-slip articulation angle of each curvature, its rate as the command."""
+        lf, lr = self.pursuit_lengths(problem.vehicle)
+        zeta = np.clip(zeta_for_curvature(kappa, lf, lr), -problem.zeta_max, problem.zeta_max)
+        rate = np.gradient(zeta, t) if len(t) > 1 else 0 * zeta
+        return ({"r": problem.speed * kappa, "zeta": zeta, "zeta_rate": rate},
+                {"steer_rate": np.clip(rate, -problem.rate_max, problem.rate_max)})
 
     def control_series(self):
         """The commanded articulation rate (deg/s); freed biases (%)."""

@@ -250,6 +250,18 @@ class LayoutSpec:
         """The torque that steers the vehicle, N m (``get``: an output, ``par``: a parameter)."""
         raise NotImplementedError
 
+    #: What :meth:`steering_torque` is, in words: layouts whose steering torques are
+    #: different quantities are not compared on the steering effort.
+    steering_torque_name: str = ""
+
+    def fixed_metrics(self, problem) -> dict:
+        """Comparison metrics this layout fixes by construction: metric -> why.
+
+        A metric that a layout cannot vary (for example |F2 - F1| of a unit whose
+        differential sets it) decides no winner in a comparison.
+        """
+        return {}
+
     def lqr_states(self, layout: Layout) -> tuple[str, ...]:
         """The states the tracking LQR feeds back (default: all but the time ``t``).
 
@@ -281,6 +293,16 @@ class LayoutSpec:
 
         Returns (policy, columns): ``policy(obs) -> (u_start, u_end)``; ``columns(res)``
         adds the layout's actuator states and control rates to the run.
+        """
+        raise NotImplementedError
+
+    def kinematic(self, problem, t, kappa) -> tuple[dict, dict]:
+        """The no-slip steady turn at each path curvature: (states, inputs) by name.
+
+        ``t`` (s) and ``kappa`` (1/m) are samples along the path driven at V0. The
+        states and inputs a layout steers with (the others are straight running at
+        V0); they make the initial guess when the baseline cannot drive the path
+        (:func:`ocp.guess.kinematic_run`).
         """
         raise NotImplementedError
 

@@ -76,6 +76,8 @@ class SkidSteering(LayoutSpec):
         """Dv = V_t2 - V_t1 from the track speed inputs of a run."""
         return {"dv": columns["u_vt_right"] - columns["u_vt_left"]}
 
+    steering_torque_name = "the yaw moment (F2 - F1) B/2 of the front tracks"
+
     def steering_torque(self, get, par):
         """The yaw moment (F_2 - F_1) B / 2 of the front unit's tracks, N m."""
         return (get("F_front_right") - get("F_front_left")) * par("front.tread") / 2
@@ -127,6 +129,12 @@ class SkidSteering(LayoutSpec):
 
         return policy, columns
 
+    def kinematic(self, problem, t, kappa):
+        """The no-slip track speed difference B V0 kappa (within its bound)."""
+        V0 = problem.speed
+        dv = np.clip(problem.vehicle.front.tread * V0 * kappa, -problem.dv_max, problem.dv_max)
+        return {"r": V0 * kappa}, {"vt_left": V0 - dv / 2, "vt_right": V0 + dv / 2}
+
     def control_series(self):
         """The rate of the track speed difference, m/s^2."""
         return [Series("u_dv_rate", lambda c: c["u_dv_rate"],
@@ -170,3 +178,14 @@ class Coupled(SkidSteering):
                                     description="hitch angle rate")
         return self.assemble(pr, model, self.model_states, {"dv": "dv_rate"}, ("dv_rate",),
                              "dv_rate", var)
+
+    def kinematic(self, problem, t, kappa):
+        """Skid steering's, and the towed unit's no-slip hitch angle (within hitch_max)."""
+        from .articulated import zeta_for_curvature
+
+        states, inputs = super().kinematic(problem, t, kappa)
+        lf, lr = self.pursuit_lengths(problem.vehicle)
+        zeta = np.clip(zeta_for_curvature(kappa, lf, lr), -problem.hitch_max,
+                       problem.hitch_max)
+        states.update(zeta=zeta, zeta_rate=np.gradient(zeta, t) if len(t) > 1 else 0 * zeta)
+        return states, inputs
