@@ -162,7 +162,9 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
             xs += [x - reach, x + reach]
             ys += [y - reach, y + reach]
         plane.plot(run["x_front"], run["y_front"], "-", color=color, lw=0.6, alpha=0.35)
-        trace, = plane.plot([], [], "-", color=color, lw=1.4, label=f"{label}: front CG")
+        failed = "" if run.success else " (run failed)"
+        trace, = plane.plot([], [], "-", color=color, lw=1.4,
+                            label=f"{label}: front CG{failed}")
         patches = []
         for _ in units:
             hull = Polygon(np.zeros((4, 2)), closed=True, fc=color, alpha=0.25, ec=color)
@@ -171,7 +173,9 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
             for p in (hull, left, right):
                 plane.add_patch(p)
             patches.append((hull, left, right))
-        link, = plane.plot([], [], "-", color=color, lw=1.5) if len(units) == 2 else (None,)
+        # the CG-joint-CG link in grey: in the trace's colour it read as a kink in the path
+        link, = plane.plot([], [], "-", color="0.3", lw=1.2, marker="o", ms=2.5) \
+            if len(units) == 2 else (None,)
         moving.append((run, vehicles[label], units, trace, patches, link, color))
     # the view: everything at every time, or a window that follows the vehicle
     allx, ally = np.concatenate(xs), np.concatenate(ys)
@@ -188,6 +192,11 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
     plane.grid(True, alpha=0.3)
     plane.legend(loc="best", fontsize=8)
     clock = plane.text(0.02, 0.97, "", transform=plane.transAxes, va="top", fontsize=9)
+    # a run that failed (a jackknife, an integration that broke off) says so where it ends
+    ended = [plane.text(0.02, 0.90 - 0.05 * k, "", transform=plane.transAxes, va="top",
+                        fontsize=8, color="C3")
+             for k, (run, *_) in enumerate(moving) if not run.success]
+    failures = [(label, run) for label, run in runs.items() if not run.success]
     # against time: the articulation angle and the front sprocket forces
     for run, vehicle, units, *_, color in moving:
         if "zeta" in run.columns:
@@ -236,6 +245,10 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
         for line in now:
             line.set_xdata([t_now, t_now])
         clock.set_text(f"t = {t_now:.1f} s")
+        for text, (label, run) in zip(ended, failures, strict=True):
+            stop = run.t[-1] if len(run.t) else 0.0
+            text.set_text(f"{label} stopped at t = {stop:.1f} s: "
+                          f"{run.stats.get('message', 'failed')}"[:90] if t_now >= stop else "")
 
     out = Path(path)
     writer = PillowWriter(fps=fps)

@@ -9,7 +9,8 @@ import numpy as np
 
 from .simulate import SimResult
 
-__all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power", "subplots"]
+__all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power", "subplots",
+           "same_line"]
 
 
 def subplots(*args, figsize=None, ax=None, **kwargs):
@@ -29,6 +30,14 @@ def subplots(*args, figsize=None, ax=None, **kwargs):
 
     fig = Figure(figsize=figsize)
     return fig, fig.subplots(*args, **kwargs)
+
+
+def same_line(a, b) -> bool:
+    """Whether two series would draw as one line (equal to 1e-6 of their size)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    scale = max(float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)),
+                1e-300)
+    return bool(a.shape == b.shape and np.max(np.abs(a - b), initial=0.0) <= 1e-6 * scale)
 
 
 def _two(res: SimResult) -> bool:
@@ -55,6 +64,10 @@ def plot_forces(res: SimResult, title: str = "", ax=None):
     fig, ax = subplots(figsize=(7, 4), ax=ax)
     units = ("front", "rear") if _two(res) else ("front",)
     for unit, ls in zip(units, ("-", "--"), strict=False):
+        left, right = res[f"FG_{unit}_left"], res[f"FG_{unit}_right"]
+        if same_line(left, right):  # one line, said so: no legend entry without a line
+            ax.plot(res.t, left, ls, label=f"{unit} F1/G = F2/G (left = right)")
+            continue
         for side, label in (("left", "F1/G (left)"), ("right", "F2/G (right)")):
             ax.plot(res.t, res[f"FG_{unit}_{side}"], ls, label=f"{unit} {label}")
     ax.axhline(0, color="k", lw=0.5)

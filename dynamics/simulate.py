@@ -151,7 +151,9 @@ def _segments(duration: float, sample_dt: float, breakpoints):
     cuts = sorted({0.0, duration, *(b for b in breakpoints if 0 < b < duration)})
     segs = []
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
-        inside = times[(times > a + 1e-12) & (times < b - 1e-12)]
+        # the samples strictly inside, with the tolerance of _is_sample: a sample within
+        # 1e-9 s of a cut is the cut's (written once, where the cut ends a segment)
+        inside = times[(times > a + 1e-9) & (times < b - 1e-9)]
         while len(inside) > CHUNK:
             # cut at a sample time; the piece's end is written as a sample
             cut = float(inside[CHUNK - 1])
@@ -247,8 +249,10 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
                        f"({found.group(1) if found else str(err).splitlines()[-1][-80:]})")
             break
         xf, zf = res["xf"], res["zf"]
-        keep = len(inside) + (1 if _is_sample(b, times) else 0)  # a breakpoint may fall
-        xs += list(xf[:keep])  # between samples: integrate to it, do not write it
+        # a breakpoint may fall between samples: integrate to it, do not write it; one
+        # within 1e-9 s of the segment's start sample (already written) is no new sample
+        keep = len(inside) + (1 if _is_sample(b, times) and b - a > 1e-9 else 0)
+        xs += list(xf[:keep])
         zs += list(zf[:keep])
         xk, zk = xf[-1], zf[-1]
         if progress is not None:

@@ -314,6 +314,9 @@ def from_waypoints(points, smoothing: float = 0.0) -> Path:
     dx, dy = sx(q, 1), sy(q, 1)
     ddx, ddy = sx(q, 2), sy(q, 2)
     speed = np.hypot(dx, dy)
+    if not np.all(speed > 1e-9 * max(1.0, chord[-1])):  # the spline stops: a reversal
+        raise ValueError("the path's curvature is not finite: the waypoints reverse or "
+                         "turn back on themselves")
     kap = (dx * ddy - dy * ddx) / speed**3
     s = np.concatenate([[0.0], np.cumsum(np.diff(q) * (speed[1:] + speed[:-1]) / 2)])
     start = (float(sx(0.0)), float(sy(0.0)), math.atan2(dy[0], dx[0]))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from atvsteer.dynamics.plots import subplots
+from atvsteer.dynamics.plots import same_line, subplots
 
 __all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_slip",
            "plot_compare_paths", "plot_compare_controls", "plot_compare_forces",
@@ -20,10 +20,16 @@ __all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_sl
 def _path_axes(path, tolerance: float, color, ax=None):
     """A figure with the plane (the corridor filled, the path) above, e_y below.
 
-    ``ax``: the two axes to draw into (default a new figure).
+    The plane's panel is as high as the path's extent needs at equal scales (a lane
+    change of 30 m by 3.5 m gets a flat panel, not one mostly empty); the corridor is
+    seen at its true width in the lower panel. ``ax``: the two axes to draw into
+    (default a new figure).
     """
-    fig, (ax, bx) = subplots(2, 1, figsize=(9, 8), gridspec_kw={"height_ratios": [3, 1]},
-                             ax=ax)
+    pad = 0.08 * max(np.ptp(path.x), np.ptp(path.y), 1e-9)
+    aspect = (np.ptp(path.y) + 2 * pad) / (np.ptp(path.x) + 2 * pad)
+    top = float(np.clip(8.4 * aspect, 1.6, 7.0))  # inches of the plane at 8.4 in wide
+    fig, (ax, bx) = subplots(2, 1, figsize=(9, top + 3.2),
+                             gridspec_kw={"height_ratios": [top, 2.2]}, ax=ax)
     s = path.s
     lx, ly = path.to_cartesian(s, np.full_like(s, tolerance))
     rx, ry = path.to_cartesian(s, np.full_like(s, -tolerance))
@@ -115,12 +121,18 @@ def plot_ocp_controls(res, title: str = "", ax=None):
 def plot_ocp_forces(res, title: str = "", ax=None):
     """Sprocket forces F/G of every track against time."""
     fig, ax = subplots(figsize=(9, 5), ax=ax)
-    tracks = [(u, s) for u in ("front", "rear") for s in ("left", "right")
-              if f"FG_{u}_{s}" in res.columns]
-    for k, (u, s) in enumerate(tracks):
+    tracks = []  # (unit, sides drawn as one line, label)
+    for u in ("front", "rear"):
+        if f"FG_{u}_left" not in res.columns:
+            continue
+        if same_line(res[f"FG_{u}_left"], res[f"FG_{u}_right"]):  # an open differential
+            tracks.append((u, "left", "left = right"))
+        else:
+            tracks += [(u, "left", "left"), (u, "right", "right")]
+    for k, (u, s, name) in enumerate(tracks):
         col = f"FG_{u}_{s}"
         if res.resim is not None:
-            ax.plot(res.resim.t, res.resim[col], f"C{k}-", lw=1, label=f"{u} {s} (re-sim.)")
+            ax.plot(res.resim.t, res.resim[col], f"C{k}-", lw=1, label=f"{u} {name} (re-sim.)")
         ax.plot(res["t"], res[col], f"C{k}o", ms=2)
         if res.baseline is not None:
             ax.plot(res.baseline.t, res.baseline[col], ":", color=f"C{k}", lw=0.8)

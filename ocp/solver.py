@@ -82,11 +82,13 @@ class OcpResult:
         """Column ``name`` at the nodes."""
         return self.columns[name]
 
-    def save(self, folder, summary: bool = True, nlp: bool = True) -> None:
+    def save(self, folder, summary: bool = True, nlp: bool = True,
+             resim: bool = True) -> None:
         """Write the result into ``folder``.
 
         Files: ``solution.csv``, ``summary.json`` (unless ``summary`` is false),
-        ``resim.csv``, ``baseline.csv`` and ``nlp_solution.npz`` (unless ``nlp`` is
+        ``resim.csv`` (unless ``resim`` is false: :func:`replay` makes it again from
+        ``solution.csv``), ``baseline.csv`` and ``nlp_solution.npz`` (unless ``nlp`` is
         false).
         """
         folder = FsPath(folder)
@@ -94,7 +96,7 @@ class OcpResult:
         if summary:
             (folder / "summary.json").write_text(json.dumps(to_jsonable(self.summary),
                                                             indent=2, allow_nan=False) + "\n")
-        if self.resim is not None:
+        if resim and self.resim is not None:
             self.resim.save(folder / "resim.csv")
         if self.baseline is not None:
             self.baseline.save(folder / "baseline.csv")

@@ -72,7 +72,10 @@ class Objective:
         Term -> weight.
     value_nlp, value_resim, value_baseline : float
         The scaled objective at the optimiser's solution, on its re-simulation and on
-        the baseline run (dimensionless: each term over its baseline value).
+        the baseline run (dimensionless: each term over its value on the initial
+        guess). ``value_nlp`` is the NLP's objective and includes the control-rate
+        regularisation; the other two are the objective terms alone. NaN for a baseline
+        that did not reach the end of the path.
     improvement_vs_baseline_percent : float
     term_scales : dict
         Term -> its value on the initial guess (the scale it is divided by).

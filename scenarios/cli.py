@@ -134,9 +134,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
     def add(name, helptext):
-        return sub.add_parser(name, help=helptext, description=helptext[0].upper()
-                              + helptext[1:] + ".", epilog=f"example:\n  {EXAMPLES[name]}",
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+        sp = sub.add_parser(name, help=helptext, description=helptext[0].upper()
+                            + helptext[1:] + ".", epilog=f"example:\n  {EXAMPLES[name]}",
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
+        sp.add_argument("--quiet", action="store_true",
+                        help="no progress lines on stderr (warnings and errors still)")
+        return sp
 
     for name, helptext in (("simulate", "simulate a scenario"),
                            ("steady", "steady turning sweep of a scenario"),
@@ -179,11 +182,13 @@ def main(argv=None) -> int:
 
     0 success; 1 a run that failed (solver, integrator, jackknife; its diagnostics are
     written) or could not write its output; 2 bad input (one line naming the key or
-    value, nothing written); 130 interrupted by Ctrl-C (nothing written, earlier
-    output untouched). No traceback reaches the user: an unexpected error is reported
-    in one line (set ``ATVSTEER_DEBUG=1`` to see the traceback).
+    value, nothing written); 130 interrupted by Ctrl-C, 143 terminated by SIGTERM
+    (nothing written, earlier output untouched). No traceback reaches the user: an
+    unexpected error is reported in one line (set ``ATVSTEER_DEBUG=1`` to see the
+    traceback).
     """
-    from atvsteer.dynamics.interrupt import interrupted, interruptible
+    from atvsteer.dynamics.interrupt import Terminated, interrupted, interruptible, terminated
+    from atvsteer.studies.errors import StudyError
 
     from .errors import ScenarioError
     from .output import check_output_place
@@ -193,6 +198,9 @@ def main(argv=None) -> int:
     if args.command is None:  # a bare ``atvsteer``: the usage and the commands
         parser.print_help()
         return 0
+    from .console import QUIET
+
+    QUIET["on"] = bool(getattr(args, "quiet", False))
     try:
         with interruptible():
             check_output_place(args.out)
@@ -200,6 +208,12 @@ def main(argv=None) -> int:
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except StudyError as err:  # a store or a Dask cluster the run cannot use
+        print(f"error: {err}", file=sys.stderr)
+        return err.status
+    except Terminated:
+        print("error: terminated (SIGTERM); nothing written", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("error: interrupted (Ctrl-C); nothing written", file=sys.stderr)
         return 130
@@ -213,6 +227,9 @@ def main(argv=None) -> int:
         return 1
     except Exception as err:  # the promise: no traceback, one line
         if interrupted():  # a Ctrl-C that surfaced as another error inside a C call
+            if terminated():
+                print("error: terminated (SIGTERM); nothing written", file=sys.stderr)
+                return 143
             print("error: interrupted (Ctrl-C); nothing written", file=sys.stderr)
             return 130
         if os.environ.get("ATVSTEER_DEBUG"):

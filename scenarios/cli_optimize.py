@@ -20,8 +20,24 @@ from .output import save_figure, staged_output, write_json
 __all__ = ["cmd_optimize"]
 
 
+def _times(sm, start: float) -> str:
+    """The whole command's wall time and its split, in words."""
+    import time
+
+    total = time.perf_counter() - start
+    rest = sm["wall_time_s"] - sm["build_wall_time_s"] - sm["baseline_wall_time_s"] - \
+        sm["solve_wall_time_s"]
+    return (f"{total:.1f} s in all (NLP build {sm['build_wall_time_s']:.1f} s, baseline "
+            f"{sm['baseline_wall_time_s']:.1f} s, solver {sm['solve_wall_time_s']:.1f} s, "
+            f"re-simulation and checks {rest:.1f} s, writing "
+            f"{total - sm['wall_time_s']:.1f} s)")
+
+
 def cmd_optimize(args) -> int:
     """Entry of ``atvsteer optimize``."""
+    import time
+
+    start = time.perf_counter()
     from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
     from atvsteer.ocp.problem import min_turn_radius, reach_text
 
@@ -55,9 +71,9 @@ def cmd_optimize(args) -> int:
     sm = res.summary
     if not res.success:
         print(f"error: {s.name}: {sm['status']}; solver status {sm['solver_status']}, "
-              f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, constraint "
-              f"violation {sm['constraint_violation']:.2e}, resim_error_m = "
-              f"{sm['resim_error_m']:.2e}; diagnostics written to {args.out}", file=sys.stderr)
+              f"{sm['iterations']} iterations, constraint violation "
+              f"{sm['constraint_violation']:.2e}, resim_error_m = {sm['resim_error_m']:.2e}; "
+              f"{_times(sm, start)}; diagnostics written to {args.out}", file=sys.stderr)
         if sm["solver_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed"):
             r_path = 1 / max(float(abs(problem.path.kappa).max()), 1e-12)
             bound = f"ocp.{problem.spec.reach_option}"
@@ -81,7 +97,7 @@ def cmd_optimize(args) -> int:
                    f"{ob['improvement_vs_baseline_percent']:.1f} % lower{base_note}")
     line = (f"{s.name}: {sm['status']}; {ob['name']} = {ob['value_resim']:.4g} "
             f"({against}), "
-            f"{sm['iterations']} iterations, {sm['solve_wall_time_s']:.2f} s, resim_error_m = "
-            f"{sm['resim_error_m']:.2e}; wrote {args.out}")
+            f"{sm['iterations']} iterations, resim_error_m = {sm['resim_error_m']:.2e}; "
+            f"{_times(sm, start)}; wrote {args.out}")
     print(line)
     return 0

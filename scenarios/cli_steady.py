@@ -22,7 +22,8 @@ def cmd_steady(args) -> int:
                                          "rows": rows})
         save_figure(plot_steady({s.name: rows}, f"{s.name}: steady turning"),
                     out / "steady.png")
-    n_bad = sum(r["status"] == "no_solution" for r in rows)
-    print(f"{s.name}: {len(rows)} steady turns, {n_bad} without a steady state; "
-          f"wrote {args.out}")
+    counts = {st: sum(r["status"] == st for r in rows)
+              for st in ("ok", "unstable", "spin", "hitch_limit", "no_solution")}
+    said = ", ".join(f"{n} {st}" for st, n in counts.items() if n)
+    print(f"{s.name}: {len(rows)} swept inputs ({said}); wrote {args.out}")
     return 0

@@ -163,12 +163,13 @@ def write_comparison(out, run: CompareRun, title: str) -> str:
     ``compare.csv``, ``compare.md``, the four figures (paths in the corridor, steering
     inputs, front-unit sprocket forces F/G, slip power per unit weight; every optimum
     re-simulated, a failed one dotted) and, per solved layout, a folder
-    ``<layout>/`` with the optimiser's nodes, the re-simulation and the baseline run in
-    ``atvsteer optimize``'s schema (``solution.csv``, ``resim.csv``, ``baseline.csv``)
-    and the layout's scenario (``scenario.json``), so that ``atvsteer replay
-    <out>/<layout>`` plays its optimum back. (No per-layout ``summary.json``: its wall
-    times would make every rerun's files differ; the command's ``summary.json`` holds
-    every layout's.)
+    ``<layout>/`` with the optimiser's nodes and the baseline run in ``atvsteer
+    optimize``'s schema (``solution.csv``, ``baseline.csv``) and the layout's scenario
+    (``scenario.json``), so that ``atvsteer replay <out>/<layout>`` plays its optimum
+    back (the re-simulation, to the last digits). No per-layout ``summary.json`` (its
+    wall times would make every rerun's files differ; the command's ``summary.json``
+    holds every layout's) and no ``resim.csv`` (replay makes it; it would double the
+    size of a comparison's files).
     """
     comparison, problems = run.comparison, run.problems
     from atvsteer.ocp.plots import (
@@ -197,7 +198,7 @@ def write_comparison(out, run: CompareRun, title: str) -> str:
     for name, r in res.items():
         folder = out / name
         folder.mkdir(exist_ok=True)
-        r.save(folder, summary=False, nlp=False)
+        r.save(folder, summary=False, nlp=False, resim=False)
         (folder / "scenario.json").write_text(json.dumps(run.scenarios[name], indent=2) + "\n")
     return table
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 import sys
 
-__all__ = ["SIM_COLUMNS", "SIM_COLUMNS_TWO", "sim_columns", "stage_printer",
+__all__ = ["SIM_COLUMNS", "SIM_COLUMNS_TWO", "sim_columns", "stage_printer", "quiet",
            "write_animation"]
 
 SIM_COLUMNS = ("x_front", "y_front", "yaw_front", "vx_front", "vy_front", "yaw_rate_front",
@@ -26,18 +26,26 @@ def sim_columns(names) -> list[str]:
     return first + [n for n in names if n not in first and n not in states]
 
 
-def stage_printer(name: str):
-    """A ``progress(stage)`` callback: one line per stage on stderr.
+#: Set by a command's ``--quiet`` (or ``ATVSTEER_QUIET=1``): no progress lines.
+QUIET = {"on": False}
 
-    Only on a terminal, or where the environment sets ``ATVSTEER_PROGRESS=1`` (logs).
+
+def quiet() -> bool:
+    """Whether progress lines are silenced (``--quiet`` or ``ATVSTEER_QUIET=1``)."""
+    return QUIET["on"] or os.environ.get("ATVSTEER_QUIET") == "1"
+
+
+def stage_printer(name: str):
+    """A ``progress(stage)`` callback: one line per stage on stderr, with the time so far.
+
+    On a terminal and in a log alike (a stage can take minutes), unless :func:`quiet`.
     """
     import time
 
     start = time.perf_counter()
-    tty = sys.stderr.isatty() or os.environ.get("ATVSTEER_PROGRESS") == "1"
 
     def say(stage: str) -> None:
-        if tty:
+        if not quiet():
             print(f"{name}: [{time.perf_counter() - start:6.1f} s] {stage} ...", file=sys.stderr,
                   flush=True)
 

@@ -100,7 +100,7 @@ def _commit(stage: Path, out: Path) -> None:
     files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
     blocked = hasattr(signal, "pthread_sigmask")
     if blocked:
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
         out.mkdir(parents=True, exist_ok=True)
         old = _read_manifest(out)
@@ -119,7 +119,7 @@ def _commit(stage: Path, out: Path) -> None:
         (out / MANIFEST).write_text(json.dumps({"files": files}, indent=1) + "\n")
     finally:
         if blocked:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
 def write_json(path: Path, data: dict) -> None:

@@ -15,6 +15,8 @@ import hashlib
 import json
 import time
 
+from atvsteer.dynamics.interrupt import check
+
 __all__ = ["run_point", "scenario_hash", "COMMANDS"]
 
 COMMANDS = ("simulate", "steady", "optimize")
@@ -112,6 +114,10 @@ def _track(s, task):
     return not bad, m, "; ".join(f"{n}: {msg}" for n, msg in bad.items())
 
 
+#: The runner of each study command: scenario -> (ok, metrics, message).
+_RUNNERS = {"simulate": _simulate, "steady": _steady, "optimize": _optimize}
+
+
 def scenario_hash(s) -> str:
     """SHA-256 of a scenario as resolved (every parameter as used, defaults included).
 
@@ -140,12 +146,12 @@ def run_point(task: dict) -> dict:
         if task["command"] == "track":  # a Monte Carlo sample: the profile is in the task
             ok, metrics, message = _track(s, task)
         else:
-            ok, metrics, message = {"simulate": _simulate, "steady": _steady,
-                                    "optimize": _optimize}[task["command"]](s)
+            ok, metrics, message = _RUNNERS[task["command"]](s)
         row.update(status="ok" if ok else "failed", metrics=metrics, error=message)
     except KeyboardInterrupt:
         raise
     except Exception as err:  # the point's row says what went wrong
+        check()  # a Ctrl-C or SIGTERM that a CasADi call turned into this error: no row
         row.setdefault("scenario_hash", "")
         row.update(status="error", metrics={},
                    error=f"{type(err).__name__}: {' '.join(str(err).split())[:300]}")

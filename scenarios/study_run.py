@@ -31,11 +31,11 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
 from atvsteer.studies.design import Design, apply_point, point_key
-from atvsteer.studies.runner import run_study, run_study_dask
+from atvsteer.studies.runner import connect, run_study, run_study_dask
 from atvsteer.studies.store import Store
 
 from .errors import ScenarioError, validation_line
-from .loader import parse_scenario, read_toml
+from .loader import parse_scenario, read_toml, require_steering
 from .points import run_point, scenario_hash
 
 __all__ = ["study_tasks", "command_of", "StudySpec", "Study", "load_study", "run_study_folder"]
@@ -105,6 +105,23 @@ def command_of(base: dict) -> str:
     return "optimize" if "path" in base else "steady" if "sweep" in base else "simulate"
 
 
+def _check_optimize(s):
+    from .ocp_run import problem_from_scenario
+
+    problem_from_scenario(s)
+
+
+def _check_steady(s):
+    from .steady_run import sweep_values
+
+    sweep_values(s)
+
+
+#: What each command needs of a point's scenario (a one-line ScenarioError if it lacks it).
+_COMMAND_CHECK = {"simulate": require_steering, "steady": _check_steady,
+                  "optimize": _check_optimize}
+
+
 def study_tasks(base: dict, design: Design, command: str | None = None,
                 source: str = "<study>") -> list[dict]:
     """The tasks of a study: ``base`` (a scenario as a dict) at every point of ``design``.
@@ -125,6 +142,7 @@ def study_tasks(base: dict, design: Design, command: str | None = None,
         scen = apply_point(base, point)
         try:
             s = parse_scenario(scen, source)  # every point valid before any runs
+            _COMMAND_CHECK[command](s)  # and valid for its command
         except ScenarioError as err:
             raise ScenarioError(f"design point {idx} {point}: {err}") from None
         tasks.append({"key": point_key(point), "idx": idx, "point": point,
@@ -144,23 +162,30 @@ def run_study_folder(study: Study, out, workers: int = 1, progress=None,
     counts: points, run now, ok, failed, error.
     """
     out = Path(out)
-    created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
-    store = Store(out / "study.sqlite")
+    client, cluster = connect(dask) if dask else (None, None)  # before anything is written
     try:
-        if study.spec.metrics:
-            _check_metrics(study, store, out, created)
-        if dask:
-            n_run = run_study_dask(study.tasks, store, dask, run_point, progress)
-        else:
-            n_run = run_study(study.tasks, store, run_point, workers, progress)
-        rows = store.rows(study.tasks)  # the current design's rows only
-        variables = list(study.design.variables)
-        names = sorted({m for r in rows for m in r["metrics"]})
-        keep = study.spec.metrics or names
-        store.export_csv(out / "study.csv", variables, keep, timing, study.tasks)
+        created = not out.exists()
+        out.mkdir(parents=True, exist_ok=True)
+        store = Store(out / "study.sqlite")
+        try:
+            if study.spec.metrics or study.spec.pareto:
+                _check_metrics(study, store, out, created)
+            if client is not None:
+                n_run = run_study_dask(study.tasks, store, client, run_point, progress)
+            else:
+                n_run = run_study(study.tasks, store, run_point, workers, progress)
+            rows = store.rows(study.tasks)  # the current design's rows only
+            variables = list(study.design.variables)
+            names = sorted({m for r in rows for m in r["metrics"]})
+            keep = study.spec.metrics or names
+            store.export_csv(out / "study.csv", variables, keep, timing, study.tasks)
+        finally:
+            store.close()
     finally:
-        store.close()
+        if client is not None:
+            client.close()
+            if cluster is not None:
+                cluster.close()
     from atvsteer.studies.plots import write_study_figures
 
     write_study_figures(out, rows, variables, keep, study.spec.pareto, study.design.kind)
@@ -182,7 +207,8 @@ def _check_metrics(study: Study, store: Store, out: Path, created: bool) -> None
         store.add(row)
         rows = [row]
     names = set(rows[0]["metrics"])
-    bad = [m for m in study.spec.metrics if m not in names]
+    wanted = [*(study.spec.metrics or []), *(study.spec.pareto or [])]
+    bad = [m for m in wanted if m not in names]
     if bad:
         store.close()
         if created:
@@ -190,5 +216,6 @@ def _check_metrics(study: Study, store: Store, out: Path, created: bool) -> None
 
             shutil.rmtree(out, ignore_errors=True)
         close = sorted(names, key=lambda n: (bad[0].split(".")[-1] not in n, n))[:6]
-        raise ScenarioError(f"{study.source}: metrics: {bad[0]!r} is no metric of a "
+        key = "metrics" if bad[0] in (study.spec.metrics or []) else "pareto"
+        raise ScenarioError(f"{study.source}: {key}: {bad[0]!r} is no metric of a "
                             f"{study.command} run (for example: {', '.join(close)})")

@@ -12,6 +12,7 @@ from them and the point runner are :mod:`atvsteer.scenarios.study_run` and
 """
 
 from .design import DESIGN_KINDS, Design, apply_point, point_key
+from .errors import StudyError
 from .montecarlo import GROUPS, MonteCarlo
 from .robustness import run_robustness
 from .runner import run_study, run_study_dask
@@ -24,6 +25,7 @@ __all__ = [
     "MonteCarlo",
     "run_robustness",
     "Store",
+    "StudyError",
     "apply_point",
     "point_key",
     "run_study",

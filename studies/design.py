@@ -14,10 +14,14 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 
 import numpy as np
 
-__all__ = ["Design", "point_key", "apply_point", "DESIGN_KINDS"]
+__all__ = ["Design", "point_key", "apply_point", "DESIGN_KINDS", "MAX_POINTS"]
+
+#: Most points of a design (a grid's are counted before any is made).
+MAX_POINTS = 100_000
 
 DESIGN_KINDS = ("grid", "list", "lhs")
 
@@ -63,6 +67,18 @@ class Design:
                              "every variable")
         if self.kind == "lhs" and self.samples < 1:
             raise ValueError(f"samples = {self.samples} must be >= 1")
+        if self.size > MAX_POINTS:
+            raise ValueError(f"variables: the {self.kind} has {self.size:.4g} points, more "
+                             f"than the limit of {MAX_POINTS}; use fewer values (or an lhs)")
+
+    @property
+    def size(self) -> int:
+        """The number of design points (a grid's is the product of its value counts)."""
+        if self.kind == "grid":
+            return math.prod(len(v) for v in self.variables.values())
+        if self.kind == "list":
+            return len(next(iter(self.variables.values())))
+        return self.samples
 
     def points(self) -> list[dict]:
         """The design points, in a fixed order."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .runner import run_study, run_study_dask
+from .runner import connect, run_study, run_study_dask
 from .store import Store
 
 __all__ = ["run_robustness", "STORE_NAME"]
@@ -30,15 +30,21 @@ def run_robustness(tasks: list[dict], folder, runner, workers: int = 1,
     LocalCluster of two workers).
     """
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    store = Store(folder / STORE_NAME)
+    client, cluster = connect(dask) if dask else (None, None)  # before anything is written
     try:
-        if dask:
-            run_study_dask(tasks, store, dask, runner, progress)
-        else:
-            run_study(tasks, store, runner, workers, progress)
-        keys = {t["key"] for t in tasks}
-        rows = [r for r in store.rows() if r["key"] in keys]
+        folder.mkdir(parents=True, exist_ok=True)
+        store = Store(folder / STORE_NAME)
+        try:
+            if client is not None:
+                run_study_dask(tasks, store, client, runner, progress)
+            else:
+                run_study(tasks, store, runner, workers, progress)
+            rows = store.rows(tasks)
+        finally:
+            store.close()
     finally:
-        store.close()
+        if client is not None:
+            client.close()
+            if cluster is not None:
+                cluster.close()
     return sorted(rows, key=lambda r: r["idx"])

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-__all__ = ["run_study", "run_study_dask"]
+from .errors import StudyError
+
+__all__ = ["run_study", "run_study_dask", "connect"]
 
 
 def run_study(tasks: list[dict], store, runner, workers: int = 1, progress=None) -> int:
@@ -29,28 +31,71 @@ def run_study(tasks: list[dict], store, runner, workers: int = 1, progress=None)
     todo = store.todo(tasks)
     if not todo:
         return 0
+    store.check_writable()
     tick = progress or (lambda: None)
     if workers <= 1:
         for t in todo:
             store.add(runner(t))
             tick()
         return len(todo)
-    with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_worker_init)
+    try:
         futures = [pool.submit(runner, t) for t in todo]
-        try:
-            for f in as_completed(futures):
-                store.add(f.result())
-                tick()
-        except BaseException:
-            for f in futures:
-                f.cancel()
-            raise
+        for f in as_completed(futures):
+            store.add(f.result())
+            tick()
+    except BaseException:
+        # a Ctrl-C, SIGTERM or failure here: the points under way leave no row; end the
+        # workers now rather than wait for their points to finish
+        for p in list(getattr(pool, "_processes", {}).values()):
+            p.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
     return len(todo)
 
 
-def run_study_dask(tasks: list[dict], store, address: str, runner, progress=None,
+def _worker_init() -> None:
+    """Ignore SIGINT in a pool worker: the parent handles a Ctrl-C and ends the workers.
+
+    So no worker turns a Ctrl-C at the terminal into an error row.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def connect(address: str, timeout: float = 10.0):
+    """A Dask client of ``address`` (``"local"``: a LocalCluster of two worker processes).
+
+    Returns (client, cluster or None). Raises :class:`StudyError` in one line: status 2
+    for an address that is no scheduler address, 1 for a scheduler that does not answer
+    within ``timeout`` s. Connect before anything is written, so that a study that
+    cannot run leaves nothing behind.
+    """
+    from distributed import Client, LocalCluster
+
+    if address == "local":
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        return Client(cluster), cluster
+    try:
+        return Client(address, timeout=timeout), None
+    except ValueError as err:
+        raise StudyError(f"--dask {address!r}: no scheduler address (tcp://HOST:PORT, or "
+                         f"'local' for a LocalCluster): {' '.join(str(err).split())[:120]}",
+                         status=2) from None
+    except (OSError, TimeoutError) as err:
+        raise StudyError(f"--dask {address}: no scheduler answered within {timeout:g} s "
+                         f"({' '.join(str(err).split())[:120]}); nothing written") from None
+
+
+def run_study_dask(tasks: list[dict], store, address, runner, progress=None,
                    retries: int = 3) -> int:
     """Run the tasks without a row on a Dask distributed cluster; return how many ran.
+
+    ``address``: a scheduler address, ``"local"``, or a ``distributed.Client`` already
+    connected (:func:`connect`; it stays open).
 
     ``address`` is a scheduler address, or ``"local"`` for a LocalCluster of two worker
     processes on this machine. Each point is one task, retried up to ``retries`` times
@@ -58,20 +103,15 @@ def run_study_dask(tasks: list[dict], store, address: str, runner, progress=None
     it arrives, so a retried point still gets exactly one row. Each worker process keeps
     its built models and NLPs as a pool worker does.
     """
-    from distributed import Client, LocalCluster
     from distributed import as_completed as dask_completed
 
     todo = store.todo(tasks)
     if not todo:
         return 0
+    store.check_writable()
     tick = progress or (lambda: None)
-    cluster = None
-    if address == "local":
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-        client = Client(cluster)
-    else:
-        client = Client(address)
+    own = isinstance(address, str)
+    client, cluster = connect(address) if own else (address, None)
     try:
         futures = [client.submit(runner, t, key=f"point-{t['key']}", retries=retries,
                                  pure=False) for t in todo]
@@ -79,7 +119,8 @@ def run_study_dask(tasks: list[dict], store, address: str, runner, progress=None
             store.add(f.result())
             tick()
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
     return len(todo)

@@ -24,6 +24,8 @@ from pathlib import Path
 
 from atvsteer.dynamics.io import write_rows
 
+from .errors import StudyError
+
 __all__ = ["Store"]
 
 _SCHEMA = """
@@ -53,9 +55,22 @@ class Store:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.db = sqlite3.connect(self.path)
-        self.db.execute(_SCHEMA)
-        self.db.commit()
+        try:
+            self.db = sqlite3.connect(self.path)
+            self.db.execute(_SCHEMA)
+            self.db.commit()
+        except sqlite3.DatabaseError as err:
+            raise StudyError(f"{self.path}: not a study database ({err}); remove it or "
+                             "choose another --out", status=2) from None
+
+    def check_writable(self) -> None:
+        """Raise :class:`StudyError` if no row can be recorded (a read-only database)."""
+        try:
+            self.db.execute("BEGIN IMMEDIATE")
+            self.db.rollback()
+        except sqlite3.OperationalError as err:
+            raise StudyError(f"{self.path}: cannot record the study's points ({err})") \
+                from None
 
     def done(self) -> set[str]:
         """Keys of the points that have a row."""
@@ -69,6 +84,13 @@ class Store:
 
     def add(self, row: dict) -> None:
         """Record one point; a row of the same key (a stale one) is replaced."""
+        try:
+            self._add(row)
+        except sqlite3.OperationalError as err:
+            raise StudyError(f"{self.path}: cannot record the point {row['key']} ({err})") \
+                from None
+
+    def _add(self, row: dict) -> None:
         self.db.execute(
             "INSERT OR REPLACE INTO points (key, idx, point, scenario_hash, status, metrics, "
             "wall_time_s, error) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",

@@ -187,25 +187,30 @@ def test_a_metric_fixed_or_incomparable_by_construction_wins_nothing():
 
 
 def test_compare_writes_each_layout_and_replay_plays_it_back(tmp_path, capsys):
+    """From the files of a comparison alone, ``atvsteer replay`` gives the comparison's
+    own re-simulation of a layout's optimum to 1e-6 m."""
     import json
 
     from atvsteer.dynamics.simulate import SimResult
     from atvsteer.scenarios.cli import main
+    from atvsteer.scenarios.compare_run import run_comparison, write_comparison
 
-    code, lines = run_cli(tmp_path, capsys, "compare", LANE)
-    assert code == 0, lines
+    (tmp_path / "lane.toml").write_text(LANE)
+    run = run_comparison(tmp_path / "lane.toml")
     out = tmp_path / "out"
+    out.mkdir()
+    write_comparison(out, run, "lane")
     md = (out / "compare.md").read_text()
     assert "peak |F2 - F1|/G of a unit: not counted, the differentials fix" in md
     assert "steering effort" in md and "not counted, it sets" in md
     for lay in ("articulated", "single"):
-        for f in ("solution.csv", "resim.csv", "baseline.csv", "scenario.json"):
+        for f in ("solution.csv", "baseline.csv", "scenario.json"):
             assert (out / lay / f).exists(), (lay, f)
         assert json.loads((out / lay / "scenario.json").read_text())["layout"] == lay
     rep = tmp_path / "rep"
     assert main(["replay", str(out / "single"), "--out", str(rep)]) == 0
     played = SimResult.load(rep / "timeseries.csv")
-    resim = SimResult.load(out / "single" / "resim.csv")
+    resim = run.comparison.results["single"].resim
     assert len(played.t) == len(resim.t)
     np.testing.assert_allclose(played.t, resim.t, atol=1e-9)
     dist = np.hypot(played["x_front"] - resim["x_front"], played["y_front"] - resim["y_front"])

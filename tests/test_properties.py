@@ -163,3 +163,114 @@ def test_any_scenario_ends_cleanly(tmp_path_factory, capsys, case):
         lines = [line for line in err.splitlines() if line.strip()]
         assert len(lines) == 1, (lines, content[:400])
         assert sorted(p.name for p in folder.iterdir()) == ["s.toml"]
+
+
+#: The tables of the other commands, each from a small valid base (the study's base is a
+#: simulate scenario beside it).
+TABLE_BASES = {
+    "compare": """
+preset = "scale_model"
+speed = 0.2
+[path]
+kind = "straight"
+length = 1.0
+[ocp]
+intervals = 6
+max_iter = 30
+[compare]
+layouts = ["articulated", "single"]
+""",
+    "linearize": """
+layout = "coupled"
+preset = "scale_model"
+speed = 0.2
+[linearize]
+speeds = [0.2]
+steer = [1.0]
+""",
+    "track": """
+layout = "articulated"
+preset = "scale_model"
+speed = 0.2
+[path]
+kind = "straight"
+length = 1.0
+[ocp]
+intervals = 6
+max_iter = 30
+[track]
+margin = 0.05
+[track.truth]
+"terrain.mu0" = 0.7
+""",
+    "study": """
+base = "base.toml"
+command = "simulate"
+metrics = ["slip_energy_J"]
+[design]
+kind = "list"
+[design.variables]
+"front.bias" = [0.0, 0.01]
+""",
+}
+
+TABLE_KEYS = {
+    "compare": (("compare", "layouts"), ("compare", "nonsense"), ("ocp", "eps_max"),
+                ("ocp", "hitch_max"), ("ocp", "zeta_max"), ("rear", "drive"), ("", "layout")),
+    "linearize": (("linearize", "speeds"), ("linearize", "steer"), ("linearize", "omega"),
+                  ("linearize", "step"), ("linearize", "step_duration"),
+                  ("linearize", "nonsense")),
+    "track": (("track", "margin"), ("track", "weights"), ("track", "nonsense"),
+              ("robustness", "samples"), ("robustness", "seed"), ("robustness", "vary"),
+              ("ocp", "tolerance")),
+    "study": (("", "command"), ("", "metrics"), ("", "pareto"), ("", "base"),
+              ("design", "kind"), ("design", "samples"), ("design", "seed"),
+              ("design", "variables"), ("design", "nonsense"), ("", "nonsense")),
+}
+
+
+@st.composite
+def table_files(draw):
+    command = draw(st.sampled_from(sorted(TABLE_BASES)))
+    if draw(st.integers(0, 9)) == 0:
+        return command, draw(st.binary(max_size=200))
+    doc = tomllib.loads(TABLE_BASES[command])
+    for _ in range(draw(st.integers(1, 3))):
+        section, key = draw(st.sampled_from(TABLE_KEYS[command]))
+        value = draw(values)
+        if section == "":
+            doc[key] = value
+        elif isinstance(doc.get(section, {}), dict):
+            doc.setdefault(section, {})[key] = value
+    return command, _dump(doc).encode()
+
+
+@pytest.mark.filterwarnings("ignore")
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(case=table_files())
+def test_any_study_compare_linearize_or_track_file_ends_cleanly(tmp_path_factory, capsys,
+                                                                 case):
+    command, content = case
+    folder = tmp_path_factory.mktemp("prop")
+    scen = folder / "s.toml"
+    scen.write_bytes(content)
+    if command == "study":
+        (folder / "base.toml").write_text(BASES["simulate"])
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(LIMIT_S)
+    try:
+        code = main([command, str(scen), "--out", str(folder / "out"), "--quiet"])
+    except _Timeout:
+        pytest.fail(f"{command} ran past {LIMIT_S} s on:\n{content[:400]!r}")
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    err = capsys.readouterr().err
+    assert code in (0, 1, 2), (code, err)
+    assert "internal error" not in err and "Traceback" not in err, (err, content[:400])
+    if code == 2:
+        lines = [line for line in err.splitlines() if line.strip()]
+        assert len(lines) == 1, (lines, content[:400])
+        keep = {"s.toml", "base.toml"}
+        assert {p.name for p in folder.iterdir()} <= keep, content[:400]
