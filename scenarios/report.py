@@ -443,7 +443,20 @@ def compare_report(comparisons: dict) -> str:
          "differential, or skid-steered like the front). Every optimum is "
          "re-simulated, and every metric is per unit weight; a layout that cannot "
          "follow the path says why. Files: `compare/<case>/compare.csv`, "
-         "`compare.md` and the figures.", ""]
+         "`compare.md`, the figures, and per layout `<layout>/solution.csv`, "
+         "`baseline.csv` and `scenario.json` (`atvsteer replay` plays an optimum back).", "",
+         "What these comparisons stand on (since 2026-12-15): every layout within the "
+         "no-slip reach of the path is solved, and a row is `infeasible` or "
+         "`not_converged` only where the optimiser said so. Before, a steady-turn "
+         "pre-check that followed one branch of the steady solutions skipped some "
+         "layouts (the coupled vehicle with a skid-steered rear on the U-turn was "
+         "called infeasible for a smallest steady radius of 5.02 m; a search across the "
+         "whole hitch range finds stable turns down to 0.99 m), and a layout whose "
+         "baseline could not drive the path was never solved; such a layout now starts "
+         "from the kinematic guess (the `guess` column). A metric that a layout fixes by "
+         "construction (the articulated vehicle's |F2 - F1|, set by its differentials) "
+         "or that means different things for the layouts (the steering effort: joint "
+         "torque against the skid-steering yaw moment) decides no winner.", ""]
     for name, (cmp, problems) in comparisons.items():
         pr = next(iter(problems.values()))
         ok = {r["layout"]: r for r in cmp.rows if r["kind"] == "optimal"

@@ -129,7 +129,10 @@ def test_the_reproduce_pipeline_obeys_max_wall_time(tmp_path, monkeypatch):
     for name in ("ocp_lane_change_slip", "compare_lane_change", "codesign_split_bias"):
         text = (paper.CASES / f"{name}.toml").read_text()
         assert "[ocp]\n" in text
-        (cases / f"{name}.toml").write_text(text.replace("[ocp]\n", "[ocp]\n" + CAPPED))
+        text = text.replace("[ocp]\n", "[ocp]\n" + CAPPED)
+        if name.startswith("compare"):  # two layouts are enough to see the key read
+            text = text.split("[compare]")[0] + '[compare]\nlayouts = ["articulated", "single"]\n'
+        (cases / f"{name}.toml").write_text(text)
     monkeypatch.setattr(paper, "CASES", cases)
     monkeypatch.setattr(paper, "OCP_CASES", ["ocp_lane_change_slip"])
     monkeypatch.setattr(paper, "COMPARE_CASES", ["compare_lane_change"])

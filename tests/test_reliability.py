@@ -220,15 +220,18 @@ def _rows(db):
 
 
 @pytest.mark.parametrize("sig,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize("workers", [1, pytest.param(2, marks=pytest.mark.slow),
+                                     pytest.param("dask", marks=pytest.mark.slow)])
 def test_a_study_stopped_during_a_point_resumes_with_one_row_per_point(
         tmp_path, sig, status, workers):
+    """1 worker (this process), 2 pool workers, or a Dask LocalCluster of two."""
     # optimize points (a few seconds each), so that the signal falls during one
     design = 'kind = "list"\n[design.variables]\n"front.bias" = [0.0, 0.01, 0.02, 0.03]'
     study = _study(tmp_path, design)
     (tmp_path / "base.toml").write_text(ocp_lane_change(40))
     out = tmp_path / "out"
-    args = ["study", str(study), "--out", str(out), "--workers", str(workers)]
+    args = ["study", str(study), "--out", str(out)] + (
+        ["--dask", "local"] if workers == "dask" else ["--workers", str(workers)])
     proc = _start(args, tmp_path)
     db = out / "study.sqlite"
     t_end = time.time() + 120
