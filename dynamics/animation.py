@@ -92,7 +92,7 @@ def _units(vehicle: Vehicle, run: SimResult):
 
 def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], path,
                    *, corridor=None, frames: int = DEFAULT_FRAMES, fps: int = DEFAULT_FPS,
-                   title: str = "", dpi: int = 64) -> int:
+                   title: str = "", dpi: int = 64, progress=None) -> int:
     """Write an animated GIF of ``runs`` to ``path``; return the number of frames.
 
     Parameters
@@ -115,6 +115,14 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
         Figure title.
     dpi : int
         Resolution of the frames.
+    progress : callable, optional
+        ``progress()`` after each frame is drawn.
+
+    Notes
+    -----
+    With several runs, each has a plane of its own (stacked on the left, each following
+    its vehicle), so that vehicles on the same path do not hide each other; the panels
+    against time overlay them.
     """
     from matplotlib.animation import PillowWriter
     from matplotlib.patches import Polygon
@@ -128,35 +136,38 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
     t_frames = longest.t[frame_indices(longest.t, frames)]
     offsets = corridor is not None and all("e_y" in r.columns for r in runs.values())
     rows = 3 if offsets else 2
-    fig, axes = subplots(rows, 2, figsize=(11, 6.0), gridspec_kw={"width_ratios": [1.4, 1]})
+    n_planes = len(runs)
+    fig, axes = subplots(rows, 2, figsize=(11, max(6.0, 2.3 * n_planes)),
+                         gridspec_kw={"width_ratios": [1.4, 1]})
     gs = axes[0, 0].get_gridspec()
     for ax in axes[:, 0]:
         ax.remove()
-    plane = fig.add_subplot(gs[:, 0])
+    left = gs[:, 0].subgridspec(n_planes, 1)
+    planes = [fig.add_subplot(left[k]) for k in range(n_planes)]
     ang_ax, force_ax = axes[0, 1], axes[1, 1]
     side = [ang_ax, force_ax]
     if offsets:
         ey_ax = axes[2, 1]
         side.append(ey_ax)
         ey_ax.axhspan(-corridor[1] * 100, corridor[1] * 100, color="C2", alpha=0.3, lw=0)
-    # the plane: corridor, path, full traces faint, then the moving parts
-    xs, ys = [], []
-    if corridor is not None:
-        ref, tol = corridor
-        s = ref.s
-        lx, ly = ref.to_cartesian(s, np.full_like(s, tol))
-        rx, ry = ref.to_cartesian(s, np.full_like(s, -tol))
-        plane.fill(np.concatenate([lx, rx[::-1]]), np.concatenate([ly, ry[::-1]]),
-                   color="C2", alpha=0.3, lw=0, label=f"corridor +-{tol:g} m")
-        plane.plot(ref.x, ref.y, "k-", lw=0.6, label="path")
-        xs += [lx, rx]
-        ys += [ly, ry]
+    # each plane: corridor, path, the run's full trace faint, then the moving parts
     moving = []
-    size = 0.0  # the longest vehicle, m
     for k, (label, run) in enumerate(runs.items()):
+        plane = planes[k]
         color = f"C{k}" if k < 2 else f"C{k + 1}"  # C2 is the corridor's
+        xs, ys = [], []
+        if corridor is not None:
+            ref, tol = corridor
+            s = ref.s
+            lx, ly = ref.to_cartesian(s, np.full_like(s, tol))
+            rx, ry = ref.to_cartesian(s, np.full_like(s, -tol))
+            plane.fill(np.concatenate([lx, rx[::-1]]), np.concatenate([ly, ry[::-1]]),
+                       color="C2", alpha=0.3, lw=0, label=f"corridor +-{tol:g} m")
+            plane.plot(ref.x, ref.y, "k-", lw=0.6, label="path")
+            xs += [lx, rx]
+            ys += [ly, ry]
         units = _units(vehicles[label], run)
-        size = max(size, _length(vehicles[label]))
+        size = _length(vehicles[label])
         for unit, x, y, _ in units:
             reach = HULL_OVER_CONTACT * unit.contact_length
             xs += [x - reach, x + reach]
@@ -168,37 +179,39 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
         patches = []
         for _ in units:
             hull = Polygon(np.zeros((4, 2)), closed=True, fc=color, alpha=0.25, ec=color)
-            left = Polygon(np.zeros((4, 2)), closed=True, fc="0.2", ec="none", alpha=0.8)
-            right = Polygon(np.zeros((4, 2)), closed=True, fc="0.2", ec="none", alpha=0.8)
-            for p in (hull, left, right):
+            lt = Polygon(np.zeros((4, 2)), closed=True, fc="0.2", ec="none", alpha=0.8)
+            rt = Polygon(np.zeros((4, 2)), closed=True, fc="0.2", ec="none", alpha=0.8)
+            for p in (hull, lt, rt):
                 plane.add_patch(p)
-            patches.append((hull, left, right))
+            patches.append((hull, lt, rt))
         # the CG-joint-CG link in grey: in the trace's colour it read as a kink in the path
         link, = plane.plot([], [], "-", color="0.3", lw=1.2, marker="o", ms=2.5) \
             if len(units) == 2 else (None,)
-        moving.append((run, vehicles[label], units, trace, patches, link, color))
-    # the view: everything at every time, or a window that follows the vehicle
-    allx, ally = np.concatenate(xs), np.concatenate(ys)
-    half = 1.1 * size
-    follow = max(np.ptp(allx), np.ptp(ally)) > 1.5 * (2 * half)
-    if follow:
-        plane.set_aspect("equal", adjustable="box")
-    else:
-        plane.update_datalim(np.column_stack([allx, ally]))
-        plane.set_aspect("equal", adjustable="datalim")
-        plane.autoscale_view()
-    plane.set_xlabel("X (m)")
-    plane.set_ylabel("Y (m)")
-    plane.grid(True, alpha=0.3)
-    plane.legend(loc="best", fontsize=8)
+        # the view: everything at every time, or a window that follows the vehicle
+        allx, ally = np.concatenate(xs), np.concatenate(ys)
+        half = 1.1 * size
+        follow = max(np.ptp(allx), np.ptp(ally)) > 1.5 * (2 * half)
+        if follow:
+            plane.set_aspect("equal", adjustable="box")
+        else:
+            plane.update_datalim(np.column_stack([allx, ally]))
+            plane.set_aspect("equal", adjustable="datalim")
+            plane.autoscale_view()
+        plane.set_ylabel("Y (m)")
+        plane.grid(True, alpha=0.3)
+        plane.legend(loc="best", fontsize=8 if n_planes == 1 else 7)
+        moving.append((run, vehicles[label], units, trace, patches, link, color, plane,
+                       follow, half))
+    planes[-1].set_xlabel("X (m)")
+    plane = planes[0]
     clock = plane.text(0.02, 0.97, "", transform=plane.transAxes, va="top", fontsize=9)
-    # a run that failed (a jackknife, an integration that broke off) says so where it ends
-    ended = [plane.text(0.02, 0.90 - 0.05 * k, "", transform=plane.transAxes, va="top",
-                        fontsize=8, color="C3")
-             for k, (run, *_) in enumerate(moving) if not run.success]
-    failures = [(label, run) for label, run in runs.items() if not run.success]
+    # a run that failed (a jackknife, an integration that broke off) says so in its plane
+    # from where it ended
+    ended = [(m[7].text(0.02, 0.88, "", transform=m[7].transAxes, va="top", fontsize=8,
+                        color="C3"), label, run)
+             for (label, run), m in zip(runs.items(), moving, strict=True) if not run.success]
     # against time: the articulation angle and the front sprocket forces
-    for run, vehicle, units, *_, color in moving:
+    for run, vehicle, units, _, _, _, color, *_ in moving:
         if "zeta" in run.columns:
             ang_ax.plot(run.t, np.degrees(run["zeta"]), "-", color=color)
         force_ax.plot(run.t, run["FG_front_left"], "-", color=color, lw=1.2)
@@ -209,7 +222,7 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
     force_ax.set_title("front sprocket forces F/G (left solid, right dashed)", fontsize=9)
     force_ax.grid(True, alpha=0.3)
     if offsets:
-        for run, *_, color in moving:
+        for run, _, _, _, _, _, color, *_ in moving:
             ey_ax.plot(run.t, run["e_y"] * 100, "-", color=color, lw=1.2)
         ey_ax.set_title("front CG offset e_y (cm), corridor shaded", fontsize=9)
         ey_ax.grid(True, alpha=0.3)
@@ -221,10 +234,8 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
     fig.tight_layout()
 
     def draw(t_now: float) -> None:
-        centre = []
-        for run, vehicle, units, trace, patches, link, _ in moving:
+        for run, vehicle, units, trace, patches, link, _, ax, follow, half in moving:
             i = min(int(np.searchsorted(run.t, t_now)), len(run.t) - 1)
-            centre.append((run["x_front"][i], run["y_front"][i]))
             trace.set_data(run["x_front"][:i + 1], run["y_front"][:i + 1])
             for (unit, x, y, yaw), polys in zip(units, patches, strict=True):
                 for poly, corners in zip(polys, unit_outline(unit, x[i], y[i], yaw[i]),
@@ -236,16 +247,14 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
                 jx = xf[i] - j.front_to_joint * math.cos(yawf[i])
                 jy = yf[i] - j.front_to_joint * math.sin(yawf[i])
                 link.set_data([xf[i], jx, xr[i]], [yf[i], jy, yr[i]])
-        if follow:
-            cx, cy = np.mean(centre, axis=0)
-            spread = max(np.ptp([c[0] for c in centre]), np.ptp([c[1] for c in centre]))
-            h = half + spread / 2
-            plane.set_xlim(cx - h, cx + h)
-            plane.set_ylim(cy - h, cy + h)
+            if follow:  # each plane follows its own vehicle
+                cx, cy = run["x_front"][i], run["y_front"][i]
+                ax.set_xlim(cx - half, cx + half)
+                ax.set_ylim(cy - half, cy + half)
         for line in now:
             line.set_xdata([t_now, t_now])
         clock.set_text(f"t = {t_now:.1f} s")
-        for text, (label, run) in zip(ended, failures, strict=True):
+        for text, label, run in ended:
             stop = run.t[-1] if len(run.t) else 0.0
             text.set_text(f"{label} stopped at t = {stop:.1f} s: "
                           f"{run.stats.get('message', 'failed')}"[:90] if t_now >= stop else "")
@@ -256,4 +265,6 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
         for t_now in t_frames:
             draw(float(t_now))
             writer.grab_frame()
+            if progress is not None:
+                progress()
     return len(t_frames)

@@ -44,32 +44,36 @@ def _handler(signum, frame):
 
 @contextlib.contextmanager
 def interruptible():
-    """Record SIGINT inside the block (nestable); the first Ctrl-C still raises."""
+    """Record SIGINT and SIGTERM inside the block (nestable); the first one still raises.
+
+    A signal whose handler is not Python's default (SIGINT ignored in a background job,
+    or either handled by a host) is left alone; the other one is still handled, so that
+    a background job ended by SIGTERM cleans up too.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     outer = _STATE["depth"] == 0
-    previous = previous_term = None
+    installed = {}
     if outer:
-        previous = signal.getsignal(signal.SIGINT)
-        if previous is not signal.default_int_handler:
-            # SIGINT ignored (a background job) or handled by the host: leave it alone
+        wanted = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+        for sig, default in wanted.items():
+            previous = signal.getsignal(sig)
+            if previous is default:
+                installed[sig] = previous
+        if not installed:
             yield
             return
         _STATE["hit"], _STATE["signal"] = False, None
-        signal.signal(signal.SIGINT, _handler)
-        previous_term = signal.getsignal(signal.SIGTERM)
-        if previous_term is signal.SIG_DFL:  # a host's own SIGTERM handler stays
-            signal.signal(signal.SIGTERM, _handler)
+        for sig in installed:
+            signal.signal(sig, _handler)
     _STATE["depth"] += 1
     try:
         yield
     finally:
         _STATE["depth"] -= 1
-        if outer:
-            signal.signal(signal.SIGINT, previous)
-            if previous_term is signal.SIG_DFL:
-                signal.signal(signal.SIGTERM, previous_term)
+        for sig, previous in installed.items():
+            signal.signal(sig, previous)
 
 
 def interrupted() -> bool:

@@ -54,9 +54,20 @@ def stage_printer(name: str):
 
 def write_animation(out, runs: dict, vehicles: dict, corridor=None, title: str = "",
                     say=None) -> None:
-    """Write ``animation.gif`` of ``runs`` into the output folder ``out`` (``--animate``)."""
-    from atvsteer.dynamics.animation import save_animation
+    """Write ``animation.gif`` of ``runs`` into the output folder ``out`` (``--animate``).
 
-    if say is not None:
-        say("writing animation.gif")
-    save_animation(runs, vehicles, out / "animation.gif", corridor=corridor, title=title)
+    ``say(stage)`` hears of every twelfth frame drawn (a GIF takes seconds to minutes).
+    """
+    from atvsteer.dynamics.animation import DEFAULT_FRAMES, save_animation
+
+    say = say or (lambda stage: None)
+    say("writing animation.gif")
+    done = [0]
+
+    def frame() -> None:
+        done[0] += 1
+        if done[0] % 12 == 0:
+            say(f"animation.gif: {done[0]} of {DEFAULT_FRAMES} frames")
+
+    save_animation(runs, vehicles, out / "animation.gif", corridor=corridor, title=title,
+                   progress=frame)

@@ -249,3 +249,24 @@ def test_a_study_stopped_during_a_point_resumes_with_one_row_per_point(
     after = _rows(db)
     assert len(after) == 4 and len({k for k, _ in after}) == 4
     assert all(st == "ok" for _, st in after), after
+
+
+def test_sigterm_to_a_background_job_cleans_up_too(tmp_path):
+    """A job started with SIGINT ignored (a shell's background job, some schedulers)
+    still handles SIGTERM: exit 143 and no staging folder left (it was killed as is)."""
+    (tmp_path / "s.toml").write_text(ocp_lane_change(400))
+    out = tmp_path / "out"
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, "-m", "atvsteer.scenarios.cli", "optimize",
+                             str(tmp_path / "s.toml"), "--out", str(out)],
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    for line in proc.stderr:
+        if "solving with ipopt" in line:
+            break
+    else:
+        pytest.fail("the solve never started")
+    proc.send_signal(signal.SIGTERM)
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode == 143, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # no staging, no out
