@@ -253,8 +253,8 @@ def compare(problems: dict, transcription: MultipleShooting | None = None,
                              ob["value_baseline"]))
         else:  # its metrics cover part of the path only: no numbers
             rows.append(_row(name, "baseline", "not_converged",
-                             f"did not reach the end of the path "
-                             f"({res.baseline.stats.get('message')})"))
+                             f"the baseline did not drive the whole path: "
+                             f"{res.baseline.stats.get('message')}"))
         if status != "ok":  # a failed optimum: its numbers are no solution
             rows[-2].update(dict.fromkeys(METRICS, math.nan), objective=math.nan)
     return Comparison(rows, results, fixed, torques)

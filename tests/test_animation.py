@@ -67,3 +67,37 @@ def test_a_run_without_its_vehicle_is_refused(tmp_path):
     with pytest.raises(ValueError, match="no vehicle for run"):
         save_animation({"a": run}, {"b": v}, tmp_path / "a.gif")
     assert not (tmp_path / "a.gif").exists()
+
+
+def test_each_run_gets_its_own_plane_and_a_failed_run_says_so(tmp_path, monkeypatch):
+    """Vehicles on one path would hide each other: a plane per run; the side panels
+    overlay them. A run that failed is labelled so; progress hears every frame."""
+    import atvsteer.dynamics.animation as anim
+
+    made = []
+    real = anim.subplots
+
+    def spy(*a, **k):
+        fig, axes = real(*a, **k)
+        made.append(fig)
+        return fig, axes
+
+    monkeypatch.setattr(anim, "subplots", spy)
+    runs, vehicles = {}, {}
+    for name in ("one", "two", "three"):
+        v = vehicle_from_preset("scale_model", "single")
+        m = build_model(v)
+        runs[name], vehicles[name] = simulate(m, track_ramp(m, 0.2, 1.1, 1.0), 1.0, 0.1), v
+    runs["three"].success = False
+    runs["three"].stats["message"] = "jackknifed (test)"
+    frames = []
+    n = save_animation(runs, vehicles, tmp_path / "a.gif", frames=6,
+                       progress=lambda: frames.append(1))
+    assert n == 6 and len(frames) == 6
+    fig = made[0]
+    planes = [ax for ax in fig.axes if ax.get_ylabel() == "Y (m)"]
+    assert len(planes) == 3
+    labels = [t.get_text() for ax in planes for t in ax.get_legend().get_texts()]
+    assert "three: front CG (run failed)" in labels and "one: front CG" in labels
+    assert any("three stopped at t = 1.0 s: jackknifed (test)" in t.get_text()
+               for ax in planes for t in ax.texts)

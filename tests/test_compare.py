@@ -77,7 +77,7 @@ def test_a_row_whose_baseline_fails_is_still_attempted(tmp_path, capsys):
     rows = {(r["layout"], r["kind"]): r for r in _rows(tmp_path / "out")}
     opt, base = rows["coupled_tracks", "optimal"], rows["coupled_tracks", "baseline"]
     assert opt["guess"] == "kinematic"
-    assert base["status"] == "not_converged" and "did not reach the end" in base["reason"]
+    assert base["status"] == "not_converged" and "did not drive the whole path" in base["reason"]
     if opt["status"] != "ok":
         assert ("IPOPT" in opt["reason"] or "solver" in opt["reason"]), opt["reason"]
         assert "the smallest steady turn found has R = 0.989 m" in opt["reason"]
