@@ -138,19 +138,14 @@ def _alarm(signum, frame):
     raise _Timeout
 
 
-@pytest.mark.filterwarnings("ignore")
-@settings(max_examples=150, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-@given(case=scenario_files())
-def test_any_scenario_ends_cleanly(tmp_path_factory, capsys, case):
-    command, content = case
-    folder = tmp_path_factory.mktemp("prop")
+def _run_case(folder, capsys, command, content, keep=("s.toml",)):
+    """Run one file through ``main`` within the time limit and check the promise."""
     scen = folder / "s.toml"
     scen.write_bytes(content)
     old = signal.signal(signal.SIGALRM, _alarm)
     signal.alarm(LIMIT_S)
     try:
-        code = main([command, str(scen), "--out", str(folder / "out")])
+        code = main([command, str(scen), "--out", str(folder / "out"), "--quiet"])
     except _Timeout:
         pytest.fail(f"{command} ran past {LIMIT_S} s on:\n{content[:400]!r}")
     finally:
@@ -162,7 +157,16 @@ def test_any_scenario_ends_cleanly(tmp_path_factory, capsys, case):
     if code == 2:
         lines = [line for line in err.splitlines() if line.strip()]
         assert len(lines) == 1, (lines, content[:400])
-        assert sorted(p.name for p in folder.iterdir()) == ["s.toml"]
+        assert {p.name for p in folder.iterdir()} <= set(keep), content[:400]
+
+
+@pytest.mark.filterwarnings("ignore")
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(case=scenario_files())
+def test_any_scenario_ends_cleanly(tmp_path_factory, capsys, case):
+    command, content = case
+    _run_case(tmp_path_factory.mktemp("prop"), capsys, command, content)
 
 
 #: The tables of the other commands, each from a small valid base (the study's base is a
@@ -253,24 +257,6 @@ def test_any_study_compare_linearize_or_track_file_ends_cleanly(tmp_path_factory
                                                                  case):
     command, content = case
     folder = tmp_path_factory.mktemp("prop")
-    scen = folder / "s.toml"
-    scen.write_bytes(content)
     if command == "study":
         (folder / "base.toml").write_text(BASES["simulate"])
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.alarm(LIMIT_S)
-    try:
-        code = main([command, str(scen), "--out", str(folder / "out"), "--quiet"])
-    except _Timeout:
-        pytest.fail(f"{command} ran past {LIMIT_S} s on:\n{content[:400]!r}")
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-    err = capsys.readouterr().err
-    assert code in (0, 1, 2), (code, err)
-    assert "internal error" not in err and "Traceback" not in err, (err, content[:400])
-    if code == 2:
-        lines = [line for line in err.splitlines() if line.strip()]
-        assert len(lines) == 1, (lines, content[:400])
-        keep = {"s.toml", "base.toml"}
-        assert {p.name for p in folder.iterdir()} <= keep, content[:400]
+    _run_case(folder, capsys, command, content, keep=("s.toml", "base.toml"))
