@@ -25,6 +25,24 @@ hold = 20.0
 """
 
 
+def default_sigint():
+    """In a child: SIGINT as at a terminal, whatever this test run inherited.
+
+    A job started in the background of a non-interactive shell has SIGINT ignored, and
+    its children inherit that; a Ctrl-C test must not depend on how the run was started.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def default_int_handler():
+    """Python's own SIGINT handler for an in-process test, restored afterwards."""
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
 def _start(tmp_path, command, text, **env_extra):
     scen = tmp_path / "s.toml"
     scen.write_text(text)
@@ -33,7 +51,8 @@ def _start(tmp_path, command, text, **env_extra):
     (out / "earlier.csv").write_text("earlier result\n")
     env = dict(os.environ, ATVSTEER_PROGRESS="1", **env_extra)
     proc = subprocess.Popen([sys.executable, "-m", "atvsteer.scenarios.cli", command, str(scen),
-                             "--out", str(out)], stderr=subprocess.PIPE, text=True, env=env)
+                             "--out", str(out)], stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=default_sigint)
     return proc, out
 
 
@@ -72,7 +91,7 @@ def test_sigint_during_a_long_integration(tmp_path, tmp_path_factory):
     _assert_interrupted(proc, out, tmp_path)
 
 
-def test_interruptible_records_and_restores():
+def test_interruptible_records_and_restores(default_int_handler):
     before = signal.getsignal(signal.SIGINT)
     with pytest.raises(KeyboardInterrupt):
         with interruptible():

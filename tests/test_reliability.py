@@ -14,6 +14,7 @@ import sys
 import time
 
 import pytest
+from test_interrupt import default_sigint
 from texts import SIM, ocp_lane_change
 
 from atvsteer.scenarios.cli import main
@@ -188,7 +189,7 @@ def _start(args, tmp_path):
     env = dict(os.environ, ATVSTEER_PROGRESS="1")
     return subprocess.Popen([sys.executable, "-m", "atvsteer.scenarios.cli", *args],
                             stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                            env=env, cwd=tmp_path)
+                            env=env, cwd=tmp_path, preexec_fn=default_sigint)
 
 
 def test_sigterm_during_a_solve_cleans_up_and_exits_143(tmp_path):
