@@ -31,7 +31,7 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
 from atvsteer.studies.design import Design, apply_point, point_key
-from atvsteer.studies.runner import connect, run_study, run_study_dask
+from atvsteer.studies.runner import dask_client, run_study, run_study_dask
 from atvsteer.studies.store import Store
 
 from .errors import ScenarioError, validation_line
@@ -162,8 +162,7 @@ def run_study_folder(study: Study, out, workers: int = 1, progress=None,
     counts: points, run now, ok, failed, error.
     """
     out = Path(out)
-    client, cluster = connect(dask) if dask else (None, None)  # before anything is written
-    try:
+    with dask_client(dask) as client:  # connected before anything is written
         created = not out.exists()
         out.mkdir(parents=True, exist_ok=True)
         store = Store(out / "study.sqlite")
@@ -181,11 +180,6 @@ def run_study_folder(study: Study, out, workers: int = 1, progress=None,
             store.export_csv(out / "study.csv", variables, keep, timing, study.tasks)
         finally:
             store.close()
-    finally:
-        if client is not None:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     from atvsteer.studies.plots import write_study_figures
 
     write_study_figures(out, rows, variables, keep, study.spec.pareto, study.design.kind)

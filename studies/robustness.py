@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .runner import connect, run_study, run_study_dask
+from .runner import dask_client, run_study, run_study_dask
 from .store import Store
 
 __all__ = ["run_robustness", "STORE_NAME"]
@@ -30,8 +30,7 @@ def run_robustness(tasks: list[dict], folder, runner, workers: int = 1,
     LocalCluster of two workers).
     """
     folder = Path(folder)
-    client, cluster = connect(dask) if dask else (None, None)  # before anything is written
-    try:
+    with dask_client(dask) as client:  # connected before anything is written
         folder.mkdir(parents=True, exist_ok=True)
         store = Store(folder / STORE_NAME)
         try:
@@ -42,9 +41,4 @@ def run_robustness(tasks: list[dict], folder, runner, workers: int = 1,
             rows = store.rows(tasks)
         finally:
             store.close()
-    finally:
-        if client is not None:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     return sorted(rows, key=lambda r: r["idx"])

@@ -11,11 +11,12 @@ what a task holds but its ``key``.
 
 from __future__ import annotations
 
+import contextlib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from .errors import StudyError
 
-__all__ = ["run_study", "run_study_dask", "connect"]
+__all__ = ["run_study", "run_study_dask", "connect", "dask_client"]
 
 
 def run_study(tasks: list[dict], store, runner, workers: int = 1, progress=None) -> int:
@@ -63,6 +64,25 @@ def _worker_init() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def dask_client(address: str | None):
+    """A Dask client of ``address`` for the block (None without an address), then closed.
+
+    :func:`connect` opens it (before anything is written); the client and a LocalCluster
+    are closed when the block ends, however it ends.
+    """
+    if not address:
+        yield None
+        return
+    client, cluster = connect(address)
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def connect(address: str, timeout: float = 10.0):
