@@ -143,6 +143,13 @@ def initial_state(model: Model, speed: float, **values: float) -> np.ndarray:
 CHUNK = 1000
 
 
+#: CasADi's evaluation warnings off for IDAS: a failure is raised and reported in one
+#: line by the caller (on a Ctrl-C CasADi printed "res failed: KeyboardInterrupt").
+#: Printing only; the numbers are the same. SUNDIALS' own line ("At t = ..., the
+#: residual function failed unrecoverably.") is printed by the C library and stays.
+IDAS_QUIET = {"show_eval_warnings": False}
+
+
 def _segments(duration: float, sample_dt: float, breakpoints):
     n = int(round(duration / sample_dt))
     if abs(n * sample_dt - duration) > 1e-9 * max(1.0, duration):
@@ -353,7 +360,7 @@ class ZohStepper:
             else:
                 model.cache[key] = ca.integrator("zoh", "idas", dae, 0.0, grid,
                                                  {"reltol": rtol, "abstol": atol,
-                                                  "max_num_steps": 100000})
+                                                  "max_num_steps": 100000, **IDAS_QUIET})
         self.integ = model.cache[key]
 
     def step(self, x, z, u, duration, p, u_end=None):
@@ -566,7 +573,7 @@ def _integrator(model, program, method, rtol, atol, step, grid, code: ModelCode 
         if code is not None and code.loaded and method == "idas":
             dae = code.dae
         if method == "idas":
-            opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 200000}
+            opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 200000, **IDAS_QUIET}
             integ = ca.integrator("sim", "idas", dae, 0.0, grid[1:], opts)
         else:
             opts = None
