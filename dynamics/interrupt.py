@@ -19,10 +19,14 @@ Nothing is installed on import: :func:`interruptible` sets the handlers for its
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
+import tempfile
 import threading
 
-__all__ = ["interruptible", "check", "interrupted", "terminated", "Terminated"]
+__all__ = ["interruptible", "check", "interrupted", "terminated", "Terminated",
+           "c_stderr_held"]
 
 _STATE = {"depth": 0, "hit": False, "signal": None}
 
@@ -93,3 +97,43 @@ def check() -> None:
     """
     if _STATE["hit"]:
         raise _exception()
+
+
+_HELD = {"file": None}
+
+
+@contextlib.contextmanager
+def c_stderr_held():
+    """Hold what C code writes to stderr (file descriptor 2) during the block.
+
+    When the block ends the held text is written out as it came, unless a signal
+    arrived meanwhile (:func:`interrupted`): then it is dropped, so that an interrupt
+    ends with the command's one line and not with what SUNDIALS printed about the
+    evaluation that the signal broke. Main thread only (the descriptor is the
+    process's); elsewhere, and where stderr has no descriptor, it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    held = _HELD["file"]
+    if held is None:
+        held = _HELD["file"] = tempfile.TemporaryFile()
+    held.seek(0)
+    held.truncate()
+    os.dup2(held.fileno(), 2)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        if not _STATE["hit"]:
+            held.seek(0)
+            text = held.read()
+            if text:
+                os.write(2, text)

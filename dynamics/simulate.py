@@ -21,7 +21,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .interrupt import check, interruptible
+from .interrupt import c_stderr_held, check, interruptible
 from .io import write_columns
 from .model import Model
 from .modelcode import RADAU, ModelCode, model_code
@@ -239,9 +239,11 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         pq = np.concatenate([[a], program.q, p])
         try:
             if isinstance(integ, ca.Function):
-                res = _call(model, integ, {"x0": xk, "z0": zk, "p": pq}, ("xf", "zf"))
+                with c_stderr_held():
+                    res = _call(model, integ, {"x0": xk, "z0": zk, "p": pq}, ("xf", "zf"))
             else:
-                res = integ(x0=xk, z0=zk, p=pq)
+                with c_stderr_held():
+                    res = integ(x0=xk, z0=zk, p=pq)
                 res = {k: np.array(res[k]).T for k in ("xf", "zf")}
         except RuntimeError as err:
             check()  # a Ctrl-C that CasADi reported as a failure
@@ -370,7 +372,8 @@ class ZohStepper:
         """
         u = np.ravel(u)
         u1 = u if u_end is None else np.ravel(u_end)
-        r = self.integ(x0=x, z0=z, p=np.concatenate([[duration], u, u1, np.ravel(p)]))
+        with c_stderr_held():
+            r = self.integ(x0=x, z0=z, p=np.concatenate([[duration], u, u1, np.ravel(p)]))
         return np.array(r["xf"]).T, np.array(r["zf"]).T
 
 

@@ -107,3 +107,17 @@ def test_interruptible_records_and_restores(default_int_handler):
     with interruptible():
         assert not interrupted()
         check()  # no signal since: does not raise
+
+
+def test_c_stderr_is_replayed_unless_a_signal_broke_the_call(capfd, monkeypatch):
+    from atvsteer.dynamics import interrupt
+    from atvsteer.dynamics.interrupt import c_stderr_held
+
+    monkeypatch.setitem(interrupt._STATE, "hit", False)
+    with c_stderr_held():
+        os.write(2, b"a warning from C\n")
+    assert capfd.readouterr().err == "a warning from C\n"  # kept, after the call
+    with c_stderr_held():
+        os.write(2, b"At t = 0.1, the residual function failed unrecoverably.\n")
+        interrupt._STATE["hit"] = True  # a Ctrl-C arrived during the call
+    assert capfd.readouterr().err == ""  # dropped: the command says it in one line
