@@ -37,27 +37,21 @@ class SteeringKind:
         Its value at straight running (SI).
     unit : str
         Its unit in scenario files (``deg``, or empty).
-    label : str
-        Its name in figures and messages.
     program_keys : tuple of str
         Keys of a scenario's ``[steering]`` table; the first is required.
     jointed : bool
         Whether the variable is bounded by the joint stop (joint.articulation_limit).
     gain_unit : str
         Unit of a steady gain per unit of steering input (``per rad``, ``per m/s``).
-    step_limit : str
-        What a small step of the linearisation's steering input is, for messages.
     """
 
     name: str
     variable: str
     straight: float
     unit: str
-    label: str
     program_keys: tuple[str, ...]
     jointed: bool
     gain_unit: str
-    step_limit: str
 
     def to_si(self, value: float) -> float:
         """A scenario value (deg or dimensionless) in SI (rad or dimensionless)."""
@@ -89,10 +83,9 @@ class SteeringKind:
         return track_ramp(model, speed, table.ratio, table.rise_time or 0.0, biases)
 
 
-ARTICULATION = SteeringKind("articulation", "zeta", 0.0, "deg", "articulation angle zeta",
-                            ("rate", "hold"), True, "per rad", "0.1 rad/s")
-SKID = SteeringKind("skid", "eps", 1.0, "", "track speed ratio eps = V2/V1",
-                    ("ratio", "rise_time"), False, "per m/s", "10 % of the slowest speed")
+ARTICULATION = SteeringKind("articulation", "zeta", 0.0, "deg", ("rate", "hold"), True,
+                            "per rad")
+SKID = SteeringKind("skid", "eps", 1.0, "", ("ratio", "rise_time"), False, "per m/s")
 
 #: The steering of each vehicle layout.
 STEERING = {"articulated": ARTICULATION, "coupled": SKID, "single": SKID}

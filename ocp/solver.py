@@ -403,13 +403,12 @@ def _node_outputs(T, model, X, U, p, vehicle):
     """Model outputs at the nodes (Newton solve of z; inputs of the interval ahead).
 
     Returns the model states, the inputs at the nodes (interval ahead; the last node
-    repeats the last interval's), the inputs at the end of each interval (they differ
-    from the start where an actuator state ramps within the interval) and the outputs.
+    repeats the last interval's) and the outputs. (The inputs at the end of each
+    interval, which differ where an actuator ramps, are :func:`replay`'s.)
     """
     N = T.N
     Ue = np.vstack([U, U[-1:]]) if N else U
     uf = _inputs(T, model, X, Ue, vehicle)  # at node k with the controls of interval k
-    u_end = _inputs(T, model, X[1:], U, vehicle)  # at node k + 1, still under interval k
     path = T.problem.path
     s = T.node_s()
     st = {n: X[:, k] for k, n in enumerate(T.states)}
@@ -418,7 +417,7 @@ def _node_outputs(T, model, X, U, p, vehicle):
     xm = np.column_stack([pose[n] if n in pose else st[n] for n in model.state_names])
     out = model.closed.map(N + 1)(xm.T, uf.T, np.tile(p.reshape(-1, 1), (1, N + 1)))
     Y = np.array(out[1]).T
-    return xm, uf, u_end, {n: Y[:, k] for k, n in enumerate(model.output_names)}
+    return xm, uf, {n: Y[:, k] for k, n in enumerate(model.output_names)}
 
 
 def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
@@ -426,7 +425,7 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
     design = T.design_values(sol["x"])
     vehicle = vehicle_with(problem.vehicle, design)  # the co-designed vehicle, if any
     p = model.p_value(vehicle)
-    xm, uf, u_end, ycols = _node_outputs(T, model, X, U, p, vehicle)
+    xm, uf, ycols = _node_outputs(T, model, X, U, p, vehicle)
     t_nodes = X[:, T.layout.index("t")]
     cols = {"s": T.node_s(), "t": t_nodes}
     cols.update(ycols)

@@ -23,6 +23,7 @@ import numpy as np
 
 from atvsteer.dynamics.interrupt import check
 
+from .mesh import mesh_continuation
 from .options import SolveOptions
 
 __all__ = ["Attempts", "cold", "warm", "homotopy", "FALLBACKS", "make_solver", "violation"]
@@ -177,11 +178,5 @@ def homotopy(at: Attempts, sol, info):
     return sol, info
 
 
-def _mesh(at, sol, info):
-    from .mesh import mesh_continuation
-
-    return mesh_continuation(at, sol, info)
-
-
 #: The fallbacks after a failed cold start, in order.
-FALLBACKS = (_mesh, homotopy)
+FALLBACKS = (mesh_continuation, homotopy)

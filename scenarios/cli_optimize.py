@@ -14,7 +14,7 @@ import sys
 
 from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer, write_animation
 from .loader import load_scenario, read_toml
-from .ocp_run import problem_from_scenario, run_optimize
+from .ocp_run import run_optimize
 from .output import save_figure, staged_output, write_json
 
 __all__ = ["cmd_optimize"]
@@ -42,9 +42,8 @@ def cmd_optimize(args) -> int:
     from atvsteer.ocp.problem import min_turn_radius, reach_text
 
     s = load_scenario(args.scenario)
-    problem_from_scenario(s)  # bad input exits 2 before any work
     say = stage_printer(s.name)
-    problem, _, res = run_optimize(s, progress=say)
+    problem, _, res = run_optimize(s, progress=say)  # bad input exits 2 before any work
     first = ["s", "t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"],
              "e_y", "e_psi"]
     first += [c for c in res.columns if c.startswith("u_")]

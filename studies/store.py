@@ -50,6 +50,11 @@ def _json(obj) -> str:
     return json.dumps({k: clean(v) for k, v in obj.items()}, sort_keys=True)
 
 
+def _current(stored_hash: str | None, task: dict) -> bool:
+    """Whether a row with ``stored_hash`` (None: no row) is current for ``task``."""
+    return stored_hash is not None and task.get("scenario_hash", stored_hash) == stored_hash
+
+
 class Store:
     """A study's SQLite database (created if missing)."""
 
@@ -79,8 +84,7 @@ class Store:
     def todo(self, tasks: list[dict]) -> list[dict]:
         """The tasks without a current row (see the keying rule in the module docstring)."""
         have = dict(self.db.execute("SELECT key, scenario_hash FROM points"))
-        return [t for t in tasks if t["key"] not in have
-                or ("scenario_hash" in t and have[t["key"]] != t["scenario_hash"])]
+        return [t for t in tasks if not _current(have.get(t["key"]), t)]
 
     def add(self, row: dict) -> None:
         """Record one point; a row of the same key (a stale one) is replaced."""
@@ -114,10 +118,8 @@ class Store:
                         "wall_time_s": wall, "error": err})
         if tasks is not None:
             by_key = {r["key"]: r for r in out}
-            out = [by_key[t["key"]] for t in tasks if t["key"] in by_key
-                   and by_key[t["key"]]["scenario_hash"] == t.get("scenario_hash",
-                                                                  by_key[t["key"]][
-                                                                      "scenario_hash"])]
+            out = [by_key[t["key"]] for t in tasks
+                   if _current(by_key.get(t["key"], {}).get("scenario_hash"), t)]
         return out
 
     def export_csv(self, path: str | Path, variables, metrics, timing: bool = True,

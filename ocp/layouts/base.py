@@ -141,6 +141,11 @@ class Layout:
         return self.spec.model_inputs(model, ufix, state, control, self.controls)
 
 
+def typical_curvature(problem) -> float:
+    """The path's largest |curvature|, at least 1/50 1/m: the scale of turning rates."""
+    return max(float(abs(problem.path.kappa).max()), 1.0 / 50.0)
+
+
 def pursuit_curvature(obs, path, lookahead: float) -> float:
     """Pure-pursuit curvature kappa = 2 sin(alpha) / d to the look-ahead point, 1/m.
 
@@ -210,7 +215,7 @@ class LayoutSpec:
         """The path states, the body-frame velocities and the time, for any layout."""
         pr = problem
         V0 = pr.speed
-        kmax = max(float(abs(pr.path.kappa).max()), 1.0 / 50.0)
+        kmax = typical_curvature(pr)
         tol = pr.tolerance
         return {
             "e_y": Variable("e_y", "m", -tol, tol, tol, "lateral offset of the front CG"),

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import LayoutSpec, Series, Variable, pursuit_curvature
+from .base import LayoutSpec, Series, Variable, pursuit_curvature, typical_curvature
 
 __all__ = ["SkidSteering", "Single", "Coupled"]
 
@@ -171,10 +171,9 @@ class Coupled(SkidSteering):
         """The skid variables and the hitch angle, bounded by hitch_max."""
         pr = problem
         var = self.skid_variables(pr, model)
-        kmax = max(float(abs(pr.path.kappa).max()), 1.0 / 50.0)
         var["zeta"] = Variable("zeta", "rad", -pr.hitch_max, pr.hitch_max, pr.hitch_max,
                                "hitch angle")
-        var["zeta_rate"] = Variable("zeta_rate", "rad/s", scale=pr.speed * kmax,
+        var["zeta_rate"] = Variable("zeta_rate", "rad/s", scale=pr.speed * typical_curvature(pr),
                                     description="hitch angle rate")
         return self.assemble(pr, model, self.model_states, {"dv": "dv_rate"}, ("dv_rate",),
                              "dv_rate", var)
