@@ -26,10 +26,14 @@ from . import terrain as soil_law
 from .params import Vehicle
 
 __all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES", "state_names_of",
-           "bias_input", "bias_unit"]
+           "bias_input", "bias_unit", "TRACK_SPEED_INPUTS"]
 
 #: State names of the two-unit layouts; the single vehicle has the first six.
 STATE_NAMES: tuple[str, ...] = ("X", "Y", "theta", "vx", "vy", "r", "zeta", "zeta_rate")
+
+#: The model inputs that are track speeds, m/s (the mean one of a differential drive,
+#: the two of a skid-steered unit).
+TRACK_SPEED_INPUTS: tuple[str, ...] = ("speed", "vt_left", "vt_right")
 
 
 
@@ -188,7 +192,7 @@ class Model:
         for name in self.input_names:
             if name == "steer_rate":
                 values.append(0.0)
-            elif name in ("speed", "vt_left", "vt_right"):
+            elif name in TRACK_SPEED_INPUTS:
                 values.append(speed)
             elif bias_unit(name):
                 values.append(v.unit(bias_unit(name)).bias)

@@ -288,6 +288,7 @@ def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool =
                        outputs: ca.Function | None = None) -> SimResult:
     """Build a :class:`SimResult` from states, algebraic unknowns and inputs at samples.
 
+    ``p``: the parameter vector, or one row per sample (n, len(p)).
     The algebraic unknowns are Newton-corrected (:func:`_polish`) and every model output
     is evaluated at each sample (by ``outputs``, a function of the signature of
     ``model.dae`` such as its compiled code, default ``model.dae``). ``stats`` gets
@@ -299,7 +300,10 @@ def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool =
     X = np.asarray(X, float).reshape(n, model.nx)
     Z = np.asarray(Z, float).reshape(n, model.nz)
     U = np.asarray(U, float).reshape(n, model.nu)
-    P = np.tile(np.asarray(p, float).reshape(-1, 1), (1, n))
+    p = np.asarray(p, float)
+    # one parameter vector, or one per sample (a plant whose terrain changes on the way)
+    P = p.T if p.ndim == 2 else np.tile(p.reshape(-1, 1), (1, n))
+    p = p[0] if p.ndim == 2 else p
     Z, ALG, Y = _polish(model, X, Z, U, P, outputs=outputs) if n else (Z, Z, np.zeros((0, len(
         model.output_names))))
     cols: dict[str, np.ndarray] = {}

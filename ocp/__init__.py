@@ -9,14 +9,19 @@ layout is declared once in :mod:`ocp.layouts` (:class:`LayoutSpec`, :func:`regis
 :func:`compare` steers every layout optimally on one task. The NLP itself
 (:mod:`ocp.transcription`, :func:`ocp.strategies.make_solver`) is one level down.
 :mod:`ocp.tracking` closes the loop around an optimal profile (a path-scheduled LQR,
-:func:`plan_and_track`), in the sampled-data loop of :func:`drive`. Plots are in
+:func:`plan_and_track`), in the sampled-data loop of :func:`drive`; :mod:`ocp.mpc`
+steers by a receding-horizon optimum every sample (:func:`plan_and_mpc`) on a plant under
+a :class:`Disturbance`, and :mod:`ocp.robust` backs an optimal profile off its corridor
+edge (:func:`robust_profile`). Plots are in
 :mod:`ocp.plots` and :mod:`ocp.tracking_plots` (imported on demand).
 """
 
 from .baseline import PurePursuit, run_baseline, zeta_for_curvature
 from .compare import METRICS, VARIANTS, Comparison, compare
+from .disturbance import Disturbance, Patch
 from .drive import Observation, drive
 from .layouts import LAYOUTS, Layout, LayoutSpec, Variable, layout_for, register
+from .mpc import MpcOptions, MpcResult, MpcRun, MpcSetup, plan_and_mpc, run_mpc
 from .options import SolveOptions
 from .path import (
     PATH_KINDS,
@@ -30,6 +35,7 @@ from .path import (
     turn,
 )
 from .problem import OBJECTIVES, PathReachError, Problem, check_reach, integrands
+from .robust import RobustOptions, RobustResult, robust_profile, trade_curve
 from .solver import OcpResult, solve
 from .summary import Attempt, OcpSummary
 from .tracking import (
@@ -47,6 +53,18 @@ from .tracking import (
 from .transcription import MultipleShooting
 
 __all__ = [
+    "Disturbance",
+    "Patch",
+    "MpcOptions",
+    "MpcResult",
+    "MpcRun",
+    "MpcSetup",
+    "plan_and_mpc",
+    "run_mpc",
+    "RobustOptions",
+    "RobustResult",
+    "robust_profile",
+    "trade_curve",
     "STRATEGIES",
     "LqrWeights",
     "Observation",

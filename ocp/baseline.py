@@ -55,12 +55,13 @@ class PurePursuit:
 
 @interruptible()
 def run_baseline(problem: Problem, model: Model, controller: PurePursuit = PurePursuit(),
-                 substeps: int = 1, p=None) -> SimResult:
+                 substeps: int = 1, p=None, plant=None) -> SimResult:
     """Drive ``problem.path`` with the controller (the loop of :func:`ocp.drive.drive`).
 
     Returns a :class:`SimResult` with the columns ``s_path`` and ``e_y`` (projection of
     the front CG on the path) added; ``substeps`` output points per control period.
-    ``p``: the parameter vector of the vehicle driven (default: the problem's).
+    ``p``: the parameter vector of the vehicle driven (default: the problem's);
+    ``plant``: a disturbance bound to it (:mod:`ocp.disturbance`).
     """
     spec = problem.spec
     lf, lr = spec.pursuit_lengths(problem.vehicle)
@@ -68,4 +69,4 @@ def run_baseline(problem: Problem, model: Model, controller: PurePursuit = PureP
     policy, columns = spec.baseline_policy(problem, model, controller, Ld, substeps)
     return drive(problem, model, policy, controller.dt, p=p, substeps=substeps,
                  stats={"controller": dataclasses.asdict(controller), "lookahead_m": Ld},
-                 columns=columns)
+                 columns=columns, plant=plant)

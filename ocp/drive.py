@@ -51,7 +51,7 @@ class Observation:
 
 
 def drive(problem: Problem, model: Model, policy, dt: float, p=None, substeps: int = 1,
-          x0=None, stats: dict | None = None, columns=None) -> SimResult:
+          x0=None, stats: dict | None = None, columns=None, plant=None) -> SimResult:
     """Drive ``problem.path`` with ``policy``; return the run with path columns.
 
     Parameters
@@ -75,6 +75,12 @@ def drive(problem: Problem, model: Model, policy, dt: float, p=None, substeps: i
         Added to the result's statistics.
     columns : callable, optional
         ``columns(result)`` adds policy columns to the result (e.g. actuator states).
+    plant : Plant, optional
+        A disturbance bound to the vehicle driven (:meth:`ocp.disturbance.Disturbance.plant`):
+        its terrain patches set the parameters of each period (``p`` is then unused),
+        its speed factor scales the track speeds the vehicle receives, and the policy
+        sees the state through its measurement noise. The run's input columns are the
+        inputs the vehicle received.
 
     Returns
     -------
@@ -84,6 +90,8 @@ def drive(problem: Problem, model: Model, policy, dt: float, p=None, substeps: i
     """
     pr, path = problem, problem.path
     p = model.p_value(pr.vehicle) if p is None else np.asarray(p, float)
+    if plant is not None:
+        p = plant.p_at(0.0)
     ix = {n: k for k, n in enumerate(model.state_names)}
     if x0 is None:
         x = np.zeros(model.nx)
@@ -98,16 +106,23 @@ def drive(problem: Problem, model: Model, policy, dt: float, p=None, substeps: i
     # before the run: straight running at V0 (the row at t = 0 shows these inputs)
     u0 = model.default_inputs(pr.speed, pr.vehicle)
     z = np.array(model.solve_z(model.z_guess(x, u0, p), x, u0, p)).ravel()
-    ts, xs, zs, us = [0.0], [x], [z], [u0]
+    ts, xs, zs, us, ps = [0.0], [x], [z], [u0], [p]
     while True:
         s_arr, e_arr = path.to_frenet(x[ix["X"]], x[ix["Y"]], s_hint=s_now)
         s_now = float(s_arr[0])
         if s_now >= path.length - 1e-9 or t >= t_max:
             break
-        e_psi = float(np.angle(np.exp(1j * (x[ix["theta"]] - path.pose(s_now)[2]))))
-        u, u_end = policy(Observation(t, x, s_now, float(e_arr[0]), e_psi,
-                                      model.state_names))
+        heading = float(path.pose(s_now)[2])
+        e_psi = float(np.angle(np.exp(1j * (x[ix["theta"]] - heading))))
+        e_y = float(e_arr[0])
+        xm = x
+        if plant is not None:
+            p = plant.p_at(s_now)
+            xm, e_y, e_psi = plant.measure(x, e_y, e_psi, heading)
+        u, u_end = policy(Observation(t, xm, s_now, e_y, e_psi, model.state_names))
         u, u_end = np.asarray(u, float), np.asarray(u_end, float)
+        if plant is not None:
+            u, u_end = plant.inputs(s_now, u), plant.inputs(s_now, u_end)
         try:
             X, Z = stepper.step(x, z, u, dt, p, u_end)
         except RuntimeError as err:
@@ -119,9 +134,10 @@ def drive(problem: Problem, model: Model, policy, dt: float, p=None, substeps: i
         xs += list(X)
         zs += list(Z)
         us += list(u + frac[:, None] * (u_end - u))
+        ps += [p] * substeps
         x, z, t = X[-1], Z[-1], t + dt
-    res = result_from_states(model, ts, xs, zs, us, p, {"message": message, **(stats or {})},
-                             warn=False)
+    res = result_from_states(model, ts, xs, zs, us, np.array(ps) if plant else p,
+                             {"message": message, **(stats or {})}, warn=False)
     s_all, e_all = path.to_frenet(res["x_front"], res["y_front"],
                                   s_hint=np.linspace(0, s_now, len(res.t)))
     res.columns["s_path"] = s_all

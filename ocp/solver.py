@@ -162,13 +162,18 @@ def stage_code(T: Transcribed, solver: str = "ipopt", compile: bool = True):
                 "library": cs.path, "level": cs.level}
 
 
-def guess_from_simulation(T: Transcribed, sim: SimResult) -> np.ndarray:
+def guess_from_simulation(T: Transcribed, sim: SimResult, path=None,
+                          s0: float = 0.0) -> np.ndarray:
     """Scaled decision vector sampled from a simulation that drove the path.
 
     ``sim`` needs the columns ``s_path`` and ``e_y`` (see :func:`~ocp.baseline.run_baseline`)
-    and must reach the end of the path.
+    and must reach the end of the path. ``path`` and ``s0``: the path ``sim`` drove and
+    the arc length on it where the transcription's node 0 sits (default: the problem's
+    path, from its start; a receding horizon's window is a piece of a longer path). The
+    time state starts at 0 at node 0.
     """
-    m, path = T.model, T.problem.path
+    m = T.model
+    path = T.problem.path if path is None else path
     s_sim = np.maximum.accumulate(sim["s_path"])
     # keep samples strictly increasing in s
     keep = np.concatenate([[True], np.diff(s_sim) > 1e-9])
@@ -180,12 +185,13 @@ def guess_from_simulation(T: Transcribed, sim: SimResult) -> np.ndarray:
     def states(s):
         th = path.pose(s)[2]
         e_psi = np.angle(np.exp(1j * (col("yaw_front", s) - th)))
-        known = {"e_psi": e_psi, "t": np.interp(s, s_sim, sim.t[keep])}
+        known = {"e_psi": e_psi, "t": np.interp(s, s_sim, sim.t[keep]) - t0}
         return np.column_stack([known[n] if n in known else col(n, s) for n in T.states])
 
-    s_nodes = T.node_s()
+    t0 = float(np.interp(s0, s_sim, sim.t[keep])) if s0 else 0.0
+    s_nodes = T.node_s() + s0
     X = states(s_nodes)
-    s_pts = T.stage_s()
+    s_pts = T.stage_s() + s0
     U = np.column_stack([col(f"u_{c}", (s_nodes[:-1] + s_nodes[1:]) / 2)
                          for c in T.controls]) if T.controls else np.zeros((T.N, 0))
     V = np.zeros((T.N, T.npts, T.npt))

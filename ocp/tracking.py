@@ -47,10 +47,16 @@ from .problem import Problem
 from .solver import OcpResult, run_metrics
 
 __all__ = ["LqrWeights", "Reference", "reference_from", "track", "run_lqr", "run_open_loop",
-           "tracking_metrics", "plan_and_track", "TrackResult", "STRATEGIES", "E_PSI_SCALE"]
+           "tracking_metrics", "plan_and_track", "TrackResult", "STRATEGIES", "E_PSI_SCALE",
+           "ALL_STRATEGIES", "MPC_METRICS"]
 
 #: The strategies compared by :func:`track`.
 STRATEGIES = ("open_loop", "lqr", "pure_pursuit")
+#: With the model-predictive one (:mod:`ocp.mpc`), when it is set up.
+ALL_STRATEGIES = (*STRATEGIES, "mpc")
+#: The step figures of an mpc run added to its metrics (:func:`ocp.mpc.step_summary`).
+MPC_METRICS = ("step_p50_s", "step_p99_s", "step_max_s", "step_p99_over_sample",
+               "fallbacks", "mean_iterations")
 
 #: Heading error that weighs as much as a lateral offset of the corridor half-width, rad.
 E_PSI_SCALE = 0.05
@@ -207,11 +213,16 @@ def reference_from(result, problem: Problem, model: Model,
                      lay.controls, U, steer, gains, failed, weights)
 
 
-def run_open_loop(problem: Problem, model: Model, ref: Reference, p=None) -> SimResult:
+def run_open_loop(problem: Problem, model: Model, ref: Reference, p=None,
+                  plant=None) -> SimResult:
     """The profile's controls played back in time on the vehicle ``p`` (default: problem's).
 
     The actuator states ramp as in the profile (first-order hold); the fixed inputs
-    (mean track speed, biases) are the problem's. Path columns added.
+    (mean track speed, biases) are the problem's. Path columns added. With a ``plant``
+    (a disturbance, :mod:`ocp.disturbance`) the playback runs in the sampled-data loop
+    of :func:`ocp.drive.drive` (periods of the LQR's ``dt``, each holding the profile's
+    inputs at its start time, the last ones after the profile's end), so that terrain
+    patches act where the vehicle is.
     """
     lay = layout_for(problem, model)
     ufix = model.default_inputs(problem.speed, problem.vehicle)
@@ -225,6 +236,18 @@ def run_open_loop(problem: Problem, model: Model, ref: Reference, p=None) -> Sim
     N = len(ref.U)
     u0 = np.array([inputs(k, k) for k in range(N)], float)
     u1 = np.array([inputs(k, k + 1) for k in range(N)], float)
+    if plant is not None:
+        dt = ref.weights.dt
+
+        def policy(obs):
+            def at(t):
+                k = min(int(np.searchsorted(ref.t, t, side="right")) - 1, N - 1)
+                a = min(max((t - ref.t[k]) / (ref.t[k + 1] - ref.t[k]), 0.0), 1.0)
+                return u0[k] + a * (u1[k] - u0[k])
+            return at(obs.t), at(obs.t + dt)
+
+        return drive(problem, model, policy, dt, p=p, plant=plant,
+                     stats={"controller": "open_loop"})
     x0 = np.zeros(model.nx)
     ix = {n: k for k, n in enumerate(model.state_names)}
     X0, Y0, th0 = problem.path.pose(0.0)
@@ -249,11 +272,12 @@ def run_open_loop(problem: Problem, model: Model, ref: Reference, p=None) -> Sim
 
 @interruptible()
 def run_lqr(problem: Problem, model: Model, ref: Reference, p=None,
-            substeps: int = 1) -> SimResult:
+            substeps: int = 1, plant=None) -> SimResult:
     """Drive the path with the profile and the LQR (:func:`ocp.drive.drive`).
 
-    ``p``: the vehicle driven (default: the problem's). The steering control is clipped
-    to the problem's bounds (and dv to +-dv_max).
+    ``p``: the vehicle driven (default: the problem's); ``plant``: a disturbance bound to
+    it (:mod:`ocp.disturbance`). The steering control is clipped to the problem's bounds
+    (and dv to +-dv_max).
     """
     lay = layout_for(problem, model)
     ufix = model.default_inputs(problem.speed, problem.vehicle)
@@ -297,7 +321,7 @@ def run_lqr(problem: Problem, model: Model, ref: Reference, p=None,
 
     return drive(problem, model, policy, dt, p=p, substeps=substeps,
                  stats={"controller": "lqr", "weights": dataclasses.asdict(ref.weights),
-                        "lqr_failed_nodes": ref.lqr_failed}, columns=columns)
+                        "lqr_failed_nodes": ref.lqr_failed}, columns=columns, plant=plant)
 
 
 def tracking_metrics(run: SimResult, problem: Problem) -> dict:
@@ -324,29 +348,50 @@ def tracking_metrics(run: SimResult, problem: Problem) -> dict:
 
 
 def track(problem: Problem, model: Model, ref: Reference,
-          controller: PurePursuit = PurePursuit(), strategies=STRATEGIES) -> dict:
+          controller: PurePursuit = PurePursuit(), strategies=None, *,
+          disturbance=None, mpc=None) -> dict:
     """Each strategy driving the vehicle of ``problem`` along its path.
 
     ``problem`` is the vehicle as it is (the *truth*): the profile's path and structure,
     with other parameter values or another speed than the optimiser assumed; its
-    corridor judges the runs. Returns strategy -> (SimResult, metrics).
+    corridor judges the runs. ``disturbance`` (:class:`~ocp.disturbance.Disturbance`)
+    acts on the plant of every strategy alike. ``mpc`` (:class:`~ocp.mpc.MpcSetup`)
+    adds the model-predictive strategy ``mpc``. ``strategies``: default
+    :data:`STRATEGIES`, and ``mpc`` when ``mpc`` is given. Returns strategy ->
+    (SimResult, metrics); the mpc metrics add its step-time figures.
     """
+    if strategies is None:
+        strategies = STRATEGIES + (("mpc",) if mpc is not None else ())
     if problem.layout_name != ref.layout or abs(problem.path.length - ref.s[-1]) > 1e-6:
         raise ValueError(f"the profile is for the {ref.layout} layout on a path of "
                          f"{ref.s[-1]:.6g} m, not the {problem.layout_name} one on "
                          f"{problem.path.length:.6g} m")
     p = model.p_value(problem.vehicle)
+    plant = None if disturbance is None or disturbance.empty else \
+        disturbance.plant(problem.vehicle, model)
     out = {}
     for name in strategies:
+        extra = {}
         if name == "open_loop":
-            run = run_open_loop(problem, model, ref, p)
+            run = run_open_loop(problem, model, ref, p, plant=plant)
         elif name == "lqr":
-            run = run_lqr(problem, model, ref, p)
+            run = run_lqr(problem, model, ref, p, plant=plant)
         elif name == "pure_pursuit":
-            run = run_baseline(problem, model, controller, p=p)
+            run = run_baseline(problem, model, controller, p=p, plant=plant)
+        elif name == "mpc" and mpc is not None:
+            from .mpc import run_mpc
+
+            r = run_mpc(mpc.plan, model, mpc.nominal, mpc.options, truth=problem,
+                        disturbance=disturbance)
+            run = r.run
+            extra = {k: r.summary[k] for k in MPC_METRICS if k in r.summary}
         else:
-            raise ValueError(f"strategy {name!r}: allowed are {', '.join(STRATEGIES)}")
-        out[name] = (run, tracking_metrics(run, problem))
+            raise ValueError(f"strategy {name!r}: allowed are {', '.join(ALL_STRATEGIES)}"
+                             + ("" if mpc is not None or name != "mpc" else
+                                " (mpc needs an MpcSetup)"))
+        if plant is not None:
+            plant.rng = np.random.default_rng(disturbance.seed)  # same noise for each
+        out[name] = (run, {**tracking_metrics(run, problem), **extra})
     return out
 
 
@@ -372,12 +417,15 @@ class TrackResult:
 @interruptible()
 def plan_and_track(plan: Problem, truth: Problem, transcription=None, options=None, *,
                    weights: LqrWeights = LqrWeights(), model: Model | None = None,
-                   progress=None) -> TrackResult:
+                   progress=None, disturbance=None, mpc=None) -> TrackResult:
     """Solve ``plan`` (the optimiser's assumptions), then track the profile on ``truth``.
 
     ``options``: the :class:`~ocp.options.SolveOptions` of the solve (its controller is
     also the pure-pursuit strategy of the tracking). A failed solve is returned as it
     is, with no reference and no runs: a profile that is no solution is not tracked.
+    ``disturbance`` acts on every strategy's plant; ``mpc`` (:class:`~ocp.mpc.MpcOptions`)
+    adds the model-predictive strategy, planned on ``plan``'s vehicle in ``truth``'s
+    corridor and started from the profile.
     """
     from atvsteer.dynamics.model import build_model
 
@@ -393,5 +441,11 @@ def plan_and_track(plan: Problem, truth: Problem, transcription=None, options=No
         return TrackResult(res, None, {})
     say("LQR gains along the profile")
     ref = reference_from(res, plan, model, weights)
-    say("tracking on the truth: open loop, LQR, pure pursuit")
-    return TrackResult(res, ref, track(truth, model, ref, controller))
+    setup = None
+    if mpc is not None:
+        from .mpc import MpcSetup
+
+        setup = MpcSetup(dataclasses.replace(plan, tolerance=truth.tolerance), res, mpc)
+    say("tracking on the truth: open loop, LQR, pure pursuit" + (", MPC" if mpc else ""))
+    return TrackResult(res, ref, track(truth, model, ref, controller, disturbance=disturbance,
+                                       mpc=setup))

@@ -13,13 +13,13 @@ import numpy as np
 from atvsteer.dynamics.plots import subplots
 
 __all__ = ["plot_track_offsets", "plot_track_controls", "plot_track_forces",
-           "plot_robustness", "LABELS"]
+           "plot_robustness", "plot_mpc", "plot_robust_trade", "LABELS"]
 
 #: How each strategy is named in figures and tables.
 LABELS = {"open_loop": "optimal, open loop", "lqr": "optimal + LQR",
-          "pure_pursuit": "pure pursuit"}
+          "pure_pursuit": "pure pursuit", "mpc": "MPC"}
 _STYLE = {"open_loop": dict(color="C3", ls="--"), "lqr": dict(color="C0", ls="-"),
-          "pure_pursuit": dict(color="C2", ls="-.")}
+          "pure_pursuit": dict(color="C2", ls="-."), "mpc": dict(color="C1", ls="-")}
 
 
 def plot_track_offsets(runs: dict, ref, tolerance: float, plan_tolerance: float,
@@ -125,4 +125,82 @@ def plot_robustness(rows, strategies, tolerance: float, title: str = "", ax=None
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)
     axes[0].set_title(title or f"Robustness over {len(ok)} samples")
+    return fig
+
+
+def _shade_patches(ax, patches):
+    for k, q in enumerate(patches):
+        what = ", ".join(f"{key} {val:g}" for key, val in q.values.items())
+        ax.axvspan(q.start, q.end, color="C4", alpha=0.12,
+                   label=f"patch: {what}" if k < 3 else None)
+
+
+def plot_mpc(result, tolerance: float, margin: float, patches=(), title: str = "", ax=None):
+    """A closed loop under MPC: lateral offset, steering control and iterations per step.
+
+    ``result``: an :class:`~ocp.mpc.MpcResult`; the nominal optimum's nodes are drawn
+    over the MPC run (the optimiser's plan against the plant). ``patches``: terrain
+    patches to shade (:class:`~ocp.disturbance.Patch`).
+    """
+    fig, axes = subplots(3, 1, figsize=(8, 8), sharex=True, ax=ax)
+    run, opt = result.mpc.run, result.optimal
+    a = axes[0]
+    a.axhspan(-tolerance * 100, tolerance * 100, color="0.85", label="corridor")
+    for sgn in (-1, 1):
+        a.axhline(sgn * tolerance * (1 - margin) * 100, color="0.55", lw=0.8, ls=":",
+                  label="MPC soft limit" if sgn > 0 else None)
+    _shade_patches(a, patches)
+    a.plot(opt["s"], opt["e_y"] * 100, ".", color="0.3", ms=3, label="nominal optimum (nodes)")
+    a.plot(run["s_path"], run["e_y"] * 100, lw=1.3, label="MPC on the truth", **_STYLE["mpc"])
+    a.set_ylabel("lateral offset e_y (cm)")
+    a.set_ylim(-tolerance * 160, tolerance * 160)
+    a.legend(fontsize=7, ncol=2, loc="lower left")
+    a.grid(True, alpha=0.3)
+    a.set_title(title or "Model-predictive steering")
+    steer = next(c for c in ("steer_rate", "dv_rate") if f"u_{c}" in run.columns)
+    f = 180 / np.pi if steer == "steer_rate" else 1.0
+    b = axes[1]
+    b.step(opt["s"], opt[f"u_{steer}"] * f, where="post", color="0.3", lw=0.9,
+           label="nominal optimum")
+    b.plot(run["s_path"], run[f"u_{steer}"] * f, lw=1.1, label="MPC", **_STYLE["mpc"])
+    b.set_ylabel("steer_rate (deg/s)" if f != 1.0 else "dv_rate (m/s^2)")
+    b.legend(fontsize=7)
+    b.grid(True, alpha=0.3)
+    c = axes[2]
+    steps = result.mpc.steps
+    s = np.array([r["s"] for r in steps])
+    it = np.array([r["iterations"] for r in steps])
+    fb = np.array([r["fallback"] for r in steps], bool)
+    c.plot(s, it, ".", color="C1", ms=4, label="iterations of the step")
+    if fb.any():
+        c.plot(s[fb], it[fb], "x", color="C3", ms=6, label="failed: previous plan applied")
+    c.set_ylabel("iterations")
+    c.set_xlabel("arc length s (m)")
+    c.legend(fontsize=7)
+    c.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_robust_trade(rows, probability: float, title: str = "", ax=None):
+    """The price of robustness: the planned optimum against the in-corridor probability.
+
+    ``rows``: one per planning margin (:func:`ocp.robust.trade_curve`): ``margin``,
+    ``objective`` (the slip energy of the planned optimum, J) and ``in_corridor`` (the
+    share of fresh samples the LQR kept inside). The stated probability is a line.
+    """
+    fig, ax = subplots(figsize=(6.5, 4.2), ax=ax)
+    ok = [r for r in rows if np.isfinite(r["objective"])]
+    p = np.array([r["in_corridor"] for r in ok]) * 100
+    j = np.array([r["objective"] for r in ok]) / 1e3
+    ax.plot(p, j, "o-", color="C0")
+    for r, x, y in zip(ok, p, j, strict=True):
+        tag = "robust" if r.get("robust") else f"margin {r['margin']:.2f}"
+        ax.annotate(tag, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.axvline(probability * 100, color="k", ls=":", lw=1.0,
+               label=f"stated probability {probability:.0%}")
+    ax.set_xlabel("samples tracked inside the corridor (%)")
+    ax.set_ylabel("planned slip energy (kJ)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title or "The price of robustness")
     return fig

@@ -288,7 +288,7 @@ class Transcribed:
         tot = ca.sum2(terms)
         self.terms_fn = ca.Function("terms", [W, P], [tot])
         f = ca.dot(parts["weights"], tot / parts["term_scale"])
-        f = f + self.regularisation(Uk, hrow, parts["reg"])
+        f = f + self.regularisation(Uk, hrow, parts["reg"]) + self.extra_cost(W)
         self.nlp = {"x": W, "p": P, "f": f, "g": g}
         self._bounds()
 
@@ -318,6 +318,15 @@ class Transcribed:
         G = ca.vertcat(gap, eq, ineq)
         g0 = ca.vertcat(gap[:, 0], init, eq[:, 0], ineq[:, 0])
         return ca.vertcat(g0, ca.reshape(G[:, 1:], -1, 1)) if self.N > 1 else g0
+
+    def extra_cost(self, W):
+        """A cost on the decision vector ``W`` outside the stage function (none here).
+
+        A subclass may add one (the receding horizon's soft corridor, :mod:`ocp.mpc`);
+        it enters the NLP's objective, and the compiled derivatives differentiate it
+        as they do the regularisation.
+        """
+        return 0
 
     def regularisation(self, Uk, hrow, reg):
         """The control-rate penalty: reg L sum_k |U_{k+1} - U_k|^2 / mean(h_k, h_{k+1})."""

@@ -68,6 +68,7 @@ def _commands():
     """The sub-commands (imported here: they pull in the solver and plotting layers)."""
     from .cli_compare import cmd_compare
     from .cli_linearize import cmd_linearize
+    from .cli_mpc import cmd_mpc
     from .cli_optimize import cmd_optimize
     from .cli_replay import cmd_replay
     from .cli_steady import cmd_steady
@@ -77,7 +78,8 @@ def _commands():
 
     return {"simulate": cmd_simulate, "steady": cmd_steady, "optimize": cmd_optimize,
             "compare": cmd_compare, "study": cmd_study,
-            "linearize": cmd_linearize, "track": cmd_track, "replay": cmd_replay,
+            "linearize": cmd_linearize, "track": cmd_track, "mpc": cmd_mpc,
+            "replay": cmd_replay,
             "reproduce": cmd_reproduce}
 
 
@@ -112,6 +114,7 @@ EXAMPLES = {
              "--workers 2",
     "track": "atvsteer track scenarios/cases/track_lane_change.toml --out out/track "
              "--workers 2",
+    "mpc": "atvsteer mpc scenarios/cases/mpc_lane_change.toml --out out/mpc",
     "replay": "atvsteer replay out/compare/articulated --out out/replay",
     "reproduce": "atvsteer reproduce --out results",
 }
@@ -170,6 +173,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="worker processes of the Monte Carlo, 1 to 64 (default 1)")
     tk.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run the Monte Carlo on a Dask scheduler (or 'local')")
+    mp = add("mpc", "model-predictive steering in closed loop: a receding-horizon optimum "
+             "every sample, on a disturbed plant")
+    mp.add_argument("scenario", help="scenario TOML file with [path], [ocp] and [mpc]")
+    mp.add_argument("--out", required=True, help="output directory")
     rl = add("replay", "play an optimal solution's controls back on its vehicle")
     rl.add_argument("folder", help="a folder of 'atvsteer optimize', or of one layout of "
                     "'atvsteer compare'")

@@ -4,7 +4,9 @@ Plans the optimal profile (``[path]``, ``[ocp]``, corridor narrowed by
 ``track.margin``), computes the LQR gains along it and drives the truth
 (``[track.truth]``) with the open-loop profile, the profile plus LQR and the
 pure-pursuit baseline (:mod:`ocp.tracking`). With ``[robustness]`` every Monte Carlo
-sample is driven by the three, through the study machinery (resumable store).
+sample is driven by the three, through the study machinery (resumable store). With
+``[mpc]`` the model-predictive strategy joins them (its step times are in
+``robustness.csv``); ``[disturbance]`` acts on every strategy's plant.
 
 Writes ``track.csv`` (one row per strategy), ``open_loop.csv``, ``lqr.csv``,
 ``pure_pursuit.csv`` (time series), ``gains.csv``, ``optimal/`` (the planning solve, as
@@ -30,12 +32,19 @@ def cmd_track(args) -> int:
 
     from tqdm import tqdm
 
-    from atvsteer.ocp.tracking import STRATEGIES
+    from atvsteer.ocp.tracking import MPC_METRICS
     from atvsteer.ocp.tracking_plots import LABELS
 
     from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer
     from .output import check_output_place
-    from .track_run import ROBUSTNESS_METRICS, load_track, run_track, write_csv, write_track_tables
+    from .track_run import (
+        ROBUSTNESS_METRICS,
+        load_track,
+        run_track,
+        strategies_of,
+        write_csv,
+        write_track_tables,
+    )
 
     job = load_track(args.scenario)
     s = job.scenario
@@ -88,8 +97,9 @@ def cmd_track(args) -> int:
             flat = []
             for r in rows_mc:
                 row = {"idx": r["idx"], **r["point"], "status": r["status"]}
-                for st in STRATEGIES:
-                    for m in (*ROBUSTNESS_METRICS, "in_corridor", "reached_end"):
+                for st in strategies_of(job):
+                    extra = MPC_METRICS if st == "mpc" else ()
+                    for m in (*ROBUSTNESS_METRICS, "in_corridor", "reached_end", *extra):
                         row[f"{st}.{m}"] = r["metrics"].get(f"{st}.{m}", float("nan"))
                 row["error"] = r["error"]
                 flat.append(row)

@@ -145,6 +145,8 @@ class Document(BaseModel):
     linearize: dict[str, Any] | None = None
     track: dict[str, Any] | None = None
     robustness: dict[str, Any] | None = None
+    mpc: dict[str, Any] | None = None
+    disturbance: dict[str, Any] | None = None
 
 
 _SECTIONS = {"front": UnitParams, "rear": UnitParams, "joint": JointParams,

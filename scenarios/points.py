@@ -110,7 +110,8 @@ def _track(s, task):
 
     truth, _, _ = problem_from_scenario(s, check=False)
     out = track(truth, _model(s.vehicle), task["reference"], PurePursuit(**{
-        k: v for k, v in task["controller"].items() if v is not None}))
+        k: v for k, v in task["controller"].items() if v is not None}),
+        disturbance=task.get("disturbance"), mpc=task.get("mpc"))
     m = {}
     for name, (_, met) in out.items():
         m.update(_flat(met, f"{name}."))

@@ -12,7 +12,7 @@ from tqdm import tqdm
 
 from atvsteer.dynamics.io import write_rows
 
-from . import figures, paper, report, soil
+from . import closedloop, figures, paper, report, soil
 from .output import save_figure, staged_output, write_json
 
 __all__ = ["cmd_reproduce", "reproduce"]
@@ -33,13 +33,14 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
     """Run all cases and write the results into ``out_dir`` (staged, then moved).
 
     ``quick`` leaves out the sensitivity study, the optimal-steering examples, the
-    layout comparisons, the design studies and the soft-ground section, and runs the
+    layout comparisons, the design studies, the soft-ground and closed-loop sections, and
+    runs the
     tracking Monte Carlo with :data:`QUICK_SAMPLES` samples.
     """
     steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12"]
     n_sens = 1 + 2 * len(paper.SENSITIVITY)
     extra = n_sens + len(paper.OCP_CASES) + len(paper.COMPARE_CASES) + len(
-        paper.STUDY_CASES) + 1 + 1
+        paper.STUDY_CASES) + 1 + 1 + 1
     total = len(steps) + 1 + len(paper.RESPONSE_CASES) + 1 + (0 if quick else extra)
     bar = tqdm(total=total, desc="reproduce", unit="step", leave=False)
     data = {}
@@ -56,11 +57,13 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
         soil_data = {} if quick else _soil_section(out, bar, studies)
         response = _response_examples(out, bar)
         tracking = _tracking_example(out, bar, QUICK_SAMPLES if quick else None)
+        loop = {} if quick else closedloop.run_section(out, progress=bar.set_postfix_str)
+        bar.update(0 if quick else 1)
         bar.set_postfix_str("report")
         _write_all(out, data, sens, ocp_rows, comparisons, studies)
         with open(out / "README.md", "a") as fh:
             fh.write(report.response_report(response) + report.tracking_report(tracking)
-                     + soil.soil_report(soil_data))
+                     + closedloop.closedloop_report(loop) + soil.soil_report(soil_data))
         bar.update()
     bar.close()
     return [c for d in data.values() for c in d["claims"]]

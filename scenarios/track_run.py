@@ -101,6 +101,8 @@ class TrackJob:
     samples: list  # scenario dicts of the Monte Carlo samples (validated)
     points: list  # their sampled values
     data: dict  # the scenario file's dict
+    mpc: object = None  # MpcOptions of [mpc]: the mpc strategy is added
+    disturbance: object = None  # Disturbance of [disturbance]: on every strategy's plant
 
 
 def _err(src, section, err, model) -> ScenarioError:
@@ -111,7 +113,7 @@ def _apply(data: dict, values: dict) -> dict:
     from atvsteer.studies.design import apply_point
 
     out = apply_point(data, values)
-    for k in ("track", "robustness"):
+    for k in ("track", "robustness", "mpc", "disturbance"):
         out.pop(k, None)
     return out
 
@@ -158,16 +160,11 @@ def load_track(path) -> TrackJob:
     base_pr, tr, options = problem_from_scenario(s)
     plan = dataclasses.replace(base_pr, tolerance=base_pr.tolerance * (1 - spec.margin))
     weights = LqrWeights(**spec.weights.model_dump(), dt=spec.dt)
-    nominal = _nominal(s)
-    for key, val in spec.truth.items():
-        if key in ("layout", "preset") or (key != "speed" and nominal(key) is None):
-            raise ScenarioError(f"{src}: track.truth.{key}: no numeric parameter of this "
-                                "vehicle (e.g. front.mass, joint.height, speed)")
-    try:
-        truth_s = parse_scenario(_apply(data, spec.truth), src)
-    except ScenarioError as err:
-        raise ScenarioError(f"track.truth: {err}") from None
-    truth, _, _ = problem_from_scenario(truth_s, check=False)
+    truth, nominal = load_truth(s, data, src)
+    from .mpc_spec import load_disturbance, mpc_options
+
+    mpc = mpc_options(s)
+    disturbance = load_disturbance(s, data, nominal)
     rob, samples, points = None, [], []
     if s.doc.robustness is not None:
         try:
@@ -192,7 +189,30 @@ def load_track(path) -> TrackJob:
                 raise ScenarioError(f"robustness sample {k} {pt}: {err}") from None
             samples.append(scen)
             points.append(pt)
-    return TrackJob(s, plan, truth, tr, options, spec, weights, rob, samples, points, data)
+    return TrackJob(s, plan, truth, tr, options, spec, weights, rob, samples, points, data,
+                    mpc, disturbance)
+
+
+def load_truth(s: Scenario, data: dict, src: str):
+    """The truth of ``[track.truth]`` (the scenario itself without it) and ``nominal``.
+
+    Returns (truth Problem, ``nominal(key)``: the scenario's numeric value of a key).
+    """
+    try:
+        spec = TrackSpec.model_validate(s.doc.track or {})
+    except pydantic.ValidationError as err:
+        raise _err(src, "track", err, TrackSpec) from None
+    nominal = _nominal(s)
+    for key in spec.truth:
+        if key in ("layout", "preset") or (key != "speed" and nominal(key) is None):
+            raise ScenarioError(f"{src}: track.truth.{key}: no numeric parameter of this "
+                                "vehicle (e.g. front.mass, joint.height, speed)")
+    try:
+        truth_s = parse_scenario(_apply(data, spec.truth), src)
+    except ScenarioError as err:
+        raise ScenarioError(f"track.truth: {err}") from None
+    truth, _, _ = problem_from_scenario(truth_s, check=False)
+    return truth, nominal
 
 
 def plan_job(job: TrackJob, progress=None):
@@ -202,7 +222,8 @@ def plan_job(job: TrackJob, progress=None):
     and the solver options of the scenario.
     """
     return plan_and_track(job.plan, job.truth, job.transcription, job.options,
-                          weights=job.weights, progress=progress)
+                          weights=job.weights, progress=progress,
+                          disturbance=job.disturbance, mpc=job.mpc)
 
 
 @dataclasses.dataclass
@@ -249,11 +270,11 @@ def run_track(job: TrackJob, store_dir, workers: int = 1, dask: str | None = Non
     res = plan_job(job, progress=progress)
     rows, summary = [], []
     if res.reference is not None and job.robustness is not None:
-        tasks = robustness_tasks(job, res.reference)
-        say(f"Monte Carlo: {len(tasks)} samples x {len(STRATEGIES)} strategies")
+        tasks = robustness_tasks(job, res)
+        say(f"Monte Carlo: {len(tasks)} samples x {len(strategies_of(job))} strategies")
         rows = run_robustness(tasks, store_dir, run_point, workers=workers, dask=dask,
                               progress=sample_progress)
-        summary = summarise(rows, job.truth.tolerance)
+        summary = summarise(rows, job.truth.tolerance, strategies_of(job))
     return TrackRun(job, res, rows, summary)
 
 
@@ -271,7 +292,7 @@ def write_track_tables(out: Path, run: TrackRun, title: str) -> None:
     job, res = run.job, run.result
     save_track_figures(out, job, res, title)
     if run.rows:
-        save_figure(plot_robustness(run.rows, STRATEGIES, job.truth.tolerance,
+        save_figure(plot_robustness(run.rows, strategies_of(job), job.truth.tolerance,
                                     f"{job.scenario.name}: robustness over {len(run.rows)} "
                                     "samples"), out / "robustness.png")
         write_csv(out / "robustness_summary.csv", run.summary)
@@ -303,22 +324,43 @@ def reference_digest(ref) -> str:
     return h.hexdigest()[:12]
 
 
-def robustness_tasks(job: TrackJob, ref) -> list[dict]:
-    """One study task per Monte Carlo sample, each carrying the profile (it pickles)."""
+def strategies_of(job: TrackJob) -> tuple:
+    """The strategies a tracking job compares (``mpc`` with an ``[mpc]`` table)."""
+    return STRATEGIES + (("mpc",) if job.mpc is not None else ())
+
+
+def robustness_tasks(job: TrackJob, res) -> list[dict]:
+    """One study task per Monte Carlo sample, each carrying the profile (it pickles).
+
+    ``res``: the :class:`~ocp.tracking.TrackResult` of the plan. With ``[mpc]`` a task
+    also carries the MPC's set-up (the plan and its optimum), with ``[disturbance]`` the
+    disturbance; both are part of the sample's key.
+    """
+    from atvsteer.ocp.mpc import MpcSetup
     from atvsteer.studies.design import point_key
 
+    ref = res.reference
     digest = reference_digest(ref)
+    extra = {"disturbance": job.disturbance}
+    if job.mpc is not None:
+        extra["mpc"] = MpcSetup(dataclasses.replace(job.plan, tolerance=job.truth.tolerance),
+                                res.optimal, job.mpc)
+        h = hashlib.sha256(digest.encode())
+        h.update(repr((job.mpc, job.disturbance)).encode())
+        digest = h.hexdigest()[:12]
+    elif job.disturbance is not None:
+        digest = hashlib.sha256((digest + repr(job.disturbance)).encode()).hexdigest()[:12]
     ctl = {"lookahead": job.options.controller.lookahead, "gain": job.options.controller.gain}
     from .points import scenario_hash
 
     src = job.scenario.source
     return [{"key": f"{point_key(pt)}-{digest}", "idx": k, "point": pt, "command": "track",
              "scenario": scen, "source": src, "reference": ref, "controller": ctl,
-             "scenario_hash": scenario_hash(parse_scenario(scen, src))}
+             "scenario_hash": scenario_hash(parse_scenario(scen, src)), **extra}
             for k, (pt, scen) in enumerate(zip(job.points, job.samples, strict=True))]
 
 
-def summarise(rows, tolerance: float) -> list[dict]:
+def summarise(rows, tolerance: float, strategies=STRATEGIES) -> list[dict]:
     """Per strategy over the samples: corridor violation rate and percentiles.
 
     ``violation_rate``: share of the samples whose run left the corridor (or did not
@@ -327,7 +369,7 @@ def summarise(rows, tolerance: float) -> list[dict]:
     """
     ok = [r for r in rows if r["status"] != "error"]
     out = []
-    for st in STRATEGIES:
+    for st in strategies:
         def col(m, st=st):
             return np.array([r["metrics"].get(f"{st}.{m}", math.nan) for r in ok], float)
 

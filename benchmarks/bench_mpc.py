@@ -1,0 +1,56 @@
+"""Model-predictive steering in real time: step times against the sample time.
+
+The full-size lane change (articulated, 3.5 m over 30 m at 2 m/s, minimal slip), a
+40-interval horizon, sample 0.1 s: the closed loop of ``ocp.mpc.run_mpc`` on the plan
+model (no disturbance) and on the disturbed plant of ``scenarios/cases/mpc_lane_change.toml``
+(15 % heavier, a mu0 = 0.45 patch, measurement noise), in each mode. Prints per mode and
+plant the step-time percentiles (the whole step: shift, parameters, solve), the ratio
+p99 / sample time, iterations and fallbacks, and the slip over the nominal optimum.
+
+Run: ``python benchmarks/bench_mpc.py [intervals]``. Goals (issue 22): ``rti`` p99 under
+10 ms (ratio 0.1), ``converged`` p99 under the sample time (ratio 1) on one core.
+"""
+
+import dataclasses
+import os
+import sys
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import atvsteer as atv  # noqa: E402
+from atvsteer.ocp.disturbance import Disturbance, Patch  # noqa: E402
+from atvsteer.ocp.mpc import MpcOptions, run_mpc  # noqa: E402
+from atvsteer.ocp.problem import vehicle_with  # noqa: E402
+from atvsteer.ocp.solver import run_metrics  # noqa: E402
+from atvsteer.ocp.tracking import tracking_metrics  # noqa: E402
+
+
+def main(intervals: int = 40) -> None:
+    v = atv.vehicle_from_preset("full_size", "articulated")
+    m = atv.build_model(v)
+    pr = atv.Problem(v, atv.lane_change(3.5, 30.0), 2.0, tolerance=0.1)
+    nom = atv.solve(pr, atv.MultipleShooting(60), model=m)
+    s_nom = run_metrics(nom.resim, pr, v.total_weight)["slip"]
+    heavy = dataclasses.replace(pr, vehicle=vehicle_with(v, {"front.mass": 1.15 * v.front.mass,
+                                                             "rear.mass": 1.15 * v.rear.mass}))
+    dist = Disturbance((Patch(8.0, 16.0, {"terrain.mu0": 0.45}),),
+                       {"e_y": 0.005, "e_psi": 0.002}, seed=0)
+    print(f"lane change, {intervals}-interval horizon, sample 0.1 s; nominal optimum slip "
+          f"{s_nom:.0f} J")
+    print(f"{'mode':10s} {'plant':9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} "
+          f"{'p99/sample':>10s} {'iter':>5s} {'fallb':>5s} {'peak e_y':>8s} {'slip/nom':>8s}")
+    for mode in ("converged", "rti"):
+        o = MpcOptions(mode=mode, intervals=intervals)
+        for label, truth, d in (("nominal", pr, None), ("disturbed", heavy, dist)):
+            r = run_mpc(pr, m, nom, o, truth=truth, disturbance=d)
+            sm = r.summary
+            met = tracking_metrics(r.run, truth)
+            print(f"{mode:10s} {label:9s} {sm['step_p50_s'] * 1e3:7.1f} "
+                  f"{sm['step_p99_s'] * 1e3:7.1f} {sm['step_max_s'] * 1e3:7.1f} "
+                  f"{sm['step_p99_over_sample']:10.2f} {sm['mean_iterations']:5.1f} "
+                  f"{sm['fallbacks']:5d} {met['max_abs_e_y_m']:8.4f} "
+                  f"{met['slip'] / s_nom:8.3f}")
+
+
+if __name__ == "__main__":
+    main(*(int(a) for a in sys.argv[1:]))

@@ -1,0 +1,165 @@
+"""What the ground and the sensors do to a vehicle that its controller did not plan for.
+
+A :class:`Disturbance` acts on the plant of the sampled-data loop (:func:`ocp.drive.drive`),
+never on the controller's model:
+
+- **terrain patches** (:class:`Patch`): pieces of the path, in the front CG's arc
+  length, where scenario keys take other values (``terrain.mu0``, soil keys such as
+  ``terrain.cohesion`` on soil, any numeric key of :func:`~ocp.problem.vehicle_with`).
+  Assumption: a patch acts on the whole vehicle while the front CG is inside it, and
+  its values change at the start of a control period (the model has one terrain for
+  both units, and the loop's parameters are constant over a period);
+- **a speed disturbance**: the key ``speed`` of a patch is a factor on the track
+  speeds the plant receives (:data:`~atvsteer.dynamics.model.TRACK_SPEED_INPUTS`: a
+  drivetrain that delivers less than commanded, on a grade or in deep snow);
+- **measurement noise**: ``noise`` gives the standard deviation of a zero-mean
+  Gaussian error on each measured quantity a controller reads (``e_y``, m; ``e_psi``,
+  rad; ``vx``, ``vy``, m/s; ``r``, ``zeta_rate``, rad/s; ``zeta``, rad), drawn anew in
+  every control period from ``numpy.random.default_rng(seed)`` in that order, so a seed
+  always gives the same run. An error on ``e_y`` moves the measured position normal to
+  the path, one on ``e_psi`` turns the measured heading.
+
+Parameter mismatch between the plan model and the plant (mass, CG height, yaw inertia)
+is the *truth* vehicle of :func:`ocp.tracking.track`, not a disturbance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from atvsteer.dynamics.model import TRACK_SPEED_INPUTS
+
+__all__ = ["Patch", "Disturbance", "NOISE_KEYS"]
+
+#: The measured quantities that can carry noise, in the order their errors are drawn.
+NOISE_KEYS = ("e_y", "e_psi", "vx", "vy", "r", "zeta", "zeta_rate")
+
+
+@dataclasses.dataclass(frozen=True)
+class Patch:
+    """A piece of the path where the plant differs.
+
+    Attributes
+    ----------
+    start, end : float
+        Arc length of the front CG where the patch begins and ends, m.
+    values : dict
+        Scenario key -> value inside the patch (``terrain.mu0``, ...), and ``speed``: a
+        factor on the plant's track speeds.
+    """
+
+    start: float
+    end: float
+    values: dict
+
+    def __post_init__(self):
+        if not (math.isfinite(self.start) and math.isfinite(self.end)
+                and 0 <= self.start < self.end):
+            raise ValueError(f"patch [{self.start!r}, {self.end!r}]: needs 0 <= start < end")
+        if not self.values:
+            raise ValueError("a patch needs at least one value")
+        f = self.values.get("speed")
+        if f is not None and not (isinstance(f, (int, float)) and 0.2 <= f <= 2.0):
+            raise ValueError(f"patch speed = {f!r}: a factor on the track speeds in [0.2, 2]")
+
+    def contains(self, s: float) -> bool:
+        """Whether arc length ``s`` (m) lies in the patch."""
+        return self.start <= s < self.end
+
+
+@dataclasses.dataclass(frozen=True)
+class Disturbance:
+    """Terrain patches, a speed disturbance and measurement noise (module docstring).
+
+    Attributes
+    ----------
+    patches : tuple of Patch
+        Not overlapping.
+    noise : dict
+        Measured quantity (:data:`NOISE_KEYS`) -> standard deviation (SI units).
+    seed : int
+        Seed of the noise.
+    """
+
+    patches: tuple = ()
+    noise: dict = dataclasses.field(default_factory=dict)
+    seed: int = 0
+
+    def __post_init__(self):
+        ps = sorted(self.patches, key=lambda q: q.start)
+        for a, b in zip(ps, ps[1:], strict=False):
+            if b.start < a.end:
+                raise ValueError(f"patches [{a.start:g}, {a.end:g}] and [{b.start:g}, "
+                                 f"{b.end:g}] overlap")
+        object.__setattr__(self, "patches", tuple(ps))
+        for k, sd in self.noise.items():
+            if k not in NOISE_KEYS:
+                raise ValueError(f"noise.{k}: allowed are {', '.join(NOISE_KEYS)}")
+            if not (isinstance(sd, (int, float)) and math.isfinite(sd) and sd >= 0):
+                raise ValueError(f"noise.{k} = {sd!r}: a standard deviation >= 0")
+
+    @property
+    def empty(self) -> bool:
+        """Whether it changes nothing."""
+        return not self.patches and not any(self.noise.values())
+
+    def plant(self, vehicle, model):
+        """A :class:`Plant` of ``vehicle`` (the truth) on ``model`` under this disturbance."""
+        return Plant(self, vehicle, model)
+
+
+class Plant:
+    """The disturbance bound to one vehicle: what :func:`ocp.drive.drive` asks of it."""
+
+    def __init__(self, dist: Disturbance, vehicle, model):
+        from .problem import vehicle_with
+
+        self.dist, self.model = dist, model
+        self.p_nominal = model.p_value(vehicle)
+        self.p_patch = [model.p_value(vehicle_with(vehicle, {k: v for k, v in q.values.items()
+                                                             if k != "speed"}))
+                        for q in dist.patches]
+        self.i_speed = [k for k, n in enumerate(model.input_names) if n in TRACK_SPEED_INPUTS]
+        self.rng = np.random.default_rng(dist.seed)
+        self.names = model.state_names
+
+    def _patch(self, s: float):
+        for k, q in enumerate(self.dist.patches):
+            if q.contains(s):
+                return k
+        return None
+
+    def p_at(self, s: float) -> np.ndarray:
+        """The plant's parameter vector with the front CG at arc length ``s``."""
+        k = self._patch(s)
+        return self.p_nominal if k is None else self.p_patch[k]
+
+    def inputs(self, s: float, u: np.ndarray) -> np.ndarray:
+        """The inputs the plant receives when the controller commands ``u``."""
+        k = self._patch(s)
+        f = None if k is None else self.dist.patches[k].values.get("speed")
+        if f is None:
+            return u
+        u = np.array(u, float)
+        u[self.i_speed] *= f
+        return u
+
+    def measure(self, x: np.ndarray, e_y: float, e_psi: float, heading: float):
+        """(x, e_y, e_psi) as measured: each with its noise (module docstring)."""
+        noise = self.dist.noise
+        if not any(noise.values()):
+            return x, e_y, e_psi
+        err = {k: float(self.rng.normal(0.0, noise[k])) if noise.get(k) else 0.0
+               for k in NOISE_KEYS}
+        x = np.array(x, float)
+        ix = {n: k for k, n in enumerate(self.names)}
+        x[ix["X"]] -= math.sin(heading) * err["e_y"]
+        x[ix["Y"]] += math.cos(heading) * err["e_y"]
+        x[ix["theta"]] += err["e_psi"]
+        for n in ("vx", "vy", "r", "zeta", "zeta_rate"):
+            if n in ix:
+                x[ix[n]] += err[n]
+        return x, e_y + err["e_y"], e_psi + err["e_psi"]

@@ -1,0 +1,585 @@
+"""Nonlinear model-predictive steering: the layout's spatial OCP on a receding horizon.
+
+Every ``sample`` seconds the controller measures the vehicle (its pose in the path's
+Frenet frame, its body velocities, the joint and the actuator states), solves the
+problem's optimal control problem over the next ``horizon`` metres of the path
+(:class:`MpcOptions`), and applies the first interval's controls for one sample to the
+plant, the sampled-data loop of :func:`ocp.drive.drive` (the project's simulator). The
+window's NLP is the problem's own transcription (:class:`~ocp.transcription.MultipleShooting`,
+the same compiled stage code, the same objective terms and bounds), built once: the
+start state and the window's curvature are NLP parameters, set at every sample.
+
+- **Start of each solve**: the previous solution shifted by the distance driven
+  (states, controls, stage points and multipliers), the time state restarted at 0; the
+  first sample starts from the nominal optimum over the whole path (:func:`ocp.solver.solve`).
+- **Modes**: ``converged`` runs IPOPT (its warm-start settings for a changed problem,
+  :data:`~ocp.strategies.WARM_OPTIONS`) to ``tol`` with at most ``max_iter``
+  iterations; ``rti`` makes one SQP iteration per sample (CasADi's ``sqpmethod``, the
+  exact Hessian of the Lagrangian regularised to be convex, its QP solved by the
+  ``qp`` solver CasADi ships), the real-time iteration of Diehl et al. (2005).
+- **A failed step** (the solver reports failure, or its answer violates a constraint
+  by more than :data:`STEP_VIOLATION`) applies the previous plan's controls at the
+  current arc length and says so in the step record; the loop never stops on it.
+- **Soft corridor**: the window keeps the corridor narrowed by ``margin`` as a soft
+  limit (a quadratic penalty beyond it, :class:`Window`) and :data:`HARD_BOUND` times
+  the corridor as a hard bound: a vehicle pushed to the edge still has a feasible plan.
+- **Assumptions**: the objective terms are divided by the nominal optimum's terms over
+  the whole path times horizon / path length (one fixed scaling for every window); the
+  path goes on with its end curvature past its end; node 0 and the first interval have
+  no bounds (the measured state may lie outside them; node 0 is the measurement).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from atvsteer.dynamics.model import Model
+from atvsteer.dynamics.simulate import SimResult
+
+from .disturbance import Disturbance
+from .drive import drive
+from .path import Path
+from .problem import Problem
+from .solver import OcpResult, guess_from_simulation, run_metrics, stage_code
+from .strategies import make_solver, violation
+from .transcription import TERMS, MultipleShooting, Transcribed
+
+__all__ = ["MpcOptions", "Mpc", "MpcRun", "MpcSetup", "MpcResult", "run_mpc", "plan_and_mpc",
+           "step_summary", "Window", "window_problem", "default_horizon", "vehicle_length",
+           "MODES", "STEP_VIOLATION", "RTI_VIOLATION"]
+
+#: The modes of :class:`MpcOptions`.
+MODES = ("converged", "rti")
+#: The window's hard bound on |e_y|, in corridor half-widths (the corridor is soft).
+HARD_BOUND = 2.0
+#: Largest constraint violation of a step's answer that is still applied (the stage
+#: equations scaled, bounds in physical units). A step at its iteration cap is applied
+#: if it is this close to feasible: a plan one iteration from converged is a better
+#: control than the previous sample's plan.
+STEP_VIOLATION = 1e-2
+#: The same for an rti step, whose iterate is one Newton step from feasible (measured on
+#: the full-size lane change: 4e-6 to 9e-4; a failed QP gives 1e17 and more).
+RTI_VIOLATION = 1e-2
+#: IPOPT statuses whose answer a converged-mode step applies (an iteration cap leaves a
+#: feasible-enough iterate, which the violation check then judges).
+_APPLIED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded",
+            "Maximum_WallTime_Exceeded")
+#: sqpmethod statuses of an rti step whose iterate is applied (one iteration: the cap).
+_RTI_APPLIED = ("Solve_Succeeded", "Maximum_Iterations_Exceeded")
+
+
+@dataclasses.dataclass(frozen=True)
+class MpcOptions:
+    """Settings of the model-predictive controller (module docstring).
+
+    Attributes
+    ----------
+    mode : {"converged", "rti"}
+    sample : float
+        Sample time, s: the controls are held (actuator states ramped) over one sample.
+    intervals : int
+        Shooting intervals of the horizon.
+    horizon : float
+        Preview along the path, m; 0: :func:`default_horizon`.
+    max_iter : int
+        Iteration cap of a converged-mode step.
+    tol : float
+        IPOPT's tolerance in converged mode.
+    margin : float
+        Share of the corridor half-width the plan keeps free, in [0, 0.5]: the soft
+        corridor's limit (:class:`Window`).
+    corridor_weight : float
+        Weight of the soft corridor's penalty (the objective terms are about 1 over a
+        window).
+    qp : str
+        The QP solver of the rti mode (a CasADi ``conic`` plugin).
+    """
+
+    mode: str = "converged"
+    sample: float = 0.1
+    intervals: int = 40
+    horizon: float = 0.0
+    max_iter: int = 10
+    tol: float = 1e-6
+    margin: float = 0.1
+    corridor_weight: float = 1e2
+    qp: str = "osqp"
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"mode = {self.mode!r}: allowed are {', '.join(MODES)}")
+        if not (isinstance(self.sample, (int, float)) and 0.005 <= self.sample <= 1.0):
+            raise ValueError(f"sample = {self.sample!r}: must lie in [0.005, 1] s")
+        if not (isinstance(self.intervals, int) and 4 <= self.intervals <= 400):
+            raise ValueError(f"intervals = {self.intervals!r}: an integer in [4, 400]")
+        if not (isinstance(self.horizon, (int, float)) and math.isfinite(self.horizon)
+                and self.horizon >= 0):
+            raise ValueError(f"horizon = {self.horizon!r}: a length >= 0 m (0: the default)")
+        if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 500):
+            raise ValueError(f"max_iter = {self.max_iter!r}: an integer in [1, 500]")
+        if not (isinstance(self.tol, (int, float)) and 1e-12 <= self.tol <= 1e-2):
+            raise ValueError(f"tol = {self.tol!r}: must lie in [1e-12, 1e-2]")
+        if not (isinstance(self.margin, (int, float)) and 0 <= self.margin <= 0.5):
+            raise ValueError(f"margin = {self.margin!r}: must lie in [0, 0.5]")
+        if not (isinstance(self.corridor_weight, (int, float)) and
+                0 < self.corridor_weight <= 1e8):
+            raise ValueError(f"corridor_weight = {self.corridor_weight!r}: must lie in "
+                             "(0, 1e8]")
+        if not ca.has_conic(self.qp):
+            raise ValueError(f"qp = {self.qp!r}: not a QP solver of this CasADi")
+
+
+def vehicle_length(vehicle) -> float:
+    """Length of the vehicle's track contacts, front of the front to back of the rear, m."""
+    L = vehicle.front.contact_length
+    if vehicle.joint is None:
+        return L
+    return (L / 2 + vehicle.joint.front_to_joint + vehicle.joint.joint_to_rear
+            + vehicle.unit("rear").contact_length / 2)
+
+
+def default_horizon(problem: Problem) -> float:
+    """The default preview, m: two vehicle lengths or two seconds at V0, whichever is longer.
+
+    An assumption (the issue asks for about two vehicle lengths per second of speed):
+    at the full-size 2 m/s, 18.7 m (9.4 s of driving); the scale model at 0.5 m/s,
+    1.8 m.
+    """
+    return max(2.0 * vehicle_length(problem.vehicle), 2.0 * problem.speed)
+
+
+def window_problem(problem: Problem, horizon: float) -> Problem:
+    """The problem of one window: ``horizon`` metres, free end, the corridor's hard bound.
+
+    Its path is an arc of the problem's largest curvature (which sets the scale of the
+    yaw rate, as on the whole path); the curvature the NLP sees is a parameter, set per
+    window from the problem's path. The hard bound on |e_y| is :data:`HARD_BOUND` times
+    the corridor (at most half the smallest radius, where the Frenet frame holds); the
+    corridor itself is the soft limit of :class:`Window`.
+    """
+    kmax = float(np.max(np.abs(problem.path.kappa)))
+    s = np.linspace(0.0, horizon, 201)
+    path = Path.from_curvature(s, np.full_like(s, kmax), description={"kind": "window"})
+    hard = HARD_BOUND * problem.tolerance
+    if kmax > 0:
+        hard = min(hard, 0.5 / kmax)
+    return dataclasses.replace(problem, path=path, terminal="free", tolerance=hard)
+
+
+class Window(Transcribed):
+    """The window's NLP: the problem's transcription plus a soft corridor.
+
+    The cost ``weight * sum_k (max(0, |e_y,k| - limit) / limit)^2`` over the nodes k >= 1:
+    zero inside the narrowed corridor, growing quadratically outside it, so that a
+    vehicle pushed out of the corridor (a low-friction patch, a model error) is steered
+    back by a feasible plan instead of an infeasible one (the soft constraints of
+    practical MPC).
+    """
+
+    def __init__(self, tr: MultipleShooting, problem: Problem, model: Model, limit: float,
+                 weight: float):
+        self.soft_limit, self.soft_weight = limit, weight
+        super().__init__(tr, problem, model)
+
+    def extra_cost(self, W):
+        """The soft-corridor penalty (class docstring)."""
+        Xk, _, _, xN = self.variable_parts(W)
+        k = self.layout.index("e_y")
+        e = ca.horzcat(Xk[k, 1:], xN[k]) * float(self.x_scale[k])
+        lim = self.soft_limit
+        over = ca.fmax(0, e - lim) + ca.fmax(0, -e - lim)
+        return self.soft_weight * ca.sumsqr(over / lim)
+
+
+class Mpc:
+    """The receding-horizon controller of one problem (module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+        What the controller assumes (its vehicle is the plan model) and its path.
+    model : Model
+        Of the problem's vehicle structure.
+    nominal : OcpResult
+        The optimum over the whole path (its re-simulation starts the first window, its
+        terms scale the objective).
+    options : MpcOptions
+    compile : bool
+        Compiled stage derivatives (:mod:`ocp.compiled`), as the solve uses them.
+    """
+
+    def __init__(self, problem: Problem, model: Model, nominal: OcpResult,
+                 options: MpcOptions = MpcOptions(), compile: bool = True):
+        if nominal.resim is None:
+            raise ValueError("the nominal optimum has no re-simulation to start from")
+        self.problem, self.model, self.options = problem, model, options
+        self.nominal = nominal
+        o = options
+        self.horizon = o.horizon or default_horizon(problem)
+        self.window = window_problem(problem, self.horizon)
+        t0 = time.perf_counter()
+        self.T = T = Window(MultipleShooting(o.intervals), self.window, model,
+                            problem.tolerance * (1 - o.margin), o.corridor_weight)
+        cs, self.stage_code = stage_code(T, "ipopt", compile)
+        self.lay = T.layout
+        # objective: the nominal optimum's terms per metre over the window
+        nm = run_metrics(nominal.resim, problem, problem.vehicle.total_weight)
+        share = self.horizon / problem.path.length
+        self.scales = np.array([max(abs(nm[t]) * share, 1e-9) for t in TERMS])
+        self.P = T.parameters(self.scales)
+        self.i_x0, self.i_kap = T.p_layout_index("x0"), T.p_layout_index("kap")
+        self.s_pts = T.stage_s()
+        self.h = self.horizon / o.intervals
+        # bounds: node 0 and interval 0 start where the vehicle is
+        self.lbx, self.ubx = T.lbx.copy(), T.ubx.copy()
+        self.lbx[:T.nb], self.ubx[:T.nb] = -np.inf, np.inf
+        self.solver = self._make_solver(cs)
+        self.recovery = make_solver(T, "ipopt", "neighbour", {"ipopt.max_iter": o.max_iter,
+                                                               "ipopt.tol": o.tol}, cs)
+        self.first = make_solver(T, "ipopt", False, {"ipopt.max_iter": 200,
+                                                      "ipopt.tol": o.tol}, cs)
+        self.build_s = time.perf_counter() - t0
+        self.prev = None  # (s0, X, U, V, lam_x, lam_g) of the last applied plan
+        self.steps: list[dict] = []
+
+    def _make_solver(self, cs):
+        o, T = self.options, self.T
+        if o.mode == "converged":
+            return make_solver(T, "ipopt", "neighbour", {"ipopt.max_iter": o.max_iter,
+                                                         "ipopt.tol": o.tol}, cs)
+        opts = {"qpsol": o.qp, "max_iter": 1, "hessian_approximation": "exact",
+                "convexify_strategy": "regularize", "print_header": False,
+                "print_iteration": False, "print_status": False, "print_time": False,
+                "error_on_fail": False, "qpsol_options": _qp_options(o.qp)}
+        if cs is not None:
+            opts.update(_sqp_derivatives(T, cs))
+        return ca.nlpsol("rti", "sqpmethod", T.nlp, opts)
+
+    # --- one sample -----------------------------------------------------------------
+    def state_vector(self, e_y: float, e_psi: float, state: dict, actuators: dict):
+        """The window's start state (layout order) from measured values; time 0."""
+        cur = {"e_y": e_y, "e_psi": e_psi, "t": 0.0, **actuators, **state}
+        return np.array([cur[n] for n in self.lay.states], float)
+
+    def _shifted(self, s0: float):
+        """The previous plan shifted to start at ``s0``: (w, lam_x, lam_g)."""
+        T = self.T
+        sp, X, U, V, lx, lg = self.prev
+        q = (s0 - sp) / self.h
+        N = T.N
+        kx = np.clip(np.arange(N + 1) + q, 0, N)
+        ku = np.clip(np.arange(N) + q, 0, N - 1)
+        Xn = np.column_stack([np.interp(kx, np.arange(N + 1), X[:, j])
+                              for j in range(X.shape[1])])
+        Un = np.column_stack([np.interp(ku, np.arange(N), U[:, j]) for j in range(U.shape[1])])
+        Vf = V.reshape(N, -1)
+        Vn = np.column_stack([np.interp(ku, np.arange(N), Vf[:, j])
+                              for j in range(Vf.shape[1])]).reshape(V.shape)
+        it = self.lay.index("t")
+        t0 = Xn[0, it]
+        Xn[:, it] -= t0
+        Vn[:, :, it] -= t0
+        m = int(round(q))
+        return T.pack(Xn, Un, Vn), _shift_lam_x(T, lx, m), _shift_lam_g(T, lg, m)
+
+    def plan(self, s0: float, x0: np.ndarray) -> tuple[np.ndarray, dict]:
+        """Solve the window starting at arc length ``s0`` in state ``x0``.
+
+        Returns the controls to apply (layout order) and the step record: ``status``,
+        ``iterations``, ``solve_s`` (the solver call), ``step_s`` (the whole step: start,
+        parameters, solve), ``violation``, ``fallback`` (whether the previous plan's
+        controls were applied instead).
+        """
+        T = self.T
+        t_step = time.perf_counter()
+        P = self.P.copy()
+        P[self.i_x0:self.i_x0 + T.nxo] = x0
+        kap = self.problem.path.curvature(s0 + self.s_pts - 1e-9 * self.horizon)
+        P[self.i_kap:self.i_kap + kap.size] = kap.ravel()
+        if self.prev is None:
+            w0 = guess_from_simulation(T, self.nominal.resim, path=self.problem.path, s0=s0)
+            S, args = self.first, {}
+            first = True
+        else:
+            w0, lx, lg = self._shifted(s0)
+            S, args = self.solver, {"lam_x0": lx, "lam_g0": lg}
+            first = False
+        # node 0 at the measured state
+        w0 = np.asarray(w0, float).copy()
+        w0[:T.nxo] = x0 / T.x_scale
+        t0 = time.perf_counter()
+        sol = S(x0=w0, p=P, lbx=self.lbx, ubx=self.ubx, lbg=T.lbg, ubg=T.ubg, **args)
+        solve_s = time.perf_counter() - t0
+        st = S.stats()
+        status = str(st.get("return_status", "unknown"))
+        viol = _violation(T, sol["x"], sol["g"], self.lbx, self.ubx)
+        if self.options.mode == "rti" and not first:
+            # a real-time iteration is one step towards the optimum: its iterate is applied
+            # (and continued from at the next sample) unless the QP failed
+            # (and continued from at the next sample) unless the QP failed, which sqpmethod
+            # does not always report: an iterate far off its constraints is a failed QP
+            ok = (status in _RTI_APPLIED and bool(np.all(np.isfinite(np.asarray(sol["x"]))))
+                  and viol <= RTI_VIOLATION)
+        else:
+            ok = status in _APPLIED and viol <= STEP_VIOLATION
+        rec = {"status": status, "iterations": int(st.get("iter_count", -1)),
+               "solve_s": solve_s, "violation": viol, "recovered": False}
+        if not ok and self.options.mode == "rti" and not first:
+            # a failed QP (the linearised window infeasible: the vehicle near the corridor
+            # edge, heading out): the step is solved to convergence instead, and says so
+            t0 = time.perf_counter()
+            sol = self.recovery(x0=w0, p=P, lbx=self.lbx, ubx=self.ubx, lbg=T.lbg, ubg=T.ubg,
+                                **args)
+            solve_s += time.perf_counter() - t0
+            st = self.recovery.stats()
+            status = str(st.get("return_status", "unknown"))
+            viol = _violation(T, sol["x"], sol["g"], self.lbx, self.ubx)
+            ok = status in _APPLIED and viol <= STEP_VIOLATION
+            rec.update({"status": f"recovered: {status}", "solve_s": solve_s,
+                        "iterations": rec["iterations"] + int(st.get("iter_count", -1)),
+                        "violation": viol, "recovered": True})
+        rec["fallback"] = not ok
+        if ok:
+            X, U, V = T.unpack(sol["x"])
+            self.prev = (s0, X, U, V, np.asarray(sol["lam_x"]).ravel(),
+                         np.asarray(sol["lam_g"]).ravel())
+            u = U[0]
+        elif self.prev is not None:
+            sp, _, U, _, _, _ = self.prev
+            u = U[min(max(int((s0 - sp) / self.h), 0), T.N - 1)]
+        else:  # no plan at all yet: the nominal optimum's controls here
+            c = self.nominal.columns
+            u = np.array([np.interp(s0, c["s"], c[f"u_{n}"]) for n in self.lay.controls])
+        rec["step_s"] = time.perf_counter() - t_step
+        return np.asarray(u, float), rec
+
+    # --- the loop ---------------------------------------------------------------------
+    def policy(self):
+        """The policy of :func:`ocp.drive.drive`, and its columns hook."""
+        lay, model, pr = self.lay, self.model, self.problem
+        ufix = model.default_inputs(pr.speed, pr.vehicle)
+        dt = self.options.sample
+        acts = {a: 0.0 for a in lay.actuators}
+        ic = {a: lay.controls.index(c) for a, c in lay.actuators.items()}
+        applied = [np.zeros(len(lay.controls))]
+
+        def policy(obs):
+            x0 = self.state_vector(obs.e_y, obs.e_psi, obs.state, acts)
+            u, rec = self.plan(obs.s, x0)
+            self.steps.append({"t": obs.t, "s": obs.s, "e_y_measured": obs.e_y, **rec})
+            state = dict(zip(lay.states, x0, strict=True))
+            ct = dict(zip(lay.controls, u, strict=True))
+            u_start = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
+            for a, k in ic.items():
+                a1 = float(np.clip(acts[a] + u[k] * dt, lay.lower[a], lay.upper[a]))
+                u[k] = (a1 - acts[a]) / dt
+                state[a] = acts[a] = a1
+            u_end = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
+            applied.append(u.copy())
+            return u_start, u_end
+
+        def columns(res):
+            U = np.array(applied[:len(res.t)])
+            if len(U) > 1:
+                U[0] = U[1]
+            for k, n in enumerate(lay.controls):
+                if f"u_{n}" not in res.columns:
+                    res.columns[f"u_{n}"] = U[:, k]
+            res.columns.update(lay.spec.actuator_columns(res.columns))
+
+        return policy, columns
+
+
+def _sqp_derivatives(T, cs) -> dict:
+    """``sqpmethod``'s ``jac_fg`` and ``hess_lag`` from the compiled stage derivatives.
+
+    The same pieces IPOPT gets (:func:`ocp.compiled.nlp_options`), in the signatures
+    ``sqpmethod`` asks for: (f, grad f, g, jac g) and the full symmetric Hessian.
+    """
+    from .compiled import nlp_options
+
+    if "compiled_nlp" not in T.solvers:
+        T.solvers["compiled_nlp"] = nlp_options(T, cs)
+    fns = T.solvers["compiled_nlp"]
+    W, P = T.nlp["x"], T.nlp["p"]
+    f, grad = fns["grad_f"](W, P)
+    g, jac = fns["jac_g"](W, P)
+    jac_fg = ca.Function("nlp_jac_fg", [W, P], [f, grad.T, g, jac], ["x", "p"],
+                         ["f", "grad_f_x", "g", "jac_g_x"])
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", T.nlp["g"].numel())
+    Hu = fns["hess_lag"](W, P, lam_f, lam_g)
+    H = Hu + Hu.T - ca.diag(ca.diag(Hu))
+    hess = ca.Function("nlp_hess_l", [W, P, lam_f, lam_g], [H],
+                       ["x", "p", "lam_f", "lam_g"], ["sym_hess_gamma_x_x"])
+    return {"jac_fg": jac_fg, "hess_lag": hess}
+
+
+def _qp_options(qp: str) -> dict:
+    """Quiet, deterministic options of the rti mode's QP solver."""
+    return {"osqp": {"osqp": {"verbose": False, "eps_abs": 1e-5, "eps_rel": 1e-5,
+                              "max_iter": 20000, "polish": True}, "error_on_fail": False},
+            "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
+            "hpipm": {"error_on_fail": False}}.get(qp, {"error_on_fail": False})
+
+
+def _violation(T, x, g, lbx, ubx) -> float:
+    """Constraint violation against the window's bounds (node 0 and interval 0 lifted)."""
+    saved = T.lbx, T.ubx
+    try:
+        T.lbx, T.ubx = lbx, ubx
+        return violation(T, x, g)
+    finally:
+        T.lbx, T.ubx = saved
+
+
+def _shift_lam_x(T, lam, m: int) -> np.ndarray:
+    """Bound multipliers shifted ``m`` intervals towards the start (the last repeated)."""
+    N, nb = T.N, T.nb
+    blocks = lam[:N * nb].reshape(N, nb)
+    idx = np.clip(np.arange(N) + m, 0, N - 1)
+    return np.concatenate([blocks[idx].ravel(), lam[N * nb:]])
+
+
+def _shift_lam_g(T, lam, m: int) -> np.ndarray:
+    """Constraint multipliers shifted ``m`` intervals (interval 0's start rows kept)."""
+    nxo, n_eq, n_ineq, N = T.nxo, T.n_eq, T.n_ineq, T.N
+    per = nxo + n_eq + n_ineq
+    first = lam[:2 * nxo + n_eq + n_ineq]
+    init = first[nxo:2 * nxo]
+    rows = np.vstack([np.concatenate([first[:nxo], first[2 * nxo:]]),
+                      lam[len(first):].reshape(N - 1, per)])
+    rows = rows[np.clip(np.arange(N) + m, 0, N - 1)]
+    head = np.concatenate([rows[0, :nxo], init, rows[0, nxo:]])
+    return np.concatenate([head, rows[1:].ravel()])
+
+
+@dataclasses.dataclass(frozen=True)
+class MpcSetup:
+    """What a model-predictive strategy needs besides the plant (it pickles).
+
+    Attributes
+    ----------
+    plan : Problem
+        The controller's problem: its vehicle is the plan model, its corridor the one
+        the MPC narrows by ``options.margin``.
+    nominal : OcpResult
+        The optimum over the whole path (start of the first window, objective scaling).
+    options : MpcOptions
+    """
+
+    plan: Problem
+    nominal: OcpResult
+    options: MpcOptions = MpcOptions()
+
+
+@dataclasses.dataclass
+class MpcRun:
+    """A closed-loop run under model-predictive steering.
+
+    Attributes
+    ----------
+    run : SimResult
+        The plant's run, with the path columns (``s_path``, ``e_y``).
+    steps : list of dict
+        One record per sample (:meth:`Mpc.plan`, with ``t``, ``s`` and the measured
+        ``e_y``).
+    summary : dict
+        Options, horizon, build time, step-time percentiles, fallbacks, iterations.
+    """
+
+    run: SimResult
+    steps: list
+    summary: dict
+
+    @property
+    def success(self) -> bool:
+        """Whether the plant reached the end of the path."""
+        return bool(self.run.success)
+
+
+def step_summary(steps: list, sample: float) -> dict:
+    """Step-time percentiles (s and over the sample time), fallbacks and iterations."""
+    if not steps:
+        return {"steps": 0}
+    ts = np.array([r["step_s"] for r in steps])
+    it = np.array([r["iterations"] for r in steps])
+    return {"steps": len(steps), "step_p50_s": float(np.percentile(ts, 50)),
+            "step_p99_s": float(np.percentile(ts, 99)), "step_max_s": float(ts.max()),
+            "step_p99_over_sample": float(np.percentile(ts, 99) / sample),
+            "fallbacks": int(sum(r["fallback"] for r in steps)),
+            "mean_iterations": float(it.mean()), "max_iterations": int(it.max())}
+
+
+def run_mpc(problem: Problem, model: Model, nominal: OcpResult,
+            options: MpcOptions = MpcOptions(), truth: Problem | None = None,
+            disturbance: Disturbance | None = None, compile: bool = True) -> MpcRun:
+    """Drive ``truth`` (default: ``problem``) under MPC planned on ``problem``.
+
+    ``disturbance`` acts on the plant (:mod:`ocp.disturbance`): patches, speed factor,
+    measurement noise. The first sample of a step in time is t = 0 at the path's start.
+    """
+    truth = truth or problem
+    mpc = Mpc(problem, model, nominal, options, compile)
+    policy, columns = mpc.policy()
+    plant = (disturbance or Disturbance()).plant(truth.vehicle, model)
+    run = drive(truth, model, policy, options.sample, substeps=1, columns=columns,
+                plant=plant, stats={"controller": "mpc", "mode": options.mode})
+    summary = {"mode": options.mode, "options": dataclasses.asdict(options),
+               "horizon_m": mpc.horizon, "build_s": mpc.build_s,
+               "stage_code": mpc.stage_code.get("status"),
+               "reached_end": bool(run.success), "message": run.stats.get("message"),
+               **step_summary(mpc.steps, options.sample)}
+    return MpcRun(run, mpc.steps, summary)
+
+
+@dataclasses.dataclass
+class MpcResult:
+    """The nominal optimum and the closed loop under MPC (what ``atvsteer mpc`` writes).
+
+    Attributes
+    ----------
+    optimal : OcpResult
+        The optimum over the whole path on the plan model (the MPC's start and scale).
+    mpc : MpcRun or None
+        The closed-loop run on the truth (None if the nominal solve failed).
+    metrics : dict
+        :func:`ocp.tracking.tracking_metrics` of the run on the truth's corridor, with
+        ``slip_over_nominal`` (its slip energy over the nominal optimum's re-simulated
+        one).
+    """
+
+    optimal: OcpResult
+    mpc: MpcRun | None
+    metrics: dict
+
+
+def plan_and_mpc(plan: Problem, truth: Problem | None = None, transcription=None,
+                 options=None, mpc: MpcOptions = MpcOptions(), *, disturbance=None,
+                 model: Model | None = None, progress=None) -> MpcResult:
+    """Solve ``plan`` over the whole path, then drive ``truth`` under MPC from that optimum.
+
+    ``options``: the :class:`~ocp.options.SolveOptions` of the nominal solve. A failed
+    nominal solve is returned as it is, with no run.
+    """
+    from atvsteer.dynamics.model import build_model
+
+    from .solver import solve
+    from .tracking import tracking_metrics
+
+    say = progress or (lambda stage: None)
+    truth = truth or plan
+    model = model or build_model(plan.vehicle)
+    res = solve(plan, transcription, options, model=model, progress=progress)
+    if not res.success:
+        return MpcResult(res, None, {})
+    say(f"MPC ({mpc.mode}) driving the path, a solve every {mpc.sample:g} s")
+    run = run_mpc(plan, model, res, mpc, truth=truth, disturbance=disturbance)
+    met = tracking_metrics(run.run, truth)
+    nom = run_metrics(res.resim, plan, plan.vehicle.total_weight)
+    met["slip_over_nominal"] = met["slip"] / nom["slip"] if nom["slip"] > 0 else math.nan
+    return MpcResult(res, run, met)

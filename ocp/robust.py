@@ -1,0 +1,211 @@
+"""Robust optimal profiles: a corridor back-off found from the closed loop's errors.
+
+An optimal profile rides the corridor's edge wherever the corridor is active, so any
+tracking error leaves it. :func:`robust_profile` plans in a corridor narrowed by a
+back-off and finds the back-off from the closed-loop error distribution
+(constraint tightening by the observed quantile, as in stochastic MPC):
+
+1. plan in the corridor ``tolerance - b`` (start: b = 0);
+2. track the profile with its LQR (:func:`ocp.tracking.run_lqr`) on each *tuning*
+   sample (the truth drawn from the stated uncertainty);
+3. measure each run's deviation from the profile, delta = max over the run of
+   |e_y(t) - e_y*(s(t))|, and set b to its ``probability`` quantile, the
+   split-conformal one (:func:`conformal_quantile`: a finite-sample bound, where the
+   empirical quantile of few samples falls short);
+4. repeat until the tuning samples stay inside with the stated probability and b has
+   settled (or ``iterations`` plans are made).
+
+The answer is then checked on *fresh* samples, drawn with another seed, that were not
+used to tune it: the share of them the LQR keeps inside the full corridor is the
+reported probability. :func:`trade_curve` gives the price: the optimum's slip energy
+against the in-corridor share, over planning margins.
+
+The samples are :class:`~ocp.problem.Problem` instances of the truth (the problem's path
+and corridor, other vehicle parameters or speed); the caller draws them
+(:class:`~atvsteer.studies.montecarlo.MonteCarlo` in a scenario's ``[robustness]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from atvsteer.dynamics.model import Model, build_model
+
+from .disturbance import Disturbance
+from .problem import Problem
+from .solver import OcpResult, run_metrics, solve
+from .tracking import LqrWeights, Reference, reference_from, run_lqr, tracking_metrics
+
+__all__ = ["RobustOptions", "RobustResult", "robust_profile", "trade_curve",
+           "profile_deviation", "lqr_share", "conformal_quantile"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustOptions:
+    """Settings of :func:`robust_profile`.
+
+    Attributes
+    ----------
+    probability : float
+        Stated probability of staying inside the corridor, in (0.5, 1).
+    iterations : int
+        Most plans made.
+    max_backoff : float
+        Largest back-off, as a share of the corridor half-width.
+    """
+
+    probability: float = 0.95
+    iterations: int = 4
+    max_backoff: float = 0.6
+
+    def __post_init__(self):
+        if not (isinstance(self.probability, (int, float)) and 0.5 < self.probability < 1):
+            raise ValueError(f"probability = {self.probability!r}: must lie in (0.5, 1)")
+        if not (isinstance(self.iterations, int) and 1 <= self.iterations <= 20):
+            raise ValueError(f"iterations = {self.iterations!r}: an integer in [1, 20]")
+        if not (isinstance(self.max_backoff, (int, float)) and 0 < self.max_backoff < 1):
+            raise ValueError(f"max_backoff = {self.max_backoff!r}: must lie in (0, 1)")
+
+
+@dataclasses.dataclass
+class RobustResult:
+    """A robust profile and how it was found.
+
+    Attributes
+    ----------
+    optimal : OcpResult
+        The last plan (in the corridor narrowed by ``backoff_m``).
+    reference : Reference or None
+        Its profile and LQR gains (None if the plan failed).
+    backoff_m : float
+        The back-off, m.
+    history : list of dict
+        Per plan: ``backoff_m``, ``slip_J`` (the plan's optimum), ``quantile_m`` (the
+        deviation quantile on the tuning samples), ``tuning_in_corridor``.
+    check_in_corridor : float
+        Share of the fresh samples kept inside the corridor.
+    check_samples : int
+    success : bool
+        Whether the fresh samples stayed inside with at least the stated probability.
+    """
+
+    optimal: OcpResult
+    reference: Reference | None
+    backoff_m: float
+    history: list
+    check_in_corridor: float
+    check_samples: int
+    success: bool
+
+
+def conformal_quantile(values, probability: float) -> float:
+    """The ceil((n + 1) p)-th smallest of n values (the largest if that exceeds n).
+
+    The split-conformal quantile: a fresh sample exchangeable with the n is at most it
+    with probability >= p, for any distribution (Vovk et al. 2005), where the plain
+    empirical quantile falls short on few samples.
+    """
+    v = np.sort(np.asarray(values, float))
+    if not len(v) or not np.all(np.isfinite(v)):
+        return math.inf
+    k = min(math.ceil((len(v) + 1) * probability), len(v))
+    return float(v[k - 1])
+
+
+def profile_deviation(run, ref: Reference) -> float:
+    """Largest |e_y(t) - e_y*(s(t))| of a tracked run from its profile, m."""
+    ey = np.interp(run["s_path"], ref.s, ref.X[:, ref.states.index("e_y")])
+    return float(np.max(np.abs(run["e_y"] - ey)))
+
+
+def lqr_share(ref: Reference, samples, model: Model, disturbance=None):
+    """Track ``ref`` by its LQR on each sample: (in-corridor flags, deviations, metrics)."""
+    inside, dev, mets = [], [], []
+    for pr in samples:
+        plant = None if disturbance is None or disturbance.empty else \
+            disturbance.plant(pr.vehicle, model)
+        run = run_lqr(pr, model, ref, model.p_value(pr.vehicle), plant=plant)
+        met = tracking_metrics(run, pr)
+        inside.append(bool(met["in_corridor"] and met["reached_end"]))
+        dev.append(profile_deviation(run, ref) if run.success else math.inf)
+        mets.append(met)
+    return np.array(inside), np.array(dev), mets
+
+
+def _plan(problem: Problem, backoff: float, transcription, options, model, weights):
+    plan = dataclasses.replace(problem, tolerance=problem.tolerance - backoff)
+    res = solve(plan, transcription, options, model=model)
+    ref = reference_from(res, plan, model, weights) if res.success else None
+    slip = run_metrics(res.resim, plan, plan.vehicle.total_weight)["slip"] \
+        if res.success else math.nan
+    return res, ref, slip
+
+
+def robust_profile(problem: Problem, tuning, check, transcription=None, options=None,
+                   robust: RobustOptions = RobustOptions(), *,
+                   weights: LqrWeights = LqrWeights(), model: Model | None = None,
+                   disturbance: Disturbance | None = None, progress=None) -> RobustResult:
+    """The robust profile of ``problem`` over the ``tuning`` samples, checked on ``check``.
+
+    See the module docstring. ``tuning`` and ``check`` are lists of truth problems;
+    ``disturbance`` acts on every run's plant.
+    """
+    say = progress or (lambda stage: None)
+    model = model or build_model(problem.vehicle)
+    tol, p = problem.tolerance, robust.probability
+    b, history = 0.0, []
+    res = ref = None
+    for it in range(robust.iterations):
+        say(f"robust profile: plan {it + 1} with a back-off of {b * 100:.2f} cm")
+        res, ref, slip = _plan(problem, b, transcription, options, model, weights)
+        if ref is None:
+            history.append({"backoff_m": b, "slip_J": math.nan, "quantile_m": math.nan,
+                            "tuning_in_corridor": math.nan})
+            break
+        inside, dev, _ = lqr_share(ref, tuning, model, disturbance)
+        q = conformal_quantile(dev, p)
+        history.append({"backoff_m": b, "slip_J": slip, "quantile_m": q,
+                        "tuning_in_corridor": float(inside.mean())})
+        new = min(q, robust.max_backoff * tol)
+        if inside.mean() >= p and abs(new - b) <= 0.05 * b + 1e-4 * tol:
+            break
+        # the deviation grows with the back-off it allows for; never step below it
+        b = max(new, b) if inside.mean() < p else new
+    if ref is None:
+        return RobustResult(res, None, b, history, math.nan, len(check), False)
+    say(f"robust profile: checking on {len(check)} fresh samples")
+    inside, _, _ = lqr_share(ref, check, model, disturbance)
+    share = float(inside.mean()) if len(inside) else math.nan
+    return RobustResult(res, ref, history[-1]["backoff_m"], history, share, len(check),
+                        bool(share >= p))
+
+
+def trade_curve(problem: Problem, check, backoffs, transcription=None, options=None, *,
+                weights: LqrWeights = LqrWeights(), model: Model | None = None,
+                disturbance: Disturbance | None = None, progress=None) -> list[dict]:
+    """The planned optimum against the in-corridor share, one row per back-off (m).
+
+    Row: ``backoff_m``, ``margin`` (its share of the half-width), ``objective`` (the
+    optimum's re-simulated slip energy, J; nan where the plan failed), ``in_corridor``
+    (share of ``check`` the LQR kept inside), ``p95_max_abs_e_y_m``.
+    """
+    say = progress or (lambda stage: None)
+    model = model or build_model(problem.vehicle)
+    rows = []
+    for b in backoffs:
+        say(f"trade curve: back-off {b * 100:.2f} cm")
+        res, ref, slip = _plan(problem, b, transcription, options, model, weights)
+        if ref is None:
+            rows.append({"backoff_m": b, "margin": b / problem.tolerance,
+                         "objective": math.nan, "in_corridor": math.nan,
+                         "p95_max_abs_e_y_m": math.nan})
+            continue
+        inside, _, mets = lqr_share(ref, check, model, disturbance)
+        e = np.array([m["max_abs_e_y_m"] for m in mets])
+        rows.append({"backoff_m": b, "margin": b / problem.tolerance, "objective": slip,
+                     "in_corridor": float(inside.mean()),
+                     "p95_max_abs_e_y_m": float(np.percentile(e, 95))})
+    return rows

@@ -1,0 +1,166 @@
+"""The closed-loop section of ``reproduce`` (``results/closedloop/``).
+
+1. MPC against the LQR around the optimal profile, pure pursuit and the open-loop
+   profile, on the full-size lane change and 90-degree turn with a low-friction patch,
+   a 15 % heavier vehicle and measurement noise (``scenarios/cases/closedloop_*.toml``),
+   each with its Monte Carlo (the study machinery, two worker processes): the runs and
+   tables of ``atvsteer track`` (:func:`.track_run.run_track`,
+   :func:`.track_run.write_track_tables`).
+2. The robust profile of the lane change (:func:`ocp.robust.robust_profile`): its
+   back-off tuned on :data:`TUNING` samples of ``track_lane_change.toml``'s uncertainty,
+   checked on :data:`CHECK` fresh ones (another seed), and the trade curve of the
+   planned slip against the in-corridor share (:func:`ocp.robust.trade_curve`).
+
+Only deterministic files are written (no wall times): the MPC's step times are
+measured by ``benchmarks/bench_mpc.py`` and printed by ``atvsteer mpc``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from . import paper
+
+__all__ = ["CASES", "TUNING", "CHECK", "run_section", "closedloop_report", "sample_problems"]
+
+#: The closed-loop cases (scenario files).
+CASES = ("closedloop_lane_change", "closedloop_turn90")
+#: Samples the robust back-off is tuned on, and fresh samples it is checked on.
+TUNING, CHECK = 40, 100
+#: Planning back-offs of the trade curve, in shares of the robust one.
+TRADE_SHARES = (0.0, 0.5, 2.0, 4.0)
+
+
+def sample_problems(job, samples: int, seed: int) -> list:
+    """Truth problems drawn from the job's ``[robustness.vary]`` with ``seed``."""
+    from atvsteer.studies.design import apply_point
+    from atvsteer.studies.montecarlo import MonteCarlo
+
+    from .loader import parse_scenario
+    from .ocp_run import problem_from_scenario
+    from .track_run import _nominal
+
+    mc = MonteCarlo(dict(job.robustness.vary), samples, seed)
+    out = []
+    for pt in mc.points(_nominal(job.scenario)):
+        scen = apply_point(job.data, pt)
+        for k in ("track", "robustness", "mpc", "disturbance"):
+            scen.pop(k, None)
+        out.append(problem_from_scenario(parse_scenario(scen, str(job.scenario.source)),
+                                         check=False)[0])
+    return out
+
+
+def run_section(out, progress=None) -> dict:
+    """Run the section into ``out / "closedloop"``; returns what the report needs."""
+    from atvsteer.ocp.robust import robust_profile, trade_curve
+    from atvsteer.ocp.tracking_plots import plot_robust_trade
+    from atvsteer.studies.robustness import STORE_NAME
+
+    from .output import save_figure
+    from .track_run import load_track, run_track, write_csv, write_track_tables
+
+    say = progress or (lambda stage: None)
+    root = out / "closedloop"
+    cases = {}
+    for name in CASES:
+        say(name)
+        job = load_track(paper.CASES / f"{name}.toml")
+        folder = root / name
+        folder.mkdir(parents=True, exist_ok=True)
+        run = run_track(job, folder, workers=2)
+        if (folder / STORE_NAME).exists():
+            (folder / STORE_NAME).unlink()  # a working file of the run, not a result
+        if run.success:
+            write_track_tables(folder, run, f"{name}: mu0 0.45 patch, mass +15 %, noise")
+        cases[name] = run
+    say("robust profile")
+    job = load_track(paper.CASES / f"{paper.TRACK_CASE}.toml")
+    seed = job.robustness.seed
+    tuning = sample_problems(job, TUNING, seed + 100)
+    check = sample_problems(job, CHECK, seed + 101)
+    nominal = dataclasses.replace(job.plan, tolerance=job.truth.tolerance)
+    rob = robust_profile(nominal, tuning, check, job.transcription, job.options,
+                         weights=job.weights)
+    rows = []
+    if rob.reference is not None:
+        b = rob.backoff_m
+        rows = trade_curve(nominal, check, [f * b for f in TRADE_SHARES], job.transcription,
+                           job.options, weights=job.weights)
+        from atvsteer.ocp.solver import run_metrics
+
+        rows.append({"backoff_m": b, "margin": b / nominal.tolerance,
+                     "objective": run_metrics(rob.optimal.resim, nominal,
+                                              nominal.vehicle.total_weight)["slip"],
+                     "in_corridor": rob.check_in_corridor, "p95_max_abs_e_y_m": float("nan"),
+                     "robust": True})
+        rows.sort(key=lambda r: r["backoff_m"])
+        folder = root / "robust"
+        folder.mkdir(parents=True, exist_ok=True)
+        write_csv(folder / "trade.csv", [{k: r.get(k, False) for k in
+                                          ("backoff_m", "margin", "objective", "in_corridor",
+                                           "p95_max_abs_e_y_m", "robust")} for r in rows])
+        write_csv(folder / "history.csv", rob.history)
+        save_figure(plot_robust_trade(rows, 0.95, f"{paper.TRACK_CASE}: planned slip against "
+                                      f"the LQR's in-corridor share ({CHECK} fresh samples)"),
+                    folder / "trade.png")
+    return {"cases": cases, "robust": rob, "trade": rows}
+
+
+def closedloop_report(d: dict) -> str:
+    """The section of ``results/README.md``: the runs, the Monte Carlo and the trade."""
+    from atvsteer.ocp.tracking_plots import LABELS
+
+    if not d:
+        return ""
+    L = ["", "## Closed-loop steering: MPC, LQR, pure pursuit (`atvsteer track` with "
+         "`[mpc]`)", "",
+         "Each case plans the minimal-slip optimum on the preset (mu0 = 0.7) and drives a "
+         "plant that is 15 % heavier, crosses a patch of mu0 = 0.45 and is measured with "
+         "noise (sd 5 mm on e_y, 2 mrad on e_psi). The MPC solves the layout's spatial "
+         "optimal control problem over the next two vehicle lengths (40 intervals) every "
+         "0.1 s, warm-started from its previous plan shifted, with a soft corridor at 90 % "
+         "of the half-width (`ocp/mpc.py`). The slip ratio is against the nominal optimum's "
+         "re-simulated slip on the plan model.", ""]
+    for name, run in d["cases"].items():
+        if not run.success:
+            L += [f"`{name}`: the planning solve failed "
+                  f"({run.result.optimal.summary['status']}).", ""]
+            continue
+        from atvsteer.ocp.solver import run_metrics
+
+        res, plan = run.result, run.job.plan
+        s_nom = run_metrics(res.optimal.resim, plan, plan.vehicle.total_weight)["slip"]
+        L += [f"**`{name}.toml`** (nominal optimum slip {s_nom:.0f} J):", "",
+              "| strategy | peak abs e_y (m) | in the corridor | slip energy (J) | slip / "
+              "nominal | peak sprocket force (N) |", "|---|---|---|---|---|---|"]
+        for n, (_, m) in res.runs.items():
+            L.append(f"| {LABELS[n]} | {m['max_abs_e_y_m']:.4f} | "
+                     f"{'yes' if m['in_corridor'] else 'no'} | {m['slip']:.0f} | "
+                     f"{m['slip'] / s_nom:.3f} | {m['peak_sprocket_force_N']:.0f} |")
+        L += ["", f"![{name}](closedloop/{name}/offsets.png)", "",
+              f"Monte Carlo over {len(run.rows)} samples on top of the disturbance:", "",
+              "| strategy | corridor violation rate | 95th pct. peak abs e_y (m) | mean slip "
+              "(J) |", "|---|---|---|---|"]
+        for r in run.summary:
+            L.append(f"| {LABELS[r['strategy']]} | {r['violation_rate']:.1%} | "
+                     f"{r['p95_max_abs_e_y_m']:.4f} | {r['mean_slip_J']:.0f} |")
+        L.append("")
+    rob = d["robust"]
+    L += ["### Robust optimal profile (`ocp.robust`)", ""]
+    if rob.reference is None:
+        return "\n".join(L + ["The robust plan failed.", ""]) + "\n"
+    L += [f"The lane change of `{paper.TRACK_CASE}.toml` is planned in the corridor narrowed "
+          f"by a back-off tuned on {TUNING} samples of its uncertainty (the split-conformal "
+          "95 % quantile of the LQR's deviation from the profile, iterated until it "
+          f"settles): back-off {rob.backoff_m * 100:.2f} cm after {len(rob.history)} plans. "
+          f"On {rob.check_samples} fresh samples (another seed) the LQR keeps "
+          f"{rob.check_in_corridor:.0%} inside the corridor "
+          f"({'meets' if rob.success else 'misses'} the stated 95 %).", "",
+          "| back-off (cm) | planned slip (J) | fresh samples inside |", "|---|---|---|"]
+    for r in d["trade"]:
+        tag = " (robust)" if r.get("robust") else ""
+        L.append(f"| {r['backoff_m'] * 100:.2f}{tag} | {r['objective']:.0f} | "
+                 f"{r['in_corridor']:.0%} |")
+    L += ["", "![trade curve](closedloop/robust/trade.png)", ""]
+    return "\n".join(L) + "\n"

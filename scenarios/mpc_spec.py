@@ -1,0 +1,116 @@
+"""The ``[mpc]`` and ``[disturbance]`` tables of a scenario, validated (see :mod:`.mpc_run`).
+
+Read by ``atvsteer mpc`` (:mod:`.mpc_run`) and by ``atvsteer track`` (:mod:`.track_run`),
+whose strategies gain the MPC and whose plants the disturbance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Annotated, Literal
+
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field, Strict
+
+from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance, Patch
+from atvsteer.ocp.mpc import MpcOptions
+
+from .errors import ScenarioError, validation_line
+from .loader import Scenario, parse_scenario
+
+__all__ = ["MpcSpec", "DisturbanceSpec", "mpc_options", "load_disturbance"]
+
+_O = {f.name: f.default for f in dataclasses.fields(MpcOptions)}
+_F = ConfigDict(extra="forbid")
+Pos = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
+
+
+class MpcSpec(BaseModel):
+    """``[mpc]`` (see the module docstring; the bounds are :class:`~ocp.mpc.MpcOptions`')."""
+
+    model_config = _F
+    mode: Literal["converged", "rti"] = _O["mode"]
+    sample: Pos = _O["sample"]
+    intervals: Annotated[int, Strict()] = _O["intervals"]
+    horizon: Annotated[float, Field(ge=0, allow_inf_nan=False)] = _O["horizon"]
+    max_iter: Annotated[int, Strict()] = _O["max_iter"]
+    tol: Pos = _O["tol"]
+    margin: Annotated[float, Field(ge=0, le=0.5, allow_inf_nan=False)] = _O["margin"]
+    corridor_weight: Pos = _O["corridor_weight"]
+    qp: str = _O["qp"]
+
+
+class DisturbanceSpec(BaseModel):
+    """``[disturbance]`` (see the module docstring)."""
+
+    model_config = _F
+    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    noise: dict[str, Annotated[float, Field(ge=0, le=1.0, allow_inf_nan=False)]] = {}
+    patches: list[dict] = []
+
+
+def mpc_options(s: Scenario) -> MpcOptions | None:
+    """The scenario's ``[mpc]`` as :class:`~ocp.mpc.MpcOptions` (None without the table)."""
+    if s.doc.mpc is None:
+        return None
+    src = s.source
+    try:
+        spec = MpcSpec.model_validate(s.doc.mpc)
+    except pydantic.ValidationError as err:
+        raise ScenarioError(f"{src}: {validation_line(err, 'mpc', MpcSpec.model_fields)}") \
+            from None
+    try:
+        return MpcOptions(**spec.model_dump())
+    except ValueError as err:
+        raise ScenarioError(f"{src}: mpc.{err}") from None
+
+
+def load_disturbance(s: Scenario, data: dict, nominal) -> Disturbance | None:
+    """The scenario's ``[disturbance]`` (None without it), every value validated.
+
+    ``nominal(key)``: the scenario's numeric value of a key (None: no such parameter).
+    """
+    from atvsteer.studies.design import apply_point
+
+    if s.doc.disturbance is None:
+        return None
+    src = s.source
+    try:
+        spec = DisturbanceSpec.model_validate(s.doc.disturbance)
+    except pydantic.ValidationError as err:
+        line = validation_line(err, "disturbance", DisturbanceSpec.model_fields)
+        raise ScenarioError(f"{src}: {line}") from None
+    for k in spec.noise:
+        if k not in NOISE_KEYS:
+            raise ScenarioError(f"{src}: disturbance.noise.{k}: allowed are "
+                                f"{', '.join(NOISE_KEYS)}")
+    patches = []
+    for i, raw in enumerate(spec.patches):
+        where = f"{src}: disturbance.patches[{i}]"
+        missing = [k for k in ("start", "end") if k not in raw]
+        if missing:
+            raise ScenarioError(f"{where}.{missing[0]}: missing required key (the front "
+                                "CG's arc length, m)")
+        values = {k: v for k, v in raw.items() if k not in ("start", "end")}
+        for k, v in raw.items():
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+                raise ScenarioError(f"{where}.{k} = {v!r}: must be a finite number")
+            if k not in ("start", "end", "speed") and nominal(k) is None:
+                raise ScenarioError(f"{where}.{k}: no numeric parameter of this vehicle "
+                                    "(e.g. terrain.mu0, front.mass; speed: a factor on the "
+                                    "track speeds)")
+        try:
+            patch = Patch(float(raw["start"]), float(raw["end"]), dict(values))
+        except ValueError as err:
+            raise ScenarioError(f"{where}: {err}") from None
+        scen = apply_point(data, {k: v for k, v in values.items() if k != "speed"})
+        try:
+            parse_scenario(scen, src)
+        except ScenarioError as err:
+            raise ScenarioError(f"disturbance.patches[{i}]: {err}") from None
+        patches.append(patch)
+    try:
+        return Disturbance(tuple(patches), dict(spec.noise), spec.seed)
+    except ValueError as err:
+        raise ScenarioError(f"{src}: disturbance: {err}") from None

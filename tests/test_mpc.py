@@ -1,0 +1,169 @@
+"""Model-predictive steering (ocp.mpc), its disturbances and the ``atvsteer mpc`` command.
+
+The case: the full-size lane change, a 20-interval horizon (the default 40 is the
+benchmark's, ``benchmarks/bench_mpc.py``), on a plant 15 % heavier than the plan model
+with a mu0 = 0.45 patch and measurement noise.
+"""
+
+import dataclasses
+import filecmp
+import tomllib
+
+import numpy as np
+import pytest
+from test_hostile import assert_refused, run_cli
+from texts import ocp_lane_change
+
+from atvsteer.dynamics.model import build_model
+from atvsteer.ocp.disturbance import Disturbance, Patch
+from atvsteer.ocp.mpc import MpcOptions, _shift_lam_g, _shift_lam_x, run_mpc
+from atvsteer.ocp.problem import vehicle_with
+from atvsteer.ocp.solver import run_metrics, solve
+from atvsteer.ocp.tracking import tracking_metrics
+from atvsteer.scenarios.loader import parse_scenario
+from atvsteer.scenarios.ocp_run import problem_from_scenario
+
+FAST = MpcOptions(intervals=20)
+DIST = Disturbance((Patch(8.0, 16.0, {"terrain.mu0": 0.45}),), {"e_y": 0.005, "e_psi": 0.002},
+                   seed=0)
+MPC_TABLE = """
+[mpc]
+intervals = 20
+[track.truth]
+"front.mass" = 6267.5
+"rear.mass" = 6267.5
+[disturbance]
+seed = 0
+noise = { e_y = 0.005 }
+[[disturbance.patches]]
+start = 8.0
+end = 16.0
+"terrain.mu0" = 0.45
+"""
+
+
+@pytest.fixture(scope="module")
+def case():
+    s = parse_scenario(tomllib.loads(ocp_lane_change(60)), "lane")
+    pr, tr, _ = problem_from_scenario(s)
+    model = build_model(s.vehicle)
+    nom = solve(pr, tr, model=model)
+    assert nom.success
+    v = pr.vehicle
+    truth = dataclasses.replace(pr, vehicle=vehicle_with(v, {"front.mass": 1.15 * v.front.mass,
+                                                             "rear.mass": 1.15 * v.rear.mass}))
+    run = run_mpc(pr, model, nom, FAST, truth=truth, disturbance=DIST)
+    return pr, truth, model, nom, run
+
+
+def test_mpc_keeps_the_disturbed_plant_in_the_corridor(case):
+    pr, truth, _, nom, r = case
+    met = tracking_metrics(r.run, truth)
+    assert r.success and met["reached_end"]
+    assert met["in_corridor"], met["max_abs_e_y_m"]
+    # the plant is heavier and crosses a slippery patch: more slip than the plan's optimum,
+    # but the MPC still steers near it (pure pursuit pays 3.5 times the nominal slip here)
+    s_nom = run_metrics(nom.resim, pr, pr.vehicle.total_weight)["slip"]
+    assert s_nom < met["slip"] < 1.5 * s_nom
+    assert r.summary["steps"] == len(r.steps) >= 140
+    assert r.summary["fallbacks"] <= 0.1 * len(r.steps)
+    for rec in r.steps:
+        assert {"status", "iterations", "solve_s", "step_s", "violation", "fallback"} <= set(rec)
+        assert rec["fallback"] or rec["violation"] <= 1e-2
+
+
+@pytest.mark.slow
+def test_same_seed_same_run(case):
+    pr, truth, model, nom, r = case
+    again = run_mpc(pr, model, nom, FAST, truth=truth, disturbance=DIST)
+    assert np.array_equal(again.run["e_y"], r.run["e_y"])
+    strip = [{k: v for k, v in s.items() if not k.endswith("_s")} for s in r.steps]
+    assert strip == [{k: v for k, v in s.items() if not k.endswith("_s")} for s in again.steps]
+
+
+def test_a_failed_step_falls_back_to_the_previous_plan_and_says_so(case, monkeypatch):
+    pr, truth, model, nom, _ = case
+    from atvsteer.ocp import mpc as mpc_mod
+
+    monkeypatch.setattr(mpc_mod, "STEP_VIOLATION", -1.0)  # every answer counts as failed
+    r = run_mpc(pr, model, nom, dataclasses.replace(FAST, max_iter=2), truth=pr)
+    assert r.summary["fallbacks"] == len(r.steps)  # the loop went on regardless
+    assert all(s["fallback"] for s in r.steps)
+    assert r.run.t[-1] > 1.0
+
+
+def test_shifted_multipliers_keep_their_blocks(case):
+    pr, _, model, nom, _ = case
+    from atvsteer.ocp.mpc import Mpc
+
+    T = Mpc(pr, model, nom, FAST).T
+    lx = np.arange(T.nlp["x"].numel(), dtype=float)
+    lg = np.arange(T.nlp["g"].numel(), dtype=float)
+    assert np.array_equal(_shift_lam_x(T, lx, 0), lx)
+    assert np.array_equal(_shift_lam_g(T, lg, 0), lg)
+    one = _shift_lam_x(T, lx, 1)
+    assert np.array_equal(one[:T.nb], lx[T.nb:2 * T.nb])  # interval 1 moved to 0
+    g1 = _shift_lam_g(T, lg, 1)
+    assert np.array_equal(g1[T.nxo:2 * T.nxo], lg[T.nxo:2 * T.nxo])  # the start rows stay
+
+
+def test_the_soft_corridor_costs_nothing_inside_and_grows_outside(case):
+    pr, _, model, nom, _ = case
+    import casadi as ca
+
+    from atvsteer.ocp.mpc import Mpc
+
+    T = Mpc(pr, model, nom, FAST).T
+    cost = ca.Function("c", [T.nlp["x"]], [T.extra_cost(T.nlp["x"])])
+    X, U, V = np.zeros((T.N + 1, T.nxo)), np.zeros((T.N, T.nuc)), np.zeros((T.N, T.npts, T.npt))
+    k = T.layout.index("e_y")
+    X[:, k] = 0.5 * T.soft_limit
+    assert float(cost(T.pack(X, U, V))) == 0.0
+    X[3, k] = 1.5 * T.soft_limit
+    assert float(cost(T.pack(X, U, V))) == pytest.approx(T.soft_weight * 0.5**2)
+
+
+def test_bad_mpc_options():
+    for kw, needle in [({"mode": "fast"}, "mode"), ({"sample": 0.0}, "sample"),
+                       ({"intervals": 2}, "intervals"), ({"qp": "nope"}, "qp"),
+                       ({"margin": 0.8}, "margin")]:
+        with pytest.raises(ValueError, match=needle):
+            MpcOptions(**kw)
+
+
+def test_mpc_command_writes_the_same_files_twice(tmp_path, capsys):
+    text = ocp_lane_change(60) + MPC_TABLE
+    code, lines = run_cli(tmp_path, capsys, "mpc", text, out="a")
+    assert code == 0, lines
+    code, lines = run_cli(tmp_path, capsys, "mpc", text, out="b")
+    assert code == 0, lines
+    names = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert {"mpc.csv", "steps.csv", "summary.json", "mpc.png", "timing.csv", "optimal"} <= \
+        set(names)
+    same = [n for n in names if n not in ("timing.csv", "timing.json", "optimal", "mpc.png")]
+    match, mismatch, errors = filecmp.cmpfiles(tmp_path / "a", tmp_path / "b", same,
+                                               shallow=False)
+    assert not mismatch and not errors, mismatch
+
+
+@pytest.mark.parametrize("extra,needle", [
+    ("[mpc]\nmode = 'fast'\n", "mpc.mode"),
+    ("[mpc]\nintervals = 1000\n", "mpc.intervals"),
+    ("[mpc]\nhorizon = -1.0\n", "mpc.horizon"),
+    ("[mpc]\nsampel = 0.1\n", "mpc.sampel"),
+    ("[mpc]\n[disturbance]\nnoise = { speed = 0.1 }\n", "disturbance.noise.speed"),
+    ("[mpc]\n[[disturbance.patches]]\nstart = 1.0\nend = 2.0\n\"terrain.mu9\" = 0.4\n",
+     "disturbance.patches[0].terrain.mu9"),
+    ("[mpc]\n[[disturbance.patches]]\nstart = 3.0\nend = 2.0\n\"terrain.mu0\" = 0.4\n",
+     "start < end"),
+    ("[mpc]\n[[disturbance.patches]]\nstart = 1.0\nend = 2.0\n\"terrain.mu0\" = -0.4\n",
+     "mu0 = -0.4"),
+    ("[mpc]\n[[disturbance.patches]]\nend = 2.0\nspeed = 0.9\n", "patches[0].start"),
+    ("[mpc]\n[[disturbance.patches]]\nstart = 1.0\nend = 2.0\nspeed = 9.0\n", "speed"),
+])
+def test_bad_mpc_scenarios_are_refused_in_one_line(tmp_path, capsys, extra, needle):
+    assert_refused(tmp_path, capsys, "mpc", ocp_lane_change(60) + extra, needle)
+
+
+def test_mpc_needs_its_table(tmp_path, capsys):
+    assert_refused(tmp_path, capsys, "mpc", ocp_lane_change(60), "missing required table [mpc]")
