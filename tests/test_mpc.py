@@ -85,11 +85,18 @@ def test_a_failed_step_falls_back_to_the_previous_plan_and_says_so(case, monkeyp
     pr, truth, model, nom, _ = case
     from atvsteer.ocp import mpc as mpc_mod
 
+    mpc = mpc_mod.Mpc(pr, model, nom, FAST)
+    x0 = mpc.state_vector(0.0, 0.0, {"vx": 2.0, "vy": 0.0, "r": 0.0, "zeta": 0.0,
+                                     "zeta_rate": 0.0}, {})
+    u0, rec = mpc.plan(0.0, x0)
+    assert not rec["fallback"]
+    plan_U = mpc.prev[2]
     monkeypatch.setattr(mpc_mod, "STEP_VIOLATION", -1.0)  # every answer counts as failed
-    r = run_mpc(pr, model, nom, dataclasses.replace(FAST, max_iter=2), truth=pr)
-    assert r.summary["fallbacks"] == len(r.steps)  # the loop went on regardless
-    assert all(s["fallback"] for s in r.steps)
-    assert r.run.t[-1] > 1.0
+    s1 = 1.5 * mpc.h
+    u1, rec = mpc.plan(s1, x0)
+    assert rec["fallback"] and rec["status"]  # said so, with the solver's status
+    assert np.array_equal(u1, plan_U[1])  # the previous plan's controls at s1
+    assert mpc.prev[0] == 0.0  # the failed answer did not replace the plan
 
 
 def test_shifted_multipliers_keep_their_blocks(case):

@@ -14,7 +14,7 @@ from texts import ocp_lane_change
 
 from atvsteer.dynamics.model import build_model
 from atvsteer.ocp.path import straight
-from atvsteer.ocp.tracking import LqrWeights, reference_from, run_lqr, track
+from atvsteer.ocp.tracking import LqrWeights, TrackResult, reference_from, run_lqr, track
 from atvsteer.scenarios.loader import parse_scenario
 from atvsteer.scenarios.ocp_run import problem_from_scenario
 from atvsteer.studies.montecarlo import MonteCarlo
@@ -164,14 +164,14 @@ seed = 5
     path = tmp_path / "t.toml"
     path.write_text(text)
     job = load_track(path)
-    tasks = robustness_tasks(job, ref)
+    tasks = robustness_tasks(job, TrackResult(res, ref, {}))
     rows = run_robustness(tasks, tmp_path / "out", run_point)
     assert [r["status"] for r in rows] == ["ok", "ok"]
     assert rows[0]["metrics"]["lqr.in_corridor"] == 1.0
     store = Store(tmp_path / "out" / "robustness.sqlite")
     assert run_study(tasks, store, run_point) == 0  # resumed: nothing to run
     other = dataclasses.replace(ref, gains=ref.gains * 1.01)
-    keys = {t["key"] for t in robustness_tasks(job, other)}
+    keys = {t["key"] for t in robustness_tasks(job, TrackResult(res, other, {}))}
     assert not keys & store.done()
     store.close()
 
