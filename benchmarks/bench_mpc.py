@@ -7,8 +7,10 @@ model (no disturbance) and on the disturbed plant of ``scenarios/cases/mpc_lane_
 plant the step-time percentiles (the whole step: shift, parameters, solve), the ratio
 p99 / sample time, iterations and fallbacks, and the slip over the nominal optimum.
 
-Run: ``python benchmarks/bench_mpc.py [intervals]``. Goals (issue 22): ``rti`` p99 under
-10 ms (ratio 0.1), ``converged`` p99 under the sample time (ratio 1) on one core.
+Run: ``python benchmarks/bench_mpc.py [intervals [mode ...]]``. Goals (issue 22): ``rti``
+p99 under 10 ms (ratio 0.1), ``converged`` p99 under the sample time (ratio 1) on one core.
+The percentiles leave out the start-up solve (the first, cold), which is
+``startup_s`` of the run's summary.
 """
 
 import dataclasses
@@ -39,7 +41,7 @@ def main(intervals: int = 40) -> None:
           f"{s_nom:.0f} J")
     print(f"{'mode':10s} {'plant':9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} "
           f"{'p99/sample':>10s} {'iter':>5s} {'fallb':>5s} {'peak e_y':>8s} {'slip/nom':>8s}")
-    for mode in ("converged", "rti"):
+    for mode in sys.argv[2:] or ("converged", "rti"):
         o = MpcOptions(mode=mode, intervals=intervals)
         for label, truth, d in (("nominal", pr, None), ("disturbed", heavy, dist)):
             r = run_mpc(pr, m, nom, o, truth=truth, disturbance=d)
@@ -53,4 +55,4 @@ def main(intervals: int = 40) -> None:
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:]))
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 40)

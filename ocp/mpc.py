@@ -20,9 +20,11 @@ start state and the window's curvature are NLP parameters, set at every sample.
 - **A failed step** (the solver reports failure, or its answer violates a constraint
   by more than :data:`STEP_VIOLATION`) applies the previous plan's controls at the
   current arc length and says so in the step record; the loop never stops on it.
-- **Soft corridor**: the window keeps the corridor narrowed by ``margin`` as a soft
-  limit (a quadratic penalty beyond it, :class:`Window`) and :data:`HARD_BOUND` times
-  the corridor as a hard bound: a vehicle pushed to the edge still has a feasible plan.
+- **Soft corridor** (converged mode): the window keeps the corridor narrowed by
+  ``margin`` as a soft limit (a quadratic penalty beyond it, :class:`Window`) and
+  :data:`HARD_BOUND` times the corridor as a hard bound: a vehicle pushed to the edge
+  still has a feasible plan. The rti mode keeps the narrowed corridor as a hard bound
+  (a failed QP there is recovered by a converged solve).
 - **Assumptions**: the objective terms are divided by the nominal optimum's terms over
   the whole path times horizon / path length (one fixed scaling for every window); the
   path goes on with its end curvature past its end; node 0 and the first interval have
@@ -104,7 +106,7 @@ class MpcOptions:
     sample: float = 0.1
     intervals: int = 40
     horizon: float = 0.0
-    max_iter: int = 10
+    max_iter: int = 6
     tol: float = 1e-6
     margin: float = 0.1
     corridor_weight: float = 1e2
@@ -153,21 +155,22 @@ def default_horizon(problem: Problem) -> float:
     return max(2.0 * vehicle_length(problem.vehicle), 2.0 * problem.speed)
 
 
-def window_problem(problem: Problem, horizon: float) -> Problem:
+def window_problem(problem: Problem, horizon: float, hard: float | None = None) -> Problem:
     """The problem of one window: ``horizon`` metres, free end, the corridor's hard bound.
 
     Its path is an arc of the problem's largest curvature (which sets the scale of the
     yaw rate, as on the whole path); the curvature the NLP sees is a parameter, set per
-    window from the problem's path. The hard bound on |e_y| is :data:`HARD_BOUND` times
-    the corridor (at most half the smallest radius, where the Frenet frame holds); the
-    corridor itself is the soft limit of :class:`Window`.
+    window from the problem's path. The hard bound on |e_y| is ``hard`` (m), by default
+    :data:`HARD_BOUND` times the corridor (at most half the smallest radius, where the
+    Frenet frame holds), the corridor itself then being the soft limit of :class:`Window`.
     """
     kmax = float(np.max(np.abs(problem.path.kappa)))
     s = np.linspace(0.0, horizon, 201)
     path = Path.from_curvature(s, np.full_like(s, kmax), description={"kind": "window"})
-    hard = HARD_BOUND * problem.tolerance
-    if kmax > 0:
-        hard = min(hard, 0.5 / kmax)
+    if hard is None:
+        hard = HARD_BOUND * problem.tolerance
+        if kmax > 0:
+            hard = min(hard, 0.5 / kmax)
     return dataclasses.replace(problem, path=path, terminal="free", tolerance=hard)
 
 
@@ -187,7 +190,9 @@ class Window(Transcribed):
         super().__init__(tr, problem, model)
 
     def extra_cost(self, W):
-        """The soft-corridor penalty (class docstring)."""
+        """The soft-corridor penalty (class docstring); none at weight 0."""
+        if not self.soft_weight:
+            return 0
         Xk, _, _, xN = self.variable_parts(W)
         k = self.layout.index("e_y")
         e = ca.horzcat(Xk[k, 1:], xN[k]) * float(self.x_scale[k])
@@ -221,10 +226,15 @@ class Mpc:
         self.nominal = nominal
         o = options
         self.horizon = o.horizon or default_horizon(problem)
-        self.window = window_problem(problem, self.horizon)
+        limit = problem.tolerance * (1 - o.margin)
+        # converged: the narrowed corridor soft, twice the corridor hard; rti: the narrowed
+        # corridor hard (one SQP step from a point inside a soft limit does not see the
+        # penalty's curvature, and measured on the lane change it left the corridor)
+        soft = o.mode == "converged"
+        self.window = window_problem(problem, self.horizon, None if soft else limit)
         t0 = time.perf_counter()
-        self.T = T = Window(MultipleShooting(o.intervals), self.window, model,
-                            problem.tolerance * (1 - o.margin), o.corridor_weight)
+        self.T = T = Window(MultipleShooting(o.intervals), self.window, model, limit,
+                            o.corridor_weight if soft else 0.0)
         cs, self.stage_code = stage_code(T, "ipopt", compile)
         self.lay = T.layout
         # objective: the nominal optimum's terms per metre over the window
@@ -272,14 +282,9 @@ class Mpc:
         sp, X, U, V, lx, lg = self.prev
         q = (s0 - sp) / self.h
         N = T.N
-        kx = np.clip(np.arange(N + 1) + q, 0, N)
-        ku = np.clip(np.arange(N) + q, 0, N - 1)
-        Xn = np.column_stack([np.interp(kx, np.arange(N + 1), X[:, j])
-                              for j in range(X.shape[1])])
-        Un = np.column_stack([np.interp(ku, np.arange(N), U[:, j]) for j in range(U.shape[1])])
-        Vf = V.reshape(N, -1)
-        Vn = np.column_stack([np.interp(ku, np.arange(N), Vf[:, j])
-                              for j in range(Vf.shape[1])]).reshape(V.shape)
+        Xn = _shift_rows(X, q)
+        Un = _shift_rows(U, q)
+        Vn = _shift_rows(V.reshape(N, -1), q).reshape(V.shape)
         it = self.lay.index("t")
         t0 = Xn[0, it]
         Xn[:, it] -= t0
@@ -328,7 +333,7 @@ class Mpc:
         else:
             ok = status in _APPLIED and viol <= STEP_VIOLATION
         rec = {"status": status, "iterations": int(st.get("iter_count", -1)),
-               "solve_s": solve_s, "violation": viol, "recovered": False}
+               "solve_s": solve_s, "violation": viol, "recovered": False, "startup": first}
         if not ok and self.options.mode == "rti" and not first:
             # a failed QP (the linearised window infeasible: the vehicle near the corridor
             # edge, heading out): the step is solved to convergence instead, and says so
@@ -393,6 +398,15 @@ class Mpc:
             res.columns.update(lay.spec.actuator_columns(res.columns))
 
         return policy, columns
+
+
+def _shift_rows(A: np.ndarray, q: float) -> np.ndarray:
+    """Rows of ``A`` at positions k + q (linear in between, the end rows held)."""
+    n = len(A)
+    pos = np.clip(np.arange(n) + q, 0, n - 1)
+    i = np.minimum(np.floor(pos).astype(int), n - 2) if n > 1 else np.zeros(n, int)
+    a = (pos - i)[:, None] if n > 1 else np.zeros((n, 1))
+    return A[i] * (1 - a) + A[np.minimum(i + 1, n - 1)] * a
 
 
 def _sqp_derivatives(T, cs) -> dict:
@@ -503,12 +517,19 @@ class MpcRun:
 
 
 def step_summary(steps: list, sample: float) -> dict:
-    """Step-time percentiles (s and over the sample time), fallbacks and iterations."""
+    """Step-time percentiles (s and over the sample time), fallbacks and iterations.
+
+    The percentiles are over the steps after the start-up solve (the first, from the
+    nominal optimum with a cold solver, which a vehicle makes before it is under way);
+    ``startup_s`` is that one's time.
+    """
     if not steps:
         return {"steps": 0}
-    ts = np.array([r["step_s"] for r in steps])
+    run = [r for r in steps if not r.get("startup")] or steps
+    ts = np.array([r["step_s"] for r in run])
     it = np.array([r["iterations"] for r in steps])
-    return {"steps": len(steps), "step_p50_s": float(np.percentile(ts, 50)),
+    return {"steps": len(steps), "startup_s": float(steps[0]["step_s"]),
+            "step_p50_s": float(np.percentile(ts, 50)),
             "step_p99_s": float(np.percentile(ts, 99)), "step_max_s": float(ts.max()),
             "step_p99_over_sample": float(np.percentile(ts, 99) / sample),
             "fallbacks": int(sum(r["fallback"] for r in steps)),

@@ -8,12 +8,14 @@ back-off and finds the back-off from the closed-loop error distribution
 1. plan in the corridor ``tolerance - b`` (start: b = 0);
 2. track the profile with its LQR (:func:`ocp.tracking.run_lqr`) on each *tuning*
    sample (the truth drawn from the stated uncertainty);
-3. measure each run's deviation from the profile, delta = max over the run of
-   |e_y(t) - e_y*(s(t))|, and set b to its ``probability`` quantile, the
-   split-conformal one (:func:`conformal_quantile`: a finite-sample bound, where the
-   empirical quantile of few samples falls short);
-4. repeat until the tuning samples stay inside with the stated probability and b has
-   settled (or ``iterations`` plans are made).
+3. measure each run's excess over the corridor it was planned in, max_t |e_y(t)| -
+   (tolerance - b), and take its ``probability`` quantile q, the split-conformal one
+   (:func:`conformal_quantile`: for a fresh sample exchangeable with the tuning ones,
+   P(excess <= q) >= probability whatever the distribution, where the empirical
+   quantile of few samples falls short);
+4. stop when q <= b: this profile's back-off covers its own quantile, so a fresh run
+   stays inside the full corridor with at least the stated probability; else set
+   b = q and plan again (at most ``iterations`` plans).
 
 The answer is then checked on *fresh* samples, drawn with another seed, that were not
 used to tune it: the share of them the LQR keeps inside the full corridor is the
@@ -40,7 +42,7 @@ from .solver import OcpResult, run_metrics, solve
 from .tracking import LqrWeights, Reference, reference_from, run_lqr, tracking_metrics
 
 __all__ = ["RobustOptions", "RobustResult", "robust_profile", "trade_curve",
-           "profile_deviation", "lqr_share", "conformal_quantile"]
+           "lqr_share", "conformal_quantile"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,7 +86,7 @@ class RobustResult:
         The back-off, m.
     history : list of dict
         Per plan: ``backoff_m``, ``slip_J`` (the plan's optimum), ``quantile_m`` (the
-        deviation quantile on the tuning samples), ``tuning_in_corridor``.
+        conformal quantile of the excess on the tuning samples), ``tuning_in_corridor``.
     check_in_corridor : float
         Share of the fresh samples kept inside the corridor.
     check_samples : int
@@ -115,24 +117,25 @@ def conformal_quantile(values, probability: float) -> float:
     return float(v[k - 1])
 
 
-def profile_deviation(run, ref: Reference) -> float:
-    """Largest |e_y(t) - e_y*(s(t))| of a tracked run from its profile, m."""
-    ey = np.interp(run["s_path"], ref.s, ref.X[:, ref.states.index("e_y")])
-    return float(np.max(np.abs(run["e_y"] - ey)))
+def lqr_share(ref: Reference, samples, model: Model, disturbance=None,
+              planned: float | None = None):
+    """Track ``ref`` by its LQR on each sample: (in-corridor flags, excesses, metrics).
 
-
-def lqr_share(ref: Reference, samples, model: Model, disturbance=None):
-    """Track ``ref`` by its LQR on each sample: (in-corridor flags, deviations, metrics)."""
-    inside, dev, mets = [], [], []
+    A run's excess is its peak |e_y| beyond the corridor ``planned`` (m) the profile was
+    planned in, max_t |e_y(t)| - planned (negative inside it; infinite for a run that
+    did not reach the end); default ``planned``: each sample's own corridor.
+    """
+    inside, exc, mets = [], [], []
     for pr in samples:
         plant = None if disturbance is None or disturbance.empty else \
             disturbance.plant(pr.vehicle, model)
         run = run_lqr(pr, model, ref, model.p_value(pr.vehicle), plant=plant)
         met = tracking_metrics(run, pr)
         inside.append(bool(met["in_corridor"] and met["reached_end"]))
-        dev.append(profile_deviation(run, ref) if run.success else math.inf)
+        edge = pr.tolerance if planned is None else planned
+        exc.append(met["max_abs_e_y_m"] - edge if run.success else math.inf)
         mets.append(met)
-    return np.array(inside), np.array(dev), mets
+    return np.array(inside), np.array(exc), mets
 
 
 def _plan(problem: Problem, backoff: float, transcription, options, model, weights):
@@ -165,15 +168,13 @@ def robust_profile(problem: Problem, tuning, check, transcription=None, options=
             history.append({"backoff_m": b, "slip_J": math.nan, "quantile_m": math.nan,
                             "tuning_in_corridor": math.nan})
             break
-        inside, dev, _ = lqr_share(ref, tuning, model, disturbance)
-        q = conformal_quantile(dev, p)
+        inside, excess, _ = lqr_share(ref, tuning, model, disturbance, tol - b)
+        q = conformal_quantile(excess, p)
         history.append({"backoff_m": b, "slip_J": slip, "quantile_m": q,
                         "tuning_in_corridor": float(inside.mean())})
-        new = min(q, robust.max_backoff * tol)
-        if inside.mean() >= p and abs(new - b) <= 0.05 * b + 1e-4 * tol:
+        if q <= b:  # this profile's back-off covers its own quantile: done
             break
-        # the deviation grows with the back-off it allows for; never step below it
-        b = max(new, b) if inside.mean() < p else new
+        b = min(q, robust.max_backoff * tol)
     if ref is None:
         return RobustResult(res, None, b, history, math.nan, len(check), False)
     say(f"robust profile: checking on {len(check)} fresh samples")

@@ -26,7 +26,7 @@ __all__ = ["CASES", "TUNING", "CHECK", "run_section", "closedloop_report", "samp
 #: The closed-loop cases (scenario files).
 CASES = ("closedloop_lane_change", "closedloop_turn90")
 #: Samples the robust back-off is tuned on, and fresh samples it is checked on.
-TUNING, CHECK = 40, 100
+TUNING, CHECK = 60, 100
 #: Planning back-offs of the trade curve, in shares of the robust one.
 TRADE_SHARES = (0.0, 0.5, 2.0, 4.0)
 
@@ -152,8 +152,9 @@ def closedloop_report(d: dict) -> str:
         return "\n".join(L + ["The robust plan failed.", ""]) + "\n"
     L += [f"The lane change of `{paper.TRACK_CASE}.toml` is planned in the corridor narrowed "
           f"by a back-off tuned on {TUNING} samples of its uncertainty (the split-conformal "
-          "95 % quantile of the LQR's deviation from the profile, iterated until it "
-          f"settles): back-off {rob.backoff_m * 100:.2f} cm after {len(rob.history)} plans. "
+          "95 % quantile of the LQR runs' excess over the corridor the profile was planned "
+          "in, replanned until the back-off covers its own profile's quantile): back-off "
+          f"{rob.backoff_m * 100:.2f} cm after {len(rob.history)} plans. "
           f"On {rob.check_samples} fresh samples (another seed) the LQR keeps "
           f"{rob.check_in_corridor:.0%} inside the corridor "
           f"({'meets' if rob.success else 'misses'} the stated 95 %).", "",

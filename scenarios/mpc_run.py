@@ -6,7 +6,7 @@ mode = "converged"      # or "rti": one SQP iteration per sample
 sample = 0.1            # s
 intervals = 40          # shooting intervals of the horizon
 horizon = 0.0           # preview, m (0: two vehicle lengths or 2 s at V0)
-max_iter = 10           # converged mode: iteration cap of a step
+max_iter = 6            # converged mode: iteration cap of a step
 tol = 1e-6              # converged mode: IPOPT's tolerance
 margin = 0.1            # share of the corridor half-width kept free (soft limit)
 corridor_weight = 100.0 # weight of the soft corridor's penalty
@@ -90,7 +90,7 @@ def run_mpc_job(job: MpcJob, progress=None) -> MpcResult:
 
 #: The deterministic columns of ``steps.csv`` (the times are in ``timing.csv``).
 STEP_COLUMNS = ("t", "s", "e_y_measured", "status", "iterations", "violation", "recovered",
-                "fallback")
+                "fallback", "startup")
 
 
 def mpc_rows(result: MpcResult) -> list[dict]:
@@ -121,7 +121,8 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
     run.save(out / "mpc.csv", keep)
     write_csv(out / "steps.csv", mpc_rows(result))
     sm = result.mpc.summary
-    times = ("build_s", "step_p50_s", "step_p99_s", "step_max_s", "step_p99_over_sample")
+    times = ("build_s", "startup_s", "step_p50_s", "step_p99_s", "step_max_s",
+             "step_p99_over_sample")
     d = job.disturbance
     write_json(out / "summary.json", {
         "scenario": job.scenario.name, "mode": job.mpc.mode,
