@@ -101,8 +101,8 @@ def run_section(out, progress=None) -> dict:
                                           ("backoff_m", "margin", "objective", "in_corridor",
                                            "p95_max_abs_e_y_m", "robust")} for r in rows])
         write_csv(folder / "history.csv", rob.history)
-        save_figure(plot_robust_trade(rows, 0.95, f"{paper.TRACK_CASE}: planned slip against "
-                                      f"the LQR's in-corridor share ({CHECK} fresh samples)"),
+        save_figure(plot_robust_trade(rows, 0.95, f"{paper.TRACK_CASE}: the price of "
+                                      f"robustness\n(the LQR on {CHECK} fresh samples)"),
                     folder / "trade.png")
     return {"cases": cases, "robust": rob, "trade": rows}
 

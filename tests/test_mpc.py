@@ -174,3 +174,31 @@ def test_bad_mpc_scenarios_are_refused_in_one_line(tmp_path, capsys, extra, need
 
 def test_mpc_needs_its_table(tmp_path, capsys):
     assert_refused(tmp_path, capsys, "mpc", ocp_lane_change(60), "missing required table [mpc]")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("layout", ["single", "coupled"])
+def test_every_layout_is_steered_by_mpc(layout):
+    from atvsteer.dynamics import vehicle_from_preset
+    from atvsteer.ocp.path import lane_change
+    from atvsteer.ocp.problem import Problem
+    from atvsteer.ocp.transcription import MultipleShooting
+
+    v = vehicle_from_preset("full_size", layout)
+    model = build_model(v)
+    pr = Problem(v, lane_change(3.5, 30.0), 2.0, tolerance=0.1)
+    nom = solve(pr, MultipleShooting(60), model=model)
+    assert nom.success
+    r = run_mpc(pr, model, nom, FAST)
+    met = tracking_metrics(r.run, pr)
+    assert r.success and met["in_corridor"], met["max_abs_e_y_m"]
+    assert f"u_{'dv_rate'}" in r.run.columns  # the skid-steering control, applied
+
+
+@pytest.mark.slow
+def test_rti_mode_keeps_the_corridor(case):
+    pr, truth, model, nom, _ = case
+    r = run_mpc(pr, model, nom, dataclasses.replace(FAST, mode="rti"))
+    met = tracking_metrics(r.run, pr)
+    assert r.success and met["in_corridor"], met["max_abs_e_y_m"]
+    assert r.summary["mean_iterations"] < 2  # one SQP iteration a sample (and recoveries)

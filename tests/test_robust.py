@@ -56,5 +56,6 @@ def test_robust_profile_reaches_its_probability_on_fresh_samples():
     r = robust_profile(pr, tuning, check, atv.MultipleShooting(60))
     assert r.reference is not None and r.backoff_m > 0
     assert r.history[0]["tuning_in_corridor"] < 0.5  # the plain optimum rides the edge
+    assert r.history[-1]["quantile_m"] <= r.backoff_m  # the back-off covers its quantile
     assert r.check_in_corridor >= 0.95 and r.success
     assert r.history[-1]["slip_J"] > r.history[0]["slip_J"]  # robustness has a price
