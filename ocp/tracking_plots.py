@@ -23,13 +23,15 @@ _STYLE = {"open_loop": dict(color="C3", ls="--"), "lqr": dict(color="C0", ls="-"
 
 
 def plot_track_offsets(runs: dict, ref, tolerance: float, plan_tolerance: float,
-                       title: str = "", ax=None):
+                       title: str = "", ax=None, patches=()):
     """Lateral offset from the path against arc length, the corridor shaded.
 
-    ``runs``: strategy -> SimResult; ``ref``: the profile (its nodes drawn as dots).
+    ``runs``: strategy -> SimResult; ``ref``: the profile (its nodes drawn as dots);
+    ``patches``: terrain patches of a disturbance to shade (:class:`~ocp.disturbance.Patch`).
     """
     fig, ax = subplots(figsize=(8, 4.2), ax=ax)
     ax.axhspan(-tolerance * 100, tolerance * 100, color="0.85", label="corridor")
+    _shade_patches(ax, patches)
     if plan_tolerance < tolerance:
         for sgn in (-1, 1):
             ax.axhline(sgn * plan_tolerance * 100, color="0.55", lw=0.8, ls=":",

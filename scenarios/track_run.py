@@ -310,8 +310,10 @@ def save_track_figures(out: Path, job: TrackJob, res, title: str) -> None:
     from .output import save_figure
 
     runs = {n: run for n, (run, _) in res.runs.items()}
+    patches = job.disturbance.patches if job.disturbance is not None else ()
     save_figure(plot_track_offsets(runs, res.reference, job.truth.tolerance,
-                                   job.plan.tolerance, title), out / "offsets.png")
+                                   job.plan.tolerance, title, patches=patches),
+                out / "offsets.png")
     save_figure(plot_track_controls(runs, res.reference), out / "controls.png")
     save_figure(plot_track_forces(runs, job.truth.vehicle.units), out / "forces.png")
 
