@@ -24,7 +24,7 @@ from atvsteer.dynamics.simulate import SimResult, ZohStepper, result_from_states
 
 from .problem import Problem
 
-__all__ = ["drive", "Observation"]
+__all__ = ["drive", "Observation", "Actuated"]
 
 
 class Observation:
@@ -153,3 +153,50 @@ def drive(problem: Problem, model: Model, policy, dt: float, p=None, substeps: i
 def wrap(a: float) -> float:
     """Angle ``a`` (rad) wrapped to [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class Actuated:
+    """A layout's controls applied over one control period, for a policy of :func:`drive`.
+
+    The layout's actuator states (e.g. the track speed difference) are integrated over
+    the period at their control's rate, within their bounds (the rate is cut where a
+    bound stops it); :meth:`apply` returns the model inputs at the start and the end of
+    the period and records the controls applied, which :meth:`columns` writes into the
+    run (with the layout's actuator columns). Shared by the LQR and the MPC.
+
+    Attributes
+    ----------
+    acts : dict
+        The actuator states now (0 at the start).
+    """
+
+    def __init__(self, layout, model: Model, ufix, dt: float, substeps: int = 1):
+        self.lay, self.model, self.ufix, self.dt, self.substeps = (layout, model, ufix, dt,
+                                                                  substeps)
+        self.acts = {a: 0.0 for a in layout.actuators}
+        self.ic = {a: layout.controls.index(c) for a, c in layout.actuators.items()}
+        self.applied = [np.zeros(len(layout.controls))]
+
+    def apply(self, state: dict, u: np.ndarray):
+        """(u_start, u_end) for the controls ``u`` (layout order) from ``state`` (by name)."""
+        lay, model, ufix = self.lay, self.model, self.ufix
+        state = dict(state)
+        ct = dict(zip(lay.controls, u, strict=True))
+        u_start = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
+        for a, k in self.ic.items():
+            a1 = float(np.clip(self.acts[a] + u[k] * self.dt, lay.lower[a], lay.upper[a]))
+            u[k] = (a1 - self.acts[a]) / self.dt
+            state[a] = self.acts[a] = a1
+        u_end = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
+        self.applied.extend([u.copy()] * self.substeps)
+        return u_start, u_end
+
+    def columns(self, res) -> None:
+        """The applied controls ``u_<name>`` and the actuator columns, into the run ``res``."""
+        U = np.array(self.applied[:len(res.t)])
+        if len(U) > 1:
+            U[0] = U[1]
+        for k, n in enumerate(self.lay.controls):
+            if f"u_{n}" not in res.columns:
+                res.columns[f"u_{n}"] = U[:, k]
+        res.columns.update(self.lay.spec.actuator_columns(res.columns))

@@ -44,7 +44,7 @@ from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.simulate import SimResult
 
 from .disturbance import Disturbance
-from .drive import drive
+from .drive import Actuated, drive
 from .path import Path
 from .problem import Problem
 from .solver import OcpResult, guess_from_simulation, run_metrics, stage_code
@@ -367,37 +367,16 @@ class Mpc:
     def policy(self):
         """The policy of :func:`ocp.drive.drive`, and its columns hook."""
         lay, model, pr = self.lay, self.model, self.problem
-        ufix = model.default_inputs(pr.speed, pr.vehicle)
-        dt = self.options.sample
-        acts = {a: 0.0 for a in lay.actuators}
-        ic = {a: lay.controls.index(c) for a, c in lay.actuators.items()}
-        applied = [np.zeros(len(lay.controls))]
+        act = Actuated(lay, model, model.default_inputs(pr.speed, pr.vehicle),
+                       self.options.sample)
 
         def policy(obs):
-            x0 = self.state_vector(obs.e_y, obs.e_psi, obs.state, acts)
+            x0 = self.state_vector(obs.e_y, obs.e_psi, obs.state, act.acts)
             u, rec = self.plan(obs.s, x0)
             self.steps.append({"t": obs.t, "s": obs.s, "e_y_measured": obs.e_y, **rec})
-            state = dict(zip(lay.states, x0, strict=True))
-            ct = dict(zip(lay.controls, u, strict=True))
-            u_start = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
-            for a, k in ic.items():
-                a1 = float(np.clip(acts[a] + u[k] * dt, lay.lower[a], lay.upper[a]))
-                u[k] = (a1 - acts[a]) / dt
-                state[a] = acts[a] = a1
-            u_end = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
-            applied.append(u.copy())
-            return u_start, u_end
+            return act.apply(dict(zip(lay.states, x0, strict=True)), u)
 
-        def columns(res):
-            U = np.array(applied[:len(res.t)])
-            if len(U) > 1:
-                U[0] = U[1]
-            for k, n in enumerate(lay.controls):
-                if f"u_{n}" not in res.columns:
-                    res.columns[f"u_{n}"] = U[:, k]
-            res.columns.update(lay.spec.actuator_columns(res.columns))
-
-        return policy, columns
+        return policy, act.columns
 
 
 def _shift_rows(A: np.ndarray, q: float) -> np.ndarray:

@@ -41,7 +41,7 @@ from atvsteer.dynamics.pathframe import path_frame_rates
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import PurePursuit, run_baseline
-from .drive import drive, wrap
+from .drive import Actuated, drive, wrap
 from .layouts import Layout, layout_for
 from .problem import Problem
 from .solver import OcpResult, run_metrics
@@ -284,44 +284,22 @@ def run_lqr(problem: Problem, model: Model, ref: Reference, p=None,
     dt = ref.weights.dt
     j = ref.controls.index(ref.steer)
     lo, hi = lay.lower[ref.steer], lay.upper[ref.steer]
-    # the layout's actuator states (each integrated over the period at its control's
-    # rate, within its bounds) and the controls applied
-    acts = {a: 0.0 for a in lay.actuators}
-    ic = {a: ref.controls.index(c) for a, c in lay.actuators.items()}
-    applied = [np.zeros(len(ref.controls))]
+    act = Actuated(lay, model, ufix, dt, substeps)
     i_psi = ref.states.index("e_psi")
 
     def policy(obs):
         xs, us, K = ref.at(obs.s)
-        cur = {"e_y": obs.e_y, "e_psi": obs.e_psi, **acts, **obs.state}
+        cur = {"e_y": obs.e_y, "e_psi": obs.e_psi, **act.acts, **obs.state}
         x = np.array([cur[n] for n in ref.states])
         dx = x - xs
         dx[i_psi] = wrap(dx[i_psi])
         u = us.copy()
         u[j] = float(np.clip(us[j] - K @ dx, lo, hi))
-        state = dict(zip(ref.states, x, strict=True))
-        ct = dict(zip(ref.controls, u, strict=True))
-        u_start = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
-        for a, k in ic.items():
-            a1 = float(np.clip(acts[a] + u[k] * dt, lay.lower[a], lay.upper[a]))
-            u[k] = (a1 - acts[a]) / dt
-            state[a] = acts[a] = a1
-        u_end = lay.model_inputs(model, ufix, state.__getitem__, ct.__getitem__)
-        applied.extend([u.copy()] * substeps)
-        return u_start, u_end
-
-    def columns(res):
-        U = np.array(applied[:len(res.t)])
-        if len(U) > 1:
-            U[0] = U[1]
-        for k, n in enumerate(ref.controls):
-            if f"u_{n}" not in res.columns:
-                res.columns[f"u_{n}"] = U[:, k]
-        res.columns.update(lay.spec.actuator_columns(res.columns))
+        return act.apply(dict(zip(ref.states, x, strict=True)), u)
 
     return drive(problem, model, policy, dt, p=p, substeps=substeps,
                  stats={"controller": "lqr", "weights": dataclasses.asdict(ref.weights),
-                        "lqr_failed_nodes": ref.lqr_failed}, columns=columns, plant=plant)
+                        "lqr_failed_nodes": ref.lqr_failed}, columns=act.columns, plant=plant)
 
 
 def tracking_metrics(run: SimResult, problem: Problem) -> dict:
