@@ -18,22 +18,14 @@ def cmd_mpc(args) -> int:
     """Entry of ``atvsteer mpc``."""
     from .console import stage_printer
     from .mpc_run import load_mpc, run_mpc_job, write_mpc
-    from .output import staged_output, write_json
+    from .output import staged_output, write_failed_plan
 
     job = load_mpc(args.scenario)
     s = job.scenario
     res = run_mpc_job(job, progress=stage_printer(s.name))
     if res.mpc is None:
-        with staged_output(args.out) as out:
-            (out / "optimal").mkdir()
-            res.optimal.save(out / "optimal")
-            write_json(out / "summary.json", {"scenario": s.name, "success": False,
-                                              "status": res.optimal.summary["status"]})
-        sm = res.optimal.summary
-        print(f"error: {s.name}: the nominal solve failed ({sm['status']}; solver status "
-              f"{sm['solver_status']}, {sm['iterations']} iterations): no MPC run; "
-              f"diagnostics written to {args.out}", file=sys.stderr)
-        return 1
+        return write_failed_plan(args.out, s.name, res.optimal, {"scenario": s.name},
+                                 "no MPC run")
     with staged_output(args.out) as out:
         write_mpc(out, job, res)
     sm, met = res.mpc.summary, res.metrics

@@ -18,9 +18,7 @@ if the planning solve failed (its diagnostics are written).
 
 from __future__ import annotations
 
-import sys
-
-from .output import staged_output, write_json
+from .output import staged_output, write_failed_plan, write_json
 
 __all__ = ["cmd_track"]
 
@@ -69,16 +67,7 @@ def cmd_track(args) -> int:
             "margin": job.spec.margin, "corridor_m": job.truth.tolerance,
             "planning_corridor_m": job.plan.tolerance, "truth": job.spec.truth}
     if not run.success:
-        with staged_output(args.out) as out:
-            (out / "optimal").mkdir()
-            res.optimal.save(out / "optimal")
-            write_json(out / "summary.json", {**head, "success": False,
-                                              "status": res.optimal.summary["status"]})
-        sm = res.optimal.summary
-        print(f"error: {s.name}: the planning solve failed ({sm['status']}; solver status "
-              f"{sm['solver_status']}, {sm['iterations']} iterations): no profile to track; "
-              f"diagnostics written to {args.out}", file=sys.stderr)
-        return 1
+        return write_failed_plan(args.out, s.name, res.optimal, head, "no profile to track")
     ref = res.reference
     rows_mc, summary_mc = run.rows, run.summary
     cols = ["t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"], "s_path", "e_y"]

@@ -26,7 +26,8 @@ from atvsteer.dynamics.io import save_figure, to_jsonable
 
 from .errors import ScenarioError
 
-__all__ = ["check_output_place", "staged_output", "write_json", "save_figure", "MANIFEST"]
+__all__ = ["check_output_place", "staged_output", "write_json", "save_figure", "MANIFEST",
+           "write_failed_plan"]
 
 #: The list of files an output folder got from its last run.
 MANIFEST = ".atvsteer-files"
@@ -125,3 +126,25 @@ def _commit(stage: Path, out: Path) -> None:
 def write_json(path: Path, data: dict) -> None:
     """Write ``data`` as indented JSON; non-finite floats become null."""
     path.write_text(json.dumps(to_jsonable(data), indent=2, allow_nan=False) + "\n")
+
+
+def write_failed_plan(out_dir, name: str, optimal, head: dict, what: str) -> int:
+    """A plan that failed: its diagnostics written, one error line; returns exit status 1.
+
+    ``optimal``: the failed :class:`~atvsteer.ocp.solver.OcpResult` (written to
+    ``optimal/``); ``head``: the summary's first keys; ``what``: what is not done without
+    the plan (``"no profile to track"``). The commands that plan first (``track``,
+    ``mpc``) end this way.
+    """
+    import sys
+
+    with staged_output(out_dir) as out:
+        (out / "optimal").mkdir()
+        optimal.save(out / "optimal")
+        write_json(out / "summary.json", {**head, "success": False,
+                                          "status": optimal.summary["status"]})
+    sm = optimal.summary
+    print(f"error: {name}: the planning solve failed ({sm['status']}; solver status "
+          f"{sm['solver_status']}, {sm['iterations']} iterations): {what}; diagnostics "
+          f"written to {out_dir}", file=sys.stderr)
+    return 1

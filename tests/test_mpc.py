@@ -202,3 +202,19 @@ def test_rti_mode_keeps_the_corridor(case):
     met = tracking_metrics(r.run, pr)
     assert r.success and met["in_corridor"], met["max_abs_e_y_m"]
     assert r.summary["mean_iterations"] < 2  # one SQP iteration a sample (and recoveries)
+
+
+@pytest.mark.parametrize("command", ["mpc", "track"])
+def test_a_failed_plan_writes_its_diagnostics_and_exits_1(tmp_path, capsys, command):
+    import json
+
+    text = ocp_lane_change(60).replace('objective = "slip"',
+                                       'objective = "slip"\nmax_iter = 1') + MPC_TABLE
+    code, lines = run_cli(tmp_path, capsys, command, text)
+    assert code == 1
+    errors = [line for line in lines if line.startswith("error:")]
+    assert len(errors) == 1 and "the planning solve failed" in errors[0], lines
+    assert "Traceback" not in " ".join(lines)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["success"] is False
+    assert (tmp_path / "out" / "optimal" / "solution.csv").exists()
