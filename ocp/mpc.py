@@ -248,20 +248,19 @@ class Mpc:
         # bounds: node 0 and interval 0 start where the vehicle is
         self.lbx, self.ubx = T.lbx.copy(), T.ubx.copy()
         self.lbx[:T.nb], self.ubx[:T.nb] = -np.inf, np.inf
-        self.solver = self._make_solver(cs)
+        #: the converged mode's solver, and the rti mode's for a step whose QP failed
         self.recovery = make_solver(T, "ipopt", "neighbour", {"ipopt.max_iter": o.max_iter,
                                                                "ipopt.tol": o.tol}, cs)
+        self.solver = self.recovery if o.mode == "converged" else self._sqp_solver(cs)
         self.first = make_solver(T, "ipopt", False, {"ipopt.max_iter": 200,
                                                       "ipopt.tol": o.tol}, cs)
         self.build_s = time.perf_counter() - t0
         self.prev = None  # (s0, X, U, V, lam_x, lam_g) of the last applied plan
         self.steps: list[dict] = []
 
-    def _make_solver(self, cs):
+    def _sqp_solver(self, cs):
+        """The rti mode's one-iteration ``sqpmethod``."""
         o, T = self.options, self.T
-        if o.mode == "converged":
-            return make_solver(T, "ipopt", "neighbour", {"ipopt.max_iter": o.max_iter,
-                                                         "ipopt.tol": o.tol}, cs)
         opts = {"qpsol": o.qp, "max_iter": 1, "hessian_approximation": "exact",
                 "convexify_strategy": "regularize", "print_header": False,
                 "print_iteration": False, "print_status": False, "print_time": False,
@@ -317,37 +316,26 @@ class Mpc:
         # node 0 at the measured state
         w0 = np.asarray(w0, float).copy()
         w0[:T.nxo] = x0 / T.x_scale
-        t0 = time.perf_counter()
-        sol = S(x0=w0, p=P, lbx=self.lbx, ubx=self.ubx, lbg=T.lbg, ubg=T.ubg, **args)
-        solve_s = time.perf_counter() - t0
-        st = S.stats()
-        status = str(st.get("return_status", "unknown"))
-        viol = _violation(T, sol["x"], sol["g"], self.lbx, self.ubx)
-        if self.options.mode == "rti" and not first:
-            # a real-time iteration is one step towards the optimum: its iterate is applied
-            # (and continued from at the next sample) unless the QP failed
-            # (and continued from at the next sample) unless the QP failed, which sqpmethod
-            # does not always report: an iterate far off its constraints is a failed QP
-            ok = (status in _RTI_APPLIED and bool(np.all(np.isfinite(np.asarray(sol["x"]))))
-                  and viol <= RTI_VIOLATION)
+        rti = self.options.mode == "rti" and not first
+        sol, rec = self._solve(S, w0, P, args)
+        # a real-time iteration is one step towards the optimum: its iterate is applied
+        # (and continued from at the next sample) unless the QP failed, which sqpmethod
+        # does not always report: an iterate far off its constraints is a failed QP
+        if rti:
+            ok = (rec["status"] in _RTI_APPLIED and rec["violation"] <= RTI_VIOLATION
+                  and bool(np.all(np.isfinite(np.asarray(sol["x"])))))
         else:
-            ok = status in _APPLIED and viol <= STEP_VIOLATION
-        rec = {"status": status, "iterations": int(st.get("iter_count", -1)),
-               "solve_s": solve_s, "violation": viol, "recovered": False, "startup": first}
-        if not ok and self.options.mode == "rti" and not first:
+            ok = rec["status"] in _APPLIED and rec["violation"] <= STEP_VIOLATION
+        rec.update({"recovered": False, "startup": first})
+        if not ok and rti:
             # a failed QP (the linearised window infeasible: the vehicle near the corridor
             # edge, heading out): the step is solved to convergence instead, and says so
-            t0 = time.perf_counter()
-            sol = self.recovery(x0=w0, p=P, lbx=self.lbx, ubx=self.ubx, lbg=T.lbg, ubg=T.ubg,
-                                **args)
-            solve_s += time.perf_counter() - t0
-            st = self.recovery.stats()
-            status = str(st.get("return_status", "unknown"))
-            viol = _violation(T, sol["x"], sol["g"], self.lbx, self.ubx)
-            ok = status in _APPLIED and viol <= STEP_VIOLATION
-            rec.update({"status": f"recovered: {status}", "solve_s": solve_s,
-                        "iterations": rec["iterations"] + int(st.get("iter_count", -1)),
-                        "violation": viol, "recovered": True})
+            sol, again = self._solve(self.recovery, w0, P, args)
+            ok = again["status"] in _APPLIED and again["violation"] <= STEP_VIOLATION
+            rec.update({"status": f"recovered: {again['status']}",
+                        "solve_s": rec["solve_s"] + again["solve_s"],
+                        "iterations": rec["iterations"] + again["iterations"],
+                        "violation": again["violation"], "recovered": True})
         rec["fallback"] = not ok
         if ok:
             X, U, V = T.unpack(sol["x"])
@@ -362,6 +350,20 @@ class Mpc:
             u = np.array([np.interp(s0, c["s"], c[f"u_{n}"]) for n in self.lay.controls])
         rec["step_s"] = time.perf_counter() - t_step
         return np.asarray(u, float), rec
+
+    def _solve(self, S, w0, P, args) -> tuple[dict, dict]:
+        """One solver call on the window: (solution, its record).
+
+        The record: ``status``, ``iterations``, ``solve_s`` and ``violation``.
+        """
+        T = self.T
+        t0 = time.perf_counter()
+        sol = S(x0=w0, p=P, lbx=self.lbx, ubx=self.ubx, lbg=T.lbg, ubg=T.ubg, **args)
+        solve_s = time.perf_counter() - t0
+        st = S.stats()
+        return sol, {"status": str(st.get("return_status", "unknown")),
+                     "iterations": int(st.get("iter_count", -1)), "solve_s": solve_s,
+                     "violation": violation(T, sol["x"], sol["g"], self.lbx, self.ubx)}
 
     # --- the loop ---------------------------------------------------------------------
     def policy(self):
@@ -418,16 +420,6 @@ def _qp_options(qp: str) -> dict:
                               "max_iter": 20000, "polish": True}, "error_on_fail": False},
             "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
             "hpipm": {"error_on_fail": False}}.get(qp, {"error_on_fail": False})
-
-
-def _violation(T, x, g, lbx, ubx) -> float:
-    """Constraint violation against the window's bounds (node 0 and interval 0 lifted)."""
-    saved = T.lbx, T.ubx
-    try:
-        T.lbx, T.ubx = lbx, ubx
-        return violation(T, x, g)
-    finally:
-        T.lbx, T.ubx = saved
 
 
 def _shift_lam_x(T, lam, m: int) -> np.ndarray:

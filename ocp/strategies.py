@@ -83,12 +83,17 @@ def make_solver(T, solver: str = "ipopt", warm: bool | str = False,
     return cache[key]
 
 
-def violation(T, sol_x, g) -> float:
-    """Largest violation of a bound or constraint at a solution (physical units)."""
+def violation(T, sol_x, g, lbx=None, ubx=None) -> float:
+    """Largest violation of a bound or constraint at a solution (physical units).
+
+    ``lbx``, ``ubx``: the variable bounds the solve used (default ``T``'s).
+    """
     g = np.asarray(g).ravel()
     x = np.asarray(sol_x).ravel()
+    lbx = T.lbx if lbx is None else lbx
+    ubx = T.ubx if ubx is None else ubx
     vg = np.maximum(np.maximum(T.lbg - g, g - T.ubg), 0.0)
-    vx = np.maximum(np.maximum(T.lbx - x, x - T.ubx), 0.0) * T.dv_scale
+    vx = np.maximum(np.maximum(lbx - x, x - ubx), 0.0) * T.dv_scale
     return float(max(np.max(vg, initial=0.0), np.max(vx, initial=0.0)))
 
 

@@ -345,11 +345,12 @@ def track(problem: Problem, model: Model, ref: Reference,
                          f"{ref.s[-1]:.6g} m, not the {problem.layout_name} one on "
                          f"{problem.path.length:.6g} m")
     p = model.p_value(problem.vehicle)
-    plant = None if disturbance is None or disturbance.empty else \
-        disturbance.plant(problem.vehicle, model)
     out = {}
     for name in strategies:
         extra = {}
+        # a plant of its own for each strategy: each sees the same noise from the seed
+        plant = None if disturbance is None or disturbance.empty else \
+            disturbance.plant(problem.vehicle, model)
         if name == "open_loop":
             run = run_open_loop(problem, model, ref, p, plant=plant)
         elif name == "lqr":
@@ -367,8 +368,6 @@ def track(problem: Problem, model: Model, ref: Reference,
             raise ValueError(f"strategy {name!r}: allowed are {', '.join(ALL_STRATEGIES)}"
                              + ("" if mpc is not None or name != "mpc" else
                                 " (mpc needs an MpcSetup)"))
-        if plant is not None:
-            plant.rng = np.random.default_rng(disturbance.seed)  # same noise for each
         out[name] = (run, {**tracking_metrics(run, problem), **extra})
     return out
 

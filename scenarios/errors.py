@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import difflib
 
-__all__ = ["ScenarioError", "did_you_mean", "short_repr", "clean_loc", "validation_line"]
+__all__ = ["ScenarioError", "did_you_mean", "short_repr", "clean_loc", "validation_line",
+           "table_error"]
 
 
 class ScenarioError(ValueError):
@@ -56,3 +57,8 @@ def validation_line(err, section: str = "", allowed=None) -> str:
     if e["type"] == "missing":
         return f"{key}: missing required key"
     return f"{key}: {e['msg']}, got {short_repr(e.get('input'))}"
+
+
+def table_error(src, section: str, err, model) -> ScenarioError:
+    """The one-line error of table ``section`` of file ``src`` that failed pydantic ``model``."""
+    return ScenarioError(f"{src}: {validation_line(err, section, model.model_fields)}")

@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict
 from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance, Patch
 from atvsteer.ocp.mpc import MpcOptions
 
-from .errors import ScenarioError, validation_line
+from .errors import ScenarioError, table_error
 from .loader import Scenario, parse_scenario
 
 __all__ = ["MpcSpec", "DisturbanceSpec", "mpc_options", "load_disturbance"]
@@ -58,8 +58,7 @@ def mpc_options(s: Scenario) -> MpcOptions | None:
     try:
         spec = MpcSpec.model_validate(s.doc.mpc)
     except pydantic.ValidationError as err:
-        raise ScenarioError(f"{src}: {validation_line(err, 'mpc', MpcSpec.model_fields)}") \
-            from None
+        raise table_error(src, "mpc", err, MpcSpec) from None
     try:
         return MpcOptions(**spec.model_dump())
     except ValueError as err:
@@ -79,8 +78,7 @@ def load_disturbance(s: Scenario, data: dict, nominal) -> Disturbance | None:
     try:
         spec = DisturbanceSpec.model_validate(s.doc.disturbance)
     except pydantic.ValidationError as err:
-        line = validation_line(err, "disturbance", DisturbanceSpec.model_fields)
-        raise ScenarioError(f"{src}: {line}") from None
+        raise table_error(src, "disturbance", err, DisturbanceSpec) from None
     for k in spec.noise:
         if k not in NOISE_KEYS:
             raise ScenarioError(f"{src}: disturbance.noise.{k}: allowed are "

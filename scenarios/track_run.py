@@ -42,7 +42,7 @@ from atvsteer.ocp.problem import Problem
 from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, TrackResult, plan_and_track
 from atvsteer.ocp.transcription import MultipleShooting
 
-from .errors import ScenarioError, validation_line
+from .errors import ScenarioError, table_error
 from .loader import Scenario, parse_scenario, read_toml
 from .ocp_run import problem_from_scenario
 
@@ -105,10 +105,6 @@ class TrackJob:
     disturbance: object = None  # Disturbance of [disturbance]: on every strategy's plant
 
 
-def _err(src, section, err, model) -> ScenarioError:
-    return ScenarioError(f"{src}: {validation_line(err, section, model.model_fields)}")
-
-
 def _apply(data: dict, values: dict) -> dict:
     from atvsteer.studies.design import apply_point
 
@@ -156,7 +152,7 @@ def load_track(path) -> TrackJob:
     try:
         spec = TrackSpec.model_validate(s.doc.track or {})
     except pydantic.ValidationError as err:
-        raise _err(src, "track", err, TrackSpec) from None
+        raise table_error(src, "track", err, TrackSpec) from None
     base_pr, tr, options = problem_from_scenario(s)
     plan = dataclasses.replace(base_pr, tolerance=base_pr.tolerance * (1 - spec.margin))
     weights = LqrWeights(**spec.weights.model_dump(), dt=spec.dt)
@@ -170,7 +166,7 @@ def load_track(path) -> TrackJob:
         try:
             rob = RobustnessSpec.model_validate(s.doc.robustness)
         except pydantic.ValidationError as err:
-            raise _err(src, "robustness", err, RobustnessSpec) from None
+            raise table_error(src, "robustness", err, RobustnessSpec) from None
         for key in rob.vary:
             if key not in GROUPS and nominal(key) is None:
                 raise ScenarioError(f"{src}: robustness.vary.{key}: no numeric parameter "
@@ -201,7 +197,7 @@ def load_truth(s: Scenario, data: dict, src: str):
     try:
         spec = TrackSpec.model_validate(s.doc.track or {})
     except pydantic.ValidationError as err:
-        raise _err(src, "track", err, TrackSpec) from None
+        raise table_error(src, "track", err, TrackSpec) from None
     nominal = _nominal(s)
     for key in spec.truth:
         if key in ("layout", "preset") or (key != "speed" and nominal(key) is None):
