@@ -53,7 +53,7 @@ def sample_problems(job, samples: int, seed: int) -> list:
 
 def run_section(out, progress=None) -> dict:
     """Run the section into ``out / "closedloop"``; returns what the report needs."""
-    from atvsteer.ocp.robust import robust_profile, trade_curve
+    from atvsteer.ocp.robust import RobustOptions, robust_profile, trade_curve
     from atvsteer.ocp.tracking_plots import plot_robust_trade
     from atvsteer.studies.robustness import STORE_NAME
 
@@ -80,18 +80,16 @@ def run_section(out, progress=None) -> dict:
     tuning = sample_problems(job, TUNING, seed + 100)
     check = sample_problems(job, CHECK, seed + 101)
     nominal = dataclasses.replace(job.plan, tolerance=job.truth.tolerance)
-    rob = robust_profile(nominal, tuning, check, job.transcription, job.options,
+    robust = RobustOptions()
+    rob = robust_profile(nominal, tuning, check, job.transcription, job.options, robust,
                          weights=job.weights)
     rows = []
     if rob.reference is not None:
         b = rob.backoff_m
         rows = trade_curve(nominal, check, [f * b for f in TRADE_SHARES], job.transcription,
                            job.options, weights=job.weights)
-        from atvsteer.ocp.solver import run_metrics
-
         rows.append({"backoff_m": b, "margin": b / nominal.tolerance,
-                     "objective": run_metrics(rob.optimal.resim, nominal,
-                                              nominal.vehicle.total_weight)["slip"],
+                     "objective": rob.history[-1]["slip_J"],  # the robust plan's optimum
                      "in_corridor": rob.check_in_corridor, "p95_max_abs_e_y_m": float("nan"),
                      "robust": True})
         rows.sort(key=lambda r: r["backoff_m"])
@@ -101,9 +99,9 @@ def run_section(out, progress=None) -> dict:
                                           ("backoff_m", "margin", "objective", "in_corridor",
                                            "p95_max_abs_e_y_m", "robust")} for r in rows])
         write_csv(folder / "history.csv", rob.history)
-        save_figure(plot_robust_trade(rows, 0.95, f"{paper.TRACK_CASE}: the price of "
-                                      f"robustness\n(the LQR on {CHECK} fresh samples)"),
-                    folder / "trade.png")
+        title = (f"{paper.TRACK_CASE}: the price of robustness\n(the LQR on {CHECK} fresh "
+                 "samples)")
+        save_figure(plot_robust_trade(rows, robust.probability, title), folder / "trade.png")
     return {"cases": cases, "robust": rob, "trade": rows}
 
 
