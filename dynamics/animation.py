@@ -79,7 +79,7 @@ def _length(vehicle: Vehicle) -> float:
     if vehicle.rear is None or vehicle.joint is None:
         return 2 * n
     r = HULL_OVER_CONTACT * vehicle.rear.contact_length / 2
-    return n + vehicle.joint.front_to_joint + vehicle.joint.joint_to_rear + r
+    return n + vehicle.hinge.front_to_joint + vehicle.hinge.joint_to_rear + r
 
 
 def _units(vehicle: Vehicle, run: SimResult):
@@ -243,7 +243,7 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
                     poly.set_xy(corners)
             if link is not None:
                 (_, xf, yf, yawf), (_, xr, yr, yawr) = units
-                j = vehicle.joint
+                j = vehicle.hinge
                 jx = xf[i] - j.front_to_joint * math.cos(yawf[i])
                 jy = yf[i] - j.front_to_joint * math.sin(yawf[i])
                 link.set_data([xf[i], jx, xr[i]], [yf[i], jy, yr[i]])

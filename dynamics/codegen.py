@@ -29,7 +29,7 @@ import casadi as ca
 
 __all__ = ["CACHE_ENV", "OPT_LEVEL", "QUICK_LEVEL", "cache_dir", "find_compiler",
            "function_key", "library_path", "write_source", "compile_now",
-           "compile_in_background", "BUILDING_TIMEOUT"]
+           "compile_in_background", "BUILDING_TIMEOUT", "BACKGROUND_ENV", "background_builds"]
 
 #: Environment variable naming the cache folder.
 CACHE_ENV = "ATVSTEER_CACHE"
@@ -41,6 +41,16 @@ OPT_LEVEL = "-O1"
 QUICK_LEVEL = "-O0"
 #: A background compile whose marker is older than this (s) is taken as dead.
 BUILDING_TIMEOUT = 600.0
+#: Environment variable: ``0`` starts no background compile (the optimised libraries
+#: and the simulator's code are then not built; a compile the caller waits for still
+#: is). For a session that runs each structure once and would only pay for builds it
+#: never uses: the test suite sets it, and tests of the background builds unset it.
+BACKGROUND_ENV = "ATVSTEER_BACKGROUND_BUILDS"
+
+
+def background_builds() -> bool:
+    """Whether background compiles may start (``$ATVSTEER_BACKGROUND_BUILDS`` is not 0)."""
+    return os.environ.get(BACKGROUND_ENV, "1").strip() != "0"
 
 
 def cache_dir() -> Path:
@@ -113,6 +123,8 @@ def compile_in_background(cc: str, src: Path, lib: Path, level: str) -> bool:
     calls and processes do not start the same one (a marker older than
     :data:`BUILDING_TIMEOUT` is ignored). Returns whether a compile was started.
     """
+    if not background_builds():
+        return False
     lib = Path(lib)
     marker = lib.with_name(f".{lib.name}.building")
     try:

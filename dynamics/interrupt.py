@@ -24,11 +24,12 @@ import signal
 import sys
 import tempfile
 import threading
+from typing import Any
 
 __all__ = ["interruptible", "check", "interrupted", "terminated", "Terminated",
            "c_stderr_held"]
 
-_STATE = {"depth": 0, "hit": False, "signal": None}
+_STATE: dict[str, Any] = {"depth": 0, "hit": False, "signal": None}
 
 
 class Terminated(KeyboardInterrupt):
@@ -82,7 +83,7 @@ def interruptible():
 
 def interrupted() -> bool:
     """Whether a SIGINT or SIGTERM arrived inside the current :func:`interruptible` block."""
-    return _STATE["hit"]
+    return bool(_STATE["hit"])
 
 
 def terminated() -> bool:
@@ -99,7 +100,7 @@ def check() -> None:
         raise _exception()
 
 
-_HELD = {"file": None}
+_HELD: dict[str, Any] = {"file": None}
 
 
 @contextlib.contextmanager

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -49,6 +50,9 @@ from .pathframe import body_states, frenet_rates, path_frame_rates
 from .programs import constant
 from .simulate import simulate
 from .steady import SteadySolver
+
+if TYPE_CHECKING:
+    from control import StateSpace, TransferFunction
 
 __all__ = ["frenet_rates", "OperatingPoint", "operating_point", "linearize", "modes",
            "steering_input", "steering_tf", "steady_gain", "path_errors", "step_inputs",
@@ -170,7 +174,8 @@ def _jacobian_function(model: Model, outputs: tuple[str, ...]) -> ca.Function:
 
 
 def linearize(model: Model, op: OperatingPoint, vehicle: Vehicle | None = None,
-              outputs=None, name: str | None = None):
+              outputs: tuple[str, ...] | list[str] | None = None,
+              name: str | None = None) -> StateSpace:
     """The linearised motion about ``op`` as a named python-control state-space model.
 
     Parameters
@@ -225,7 +230,7 @@ def _x_linear(model: Model, op: OperatingPoint) -> np.ndarray:
     return np.array([0.0, -op.beta, *(x[n] for n in body_states(model.state_names))])
 
 
-def modes(sys) -> list[dict]:
+def modes(sys: StateSpace) -> list[dict]:
     """Poles of a state-space model from :func:`linearize`, with what they belong to.
 
     Returns one dict per pole: ``real``, ``imag`` (1/s), ``wn`` (natural frequency,
@@ -247,7 +252,8 @@ def modes(sys) -> list[dict]:
     return out
 
 
-def steering_tf(sys, output: str, layout: str, tau: float | None = None):
+def steering_tf(sys: StateSpace, output: str, layout: str,
+                tau: float | None = None) -> TransferFunction:
     """Transfer function from the steering to ``output`` (a python-control TF).
 
     Skid steering: from the track speed difference dv (m/s). Articulated: from the
@@ -278,7 +284,7 @@ def steering_tf(sys, output: str, layout: str, tau: float | None = None):
                       name=f"{output}_per_{inp}")
 
 
-def steady_gain(sys, output: str, layout: str) -> float:
+def steady_gain(sys: StateSpace, output: str, layout: str) -> float:
     """Steady-state change of ``output`` per unit of steady steering.
 
     Articulated: per radian of articulation angle (zeta held, zeta_rate = 0: the
@@ -396,7 +402,7 @@ class StepComparison:
 def step_comparison(model: Model, op: OperatingPoint, size: float | None = None,
                     duration: float = 5.0,
                     dt: float = 0.01, vehicle: Vehicle | None = None,
-                    outputs=None) -> StepComparison:
+                    outputs: tuple[str, ...] | list[str] | None = None) -> StepComparison:
     """Responses of the linear model and of the nonlinear simulation to one small step.
 
     The steering input (:data:`STEERING_INPUT`) steps by ``size`` at t = 0 from the
@@ -414,8 +420,8 @@ def step_comparison(model: Model, op: OperatingPoint, size: float | None = None,
     y_lin = {n: np.asarray(lin.outputs[k]) for k, n in enumerate(sys.output_labels)}
     p = model.p_value(vehicle)
     u1 = step_inputs(model, op, size)
-    base = constant(model, op.speed)
-    prog = dataclasses.replace(base, q=tuple(float(a) for a in u1))
+    hold = constant(model, op.speed)
+    prog = dataclasses.replace(hold, q=tuple(float(a) for a in u1))
     res = simulate(model, prog, duration, dt, x0=op.x, p=p, warn=False)
     if not res.success:
         raise RuntimeError(f"nonlinear step simulation failed: {res.stats['message']}")

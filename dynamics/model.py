@@ -194,8 +194,8 @@ class Model:
                 values.append(0.0)
             elif name in TRACK_SPEED_INPUTS:
                 values.append(speed)
-            elif bias_unit(name):
-                values.append(v.unit(bias_unit(name)).bias)
+            elif (unit := bias_unit(name)) is not None:
+                values.append(v.unit(unit).bias)
             else:  # pragma: no cover - all names handled above
                 raise KeyError(name)
         return np.array(values)

@@ -16,7 +16,8 @@ source is generated (about 0.1 s) and an optimised (-O1) build is started in a d
 background process; the run goes on with the uncompiled model. Every later call (in
 this process or any other) finds the library and uses it. The outcome is reported in
 ``SimResult.stats["model_code"]``: "compiled", "uncompiled: compiling in the
-background", "uncompiled: no C compiler", "uncompiled: off" or, with
+background", "uncompiled: no C compiler", "uncompiled: off", "uncompiled: background
+builds off" (:data:`~atvsteer.dynamics.codegen.BACKGROUND_ENV`) or, with
 ``method="radau"``, "uncompiled: the Radau integrator does not use it".
 
 Scope: the IDAS integrator and the outputs at the samples. The Radau option and the
@@ -34,6 +35,7 @@ import casadi as ca
 
 from .codegen import (
     OPT_LEVEL,
+    background_builds,
     cache_dir,
     compile_in_background,
     find_compiler,
@@ -43,7 +45,7 @@ from .codegen import (
 )
 
 __all__ = ["ModelCode", "model_code", "dae_function", "dae_jacobian", "PREFIX", "COMPILED",
-           "BUILDING", "NO_COMPILER", "OFF", "RADAU"]
+           "BUILDING", "NO_COMPILER", "OFF", "NO_BACKGROUND", "RADAU"]
 
 #: File-name prefix of the simulator's libraries in the cache.
 PREFIX = "sim"
@@ -52,6 +54,7 @@ COMPILED = "compiled"
 BUILDING = "uncompiled: compiling in the background"
 NO_COMPILER = "uncompiled: no C compiler"
 OFF = "uncompiled: off"
+NO_BACKGROUND = "uncompiled: background builds off ($ATVSTEER_BACKGROUND_BUILDS=0)"
 RADAU = "uncompiled: the Radau integrator does not use it"
 
 
@@ -149,6 +152,8 @@ def model_code(model, dae: dict, *, enabled: bool = True,
     if lib.exists():
         return ModelCode(COMPILED, key, str(lib), ca.external("simdae", str(lib)),
                          ca.external("atv_dae", str(lib)))
+    if not background_builds():
+        return ModelCode(NO_BACKGROUND, key)
     src = write_source(folder, PREFIX, key, _functions(model, dae))
     compile_in_background(cc, src, lib, OPT_LEVEL)
     return ModelCode(BUILDING, key, str(lib))

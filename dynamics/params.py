@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, cast
 
 from pydantic import ConfigDict, Strict
 
@@ -425,7 +425,17 @@ class Vehicle:
 
     def unit(self, name: str) -> UnitParams:
         """Return the parameters of unit ``name`` ("front" or "rear")."""
-        return self.front if name == "front" else self.rear
+        unit = self.front if name == "front" else self.rear
+        if unit is None:
+            raise ValueError(f"layout {self.layout!r} has no {name} unit")
+        return unit
+
+    @property
+    def hinge(self) -> JointParams:
+        """The joint's parameters; ValueError for a layout without a joint (single)."""
+        if self.joint is None:
+            raise ValueError(f"layout {self.layout!r} has no joint")
+        return self.joint
 
     def weight(self, name: str) -> float:
         """G = m g of unit ``name``, N."""
@@ -534,7 +544,7 @@ def vehicle_from_preset(preset: str, layout: str, **overrides: dict) -> Vehicle:
             values = terrain_section(values)
         sections[name].update(values)
     return Vehicle(
-        layout=layout,
+        layout=cast(Layout, layout),  # Vehicle.__post_init__ checks the name
         front=UnitParams(**sections["front"]),
         rear=UnitParams(**sections["rear"]) if "rear" in sections else None,
         joint=JointParams(**sections["joint"]) if "joint" in sections else None,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import casadi as ca
 import numpy as np
@@ -50,7 +50,7 @@ class Program:
         """Inputs at ``t`` (a CasADi expression)."""
         return self.fn(t, ca.DM(self.q))
 
-    def values(self, times) -> np.ndarray:
+    def values(self, times: Sequence[float] | np.ndarray) -> np.ndarray:
         """Numeric inputs at the times ``times`` (s), shape (len(times), nu)."""
         t = ca.SX.sym("t")
         q = ca.SX.sym("q", len(self.q))

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +46,8 @@ class ResponsePoint:
 
     Attributes
     ----------
-    op : OperatingPoint
+    op : OperatingPoint or None
+        None where the steady solver found no turn (``row["status"]`` says so).
     poles : list of dict
         :func:`dynamics.linear.modes`.
     row : dict
@@ -60,7 +63,7 @@ class ResponsePoint:
     tf : dict of str to control.TransferFunction
     """
 
-    op: OperatingPoint
+    op: OperatingPoint | None
     poles: list
     row: dict
     bode: dict
@@ -89,7 +92,7 @@ class ResponseSweep:
                 out.append({"speed_m_s": p.op.speed, "steer": p.row["steer"], "pole": k, **m})
         return out
 
-    def save(self, folder) -> None:
+    def save(self, folder: str | Path) -> None:
         """Write ``response.csv``, ``poles.csv`` and ``transfer_functions.txt``."""
         folder = Path(folder)
         write_rows(folder / "response.csv", self.rows())
@@ -121,9 +124,11 @@ def _summary(poles):
 
 
 @interruptible()
-def response_sweep(model: Model, speeds, steers=None, vehicle: Vehicle | None = None,
-                   omega=None, step_size: float | None = None, step_duration: float = 5.0,
-                   progress=None) -> ResponseSweep:
+def response_sweep(model: Model, speeds: Sequence[float] | np.ndarray,
+                   steers: Sequence[float] | np.ndarray | None = None,
+                   vehicle: Vehicle | None = None, omega: np.ndarray | None = None,
+                   step_size: float | None = None, step_duration: float = 5.0,
+                   progress: Callable[[], object] | None = None) -> ResponseSweep:
     """Linear steering response at every (speed, steer) of the grid.
 
     Parameters
@@ -157,14 +162,14 @@ def response_sweep(model: Model, speeds, steers=None, vehicle: Vehicle | None = 
     straight = 0.0 if layout == "articulated" else 1.0
     steers = [straight] if steers is None else list(steers)
     omega = np.logspace(-2, 2, 200) if omega is None else np.asarray(omega, float)
-    tau = v.joint.servo_time_constant if layout == "articulated" else None
+    tau = v.hinge.servo_time_constant if layout == "articulated" else None
     points = []
     for V in speeds:
         sv = SteadySolver(model, V, vehicle=v)
         for st in steers:
             check()
-            row = {"speed_m_s": float(V), "steer": float(math.degrees(st) if layout ==
-                                                           "articulated" else st)}
+            steer = float(math.degrees(st) if layout == "articulated" else st)
+            row: dict[str, Any] = {"speed_m_s": float(V), "steer": steer}
             try:
                 op = operating_point(model, V, st, vehicle=v, solver=sv)
             except ValueError:
@@ -177,7 +182,8 @@ def response_sweep(model: Model, speeds, steers=None, vehicle: Vehicle | None = 
             poles = modes(sys)
             row.update(status=op.status, radius_m=op.radius, beta_deg=math.degrees(op.beta),
                        **_summary(poles))
-            tfs, bode = {}, {"omega": omega}
+            tfs: dict[str, Any] = {}
+            bode: dict[str, Any] = {"omega": omega}
             for out in GAIN_OUTPUTS:
                 row[f"{out}_gain"] = steady_gain(sys, out, layout)
                 G = steering_tf(sys, out, layout, tau)

@@ -105,8 +105,8 @@ def plot_bode(sweep, output: str = "yaw_rate_front", steer: float | None = None,
         a.grid(True, which="both", alpha=0.3)
     if pts:
         am.legend(fontsize=7, ncol=2)
-    am.set_title(title or f"{_LABEL.get(output, output)} per {sweep.steering}, "
-                 f"{_steer_text(sweep, steer)}")
+    which = "no steady turn" if steer is None else _steer_text(sweep, steer)
+    am.set_title(title or f"{_LABEL.get(output, output)} per {sweep.steering}, {which}")
     return fig
 
 

@@ -16,7 +16,9 @@ import math
 import re
 import time
 import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -179,7 +181,8 @@ def _is_sample(t: float, times: np.ndarray) -> bool:
 def simulate(model: Model, program: Program, duration: float, sample_dt: float,
              x0: np.ndarray | None = None, p: np.ndarray | None = None, *,
              method: str = "idas", rtol: float = 1e-10, atol: float = 1e-11,
-             step: float = 0.01, warn: bool = True, progress=None,
+             step: float = 0.01, warn: bool = True,
+             progress: Callable[[float], object] | None = None,
              compile: bool = True) -> SimResult:
     """Integrate ``model`` under ``program`` from ``x0`` for ``duration`` seconds.
 
@@ -277,10 +280,10 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
              "message": message, "model_code": code.status}
     if method == "radau":
         stats["step_s"] = step
-    res = result_from_states(model, t_ok, X, Z, U, p, stats, warn=warn, start=start,
+    run = result_from_states(model, t_ok, X, Z, U, p, stats, warn=warn, start=start,
                              outputs=code.outputs)
-    res.success = success and n_ok == len(times)
-    return mark_immobile(model, _joint_events(model, res, p, warn))
+    run.success = success and n_ok == len(times)
+    return mark_immobile(model, _joint_events(model, run, p, warn))
 
 
 def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool = True,
@@ -395,9 +398,11 @@ class ZohStepper:
 
 
 @interruptible()
-def simulate_zoh(model: Model, durations, inputs, x0, p=None, *, method: str = "radau",
+def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: np.ndarray,
+                 x0: np.ndarray, p: np.ndarray | None = None, *, method: str = "radau",
                  substeps: int = 10, rtol: float = 1e-10, atol: float = 1e-11,
-                 warn: bool = True, inputs_end=None, compile: bool = True) -> SimResult:
+                 warn: bool = True, inputs_end: np.ndarray | None = None,
+                 compile: bool = True) -> SimResult:
     """Simulate piecewise-constant inputs: ``inputs[k]`` held for ``durations[k]`` s.
 
     With ``inputs_end`` the inputs of interval k ramp linearly from ``inputs[k]`` to
@@ -529,7 +534,7 @@ def _call(model: Model, fn: ca.Function, inputs: dict, outputs: tuple[str, ...])
             raise ValueError(f"{fn.name()}: input {name!r} must be dense with "
                              f"{fn.nnz_in(i)} values, got {arr.size}")
         keep.append(arr)
-        buf.set_arg(i, memoryview(arr))
+        buf.set_arg(i, arr.data)
     res = {}
     for name in outputs:
         i = fn.index_out(name)
@@ -537,7 +542,7 @@ def _call(model: Model, fn: ca.Function, inputs: dict, outputs: tuple[str, ...])
         if not sp.is_dense():
             raise ValueError(f"{fn.name()}: output {name!r} must be dense")
         res[name] = np.zeros((sp.size2(), sp.size1()))
-        buf.set_res(i, memoryview(res[name]))
+        buf.set_res(i, res[name].data)
     evaluate()
     if buf.ret():
         raise RuntimeError(f"{fn.name()} returned {buf.ret()}")
@@ -595,7 +600,7 @@ def _integrator(model, program, method, rtol, atol, step, grid, code: ModelCode 
            tuple(np.round(grid, 12)), code is not None and code.loaded)
     if key not in model.cache:
         dae = _program_dae(model, program)
-        if code is not None and code.loaded and method == "idas":
+        if code is not None and code.loaded and code.dae is not None and method == "idas":
             dae = code.dae
         if method == "idas":
             opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 200000, **IDAS_QUIET}
@@ -675,7 +680,7 @@ def _stop_summary(result: SimResult) -> dict:
     if "zeta" not in c or "articulation_limit_rad" not in result.stats:
         return {}
     lim = result.stats["articulation_limit_rad"]
-    out = {"articulation_limit_deg": math.degrees(lim),
+    out: dict[str, Any] = {"articulation_limit_deg": math.degrees(lim),
            "max_abs_zeta_deg": float(np.degrees(np.max(np.abs(c["zeta"]))))}
     if "steer_rate_servo" in c:
         sat = np.flatnonzero(np.abs(c["steer_rate_servo"] - c["u_steer_rate"]) > 1e-9)

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -30,6 +32,11 @@ import numpy as np
 from .interrupt import check, interruptible
 from .mobility import IMMOBILE_SLIP
 from .model import Model, bias_unit
+
+if TYPE_CHECKING:
+    from control import StateSpace
+
+    from .params import Vehicle
 
 __all__ = ["SteadyPoint", "SteadySolver", "kinematic_radius", "track_speeds"]
 
@@ -101,7 +108,7 @@ class SteadySolver:
     """
 
     def __init__(self, model: Model, speed: float, p: np.ndarray | None = None,
-                 vehicle=None):
+                 vehicle: Vehicle | None = None):
         self.model = model
         self.speed = speed
         #: the vehicle whose differential biases are used (an input, not in p)
@@ -164,7 +171,7 @@ class SteadySolver:
             if abs(zeta) < 1e-9:
                 r = 0.0
             else:
-                r = V / kinematic_radius(v.joint.front_to_joint, v.joint.joint_to_rear, zeta)
+                r = V / kinematic_radius(v.hinge.front_to_joint, v.hinge.joint_to_rear, zeta)
             x = np.array([0, 0, 0, V, 0, r, zeta, 0])
         else:
             v1, v2 = track_speeds(V, value)
@@ -172,7 +179,7 @@ class SteadySolver:
             x = np.array([0, 0, 0, V, 0, r] + ([0, 0] if self.layout == "coupled" else []))
             if self.layout == "coupled" and abs(r) > 1e-12:
                 R = V / r
-                lf, lr = v.joint.front_to_joint, v.joint.joint_to_rear
+                lf, lr = v.hinge.front_to_joint, v.hinge.joint_to_rear
                 phi = math.atan2(lf, R)
                 x[6] = phi + math.asin(np.clip(lr / math.hypot(R, lf), -1, 1))
                 if R < 0:
@@ -215,7 +222,8 @@ class SteadySolver:
                 w, res, ok = w2, res2, ok2
         return self._point(value, w, res, ok)
 
-    def multistart(self, value: float, angles=()) -> list[SteadyPoint]:
+    def multistart(self, value: float, angles: Sequence[float] | np.ndarray = ()
+                   ) -> list[SteadyPoint]:
         """Every distinct steady turn at input ``value`` found from several starts.
 
         Newton starts from the kinematic guess and, for the coupled vehicle (whose
@@ -232,7 +240,8 @@ class SteadySolver:
                 w = w0.copy()
                 w[3] = a
                 starts.append(w)
-        found, points = [], []
+        found: list[np.ndarray] = []
+        points: list[SteadyPoint] = []
         for w in starts:
             ws, res, ok = self._solve(value, w)
             if not ok or any(np.max(np.abs(ws - f)) < 1e-6 for f in found):
@@ -282,7 +291,7 @@ class SteadySolver:
         _, _, y, _ = m.dae(x, z, u, self.p)
         out = dict(zip(m.output_names, np.array(y).ravel(), strict=True))
         eig = self.max_real_eigenvalue(x, u)
-        lim = self.vehicle.joint.articulation_limit if "zeta" in out else math.inf
+        lim = self.vehicle.hinge.articulation_limit if "zeta" in out else math.inf
         ground = math.hypot(out["vx_front"], out["vy_front"])
         reason = ""
         if self.model.vehicle.terrain.is_soil and ground < (1 - IMMOBILE_SLIP) * self.speed:
@@ -299,7 +308,7 @@ class SteadySolver:
             status = "ok"
         return SteadyPoint(value, status, x, z, u, out, eig, res, reason)
 
-    def linearize(self, x: np.ndarray, u: np.ndarray):
+    def linearize(self, x: np.ndarray, u: np.ndarray) -> StateSpace:
         """Linearised motion about ``(x, u)`` as a python-control state-space model.
 
         States: the body-frame velocities (vx, vy, r) and, for two units, (zeta,
@@ -328,7 +337,7 @@ class SteadySolver:
         A, B = (np.array(a) for a in J(x, u))
         return A[np.ix_(keep, keep)], B[keep, :]
 
-    def max_real_eigenvalue(self, x, u) -> float:
+    def max_real_eigenvalue(self, x: np.ndarray, u: np.ndarray) -> float:
         """Largest real part of the poles of :meth:`linearize`, 1/s.
 
         The eigenvalues of its state matrix (numpy; python-control is not needed).
@@ -344,7 +353,7 @@ class SteadySolver:
         if self.layout != "articulated":
             raise ValueError("zeta_for_radius needs an articulated model")
         v = self.vehicle
-        lf, lr = v.joint.front_to_joint, v.joint.joint_to_rear
+        lf, lr = v.hinge.front_to_joint, v.hinge.joint_to_rear
         zeta0 = math.atan2(lf, radius) + math.asin(lr / math.hypot(radius, lf))
         start = self.solve(zeta0)
         if start.status == "no_solution":
@@ -367,7 +376,8 @@ class SteadySolver:
         return self._point(wz[-1], wz[:-1], res, bool(np.all(np.isfinite(wz)) and res < 1e-8))
 
     @interruptible()
-    def sweep(self, values, progress=None) -> list[SteadyPoint]:
+    def sweep(self, values: Sequence[float] | np.ndarray,
+              progress: Callable[[], object] | None = None) -> list[SteadyPoint]:
         """Steady turns at each input of ``values``, by continuation in the given order.
 
         The first point is reached by continuation from straight running (zeta = 0 or

@@ -1,4 +1,7 @@
-"""Articulated against single and coupled vehicles on one task, each steered optimally.
+"""Articulated, single and coupled on one task
+===========================================
+
+Articulated against single and coupled vehicles on one task, each steered optimally.
 
 The same lane change (3.5 m over 30 m at 2 m/s, +-0.1 m corridor, least slip) for the
 articulated vehicle, the single tracked unit and the tow-pin coupled vehicle with a
@@ -13,8 +16,13 @@ import argparse
 from pathlib import Path
 
 import atvsteer as atv
+from atvsteer.dynamics.io import save_figure
 from atvsteer.ocp.plots import plot_compare_paths
 
+# %%
+# The comparison
+# --------------
+# ``main`` states one problem per layout on the same path and compares their optima.
 
 def main(out: Path, quick: bool = False) -> list[Path]:
     """Compare the layouts and write the path figure into ``out``; return its path."""
@@ -36,15 +44,21 @@ def main(out: Path, quick: bool = False) -> list[Path]:
     print("winners:", cmp.winners())
     out.mkdir(parents=True, exist_ok=True)
     figure = out / "compare_layouts_paths.png"
-    plot_compare_paths(cmp.results, path, 0.1, "Lane change: every layout's optimum").savefig(
-        figure, dpi=110)
+    fig = plot_compare_paths(cmp.results, path, 0.1, "Lane change: every layout's optimum")
+    save_figure(fig, figure)
     return [figure]
 
 
+# %%
+# Run it
+# ------
+# The figures below are what the script writes (here on its ``--quick`` settings).
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description="Articulated, single and coupled on one task")
     ap.add_argument("--quick", action="store_true", help="coarser grid")
     ap.add_argument("--out", default="out/examples", help="output folder")
     a = ap.parse_args()
-    for f in main(Path(a.out), a.quick):
+    written = main(Path(a.out), a.quick)  # the gallery shows these files
+    for f in written:
         print("wrote", f)

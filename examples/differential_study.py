@@ -1,4 +1,7 @@
-"""A differential design study: the front differential's bias of the articulated vehicle.
+"""A differential design study: the front bias
+===========================================
+
+A differential design study: the front differential's bias of the articulated vehicle.
 
 The scale model ramps its articulation at 3.6 deg/s to 30 deg at 0.2 m/s (the paper's
 Fig. 11 manoeuvre, held), for front differential biases b from -0.1 to 0.1 (b = 0: the
@@ -18,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import atvsteer as atv
+from atvsteer.dynamics.io import save_figure
 from atvsteer.studies.plots import plot_metric
 
 BASE = {"layout": "articulated", "preset": "scale_model", "duration": 12.0, "speed": 0.2,
@@ -25,6 +29,12 @@ BASE = {"layout": "articulated", "preset": "scale_model", "duration": 12.0, "spe
 METRICS = ["slip_energy_J", "sprocket_energy_J", "peak_sprocket_force_N.F_front_left",
            "peak_sprocket_force_N.F_front_right", "min_load_N"]
 
+
+# %%
+# The study
+# ---------
+# ``main`` runs the bias design through the study store and its runners, then draws
+# the metrics against the bias.
 
 def main(out: Path, quick: bool = False, workers: int = 1) -> list[Path]:
     """Run the bias study into ``out`` and write its figure; return the figure's path."""
@@ -48,15 +58,21 @@ def main(out: Path, quick: bool = False, workers: int = 1) -> list[Path]:
     fig = plot_metric(rows, "front.bias", METRICS)
     fig.suptitle("Scale model, articulation ramp to 30 deg: front differential bias")
     fig.tight_layout()
-    fig.savefig(figure, dpi=110)
+    save_figure(fig, figure)
     return [figure]
 
 
+# %%
+# Run it
+# ------
+# The figures below are what the script writes (here on its ``--quick`` settings).
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description="A differential design study: the front bias")
     ap.add_argument("--quick", action="store_true", help="fewer points")
     ap.add_argument("--out", default="out/examples", help="output folder")
     ap.add_argument("--workers", type=int, default=1, help="worker processes")
     a = ap.parse_args()
-    for f in main(Path(a.out), a.quick, a.workers):
+    written = main(Path(a.out), a.quick, a.workers)  # the gallery shows these files
+    for f in written:
         print("wrote", f)

@@ -1,4 +1,7 @@
-"""The linearised steering response of the three layouts against speed.
+"""The steering response of the three layouts
+==========================================
+
+The linearised steering response of the three layouts against speed.
 
 Each layout (full size) is linearised about straight running at several speeds into a
 python-control state-space model with named states, inputs and outputs; the script
@@ -14,9 +17,15 @@ import argparse
 from pathlib import Path
 
 import atvsteer as atv
+from atvsteer.dynamics.io import save_figure
 from atvsteer.dynamics.linear import operating_point, step_comparison
 from atvsteer.dynamics.plots import subplots
 
+# %%
+# The linearisation
+# -----------------
+# ``main`` linearises each layout about straight running at each speed and draws the
+# yaw-rate steps, linear over nonlinear.
 
 def main(out: Path, quick: bool = False) -> list[Path]:
     """Linearise, print the modes, plot step responses into ``out``; return the figure."""
@@ -45,14 +54,20 @@ def main(out: Path, quick: bool = False) -> list[Path]:
     fig.tight_layout()
     out.mkdir(parents=True, exist_ok=True)
     figure = out / "steering_response.png"
-    fig.savefig(figure, dpi=110)
+    save_figure(fig, figure)
     return [figure]
 
 
+# %%
+# Run it
+# ------
+# The figures below are what the script writes (here on its ``--quick`` settings).
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description="The steering response of the three layouts")
     ap.add_argument("--quick", action="store_true", help="fewer speeds")
     ap.add_argument("--out", default="out/examples", help="output folder")
     a = ap.parse_args()
-    for f in main(Path(a.out), a.quick):
+    written = main(Path(a.out), a.quick)  # the gallery shows these files
+    for f in written:
         print("wrote", f)

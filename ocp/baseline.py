@@ -17,6 +17,7 @@ period, the end of the run) is :func:`ocp.drive.drive`.
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 from atvsteer.dynamics.interrupt import interruptible
 from atvsteer.dynamics.model import Model
@@ -25,6 +26,11 @@ from atvsteer.dynamics.simulate import SimResult
 from .drive import drive
 from .layouts import zeta_for_curvature
 from .problem import Problem
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from .disturbance import Plant
 
 __all__ = ["PurePursuit", "zeta_for_curvature", "run_baseline"]
 
@@ -55,7 +61,8 @@ class PurePursuit:
 
 @interruptible()
 def run_baseline(problem: Problem, model: Model, controller: PurePursuit = PurePursuit(),
-                 substeps: int = 1, p=None, plant=None) -> SimResult:
+                 substeps: int = 1, p: np.ndarray | None = None,
+                 plant: Plant | None = None) -> SimResult:
     """Drive ``problem.path`` with the controller (the loop of :func:`ocp.drive.drive`).
 
     Returns a :class:`SimResult` with the columns ``s_path`` and ``e_y`` (projection of

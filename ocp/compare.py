@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -104,11 +105,11 @@ class Comparison:
         the compared layouts' steering torques are different quantities.
         """
         names = [r["layout"] for r in self._good()]
-        out = {}
+        out: dict[str, str] = {}
         for n in names:
             for m, why in self.fixed.get(n, {}).items():
                 out.setdefault(m, why)
-        kinds = {self.torques.get(n) for n in names}
+        kinds = {str(self.torques.get(n)) for n in names}
         if len(kinds) > 1:
             out["steering_effort_s"] = ("it sets " + " against ".join(sorted(kinds)) +
                                         ": different quantities")
@@ -216,7 +217,8 @@ def _row(layout, kind, status, reason, metrics=None, tol=math.nan, objective=mat
 
 
 def compare(problems: dict, transcription: MultipleShooting | None = None,
-            options: SolveOptions | None = None, *, progress=None) -> Comparison:
+            options: SolveOptions | None = None, *,
+            progress: Callable[[str], object] | None = None) -> Comparison:
     """Solve each layout's problem and tabulate optimal and baseline runs.
 
     Parameters
@@ -278,19 +280,21 @@ def compare(problems: dict, transcription: MultipleShooting | None = None,
         rows.append(_row(name, "optimal", status, reason, sm["optimal"] or None, tol,
                          ob["value_resim"], slack=RESIM_LIMIT, guess=sm["guess"],
                          names=names))
+        base = res.baseline
+        assert base is not None  # solved with baseline=True
         if sm["baseline_reached_end"]:
             dev_b = sm["baseline"].get("max_corridor_deviation_m", math.nan)
             b_reason = "" if dev_b <= tol * (1 + 1e-6) else (
                 f"left the corridor by {dev_b - tol:.3g} m")
-            b_stuck = res.baseline.stats.get("immobile")
+            b_stuck = base.stats.get("immobile")
             rows.append(_row(name, "baseline", "immobile" if b_stuck else "ok",
                              f"the baseline {b_stuck}" if b_stuck else b_reason,
                              sm["baseline"], tol, ob["value_baseline"], names=names))
         else:  # its metrics cover part of the path only: no numbers
-            b_stuck = res.baseline.stats.get("immobile")
+            b_stuck = base.stats.get("immobile")
             rows.append(_row(name, "baseline", "not_converged",
                              f"the baseline did not drive the whole path: "
-                             f"{b_stuck or res.baseline.stats.get('message')}", names=names))
+                             f"{b_stuck or base.stats.get('message')}", names=names))
         if status != "ok":  # a failed optimum: its numbers are no solution
             rows[-2].update(dict.fromkeys(names, math.nan), objective=math.nan)
     return Comparison(rows, results, fixed, torques, metrics)

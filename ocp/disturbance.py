@@ -27,10 +27,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from atvsteer.dynamics.model import TRACK_SPEED_INPUTS
+
+if TYPE_CHECKING:
+    from atvsteer.dynamics.model import Model
+    from atvsteer.dynamics.params import Vehicle
 
 __all__ = ["Patch", "Disturbance", "NOISE_KEYS"]
 
@@ -106,7 +111,7 @@ class Disturbance:
         """Whether it changes nothing."""
         return not self.patches and not any(self.noise.values())
 
-    def plant(self, vehicle, model):
+    def plant(self, vehicle: Vehicle, model: Model) -> Plant:
         """A :class:`Plant` of ``vehicle`` (the truth) on ``model`` under this disturbance."""
         return Plant(self, vehicle, model)
 
@@ -114,7 +119,7 @@ class Disturbance:
 class Plant:
     """The disturbance bound to one vehicle: what :func:`ocp.drive.drive` asks of it."""
 
-    def __init__(self, dist: Disturbance, vehicle, model):
+    def __init__(self, dist: Disturbance, vehicle: Vehicle, model: Model):
         from .problem import vehicle_with
 
         self.dist, self.model = dist, model

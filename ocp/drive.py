@@ -14,6 +14,8 @@ The pure-pursuit baseline (:mod:`ocp.baseline`) and the LQR tracking controller
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +25,9 @@ from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.simulate import SimResult, ZohStepper, result_from_states
 
 from .problem import Problem
+
+if TYPE_CHECKING:
+    from .disturbance import Plant
 
 __all__ = ["drive", "Observation", "Actuated"]
 
@@ -45,13 +50,17 @@ class Observation:
 
     __slots__ = ("t", "x", "s", "e_y", "e_psi", "state")
 
-    def __init__(self, t, x, s, e_y, e_psi, names):
+    def __init__(self, t: float, x: np.ndarray, s: float, e_y: float, e_psi: float,
+                 names: Sequence[str]):
         self.t, self.x, self.s, self.e_y, self.e_psi = t, x, s, e_y, e_psi
         self.state = dict(zip(names, x, strict=True))
 
 
-def drive(problem: Problem, model: Model, policy, dt: float, p=None, substeps: int = 1,
-          x0=None, stats: dict | None = None, columns=None, plant=None) -> SimResult:
+def drive(problem: Problem, model: Model,
+          policy: Callable[[Observation], tuple[np.ndarray, np.ndarray]], dt: float,
+          p: np.ndarray | None = None, substeps: int = 1, x0: np.ndarray | None = None,
+          stats: dict | None = None, columns: Callable[[SimResult], object] | None = None,
+          plant: Plant | None = None) -> SimResult:
     """Drive ``problem.path`` with ``policy``; return the run with path columns.
 
     Parameters

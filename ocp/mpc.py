@@ -36,6 +36,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -50,6 +52,9 @@ from .problem import Problem
 from .solver import OcpResult, guess_from_simulation, run_metrics, stage_code
 from .strategies import make_solver, violation
 from .transcription import TERMS, MultipleShooting, Transcribed
+
+if TYPE_CHECKING:
+    from .options import SolveOptions
 
 __all__ = ["MpcOptions", "Mpc", "MpcRun", "MpcSetup", "MpcResult", "run_mpc", "plan_and_mpc",
            "step_summary", "Window", "window_problem", "default_horizon", "vehicle_length",
@@ -67,6 +72,8 @@ STEP_VIOLATION = 1e-2
 #: The same for an rti step, whose iterate is one Newton step from feasible (measured on
 #: the full-size lane change: 4e-6 to 9e-4; a failed QP gives 1e17 and more).
 RTI_VIOLATION = 1e-2
+#: The last applied plan: (s0, X, U, V, lam_x, lam_g).
+_Plan = tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 #: IPOPT statuses whose answer a converged-mode step applies (an iteration cap leaves a
 #: feasible-enough iterate, which the violation check then judges).
 _APPLIED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded",
@@ -141,7 +148,7 @@ def vehicle_length(vehicle) -> float:
     L = vehicle.front.contact_length
     if vehicle.joint is None:
         return L
-    return (L / 2 + vehicle.joint.front_to_joint + vehicle.joint.joint_to_rear
+    return (L / 2 + vehicle.hinge.front_to_joint + vehicle.hinge.joint_to_rear
             + vehicle.unit("rear").contact_length / 2)
 
 
@@ -255,7 +262,8 @@ class Mpc:
         self.first = make_solver(T, "ipopt", False, {"ipopt.max_iter": 200,
                                                       "ipopt.tol": o.tol}, cs)
         self.build_s = time.perf_counter() - t0
-        self.prev = None  # (s0, X, U, V, lam_x, lam_g) of the last applied plan
+        # (s0, X, U, V, lam_x, lam_g) of the last applied plan
+        self.prev: _Plan | None = None
         self.steps: list[dict] = []
 
     def _sqp_solver(self, cs):
@@ -278,6 +286,7 @@ class Mpc:
     def _shifted(self, s0: float):
         """The previous plan shifted to start at ``s0``: (w, lam_x, lam_g)."""
         T = self.T
+        assert self.prev is not None, "no plan to shift"
         sp, X, U, V, lx, lg = self.prev
         q = (s0 - sp) / self.h
         N = T.N
@@ -306,8 +315,9 @@ class Mpc:
         kap = self.problem.path.curvature(s0 + self.s_pts - 1e-9 * self.horizon)
         P[self.i_kap:self.i_kap + kap.size] = kap.ravel()
         if self.prev is None:
+            assert self.nominal.resim is not None, "the nominal plan has no re-simulation"
             w0 = guess_from_simulation(T, self.nominal.resim, path=self.problem.path, s0=s0)
-            S, args = self.first, {}
+            S, args = self.first, dict[str, np.ndarray]()
             first = True
         else:
             w0, lx, lg = self._shifted(s0)
@@ -416,10 +426,11 @@ def _sqp_derivatives(T, cs) -> dict:
 
 def _qp_options(qp: str) -> dict:
     """Quiet, deterministic options of the rti mode's QP solver."""
-    return {"osqp": {"osqp": {"verbose": False, "eps_abs": 1e-5, "eps_rel": 1e-5,
+    table: dict[str, dict] = {"osqp": {"osqp": {"verbose": False, "eps_abs": 1e-5, "eps_rel": 1e-5,
                               "max_iter": 20000, "polish": True}, "error_on_fail": False},
             "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
-            "hpipm": {"error_on_fail": False}}.get(qp, {"error_on_fail": False})
+            "hpipm": {"error_on_fail": False}}
+    return table.get(qp, {"error_on_fail": False})
 
 
 def _shift_lam_x(T, lam, m: int) -> np.ndarray:
@@ -549,10 +560,19 @@ class MpcResult:
     mpc: MpcRun | None
     metrics: dict
 
+    @property
+    def driven(self) -> MpcRun:
+        """The closed-loop run; ValueError if the nominal solve failed and there is none."""
+        if self.mpc is None:
+            raise ValueError("the nominal solve failed: there is no MPC run")
+        return self.mpc
 
-def plan_and_mpc(plan: Problem, truth: Problem | None = None, transcription=None,
-                 options=None, mpc: MpcOptions = MpcOptions(), *, disturbance=None,
-                 model: Model | None = None, progress=None) -> MpcResult:
+
+def plan_and_mpc(plan: Problem, truth: Problem | None = None,
+                 transcription: MultipleShooting | None = None,
+                 options: SolveOptions | None = None, mpc: MpcOptions = MpcOptions(), *,
+                 disturbance: Disturbance | None = None, model: Model | None = None,
+                 progress: Callable[[str], object] | None = None) -> MpcResult:
     """Solve ``plan`` over the whole path, then drive ``truth`` under MPC from that optimum.
 
     ``options``: the :class:`~ocp.options.SolveOptions` of the nominal solve. A failed
@@ -572,6 +592,7 @@ def plan_and_mpc(plan: Problem, truth: Problem | None = None, transcription=None
     say(f"MPC ({mpc.mode}) driving the path, a solve every {mpc.sample:g} s")
     run = run_mpc(plan, model, res, mpc, truth=truth, disturbance=disturbance)
     met = tracking_metrics(run.run, truth)
+    assert res.resim is not None, "a successful solve has its re-simulation"
     nom = run_metrics(res.resim, plan, plan.vehicle.total_weight)
     met["slip_over_nominal"] = met["slip"] / nom["slip"] if nom["slip"] > 0 else math.nan
     return MpcResult(res, run, met)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 from .baseline import PurePursuit
 
@@ -81,7 +82,7 @@ class SolveOptions:
         if not (self.max_wall_time > 0 and math.isfinite(self.max_wall_time)):
             raise ValueError(f"max_wall_time = {self.max_wall_time!r}: must be finite and > 0")
 
-    def replace(self, **changes) -> SolveOptions:
+    def replace(self, **changes: Any) -> SolveOptions:
         """A copy with ``changes`` (unknown names raise TypeError)."""
         return dataclasses.replace(self, **changes)
 

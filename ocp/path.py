@@ -16,12 +16,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["Path", "straight", "arc", "turn", "lane_change", "from_segments",
            "from_waypoints", "path_from_spec", "PATH_KINDS"]
 
+#: The kinds of path a scenario's ``[path]`` names (:func:`path_from_spec` builds them).
 PATH_KINDS = ("straight", "arc", "turn90", "uturn", "lane_change", "segments", "waypoints")
 
 
@@ -53,8 +56,10 @@ class Path:
     breakpoints: tuple[float, ...] = ()
 
     @classmethod
-    def from_curvature(cls, s, kappa, start=(0.0, 0.0, 0.0), description=None,
-                       breakpoints=()) -> Path:
+    def from_curvature(cls, s: ArrayLike, kappa: ArrayLike,
+                       start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                       description: dict | None = None,
+                       breakpoints: Sequence[float] | np.ndarray = ()) -> Path:
         """Integrate a curvature table from the start pose (x0, y0, heading0)."""
         s = np.asarray(s, float)
         kappa = np.asarray(kappa, float)
@@ -77,21 +82,23 @@ class Path:
         """Arc length of the path, m."""
         return float(self.s[-1])
 
-    def curvature(self, s) -> np.ndarray:
+    def curvature(self, s: float | np.ndarray) -> np.ndarray:
         """Curvature at arc length(s) ``s`` (1/m)."""
         return np.interp(s, self.s, self.kappa)
 
-    def pose(self, s):
+    def pose(self, s: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position and heading at arc length(s) ``s``: (x, y, heading)."""
         return (np.interp(s, self.s, self.x), np.interp(s, self.s, self.y),
                 np.interp(s, self.s, self.heading))
 
-    def to_cartesian(self, s, e_y):
+    def to_cartesian(self, s: float | np.ndarray, e_y: float | np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
         """Point at arc length ``s`` displaced ``e_y`` to the left of the path (m)."""
         px, py, th = self.pose(s)
         return px - np.sin(th) * e_y, py + np.cos(th) * e_y
 
-    def to_frenet(self, x, y, s_hint=None):
+    def to_frenet(self, x: ArrayLike, y: ArrayLike, s_hint: ArrayLike | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
         """Project points onto the path: arc length s and signed offset e_y (left +).
 
         Parameters
@@ -155,7 +162,9 @@ def _grid(length: float, ds: float = 0.01):
     return np.linspace(0.0, length, n + 1)
 
 
-def from_segments(segments, start=(0.0, 0.0, 0.0), ds: float = 0.01) -> Path:
+def from_segments(segments: Sequence[dict],
+                  start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                  ds: float = 0.01) -> Path:
     """Path of straight, arc and clothoid pieces.
 
     Parameters
@@ -282,7 +291,7 @@ def lane_change(offset: float, length: float, lead_in: float = 0.0,
                                             "lead_out": lead_out})
 
 
-def from_waypoints(points, smoothing: float = 0.0) -> Path:
+def from_waypoints(points: ArrayLike, smoothing: float = 0.0) -> Path:
     """A smooth path through (or near) waypoints.
 
     A parametric cubic smoothing spline (SciPy ``make_smoothing_spline``; ``smoothing``

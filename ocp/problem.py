@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from atvsteer.dynamics.model import bias_input
 from atvsteer.dynamics.params import Vehicle
@@ -47,7 +49,8 @@ OBJECTIVES = {
 SOIL_OBJECTIVES = ("sinkage",)
 
 
-def integrands(spec, units, get, par, soil: bool = False) -> dict:
+def integrands(spec: LayoutSpec, units: Sequence[str], get: Callable[[str], Any],
+               par: Callable[[str], Any], soil: bool = False) -> dict:
     """Integrand of each objective term (:data:`OBJECTIVES`) in time, per second.
 
     ``spec`` is the problem's layout (:attr:`Problem.spec`: it says what the steering
@@ -201,7 +204,10 @@ class Problem:
     @property
     def zeta_reach(self) -> float:
         """Largest articulation angle the problem may use, rad: its bound and the joint stop."""
-        return min(self.zeta_max, self.vehicle.joint.articulation_limit)
+        joint = self.vehicle.joint
+        if joint is None:
+            raise ValueError(f"{self.layout_name}: the layout has no articulation joint")
+        return min(self.zeta_max, joint.articulation_limit)
 
     @property
     def dv_max(self) -> float:
@@ -261,12 +267,12 @@ def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
 def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:
     """``vehicle`` with design keys (scenario names) set to ``values``."""
     v = vehicle
-    for key, val in values.items():
+    for key, value in values.items():
         section, _, leaf = key.partition(".")
-        val = float(val)
+        val: Any = float(value)
         if section in ("front", "rear"):
-            v = dataclasses.replace(v, **{section: dataclasses.replace(v.unit(section),
-                                                                       **{leaf: val})})
+            unit: Any = dataclasses.replace(v.unit(section), **{leaf: val})
+            v = dataclasses.replace(v, **{section: unit})
         elif section == "drivetrain":
             v = dataclasses.replace(v, **{leaf: val})
         else:

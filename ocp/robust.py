@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -40,6 +42,10 @@ from .disturbance import Disturbance
 from .problem import Problem
 from .solver import OcpResult, run_metrics, solve
 from .tracking import LqrWeights, Reference, reference_from, run_lqr, tracking_metrics
+
+if TYPE_CHECKING:
+    from .options import SolveOptions
+    from .transcription import MultipleShooting
 
 __all__ = ["RobustOptions", "RobustResult", "robust_profile", "trade_curve",
            "lqr_share", "conformal_quantile"]
@@ -143,14 +149,17 @@ def _plan(problem: Problem, backoff: float, transcription, options, model, weigh
     res = solve(plan, transcription, options, model=model)
     ref = reference_from(res, plan, model, weights) if res.success else None
     slip = run_metrics(res.resim, plan, plan.vehicle.total_weight)["slip"] \
-        if res.success else math.nan
+        if res.success and res.resim is not None else math.nan
     return res, ref, slip
 
 
-def robust_profile(problem: Problem, tuning, check, transcription=None, options=None,
+def robust_profile(problem: Problem, tuning: Sequence[Problem], check: Sequence[Problem],
+                   transcription: MultipleShooting | None = None,
+                   options: SolveOptions | None = None,
                    robust: RobustOptions = RobustOptions(), *,
                    weights: LqrWeights = LqrWeights(), model: Model | None = None,
-                   disturbance: Disturbance | None = None, progress=None) -> RobustResult:
+                   disturbance: Disturbance | None = None,
+                   progress: Callable[[str], object] | None = None) -> RobustResult:
     """The robust profile of ``problem`` over the ``tuning`` samples, checked on ``check``.
 
     See the module docstring. ``tuning`` and ``check`` are lists of truth problems;
@@ -160,7 +169,8 @@ def robust_profile(problem: Problem, tuning, check, transcription=None, options=
     model = model or build_model(problem.vehicle)
     tol, p = problem.tolerance, robust.probability
     b, history = 0.0, []
-    res = ref = None
+    res: OcpResult | None = None
+    ref: Reference | None = None
     for it in range(robust.iterations):
         say(f"robust profile: plan {it + 1} with a back-off of {b * 100:.2f} cm")
         res, ref, slip = _plan(problem, b, transcription, options, model, weights)
@@ -175,6 +185,7 @@ def robust_profile(problem: Problem, tuning, check, transcription=None, options=
         if q <= b:  # this profile's back-off covers its own quantile: done
             break
         b = min(q, robust.max_backoff * tol)
+    assert res is not None  # iterations >= 1
     if ref is None:
         return RobustResult(res, None, b, history, math.nan, len(check), False)
     say(f"robust profile: checking on {len(check)} fresh samples")
@@ -184,9 +195,12 @@ def robust_profile(problem: Problem, tuning, check, transcription=None, options=
                         bool(share >= p))
 
 
-def trade_curve(problem: Problem, check, backoffs, transcription=None, options=None, *,
+def trade_curve(problem: Problem, check: Sequence[Problem], backoffs: Sequence[float],
+                transcription: MultipleShooting | None = None,
+                options: SolveOptions | None = None, *,
                 weights: LqrWeights = LqrWeights(), model: Model | None = None,
-                disturbance: Disturbance | None = None, progress=None) -> list[dict]:
+                disturbance: Disturbance | None = None,
+                progress: Callable[[str], object] | None = None) -> list[dict]:
     """The planned optimum against the in-corridor share, one row per back-off (m).
 
     Row: ``backoff_m``, ``margin`` (its share of the half-width), ``objective`` (the

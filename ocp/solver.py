@@ -19,7 +19,9 @@ import dataclasses
 import json
 import subprocess
 import time
+from collections.abc import Callable
 from pathlib import Path as FsPath
+from typing import Any
 
 import numpy as np
 
@@ -82,7 +84,7 @@ class OcpResult:
         """Column ``name`` at the nodes."""
         return self.columns[name]
 
-    def save(self, folder, summary: bool = True, nlp: bool = True,
+    def save(self, folder: str | FsPath, summary: bool = True, nlp: bool = True,
              resim: bool = True) -> None:
         """Write the result into ``folder``.
 
@@ -104,7 +106,7 @@ class OcpResult:
             np.savez(folder / "nlp_solution.npz", **self.nlp_solution)
 
     @classmethod
-    def load(cls, folder) -> OcpResult:
+    def load(cls, folder: str | FsPath) -> OcpResult:
         """Read a folder written by :meth:`save`."""
         folder = FsPath(folder)
         with open(folder / "solution.csv") as fh:
@@ -261,7 +263,8 @@ def _objective(metrics: dict, problem: Problem, scales: np.ndarray) -> float:
 def solve(problem: Problem, transcription: MultipleShooting | None = None,
           options: SolveOptions | None = None, *, warm_from: OcpResult | None = None,
           baseline: SimResult | None = None, model: Model | None = None,
-          transcribed: Transcribed | None = None, progress=None, **changes) -> OcpResult:
+          transcribed: Transcribed | None = None, progress: Callable[[str], object] | None = None,
+          **changes: Any) -> OcpResult:
     """Solve ``problem`` under ``transcription`` and check the answer.
 
     Parameters
@@ -392,12 +395,12 @@ def replay(columns: dict, problem: Problem, model: Model, substeps: int = RESIM_
         np.zeros((len(t), 0))
     ufix = model.default_inputs(problem.speed, vehicle)
     uf = np.column_stack([columns[f"u_{n}"] for n in model.input_names])[:-1]
-    u_end = []
+    rows = []
     for k in range(len(t) - 1):  # at node k + 1, still under the controls of interval k
         st = dict(zip(lay.states, X[k + 1], strict=True))
         ct = dict(zip(lay.controls, U[k], strict=True))
-        u_end.append(lay.model_inputs(model, ufix, st.__getitem__, ct.__getitem__))
-    u_end = np.array(u_end, float).reshape(len(t) - 1, model.nu)
+        rows.append(lay.model_inputs(model, ufix, st.__getitem__, ct.__getitem__))
+    u_end = np.array(rows, float).reshape(len(t) - 1, model.nu)
     path, s = problem.path, np.asarray(columns["s"], float)
     st0 = {n: X[0, k] for k, n in enumerate(lay.states)}
     px, py = path.to_cartesian(s[:1], X[:1, lay.index("e_y")])

@@ -17,6 +17,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -25,6 +27,14 @@ from atvsteer.dynamics.interrupt import check
 
 from .mesh import mesh_continuation
 from .options import SolveOptions
+
+if TYPE_CHECKING:
+    from atvsteer.dynamics.model import Model
+    from atvsteer.dynamics.simulate import SimResult
+
+    from .compiled import CompiledStage
+    from .problem import Problem
+    from .transcription import Transcribed
 
 __all__ = ["Attempts", "cold", "warm", "homotopy", "FALLBACKS", "make_solver", "violation"]
 
@@ -124,16 +134,16 @@ class Attempts:
         by options: zero for a reused NLP), s; part of the solve's build time.
     """
 
-    T: object
+    T: Transcribed
     P: np.ndarray
     w_guess: np.ndarray
     options: SolveOptions
-    compiled: object
-    problem: object
-    model: object
-    baseline: object
+    compiled: CompiledStage | None
+    problem: Problem
+    model: Model
+    baseline: SimResult | None
     scales: np.ndarray
-    say: object
+    say: Callable[[str], object]
     guess: str = "baseline"
     log: list = dataclasses.field(default_factory=list)
     solver_build_s: float = 0.0
@@ -148,7 +158,7 @@ class Attempts:
         return (self.spent < self.options.max_wall_time
                 and info["status"] != "Maximum_WallTime_Exceeded")
 
-    def run(self, start: str, w0, lam=None, warm: bool = False, P=None):
+    def run(self, start: str, w0, lam=None, warm: bool | str = False, P=None):
         """One solver run from ``w0``, logged as ``start``; returns (solution, info)."""
         T, o = self.T, self.options
         t_make = time.perf_counter()

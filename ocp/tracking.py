@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -45,6 +47,12 @@ from .drive import Actuated, drive, wrap
 from .layouts import Layout, layout_for
 from .problem import Problem
 from .solver import OcpResult, run_metrics
+
+if TYPE_CHECKING:
+    from .disturbance import Disturbance, Plant
+    from .mpc import MpcOptions, MpcSetup
+    from .options import SolveOptions
+    from .transcription import MultipleShooting
 
 __all__ = ["LqrWeights", "Reference", "reference_from", "track", "run_lqr", "run_open_loop",
            "tracking_metrics", "plan_and_track", "TrackResult", "STRATEGIES", "E_PSI_SCALE",
@@ -132,7 +140,7 @@ class Reference:
     lqr_failed: int
     weights: LqrWeights
 
-    def at(self, s: float):
+    def at(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x*(s), u*(s), K(s)): states and gain interpolated, controls of the interval."""
         s = min(max(s, self.s[0]), self.s[-1])
         k = min(int(np.searchsorted(self.s, s, side="right")) - 1, len(self.U) - 1)
@@ -168,7 +176,7 @@ def _error_dynamics(model: Model, layout: Layout):
     return fn
 
 
-def reference_from(result, problem: Problem, model: Model,
+def reference_from(result: OcpResult, problem: Problem, model: Model,
                    weights: LqrWeights = LqrWeights()) -> Reference:
     """The profile of an optimal ``result`` of ``problem`` and its LQR gains.
 
@@ -213,8 +221,8 @@ def reference_from(result, problem: Problem, model: Model,
                      lay.controls, U, steer, gains, failed, weights)
 
 
-def run_open_loop(problem: Problem, model: Model, ref: Reference, p=None,
-                  plant=None) -> SimResult:
+def run_open_loop(problem: Problem, model: Model, ref: Reference,
+                  p: np.ndarray | None = None, plant: Plant | None = None) -> SimResult:
     """The profile's controls played back in time on the vehicle ``p`` (default: problem's).
 
     The actuator states ramp as in the profile (first-order hold); the fixed inputs
@@ -271,8 +279,8 @@ def run_open_loop(problem: Problem, model: Model, ref: Reference, p=None,
 
 
 @interruptible()
-def run_lqr(problem: Problem, model: Model, ref: Reference, p=None,
-            substeps: int = 1, plant=None) -> SimResult:
+def run_lqr(problem: Problem, model: Model, ref: Reference, p: np.ndarray | None = None,
+            substeps: int = 1, plant: Plant | None = None) -> SimResult:
     """Drive the path with the profile and the LQR (:func:`ocp.drive.drive`).
 
     ``p``: the vehicle driven (default: the problem's); ``plant``: a disturbance bound to
@@ -326,8 +334,9 @@ def tracking_metrics(run: SimResult, problem: Problem) -> dict:
 
 
 def track(problem: Problem, model: Model, ref: Reference,
-          controller: PurePursuit = PurePursuit(), strategies=None, *,
-          disturbance=None, mpc=None) -> dict:
+          controller: PurePursuit = PurePursuit(),
+          strategies: Sequence[str] | None = None, *,
+          disturbance: Disturbance | None = None, mpc: MpcSetup | None = None) -> dict:
     """Each strategy driving the vehicle of ``problem`` along its path.
 
     ``problem`` is the vehicle as it is (the *truth*): the profile's path and structure,
@@ -392,9 +401,13 @@ class TrackResult:
 
 
 @interruptible()
-def plan_and_track(plan: Problem, truth: Problem, transcription=None, options=None, *,
+def plan_and_track(plan: Problem, truth: Problem,
+                   transcription: MultipleShooting | None = None,
+                   options: SolveOptions | None = None, *,
                    weights: LqrWeights = LqrWeights(), model: Model | None = None,
-                   progress=None, disturbance=None, mpc=None) -> TrackResult:
+                   progress: Callable[[str], object] | None = None,
+                   disturbance: Disturbance | None = None,
+                   mpc: MpcOptions | None = None) -> TrackResult:
     """Solve ``plan`` (the optimiser's assumptions), then track the profile on ``truth``.
 
     ``options``: the :class:`~ocp.options.SolveOptions` of the solve (its controller is

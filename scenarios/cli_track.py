@@ -69,6 +69,7 @@ def cmd_track(args) -> int:
     if not run.success:
         return write_failed_plan(args.out, s.name, res.optimal, head, "no profile to track")
     ref = res.reference
+    assert ref is not None  # a successful plan has its reference
     rows_mc, summary_mc = run.rows, run.summary
     cols = ["t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"], "s_path", "e_y"]
     with staged_output(args.out) as out:

@@ -76,6 +76,7 @@ def run_section(out, progress=None) -> dict:
         cases[name] = run
     say("robust profile")
     job = load_track(paper.CASES / f"{paper.TRACK_CASE}.toml")
+    assert job.robustness is not None, f"{paper.TRACK_CASE}: [robustness] needed"
     seed = job.robustness.seed
     tuning = sample_problems(job, TUNING, seed + 100)
     check = sample_problems(job, CHECK, seed + 101)

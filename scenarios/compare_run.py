@@ -62,7 +62,8 @@ class CompareSpec(BaseModel):
     """``[compare]``: the layouts to compare (names of :data:`ocp.compare.VARIANTS`)."""
 
     model_config = ConfigDict(extra="forbid")
-    layouts: Annotated[list[Literal[tuple(VARIANTS)]], Field(min_length=1)] = list(VARIANTS)
+    layouts: Annotated[list[Literal[tuple(VARIANTS)]],  # type: ignore[valid-type]
+                       Field(min_length=1)] = list(VARIANTS)
 
 
 def load_comparison(path, scenarios: dict | None = None, tables: dict | None = None):
@@ -148,7 +149,7 @@ def run_comparison(path, progress=None, tables: dict | None = None) -> CompareRu
     """
     from atvsteer.ocp.compare import compare
 
-    scenarios = {}
+    scenarios: dict[str, dict] = {}
     problems, tr, options = load_comparison(path, scenarios, tables)
     return CompareRun(compare(problems, tr, options, progress=progress), problems, scenarios)
 

@@ -71,7 +71,7 @@ def linearize_spec(s: Scenario) -> tuple[LinearizeSpec, list[float], list[float]
     kind = steering_of(s.doc.layout)
     steers = spec.steer if spec.steer is not None else [kind.from_si(kind.straight)]
     if kind.jointed:
-        lim = math.degrees(s.vehicle.joint.articulation_limit)
+        lim = math.degrees(s.vehicle.hinge.articulation_limit)
         for k, z in enumerate(steers):
             if not abs(z) < lim:
                 raise ScenarioError(f"{src}: linearize.steer.{k}: {z:g} deg is beyond the "

@@ -233,7 +233,7 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
         doc = Document.model_validate(data)
     except pydantic.ValidationError as err:
         raise ScenarioError(_format(err, "", allowed)) from None
-    sections = preset_sections(doc.preset, doc.layout)
+    sections: dict[str, Any] = preset_sections(doc.preset, doc.layout)
     for name, cls in _SECTIONS.items():
         given = getattr(doc, name)
         if given and name not in sections:
@@ -266,7 +266,7 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
     for key, val in doc.initial.items():
         if key not in states:
             raise ScenarioError(f"initial.{key}: unknown state{did_you_mean(key, states)}")
-        lim = vehicle.joint.articulation_limit if key == "zeta" else INITIAL_RANGE[key]
+        lim = vehicle.hinge.articulation_limit if key == "zeta" else INITIAL_RANGE[key]
         if abs(val) > lim:
             unit = {"X": "m", "Y": "m", "vx": "m/s", "vy": "m/s", "r": "rad/s",
                     "zeta_rate": "rad/s"}.get(key, "rad")
@@ -357,7 +357,7 @@ def require_steering(s: Scenario) -> Steering:
             raise ScenarioError(f"{s.source}: steering.{k}: not used by layout "
                                 f"{s.doc.layout!r} (allowed: {', '.join(kind.program_keys)})")
     if kind.jointed and st.hold is not None:
-        lim = math.degrees(s.vehicle.joint.articulation_limit)
+        lim = math.degrees(s.vehicle.hinge.articulation_limit)
         if st.hold > lim:
             raise ScenarioError(f"{s.source}: steering.hold = {st.hold:g} deg is beyond the "
                                 f"joint stop (joint.articulation_limit = {lim:.4g} deg)")

@@ -78,8 +78,9 @@ def load_mpc(path) -> MpcJob:
                             "design's values in the scenario")
     plan, tr, options = problem_from_scenario(s)
     truth, nominal = load_truth(s, data, src)
-    return MpcJob(s, plan, truth, tr, options, mpc_options(s),
-                  load_disturbance(s, data, nominal))
+    mpc = mpc_options(s)
+    assert mpc is not None  # the [mpc] table was checked above
+    return MpcJob(s, plan, truth, tr, options, mpc, load_disturbance(s, data, nominal))
 
 
 def run_mpc_job(job: MpcJob, progress=None) -> MpcResult:
@@ -95,7 +96,7 @@ STEP_COLUMNS = ("t", "s", "e_y_measured", "status", "iterations", "violation", "
 
 def mpc_rows(result: MpcResult) -> list[dict]:
     """One row per MPC step of :data:`STEP_COLUMNS`."""
-    return [{k: r[k] for k in STEP_COLUMNS} for r in result.mpc.steps]
+    return [{k: r[k] for k in STEP_COLUMNS} for r in result.driven.steps]
 
 
 def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) -> None:
@@ -114,13 +115,13 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
 
     (out / "optimal").mkdir(exist_ok=True)
     result.optimal.save(out / "optimal", nlp=False)
-    run = result.mpc.run
+    run = result.driven.run
     cols = ["t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"], "s_path", "e_y"]
     keep = [c for c in cols if c in run.columns]
     keep += [c for c in run.columns if c.startswith("u_") and c not in keep]
     run.save(out / "mpc.csv", keep)
     write_csv(out / "steps.csv", mpc_rows(result))
-    sm = result.mpc.summary
+    sm = result.driven.summary
     times = ("build_s", "startup_s", "step_p50_s", "step_p99_s", "step_max_s",
              "step_p99_over_sample")
     d = job.disturbance
@@ -141,5 +142,5 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
                          f"({job.mpc.mode}) on the truth"), out / "mpc.png")
     if timing:
         write_csv(out / "timing.csv", [{"t": r["t"], "solve_s": r["solve_s"],
-                                        "step_s": r["step_s"]} for r in result.mpc.steps])
+                                        "step_s": r["step_s"]} for r in result.driven.steps])
         write_json(out / "timing.json", {k: sm[k] for k in times if k in sm})

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
@@ -21,7 +21,7 @@ from .loader import Scenario, parse_scenario
 
 __all__ = ["MpcSpec", "DisturbanceSpec", "mpc_options", "load_disturbance"]
 
-_O = {f.name: f.default for f in dataclasses.fields(MpcOptions)}
+_O: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(MpcOptions)}
 _F = ConfigDict(extra="forbid")
 Pos = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
 

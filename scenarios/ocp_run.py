@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
@@ -124,14 +124,14 @@ _REQUIRED = {"straight": ("length",), "arc": ("radius", "angle"), "turn90": ("ra
 
 
 #: The library's defaults of the problem (written once, in :class:`ocp.problem.Problem`).
-_DEFAULT = {f.name: f.default for f in dataclasses.fields(Problem)}
+_DEFAULT: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(Problem)}
 
 
 class OcpSpec(BaseModel):
     """``[ocp]`` of a scenario (see the module docstring)."""
 
     model_config = _F
-    objective: Literal[tuple(OBJECTIVES)] | dict[
+    objective: Literal[tuple(OBJECTIVES)] | dict[  # type: ignore[valid-type]
         str, Annotated[float, Strict(), Field(ge=0, le=1e6, allow_inf_nan=False)]] = "slip"
     tolerance: Annotated[float, Strict(), Field(gt=0, le=100.0, allow_inf_nan=False)] \
         | None = None
@@ -200,10 +200,11 @@ def _layout_options(os_: OcpSpec, layout: str, speed: float) -> dict:
 
 def solve_options(os_: OcpSpec) -> SolveOptions:
     """The :class:`~ocp.options.SolveOptions` of an ``[ocp]`` table: made once, here."""
+    extra: dict[str, Any] = {} if os_.baseline is None else {"baseline": os_.baseline}
     return SolveOptions(solver=os_.solver, max_iter=os_.max_iter,
                         max_wall_time=os_.max_wall_time, compile=os_.compile,
                         controller=PurePursuit(lookahead=os_.lookahead, gain=os_.gain),
-                        **({} if os_.baseline is None else {"baseline": os_.baseline}))
+                        **extra)
 
 
 def _fmt(err: pydantic.ValidationError, section: str, model) -> str:
@@ -281,7 +282,7 @@ def problem_from_scenario(s: Scenario, check: bool = True):
                             f"{os_.substeps} substeps = {stages} Radau steps, more than the "
                             f"limit of {OCP_LIMITS['stages']}")
     own = get_layout(layout).options
-    lim = math.degrees(s.vehicle.joint.articulation_limit) if s.vehicle.joint else math.inf
+    lim = math.degrees(s.vehicle.hinge.articulation_limit) if s.vehicle.joint else math.inf
     for key, what in (("hitch_max", "beyond the joint limit"), ("zeta_max", "beyond the joint "
                                                                 "stop")):
         if key in own and getattr(os_, key) > lim:

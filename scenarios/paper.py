@@ -13,6 +13,7 @@ import dataclasses
 import math
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from atvsteer.dynamics.model import build_model
 from atvsteer.dynamics.simulate import SimResult
 from atvsteer.dynamics.steady import SteadySolver
 
-from .loader import Scenario, parse_scenario
+from .loader import Scenario, parse_scenario, require_steering
 from .run import run_simulation
 from .steady_run import steady_rows, sweep_values
 
@@ -102,7 +103,7 @@ def fig06() -> dict:
 
     Also the coupled Ts = 2 s case with each rear drive.
     """
-    out = {"articulated": {}, "coupled": {}, "coupled_drives": {}}
+    out: dict[str, Any] = {"articulated": {}, "coupled": {}, "coupled_drives": {}}
     for d in (2, 4, 6):
         out["articulated"][d] = _sim(case(f"fig06_articulated_d{d}"))
     for ts in (1, 2, 3):
@@ -126,7 +127,9 @@ def matched_hold(coupled: Scenario, articulated: Scenario) -> tuple[float, float
     Returns ``(zeta_deg, radius_m)``: the coupled vehicle's steady radius at its final
     steering ratio, and the articulated angle giving that radius (steady solver).
     """
-    ratio = coupled.doc.steering.ratio
+    ratio = require_steering(coupled).ratio
+    if ratio is None:
+        raise ValueError(f"{coupled.source}: steering.ratio is needed")
     pc = SteadySolver(build_model(coupled.vehicle), coupled.doc.speed).sweep([ratio])[0]
     if pc.status == "no_solution":
         raise RuntimeError(f"{coupled.name}: no steady turn at eps = {ratio}")
@@ -144,8 +147,8 @@ def fig07_08() -> dict:
     art_file = case("fig07_articulated")
     zeta_deg, radius = matched_hold(coupled, art_file)
     art = case("fig07_articulated", steering={"rate": 4.0, "hold": round(zeta_deg, 2)})
-    out = {"matched_zeta_deg": zeta_deg, "radius_m": radius,
-           "file_hold_deg": art_file.doc.steering.hold,
+    out: dict[str, Any] = {"matched_zeta_deg": zeta_deg, "radius_m": radius,
+           "file_hold_deg": require_steering(art_file).hold,
            "articulated": _sim(art), "coupled": {}}
     for drive in REAR_DRIVES:
         out["coupled"][drive] = _sim(case("fig07_coupled", rear={"drive": drive}))
@@ -212,7 +215,7 @@ def _steady(s: Scenario) -> list[dict]:
 def fig10(overrides: dict | None = None, drives=tuple(REAR_DRIVES)) -> dict:
     """Fig. 10: steady turning of the three layouts (and the coupled rear drives)."""
     ov = overrides or {}
-    out = {"articulated": _steady(case("fig10_articulated", **ov)),
+    out: dict[str, Any] = {"articulated": _steady(case("fig10_articulated", **ov)),
            "single": _steady(case("fig10_single", **_only(ov, single=True))),
            "coupled": {}}
     for drive in drives:
@@ -311,7 +314,7 @@ def fig11() -> dict:
 def fig12(overrides: dict | None = None) -> dict:
     """Fig. 12: scale model, 0.27 m/s, 1.8 and 3.6 deg/s: sprocket forces of both units."""
     ov = overrides or {}
-    out = {"runs": {d: _sim(case(f"fig12_d{d.replace('.', '')}", **ov))
+    out: dict[str, Any] = {"runs": {d: _sim(case(f"fig12_d{d.replace('.', '')}", **ov))
                     for d in ("1.8", "3.6")}}
     claims = []
     slopes = {}

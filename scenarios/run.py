@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from atvsteer.dynamics.model import Model, build_model
 from atvsteer.dynamics.programs import Program
 from atvsteer.dynamics.simulate import SimResult, initial_state, simulate
@@ -22,7 +24,8 @@ def program_for(s: Scenario, model: Model) -> Program:
 
 
 def run_simulation(s: Scenario, model: Model | None = None,
-                   progress=None) -> tuple[SimResult, Model]:
+                   progress: Callable[[float], object] | None = None
+                   ) -> tuple[SimResult, Model]:
     """Simulate scenario ``s``; returns the result and the model used.
 
     ``progress(t)`` is called with the simulated time reached (see
@@ -31,6 +34,7 @@ def run_simulation(s: Scenario, model: Model | None = None,
     """
     model = build_model(s.vehicle) if model is None else model
     program = program_for(s, model)
+    assert s.doc.duration is not None  # require_steering (program_for) checked it
     x0 = initial_state(model, s.doc.speed, **s.doc.initial)
     it = s.doc.integrator
     # the scenario's parameters, also when a model built for another vehicle of the same

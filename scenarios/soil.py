@@ -53,7 +53,7 @@ SIGNIFICANT = 0.10
 #: Steady sweeps: preset -> (speed, {layout: inputs}); inputs in scenario units (the
 #: layout's steering variable: articulation angle in deg, or the speed ratio eps); the
 #: coupled vehicle's rear towed (the paper's layout).
-STEADY_SWEEPS = {
+STEADY_SWEEPS: dict[str, tuple[float, dict[str, list[float]]]] = {
     "full_size": (2.0, {"articulated": list(range(2, 62, 4)),
                         "single": [1.05, 1.1, 1.2, 1.3, 1.5, 1.7, 2.0, 2.5, 3.0],
                         "coupled": [1.05, 1.1, 1.2, 1.3, 1.5, 1.7, 2.0]}),
@@ -98,7 +98,7 @@ def steady_turns(progress=None) -> list[dict]:
 
 def mobility_limits(rows: list[dict]) -> dict:
     """(preset, soil, layout) -> (tightest mobile R in m, number of immobile inputs)."""
-    out = {}
+    out: dict[tuple[str, str, str], tuple[float, int]] = {}
     for r in rows:
         key = (r["preset"], r["soil"], r["layout"])
         R, n_imm = out.get(key, (math.inf, 0))
@@ -216,7 +216,9 @@ def _optimal_rows(runs: dict) -> dict:
 
 def _ratio_claim(ok: dict, metric: str, figure: str, statement: str, significant: float):
     """Articulated / best other layout, per (task, soil); holds where all are below 1 - s."""
-    parts, holds_on, fails_on = [], [], []
+    parts: list[str] = []
+    holds_on: list[str] = []
+    fails_on: list[str] = []
     for soil in SOILS:
         ratios = []
         for task in TASKS:

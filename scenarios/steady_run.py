@@ -44,7 +44,7 @@ def sweep_values(s: Scenario) -> tuple[str, list[float]]:
         raise ScenarioError(f"{s.source}: sweep: layout {s.doc.layout!r} sweeps "
                             f"{kind}{unit}, not {other}")
     if st.jointed:
-        lim = math.degrees(s.vehicle.joint.articulation_limit)
+        lim = math.degrees(s.vehicle.hinge.articulation_limit)
         bad = [z for z in getattr(sw, kind) if abs(z) > lim]
         if bad:
             raise ScenarioError(f"{s.source}: sweep.{kind} = {bad[0]:g} deg is beyond the "

@@ -24,6 +24,7 @@ any point is refused at once (one line, exit status 2).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -76,7 +77,7 @@ class Study:
     source: str
 
 
-def load_study(path) -> Study:
+def load_study(path: str | Path) -> Study:
     """Read and validate a study file and every point's scenario.
 
     Raises
@@ -164,7 +165,8 @@ def study_tasks(base: dict, design: Design, command: str | None = None,
     return tasks
 
 
-def run_study_folder(study: Study, out, workers: int = 1, progress=None,
+def run_study_folder(study: Study, out: str | Path, workers: int = 1,
+                     progress: Callable[[], object] | None = None,
                      dask: str | None = None, timing: bool = True) -> dict:
     """Run the study into ``out``: ``study.sqlite`` (resumable), ``study.csv``, figures.
 

@@ -30,13 +30,15 @@ import dataclasses
 import hashlib
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.dynamics.io import write_rows
+from atvsteer.ocp.disturbance import Disturbance
+from atvsteer.ocp.mpc import MpcOptions
 from atvsteer.ocp.options import SolveOptions
 from atvsteer.ocp.problem import Problem
 from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, TrackResult, plan_and_track
@@ -50,7 +52,7 @@ __all__ = ["TrackSpec", "RobustnessSpec", "TrackJob", "load_track", "robustness_
            "plan_job", "save_track_figures", "ROBUSTNESS_METRICS", "TRACK_COLUMNS", "track_table",
            "summarise", "write_csv", "TrackRun", "run_track", "write_track_tables"]
 
-_W = {f.name: f.default for f in dataclasses.fields(LqrWeights)}
+_W: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(LqrWeights)}
 Weight = Annotated[float, Strict(), Field(gt=0, le=1e6, allow_inf_nan=False)]
 _F = ConfigDict(extra="forbid")
 
@@ -101,8 +103,8 @@ class TrackJob:
     samples: list  # scenario dicts of the Monte Carlo samples (validated)
     points: list  # their sampled values
     data: dict  # the scenario file's dict
-    mpc: object = None  # MpcOptions of [mpc]: the mpc strategy is added
-    disturbance: object = None  # Disturbance of [disturbance]: on every strategy's plant
+    mpc: MpcOptions | None = None  # of [mpc]: the mpc strategy is added
+    disturbance: Disturbance | None = None  # of [disturbance]: on every strategy's plant
 
 
 def _apply(data: dict, values: dict) -> dict:
@@ -339,7 +341,7 @@ def robustness_tasks(job: TrackJob, res) -> list[dict]:
 
     ref = res.reference
     digest = reference_digest(ref)
-    extra = {"disturbance": job.disturbance}
+    extra: dict[str, Any] = {"disturbance": job.disturbance}
     if job.mpc is not None:
         extra["mpc"] = MpcSetup(dataclasses.replace(job.plan, tolerance=job.truth.tolerance),
                                 res.optimal, job.mpc)

@@ -23,6 +23,7 @@ __all__ = ["Design", "point_key", "apply_point", "DESIGN_KINDS", "MAX_POINTS"]
 #: Most points of a design (a grid's are counted before any is made).
 MAX_POINTS = 100_000
 
+#: The kinds of design a study takes: a full grid, a list of points, a Latin hypercube.
 DESIGN_KINDS = ("grid", "list", "lhs")
 
 
@@ -91,7 +92,7 @@ class Design:
             return [{k: self.variables[k][i] for k in keys} for i in range(n)]
         rng = np.random.default_rng(self.seed)
         n = self.samples
-        out = [{} for _ in range(n)]
+        out: list[dict[str, float]] = [{} for _ in range(n)]
         for k in keys:
             lo, hi = self.variables[k]
             # one sample in each of n equal strata, strata shuffled per variable

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -82,7 +83,7 @@ class MonteCarlo:
                 cols[key] = rng.uniform(val[0], val[1], self.samples)
         return [{k: float(c[i]) for k, c in cols.items()} for i in range(self.samples)]
 
-    def points(self, nominal) -> list[dict]:
+    def points(self, nominal: Callable[[str], float | None]) -> list[dict]:
         """Sampled values: scenario key -> value, from ``nominal(key) -> value``.
 
         A group (:data:`GROUPS`) sets each of its keys that ``nominal`` knows (returns

@@ -10,6 +10,7 @@ one's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from .runner import dask_client, run_study, run_study_dask
@@ -21,8 +22,9 @@ __all__ = ["run_robustness", "STORE_NAME"]
 STORE_NAME = "robustness.sqlite"
 
 
-def run_robustness(tasks: list[dict], folder, runner, workers: int = 1,
-                   dask: str | None = None, progress=None) -> list[dict]:
+def run_robustness(tasks: list[dict], folder: str | Path, runner: Callable[[dict], dict],
+                   workers: int = 1, dask: str | None = None,
+                   progress: Callable[[], object] | None = None) -> list[dict]:
     """Run the samples without a row in ``folder``'s store; return this profile's rows.
 
     ``runner(task) -> row`` runs one sample (the application's point runner);

@@ -12,14 +12,22 @@ what a task holds but its ``key``.
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import TYPE_CHECKING
 
 from .errors import StudyError
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+    from .store import Store
 
 __all__ = ["run_study", "run_study_dask", "connect", "dask_client"]
 
 
-def run_study(tasks: list[dict], store, runner, workers: int = 1, progress=None) -> int:
+def run_study(tasks: list[dict], store: Store, runner: Callable[[dict], dict],
+              workers: int = 1, progress: Callable[[], object] | None = None) -> int:
     """Run the tasks without a current row in ``store``; return how many were run.
 
     A task's row is current when its key and, if the task carries one, its
@@ -110,8 +118,9 @@ def connect(address: str, timeout: float = 10.0):
                          f"({' '.join(str(err).split())[:120]}); nothing written") from None
 
 
-def run_study_dask(tasks: list[dict], store, address, runner, progress=None,
-                   retries: int = 3) -> int:
+def run_study_dask(tasks: list[dict], store: Store, address: str | Client,
+                   runner: Callable[[dict], dict],
+                   progress: Callable[[], object] | None = None, retries: int = 3) -> int:
     """Run the tasks without a row on a Dask distributed cluster; return how many ran.
 
     ``address``: a scheduler address, ``"local"``, or a ``distributed.Client`` already
@@ -131,7 +140,10 @@ def run_study_dask(tasks: list[dict], store, address, runner, progress=None,
     store.check_writable()
     tick = progress or (lambda: None)
     own = isinstance(address, str)
-    client, cluster = connect(address) if own else (address, None)
+    if isinstance(address, str):
+        client, cluster = connect(address)
+    else:
+        client, cluster = address, None
     try:
         futures = [client.submit(runner, t, key=f"point-{t['key']}", retries=retries,
                                  pure=False) for t in todo]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import sqlite3
+from collections.abc import Sequence
 from pathlib import Path
 
 from atvsteer.dynamics.io import write_rows
@@ -122,7 +123,8 @@ class Store:
                    if _current(by_key.get(t["key"], {}).get("scenario_hash"), t)]
         return out
 
-    def export_csv(self, path: str | Path, variables, metrics, timing: bool = True,
+    def export_csv(self, path: str | Path, variables: Sequence[str], metrics: Sequence[str],
+                   timing: bool = True,
                    tasks: list[dict] | None = None) -> None:
         """``study.csv``: index, variables, status, the metrics, wall time, error.
 

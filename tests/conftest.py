@@ -26,19 +26,27 @@ def _compiled_stage_cache(tmp_path_factory):
     """One fresh cache of compiled stage code for the whole test session.
 
     So the tests never read or fill the user's cache, and each structure is compiled
-    once per session (subprocesses inherit the variable).
+    once per session (subprocesses inherit the variables). No background builds: a
+    session runs most structures once, so the optimised libraries and the simulator's
+    code it would build in the background (about 40 builds) would only take the second
+    core from the tests; the quick stage libraries are still compiled and used, and
+    tests/test_compiled.py and tests/test_modelcode.py turn the background builds on
+    to test them.
     """
     import os
 
+    from atvsteer.dynamics.codegen import BACKGROUND_ENV
     from atvsteer.ocp.compiled import CACHE_ENV
 
-    old = os.environ.get(CACHE_ENV)
+    old = {k: os.environ.get(k) for k in (CACHE_ENV, BACKGROUND_ENV)}
     os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("stage_cache"))
+    os.environ[BACKGROUND_ENV] = "0"
     yield
-    if old is None:
-        os.environ.pop(CACHE_ENV, None)
-    else:
-        os.environ[CACHE_ENV] = old
+    for k, v in old.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
 
 
 @pytest.fixture(scope="session")

@@ -130,10 +130,11 @@ def test_fatrop_and_co_design_stay_uncompiled():
     assert stage_code(tr.build(cd, model))[1]["status"] == "uncompiled (co-design variables)"
 
 
-def test_a_cache_miss_compiles_quickly_now_and_optimised_for_later(tmp_path):
+def test_a_cache_miss_compiles_quickly_now_and_optimised_for_later(tmp_path, monkeypatch):
     """The first load is the quick library; the background build replaces it later."""
     import time
 
+    monkeypatch.delenv(codegen.BACKGROUND_ENV, raising=False)
     pr, tr, model = _problem("single", intervals=10)
     first = compiled.compiled_stage(tr.build(pr, model), cache=tmp_path)
     assert first.status == "compiled" and first.level == compiled.QUICK_LEVEL

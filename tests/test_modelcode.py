@@ -27,6 +27,15 @@ def _libraries(cache: Path) -> list[Path]:
     return sorted(cache.glob(f"{modelcode.PREFIX}_*{codegen.OPT_LEVEL}.so"))
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _background_builds_on():
+    """The tests here are of the background builds, which the session turns off."""
+    old = os.environ.pop(codegen.BACKGROUND_ENV, None)
+    yield
+    if old is not None:
+        os.environ[codegen.BACKGROUND_ENV] = old
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     """A private cache, filled by a first run's background build of one structure."""
@@ -117,3 +126,13 @@ def test_radau_runs_uncompiled(built):
     _, model, _ = built
     res = simulate(model, _program(model), 1.0, 0.05, method="radau")
     assert res.stats["model_code"] == modelcode.RADAU
+
+
+def test_with_background_builds_off_a_miss_starts_no_build(tmp_path, monkeypatch):
+    monkeypatch.setenv(codegen.CACHE_ENV, str(tmp_path))
+    monkeypatch.setenv(codegen.BACKGROUND_ENV, "0")
+    model = _model()
+    res = simulate(model, _program(model), 1.0, 0.05)
+    assert res.success and res.stats["model_code"] == modelcode.NO_BACKGROUND
+    time.sleep(1.0)
+    assert not list(tmp_path.iterdir())  # no source written, no build started

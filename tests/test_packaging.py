@@ -7,7 +7,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).parents[1]
 SKIP = shutil.ignore_patterns(".git", ".venv", "results", "build", "*.egg-info", "__pycache__",
-                              ".pytest_cache", ".ruff_cache", ".hypothesis", "out")
+                              ".pytest_cache", ".ruff_cache", ".hypothesis", "out", "_build",
+                              "auto_examples", "generated", ".mypy_cache")
 
 
 def test_install_puts_only_atvsteer_at_the_top(tmp_path):
@@ -27,6 +28,7 @@ def test_install_puts_only_atvsteer_at_the_top(tmp_path):
     for sub in ("dynamics", "ocp", "scenarios", "studies"):
         assert (pkg / sub / "__init__.py").exists(), sub
     assert (pkg / "scenarios" / "cases" / "fig11_articulated.toml").exists()
+    assert (pkg / "py.typed").exists()  # PEP 561: the package's hints are for its users
     # the installed copy imports as atvsteer.* and knows its version
     code = ("import atvsteer, atvsteer.ocp, atvsteer.studies, atvsteer.scenarios.cli; "
             "print(atvsteer.__version__, atvsteer.dynamics.__file__)")

@@ -10,9 +10,16 @@ layout: :class:`Articulated` (``articulated``), :class:`Single` (``single``),
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from .articulated import Articulated, zeta_for_curvature
 from .base import LAYOUT_OPTIONS, Layout, LayoutSpec, Series, Variable, pursuit_curvature
 from .skid import Coupled, Single, SkidSteering
+
+if TYPE_CHECKING:
+    from atvsteer.dynamics.model import Model
+
+    from ..problem import Problem
 
 __all__ = ["LAYOUTS", "LAYOUT_OPTIONS", "Layout", "LayoutSpec", "Series", "Variable",
            "Articulated", "Single", "Coupled", "SkidSteering", "register", "get_layout",
@@ -51,6 +58,6 @@ def option_owners(option: str) -> list[str]:
     return [n for n, s in LAYOUTS.items() if option in s.options]
 
 
-def layout_for(problem, model) -> Layout:
+def layout_for(problem: Problem, model: Model) -> Layout:
     """The :class:`Layout` of ``problem`` on ``model`` (bounds from the problem)."""
     return problem.spec.variables(problem, model)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from atvsteer.dynamics.model import bias_input, bias_unit
 
@@ -25,7 +26,7 @@ from .base import LayoutSpec, Series, Variable, pursuit_curvature
 __all__ = ["Articulated", "zeta_for_curvature"]
 
 
-def zeta_for_curvature(kappa, l_front: float, l_rear: float):
+def zeta_for_curvature(kappa: ArrayLike, l_front: float, l_rear: float) -> np.ndarray:
     """No-slip articulation angle (rad) of front-CG path curvature ``kappa`` (1/m).
 
     Inverts kappa = sin(zeta) / (l' + l cos(zeta)) (turning centre where the lateral

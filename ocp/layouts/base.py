@@ -28,6 +28,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from atvsteer.dynamics.model import Model
+    from atvsteer.dynamics.params import Vehicle
+    from atvsteer.dynamics.simulate import SimResult
+
+    from ..baseline import PurePursuit
+    from ..drive import Observation
+    from ..problem import Problem
 
 __all__ = ["Variable", "Layout", "LayoutSpec", "Series", "LAYOUT_OPTIONS", "pursuit_curvature"]
 
@@ -136,7 +149,8 @@ class Layout:
         """Position of state ``name`` in :attr:`states`."""
         return self.states.index(name)
 
-    def model_inputs(self, model, ufix, state, control) -> list:
+    def model_inputs(self, model: Model, ufix: Sequence | np.ndarray,
+                     state: Callable[[str], Any], control: Callable[[str], Any]) -> list:
         """The model's inputs, ordered as ``model.input_names`` (see :class:`LayoutSpec`)."""
         return self.spec.model_inputs(model, ufix, state, control, self.controls)
 
@@ -200,18 +214,18 @@ class LayoutSpec:
         return f"{type(self).__name__}()"
 
     # --- the problem -------------------------------------------------------------------
-    def check(self, problem) -> None:
+    def check(self, problem: Problem) -> None:
         """Raise ValueError if ``problem`` (its vehicle, options) does not fit the layout."""
         v = problem.vehicle
         if v.layout != self.vehicle_layout:
             raise ValueError(f"the {self.name} layout steers a {self.vehicle_layout} vehicle, "
                              f"not a {v.layout} one")
 
-    def variables(self, problem, model) -> Layout:
+    def variables(self, problem: Problem, model: Model) -> Layout:
         """The :class:`Layout` of ``problem`` on ``model`` (bounds from the problem)."""
         raise NotImplementedError
 
-    def common_variables(self, problem, model) -> dict:
+    def common_variables(self, problem: Problem, model: Model) -> dict:
         """The path states, the body-frame velocities and the time, for any layout."""
         pr = problem
         V0 = pr.speed
@@ -228,14 +242,17 @@ class LayoutSpec:
             "t": Variable("t", "s", scale=pr.path.length / V0, description="time"),
         }
 
-    def assemble(self, problem, model, model_states, actuators, controls, steer,
-                 variables) -> Layout:
+    def assemble(self, problem: Problem, model: Model, model_states: Sequence[str],
+                 actuators: dict, controls: Sequence[str], steer: str,
+                 variables: dict) -> Layout:
         """The :class:`Layout` record from the parts a subclass declares."""
         states = ("e_y", "e_psi", *model_states, *actuators, "t")
         return Layout(self.name, self, states, tuple(model_states), dict(actuators),
                       tuple(controls), steer, variables)
 
-    def model_inputs(self, model, ufix, state, control, controls) -> list:
+    def model_inputs(self, model: Model, ufix: Sequence | np.ndarray,
+                     state: Callable[[str], Any], control: Callable[[str], Any],
+                     controls: Sequence[str]) -> list:
         """The model's inputs, ordered as ``model.input_names``.
 
         ``ufix`` gives the fixed inputs by position (straight running at V0, the
@@ -251,7 +268,7 @@ class LayoutSpec:
         """The actuator states of a run, read back from its model inputs (none here)."""
         return {}
 
-    def steering_torque(self, get, par):
+    def steering_torque(self, get: Callable[[str], Any], par: Callable[[str], Any]) -> Any:
         """The torque that steers the vehicle, N m (``get``: an output, ``par``: a parameter)."""
         raise NotImplementedError
 
@@ -259,7 +276,7 @@ class LayoutSpec:
     #: different quantities are not compared on the steering effort.
     steering_torque_name: str = ""
 
-    def fixed_metrics(self, problem) -> dict:
+    def fixed_metrics(self, problem: Problem) -> dict:
         """Comparison metrics this layout fixes by construction: metric -> why.
 
         A metric that a layout cannot vary (for example |F2 - F1| of a unit whose
@@ -276,24 +293,26 @@ class LayoutSpec:
         return tuple(n for n in layout.states if n != "t")
 
     # --- reach ---------------------------------------------------------------------------
-    def min_turn_radius(self, problem) -> float:
+    def min_turn_radius(self, problem: Problem) -> float:
         """Smallest no-slip turning radius of the front CG within the problem's bounds, m."""
         raise NotImplementedError
 
-    def reach_text(self, problem) -> str:
+    def reach_text(self, problem: Problem) -> str:
         """What bounds the vehicle's reach, in words (for messages)."""
         raise NotImplementedError
 
-    def steady_sweep(self, problem, steps: int) -> tuple[list, str]:
+    def steady_sweep(self, problem: Problem, steps: int) -> tuple[list, str]:
         """Steady-solver values from straight running to the steering bound, and words."""
         raise NotImplementedError
 
     # --- baseline ------------------------------------------------------------------------
-    def pursuit_lengths(self, vehicle) -> tuple[float, float]:
+    def pursuit_lengths(self, vehicle: Vehicle) -> tuple[float, float]:
         """(l_front, l_rear), m: the lengths that set the default look-ahead (l + l') / 4."""
-        return vehicle.joint.front_to_joint, vehicle.joint.joint_to_rear
+        return vehicle.hinge.front_to_joint, vehicle.hinge.joint_to_rear
 
-    def baseline_policy(self, problem, model, controller, lookahead: float, substeps: int):
+    def baseline_policy(self, problem: Problem, model: Model, controller: PurePursuit,
+                        lookahead: float, substeps: int
+                        ) -> tuple[Callable[[Observation], tuple], Callable[[SimResult], object]]:
         """The pure-pursuit policy of :func:`ocp.drive.drive` and its columns hook.
 
         Returns (policy, columns): ``policy(obs) -> (u_start, u_end)``; ``columns(res)``
@@ -301,7 +320,8 @@ class LayoutSpec:
         """
         raise NotImplementedError
 
-    def kinematic(self, problem, t, kappa) -> tuple[dict, dict]:
+    def kinematic(self, problem: Problem, t: np.ndarray, kappa: np.ndarray
+                  ) -> tuple[dict, dict]:
         """The no-slip steady turn at each path curvature: (states, inputs) by name.
 
         ``t`` (s) and ``kappa`` (1/m) are samples along the path driven at V0. The

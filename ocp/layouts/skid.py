@@ -27,7 +27,7 @@ __all__ = ["SkidSteering", "Single", "Coupled"]
 class SkidSteering(LayoutSpec):
     """Skid steering of the front unit by its track speed difference (module docstring)."""
 
-    options = ("eps_max", "eps_rate_max")
+    options: tuple[str, ...] = ("eps_max", "eps_rate_max")
     reach_option = "eps_max"
     controls_label = "control"
     steering_panel = "track speed ratio eps = V2/V1"
