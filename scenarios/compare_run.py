@@ -45,6 +45,7 @@ from .errors import ScenarioError, clean_loc, short_repr
 from .loader import parse_scenario, read_toml
 from .ocp_run import OcpSpec, foreign_keys, problem_from_scenario
 from .ocp_run import _fmt as _fmt_ocp
+from .output import md_row
 
 __all__ = ["CompareSpec", "CompareRun", "load_comparison", "run_comparison",
            "write_comparison", "COMPARE_COLUMNS"]
@@ -221,12 +222,11 @@ def _markdown(comparison, problems, title) -> str:
          "baseline controller (pure pursuit). Metrics per unit weight (G the vehicle's "
          "total weight, L the front unit's contact length); a row that is not `ok`, or "
          "that left the corridor, wins nothing.", "",
-         "| " + " | ".join(h.replace("|", "\\|") for h in head) + " |",
+         md_row(head),
          "|" + "---|" * len(head)]
     for r in comparison.rows:
-        L.append("| " + " | ".join([r["layout"], r["kind"], r["status"],
-                                    _fmt(r["in_corridor"])]
-                                   + [_fmt(r[m]) for m in metrics] + [r["reason"] or ""]) + " |")
+        L.append(md_row([r["layout"], r["kind"], r["status"], _fmt(r["in_corridor"])]
+                        + [_fmt(r[m]) for m in metrics] + [r["reason"] or ""]))
     win, skip = comparison.winners(), comparison.excluded()
     L += ["", "Winner per metric (optimal rows that are `ok` and inside the corridor):", ""]
     for m, (desc, better) in metrics.items():

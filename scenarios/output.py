@@ -26,7 +26,7 @@ from atvsteer.dynamics.io import save_figure, to_jsonable
 
 from .errors import ScenarioError
 
-__all__ = ["check_output_place", "staged_output", "write_json", "save_figure", "MANIFEST",
+__all__ = ["check_output_place", "staged_output", "write_json", "save_figure", "md_row", "MANIFEST",
            "write_failed_plan"]
 
 #: The list of files an output folder got from its last run.
@@ -148,3 +148,8 @@ def write_failed_plan(out_dir, name: str, optimal, head: dict, what: str) -> int
           f"{sm['solver_status']}, {sm['iterations']} iterations): {what}; diagnostics "
           f"written to {out_dir}", file=sys.stderr)
     return 1
+
+
+def md_row(cells) -> str:
+    """One row of a Markdown table; a ``|`` inside a cell (``|F2 - F1|``) is escaped."""
+    return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"

@@ -15,6 +15,7 @@ from atvsteer.dynamics.params import ASSUMED, PRESETS, JointParams
 from atvsteer.dynamics.steering import steering_of
 
 from . import paper
+from .output import md_row
 
 __all__ = ["paper_report", "ocp_report", "compare_report", "study_report",
            "response_report", "tracking_report"]
@@ -172,8 +173,8 @@ def paper_report(data, sens, claims) -> str:
         "|---|---|---|---|",
     ]
     for c in claims:
-        L.append(f"| {c.figure} | {c.statement} | {c.measured} | "
-                 f"{'yes' if c.holds else '**no** (known difference)'} |")
+        L.append(md_row([c.figure, c.statement, c.measured,
+                         "yes" if c.holds else "**no** (known difference)"]))
     y5 = d6["yaw5"]
     drives6 = d6["coupled_drives"]
     L += [

@@ -31,6 +31,7 @@ from atvsteer.dynamics.plots import subplots
 from atvsteer.dynamics.steady import SteadySolver
 from atvsteer.dynamics.steering import steering_of
 
+from .output import md_row
 from .paper import CASES, Claim
 
 __all__ = ["SOILS", "TASKS", "SOIL_STUDY", "STEADY_SWEEPS", "steady_turns", "mobility_limits",
@@ -512,8 +513,7 @@ def soil_report(d: dict) -> str:
           "vehicle slips enough to dig in, it bogs down: that is the mobility claim.", "",
           "| claim | measured | holds |", "|---|---|---|"]
     for c in d["claims"]:
-        cells = [t.replace("|", "\\|") for t in (c.statement, c.measured)]
-        L.append(f"| {cells[0]} | {cells[1]} | {'yes' if c.holds else 'no'} |")
+        L.append(md_row([c.statement, c.measured, "yes" if c.holds else "no"]))
     st = d["studies"].get(SOIL_STUDY)
     if st:
         L += ["", f"Differential-gear study on snow: `soil/{SOIL_STUDY}/study.csv` (the "

@@ -61,3 +61,13 @@ def test_bad_output_places(tmp_path, monkeypatch, make, out, needle):
         (tmp_path / "f").write_text("x")
     with pytest.raises(ScenarioError, match=needle):
         check_output_place(out)
+
+
+def test_a_table_cell_with_bars_keeps_its_columns():
+    import re
+
+    from atvsteer.scenarios.output import md_row
+
+    row = md_row(["fig07", "max |F2 - F1|/G = 1.5e-10", "yes"])
+    assert len(re.findall(r"(?<!\\)\|", row)) == 4  # three cells, four unescaped bars
+    assert "\\|F2 - F1\\|" in row
