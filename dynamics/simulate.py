@@ -479,8 +479,8 @@ def _polish(model, X, Z, U, P, tol=5e-10, outputs=None):
     the samples (default ``model.dae``).
     """
     n = len(X)
-    fn = _mapped(model, model.dae if outputs is None else outputs, n)
-    ev = _call(model, fn, {"x": X, "z": Z, "u": U, "p": P.T}, ("alg", "y"))
+    ev = _call_rows(model, model.dae if outputs is None else outputs,
+                    {"x": X, "z": Z, "u": U, "p": P.T}, ("alg", "y"))
     Zn = Z.copy()
     ALG = ev["alg"].reshape(n, model.nz)
     Y = ev["y"]
@@ -549,6 +549,12 @@ def _call(model: Model, fn: ca.Function, inputs: dict, outputs: tuple[str, ...])
     return res
 
 
+#: Most rows of one mapped evaluation (:func:`_call_rows`). Building ``fn.map(n)``
+#: costs about 6.5 us per row (0.47 s for the 72,000 rows of an hour at 0.05 s), so
+#: long runs are evaluated in blocks of one map built once.
+ROW_BLOCK = 4096
+
+
 def _mapped(model: Model, fn: ca.Function, n: int) -> ca.Function:
     """``fn.map(n)``, kept on the model."""
     key = ("map", fn.name(), id(fn), n)
@@ -557,16 +563,48 @@ def _mapped(model: Model, fn: ca.Function, n: int) -> ca.Function:
     return model.cache[key]
 
 
+def _call_rows(model: Model, fn: ca.Function, inputs: dict,
+               outputs: tuple[str, ...]) -> dict:
+    """``fn`` (of one row) at every row of ``inputs``, arrays of n rows; (n, k) outputs.
+
+    Evaluated by a map of a power-of-two block of rows (at most :data:`ROW_BLOCK`),
+    the last block padded with copies of its last row, so that a run of any length
+    builds a few maps once instead of one per length. Each row is evaluated alone, so
+    the values are those of ``fn.map(n)`` to the last bit.
+    """
+    n = len(next(iter(inputs.values())))
+    block = min(ROW_BLOCK, 1 << max(n - 1, 0).bit_length())
+    mapped = _mapped(model, fn, block)
+    out: dict[str, np.ndarray] = {}
+    for start in range(0, n, block):
+        m = min(block, n - start)
+        args = {}
+        for name, val in inputs.items():
+            part = np.asarray(val, float)[start:start + m]
+            if m < block:
+                part = np.concatenate([part, np.repeat(part[-1:], block - m, axis=0)])
+            args[name] = part
+        res = _call(model, mapped, args, outputs)
+        for name in outputs:
+            if name not in out:
+                out[name] = np.empty((n, *res[name].shape[1:]))
+            out[name][start:start + m] = res[name][:m]
+    return out
+
+
 def _inputs(model: Model, program: Program, times) -> np.ndarray:
     """The program's inputs at ``times`` (s), shape (len(times), nu)."""
-    key = ("inputs", program.key, len(program.q), len(times))
+    key = ("inputs", program.key, len(program.q))
     if key not in model.cache:
         t = ca.SX.sym("t")
         q = ca.SX.sym("q", len(program.q))
-        model.cache[key] = ca.Function("u", [t, q], [program.fn(t, q)]).map(len(times))
-    fn = model.cache[key]
-    args = {"i0": np.asarray(times, float), "i1": np.tile(program.q, (len(times), 1))}
-    return _call(model, fn, args, ("o0",))["o0"].reshape(len(times), model.nu)
+        model.cache[key] = ca.Function("u", [t, q], [program.fn(t, q)])
+    times = np.atleast_1d(np.asarray(times, float))
+    if not times.size:
+        return np.zeros((0, model.nu))
+    args = {"i0": times, "i1": np.tile(program.q, (len(times), 1))}
+    return _call_rows(model, model.cache[key], args, ("o0",))["o0"].reshape(
+        len(times), model.nu)
 
 
 def _program_dae(model: Model, program: Program) -> dict:

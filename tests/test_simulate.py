@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from conftest import model_for
 
+from atvsteer.dynamics import build_model, vehicle_from_preset
 from atvsteer.dynamics.programs import constant, ramp_hold, track_ramp
 from atvsteer.dynamics.simulate import SimResult, WheelLiftWarning, simulate, summary
 
@@ -169,3 +170,19 @@ def test_zoh_on_idas_agrees_with_radau():
     np.testing.assert_allclose(b.t, a.t[::4], atol=1e-12)
     np.testing.assert_allclose(b["x_front"], a["x_front"][::4], atol=1e-7)
     np.testing.assert_allclose(b["zeta"], a["zeta"][::4], atol=1e-8)
+
+
+def test_rows_in_blocks_equal_one_map_to_the_bit():
+    """Long runs evaluate the model in blocks of one cached map (the last one padded)."""
+    from atvsteer.dynamics.simulate import ROW_BLOCK, _call, _call_rows
+
+    m = build_model(vehicle_from_preset("scale_model", "articulated"))
+    rng = np.random.default_rng(3)
+    for n in (1, 7, ROW_BLOCK, ROW_BLOCK + 5):
+        args = {"x": rng.normal(size=(n, m.nx)), "z": rng.normal(size=(n, m.nz)),
+                "u": rng.normal(size=(n, m.nu)), "p": np.tile(m.p_value(), (n, 1))}
+        blocks = _call_rows(m, m.dae, args, ("alg", "y"))
+        whole = _call(m, m.dae.map(n), args, ("alg", "y"))
+        for k in ("alg", "y"):
+            assert blocks[k].shape == whole[k].shape
+            assert np.array_equal(blocks[k], whole[k], equal_nan=True), (n, k)
