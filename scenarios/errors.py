@@ -5,7 +5,7 @@ from __future__ import annotations
 import difflib
 
 __all__ = ["ScenarioError", "did_you_mean", "short_repr", "clean_loc", "validation_line",
-           "table_error"]
+           "validate_table"]
 
 
 class ScenarioError(ValueError):
@@ -59,6 +59,15 @@ def validation_line(err, section: str = "", allowed=None) -> str:
     return f"{key}: {e['msg']}, got {short_repr(e.get('input'))}"
 
 
-def table_error(src, section: str, err, model) -> ScenarioError:
-    """The one-line error of table ``section`` of file ``src`` that failed pydantic ``model``."""
-    return ScenarioError(f"{src}: {validation_line(err, section, model.model_fields)}")
+def validate_table(model, raw, src, section: str):
+    """Table ``section`` of file ``src`` validated by the pydantic ``model``.
+
+    Raises the one-line :class:`ScenarioError` naming the offending key if it fails.
+    """
+    import pydantic
+
+    try:
+        return model.model_validate(raw)
+    except pydantic.ValidationError as err:
+        raise ScenarioError(f"{src}: {validation_line(err, section, model.model_fields)}") \
+            from None

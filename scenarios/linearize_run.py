@@ -18,14 +18,13 @@ import math
 from typing import Annotated
 
 import numpy as np
-import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.dynamics.model import build_model
 from atvsteer.dynamics.response import ResponseSweep, response_sweep
 from atvsteer.dynamics.steering import steering_of
 
-from .errors import ScenarioError, validation_line
+from .errors import ScenarioError, validate_table
 from .loader import LIMITS, Scenario
 
 __all__ = ["LinearizeSpec", "linearize_spec", "run_linearize", "write_linearize"]
@@ -59,11 +58,7 @@ def linearize_spec(s: Scenario) -> tuple[LinearizeSpec, list[float], list[float]
         One line naming the offending key or value.
     """
     src = s.source
-    try:
-        spec = LinearizeSpec.model_validate(s.doc.linearize or {})
-    except pydantic.ValidationError as err:
-        raise ScenarioError(f"{src}: " + validation_line(err, "linearize",
-                                                         LinearizeSpec.model_fields)) from None
+    spec = validate_table(LinearizeSpec, s.doc.linearize or {}, src, "linearize")
     lo, hi = spec.omega
     if not lo < hi:
         raise ScenarioError(f"{src}: linearize.omega: [{lo:g}, {hi:g}] must be increasing")

@@ -10,13 +10,12 @@ import dataclasses
 import math
 from typing import Annotated, Any, Literal
 
-import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance, Patch
 from atvsteer.ocp.mpc import MpcOptions
 
-from .errors import ScenarioError, table_error
+from .errors import ScenarioError, validate_table
 from .loader import Scenario, parse_scenario
 
 __all__ = ["MpcSpec", "DisturbanceSpec", "mpc_options", "load_disturbance"]
@@ -55,10 +54,7 @@ def mpc_options(s: Scenario) -> MpcOptions | None:
     if s.doc.mpc is None:
         return None
     src = s.source
-    try:
-        spec = MpcSpec.model_validate(s.doc.mpc)
-    except pydantic.ValidationError as err:
-        raise table_error(src, "mpc", err, MpcSpec) from None
+    spec = validate_table(MpcSpec, s.doc.mpc, src, "mpc")
     try:
         return MpcOptions(**spec.model_dump())
     except ValueError as err:
@@ -75,10 +71,7 @@ def load_disturbance(s: Scenario, data: dict, nominal) -> Disturbance | None:
     if s.doc.disturbance is None:
         return None
     src = s.source
-    try:
-        spec = DisturbanceSpec.model_validate(s.doc.disturbance)
-    except pydantic.ValidationError as err:
-        raise table_error(src, "disturbance", err, DisturbanceSpec) from None
+    spec = validate_table(DisturbanceSpec, s.doc.disturbance, src, "disturbance")
     for k in spec.noise:
         if k not in NOISE_KEYS:
             raise ScenarioError(f"{src}: disturbance.noise.{k}: allowed are "

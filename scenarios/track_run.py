@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.dynamics.io import write_rows
@@ -44,7 +43,7 @@ from atvsteer.ocp.problem import Problem
 from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, TrackResult, plan_and_track
 from atvsteer.ocp.transcription import MultipleShooting
 
-from .errors import ScenarioError, table_error
+from .errors import ScenarioError, validate_table
 from .loader import Scenario, parse_scenario, read_toml
 from .ocp_run import problem_from_scenario
 
@@ -151,10 +150,7 @@ def load_track(path) -> TrackJob:
         raise ScenarioError(f"{src}: design: a co-design profile is not tracked here; "
                             "optimise the design first, set its values in the scenario, "
                             "then track")
-    try:
-        spec = TrackSpec.model_validate(s.doc.track or {})
-    except pydantic.ValidationError as err:
-        raise table_error(src, "track", err, TrackSpec) from None
+    spec = validate_table(TrackSpec, s.doc.track or {}, src, "track")
     base_pr, tr, options = problem_from_scenario(s)
     plan = dataclasses.replace(base_pr, tolerance=base_pr.tolerance * (1 - spec.margin))
     weights = LqrWeights(**spec.weights.model_dump(), dt=spec.dt)
@@ -165,10 +161,7 @@ def load_track(path) -> TrackJob:
     disturbance = load_disturbance(s, data, nominal)
     rob, samples, points = None, [], []
     if s.doc.robustness is not None:
-        try:
-            rob = RobustnessSpec.model_validate(s.doc.robustness)
-        except pydantic.ValidationError as err:
-            raise table_error(src, "robustness", err, RobustnessSpec) from None
+        rob = validate_table(RobustnessSpec, s.doc.robustness, src, "robustness")
         for key in rob.vary:
             if key not in GROUPS and nominal(key) is None:
                 raise ScenarioError(f"{src}: robustness.vary.{key}: no numeric parameter "
@@ -196,10 +189,7 @@ def load_truth(s: Scenario, data: dict, src: str):
 
     Returns (truth Problem, ``nominal(key)``: the scenario's numeric value of a key).
     """
-    try:
-        spec = TrackSpec.model_validate(s.doc.track or {})
-    except pydantic.ValidationError as err:
-        raise table_error(src, "track", err, TrackSpec) from None
+    spec = validate_table(TrackSpec, s.doc.track or {}, src, "track")
     nominal = _nominal(s)
     for key in spec.truth:
         if key in ("layout", "preset") or (key != "speed" and nominal(key) is None):
