@@ -22,6 +22,9 @@ sample_dt = 0.05
 [steering]
 rate = 2.0
 hold = 20.0
+[integrator]
+method = "radau"
+step = 0.01
 """
 
 
@@ -82,11 +85,19 @@ def test_sigint_during_ipopt_solve(tmp_path):
 
 
 def test_sigint_during_a_long_integration(tmp_path, tmp_path_factory):
-    # an empty cache of compiled code, so the run is uncompiled: about 6 s for LONG_SIM
-    # (the compiled model code, once built, runs it in under a second)
+    # 360,000 fixed Radau steps with an empty cache of compiled code: minutes of
+    # integration, so the interrupt lands in it however fast the machine is. The test
+    # waits for the progress bar's first update (written with carriage returns, so read
+    # by the character) rather than for a fixed time: a sleep raced the run's end once
+    # the simulator got faster.
     cache = str(tmp_path_factory.mktemp("empty_cache"))
     proc, out = _start(tmp_path, "simulate", LONG_SIM, ATVSTEER_CACHE=cache)
-    time.sleep(4.0)  # imports, model build, then IDAS
+    seen = ""
+    while "s simulated" not in seen:
+        ch = proc.stderr.read(1)
+        if not ch:
+            pytest.fail(f"the simulation ended before its progress showed: {seen[-300:]}")
+        seen += ch
     assert proc.poll() is None, "the simulation finished before the interrupt"
     _assert_interrupted(proc, out, tmp_path)
 
