@@ -1,6 +1,16 @@
 """Figures of a simulation result. Each function takes a result and returns the figure.
 
 Each takes ``ax=``: the axes to draw into, else it makes a new figure.
+
+A line of more than :data:`DRAW_ROWS` points (an hour of output every 0.05 s has 72,000)
+is drawn from a subset of its points that draws the same picture: a series against time
+from the smallest and largest value of each of :data:`DRAW_BINS` equal slices of its rows
+(with the first and last row), a path in the plane without the points and segments that
+fall, to within 1/:data:`DRAW_CELLS` of the plot's extent, on ones already drawn (a path
+driven round many times is drawn once). A slice or cell is a fraction of a pixel at the
+figures' size, so the reduction cannot be seen; it saves most of the drawing time of
+long runs (matplotlib's legend placement and layout visit every point). A line with a
+non-finite value is drawn whole. The data files are never reduced.
 """
 
 from __future__ import annotations
@@ -10,7 +20,61 @@ import numpy as np
 from .simulate import SimResult
 
 __all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power", "subplots",
-           "same_line"]
+           "same_line", "DRAW_ROWS", "DRAW_BINS", "DRAW_CELLS"]
+
+#: Lines of more points than this are drawn from a subset of them (module docstring).
+DRAW_ROWS = 10_000
+#: Slices of a long series against time, each drawn from its smallest and largest value.
+DRAW_BINS = 2_500
+#: Cells per extent of a long path: points and segments inside drawn cells are dropped.
+DRAW_CELLS = 5_000
+
+
+def _series(t, y):
+    """(t, y) to draw: the min-max envelope of DRAW_BINS slices of a long series."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    n = len(y)
+    if n <= DRAW_ROWS or not np.all(np.isfinite(y)):
+        return t, y
+    k = -(-n // DRAW_BINS)  # rows per slice
+    m = -(-n // k)
+    padded = np.concatenate([y, np.repeat(y[-1], m * k - n)]).reshape(m, k)
+    base = np.arange(m) * k
+    idx = np.concatenate([[0], base + padded.argmin(axis=1), base + padded.argmax(axis=1),
+                          [n - 1]])
+    idx = np.unique(np.minimum(idx, n - 1))
+    return t[idx], y[idx]
+
+
+def _trace(x, y):
+    """(x, y) to draw of a long path: what falls on drawn cells left out (NaN breaks)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n = len(x)
+    if n <= DRAW_ROWS or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        return x, y
+    h = max(float(np.ptp(x)), float(np.ptp(y))) / DRAW_CELLS
+    if h == 0.0:
+        return x[[0, -1]], y[[0, -1]]
+    ix = np.floor((x - x.min()) / h).astype(np.int64)
+    iy = np.floor((y - y.min()) / h).astype(np.int64)
+    cell = ix * (int(iy.max()) + 1) + iy
+    # 1. a run of points in one cell: its first point (and the path's last)
+    keep = np.ones(n, bool)
+    keep[1:] = cell[1:] != cell[:-1]
+    keep[-1] = True
+    x, y, cell = x[keep], y[keep], cell[keep]
+    # 2. a segment between two cells already joined (either way round): left out
+    a, b = np.minimum(cell[:-1], cell[1:]), np.maximum(cell[:-1], cell[1:])
+    pair = a * (int(cell.max()) + 1) + b
+    first = np.zeros(len(pair), bool)
+    first[np.unique(pair, return_index=True)[1]] = True
+    need = np.zeros(len(x), bool)
+    need[:-1] |= first
+    need[1:] |= first
+    brk = np.zeros(len(x), bool)  # a break after a point whose next segment is left out
+    brk[:-1] = need[:-1] & ~first
+    pos = np.cumsum(need)[brk]  # insert positions in the kept points
+    return (np.insert(x[need], pos, np.nan), np.insert(y[need], pos, np.nan))
 
 
 def subplots(*args, figsize=None, ax=None, **kwargs):
@@ -47,9 +111,9 @@ def _two(res: SimResult) -> bool:
 def plot_paths(res: SimResult, title: str = "", ax=None):
     """Paths of the CGs in the ground frame (m), equal axes."""
     fig, ax = subplots(figsize=(6, 5), ax=ax)
-    ax.plot(res["x_front"], res["y_front"], label="front CG")
+    ax.plot(*_trace(res["x_front"], res["y_front"]), label="front CG")
     if _two(res):
-        ax.plot(res["x_rear"], res["y_rear"], "--", label="rear CG")
+        ax.plot(*_trace(res["x_rear"], res["y_rear"]), "--", label="rear CG")
     ax.set_xlabel("X (m)")
     ax.set_ylabel("Y (m)")
     ax.set_aspect("equal", adjustable="datalim")
@@ -66,10 +130,10 @@ def plot_forces(res: SimResult, title: str = "", ax=None):
     for unit, ls in zip(units, ("-", "--"), strict=False):
         left, right = res[f"FG_{unit}_left"], res[f"FG_{unit}_right"]
         if same_line(left, right):  # one line, said so: no legend entry without a line
-            ax.plot(res.t, left, ls, label=f"{unit} F1/G = F2/G (left = right)")
+            ax.plot(*_series(res.t, left), ls, label=f"{unit} F1/G = F2/G (left = right)")
             continue
         for side, label in (("left", "F1/G (left)"), ("right", "F2/G (right)")):
-            ax.plot(res.t, res[f"FG_{unit}_{side}"], ls, label=f"{unit} {label}")
+            ax.plot(*_series(res.t, res[f"FG_{unit}_{side}"]), ls, label=f"{unit} {label}")
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("sprocket force F/G (-)")
@@ -83,8 +147,8 @@ def plot_articulation(res: SimResult, title: str = "", ax=None):
     """Articulation (hitch) angle and its rate against time, deg and deg/s."""
     fig, ax = subplots(figsize=(7, 4), ax=ax)
     if _two(res):
-        ax.plot(res.t, np.rad2deg(res["zeta"]), label="zeta (deg)")
-        ax.plot(res.t, np.rad2deg(res["zeta_rate"]), "--", label="d zeta/dt (deg/s)")
+        ax.plot(*_series(res.t, np.rad2deg(res["zeta"])), label="zeta (deg)")
+        ax.plot(*_series(res.t, np.rad2deg(res["zeta_rate"])), "--", label="d zeta/dt (deg/s)")
         ax.legend()
     else:
         ax.text(0.5, 0.5, "single vehicle: no articulation", ha="center",
@@ -98,8 +162,8 @@ def plot_articulation(res: SimResult, title: str = "", ax=None):
 def plot_slip_power(res: SimResult, title: str = "", ax=None):
     """Slip power (W) against time, with the sprocket power for scale."""
     fig, ax = subplots(figsize=(7, 4), ax=ax)
-    ax.plot(res.t, res["slip_power"], label="slip power")
-    ax.plot(res.t, res["sprocket_power"], "--", label="sprocket power")
+    ax.plot(*_series(res.t, res["slip_power"]), label="slip power")
+    ax.plot(*_series(res.t, res["sprocket_power"]), "--", label="sprocket power")
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("power (W)")
     ax.grid(True, alpha=0.3)
