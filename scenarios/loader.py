@@ -49,7 +49,7 @@ _FORBID = ConfigDict(extra="forbid")
 #: beyond the paper's cases and what a design study needs, and within what one run on
 #: a 2-core machine finishes in minutes and writes in tens of MB.
 LIMITS = {
-    "duration_s": 3600.0,  # one hour of driving (about 10 s of wall time)
+    "duration_s": 3600.0,  # one hour of driving (about 3 s with IDAS on compiled code)
     "samples": 200_000,  # rows of timeseries.csv (about 150 MB of CSV)
     "radau_steps": 400_000,  # fixed Radau IIA steps of one simulation
     "sweep_values": 2000,  # points of a steady sweep
