@@ -16,7 +16,8 @@ start state and the window's curvature are NLP parameters, set at every sample.
   :data:`~ocp.strategies.WARM_OPTIONS`) to ``tol`` with at most ``max_iter``
   iterations; ``rti`` makes one SQP iteration per sample (CasADi's ``sqpmethod``, the
   exact Hessian of the Lagrangian regularised to be convex, its QP solved by the
-  ``qp`` solver CasADi ships), the real-time iteration of Diehl et al. (2005).
+  ``qp`` solver CasADi ships, PIQP by default), the real-time iteration of Diehl et al.
+  (2005).
 - **A failed step** (the solver reports failure, or its answer violates a constraint
   by more than :data:`STEP_VIOLATION`) applies the previous plan's controls at the
   current arc length and says so in the step record; the loop never stops on it.
@@ -106,7 +107,12 @@ class MpcOptions:
         Weight of the soft corridor's penalty (the objective terms are about 1 over a
         window).
     qp : str
-        The QP solver of the rti mode (a CasADi ``conic`` plugin).
+        The QP solver of the rti mode (a CasADi ``conic`` plugin). Default PIQP (a
+        sparse proximal interior-point method). Measured on the full-size lane change
+        (``benchmarks/bench_mpc.py``, 2026-12-15): median steps of 25 ms against OSQP's
+        47 ms (articulated), 18 against 20 ms (single), 45 against 76 ms (coupled), and
+        a p99 of 116 ms on the single vehicle against OSQP's 1,462 ms, whose QP failed
+        there and the step was solved again to convergence.
     """
 
     mode: str = "converged"
@@ -117,7 +123,7 @@ class MpcOptions:
     tol: float = 1e-6
     margin: float = 0.1
     corridor_weight: float = 1e2
-    qp: str = "osqp"
+    qp: str = "piqp"
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -429,7 +435,8 @@ def _qp_options(qp: str) -> dict:
     table: dict[str, dict] = {"osqp": {"osqp": {"verbose": False, "eps_abs": 1e-5, "eps_rel": 1e-5,
                               "max_iter": 20000, "polish": True}, "error_on_fail": False},
             "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
-            "hpipm": {"error_on_fail": False}}
+            "hpipm": {"error_on_fail": False},
+            "piqp": {"piqp": {"verbose": False}, "error_on_fail": False}}
     return table.get(qp, {"error_on_fail": False})
 
 

@@ -10,7 +10,7 @@ max_iter = 6            # converged mode: iteration cap of a step
 tol = 1e-6              # converged mode: IPOPT's tolerance
 margin = 0.1            # share of the corridor half-width kept free (soft limit)
 corridor_weight = 100.0 # weight of the soft corridor's penalty
-qp = "osqp"             # rti mode: CasADi's QP solver
+qp = "piqp"             # rti mode: CasADi's QP solver
 
 [disturbance]           # acts on the plant of every strategy (track and mpc)
 seed = 0
