@@ -261,6 +261,7 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
             message = (f"integrator failed after t = {t_fail:g} s "
                        f"({found.group(1) if found else str(err).splitlines()[-1][-80:]})")
             break
+        check()  # a signal swallowed by a call that did not fail
         xf, zf = res["xf"], res["zf"]
         # a breakpoint may fall between samples: integrate to it, do not write it; one
         # within 1e-9 s of the segment's start sample (already written) is no new sample
@@ -394,6 +395,7 @@ class ZohStepper:
         u1 = u if u_end is None else np.ravel(u_end)
         with c_stderr_held(keep_on_error=False):  # the caller retries or reports it
             r = self.integ(x0=x, z0=z, p=np.concatenate([[duration], u, u1, np.ravel(p)]))
+        check()  # a signal swallowed by a call that did not fail
         return np.array(r["xf"]).T, np.array(r["zf"]).T
 
 
@@ -706,6 +708,9 @@ class _RadauChain:
             pk = ca.DM(p)
             pk[0] += ta
             r = integ(x0=x, z0=z, p=pk)
+            # a signal that CasADi's Newton iteration swallowed without failing the call
+            # (measured: a Ctrl-C then went unnoticed to the end of an hour's run)
+            check()
             x, z = np.array(r["xf"]).ravel(), np.array(r["zf"]).ravel()
             xs.append(x)
             zs.append(z)

@@ -132,3 +132,28 @@ def test_c_stderr_is_replayed_unless_a_signal_broke_the_call(capfd, monkeypatch)
         os.write(2, b"At t = 0.1, the residual function failed unrecoverably.\n")
         interrupt._STATE["hit"] = True  # a Ctrl-C arrived during the call
     assert capfd.readouterr().err == ""  # dropped: the command says it in one line
+
+
+@pytest.mark.parametrize("method", ["radau", "idas"])
+def test_a_signal_that_a_casadi_call_swallowed_stops_the_run_at_the_next_call(
+        default_int_handler, method):
+    """CasADi can run the signal handler inside a call and return normally (measured: a
+    Newton iteration of the Radau chain did, and a Ctrl-C went unnoticed to the end of an
+    hour's run). Every call is followed by :func:`check`, so the run stops at the next one.
+    """
+    from atvsteer.dynamics import build_model, interrupt, vehicle_from_preset
+    from atvsteer.dynamics.programs import ramp_hold
+    from atvsteer.dynamics.simulate import CHUNK, simulate
+
+    m = build_model(vehicle_from_preset("scale_model", "articulated"))
+    seen = []
+
+    def swallowed(t):  # after the first segment: as if a call had swallowed a signal
+        seen.append(t)
+        interrupt._STATE["hit"] = True
+
+    dt = 0.05
+    with pytest.raises(KeyboardInterrupt):
+        simulate(m, ramp_hold(m, 0.2, 0.05), 3 * CHUNK * dt, dt, method=method,
+                 progress=swallowed, compile=False)
+    assert len(seen) == 1  # stopped in the second of three segments, not at the end
