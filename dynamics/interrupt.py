@@ -3,9 +3,10 @@
 CasADi's integrators, rootfinders and NLP solvers catch the KeyboardInterrupt that
 Python raises on SIGINT and report it as a failure (IDAS raises a RuntimeError,
 IPOPT returns ``NonIpopt_Exception_Thrown``). A caller that retries failures or writes
-a failed run's diagnostics would then carry on as if nothing had been asked. Inside
-:func:`interruptible` a SIGINT is also recorded, and :func:`check` (called after every
-CasADi call whose failure is handled) turns the record back into a
+a failed run's diagnostics would then carry on as if nothing had been asked; a call can
+also run the handler and return normally. Inside :func:`interruptible` a SIGINT is also
+recorded, and :func:`check` (called after every CasADi call whose failure is handled,
+and after every call of a long integration loop) turns the record back into a
 ``KeyboardInterrupt``.
 
 SIGTERM (what ``timeout``, a batch scheduler or ``kill`` sends) is treated the same

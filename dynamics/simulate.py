@@ -708,8 +708,8 @@ class _RadauChain:
             pk = ca.DM(p)
             pk[0] += ta
             r = integ(x0=x, z0=z, p=pk)
-            # a signal that CasADi's Newton iteration swallowed without failing the call
-            # (measured: a Ctrl-C then went unnoticed to the end of an hour's run)
+            # a signal that the call swallowed without failing (read from one test run:
+            # a Ctrl-C went unnoticed while the run went on for a minute and more)
             check()
             x, z = np.array(r["xf"]).ravel(), np.array(r["zf"]).ravel()
             xs.append(x)

@@ -136,16 +136,17 @@ def test_c_stderr_is_replayed_unless_a_signal_broke_the_call(capfd, monkeypatch)
 
 @pytest.mark.parametrize("method", ["radau", "idas"])
 def test_a_signal_that_a_casadi_call_swallowed_stops_the_run_at_the_next_call(
-        default_int_handler, method):
-    """CasADi can run the signal handler inside a call and return normally (measured: a
-    Newton iteration of the Radau chain did, and a Ctrl-C went unnoticed to the end of an
-    hour's run). Every call is followed by :func:`check`, so the run stops at the next one.
+        default_int_handler, method, monkeypatch):
+    """CasADi can run the signal handler inside a call and return normally (read from one
+    test run, where a Radau simulation went on for over a minute after a Ctrl-C). Every
+    call is followed by :func:`check`, so the run stops at the next one.
     """
     from atvsteer.dynamics import build_model, interrupt, vehicle_from_preset
     from atvsteer.dynamics.programs import ramp_hold
     from atvsteer.dynamics.simulate import CHUNK, simulate
 
     m = build_model(vehicle_from_preset("scale_model", "articulated"))
+    monkeypatch.setitem(interrupt._STATE, "hit", False)  # restored afterwards
     seen = []
 
     def swallowed(t):  # after the first segment: as if a call had swallowed a signal

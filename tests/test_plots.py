@@ -40,8 +40,10 @@ def _changed(a, b):
 def test_short_lines_are_drawn_whole():
     t = np.linspace(0, 1, plots.DRAW_ROWS)
     y = np.sin(40 * t)
-    assert _series(t, y)[0] is not None and np.array_equal(_series(t, y)[1], y)
-    assert np.array_equal(_trace(t, y)[0], t)
+    ts, ys = _series(t, y)
+    assert np.array_equal(ts, t) and np.array_equal(ys, y)
+    xs, ys = _trace(t, y)
+    assert np.array_equal(xs, t) and np.array_equal(ys, y)
 
 
 def test_a_long_noisy_series_keeps_each_slice_extremes_and_its_picture():
