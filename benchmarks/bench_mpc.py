@@ -5,13 +5,16 @@ The full-size lane change (articulated, 3.5 m over 30 m at 2 m/s, minimal slip),
 model (no disturbance) and on the disturbed plant of ``scenarios/cases/mpc_lane_change.toml``
 (15 % heavier, a mu0 = 0.45 patch, measurement noise), in each mode. Prints per mode and
 plant the step-time percentiles (the whole step: shift, parameters, solve), the ratio
-p99 / sample time, iterations and fallbacks, and the slip over the nominal optimum (the
-optimum on the plan model) and over the optimum of a vehicle of the plant's mass (15 %
-heavier, no patch: the OCP has no terrain patches). The second shows how much of the
-extra slip is the heavier vehicle's own: the model's slip energy scales with the mass
-(the friction law is proportional to the load), so that optimum has 1.15 times the
-nominal slip. It is not a bound on what the disturbed plant can reach: low friction
-lowers the optimum's slip (mu0 = 0.45 on the whole path: 0.79 times the nominal).
+p99 / sample time, iterations and fallbacks, and the slip over three optima:
+
+- the nominal optimum (on the plan model);
+- the optimum of a vehicle of the plant's mass (15 % heavier, no patch): the model's
+  slip energy scales with the mass (the friction law is proportional to the load), so
+  that optimum has 1.15 times the nominal slip;
+- the clairvoyant optimum: the plant's mass on the plant's ground, the patch known to
+  the optimiser (``Problem.patches``) and no noise. This is the slip an optimal steering
+  of the disturbed plant reaches with the disturbance known in advance, the fair
+  reference of "at most 10 % more slip" on a disturbed case.
 
 Run: ``python benchmarks/bench_mpc.py [intervals [mode ...]]``. Goals (issue 22): ``rti``
 p99 under 10 ms (ratio 0.1), ``converged`` p99 under the sample time (ratio 1) on one core.
@@ -43,14 +46,19 @@ def main(intervals: int = 40) -> None:
                                                              "rear.mass": 1.15 * v.rear.mass}))
     best_heavy = atv.solve(heavy, atv.MultipleShooting(60), model=m)
     s_heavy = run_metrics(best_heavy.resim, heavy, heavy.vehicle.total_weight)["slip"]
-    dist = Disturbance((Patch(8.0, 16.0, {"terrain.mu0": 0.45}),),
-                       {"e_y": 0.005, "e_psi": 0.002}, seed=0)
+    patch = Patch(8.0, 16.0, {"terrain.mu0": 0.45})
+    dist = Disturbance((patch,), {"e_y": 0.005, "e_psi": 0.002}, seed=0)
+    ground = dataclasses.replace(heavy, patches=(patch,))
+    clair = atv.solve(ground, atv.MultipleShooting(60), model=m)
+    s_clair = run_metrics(clair.resim, ground, ground.vehicle.total_weight)["slip"]
     print(f"lane change, {intervals}-interval horizon, sample 0.1 s; nominal optimum slip "
           f"{s_nom:.0f} J; optimum at the plant's mass {s_heavy:.0f} J "
-          f"({s_heavy / s_nom:.4f} of nominal)")
+          f"({s_heavy / s_nom:.4f} of nominal); clairvoyant optimum (the plant's mass, the "
+          f"patch known) {s_clair:.0f} J ({s_clair / s_nom:.4f} of nominal"
+          f"{'' if clair.success else ', FAILED: ' + clair.summary.status})")
     print(f"{'mode':10s} {'plant':9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} "
           f"{'p99/sample':>10s} {'iter':>5s} {'fallb':>5s} {'peak e_y':>8s} {'slip/nom':>8s} "
-          f"{'slip/mass opt':>13s}")
+          f"{'slip/mass opt':>13s} {'slip/clairv.':>12s}")
     for mode in sys.argv[2:] or ("converged", "rti"):
         o = MpcOptions(mode=mode, intervals=intervals)
         for label, truth, d in (("nominal", pr, None), ("disturbed", heavy, dist)):
@@ -62,7 +70,8 @@ def main(intervals: int = 40) -> None:
                   f"{sm['step_p99_over_sample']:10.2f} {sm['mean_iterations']:5.1f} "
                   f"{sm['fallbacks']:5d} {met['max_abs_e_y_m']:8.4f} "
                   f"{met['slip'] / s_nom:8.3f} "
-                  f"{met['slip'] / (s_heavy if truth is heavy else s_nom):13.3f}")
+                  f"{met['slip'] / (s_heavy if truth is heavy else s_nom):13.3f} "
+                  f"{met['slip'] / (s_clair if truth is heavy else s_nom):12.3f}")
 
 
 if __name__ == "__main__":

@@ -411,7 +411,8 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
     ``inputs_end[k]`` instead (first-order hold: an actuator state integrated from a
     piecewise-constant rate, as the skid-steering layouts' track speed difference).
 
-    Samples at ``substeps`` points in every interval (plus t = 0). This is how an
+    ``p``: the parameter vector, or one row per interval (a ground that changes on the
+    way). Samples at ``substeps`` points in every interval (plus t = 0). This is how an
     optimal control is re-simulated independently of the optimiser. With
     ``method="radau"`` an interval whose Newton iteration fails is redone with 2 and 4
     times finer Radau steps, then with IDAS (listed in ``stats["fallback_intervals"]``).
@@ -422,14 +423,20 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
     p = model.p_value() if p is None else np.asarray(p, float)
     inputs = np.atleast_2d(np.asarray(inputs, float))
     ends = inputs if inputs_end is None else np.atleast_2d(np.asarray(inputs_end, float))
+    # one parameter vector, or one per interval (the ground of each)
+    p_int = p if p.ndim == 2 else np.broadcast_to(p, (len(inputs), p.size))
+    if len(p_int) != len(inputs):
+        raise ValueError(f"p has {len(p_int)} rows for {len(inputs)} intervals")
     stepper = ZohStepper(model, method, substeps, rtol, atol, compile)
     start = time.perf_counter()
     x = np.asarray(x0, float)
+    p = p_int[0]
     z = np.array(model.solve_z(model.z_guess(x, inputs[0], p), x, inputs[0], p)).ravel()
-    ts, xs, zs, us = [0.0], [x], [z], [inputs[0]]
+    ts, xs, zs, us, ps = [0.0], [x], [z], [inputs[0]], [p]
     t0, success, message = 0.0, True, "ok"
     fallback = []
     for k, (T, u) in enumerate(zip(durations, inputs, strict=True)):
+        p = p_int[k]
         # the input jumps at the interval's start, and z with it: start consistent
         z = np.array(model.solve_z(z, x, u, p)).ravel()
         u1 = ends[k]
@@ -461,13 +468,15 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
         xs += list(X)
         zs += list(Z)
         us += list(u + frac[:, None] * (u1 - u))
+        ps += [p] * substeps
         x, z, t0 = X[-1], Z[-1], t0 + T
     stats = {"method": method, "substeps_per_interval": substeps, "message": message,
              "fallback_intervals": fallback, "model_code": stepper.code.status}
-    res = result_from_states(model, ts, xs, zs, us, p, stats, warn=warn, start=start,
-                             outputs=stepper.code.outputs)
+    one = bool(np.all(p_int == p_int[0]))  # one parameter vector: the rows share it
+    res = result_from_states(model, ts, xs, zs, us, p_int[0] if one else np.array(ps), stats,
+                             warn=warn, start=start, outputs=stepper.code.outputs)
     res.success = success
-    return mark_immobile(model, _joint_events(model, res, p, warn))
+    return mark_immobile(model, _joint_events(model, res, p_int[0], warn))
 
 
 def _polish(model, X, Z, U, P, tol=5e-10, outputs=None):

@@ -68,9 +68,17 @@ def run_baseline(problem: Problem, model: Model, controller: PurePursuit = PureP
     Returns a :class:`SimResult` with the columns ``s_path`` and ``e_y`` (projection of
     the front CG on the path) added; ``substeps`` output points per control period.
     ``p``: the parameter vector of the vehicle driven (default: the problem's);
-    ``plant``: a disturbance bound to it (:mod:`ocp.disturbance`).
+    ``plant``: a disturbance bound to it (:mod:`ocp.disturbance`). Without either, the
+    vehicle drives on the problem's ground (:attr:`~ocp.problem.Problem.patches`).
     """
     spec = problem.spec
+    if problem.patches:
+        if p is not None or plant is not None:
+            raise ValueError("a problem with ground patches is driven on its own ground: "
+                             "give no p or plant")
+        from .disturbance import Disturbance
+
+        plant = Disturbance(problem.patches).plant(problem.vehicle, model)
     lf, lr = spec.pursuit_lengths(problem.vehicle)
     Ld = controller.lookahead or (lf + lr) / 4
     policy, columns = spec.baseline_policy(problem, model, controller, Ld, substeps)

@@ -176,6 +176,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     Xk, Uk, Vk, xN = T.variable_parts(W)
     hrow = ca.reshape(parts["h"], 1, N)
     kapm = ca.reshape(parts["kap"], T.npts, N)
+    pm = ca.reshape(parts["p"], -1, N)  # the parameters of each interval
     wt = parts["weights"] / parts["term_scale"]
     sc = ca.DM(T.stage_scale)
     F = cs.fn.map(N, "serial")
@@ -193,7 +194,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     zero_lam = ca.MX(nxo, N), ca.MX(n_eq, N), ca.MX(n_ineq, N)
     f_reg = T.regularisation(Uk, hrow, parts["reg"]) + T.extra_cost(W)
     # objective and gradient
-    out = F(Xk, Uk, Vk, hrow, kapm, parts["p"], parts["ufix"], sc, wt, *zero_lam)
+    out = F(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, wt, *zero_lam)
     f = ca.dot(wt, ca.sum2(out[3])) + f_reg
     grad = ca.vertcat(ca.reshape(out[4], -1, 1), ca.MX(nxo, 1)) + ca.gradient(f_reg, W)
     grad_f = ca.Function("nlp_grad_f", [W, P], [f, grad], ["x", "p"], ["f", "grad"])
@@ -211,7 +212,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     g = T.constraints(Xk, xN, parts["x0"], out[0], out[1], out[2])
     jac_g = ca.Function("nlp_jac_g", [W, P], [g, J_main + C], ["x", "p"], ["g", "jac"])
     # Hessian of the Lagrangian (upper triangle): stage blocks and the regularisation
-    outl = F(Xk, Uk, Vk, hrow, kapm, parts["p"], parts["ufix"], sc, lam_f * wt, -lgap, leq,
+    outl = F(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, lam_f * wt, -lgap, leq,
              lin)
     hess_blocks = ca.horzsplit(outl[6], nb) if N > 1 else [outl[6]]
     H_main = ca.diagcat(*hess_blocks, ca.MX(nxo, nxo))

@@ -49,7 +49,7 @@ from atvsteer.dynamics.simulate import SimResult
 from .disturbance import Disturbance
 from .drive import Actuated, drive
 from .path import Path
-from .problem import Problem
+from .problem import Problem, open_loop_only
 from .solver import OcpResult, guess_from_simulation, run_metrics, stage_code
 from .strategies import make_solver, violation
 from .transcription import TERMS, MultipleShooting, Transcribed
@@ -235,6 +235,7 @@ class Mpc:
                  options: MpcOptions = MpcOptions(), compile: bool = True):
         if nominal.resim is None:
             raise ValueError("the nominal optimum has no re-simulation to start from")
+        open_loop_only(problem, "mpc")
         self.problem, self.model, self.options = problem, model, options
         self.nominal = nominal
         o = options

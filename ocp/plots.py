@@ -8,11 +8,20 @@ of the optimal controls, markers the optimiser's nodes, grey the baseline contro
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from atvsteer.dynamics.plots import same_line, subplots
 
-__all__ = ["plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces", "plot_ocp_slip",
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from .disturbance import Patch
+
+__all__ = ["shade_patches", "plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces",
+           "plot_ocp_slip",
            "plot_compare_paths", "plot_compare_controls", "plot_compare_forces",
            "plot_compare_slip"]
 
@@ -39,9 +48,32 @@ def _path_axes(path, tolerance: float, color, ax=None):
     return fig, (ax, bx)
 
 
-def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None):
-    """Path with its corridor, both CGs (re-simulated), the nodes, the baseline."""
+def shade_patches(ax: Axes, patches: Sequence[Patch],
+                  where: Callable[[float], float] | None = None) -> None:
+    """Shade terrain patches (:class:`~ocp.disturbance.Patch`) on an axis of arc length.
+
+    ``where(s)``: the axis value at arc length ``s`` (default s itself; e.g. the time a
+    run passes it). The first three get a legend entry with their values.
+    """
+    for k, q in enumerate(patches):
+        what = ", ".join(f"{key} {val:g}" for key, val in q.values.items())
+        a, b = (q.start, q.end) if where is None else (where(q.start), where(q.end))
+        ax.axvspan(a, b, color="C4", alpha=0.12, label=f"patch: {what}" if k < 3 else None)
+
+
+def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None,
+                  patches: Sequence[Patch] = ()):
+    """Path with its corridor, both CGs (re-simulated), the nodes, the baseline.
+
+    ``patches``: the problem's ground patches, drawn on the path and shaded over e_y.
+    """
     fig, (ax, bx) = _path_axes(path, tolerance, "C2", ax)
+    for k, q in enumerate(patches):
+        s = np.linspace(q.start, min(q.end, path.length), 100)
+        px, py = path.to_cartesian(s, np.zeros_like(s))
+        what = ", ".join(f"{key} {val:g}" for key, val in q.values.items())
+        ax.plot(px, py, "-", color="C4", lw=6, alpha=0.3, solid_capstyle="butt",
+                label=f"patch: {what}" if k < 3 else None)
     if res.baseline is not None:
         ax.plot(res.baseline["x_front"], res.baseline["y_front"], "-", color="0.6", lw=1,
                 label="baseline front CG")
@@ -59,6 +91,7 @@ def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None):
     ax.legend(fontsize=7)
     ax.set_title(title or "Optimal path following")
     bx.axhspan(-tolerance * 100, tolerance * 100, color="C2", alpha=0.2)
+    shade_patches(bx, patches)
     if res.baseline is not None and "e_y" in res.baseline.columns:
         bx.plot(res.baseline["s_path"], res.baseline["e_y"] * 100, color="0.6", lw=1,
                 label="baseline")
@@ -145,9 +178,14 @@ def plot_ocp_forces(res, title: str = "", ax=None):
     return fig
 
 
-def plot_ocp_slip(res, title: str = "", ax=None):
-    """Slip power against time, optimal (re-simulated and nodes) and baseline."""
+def plot_ocp_slip(res, title: str = "", ax=None, patches: Sequence[Patch] = ()):
+    """Slip power against time, optimal (re-simulated and nodes) and baseline.
+
+    ``patches``: the problem's ground patches, shaded where the optimal run's front CG
+    is inside them (its node times).
+    """
     fig, ax = subplots(figsize=(9, 4.5), ax=ax)
+    shade_patches(ax, patches, lambda s: float(np.interp(s, res["s"], res["t"])))
     if res.resim is not None:
         ax.plot(res.resim.t, res.resim["slip_power"], "C0-", lw=1, label="optimal (re-sim.)")
     ax.plot(res["t"], res["slip_power"], "C0o", ms=2.5, label="optimiser nodes")

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from atvsteer.dynamics.model import bias_input
 from atvsteer.dynamics.params import Vehicle
@@ -22,8 +22,17 @@ from atvsteer.dynamics.params import Vehicle
 from .layouts import LAYOUT_OPTIONS, LayoutSpec, get_layout, option_owners
 from .path import Path
 
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import ArrayLike
+
+    from atvsteer.dynamics.model import Model
+
+    from .disturbance import Patch
+
 __all__ = ["Problem", "OBJECTIVES", "SOIL_OBJECTIVES", "TERMINALS", "PathReachError", "check_reach",
-           "min_turn_radius", "reach_text", "windowed_curvature"]
+           "min_turn_radius", "reach_text", "windowed_curvature", "ground_patches",
+           "parameters_along", "ground_edges", "open_loop_only"]
 
 #: End conditions of the front CG at the end of the path.
 TERMINALS = ("free", "on_path")
@@ -119,6 +128,12 @@ class Problem:
     layout : str
         The registered optimal-steering layout (:mod:`ocp.layouts`); empty: the one
         named as the vehicle's layout.
+    patches : tuple of Patch
+        Ground the planner knows (:class:`~ocp.disturbance.Patch`): pieces of the path,
+        in the front CG's arc length, where terrain keys of the vehicle's terrain model
+        (``terrain.mu0``, ``terrain.cohesion``, ... ; not ``gravity``) take other values.
+        The optimiser, the baseline run and the re-simulation all drive on it (see
+        :func:`parameters_along`); not overlapping.
 
     Notes
     -----
@@ -149,9 +164,11 @@ class Problem:
     hitch_max: float = math.radians(60.0)
     design: dict = dataclasses.field(default_factory=dict)
     layout: str = ""
+    patches: tuple = ()
 
     def __post_init__(self):
         v = self.vehicle
+        object.__setattr__(self, "patches", ground_patches(v, self.patches))
         spec = self.spec  # raises for a layout that is not registered
         spec.check(self)
         for name in LAYOUT_OPTIONS:
@@ -262,6 +279,75 @@ def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
         return "param", key
     raise ValueError(f"design.{key}: not a design variable (biases, drivetrain.torque_split, "
                      "numeric keys of [front], [rear], [joint], [terrain])")
+
+
+def ground_patches(vehicle: Vehicle, patches: Sequence[Patch]) -> tuple[Patch, ...]:
+    """``patches`` checked as ground a planner can know, sorted by their start.
+
+    Each must be a :class:`~ocp.disturbance.Patch` whose keys are terrain keys the
+    vehicle's terrain model reads (:attr:`~dynamics.params.TerrainParams.used_keys`) at
+    values the terrain accepts; the patches must not overlap. Raises ValueError naming
+    the patch and key.
+    """
+    from .disturbance import Disturbance, Patch
+
+    allowed = tuple(f"terrain.{k}" for k in vehicle.terrain.used_keys)
+    for i, q in enumerate(patches):
+        if not isinstance(q, Patch):
+            raise ValueError(f"patches[{i}] = {q!r}: a Patch (start, end, values)")
+        for k in q.values:
+            if k not in allowed:
+                why = (" (a factor on the plant's track speeds: a disturbance of the "
+                       "closed loop, not ground)" if k == "speed" else "")
+                raise ValueError(f"patches[{i}].{k}: not a key of the ground{why}; "
+                                 f"allowed are {', '.join(allowed)}")
+        try:
+            vehicle_with(vehicle, q.values)
+        except ValueError as err:
+            raise ValueError(f"patches[{i}]: {err}") from None
+    return Disturbance(tuple(patches)).patches  # sorted; raises where two overlap
+
+
+def parameters_along(problem: Problem, model: Model, s: ArrayLike,
+                     vehicle: Vehicle | None = None) -> np.ndarray:
+    """The model's parameter vector with the front CG at each arc length ``s`` (m).
+
+    Shape (len(s), parameters): ``vehicle``'s parameters (default the problem's), with
+    the values of the problem's patch (:attr:`Problem.patches`) that contains s (a patch
+    holds from its start, included, to its end, excluded). Assumption, as for the
+    plant's patches (:mod:`ocp.disturbance`): a patch acts on the whole vehicle while
+    the front CG is inside it.
+    """
+    import numpy as np
+
+    v = problem.vehicle if vehicle is None else vehicle
+    s = np.atleast_1d(np.asarray(s, float))
+    P = np.tile(model.p_value(v), (len(s), 1))
+    for q in problem.patches:
+        inside = (s >= q.start) & (s < q.end)
+        if np.any(inside):
+            P[inside] = model.p_value(vehicle_with(v, q.values))
+    return P
+
+
+def open_loop_only(problem: Problem, what: str) -> None:
+    """Refuse a problem with ground patches for a closed-loop run (``what``).
+
+    Assumption: the ground a closed loop meets is its plant's
+    (:class:`~ocp.disturbance.Disturbance` patches, ``[[disturbance.patches]]``), which
+    its controllers do not know; a plan on known ground (:attr:`Problem.patches`) is an
+    open-loop optimum (``optimize``, ``compare``, ``replay``, studies) for now.
+    """
+    if problem.patches:
+        raise ValueError(f"{what}: the plan has ground patches (ocp.patches), which the "
+                         "closed loop does not support; give the ground as "
+                         "disturbance.patches")
+
+
+def ground_edges(problem: Problem) -> list[float]:
+    """The ends of the problem's patches strictly inside the path, m (node positions)."""
+    L = problem.path.length
+    return sorted({e for q in problem.patches for e in (q.start, q.end) if 0 < e < L})
 
 
 def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:

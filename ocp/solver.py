@@ -35,7 +35,14 @@ from .guess import kinematic_run
 from .layouts import layout_for
 from .mesh import MESH_MIN_INTERVALS
 from .options import MAX_ITER, MAX_WALL_TIME, SolveOptions
-from .problem import OBJECTIVES, Problem, check_reach, integrands, vehicle_with
+from .problem import (
+    OBJECTIVES,
+    Problem,
+    check_reach,
+    integrands,
+    parameters_along,
+    vehicle_with,
+)
 from .strategies import FALLBACKS, Attempts, cold, make_solver, warm
 from .summary import Attempt, Objective, OcpSummary
 from .transcription import TERMS, MultipleShooting, Transcribed
@@ -406,7 +413,10 @@ def replay(columns: dict, problem: Problem, model: Model, substeps: int = RESIM_
     px, py = path.to_cartesian(s[:1], X[:1, lay.index("e_y")])
     pose = {"X": px[0], "Y": py[0], "theta": path.pose(s[:1])[2][0] + st0["e_psi"]}
     x0 = np.array([pose[n] if n in pose else st0[n] for n in model.state_names], float)
-    run = simulate_zoh(model, np.diff(t), uf, x0, model.p_value(vehicle), method="idas",
+    # each interval on its ground (the parameters at its start node)
+    p = parameters_along(problem, model, s[:-1], vehicle) if problem.patches else \
+        model.p_value(vehicle)
+    run = simulate_zoh(model, np.diff(t), uf, x0, p, method="idas",
                        substeps=substeps, warn=False, inputs_end=u_end)
     s_r, e_r = path.to_frenet(run["x_front"], run["y_front"], s_hint=np.interp(run.t, t, s))
     run.columns["s_path"], run.columns["e_y"] = s_r, e_r
@@ -444,7 +454,10 @@ def _node_outputs(T, model, X, U, p, vehicle):
     px, py = path.to_cartesian(s, st["e_y"])
     pose = {"X": px, "Y": py, "theta": path.pose(s)[2] + st["e_psi"]}
     xm = np.column_stack([pose[n] if n in pose else st[n] for n in model.state_names])
-    out = model.closed.map(N + 1)(xm.T, uf.T, np.tile(p.reshape(-1, 1), (1, N + 1)))
+    # the ground of the interval ahead (Problem.patches), the last node the last one's
+    P = parameters_along(T.problem, model, np.append(s[:-1], s[-2]) if N else s, vehicle) \
+        if T.problem.patches else np.tile(p.reshape(1, -1), (N + 1, 1))
+    out = model.closed.map(N + 1)(xm.T, uf.T, P.T)
     Y = np.array(out[1]).T
     return xm, uf, {n: Y[:, k] for k, n in enumerate(model.output_names)}
 

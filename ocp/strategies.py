@@ -211,7 +211,9 @@ def homotopy(at: Attempts, sol, info):
         return sol, info
     at.say("not converged: homotopy from eps_v x 10")
     T = at.T
-    i_eps = T.p_layout_index("p") + at.model.param_names.index("smoothing.slip_eps")
+    npar = len(at.model.param_names)
+    i_eps = T.p_layout_index("p") + at.model.param_names.index("smoothing.slip_eps") + \
+        npar * np.arange(T.N)  # on every interval
     P_h = at.P.copy()
     P_h[i_eps] *= 10
     sol_h, info_h = at.run(f"{at.guess}, eps_v x 10", at.w_guess, P=P_h)

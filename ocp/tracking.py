@@ -45,7 +45,7 @@ from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 from .baseline import PurePursuit, run_baseline
 from .drive import Actuated, drive, wrap
 from .layouts import Layout, layout_for
-from .problem import Problem
+from .problem import Problem, open_loop_only
 from .solver import OcpResult, run_metrics
 
 if TYPE_CHECKING:
@@ -184,6 +184,7 @@ def reference_from(result: OcpResult, problem: Problem, model: Model,
     """
     import control  # heavy: imported where it is used
 
+    open_loop_only(problem, "tracking")
     lay = layout_for(problem, model)
     names = lay.spec.lqr_states(lay)
     c = result.columns

@@ -12,6 +12,8 @@ import numpy as np
 
 from atvsteer.dynamics.plots import subplots
 
+from .plots import shade_patches
+
 __all__ = ["plot_track_offsets", "plot_track_controls", "plot_track_forces",
            "plot_robustness", "plot_mpc", "plot_robust_trade", "LABELS"]
 
@@ -31,7 +33,7 @@ def plot_track_offsets(runs: dict, ref, tolerance: float, plan_tolerance: float,
     """
     fig, ax = subplots(figsize=(8, 4.2), ax=ax)
     ax.axhspan(-tolerance * 100, tolerance * 100, color="0.85", label="corridor")
-    _shade_patches(ax, patches)
+    shade_patches(ax, patches)
     if plan_tolerance < tolerance:
         for sgn in (-1, 1):
             ax.axhline(sgn * plan_tolerance * 100, color="0.55", lw=0.8, ls=":",
@@ -130,13 +132,6 @@ def plot_robustness(rows, strategies, tolerance: float, title: str = "", ax=None
     return fig
 
 
-def _shade_patches(ax, patches):
-    for k, q in enumerate(patches):
-        what = ", ".join(f"{key} {val:g}" for key, val in q.values.items())
-        ax.axvspan(q.start, q.end, color="C4", alpha=0.12,
-                   label=f"patch: {what}" if k < 3 else None)
-
-
 def plot_mpc(result, tolerance: float, margin: float, patches=(), title: str = "", ax=None):
     """A closed loop under MPC: lateral offset, steering control and iterations per step.
 
@@ -151,7 +146,7 @@ def plot_mpc(result, tolerance: float, margin: float, patches=(), title: str = "
     for sgn in (-1, 1):
         a.axhline(sgn * tolerance * (1 - margin) * 100, color="0.55", lw=0.8, ls=":",
                   label="MPC soft limit" if sgn > 0 else None)
-    _shade_patches(a, patches)
+    shade_patches(a, patches)
     a.plot(opt["s"], opt["e_y"] * 100, ".", color="0.3", ms=3, label="nominal optimum (nodes)")
     a.plot(run["s_path"], run["e_y"] * 100, lw=1.3, label="MPC on the truth", **_STYLE["mpc"])
     a.set_ylabel("lateral offset e_y (cm)")

@@ -21,7 +21,9 @@ stage equations are explicit and cheap to differentiate:
 The intervals are equal in length between the path's breakpoints (joints of its
 straights, arcs and clothoids), and a node sits on every breakpoint, so that the
 curvature is smooth inside every interval; the collocation polynomial could not
-follow a curvature jump inside one.
+follow a curvature jump inside one. A node sits on each end of the problem's ground
+patches too (``Problem.patches``), and the vehicle parameters are an NLP parameter per
+interval: each interval drives on one ground.
 
 Co-design (``Problem.design``): static variables, appended after x_N, replace the
 chosen vehicle parameters in p and the chosen inputs (differential biases) in every
@@ -47,7 +49,14 @@ from atvsteer.dynamics.pathframe import path_frame_rates
 
 from .collocation import radau_tableau
 from .layouts import Layout, layout_for
-from .problem import OBJECTIVES, Problem, design_target, integrands
+from .problem import (
+    OBJECTIVES,
+    Problem,
+    design_target,
+    ground_edges,
+    integrands,
+    parameters_along,
+)
 
 __all__ = ["MultipleShooting", "Transcribed", "TERMS"]
 
@@ -87,13 +96,18 @@ def _design_value(vehicle, key: str) -> float:
     return vehicle.unit(bias_unit(name)).bias if kind == "input" else param_value(vehicle, name)
 
 
-def _node_grid(path, N: int) -> np.ndarray:
+def _node_grid(path, N: int, extra=()) -> np.ndarray:
     """N + 1 node positions: a node on each breakpoint, equal spacing in between.
 
-    Each piece between breakpoints gets intervals in proportion to its length (at
-    least one; largest remainders first).
+    ``extra``: more positions that get a node (the ends of the problem's ground
+    patches, :func:`~ocp.problem.ground_edges`, so that each interval lies on one
+    ground). Each piece between breakpoints gets intervals in proportion to its length
+    (at least one; largest remainders first).
     """
-    edges = np.array([0.0, *sorted(path.breakpoints), path.length])
+    inner = sorted({*path.breakpoints, *extra})
+    edges = np.array([0.0, *[e for k, e in enumerate(inner)
+                             if k == 0 or e - inner[k - 1] > 1e-9 * path.length],
+                      path.length])
     lengths = np.diff(edges)
     if N < len(lengths):
         raise ValueError(f"intervals = {N} is fewer than the path's {len(lengths)} pieces")
@@ -250,8 +264,9 @@ class Transcribed:
         m, N = self.model, self.N
         self.stage = self._stage_function()
         npar = len(m.param_names)
-        self.s_nodes = _node_grid(self.problem.path, N)
-        self.p_layout = {"p": npar, "ufix": m.nu, "x0": self.nxo, "h": N,
+        self.s_nodes = _node_grid(self.problem.path, N, ground_edges(self.problem))
+        # the vehicle's parameters per interval (its ground: Problem.patches)
+        self.p_layout = {"p": npar * N, "ufix": m.nu, "x0": self.nxo, "h": N,
                          "kap": N * self.npts, "term_scale": len(TERMS),
                          "weights": len(TERMS), "reg": 1}
         P = ca.MX.sym("P", sum(self.p_layout.values()))
@@ -259,12 +274,12 @@ class Transcribed:
         W = ca.MX.sym("w", N * self.nb + self.nxo + self.nd)
         Xk, Uk, Vk, xN = self.variable_parts(W)
         d = W[N * self.nb + self.nxo:] * ca.DM(self.d_scale) if self.nd else None
-        p_eff, ufix_eff = parts["p"], parts["ufix"]
+        p_eff, ufix_eff = ca.reshape(parts["p"], npar, N), parts["ufix"]
         if self.nd:  # co-design: these parameters and inputs are decision variables
             pl, ul = ca.vertsplit(p_eff), ca.vertsplit(ufix_eff)
             for j, (kind, name) in enumerate(self.design_targets):
-                if kind == "param":
-                    pl[m.param_names.index(name)] = d[j]
+                if kind == "param":  # the same value on every interval
+                    pl[m.param_names.index(name)] = ca.repmat(d[j], 1, N)
                 else:
                     ul[m.input_names.index(name)] = d[j]
             p_eff, ufix_eff = ca.vertcat(*pl), ca.vertcat(*ul)
@@ -377,11 +392,12 @@ class Transcribed:
         if lay.states != self.states or lay.controls != self.controls:
             raise ValueError(f"problem has states {lay.states} and controls {lay.controls}, "
                              f"the transcription {self.states} and {self.controls}")
-        nodes = _node_grid(problem.path, self.N)
+        nodes = _node_grid(problem.path, self.N, ground_edges(problem))
         if nodes.shape != self.s_nodes.shape or np.max(np.abs(nodes - self.s_nodes)) > \
                 1e-9 * max(1.0, problem.path.length):
-            raise ValueError("problem's path has another node grid (length or breakpoints) "
-                             "than the transcription's; build a new transcription")
+            raise ValueError("problem's path has another node grid (length, breakpoints or "
+                             "patch ends) than the transcription's; build a new "
+                             "transcription")
         new = copy.copy(self)  # shares nlp, stage function and the solver cache
         new.problem, new.layout = problem, lay
         new._bounds()
@@ -407,7 +423,8 @@ class Transcribed:
         pr, m = self.problem, self.model
         ufix = m.default_inputs(pr.speed, pr.vehicle)
         weights = np.array([pr.objective.get(t, 0.0) for t in TERMS])
-        vals = {"p": m.p_value(pr.vehicle), "ufix": ufix, "x0": self.x0_value(),
+        mid = (self.s_nodes[:-1] + self.s_nodes[1:]) / 2
+        vals = {"p": parameters_along(pr, m, mid), "ufix": ufix, "x0": self.x0_value(),
                 "h": np.diff(self.s_nodes),
                 # left limit at the stage points: the last point of an interval sits on
                 # its end node, which may be a breakpoint where the curvature jumps

@@ -58,10 +58,12 @@ def cmd_optimize(args) -> int:
         summ["path"] = problem.path.description
         write_json(out / "summary.json", summ)
         save_figure(plot_ocp_path(res, problem.path, problem.tolerance,
-                                  f"{s.name}: {problem.objective_name}"), out / "path.png")
+                                  f"{s.name}: {problem.objective_name}",
+                                  patches=problem.patches), out / "path.png")
         save_figure(plot_ocp_controls(res, f"{s.name}: controls"), out / "controls.png")
         save_figure(plot_ocp_forces(res, f"{s.name}: sprocket forces"), out / "forces.png")
-        save_figure(plot_ocp_slip(res, f"{s.name}: slip power"), out / "slip_power.png")
+        save_figure(plot_ocp_slip(res, f"{s.name}: slip power", patches=problem.patches),
+                    out / "slip_power.png")
         if args.animate and res.resim is not None:
             write_animation(out, {"optimal (re-simulated)": res.resim},
                             {"optimal (re-simulated)": problem.vehicle},

@@ -41,7 +41,7 @@ from atvsteer.ocp.transcription import MultipleShooting
 from .errors import ScenarioError
 from .loader import Scenario, parse_scenario, read_toml
 from .mpc_spec import load_disturbance, mpc_options
-from .ocp_run import problem_from_scenario
+from .ocp_run import problem_from_scenario, refuse_ground
 
 __all__ = ["MpcJob", "load_mpc", "run_mpc_job", "write_mpc", "mpc_rows", "STEP_COLUMNS"]
 
@@ -77,6 +77,7 @@ def load_mpc(path) -> MpcJob:
         raise ScenarioError(f"{src}: design: co-design is not steered by MPC here; set the "
                             "design's values in the scenario")
     plan, tr, options = problem_from_scenario(s)
+    refuse_ground(plan, src)
     truth, nominal = load_truth(s, data, src)
     mpc = mpc_options(s)
     assert mpc is not None  # the [mpc] table was checked above

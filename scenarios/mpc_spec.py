@@ -7,16 +7,16 @@ whose strategies gain the MPC and whose plants the disturbance.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
-from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance, Patch
+from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance
 from atvsteer.ocp.mpc import MpcOptions
 
 from .errors import ScenarioError, validate_table
 from .loader import Scenario, parse_scenario
+from .ocp_run import patch_from_table
 
 __all__ = ["MpcSpec", "DisturbanceSpec", "mpc_options", "load_disturbance"]
 
@@ -79,22 +79,13 @@ def load_disturbance(s: Scenario, data: dict, nominal) -> Disturbance | None:
     patches = []
     for i, raw in enumerate(spec.patches):
         where = f"{src}: disturbance.patches[{i}]"
-        missing = [k for k in ("start", "end") if k not in raw]
-        if missing:
-            raise ScenarioError(f"{where}.{missing[0]}: missing required key (the front "
-                                "CG's arc length, m)")
-        values = {k: v for k, v in raw.items() if k not in ("start", "end")}
-        for k, v in raw.items():
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-                raise ScenarioError(f"{where}.{k} = {v!r}: must be a finite number")
+        for k in raw:
             if k not in ("start", "end", "speed") and nominal(k) is None:
                 raise ScenarioError(f"{where}.{k}: no numeric parameter of this vehicle "
                                     "(e.g. terrain.mu0, front.mass; speed: a factor on the "
                                     "track speeds)")
-        try:
-            patch = Patch(float(raw["start"]), float(raw["end"]), dict(values))
-        except ValueError as err:
-            raise ScenarioError(f"{where}: {err}") from None
+        patch = patch_from_table(raw, where)
+        values = patch.values
         scen = apply_point(data, {k: v for k, v in values.items() if k != "speed"})
         try:
             parse_scenario(scen, src)

@@ -37,6 +37,12 @@ coupled), ``hitch_max`` (deg, 60) for the coupled layout, ``max_iter`` and
 compiled stage code cached on disk, :mod:`ocp.compiled`), ``baseline`` (run the
 baseline controller: the initial guess and the reference; default true, always true in
 a comparison; false starts from the kinematic guess and reports no baseline).
+
+``[[ocp.patches]]`` (known ground, at most 100): ``start`` and ``end`` (the front CG's
+arc length, m) and terrain keys of the vehicle's terrain model with their values
+inside, e.g. ``{start = 8.0, end = 16.0, "terrain.mu0" = 0.45}``: the optimiser, the
+baseline run and the re-simulation drive on it (:attr:`ocp.problem.Problem.patches`).
+Closed-loop runs refuse it (their ground is ``[[disturbance.patches]]``).
 """
 
 from __future__ import annotations
@@ -49,10 +55,11 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.ocp.baseline import PurePursuit
+from atvsteer.ocp.disturbance import Patch
 from atvsteer.ocp.layouts import LAYOUT_OPTIONS, get_layout, option_owners
 from atvsteer.ocp.options import MAX_ITER, MAX_WALL_TIME, SolveOptions
 from atvsteer.ocp.path import Path, path_from_spec
-from atvsteer.ocp.problem import OBJECTIVES, PathReachError, Problem, check_reach
+from atvsteer.ocp.problem import OBJECTIVES, PathReachError, Problem, check_reach, ground_patches
 from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validation_line
@@ -60,7 +67,7 @@ from .loader import Scenario
 
 __all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "solve_options", "run_optimize",
            "run_replay",
-           "OCP_LIMITS",
+           "OCP_LIMITS", "patch_from_table", "refuse_ground",
            "OPTION_KEYS", "layout_keys", "foreign_keys"]
 
 #: Limits on the size of an optimal-steering run, checked before any work: lengths and
@@ -68,7 +75,8 @@ __all__ = ["PathSpec", "OcpSpec", "problem_from_scenario", "solve_options", "run
 #: baseline controller drives it in steps of 0.05 s), and the Radau steps of the NLP
 #: (intervals x substeps; a solve at 1000 takes minutes on 2 cores).
 OCP_LIMITS = {"length_m": 5000.0, "path_length_m": 10000.0, "drive_time_s": 1000.0,
-              "stages": 1000, "segments": 1000, "waypoints": 5000, "angle_deg": 3600.0}
+              "stages": 1000, "segments": 1000, "waypoints": 5000, "angle_deg": 3600.0,
+              "patches": 100}
 
 Pos = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
 Length = Annotated[float, Strict(), Field(gt=0, le=OCP_LIMITS["length_m"], allow_inf_nan=False)]
@@ -165,6 +173,7 @@ class OcpSpec(BaseModel):
         PurePursuit.gain
     compile: bool = True
     baseline: bool | None = None
+    patches: Annotated[list[dict], Field(max_length=OCP_LIMITS["patches"])] = []
 
 
 #: The ``[ocp]`` keys of each layout option of :class:`ocp.problem.Problem` (the layouts
@@ -205,6 +214,27 @@ def solve_options(os_: OcpSpec) -> SolveOptions:
                         max_wall_time=os_.max_wall_time, compile=os_.compile,
                         controller=PurePursuit(lookahead=os_.lookahead, gain=os_.gain),
                         **extra)
+
+
+def patch_from_table(raw: dict, where: str) -> Patch:
+    """A :class:`~ocp.disturbance.Patch` from its table: ``start``, ``end`` (m), values.
+
+    ``where`` names the table in the errors (``file: ocp.patches[0]``). Every value must
+    be a finite number; which keys a patch may hold is checked by its user (the ground
+    of :class:`~ocp.problem.Problem`, the plant of a disturbance).
+    """
+    missing = [k for k in ("start", "end") if k not in raw]
+    if missing:
+        raise ScenarioError(f"{where}.{missing[0]}: missing required key (the front CG's "
+                            "arc length, m)")
+    for k, v in raw.items():
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+            raise ScenarioError(f"{where}.{k} = {v!r}: must be a finite number")
+    values = {k: v for k, v in raw.items() if k not in ("start", "end")}
+    try:
+        return Patch(float(raw["start"]), float(raw["end"]), dict(values))
+    except ValueError as err:
+        raise ScenarioError(f"{where}: {err}") from None
 
 
 def _fmt(err: pydantic.ValidationError, section: str, model) -> str:
@@ -290,10 +320,16 @@ def problem_from_scenario(s: Scenario, check: bool = True):
                                 f"(joint.articulation_limit = {lim:.4g} deg)")
     tol = os_.tolerance if os_.tolerance is not None else (
         0.02 if s.doc.preset == "scale_model" else 0.1)
+    patches = [patch_from_table(raw, f"{src}: ocp.patches[{i}]")
+               for i, raw in enumerate(os_.patches)]
+    try:
+        ground = ground_patches(s.vehicle, patches)
+    except ValueError as err:
+        raise ScenarioError(f"{src}: ocp.{err}") from None
     try:
         pr = Problem(vehicle=s.vehicle, path=path, speed=s.doc.speed, objective=objective,
                      regularization=os_.regularization, tolerance=tol,
-                     terminal=os_.terminal,
+                     terminal=os_.terminal, patches=ground,
                      design={k: tuple(v) for k, v in (s.doc.design or {}).items()},
                      **_layout_options(os_, layout, s.doc.speed))
     except ValueError as err:
@@ -307,6 +343,14 @@ def problem_from_scenario(s: Scenario, check: bool = True):
     except PathReachError as err:
         raise ScenarioError(f"{src}: path: {err}") from None
     return pr, MultipleShooting(os_.intervals, os_.substeps), solve_options(os_)
+
+
+def refuse_ground(problem: Problem, src: str) -> None:
+    """A closed-loop command's check: no ``[[ocp.patches]]`` (see the module docstring)."""
+    if problem.patches:
+        raise ScenarioError(f"{src}: ocp.patches: known ground is for open-loop runs "
+                            "(optimize, compare, replay, study); give a closed loop's "
+                            "ground as [[disturbance.patches]]")
 
 
 def run_optimize(s: Scenario, progress=None):

@@ -34,7 +34,7 @@ CASES = Path(__file__).parent / "cases"
 
 #: The cases of ``atvsteer reproduce`` besides the paper's figures (scenarios/cases/).
 OCP_CASES = [f"ocp_{case}_{obj}" for case in ("lane_change", "turn90", "uturn")
-             for obj in ("slip", "torque")]
+             for obj in ("slip", "torque")] + ["ocp_lane_change_ice"]
 COMPARE_CASES = ["compare_lane_change", "compare_turn90", "compare_uturn"]
 STUDY_CASES = ["study_split_bias", "study_joint_position"]
 CODESIGN_CASE = "codesign_split_bias"

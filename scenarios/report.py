@@ -406,6 +406,11 @@ def ocp_report(rows) -> str:
                  f"({r['baseline_peak_FG']:.3f}) | {r['max_dev_m']:.4f} "
                  f"({r['baseline_max_dev_m']:.4f}) | {r['tolerance_m']:g} | "
                  f"{r['resim_error_m']:.1e} |")
+    ground = [r for r in rows if r.get("patches")]
+    if ground:
+        L += ["", "On known ground (`[[ocp.patches]]`: the optimiser, the baseline and the "
+              "re-simulation all drive on it; shaded in the path figure): " + "; ".join(
+                  f"{r['scenario']} ({r['patches']})" for r in ground) + "."]
     outside = [r["scenario"] for r in rows if not r["baseline_in_corridor"]]
     L += ["", ("\\* the baseline left the corridor here (" + ", ".join(outside) + "): it is no "
                "feasible reference, and the improvement is over an infeasible run."

@@ -85,7 +85,8 @@ def _ocp_examples(out, bar) -> list[dict]:
         pr, tr, r = run_optimize(s)
         sm = r.summary
         save_figure(plot_ocp_path(r, pr.path, pr.tolerance, f"{name}: minimal "
-                                  f"{pr.objective_name}"), out / "ocp" / f"{name}_path.png")
+                                  f"{pr.objective_name}", patches=pr.patches),
+                    out / "ocp" / f"{name}_path.png")
         save_figure(plot_ocp_controls(r, f"{name}: controls"),
                     out / "ocp" / f"{name}_controls.png")
         if r.resim is not None:
@@ -108,6 +109,8 @@ def _ocp_examples(out, bar) -> list[dict]:
                      "baseline_in_corridor": sm["baseline_in_corridor"],
                      "optimal_in_corridor": sm["optimal_in_corridor"],
                      "tolerance_m": pr.tolerance, "resim_error_m": sm["resim_error_m"],
+                     "patches": "; ".join(f"{q.start:g}-{q.end:g} m: " + ", ".join(
+                         f"{k} {v:g}" for k, v in q.values.items()) for q in pr.patches),
                      "final_time_s": sm["final_time_s"],
                      "baseline_time_s": sm["baseline"]["time"]})
         bar.update()

@@ -45,7 +45,7 @@ from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validate_table
 from .loader import Scenario, parse_scenario, read_toml
-from .ocp_run import problem_from_scenario
+from .ocp_run import problem_from_scenario, refuse_ground
 
 __all__ = ["TrackSpec", "RobustnessSpec", "TrackJob", "load_track", "robustness_tasks",
            "plan_job", "save_track_figures", "ROBUSTNESS_METRICS", "TRACK_COLUMNS", "track_table",
@@ -152,6 +152,7 @@ def load_track(path) -> TrackJob:
                             "then track")
     spec = validate_table(TrackSpec, s.doc.track or {}, src, "track")
     base_pr, tr, options = problem_from_scenario(s)
+    refuse_ground(base_pr, src)
     plan = dataclasses.replace(base_pr, tolerance=base_pr.tolerance * (1 - spec.margin))
     weights = LqrWeights(**spec.weights.model_dump(), dt=spec.dt)
     truth, nominal = load_truth(s, data, src)

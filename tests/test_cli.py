@@ -172,6 +172,43 @@ def test_optimize_bad_input_exits_2(tmp_path, text, needle):
     assert_bad_input(tmp_path, "optimize", text, needle)
 
 
+PATCH = '\n[[ocp.patches]]\nstart = 8.0\nend = 16.0\n"terrain.mu0" = 0.45\n'
+
+
+@pytest.mark.parametrize("extra,needle", [
+    (PATCH.replace('"terrain.mu0" = 0.45', "speed = 0.9"),
+     "ocp.patches[0].speed: not a key of the ground (a factor on the plant's track speeds"),
+    (PATCH.replace("terrain.mu0", "terrain.mu9"), "ocp.patches[0].terrain.mu9: not a key"),
+    (PATCH.replace("0.45", "-0.45"), "ocp.patches[0]: "),
+    (PATCH.replace("0.45", '"ice"'), "ocp.patches[0].terrain.mu0 = 'ice': must be a finite"),
+    (PATCH.replace("start = 8.0\n", ""), "ocp.patches[0].start: missing required key"),
+    (PATCH.replace("end = 16.0", "end = 4.0"), "ocp.patches[0]: patch [8.0, 4.0]"),
+    (PATCH + PATCH.replace("start = 8.0", "start = 12.0").replace("16.0", "20.0"),
+     "ocp.patches [8, 16] and [12, 20] overlap"),
+    (PATCH * 101, "ocp.patches"),
+])
+def test_bad_ground_exits_2(tmp_path, extra, needle):
+    assert_bad_input(tmp_path, "optimize", OCP + extra, needle)
+
+
+def test_optimize_on_known_ground_shows_it_and_replays_it(tmp_path):
+    out = tmp_path / "o"
+    assert main(["optimize", str(_write(tmp_path, OCP + PATCH)), "--out", str(out)]) == 0
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["success"] and summ["resim_error_m"] < 0.005
+    assert summ["scenario"]["ocp"]["patches"] == [{"start": 8.0, "end": 16.0,
+                                                    "terrain.mu0": 0.45}]
+    header = (out / "solution.csv").read_text().splitlines()[0].split(",")
+    s = np.loadtxt(out / "solution.csv", delimiter=",", skiprows=1,
+                   usecols=[header.index("s")])
+    assert len(s) == 31  # N + 1 nodes, one on each patch end
+    assert np.min(np.abs(s - 8.0)) < 1e-9 and np.min(np.abs(s - 16.0)) < 1e-9
+    rep = tmp_path / "r"
+    assert main(["replay", str(out), "--out", str(rep)]) == 0
+    back = json.loads((rep / "summary.json").read_text())
+    assert back["max_distance_from_nodes_m"] < 0.005  # replayed on the same ground
+
+
 @pytest.mark.parametrize("text,needle", [
     (GOOD, "sweep: missing required table [sweep]"),
     (GOOD + "[sweep]\neps = [1.1]\n", "sweeps zeta"),

@@ -427,6 +427,13 @@ def test_track_sample_with_an_impossible_value_is_refused(tmp_path, capsys):
     assert_refused(tmp_path, capsys, "track", text, "robustness sample")
 
 
+@pytest.mark.parametrize("command,table", [("track", ""), ("mpc", "[mpc]\n")])
+def test_closed_loops_refuse_known_ground(tmp_path, capsys, command, table):
+    text = TRK + table + '[[ocp.patches]]\nstart = 8.0\nend = 16.0\n"terrain.mu0" = 0.45\n'
+    assert_refused(tmp_path, capsys, command, text,
+                   "ocp.patches: known ground is for open-loop runs")
+
+
 def test_track_refuses_a_co_design(tmp_path, capsys):
     text = TRK + '[design]\n"front.bias" = [-0.1, 0.1]\n'
     assert_refused(tmp_path, capsys, "track", text, "design: a co-design profile")

@@ -267,3 +267,57 @@ def test_fine_grids_converge(full, path):
     assert [a["start"] for a in res.summary["attempts"]] == ["baseline"]  # cold
     assert res.summary["iterations"] < 60
     assert res.summary["optimal_in_corridor"]
+
+
+def test_ground_over_the_whole_path_is_the_vehicle_on_that_ground(full):
+    """Exact identity: a patch covering the path gives the optimum of the vehicle with it."""
+    import dataclasses
+
+    from atvsteer.ocp.disturbance import Patch
+    from atvsteer.ocp.problem import vehicle_with
+
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
+    on_patch = dataclasses.replace(pr, patches=(Patch(0.0, 99.0, {"terrain.mu0": 0.6}),))
+    on_vehicle = dataclasses.replace(pr, vehicle=vehicle_with(full, {"terrain.mu0": 0.6}))
+    a, b = solve(on_patch, MultipleShooting(30)), solve(on_vehicle, MultipleShooting(30))
+    assert a.success and b.success
+    np.testing.assert_array_equal(a.nlp_solution["x"], b.nlp_solution["x"])
+    for run in ("baseline", "resim"):
+        ra, rb = getattr(a, run), getattr(b, run)
+        np.testing.assert_array_equal(ra["slip_power"], rb["slip_power"])
+    assert a.summary["slip_energy_J"] == b.summary["slip_energy_J"]
+
+
+def test_ground_on_part_of_the_path_is_driven_by_the_nlp_and_the_resimulation_alike(full):
+    import dataclasses
+
+    from atvsteer.ocp.disturbance import Patch
+
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0)
+    ice = dataclasses.replace(pr, patches=(Patch(8.0, 16.0, {"terrain.mu0": 0.45}),))
+    r, r0 = solve(ice, MultipleShooting(40)), solve(pr, MultipleShooting(40))
+    s = r.summary
+    assert r.success, s["status"]
+    # the re-simulation drives the patch too: on the nominal ground it leaves the nodes
+    assert s["resim_error_m"] < 0.05 * pr.tolerance
+    assert s["slip_energy_J"] < 0.95 * r0.summary["slip_energy_J"]  # less grip, less slip
+    assert s["baseline"]["slip"] < 0.95 * r0.summary["baseline"]["slip"]
+    # the slip power jumps where the ground changes (a node sits on each patch end)
+    k = int(np.flatnonzero(np.isclose(r["s"], 8.0))[0])
+    assert r["slip_power"][k] < 0.8 * np.interp(r["t"][k] - 1e-6, r.resim.t,
+                                                r.resim["slip_power"])
+
+
+def test_codesign_on_known_ground(full):
+    import dataclasses
+
+    from atvsteer.ocp.disturbance import Patch
+
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0, design={"front.bias": (-0.1, 0.1)},
+                 patches=(Patch(8.0, 16.0, {"terrain.mu0": 0.45}),))
+    r = solve(pr, MultipleShooting(20))
+    assert r.success, r.summary["status"]
+    assert -0.1 <= r.summary["design"]["front.bias"] <= 0.1
+    assert r.summary["resim_error_m"] < 0.05 * pr.tolerance
+    flat = solve(dataclasses.replace(pr, patches=()), MultipleShooting(20))
+    assert r.summary["slip_energy_J"] != pytest.approx(flat.summary["slip_energy_J"], rel=1e-3)

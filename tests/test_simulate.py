@@ -172,6 +172,41 @@ def test_zoh_on_idas_agrees_with_radau():
     np.testing.assert_allclose(b["zeta"], a["zeta"][::4], atol=1e-8)
 
 
+def test_zoh_with_a_parameter_vector_per_interval_is_the_chained_runs():
+    """p with one row per interval (a ground that changes) = one run per ground, chained."""
+    from atvsteer.dynamics.simulate import initial_state, simulate_zoh
+    from atvsteer.ocp.problem import vehicle_with
+
+    v = vehicle_from_preset("full_size", "articulated")
+    m = build_model(v)
+    n = 6
+    u = np.tile(m.default_inputs(2.0), (n, 1))
+    u[:, m.input_names.index("steer_rate")] = 0.05
+    x0 = initial_state(m, 2.0)
+    pa, pb = m.p_value(v), m.p_value(vehicle_with(v, {"terrain.mu0": 0.45}))
+    P = np.array([pa] * 3 + [pb] * 3)
+    both = simulate_zoh(m, np.full(n, 0.5), u, x0, P, method="idas", substeps=5)
+    first = simulate_zoh(m, np.full(3, 0.5), u[:3], x0, pa, method="idas", substeps=5)
+    x_mid = np.array([first[name][-1] for name in m.state_names])
+    second = simulate_zoh(m, np.full(3, 0.5), u[3:], x_mid, pb, method="idas", substeps=5)
+    assert both.success and first.success and second.success
+    G = v.total_weight
+    for name, atol in (("x_front", 1e-9), ("zeta", 1e-10), ("F_front_left", 1e-9 * G),
+                       ("slip_power", 1e-9 * G)):
+        np.testing.assert_array_equal(both[name][:16], first[name])
+        # the second run solves its start's algebraic unknowns from another guess, and the
+        # samples' forces are Newton-polished to a residual of 5e-10 per unit weight
+        # (dynamics.simulate._polish): forces agree to about 1e-9 G, states to IDAS' rtol
+        np.testing.assert_allclose(both[name][16:], second[name][1:], rtol=1e-9, atol=atol)
+    # one row repeated is the run with that one vector
+    one = simulate_zoh(m, np.full(n, 0.5), u, x0, np.array([pa] * n), method="idas",
+                       substeps=5)
+    ref = simulate_zoh(m, np.full(n, 0.5), u, x0, pa, method="idas", substeps=5)
+    np.testing.assert_array_equal(one["slip_power"], ref["slip_power"])
+    with pytest.raises(ValueError, match="p has 2 rows for 6 intervals"):
+        simulate_zoh(m, np.full(n, 0.5), u, x0, P[:2], method="idas")
+
+
 def test_rows_in_blocks_equal_one_map_to_the_bit():
     """Long runs evaluate the model in blocks of one cached map (the last one padded)."""
     from atvsteer.dynamics.simulate import ROW_BLOCK, _call, _call_rows

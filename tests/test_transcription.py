@@ -65,3 +65,32 @@ def test_rebind_refuses_another_structure(full):
     with pytest.raises(ValueError):
         T.rebind(Problem(single, lane_change(3.5, 30.0), 2.0))
     assert T.rebind(pr) is T
+
+
+def test_each_interval_drives_on_one_ground(full):
+    """Patch ends are nodes; the NLP's parameters of an interval are its ground's."""
+    import dataclasses
+
+    from atvsteer.ocp.disturbance import Patch
+    from atvsteer.ocp.problem import vehicle_with
+
+    ice = Patch(8.3, 16.1, {"terrain.mu0": 0.45})
+    pr = Problem(full, lane_change(3.5, 30.0), 2.0, patches=(ice,))
+    m = build_model(full)
+    T = MultipleShooting(20).build(pr, m)
+    s = T.node_s()
+    assert np.min(np.abs(s - 8.3)) < 1e-12 and np.min(np.abs(s - 16.1)) < 1e-12
+    assert len(s) == 21 and np.all(np.diff(s) > 0)
+    npar = len(m.param_names)
+    k = T.p_layout_index("p")
+    P = T.parameters(np.ones(6))[k:k + npar * T.N].reshape(T.N, npar)
+    inside = (s[:-1] >= 8.3 - 1e-12) & (s[1:] <= 16.1 + 1e-12)
+    assert 0 < inside.sum() < T.N
+    np.testing.assert_array_equal(P[inside], np.tile(m.p_value(vehicle_with(full, ice.values)),
+                                                     (inside.sum(), 1)))
+    np.testing.assert_array_equal(P[~inside], np.tile(m.p_value(full), ((~inside).sum(), 1)))
+    # another ground with the same node grid reuses the NLP; another grid does not
+    same_grid = dataclasses.replace(pr, patches=(Patch(8.3, 16.1, {"terrain.mu0": 0.3}),))
+    assert T.rebind(same_grid).problem is same_grid
+    with pytest.raises(ValueError, match="patch ends"):
+        T.rebind(Problem(full, lane_change(3.5, 30.0), 2.0))

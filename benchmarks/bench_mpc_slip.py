@@ -1,0 +1,61 @@
+"""Where the MPC's extra slip comes from: one disturbance at a time.
+
+The case of ``benchmarks/bench_mpc.py`` (full-size lane change, minimal slip, a
+40-interval horizon, sample 0.1 s, the converged mode; the plan model is the preset),
+driven on plants that differ from the plan model by one disturbance at a time: 15 %
+more mass, a mu0 = 0.45 patch from 8 to 16 m (unknown to the MPC), measurement noise
+(e_y 5 mm, e_psi 2 mrad), and all three. Each run's slip is divided by the clairvoyant
+optimum of its plant: the optimum of the plant's vehicle on the plant's ground, the
+patch known to the optimiser (``Problem.patches``), no noise (noise is no property of
+the vehicle; its optimum is the plant's without it).
+
+Run: ``python benchmarks/bench_mpc_slip.py [intervals]``. Goal (issue 22): at most 1.10
+on the disturbed case (all three).
+"""
+
+import dataclasses
+import os
+import sys
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import atvsteer as atv  # noqa: E402
+from atvsteer.ocp.disturbance import Disturbance, Patch  # noqa: E402
+from atvsteer.ocp.mpc import MpcOptions, run_mpc  # noqa: E402
+from atvsteer.ocp.problem import vehicle_with  # noqa: E402
+from atvsteer.ocp.solver import run_metrics  # noqa: E402
+from atvsteer.ocp.tracking import tracking_metrics  # noqa: E402
+
+
+def main(intervals: int = 40) -> None:
+    v = atv.vehicle_from_preset("full_size", "articulated")
+    m = atv.build_model(v)
+    pr = atv.Problem(v, atv.lane_change(3.5, 30.0), 2.0, tolerance=0.1)
+    nom = atv.solve(pr, atv.MultipleShooting(60), model=m)
+    heavy = dataclasses.replace(pr, vehicle=vehicle_with(v, {"front.mass": 1.15 * v.front.mass,
+                                                             "rear.mass": 1.15 * v.rear.mass}))
+    patch = Patch(8.0, 16.0, {"terrain.mu0": 0.45})
+    noise = {"e_y": 0.005, "e_psi": 0.002}
+    cases = (("plan model", pr, ()), ("15 % heavier", heavy, ()),
+             ("the patch", pr, (patch,)), ("heavier and the patch", heavy, (patch,)),
+             ("noise", pr, ()), ("all three", heavy, (patch,)))
+    optimum = {}
+    print(f"lane change, {intervals}-interval horizon, converged MPC; slip over the "
+          "clairvoyant optimum of each plant")
+    for label, truth, ground in cases:
+        key = (truth is heavy, bool(ground))
+        if key not in optimum:
+            q = dataclasses.replace(truth, patches=ground)
+            best = atv.solve(q, atv.MultipleShooting(60), model=m)
+            optimum[key] = run_metrics(best.resim, q, q.vehicle.total_weight)["slip"]
+        noisy = label in ("noise", "all three")
+        d = Disturbance(ground, noise if noisy else {}, seed=0)
+        r = run_mpc(pr, m, nom, MpcOptions(mode="converged", intervals=intervals),
+                    truth=truth, disturbance=d)
+        met = tracking_metrics(r.run, truth)
+        print(f"{label:22s} peak |e_y| {met['max_abs_e_y_m']:.4f} m, slip {met['slip']:.0f} J"
+              f" / optimum {optimum[key]:.0f} J = {met['slip'] / optimum[key]:.3f}", flush=True)
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 40)
