@@ -192,7 +192,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     leq = ca.horzcat(L0[2 * nxo:2 * nxo + n_eq], Lr[nxo:nxo + n_eq, :])
     lin = ca.horzcat(L0[2 * nxo + n_eq:], Lr[nxo + n_eq:, :])
     zero_lam = ca.MX(nxo, N), ca.MX(n_eq, N), ca.MX(n_ineq, N)
-    f_reg = T.regularisation(Uk, hrow, parts["reg"]) + T.extra_cost(W)
+    f_reg = T.regularisation(Uk, hrow, parts["reg"]) + T.extra_cost(W, hrow)
     # objective and gradient
     out = F(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, wt, *zero_lam)
     f = ca.dot(wt, ca.sum2(out[3])) + f_reg

@@ -27,9 +27,13 @@ start state and the window's curvature are NLP parameters, set at every sample.
   still has a feasible plan. The rti mode keeps the narrowed corridor as a hard bound
   (a failed QP there is recovered by a converged solve).
 - **Assumptions**: the objective terms are divided by the nominal optimum's terms over
-  the whole path times horizon / path length (one fixed scaling for every window); the
-  path goes on with its end curvature past its end; node 0 and the first interval have
-  no bounds (the measured state may lie outside them; node 0 is the measurement).
+  the whole path times horizon / path length (one fixed scaling for every window);
+  node 0 and the first interval's states have no bounds (the measured state may lie
+  outside them; node 0 is the measurement); its controls keep theirs.
+- **Shrinking horizon**: a window that reaches past the path's end ends at it (its
+  intervals beyond shrink to nothing, :meth:`Mpc.window_grid`), with the problem's own
+  end condition there (free, or on the path: e_y = e_psi = 0), so the controller solves
+  the rest of the user's problem instead of a path continued past its end.
 """
 
 from __future__ import annotations
@@ -59,7 +63,7 @@ if TYPE_CHECKING:
 
 __all__ = ["MpcOptions", "Mpc", "MpcRun", "MpcSetup", "MpcResult", "run_mpc", "plan_and_mpc",
            "step_summary", "Window", "window_problem", "default_horizon", "vehicle_length",
-           "MODES", "STEP_VIOLATION", "RTI_VIOLATION"]
+           "MODES", "STEP_VIOLATION", "RTI_VIOLATION", "END_SHARE"]
 
 #: The modes of :class:`MpcOptions`.
 MODES = ("converged", "rti")
@@ -73,6 +77,9 @@ STEP_VIOLATION = 1e-2
 #: The same for an rti step, whose iterate is one Newton step from feasible (measured on
 #: the full-size lane change: 4e-6 to 9e-4; a failed QP gives 1e17 and more).
 RTI_VIOLATION = 1e-2
+#: Length of a window's interval past the path's end, as a share of its length (a
+#: shrinking horizon: :meth:`Mpc.window_grid`).
+END_SHARE = 1e-3
 #: The last applied plan: (s0, X, U, V, lam_x, lam_g).
 _Plan = tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 #: IPOPT statuses whose answer a converged-mode step applies (an iteration cap leaves a
@@ -202,8 +209,15 @@ class Window(Transcribed):
         self.soft_limit, self.soft_weight = limit, weight
         super().__init__(tr, problem, model)
 
-    def extra_cost(self, W):
-        """The soft-corridor penalty (class docstring); none at weight 0."""
+    def extra_cost(self, W, hrow):
+        """The soft-corridor penalty (class docstring); none at weight 0.
+
+        Node k >= 1 counts with the length of the interval that ends there over the
+        window's mean interval: 1 on a whole window; near the path's end, where the
+        window's intervals past it shrink to nothing (:meth:`Mpc.window_grid`), the
+        nodes there (all at the end) count as little as their intervals are long, not
+        as many times as there are of them.
+        """
         if not self.soft_weight:
             return 0
         Xk, _, _, xN = self.variable_parts(W)
@@ -211,7 +225,8 @@ class Window(Transcribed):
         e = ca.horzcat(Xk[k, 1:], xN[k]) * float(self.x_scale[k])
         lim = self.soft_limit
         over = ca.fmax(0, e - lim) + ca.fmax(0, -e - lim)
-        return self.soft_weight * ca.sumsqr(over / lim)
+        share = hrow * (self.N / self.problem.path.length)
+        return self.soft_weight * ca.sum2(share * (over / lim) ** 2)
 
 
 class Mpc:
@@ -257,11 +272,17 @@ class Mpc:
         self.scales = np.array([max(abs(nm[t]) * share, 1e-9) for t in TERMS])
         self.P = T.parameters(self.scales)
         self.i_x0, self.i_kap = T.p_layout_index("x0"), T.p_layout_index("kap")
-        self.s_pts = T.stage_s()
+        self.i_h = T.p_layout_index("h")
         self.h = self.horizon / o.intervals
-        # bounds: node 0 and interval 0 start where the vehicle is
+        #: where an interval's stage points lie, as shares of its length
+        self.loc = np.concatenate([(sub + T.c) / T.ms for sub in range(T.ms)])
+        # bounds: node 0 and interval 0's stage points start where the vehicle is (the
+        # measured state may lie outside the state bounds); its controls keep theirs
         self.lbx, self.ubx = T.lbx.copy(), T.ubx.copy()
+        keep = slice(T.nxo, T.nxo + T.nuc)
+        lu, uu = self.lbx[keep].copy(), self.ubx[keep].copy()
         self.lbx[:T.nb], self.ubx[:T.nb] = -np.inf, np.inf
+        self.lbx[keep], self.ubx[keep] = lu, uu
         #: the converged mode's solver, and the rti mode's for a step whose QP failed
         self.recovery = make_solver(T, "ipopt", "neighbour", {"ipopt.max_iter": o.max_iter,
                                                                "ipopt.tol": o.tol}, cs)
@@ -319,8 +340,11 @@ class Mpc:
         t_step = time.perf_counter()
         P = self.P.copy()
         P[self.i_x0:self.i_x0 + T.nxo] = x0
-        kap = self.problem.path.curvature(s0 + self.s_pts - 1e-9 * self.horizon)
+        h, s_pts = self.window_grid(s0)
+        P[self.i_h:self.i_h + T.N] = h
+        kap = self.problem.path.curvature(s_pts - 1e-9 * self.horizon)
         P[self.i_kap:self.i_kap + kap.size] = kap.ravel()
+        lbx, ubx = self.bounds(s0)
         if self.prev is None:
             assert self.nominal.resim is not None, "the nominal plan has no re-simulation"
             w0 = guess_from_simulation(T, self.nominal.resim, path=self.problem.path, s0=s0)
@@ -334,7 +358,7 @@ class Mpc:
         w0 = np.asarray(w0, float).copy()
         w0[:T.nxo] = x0 / T.x_scale
         rti = self.options.mode == "rti" and not first
-        sol, rec = self._solve(S, w0, P, args)
+        sol, rec = self._solve(S, w0, P, args, lbx, ubx)
         # a real-time iteration is one step towards the optimum: its iterate is applied
         # (and continued from at the next sample) unless the QP failed, which sqpmethod
         # does not always report: an iterate far off its constraints is a failed QP
@@ -347,7 +371,7 @@ class Mpc:
         if not ok and rti:
             # a failed QP (the linearised window infeasible: the vehicle near the corridor
             # edge, heading out): the step is solved to convergence instead, and says so
-            sol, again = self._solve(self.recovery, w0, P, args)
+            sol, again = self._solve(self.recovery, w0, P, args, lbx, ubx)
             ok = again["status"] in _APPLIED and again["violation"] <= STEP_VIOLATION
             rec.update({"status": f"recovered: {again['status']}",
                         "solve_s": rec["solve_s"] + again["solve_s"],
@@ -368,19 +392,50 @@ class Mpc:
         rec["step_s"] = time.perf_counter() - t_step
         return np.asarray(u, float), rec
 
-    def _solve(self, S, w0, P, args) -> tuple[dict, dict]:
+    def window_grid(self, s0: float) -> tuple[np.ndarray, np.ndarray]:
+        """The window's interval lengths (m) and its stage points' arc lengths from ``s0``.
+
+        A shrinking horizon at the path's end: the window's intervals are ``horizon /
+        intervals`` long up to the end of the path, the one across it ends there, and
+        those beyond it shrink to :data:`END_SHARE` of that length (their terms, their
+        travel and their time vanish), so that near its end the window solves the rest
+        of the problem, with the problem's own end condition, not a path continued
+        past it.
+        """
+        L, N = self.problem.path.length, self.T.N
+        ends = np.minimum(s0 + self.h * np.arange(N + 1), L)
+        h = np.maximum(np.diff(ends), END_SHARE * self.h)
+        start = s0 + np.concatenate([[0.0], np.cumsum(h)[:-1]])
+        return h, start[:, None] + h[:, None] * self.loc[None, :]
+
+    def bounds(self, s0: float) -> tuple[np.ndarray, np.ndarray]:
+        """The window's variable bounds from ``s0``: the problem's end condition on x_N.
+
+        Where the window reaches the path's end and the problem ends ``on_path``, the
+        last node (at the end, :meth:`window_grid`) has e_y = e_psi = 0.
+        """
+        if self.problem.terminal != "on_path" or s0 + self.horizon < self.problem.path.length:
+            return self.lbx, self.ubx
+        T = self.T
+        lbx, ubx = self.lbx.copy(), self.ubx.copy()
+        for name in ("e_y", "e_psi"):
+            k = T.N * T.nb + self.lay.index(name)
+            lbx[k] = ubx[k] = 0.0
+        return lbx, ubx
+
+    def _solve(self, S, w0, P, args, lbx, ubx) -> tuple[dict, dict]:
         """One solver call on the window: (solution, its record).
 
         The record: ``status``, ``iterations``, ``solve_s`` and ``violation``.
         """
         T = self.T
         t0 = time.perf_counter()
-        sol = S(x0=w0, p=P, lbx=self.lbx, ubx=self.ubx, lbg=T.lbg, ubg=T.ubg, **args)
+        sol = S(x0=w0, p=P, lbx=lbx, ubx=ubx, lbg=T.lbg, ubg=T.ubg, **args)
         solve_s = time.perf_counter() - t0
         st = S.stats()
         return sol, {"status": str(st.get("return_status", "unknown")),
                      "iterations": int(st.get("iter_count", -1)), "solve_s": solve_s,
-                     "violation": violation(T, sol["x"], sol["g"], self.lbx, self.ubx)}
+                     "violation": violation(T, sol["x"], sol["g"], lbx, ubx)}
 
     # --- the loop ---------------------------------------------------------------------
     def policy(self):

@@ -303,7 +303,7 @@ class Transcribed:
         tot = ca.sum2(terms)
         self.terms_fn = ca.Function("terms", [W, P], [tot])
         f = ca.dot(parts["weights"], tot / parts["term_scale"])
-        f = f + self.regularisation(Uk, hrow, parts["reg"]) + self.extra_cost(W)
+        f = f + self.regularisation(Uk, hrow, parts["reg"]) + self.extra_cost(W, hrow)
         self.nlp = {"x": W, "p": P, "f": f, "g": g}
         self._bounds()
 
@@ -334,12 +334,13 @@ class Transcribed:
         g0 = ca.vertcat(gap[:, 0], init, eq[:, 0], ineq[:, 0])
         return ca.vertcat(g0, ca.reshape(G[:, 1:], -1, 1)) if self.N > 1 else g0
 
-    def extra_cost(self, W):
+    def extra_cost(self, W, hrow):
         """A cost on the decision vector ``W`` outside the stage function (none here).
 
-        A subclass may add one (the receding horizon's soft corridor, :mod:`ocp.mpc`);
-        it enters the NLP's objective, and the compiled derivatives differentiate it
-        as they do the regularisation.
+        ``hrow``: the intervals' lengths (the NLP parameter, a 1 x N row). A subclass may
+        add one (the receding horizon's soft corridor, :mod:`ocp.mpc`); it enters the
+        NLP's objective, and the compiled derivatives differentiate it as they do the
+        regularisation.
         """
         return 0
 

@@ -120,14 +120,50 @@ def test_the_soft_corridor_costs_nothing_inside_and_grows_outside(case):
 
     from atvsteer.ocp.mpc import Mpc
 
-    T = Mpc(pr, model, nom, FAST).T
-    cost = ca.Function("c", [T.nlp["x"]], [T.extra_cost(T.nlp["x"])])
+    mpc = Mpc(pr, model, nom, FAST)
+    T = mpc.T
+    hrow = ca.MX.sym("h", 1, T.N)
+    cost = ca.Function("c", [T.nlp["x"], hrow], [T.extra_cost(T.nlp["x"], hrow)])
     X, U, V = np.zeros((T.N + 1, T.nxo)), np.zeros((T.N, T.nuc)), np.zeros((T.N, T.npts, T.npt))
     k = T.layout.index("e_y")
     X[:, k] = 0.5 * T.soft_limit
-    assert float(cost(T.pack(X, U, V))) == 0.0
+    h, _ = mpc.window_grid(0.0)
+    assert float(cost(T.pack(X, U, V), h)) == 0.0
     X[3, k] = 1.5 * T.soft_limit
-    assert float(cost(T.pack(X, U, V))) == pytest.approx(T.soft_weight * 0.5**2)
+    assert float(cost(T.pack(X, U, V), h)) == pytest.approx(T.soft_weight * 0.5**2)
+    # a node at the end of a shrunk interval (past the path's end) counts as little
+    h[2] *= 1e-3
+    assert float(cost(T.pack(X, U, V), h)) == pytest.approx(T.soft_weight * 0.5**2 * 1e-3)
+
+
+def test_the_window_shrinks_at_the_paths_end_and_keeps_its_end_condition(case):
+    import dataclasses
+
+    from atvsteer.ocp.mpc import END_SHARE, Mpc
+
+    pr, _, model, nom, _ = case
+    mpc = Mpc(pr, model, nom, FAST)
+    T, L = mpc.T, pr.path.length
+    h, pts = mpc.window_grid(0.0)  # the whole window ahead of the end: equal intervals
+    np.testing.assert_allclose(h, mpc.horizon / T.N)
+    s0 = L - 2.5 * mpc.h  # two and a half intervals before the end
+    h, pts = mpc.window_grid(s0)
+    np.testing.assert_allclose(h[:3], [mpc.h, mpc.h, 0.5 * mpc.h])
+    np.testing.assert_allclose(h[3:], END_SHARE * mpc.h)
+    assert np.all(np.diff(pts.ravel()) > 0) and pts[2, -1] == pytest.approx(L)
+    assert mpc.bounds(s0)[0] is mpc.lbx  # a free end: the bounds of every window
+    ends = Mpc(dataclasses.replace(pr, terminal="on_path"), model, nom, FAST)
+    lbx, ubx = ends.bounds(s0)
+    for name in ("e_y", "e_psi"):
+        i = T.N * T.nb + T.layout.index(name)
+        assert lbx[i] == ubx[i] == 0.0
+    lbx0, ubx0 = ends.bounds(0.0)  # the end out of reach: the window's own hard bound
+    i = T.N * T.nb + T.layout.index("e_y")
+    assert lbx0[i] < 0 < ubx0[i] and lbx0 is ends.lbx
+    # the first interval's states are free (the measurement), its controls bounded
+    j = T.nxo + T.controls.index("steer_rate")
+    assert mpc.lbx[j] == T.lbx[j] and mpc.ubx[j] == T.ubx[j] and np.isfinite(mpc.ubx[j])
+    assert np.all(np.isinf(mpc.lbx[:T.nxo]))
 
 
 def test_bad_mpc_options():
