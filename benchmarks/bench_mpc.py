@@ -35,20 +35,30 @@ from atvsteer.ocp.problem import vehicle_with  # noqa: E402
 from atvsteer.ocp.solver import run_metrics  # noqa: E402
 from atvsteer.ocp.tracking import tracking_metrics  # noqa: E402
 
+#: The disturbed plant's terrain patch and measurement noise (mpc_lane_change.toml's).
+PATCH = Patch(8.0, 16.0, {"terrain.mu0": 0.45})
+NOISE = {"e_y": 0.005, "e_psi": 0.002}
 
-def main(intervals: int = 40) -> None:
+
+def case():
+    """(model, plan problem, its optimum at N = 60, the plant 15 % heavier)."""
     v = atv.vehicle_from_preset("full_size", "articulated")
     m = atv.build_model(v)
     pr = atv.Problem(v, atv.lane_change(3.5, 30.0), 2.0, tolerance=0.1)
     nom = atv.solve(pr, atv.MultipleShooting(60), model=m)
-    s_nom = run_metrics(nom.resim, pr, v.total_weight)["slip"]
     heavy = dataclasses.replace(pr, vehicle=vehicle_with(v, {"front.mass": 1.15 * v.front.mass,
                                                              "rear.mass": 1.15 * v.rear.mass}))
+    return m, pr, nom, heavy
+
+
+def main(intervals: int = 40) -> None:
+    m, pr, nom, heavy = case()
+    v = pr.vehicle
+    s_nom = run_metrics(nom.resim, pr, v.total_weight)["slip"]
     best_heavy = atv.solve(heavy, atv.MultipleShooting(60), model=m)
     s_heavy = run_metrics(best_heavy.resim, heavy, heavy.vehicle.total_weight)["slip"]
-    patch = Patch(8.0, 16.0, {"terrain.mu0": 0.45})
-    dist = Disturbance((patch,), {"e_y": 0.005, "e_psi": 0.002}, seed=0)
-    ground = dataclasses.replace(heavy, patches=(patch,))
+    dist = Disturbance((PATCH,), NOISE, seed=0)
+    ground = dataclasses.replace(heavy, patches=(PATCH,))
     clair = atv.solve(ground, atv.MultipleShooting(60), model=m)
     s_clair = run_metrics(clair.resim, ground, ground.vehicle.total_weight)["slip"]
     print(f"lane change, {intervals}-interval horizon, sample 0.1 s; nominal optimum slip "

@@ -14,28 +14,20 @@ on the disturbed case (all three).
 """
 
 import dataclasses
-import os
 import sys
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+from bench_mpc import NOISE, PATCH, case  # the same case (and the thread setting)
 
-import atvsteer as atv  # noqa: E402
-from atvsteer.ocp.disturbance import Disturbance, Patch  # noqa: E402
-from atvsteer.ocp.mpc import MpcOptions, run_mpc  # noqa: E402
-from atvsteer.ocp.problem import vehicle_with  # noqa: E402
-from atvsteer.ocp.solver import run_metrics  # noqa: E402
-from atvsteer.ocp.tracking import tracking_metrics  # noqa: E402
+import atvsteer as atv
+from atvsteer.ocp.disturbance import Disturbance
+from atvsteer.ocp.mpc import MpcOptions, run_mpc
+from atvsteer.ocp.solver import run_metrics
+from atvsteer.ocp.tracking import tracking_metrics
 
 
 def main(intervals: int = 40) -> None:
-    v = atv.vehicle_from_preset("full_size", "articulated")
-    m = atv.build_model(v)
-    pr = atv.Problem(v, atv.lane_change(3.5, 30.0), 2.0, tolerance=0.1)
-    nom = atv.solve(pr, atv.MultipleShooting(60), model=m)
-    heavy = dataclasses.replace(pr, vehicle=vehicle_with(v, {"front.mass": 1.15 * v.front.mass,
-                                                             "rear.mass": 1.15 * v.rear.mass}))
-    patch = Patch(8.0, 16.0, {"terrain.mu0": 0.45})
-    noise = {"e_y": 0.005, "e_psi": 0.002}
+    m, pr, nom, heavy = case()
+    patch, noise = PATCH, NOISE
     cases = (("plan model", pr, ()), ("15 % heavier", heavy, ()),
              ("the patch", pr, (patch,)), ("heavier and the patch", heavy, (patch,)),
              ("noise", pr, ()), ("all three", heavy, (patch,)))
