@@ -50,7 +50,7 @@ import numpy as np
 from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.simulate import SimResult
 
-from .disturbance import Disturbance
+from .disturbance import NOISE_KEYS, Disturbance
 from .drive import Actuated, drive
 from .path import Path
 from .problem import Problem, open_loop_only
@@ -113,6 +113,19 @@ class MpcOptions:
     corridor_weight : float
         Weight of the soft corridor's penalty (the objective terms are about 1 over a
         window).
+    measurement_gain : float
+        In (0, 1]: how much of a measured state the window starts from. 1: the
+        measurement as it is. Below 1, a fixed-gain observer: each measured quantity
+        that can carry noise (:data:`~ocp.disturbance.NOISE_KEYS`) starts the window at
+        ``x_pred + gain (x_measured - x_pred)``, ``x_pred`` the previous plan's state at
+        the current arc length (its prediction of where the vehicle is now). For white
+        noise a gain g passes g / (2 - g) of its variance (1/3 at the default 0.5) and
+        lags by (1 - g) / g samples (one). Measured on the full-size lane change
+        (``benchmarks/bench_mpc_slip.py``, converged mode, 2026-12-15): on the plant 15 %
+        heavier with a mu0 = 0.45 patch and noise (e_y 5 mm, e_psi 2 mrad) the slip over
+        the clairvoyant optimum fell from 1.149-1.199 to 1.083-1.095 over three noise
+        seeds, and without noise it stayed at 1.06 (1.060 at gain 1, 1.059 at 0.5): the
+        plan's prediction is close enough that the lag costs nothing there.
     qp : str
         The QP solver of the rti mode (a CasADi ``conic`` plugin). Default PIQP (a
         sparse proximal interior-point method). Measured on the full-size lane change
@@ -131,6 +144,7 @@ class MpcOptions:
     margin: float = 0.1
     corridor_weight: float = 1e2
     qp: str = "piqp"
+    measurement_gain: float = 0.5
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -152,6 +166,10 @@ class MpcOptions:
                 0 < self.corridor_weight <= 1e8):
             raise ValueError(f"corridor_weight = {self.corridor_weight!r}: must lie in "
                              "(0, 1e8]")
+        if not (isinstance(self.measurement_gain, (int, float))
+                and 0 < self.measurement_gain <= 1):
+            raise ValueError(f"measurement_gain = {self.measurement_gain!r}: must lie in "
+                             "(0, 1]")
         if not ca.has_conic(self.qp):
             raise ValueError(f"qp = {self.qp!r}: not a QP solver of this CasADi")
 
@@ -274,6 +292,8 @@ class Mpc:
         self.i_x0, self.i_kap = T.p_layout_index("x0"), T.p_layout_index("kap")
         self.i_h = T.p_layout_index("h")
         self.h = self.horizon / o.intervals
+        #: the states a measurement's noise reaches (MpcOptions.measurement_gain)
+        self.noisy = [k for k, n in enumerate(T.layout.states) if n in NOISE_KEYS]
         #: where an interval's stage points lie, as shares of its length
         self.loc = np.concatenate([(sub + T.c) / T.ms for sub in range(T.ms)])
         # bounds: node 0 and interval 0's stage points start where the vehicle is (the
@@ -311,6 +331,22 @@ class Mpc:
         cur = {"e_y": e_y, "e_psi": e_psi, "t": 0.0, **actuators, **state}
         return np.array([cur[n] for n in self.lay.states], float)
 
+    def estimate(self, s0: float, x0: np.ndarray) -> np.ndarray:
+        """The window's start from the measured state ``x0`` (layout order) at ``s0``.
+
+        The measurement itself, or with :attr:`MpcOptions.measurement_gain` below 1 and a
+        previous plan, its noisy quantities pulled towards that plan's prediction.
+        """
+        gain = self.options.measurement_gain
+        if gain >= 1 or self.prev is None:
+            return x0
+        sp, X = self.prev[0], self.prev[1]
+        pred = _shift_rows(X, (s0 - sp) / self.h)[0]
+        x = np.array(x0, float)
+        k = self.noisy
+        x[k] = pred[k] + gain * (x[k] - pred[k])
+        return x
+
     def _shifted(self, s0: float):
         """The previous plan shifted to start at ``s0``: (w, lam_x, lam_g)."""
         T = self.T
@@ -338,6 +374,7 @@ class Mpc:
         """
         T = self.T
         t_step = time.perf_counter()
+        x0 = self.estimate(s0, x0)
         P = self.P.copy()
         P[self.i_x0:self.i_x0 + T.nxo] = x0
         h, s_pts = self.window_grid(s0)

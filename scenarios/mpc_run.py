@@ -11,6 +11,8 @@ tol = 1e-6              # converged mode: IPOPT's tolerance
 margin = 0.1            # share of the corridor half-width kept free (soft limit)
 corridor_weight = 100.0 # weight of the soft corridor's penalty
 qp = "piqp"             # rti mode: CasADi's QP solver
+measurement_gain = 0.5  # 1: the measurement as it is; < 1: noisy states pulled
+                        # towards the last plan's prediction (a fixed-gain observer)
 
 [disturbance]           # acts on the plant of every strategy (track and mpc)
 seed = 0

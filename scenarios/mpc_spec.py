@@ -38,6 +38,8 @@ class MpcSpec(BaseModel):
     margin: Annotated[float, Field(ge=0, le=0.5, allow_inf_nan=False)] = _O["margin"]
     corridor_weight: Pos = _O["corridor_weight"]
     qp: str = _O["qp"]
+    measurement_gain: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = \
+        _O["measurement_gain"]
 
 
 class DisturbanceSpec(BaseModel):

@@ -136,6 +136,32 @@ def test_the_soft_corridor_costs_nothing_inside_and_grows_outside(case):
     assert float(cost(T.pack(X, U, V), h)) == pytest.approx(T.soft_weight * 0.5**2 * 1e-3)
 
 
+def test_the_measurement_gain_pulls_noisy_states_towards_the_plans_prediction(case):
+    from atvsteer.ocp.mpc import Mpc
+
+    pr, _, model, nom, _ = case
+    full, half = (Mpc(pr, model, nom, dataclasses.replace(FAST, measurement_gain=g))
+                  for g in (1.0, 0.5))
+    T = half.T
+    x0 = half.state_vector(0.0, 0.0, {"vx": 2.0, "vy": 0.0, "r": 0.0, "zeta": 0.0,
+                                      "zeta_rate": 0.0}, {})
+    assert np.array_equal(half.estimate(0.0, x0), x0)  # no plan yet: the measurement
+    half.plan(0.0, x0)
+    full.prev = half.prev
+    s0 = 0.3
+    sp, X = half.prev[0], half.prev[1]
+    pred = np.array([np.interp(s0, sp + half.h * np.arange(T.N + 1), X[:, k])
+                     for k in range(T.nxo)])
+    meas = pred + 0.01
+    meas[T.layout.index("t")] = 0.0
+    est = half.estimate(s0, meas)
+    for k, name in enumerate(T.layout.states):
+        expect = pred[k] + 0.005 if name in ("e_y", "e_psi", "vx", "vy", "r", "zeta",
+                                             "zeta_rate") else meas[k]
+        assert est[k] == pytest.approx(expect, abs=1e-12), name
+    assert np.array_equal(full.estimate(s0, meas), meas)
+
+
 def test_the_window_shrinks_at_the_paths_end_and_keeps_its_end_condition(case):
     import dataclasses
 
@@ -168,6 +194,7 @@ def test_the_window_shrinks_at_the_paths_end_and_keeps_its_end_condition(case):
 
 def test_bad_mpc_options():
     for kw, needle in [({"mode": "fast"}, "mode"), ({"sample": 0.0}, "sample"),
+                       ({"measurement_gain": 1.5}, "measurement_gain"),
                        ({"intervals": 2}, "intervals"), ({"qp": "nope"}, "qp"),
                        ({"margin": 0.8}, "margin")]:
         with pytest.raises(ValueError, match=needle):
@@ -194,6 +221,7 @@ def test_mpc_command_writes_the_same_files_twice(tmp_path, capsys):
     ("[mpc]\nintervals = 1000\n", "mpc.intervals"),
     ("[mpc]\nhorizon = -1.0\n", "mpc.horizon"),
     ("[mpc]\nsampel = 0.1\n", "mpc.sampel"),
+    ("[mpc]\nmeasurement_gain = 0.0\n", "mpc.measurement_gain"),
     ("[mpc]\n[disturbance]\nnoise = { speed = 0.1 }\n", "disturbance.noise.speed"),
     ("[mpc]\n[[disturbance.patches]]\nstart = 1.0\nend = 2.0\n\"terrain.mu9\" = 0.4\n",
      "disturbance.patches[0].terrain.mu9"),
