@@ -29,37 +29,29 @@ import sys
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import atvsteer as atv  # noqa: E402
-from atvsteer.ocp.disturbance import Disturbance, Patch  # noqa: E402
+from atvsteer.ocp.disturbance import Disturbance  # noqa: E402
 from atvsteer.ocp.mpc import MpcOptions, run_mpc  # noqa: E402
-from atvsteer.ocp.problem import vehicle_with  # noqa: E402
 from atvsteer.ocp.solver import run_metrics  # noqa: E402
 from atvsteer.ocp.tracking import tracking_metrics  # noqa: E402
+from atvsteer.scenarios.mpc_run import load_mpc  # noqa: E402
+from atvsteer.scenarios.paper import CASES  # noqa: E402
 
-#: The disturbed plant's terrain patch and measurement noise (mpc_lane_change.toml's).
-PATCH = Patch(8.0, 16.0, {"terrain.mu0": 0.45})
-NOISE = {"e_y": 0.005, "e_psi": 0.002}
-
-
-def case():
-    """(model, plan problem, its optimum at N = 60, the plant 15 % heavier)."""
-    v = atv.vehicle_from_preset("full_size", "articulated")
-    m = atv.build_model(v)
-    pr = atv.Problem(v, atv.lane_change(3.5, 30.0), 2.0, tolerance=0.1)
-    nom = atv.solve(pr, atv.MultipleShooting(60), model=m)
-    heavy = dataclasses.replace(pr, vehicle=vehicle_with(v, {"front.mass": 1.15 * v.front.mass,
-                                                             "rear.mass": 1.15 * v.rear.mass}))
-    return m, pr, nom, heavy
+#: The case: the plan, the plant (15 % heavier) and its disturbance (a patch, noise).
+CASE = CASES / "mpc_lane_change.toml"
 
 
 def main(intervals: int = 40) -> None:
-    m, pr, nom, heavy = case()
+    job = load_mpc(CASE)
+    pr, heavy = job.plan, job.truth
     v = pr.vehicle
+    m = atv.build_model(v)
+    nom = atv.solve(pr, job.transcription, model=m)
     s_nom = run_metrics(nom.resim, pr, v.total_weight)["slip"]
-    best_heavy = atv.solve(heavy, atv.MultipleShooting(60), model=m)
+    best_heavy = atv.solve(heavy, job.transcription, model=m)
     s_heavy = run_metrics(best_heavy.resim, heavy, heavy.vehicle.total_weight)["slip"]
-    dist = Disturbance((PATCH,), NOISE, seed=0)
-    ground = dataclasses.replace(heavy, patches=(PATCH,))
-    clair = atv.solve(ground, atv.MultipleShooting(60), model=m)
+    dist = job.disturbance or Disturbance()
+    ground = dataclasses.replace(heavy, patches=dist.patches)
+    clair = atv.solve(ground, job.transcription, model=m)
     s_clair = run_metrics(clair.resim, ground, ground.vehicle.total_weight)["slip"]
     print(f"lane change, {intervals}-interval horizon, sample 0.1 s; nominal optimum slip "
           f"{s_nom:.0f} J; optimum at the plant's mass {s_heavy:.0f} J "

@@ -16,15 +16,18 @@ on the disturbed case (all three).
 """
 
 import dataclasses
+import os
 import sys
 
-from bench_mpc import NOISE, PATCH, case  # the same case (and the thread setting)
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import atvsteer as atv
-from atvsteer.ocp.disturbance import Disturbance
-from atvsteer.ocp.mpc import MpcOptions, run_mpc
-from atvsteer.ocp.solver import run_metrics
-from atvsteer.ocp.tracking import tracking_metrics
+import atvsteer as atv  # noqa: E402
+from atvsteer.ocp.disturbance import Disturbance  # noqa: E402
+from atvsteer.ocp.mpc import MpcOptions, run_mpc  # noqa: E402
+from atvsteer.ocp.solver import run_metrics  # noqa: E402
+from atvsteer.ocp.tracking import tracking_metrics  # noqa: E402
+from atvsteer.scenarios.mpc_run import load_mpc  # noqa: E402
+from atvsteer.scenarios.paper import CASES  # noqa: E402
 
 #: Measurement gains tried besides 1 (no observer; MpcOptions.measurement_gain, whose
 #: default is 0.5).
@@ -32,8 +35,12 @@ GAINS = (0.5, 0.3)
 
 
 def main(intervals: int = 40) -> None:
-    m, pr, nom, heavy = case()
-    patch, noise = PATCH, NOISE
+    job = load_mpc(CASES / "mpc_lane_change.toml")  # bench_mpc.py's case
+    pr, heavy = job.plan, job.truth
+    assert job.disturbance is not None, "the case has a disturbance"
+    patch, noise = job.disturbance.patches[0], job.disturbance.noise
+    m = atv.build_model(pr.vehicle)
+    nom = atv.solve(pr, job.transcription, model=m)
     cases = (("plan model", pr, ()), ("15 % heavier", heavy, ()),
              ("the patch", pr, (patch,)), ("heavier and the patch", heavy, (patch,)),
              ("noise", pr, ()), ("all three", heavy, (patch,)))
@@ -49,7 +56,7 @@ def main(intervals: int = 40) -> None:
         key = (truth is heavy, bool(ground))
         if key not in optimum:
             q = dataclasses.replace(truth, patches=ground)
-            best = atv.solve(q, atv.MultipleShooting(60), model=m)
+            best = atv.solve(q, job.transcription, model=m)
             optimum[key] = run_metrics(best.resim, q, q.vehicle.total_weight)["slip"]
         noisy = label in ("noise", "all three")
         d = Disturbance(ground, noise if noisy else {}, seed=0)
