@@ -186,17 +186,21 @@ def test_a_metric_fixed_or_incomparable_by_construction_wins_nothing():
     assert same.winners()["steering_effort_s"] == "articulated"
 
 
-def test_compare_writes_each_layout_and_replay_plays_it_back(tmp_path, capsys):
+@pytest.mark.parametrize("ground", ["", '[[ocp.patches]]\nstart = 8.0\nend = 16.0\n'
+                                          '"terrain.mu0" = 0.45\n'], ids=["preset", "patch"])
+def test_compare_writes_each_layout_and_replay_plays_it_back(tmp_path, capsys, ground):
     """From the files of a comparison alone, ``atvsteer replay`` gives the comparison's
-    own re-simulation of a layout's optimum to 1e-6 m."""
+    own re-simulation of a layout's optimum to 1e-6 m (on known ground too: every layout
+    and the replay drive the scenario's patches)."""
     import json
 
     from atvsteer.dynamics.simulate import SimResult
     from atvsteer.scenarios.cli import main
     from atvsteer.scenarios.compare_run import run_comparison, write_comparison
 
-    (tmp_path / "lane.toml").write_text(LANE)
+    (tmp_path / "lane.toml").write_text(LANE + ground)
     run = run_comparison(tmp_path / "lane.toml")
+    assert all(bool(pr.patches) == bool(ground) for pr in run.problems.values())
     out = tmp_path / "out"
     out.mkdir()
     write_comparison(out, run, "lane")
