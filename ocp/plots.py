@@ -56,9 +56,14 @@ def shade_patches(ax: Axes, patches: Sequence[Patch],
     run passes it). The first three get a legend entry with their values.
     """
     for k, q in enumerate(patches):
-        what = ", ".join(f"{key} {val:g}" for key, val in q.values.items())
         a, b = (q.start, q.end) if where is None else (where(q.start), where(q.end))
-        ax.axvspan(a, b, color="C4", alpha=0.12, label=f"patch: {what}" if k < 3 else None)
+        ax.axvspan(a, b, color="C4", alpha=0.12, label=_patch_label(q, k))
+
+
+def _patch_label(q: Patch, k: int) -> str | None:
+    """The legend entry of the k-th patch: its values, for the first three only."""
+    what = ", ".join(f"{key} {val:g}" for key, val in q.values.items())
+    return f"patch: {what}" if k < 3 else None
 
 
 def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None,
@@ -71,9 +76,8 @@ def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None,
     for k, q in enumerate(patches):
         s = np.linspace(q.start, min(q.end, path.length), 100)
         px, py = path.to_cartesian(s, np.zeros_like(s))
-        what = ", ".join(f"{key} {val:g}" for key, val in q.values.items())
         ax.plot(px, py, "-", color="C4", lw=6, alpha=0.3, solid_capstyle="butt",
-                label=f"patch: {what}" if k < 3 else None)
+                label=_patch_label(q, k))
     if res.baseline is not None:
         ax.plot(res.baseline["x_front"], res.baseline["y_front"], "-", color="0.6", lw=1,
                 label="baseline front CG")

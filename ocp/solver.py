@@ -414,8 +414,7 @@ def replay(columns: dict, problem: Problem, model: Model, substeps: int = RESIM_
     pose = {"X": px[0], "Y": py[0], "theta": path.pose(s[:1])[2][0] + st0["e_psi"]}
     x0 = np.array([pose[n] if n in pose else st0[n] for n in model.state_names], float)
     # each interval on its ground (the parameters at its start node)
-    p = parameters_along(problem, model, s[:-1], vehicle) if problem.patches else \
-        model.p_value(vehicle)
+    p = parameters_along(problem, model, s[:-1], vehicle)
     run = simulate_zoh(model, np.diff(t), uf, x0, p, method="idas",
                        substeps=substeps, warn=False, inputs_end=u_end)
     s_r, e_r = path.to_frenet(run["x_front"], run["y_front"], s_hint=np.interp(run.t, t, s))
@@ -438,7 +437,7 @@ def _inputs(T, model, X, U, vehicle):
     return np.array(rows, float).reshape(len(X), model.nu)
 
 
-def _node_outputs(T, model, X, U, p, vehicle):
+def _node_outputs(T, model, X, U, vehicle):
     """Model outputs at the nodes (Newton solve of z; inputs of the interval ahead).
 
     Returns the model states, the inputs at the nodes (interval ahead; the last node
@@ -455,8 +454,7 @@ def _node_outputs(T, model, X, U, p, vehicle):
     pose = {"X": px, "Y": py, "theta": path.pose(s)[2] + st["e_psi"]}
     xm = np.column_stack([pose[n] if n in pose else st[n] for n in model.state_names])
     # the ground of the interval ahead (Problem.patches), the last node the last one's
-    P = parameters_along(T.problem, model, np.append(s[:-1], s[-2]) if N else s, vehicle) \
-        if T.problem.patches else np.tile(p.reshape(1, -1), (N + 1, 1))
+    P = parameters_along(T.problem, model, np.append(s[:-1], s[-2]) if N else s, vehicle)
     out = model.closed.map(N + 1)(xm.T, uf.T, P.T)
     Y = np.array(out[1]).T
     return xm, uf, {n: Y[:, k] for k, n in enumerate(model.output_names)}
@@ -466,8 +464,7 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
               t_base, solver, resimulate, guess="baseline", P_nlp=()):
     design = T.design_values(sol["x"])
     vehicle = vehicle_with(problem.vehicle, design)  # the co-designed vehicle, if any
-    p = model.p_value(vehicle)
-    xm, uf, ycols = _node_outputs(T, model, X, U, p, vehicle)
+    xm, uf, ycols = _node_outputs(T, model, X, U, vehicle)
     t_nodes = X[:, T.layout.index("t")]
     cols = {"s": T.node_s(), "t": t_nodes}
     cols.update(ycols)

@@ -59,7 +59,7 @@ from atvsteer.ocp.disturbance import Patch
 from atvsteer.ocp.layouts import LAYOUT_OPTIONS, get_layout, option_owners
 from atvsteer.ocp.options import MAX_ITER, MAX_WALL_TIME, SolveOptions
 from atvsteer.ocp.path import Path, path_from_spec
-from atvsteer.ocp.problem import OBJECTIVES, PathReachError, Problem, check_reach, ground_patches
+from atvsteer.ocp.problem import OBJECTIVES, PathReachError, Problem, check_reach, open_loop_only
 from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validation_line
@@ -320,12 +320,8 @@ def problem_from_scenario(s: Scenario, check: bool = True):
                                 f"(joint.articulation_limit = {lim:.4g} deg)")
     tol = os_.tolerance if os_.tolerance is not None else (
         0.02 if s.doc.preset == "scale_model" else 0.1)
-    patches = [patch_from_table(raw, f"{src}: ocp.patches[{i}]")
-               for i, raw in enumerate(os_.patches)]
-    try:
-        ground = ground_patches(s.vehicle, patches)
-    except ValueError as err:
-        raise ScenarioError(f"{src}: ocp.{err}") from None
+    ground = tuple(patch_from_table(raw, f"{src}: ocp.patches[{i}]")
+                   for i, raw in enumerate(os_.patches))
     try:
         pr = Problem(vehicle=s.vehicle, path=path, speed=s.doc.speed, objective=objective,
                      regularization=os_.regularization, tolerance=tol,
@@ -333,7 +329,9 @@ def problem_from_scenario(s: Scenario, check: bool = True):
                      design={k: tuple(v) for k, v in (s.doc.design or {}).items()},
                      **_layout_options(os_, layout, s.doc.speed))
     except ValueError as err:
-        where = "" if str(err).startswith("design.") else "ocp: "
+        msg = str(err)  # design.<key>: ..., patches[i]...: ... (ocp.patches), or an option
+        where = "" if msg.startswith("design.") else "ocp." if msg.startswith("patches") \
+            else "ocp: "
         raise ScenarioError(f"{src}: {where}{err}") from None
     if pr.design and os_.solver != "ipopt":
         raise ScenarioError(f"{src}: ocp.solver: co-design ([design]) needs 'ipopt'")
@@ -346,11 +344,16 @@ def problem_from_scenario(s: Scenario, check: bool = True):
 
 
 def refuse_ground(problem: Problem, src: str) -> None:
-    """A closed-loop command's check: no ``[[ocp.patches]]`` (see the module docstring)."""
-    if problem.patches:
+    """A closed-loop command's check for ``[[ocp.patches]]``, before any work.
+
+    The library's check (:func:`~ocp.problem.open_loop_only`), in the scenario's words.
+    """
+    try:
+        open_loop_only(problem, "closed loop")
+    except ValueError:
         raise ScenarioError(f"{src}: ocp.patches: known ground is for open-loop runs "
                             "(optimize, compare, replay, study); give a closed loop's "
-                            "ground as [[disturbance.patches]]")
+                            "ground as [[disturbance.patches]]") from None
 
 
 def run_optimize(s: Scenario, progress=None):
