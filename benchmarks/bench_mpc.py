@@ -59,7 +59,8 @@ def main(intervals: int = 40) -> None:
           f"patch known) {s_clair:.0f} J ({s_clair / s_nom:.4f} of nominal"
           f"{'' if clair.success else ', FAILED: ' + clair.summary.status})")
     print(f"{'mode':10s} {'plant':9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} "
-          f"{'p99/sample':>10s} {'iter':>5s} {'fallb':>5s} {'peak e_y':>8s} {'slip/nom':>8s} "
+          f"{'p99/sample':>10s} {'fb p50':>6s} {'fb p99':>6s} {'iter':>5s} {'fallb':>5s} "
+          f"{'recov':>5s} {'peak e_y':>8s} {'slip/nom':>8s} "
           f"{'slip/mass opt':>13s} {'slip/clairv.':>12s}")
     for mode in sys.argv[2:] or ("converged", "rti"):
         o = MpcOptions(mode=mode, intervals=intervals)
@@ -69,8 +70,9 @@ def main(intervals: int = 40) -> None:
             met = tracking_metrics(r.run, truth)
             print(f"{mode:10s} {label:9s} {sm['step_p50_s'] * 1e3:7.1f} "
                   f"{sm['step_p99_s'] * 1e3:7.1f} {sm['step_max_s'] * 1e3:7.1f} "
-                  f"{sm['step_p99_over_sample']:10.2f} {sm['mean_iterations']:5.1f} "
-                  f"{sm['fallbacks']:5d} {met['max_abs_e_y_m']:8.4f} "
+                  f"{sm['step_p99_over_sample']:10.2f} {sm['feedback_p50_s'] * 1e3:6.1f} "
+                  f"{sm['feedback_p99_s'] * 1e3:6.1f} {sm['mean_iterations']:5.1f} "
+                  f"{sm['fallbacks']:5d} {sm['recovered']:5d} {met['max_abs_e_y_m']:8.4f} "
                   f"{met['slip'] / s_nom:8.3f} "
                   f"{met['slip'] / (s_heavy if truth is heavy else s_nom):13.3f} "
                   f"{met['slip'] / (s_clair if truth is heavy else s_nom):12.3f}")

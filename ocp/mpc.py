@@ -14,18 +14,19 @@ start state and the window's curvature are NLP parameters, set at every sample.
   first sample starts from the nominal optimum over the whole path (:func:`ocp.solver.solve`).
 - **Modes**: ``converged`` runs IPOPT (its warm-start settings for a changed problem,
   :data:`~ocp.strategies.WARM_OPTIONS`) to ``tol`` with at most ``max_iter``
-  iterations; ``rti`` makes one SQP iteration per sample (CasADi's ``sqpmethod``, the
-  exact Hessian of the Lagrangian regularised to be convex, its QP solved by the
-  ``qp`` solver CasADi ships, PIQP by default), the real-time iteration of Diehl et al.
-  (2005).
+  iterations; ``rti`` makes one SQP iteration per sample with the exact Hessian of the
+  Lagrangian, the real-time iteration of Diehl et al. (2005), on the QP condensed to
+  the controls (:mod:`ocp.rti`, solved by the ``qp`` solver CasADi ships, DAQP by
+  default), in its two phases: the window of the next sample is prepared (linearised
+  and condensed) right after this sample's controls are out, at the arc length this
+  sample's plan predicts for the next, and the next measurement is fed back on it.
 - **A failed step** (the solver reports failure, or its answer violates a constraint
   by more than :data:`STEP_VIOLATION`) applies the previous plan's controls at the
   current arc length and says so in the step record; the loop never stops on it.
-- **Soft corridor** (converged mode): the window keeps the corridor narrowed by
-  ``margin`` as a soft limit (a quadratic penalty beyond it, :class:`Window`) and
-  :data:`HARD_BOUND` times the corridor as a hard bound: a vehicle pushed to the edge
-  still has a feasible plan. The rti mode keeps the narrowed corridor as a hard bound
-  (a failed QP there is recovered by a converged solve).
+- **Soft corridor**: the window keeps the corridor narrowed by ``margin`` as a soft
+  limit (a quadratic penalty beyond it, :class:`Window`; in the rti mode's QP in slack
+  form) and :data:`HARD_BOUND` times the corridor as a hard bound: a vehicle pushed to
+  the edge still has a feasible plan.
 - **Assumptions**: the objective terms are divided by the nominal optimum's terms over
   the whole path times horizon / path length (one fixed scaling for every window);
   node 0 and the first interval's states have no bounds (the measured state may lie
@@ -63,7 +64,7 @@ if TYPE_CHECKING:
 
 __all__ = ["MpcOptions", "Mpc", "MpcRun", "MpcSetup", "MpcResult", "run_mpc", "plan_and_mpc",
            "step_summary", "Window", "window_problem", "default_horizon", "vehicle_length",
-           "MODES", "STEP_VIOLATION", "RTI_VIOLATION", "END_SHARE"]
+           "MODES", "STEP_VIOLATION", "RTI_VIOLATION", "END_SHARE", "PREPARE_SHIFT"]
 
 #: The modes of :class:`MpcOptions`.
 MODES = ("converged", "rti")
@@ -75,8 +76,13 @@ HARD_BOUND = 2.0
 #: control than the previous sample's plan.
 STEP_VIOLATION = 1e-2
 #: The same for an rti step, whose iterate is one Newton step from feasible (measured on
-#: the full-size lane change: 4e-6 to 9e-4; a failed QP gives 1e17 and more).
+#: the full-size lane change: 4e-6 to 9e-4). A step over it, or whose QP failed, is
+#: solved to convergence instead ("recovered").
 RTI_VIOLATION = 1e-2
+#: How far (a share of an interval) the vehicle may be from where the rti mode prepared
+#: its window (the last plan's prediction) for the prepared window to be used: beyond
+#: it, the window is prepared anew at the measured arc length.
+PREPARE_SHIFT = 0.05
 #: Length of a window's interval past the path's end, as a share of its length (a
 #: shrinking horizon: :meth:`Mpc.window_grid`).
 END_SHARE = 1e-3
@@ -86,8 +92,6 @@ _Plan = tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 #: feasible-enough iterate, which the violation check then judges).
 _APPLIED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded",
             "Maximum_WallTime_Exceeded")
-#: sqpmethod statuses of an rti step whose iterate is applied (one iteration: the cap).
-_RTI_APPLIED = ("Solve_Succeeded", "Maximum_Iterations_Exceeded")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,12 +131,12 @@ class MpcOptions:
         seeds, and without noise it stayed at 1.06 (1.060 at gain 1, 1.059 at 0.5): the
         plan's prediction is close enough that the lag costs nothing there.
     qp : str
-        The QP solver of the rti mode (a CasADi ``conic`` plugin). Default PIQP (a
-        sparse proximal interior-point method). Measured on the full-size lane change
-        (``benchmarks/bench_mpc.py``, 2026-12-15): median steps of 25 ms against OSQP's
-        47 ms (articulated), 18 against 20 ms (single), 45 against 76 ms (coupled), and
-        a p99 of 116 ms on the single vehicle against OSQP's 1,462 ms, whose QP failed
-        there and the step was solved again to convergence.
+        The QP solver of the rti mode (a CasADi ``conic`` plugin), for the dense QP in
+        the controls' steps (:mod:`ocp.rti`). Default DAQP (a dual active-set method for
+        dense QPs). Measured on the full-size lane change (a 40-interval horizon, the
+        QP of one step with the soft corridor: 80 variables, 1,589 rows, 2026-12-18):
+        DAQP 1.2-3.5 ms, qpOASES 0.6-1.5 ms (it prints its licence banner whenever it is
+        built, so it is not the default), PIQP 34 ms.
     """
 
     mode: str = "converged"
@@ -143,7 +147,7 @@ class MpcOptions:
     tol: float = 1e-6
     margin: float = 0.1
     corridor_weight: float = 1e2
-    qp: str = "piqp"
+    qp: str = "daqp"
     measurement_gain: float = 0.5
 
     def __post_init__(self):
@@ -243,8 +247,15 @@ class Window(Transcribed):
         e = ca.horzcat(Xk[k, 1:], xN[k]) * float(self.x_scale[k])
         lim = self.soft_limit
         over = ca.fmax(0, e - lim) + ca.fmax(0, -e - lim)
-        share = hrow * (self.N / self.problem.path.length)
-        return self.soft_weight * ca.sum2(share * (over / lim) ** 2)
+        return ca.sum2(self.soft_weights(hrow) * (over / lim) ** 2)
+
+    def soft_corridor(self) -> tuple[str, float] | None:
+        """The soft corridor: (the state it limits, its limit in physical units)."""
+        return ("e_y", self.soft_limit) if self.soft_weight else None
+
+    def soft_weights(self, h):
+        """Each node k >= 1's weight in the soft corridor's cost, from the interval lengths."""
+        return self.soft_weight * h * (self.N / self.problem.path.length)
 
 
 class Mpc:
@@ -274,14 +285,12 @@ class Mpc:
         o = options
         self.horizon = o.horizon or default_horizon(problem)
         limit = problem.tolerance * (1 - o.margin)
-        # converged: the narrowed corridor soft, twice the corridor hard; rti: the narrowed
-        # corridor hard (one SQP step from a point inside a soft limit does not see the
-        # penalty's curvature, and measured on the lane change it left the corridor)
-        soft = o.mode == "converged"
-        self.window = window_problem(problem, self.horizon, None if soft else limit)
+        # the narrowed corridor soft, twice the corridor hard (in both modes: the rti
+        # mode's QP has the soft corridor in slack form, ocp.rti)
+        self.window = window_problem(problem, self.horizon)
         t0 = time.perf_counter()
         self.T = T = Window(MultipleShooting(o.intervals), self.window, model, limit,
-                            o.corridor_weight if soft else 0.0)
+                            o.corridor_weight)
         cs, self.stage_code = stage_code(T, "ipopt", compile)
         self.lay = T.layout
         # objective: the nominal optimum's terms per metre over the window
@@ -312,18 +321,18 @@ class Mpc:
         self.build_s = time.perf_counter() - t0
         # (s0, X, U, V, lam_x, lam_g) of the last applied plan
         self.prev: _Plan | None = None
+        #: the rti mode's prepared next step (:meth:`_prepare`)
+        self._prepared: dict | None = None
         self.steps: list[dict] = []
 
     def _sqp_solver(self, cs):
-        """The rti mode's one-iteration ``sqpmethod``."""
-        o, T = self.options, self.T
-        opts = {"qpsol": o.qp, "max_iter": 1, "hessian_approximation": "exact",
-                "convexify_strategy": "regularize", "print_header": False,
-                "print_iteration": False, "print_status": False, "print_time": False,
-                "error_on_fail": False, "qpsol_options": _qp_options(o.qp)}
-        if cs is not None:
-            opts.update(_sqp_derivatives(T, cs))
-        return ca.nlpsol("rti", "sqpmethod", T.nlp, opts)
+        """The rti mode's one SQP iteration on the condensed QP (:mod:`ocp.rti`)."""
+        from .compiled import stage_derivatives
+        from .rti import CondensedRti
+
+        qp = self.options.qp
+        return CondensedRti(self.T, cs.fn if cs is not None else stage_derivatives(self.T),
+                            qp, _qp_options(qp))
 
     # --- one sample -----------------------------------------------------------------
     def state_vector(self, e_y: float, e_psi: float, state: dict, actuators: dict):
@@ -364,23 +373,48 @@ class Mpc:
         m = int(round(q))
         return T.pack(Xn, Un, Vn), _shift_lam_x(T, lx, m), _shift_lam_g(T, lg, m)
 
-    def plan(self, s0: float, x0: np.ndarray) -> tuple[np.ndarray, dict]:
-        """Solve the window starting at arc length ``s0`` in state ``x0``.
-
-        Returns the controls to apply (layout order) and the step record: ``status``,
-        ``iterations``, ``solve_s`` (the solver call), ``step_s`` (the whole step: start,
-        parameters, solve), ``violation``, ``fallback`` (whether the previous plan's
-        controls were applied instead).
-        """
+    def window_parameters(self, s0: float, x0: np.ndarray) -> np.ndarray:
+        """The NLP parameters of the window from ``s0`` with start state ``x0``."""
         T = self.T
-        t_step = time.perf_counter()
-        x0 = self.estimate(s0, x0)
         P = self.P.copy()
         P[self.i_x0:self.i_x0 + T.nxo] = x0
         h, s_pts = self.window_grid(s0)
         P[self.i_h:self.i_h + T.N] = h
         kap = self.problem.path.curvature(s_pts - 1e-9 * self.horizon)
         P[self.i_kap:self.i_kap + kap.size] = kap.ravel()
+        return P
+
+    def plan(self, s0: float, x0: np.ndarray) -> tuple[np.ndarray, dict]:
+        """Solve the window starting at arc length ``s0`` in state ``x0``.
+
+        Returns the controls to apply (layout order) and the step record: ``status``,
+        ``iterations``, ``solve_s`` (the solver call), ``feedback_s`` (from the
+        measurement to the controls: start, parameters, solve, checks), ``step_s``
+        (the whole step, with the rti mode's preparation of the next one),
+        ``violation``, ``fallback`` (whether the previous plan's controls were applied
+        instead). The rti mode's record has ``prepare_s`` (the preparation of the next
+        step, after the controls are out) and ``window_s`` (where the window starts:
+        the arc length predicted at the last step, :meth:`_prepare`, or ``s0``).
+        """
+        t_step = time.perf_counter()
+        x0 = self.estimate(s0, x0)
+        if self.options.mode == "rti" and self.prev is not None:
+            u, rec = self._rti_step(s0, x0, t_step)
+        else:
+            u, rec = self._solve_step(s0, x0)
+            rec["feedback_s"] = time.perf_counter() - t_step
+            if self.options.mode == "rti":  # the start-up: the first rti step prepared
+                t1 = time.perf_counter()
+                self._prepared = (self._prepare(self._predicted_s(), None)
+                                  if not rec["fallback"] else None)
+                rec["prepare_s"] = time.perf_counter() - t1
+        rec["step_s"] = time.perf_counter() - t_step
+        return u, rec
+
+    def _solve_step(self, s0: float, x0: np.ndarray) -> tuple[np.ndarray, dict]:
+        """A step solved by IPOPT: the start-up, and every converged-mode step."""
+        T = self.T
+        P = self.window_parameters(s0, x0)
         lbx, ubx = self.bounds(s0)
         if self.prev is None:
             assert self.nominal.resim is not None, "the nominal plan has no re-simulation"
@@ -391,43 +425,104 @@ class Mpc:
             w0, lx, lg = self._shifted(s0)
             S, args = self.solver, {"lam_x0": lx, "lam_g0": lg}
             first = False
-        # node 0 at the measured state
         w0 = np.asarray(w0, float).copy()
-        w0[:T.nxo] = x0 / T.x_scale
-        rti = self.options.mode == "rti" and not first
+        w0[:T.nxo] = x0 / T.x_scale  # node 0 at the measured state
         sol, rec = self._solve(S, w0, P, args, lbx, ubx)
-        # a real-time iteration is one step towards the optimum: its iterate is applied
-        # (and continued from at the next sample) unless the QP failed, which sqpmethod
-        # does not always report: an iterate far off its constraints is a failed QP
-        if rti:
-            ok = (rec["status"] in _RTI_APPLIED and rec["violation"] <= RTI_VIOLATION
-                  and bool(np.all(np.isfinite(np.asarray(sol["x"])))))
-        else:
-            ok = rec["status"] in _APPLIED and rec["violation"] <= STEP_VIOLATION
+        ok = rec["status"] in _APPLIED and rec["violation"] <= STEP_VIOLATION
         rec.update({"recovered": False, "startup": first})
-        if not ok and rti:
-            # a failed QP (the linearised window infeasible: the vehicle near the corridor
-            # edge, heading out): the step is solved to convergence instead, and says so
-            sol, again = self._solve(self.recovery, w0, P, args, lbx, ubx)
+        return self._apply(s0, sol if ok else None, rec), rec
+
+    def _rti_step(self, s0: float, x0: np.ndarray, t_step: float) -> tuple[np.ndarray, dict]:
+        """A real-time iteration: the prepared window's feedback, the next one prepared.
+
+        See :mod:`ocp.rti`.
+
+        The window prepared at the last step starts where that step's plan put the
+        vehicle one sample later. If the vehicle is farther than :data:`PREPARE_SHIFT`
+        of an interval from there (or nothing is prepared: after a fallback), the window
+        is prepared now, at ``s0``, inside the feedback. The measured state starts the
+        window where it was prepared: an approximation of at most that distance.
+        """
+        T, rti = self.T, self.solver
+        prep = self._prepared
+        if prep is None or abs(prep["s0"] - s0) > PREPARE_SHIFT * self.h:
+            prep = self._prepare(s0, x0)
+        sw = prep["s0"]
+        P = prep["P"].copy()
+        P[self.i_x0:self.i_x0 + T.nxo] = x0
+        t0 = time.perf_counter()
+        sol = rti.feedback(x0)
+        st = rti.stats()
+        rec = {"status": st["return_status"], "iterations": 1,
+               "solve_s": time.perf_counter() - t0,
+               "violation": violation(T, sol["x"], sol["g"], prep["lbx"], prep["ubx"]),
+               "recovered": False, "startup": False, "window_s": sw}
+        # a real-time iteration is one step towards the optimum: its iterate is applied
+        # (and continued from at the next sample) unless the QP failed or the step
+        # landed far off the constraints
+        ok = st["success"] and rec["violation"] <= RTI_VIOLATION
+        if not ok:
+            # solved to convergence instead, and says so
+            w0 = prep["w"].copy()
+            w0[:T.nxo] = x0 / T.x_scale
+            sol, again = self._solve(self.recovery, w0, P, prep["args"], prep["lbx"],
+                                     prep["ubx"])
             ok = again["status"] in _APPLIED and again["violation"] <= STEP_VIOLATION
             rec.update({"status": f"recovered: {again['status']}",
                         "solve_s": rec["solve_s"] + again["solve_s"],
                         "iterations": rec["iterations"] + again["iterations"],
                         "violation": again["violation"], "recovered": True})
-        rec["fallback"] = not ok
-        if ok:
+        u = self._apply(sw, sol if ok else None, rec)
+        rec["feedback_s"] = time.perf_counter() - t_step
+        # the preparation of the next step, from this plan's prediction one sample on
+        t1 = time.perf_counter()
+        self._prepared = self._prepare(self._predicted_s(), None) if ok else None
+        rec["prepare_s"] = time.perf_counter() - t1
+        return u, rec
+
+    def _predicted_s(self) -> float:
+        """Where the last plan puts the vehicle one sample on, m (its time state)."""
+        assert self.prev is not None, "no plan"
+        sp, X = self.prev[0], self.prev[1]
+        h, _ = self.window_grid(sp)
+        s_nodes = sp + np.concatenate([[0.0], np.cumsum(h)])
+        t = X[:, self.lay.index("t")] - X[0, self.lay.index("t")]
+        return float(np.interp(self.options.sample, t, s_nodes))
+
+    def _prepare(self, s0: float, x0: np.ndarray | None) -> dict:
+        """Prepare the rti step of the window from ``s0``: the shifted plan, linearised.
+
+        ``x0``: the window's start state; None: the shifted plan's own (the prediction).
+        """
+        T = self.T
+        w0, lx, lg = self._shifted(s0)
+        w0 = np.asarray(w0, float).copy()
+        if x0 is not None:
+            w0[:T.nxo] = x0 / T.x_scale
+        P = self.window_parameters(s0, w0[:T.nxo] * T.x_scale)
+        lbx, ubx = self.bounds(s0)
+        self.solver.prepare(w0, P, lbx, ubx, T.lbg, T.ubg, lg)
+        return {"s0": s0, "w": w0, "P": P, "lbx": lbx, "ubx": ubx,
+                "args": {"lam_x0": lx, "lam_g0": lg}}
+
+    def _apply(self, s0: float, sol: dict | None, rec: dict) -> np.ndarray:
+        """The controls to apply, and the plan kept for the next step.
+
+        The new plan's first controls (the plan kept), or, with no new plan (``sol``
+        None: a fallback), the last plan's at ``s0``.
+        """
+        T = self.T
+        rec["fallback"] = sol is None
+        if sol is not None:
             X, U, V = T.unpack(sol["x"])
             self.prev = (s0, X, U, V, np.asarray(sol["lam_x"]).ravel(),
                          np.asarray(sol["lam_g"]).ravel())
-            u = U[0]
-        elif self.prev is not None:
+            return np.asarray(U[0], float)
+        if self.prev is not None:
             sp, _, U, _, _, _ = self.prev
-            u = U[min(max(int((s0 - sp) / self.h), 0), T.N - 1)]
-        else:  # no plan at all yet: the nominal optimum's controls here
-            c = self.nominal.columns
-            u = np.array([np.interp(s0, c["s"], c[f"u_{n}"]) for n in self.lay.controls])
-        rec["step_s"] = time.perf_counter() - t_step
-        return np.asarray(u, float), rec
+            return np.asarray(U[min(max(int((s0 - sp) / self.h), 0), T.N - 1)], float)
+        c = self.nominal.columns  # no plan at all yet: the nominal optimum's controls here
+        return np.array([np.interp(s0, c["s"], c[f"u_{n}"]) for n in self.lay.controls])
 
     def window_grid(self, s0: float) -> tuple[np.ndarray, np.ndarray]:
         """The window's interval lengths (m) and its stage points' arc lengths from ``s0``.
@@ -499,37 +594,14 @@ def _shift_rows(A: np.ndarray, q: float) -> np.ndarray:
     return A[i] * (1 - a) + A[np.minimum(i + 1, n - 1)] * a
 
 
-def _sqp_derivatives(T, cs) -> dict:
-    """``sqpmethod``'s ``jac_fg`` and ``hess_lag`` from the compiled stage derivatives.
-
-    The same pieces IPOPT gets (:func:`ocp.compiled.nlp_options`), in the signatures
-    ``sqpmethod`` asks for: (f, grad f, g, jac g) and the full symmetric Hessian.
-    """
-    from .compiled import nlp_options
-
-    if "compiled_nlp" not in T.solvers:
-        T.solvers["compiled_nlp"] = nlp_options(T, cs)
-    fns = T.solvers["compiled_nlp"]
-    W, P = T.nlp["x"], T.nlp["p"]
-    f, grad = fns["grad_f"](W, P)
-    g, jac = fns["jac_g"](W, P)
-    jac_fg = ca.Function("nlp_jac_fg", [W, P], [f, grad.T, g, jac], ["x", "p"],
-                         ["f", "grad_f_x", "g", "jac_g_x"])
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", T.nlp["g"].numel())
-    Hu = fns["hess_lag"](W, P, lam_f, lam_g)
-    H = Hu + Hu.T - ca.diag(ca.diag(Hu))
-    hess = ca.Function("nlp_hess_l", [W, P, lam_f, lam_g], [H],
-                       ["x", "p", "lam_f", "lam_g"], ["sym_hess_gamma_x_x"])
-    return {"jac_fg": jac_fg, "hess_lag": hess}
-
-
 def _qp_options(qp: str) -> dict:
     """Quiet, deterministic options of the rti mode's QP solver."""
     table: dict[str, dict] = {"osqp": {"osqp": {"verbose": False, "eps_abs": 1e-5, "eps_rel": 1e-5,
                               "max_iter": 20000, "polish": True}, "error_on_fail": False},
             "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
             "hpipm": {"error_on_fail": False},
-            "piqp": {"piqp": {"verbose": False}, "error_on_fail": False}}
+            "piqp": {"piqp": {"verbose": False}, "error_on_fail": False},
+            "qpoases": {"printLevel": "none", "error_on_fail": False}}
     return table.get(qp, {"error_on_fail": False})
 
 
@@ -609,12 +681,16 @@ def step_summary(steps: list, sample: float) -> dict:
         return {"steps": 0}
     run = [r for r in steps if not r.get("startup")] or steps
     ts = np.array([r["step_s"] for r in run])
+    fb = np.array([r.get("feedback_s", r["step_s"]) for r in run])
     it = np.array([r["iterations"] for r in steps])
     return {"steps": len(steps), "startup_s": float(steps[0]["step_s"]),
             "step_p50_s": float(np.percentile(ts, 50)),
             "step_p99_s": float(np.percentile(ts, 99)), "step_max_s": float(ts.max()),
             "step_p99_over_sample": float(np.percentile(ts, 99) / sample),
+            "feedback_p50_s": float(np.percentile(fb, 50)),
+            "feedback_p99_s": float(np.percentile(fb, 99)),
             "fallbacks": int(sum(r["fallback"] for r in steps)),
+            "recovered": int(sum(bool(r.get("recovered")) for r in steps)),
             "mean_iterations": float(it.mean()), "max_iterations": int(it.max())}
 
 

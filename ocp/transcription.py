@@ -344,6 +344,15 @@ class Transcribed:
         """
         return 0
 
+    def soft_corridor(self) -> tuple[str, float] | None:
+        """A soft limit |state| <= limit that :meth:`extra_cost` penalises, or None (here).
+
+        ``(state name, limit)``: the cost is then ``sum_k soft_weights(h)_k
+        (max(0, |x_k| - limit) / limit)^2`` over the nodes k >= 1, which a solver may
+        write in slack form instead (:mod:`ocp.rti`).
+        """
+        return None
+
     def regularisation(self, Uk, hrow, reg):
         """The control-rate penalty: reg L sum_k |U_{k+1} - U_k|^2 / mean(h_k, h_{k+1})."""
         dU = Uk[:, 1:] - Uk[:, :-1]

@@ -10,7 +10,7 @@ max_iter = 6            # converged mode: iteration cap of a step
 tol = 1e-6              # converged mode: IPOPT's tolerance
 margin = 0.1            # share of the corridor half-width kept free (soft limit)
 corridor_weight = 100.0 # weight of the soft corridor's penalty
-qp = "piqp"             # rti mode: CasADi's QP solver
+qp = "daqp"             # rti mode: CasADi's dense QP solver
 measurement_gain = 0.5  # 1: the measurement as it is; < 1: noisy states pulled
                         # towards the last plan's prediction (a fixed-gain observer)
 
@@ -107,7 +107,8 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
 
     ``optimal/`` (the nominal solve), ``mpc.csv`` (the plant's run), ``steps.csv``
     (per step, deterministic), ``summary.json`` (no times), ``mpc.png``; with ``timing``
-    also ``timing.csv`` (per step: solve and step wall times) and ``timing.json`` (their
+    also ``timing.csv`` (per step: the solve's, the feedback's and the whole step's wall
+    times) and ``timing.json`` (their
     percentiles): the only files that differ between two runs of the same seed.
     """
     from atvsteer.ocp.tracking_plots import plot_mpc
@@ -126,7 +127,7 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
     write_csv(out / "steps.csv", mpc_rows(result))
     sm = result.driven.summary
     times = ("build_s", "startup_s", "step_p50_s", "step_p99_s", "step_max_s",
-             "step_p99_over_sample")
+             "step_p99_over_sample", "feedback_p50_s", "feedback_p99_s")
     d = job.disturbance
     write_json(out / "summary.json", {
         "scenario": job.scenario.name, "mode": job.mpc.mode,
@@ -145,5 +146,6 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
                          f"({job.mpc.mode}) on the truth"), out / "mpc.png")
     if timing:
         write_csv(out / "timing.csv", [{"t": r["t"], "solve_s": r["solve_s"],
-                                        "step_s": r["step_s"]} for r in result.driven.steps])
+                                        "feedback_s": r["feedback_s"], "step_s": r["step_s"]}
+                                       for r in result.driven.steps])
         write_json(out / "timing.json", {k: sm[k] for k in times if k in sm})

@@ -55,6 +55,27 @@ def full():
     return vehicle_from_preset("full_size", "articulated")
 
 
+def lane_change_optimum(intervals: int):
+    """The full-size lane change's problem, model and optimum at ``intervals`` intervals.
+
+    (problem, transcription, model, optimum); the solve must succeed.
+    """
+    import tomllib
+
+    from texts import ocp_lane_change
+
+    from atvsteer.ocp.solver import solve
+    from atvsteer.scenarios.loader import parse_scenario
+    from atvsteer.scenarios.ocp_run import problem_from_scenario
+
+    s = parse_scenario(tomllib.loads(ocp_lane_change(intervals)), "lane")
+    pr, tr, _ = problem_from_scenario(s)
+    model = build_model(s.vehicle)
+    nom = solve(pr, tr, model=model)
+    assert nom.success, nom.summary.status
+    return pr, tr, model, nom
+
+
 @functools.cache
 def model_for(preset="scale_model", layout="articulated", **overrides):
     """A cached model; overrides are (section, ((key, value), ...)) pairs."""

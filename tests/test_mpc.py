@@ -7,10 +7,10 @@ with a mu0 = 0.45 patch and measurement noise.
 
 import dataclasses
 import filecmp
-import tomllib
 
 import numpy as np
 import pytest
+from conftest import lane_change_optimum
 from test_hostile import assert_refused, run_cli
 from texts import ocp_lane_change
 
@@ -20,8 +20,6 @@ from atvsteer.ocp.mpc import MpcOptions, _shift_lam_g, _shift_lam_x, run_mpc
 from atvsteer.ocp.problem import vehicle_with
 from atvsteer.ocp.solver import run_metrics, solve
 from atvsteer.ocp.tracking import tracking_metrics
-from atvsteer.scenarios.loader import parse_scenario
-from atvsteer.scenarios.ocp_run import problem_from_scenario
 
 FAST = MpcOptions(intervals=20)
 DIST = Disturbance((Patch(8.0, 16.0, {"terrain.mu0": 0.45}),), {"e_y": 0.005, "e_psi": 0.002},
@@ -44,11 +42,7 @@ end = 16.0
 
 @pytest.fixture(scope="module")
 def case():
-    s = parse_scenario(tomllib.loads(ocp_lane_change(60)), "lane")
-    pr, tr, _ = problem_from_scenario(s)
-    model = build_model(s.vehicle)
-    nom = solve(pr, tr, model=model)
-    assert nom.success
+    pr, _, model, nom = lane_change_optimum(60)
     v = pr.vehicle
     truth = dataclasses.replace(pr, vehicle=vehicle_with(v, {"front.mass": 1.15 * v.front.mass,
                                                              "rear.mass": 1.15 * v.rear.mass}))
@@ -241,8 +235,9 @@ def test_mpc_needs_its_table(tmp_path, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("mode", ["converged", "rti"])
 @pytest.mark.parametrize("layout", ["single", "coupled"])
-def test_every_layout_is_steered_by_mpc(layout):
+def test_every_layout_is_steered_by_mpc(layout, mode):
     from atvsteer.dynamics import vehicle_from_preset
     from atvsteer.ocp.path import lane_change
     from atvsteer.ocp.problem import Problem
@@ -253,19 +248,25 @@ def test_every_layout_is_steered_by_mpc(layout):
     pr = Problem(v, lane_change(3.5, 30.0), 2.0, tolerance=0.1)
     nom = solve(pr, MultipleShooting(60), model=model)
     assert nom.success
-    r = run_mpc(pr, model, nom, FAST)
+    r = run_mpc(pr, model, nom, dataclasses.replace(FAST, mode=mode))
     met = tracking_metrics(r.run, pr)
     assert r.success and met["in_corridor"], met["max_abs_e_y_m"]
     assert f"u_{'dv_rate'}" in r.run.columns  # the skid-steering control, applied
+    assert r.summary["fallbacks"] == 0
 
 
 @pytest.mark.slow
 def test_rti_mode_keeps_the_corridor(case):
     pr, truth, model, nom, _ = case
-    r = run_mpc(pr, model, nom, dataclasses.replace(FAST, mode="rti"))
-    met = tracking_metrics(r.run, pr)
+    r = run_mpc(pr, model, nom, dataclasses.replace(FAST, mode="rti"), truth=truth,
+                disturbance=DIST)
+    met = tracking_metrics(r.run, truth)
     assert r.success and met["in_corridor"], met["max_abs_e_y_m"]
     assert r.summary["mean_iterations"] < 2  # one SQP iteration a sample (and recoveries)
+    assert r.summary["fallbacks"] == 0
+    # every step after the start-up fed back on a window prepared at the step before
+    assert all(abs(st["window_s"] - st["s"]) <= 0.05 * (r.summary["horizon_m"] / 20)
+               for st in r.steps[1:])
 
 
 @pytest.mark.parametrize("command", ["mpc", "track"])
