@@ -247,7 +247,8 @@ class Window(Transcribed):
         e = ca.horzcat(Xk[k, 1:], xN[k]) * float(self.x_scale[k])
         lim = self.soft_limit
         over = ca.fmax(0, e - lim) + ca.fmax(0, -e - lim)
-        return ca.sum2(self.soft_weights(hrow) * (over / lim) ** 2)
+        share = hrow * (self.N / self.problem.path.length)
+        return self.soft_weight * ca.sum2(share * (over / lim) ** 2)
 
     def soft_corridor(self) -> tuple[str, float] | None:
         """The soft corridor: (the state it limits, its limit in physical units)."""
