@@ -269,7 +269,7 @@ class CondensedRti:
                  else np.asarray(lam_g0, float).ravel())
         lbx, ubx = np.asarray(lbx, float).ravel(), np.asarray(ubx, float).ravel()
         lbg, ubg = np.asarray(lbg, float).ravel(), np.asarray(ubg, float).ravel()
-        parts = {k: P[i:i + n] for k, (i, n) in _offsets(T.p_layout).items()}
+        parts = T.parameter_parts(P)
         blocks = w[:N * nb].reshape(N, nb)
         Xk, Uk, Vk = blocks[:, :nxo].T, blocks[:, nxo:ny].T, blocks[:, ny:].T
         xN = w[N * nb:]
@@ -554,12 +554,3 @@ class _Buffered:
 def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Batched matrix-vector products: A (k, m, n) times x (k, n)."""
     return (A @ x[..., None])[..., 0]
-
-
-def _offsets(layout: dict) -> dict:
-    """Name -> (start, size) of the NLP parameter blocks."""
-    out, k = {}, 0
-    for name, n in layout.items():
-        out[name] = (k, n)
-        k += n
-    return out
