@@ -4,8 +4,10 @@ The full-size lane change (articulated, 3.5 m over 30 m at 2 m/s, minimal slip),
 40-interval horizon, sample 0.1 s: the closed loop of ``ocp.mpc.run_mpc`` on the plan
 model (no disturbance) and on the disturbed plant of ``scenarios/cases/mpc_lane_change.toml``
 (15 % heavier, a mu0 = 0.45 patch, measurement noise), in each mode. Prints per mode and
-plant the step-time percentiles (the whole step: shift, parameters, solve), the ratio
-p99 / sample time, iterations and fallbacks, and the slip over three optima:
+plant the step-time percentiles (the whole step: shift, parameters, solve, and in the
+rti mode the next window's preparation), the ratio p99 / sample time, the feedback's
+percentiles (from the measurement to the controls; the whole step in the converged
+mode), iterations, fallbacks and recovered steps, and the slip over three optima:
 
 - the nominal optimum (on the plan model);
 - the optimum of a vehicle of the plant's mass (15 % heavier, no patch): the model's
@@ -17,7 +19,8 @@ p99 / sample time, iterations and fallbacks, and the slip over three optima:
   reference of "at most 10 % more slip" on a disturbed case.
 
 Run: ``python benchmarks/bench_mpc.py [intervals [mode ...]]``. Goals (issue 22): ``rti``
-p99 under 10 ms (ratio 0.1), ``converged`` p99 under the sample time (ratio 1) on one core.
+p99 under 10 ms (ratio 0.1; the feedback's or the whole step's, a decision for the team),
+``converged`` p99 under the sample time (ratio 1) on one core.
 The percentiles leave out the start-up solve (the first, cold), which is
 ``startup_s`` of the run's summary.
 """

@@ -134,7 +134,7 @@ class MpcOptions:
         The QP solver of the rti mode (a CasADi ``conic`` plugin), for the dense QP in
         the controls' steps (:mod:`ocp.rti`). Default DAQP (a dual active-set method for
         dense QPs). Measured on the full-size lane change (a 40-interval horizon, the
-        QP of one step with the soft corridor: 80 variables, 1,589 rows, 2026-12-18):
+        QP of one step with the soft corridor: 80 variables, 1,525 rows, 2026-12-18):
         DAQP 1.2-3.5 ms, qpOASES 0.6-1.5 ms (it prints its licence banner whenever it is
         built, so it is not the default), PIQP 34 ms.
     """

@@ -119,9 +119,9 @@ class CondensedRti:
         self._reg_indptr = np.searchsorted(qr[order], np.arange(self.nq + 1))
         self.vb = self._stage_bounded()
         # the dense QP in the controls' steps: its rows are the loads, the stage points'
-        # bounds (intervals k >= 1) and the node states' bounds (nodes k >= 1)
+        # bounds and the node states' bounds (nodes k >= 1: x_0 is the start)
         self.nz = N * nuc
-        self.n_rows = N * T.n_ineq + (N - 1) * len(self.vb) + len(self.x_rows)
+        self.n_rows = N * (T.n_ineq + len(self.vb)) + len(self.x_rows)
         # the soft corridor's slacks: one per node k >= 1, two rows each
         self.ns = 0
         if self.soft is not None:
@@ -170,16 +170,14 @@ class CondensedRti:
         self.g_ineq = (start + nxo + off + n_eq)[:, None] + np.arange(n_ineq)[None, :]
 
     def _stage_bounded(self) -> np.ndarray:
-        """The stage-point entries with a finite bound on the intervals k >= 1."""
+        """The stage-point entries with a finite bound on some interval (a row each).
+
+        Every interval gets these rows; where the bounds of a call are infinite (the
+        MPC's interval 0, which starts at the measured state) they hold trivially.
+        """
         T = self.T
-        if T.N < 2:
-            return np.zeros(0, int)
-        lo, hi = T.lbx[self.w_V[1]], T.ubx[self.w_V[1]]
-        for k in range(2, T.N):
-            if not (np.array_equal(T.lbx[self.w_V[k]], lo)
-                    and np.array_equal(T.ubx[self.w_V[k]], hi)):
-                raise ValueError("the stage points' bounds differ between intervals")
-        return np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
+        lo, hi = T.lbx[self.w_V], T.ubx[self.w_V]
+        return np.flatnonzero(np.any(np.isfinite(lo) | np.isfinite(hi), axis=0))
 
     def _stage_call(self, T, stage_fn):
         """The stage derivatives mapped over the intervals, evaluated into numpy buffers.
@@ -331,14 +329,14 @@ class CondensedRti:
         gd = Sf[:, :nz].T @ (Hsig + q)
         wq = w[self.w_q]
         lq, uq = lbx[self.w_q] - wq, ubx[self.w_q] - wq
-        vbM = M[1:, self.vb, :]
-        Vb = (Vk.T + a)[1:, self.vb]
-        wVb = self.w_V[1:][:, self.vb]
+        vbM = M[:, self.vb, :]
+        Vb = (Vk.T + a)[:, self.vb]
+        wVb = self.w_V[:, self.vb]
         xr = self.x_rows
-        Af = np.concatenate([(Ired @ Sy).reshape(-1, nc), (vbM @ Sy[1:]).reshape(-1, nc),
+        Af = np.concatenate([(Ired @ Sy).reshape(-1, nc), (vbM @ Sy).reshape(-1, nc),
                              Sf[xr]])
         off = np.concatenate([(ilin + _mv(Ired, sy)).ravel(),
-                              (Vb + _mv(vbM, sy[1:])).ravel(), sig[xr]])
+                              (Vb + _mv(vbM, sy)).ravel(), sig[xr]])
         lo = np.concatenate([lbg[self.g_ineq].ravel(), lbx[wVb].ravel(), lq[xr]]) - off
         hi = np.concatenate([ubg[self.g_ineq].ravel(), ubx[wVb].ravel(), uq[xr]]) - off
         Hd = Hq[:, :nz]
@@ -403,16 +401,16 @@ class CondensedRti:
         # multipliers: the dense QP's rows and bounds; the continuity rows' by the
         # adjoint recursion of stationarity in the node states; the stage equations'
         # from stationarity in the stage points
-        ni, nvr = N * T.n_ineq, (N - 1) * len(self.vb)
+        ni, nvr = N * T.n_ineq, N * len(self.vb)
         lin = mu[:ni].reshape(N, -1)
         lV = np.zeros((N, nv))
-        lV[1:, self.vb] = mu[ni:ni + nvr].reshape(N - 1, -1)
+        lV[:, self.vb] = mu[ni:ni + nvr].reshape(N, -1)
         nu_q = np.zeros(self.nq)
         nu_q[self.x_rows] = mu[ni + nvr:]
         nu_q[self.u_rows] = sol["lam_x"][:nz]
         rq = pr["Hreg"] @ d + pr["g_reg"] + nu_q
         ry = _mv(Hc, dy) + pr["gred"] + _mv(Ired.transpose(0, 2, 1), lin)
-        ry[1:] += _mv(vbM.transpose(0, 2, 1), lV[1:, self.vb])
+        ry += _mv(vbM.transpose(0, 2, 1), lV[:, self.vb])
         rq[:N * ny] += ry.ravel()
         rx = np.vstack([rq[:N * ny].reshape(N, ny)[:, :nxo], rq[N * ny:]])
         lgap = np.zeros((N, nxo))
