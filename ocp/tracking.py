@@ -64,7 +64,8 @@ STRATEGIES = ("open_loop", "lqr", "pure_pursuit")
 ALL_STRATEGIES = (*STRATEGIES, "mpc")
 #: The step figures of an mpc run added to its metrics (:func:`ocp.mpc.step_summary`).
 MPC_METRICS = ("step_p50_s", "step_p99_s", "step_max_s", "step_p99_over_sample",
-               "feedback_p50_s", "feedback_p99_s", "fallbacks", "mean_iterations")
+               "feedback_p50_s", "feedback_p99_s", "fallbacks", "recovered",
+               "mean_iterations")
 
 #: Heading error that weighs as much as a lateral offset of the corridor half-width, rad.
 E_PSI_SCALE = 0.05

@@ -34,7 +34,8 @@ def cmd_mpc(args) -> int:
           f"+-{job.truth.tolerance:g} m), slip {met['slip']:.4g} J "
           f"({met['slip_over_nominal']:.3f} x the nominal optimum); {sm['steps']} steps, "
           f"p99 {sm['step_p99_s'] * 1e3:.1f} ms ({sm['step_p99_over_sample']:.2f} x the "
-          f"sample time), {sm['fallbacks']} fallbacks")
+          f"sample time; feedback p99 {sm['feedback_p99_s'] * 1e3:.1f} ms), "
+          f"{sm['fallbacks']} fallbacks")
     if not res.mpc.success:
         print(f"error: {s.name}: the vehicle did not reach the end of the path "
               f"({res.mpc.run.stats.get('message')}); written to {args.out}", file=sys.stderr)
