@@ -135,8 +135,9 @@ class MpcOptions:
         the controls' steps (:mod:`ocp.rti`). Default DAQP (a dual active-set method for
         dense QPs). Measured on the full-size lane change (a 40-interval horizon, the
         QP of one step with the soft corridor: 80 variables, 1,525 rows, 2026-12-18):
-        DAQP 1.2-3.5 ms, qpOASES 0.6-1.5 ms (it prints its licence banner whenever it is
-        built, so it is not the default), PIQP 34 ms.
+        DAQP 1.2-4.5 ms a QP, a feedback p99 of 8.6-9.2 ms; qpOASES 0.6-1.5 ms a QP but
+        a feedback p99 of 23 ms (and it prints its licence banner whenever it is built);
+        PIQP 34 ms a QP.
     """
 
     mode: str = "converged"
