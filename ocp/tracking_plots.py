@@ -9,6 +9,7 @@ as its figure has), else it makes a new figure.
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from atvsteer.dynamics.plots import subplots
 
@@ -118,10 +119,18 @@ def plot_robustness(rows, strategies, tolerance: float, title: str = "", ax=None
             bins = space(lo, hi, 41 if wide else 31)
         if wide:
             ax.set_xscale("log")
-        for s, d in data.items():
+            # ticks at 1, 2, 5 times the powers of ten, as plain numbers
+            ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
+        for i, (s, d) in enumerate(data.items()):
             d = d[np.isfinite(d)]
-            ax.hist(d, bins=bins, histtype="step", lw=1.5, label=LABELS[s],
-                    color=_STYLE[s]["color"])
+            label = LABELS[s]
+            if edge is not None:  # the share inside, so that a hidden outline is still read
+                label += f" ({int(np.sum(d <= edge * (1 + 1e-6)))} of {len(d)} inside)"
+            # the earlier outlines wider: where two coincide, both colours show
+            ax.hist(d, bins=bins, histtype="step", lw=1.0 + 0.7 * (len(data) - 1 - i),
+                    label=label, color=_STYLE[s]["color"])
         if metric == "max_abs_e_y_m":
             ax.axvline(tolerance * 100, color="k", lw=1.0, ls=":", label="corridor edge")
         ax.set_xlabel(label)
