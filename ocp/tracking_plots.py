@@ -125,12 +125,12 @@ def plot_robustness(rows, strategies, tolerance: float, title: str = "", ax=None
             ax.xaxis.set_minor_formatter(NullFormatter())
         for i, (s, d) in enumerate(data.items()):
             d = d[np.isfinite(d)]
-            label = LABELS[s]
+            name = LABELS[s]
             if edge is not None:  # the share inside, so that a hidden outline is still read
-                label += f" ({int(np.sum(d <= edge * (1 + 1e-6)))} of {len(d)} inside)"
+                name += f" ({int(np.sum(d <= edge * (1 + 1e-6)))} of {len(d)} inside)"
             # the earlier outlines wider: where two coincide, both colours show
-            ax.hist(d, bins=bins, histtype="step", lw=1.0 + 0.7 * (len(data) - 1 - i),
-                    label=label, color=_STYLE[s]["color"])
+            ax.hist(d, bins=bins, histtype="step", lw=1.0 + 0.5 * (len(data) - 1 - i),
+                    label=name, color=_STYLE[s]["color"])
         if metric == "max_abs_e_y_m":
             ax.axvline(tolerance * 100, color="k", lw=1.0, ls=":", label="corridor edge")
         ax.set_xlabel(label)
