@@ -248,8 +248,7 @@ class Window(Transcribed):
         e = ca.horzcat(Xk[k, 1:], xN[k]) * float(self.x_scale[k])
         lim = self.soft_limit
         over = ca.fmax(0, e - lim) + ca.fmax(0, -e - lim)
-        share = hrow * (self.N / self.problem.path.length)
-        return self.soft_weight * ca.sum2(share * (over / lim) ** 2)
+        return self.soft_weight * ca.sum2(self._node_shares(hrow) * (over / lim) ** 2)
 
     def soft_corridor(self) -> tuple[str, float] | None:
         """The soft corridor: (the state it limits, its limit in physical units)."""
@@ -257,7 +256,11 @@ class Window(Transcribed):
 
     def soft_weights(self, h):
         """Each node k >= 1's weight in the soft corridor's cost, from the interval lengths."""
-        return self.soft_weight * h * (self.N / self.problem.path.length)
+        return self.soft_weight * self._node_shares(h)
+
+    def _node_shares(self, h):
+        """Each node k >= 1's interval length over the window's mean interval."""
+        return h * (self.N / self.problem.path.length)
 
 
 class Mpc:
@@ -317,7 +320,7 @@ class Mpc:
         #: the converged mode's solver, and the rti mode's for a step whose QP failed
         self.recovery = make_solver(T, "ipopt", "neighbour", {"ipopt.max_iter": o.max_iter,
                                                                "ipopt.tol": o.tol}, cs)
-        self.solver = self.recovery if o.mode == "converged" else self._sqp_solver(cs)
+        self.solver = self.recovery if o.mode == "converged" else self._rti_solver(cs)
         self.first = make_solver(T, "ipopt", False, {"ipopt.max_iter": 200,
                                                       "ipopt.tol": o.tol}, cs)
         self.build_s = time.perf_counter() - t0
@@ -327,7 +330,7 @@ class Mpc:
         self._prepared: dict | None = None
         self.steps: list[dict] = []
 
-    def _sqp_solver(self, cs):
+    def _rti_solver(self, cs):
         """The rti mode's one SQP iteration on the condensed QP (:mod:`ocp.rti`)."""
         from .compiled import stage_derivatives
         from .rti import CondensedRti
@@ -450,8 +453,6 @@ class Mpc:
         if prep is None or abs(prep["s0"] - s0) > PREPARE_SHIFT * self.h:
             prep = self._prepare(s0, x0)
         sw = prep["s0"]
-        P = prep["P"].copy()
-        P[self.i_x0:self.i_x0 + T.nxo] = x0
         t0 = time.perf_counter()
         sol = rti.feedback(x0)
         st = rti.stats()
@@ -465,6 +466,8 @@ class Mpc:
         ok = st["success"] and rec["violation"] <= RTI_VIOLATION
         if not ok:
             # solved to convergence instead, and says so
+            P = prep["P"].copy()
+            P[self.i_x0:self.i_x0 + T.nxo] = x0
             w0 = prep["w"].copy()
             w0[:T.nxo] = x0 / T.x_scale
             sol, again = self._solve(self.recovery, w0, P, prep["args"], prep["lbx"],
@@ -617,15 +620,12 @@ def _shift_lam_x(T, lam, m: int) -> np.ndarray:
 
 def _shift_lam_g(T, lam, m: int) -> np.ndarray:
     """Constraint multipliers shifted ``m`` intervals (interval 0's start rows kept)."""
-    nxo, n_eq, n_ineq, N = T.nxo, T.n_eq, T.n_ineq, T.N
-    per = nxo + n_eq + n_ineq
-    first = lam[:2 * nxo + n_eq + n_ineq]
-    init = first[nxo:2 * nxo]
-    rows = np.vstack([np.concatenate([first[:nxo], first[2 * nxo:]]),
-                      lam[len(first):].reshape(N - 1, per)])
-    rows = rows[np.clip(np.arange(N) + m, 0, N - 1)]
-    head = np.concatenate([rows[0, :nxo], init, rows[0, nxo:]])
-    return np.concatenate([head, rows[1:].ravel()])
+    idx = np.clip(np.arange(T.N) + m, 0, T.N - 1)
+    out = np.array(lam, float)
+    for block, rows in T.constraint_rows().items():
+        if block != "init":
+            out[rows] = lam[rows[idx]]
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -683,7 +683,7 @@ def step_summary(steps: list, sample: float) -> dict:
         return {"steps": 0}
     run = [r for r in steps if not r.get("startup")] or steps
     ts = np.array([r["step_s"] for r in run])
-    fb = np.array([r.get("feedback_s", r["step_s"]) for r in run])
+    fb = np.array([r["feedback_s"] for r in run])
     it = np.array([r["iterations"] for r in steps])
     return {"steps": len(steps), "startup_s": float(steps[0]["step_s"]),
             "step_p50_s": float(np.percentile(ts, 50)),
@@ -692,7 +692,7 @@ def step_summary(steps: list, sample: float) -> dict:
             "feedback_p50_s": float(np.percentile(fb, 50)),
             "feedback_p99_s": float(np.percentile(fb, 99)),
             "fallbacks": int(sum(r["fallback"] for r in steps)),
-            "recovered": int(sum(bool(r.get("recovered")) for r in steps)),
+            "recovered": int(sum(r["recovered"] for r in steps)),
             "mean_iterations": float(it.mean()), "max_iterations": int(it.max())}
 
 

@@ -159,15 +159,9 @@ class CondensedRti:
         lq, uq = T.lbx[self.w_q], T.ubx[self.w_q]
         keep = ~is_u & (q >= ny) & (np.isfinite(lq) | np.isfinite(uq) | (q >= N * ny))
         self.x_rows = q[keep]
-        n_eq, n_ineq = T.n_eq, T.n_ineq
-        per = nxo + n_eq + n_ineq
-        n0 = 2 * nxo + n_eq + n_ineq
-        start = np.concatenate([[0], n0 + np.arange(N - 1) * per])
-        off = np.where(np.arange(N) == 0, nxo, 0)
-        self.g_gap = start[:, None] + np.arange(nxo)[None, :]
-        self.g_init = np.arange(nxo, 2 * nxo)
-        self.g_eq = (start + nxo + off)[:, None] + np.arange(n_eq)[None, :]
-        self.g_ineq = (start + nxo + off + n_eq)[:, None] + np.arange(n_ineq)[None, :]
+        rows = T.constraint_rows()
+        self.g_gap, self.g_init = rows["gap"], rows["init"]
+        self.g_eq, self.g_ineq = rows["eq"], rows["ineq"]
 
     def _stage_bounded(self) -> np.ndarray:
         """The stage-point entries with a finite bound on some interval (a row each).
@@ -197,33 +191,31 @@ class CondensedRti:
             ins.append(ca.MX.sym(name, *shapes.get(name, (rows, N))))
         out = Fm(*ins)
         self._Jsp = out[5].sparsity()
-        self._Hsp = out[6].sparsity()
+        Hsp = out[6].sparsity()
         G = ca.Function("rti_stage", ins, [ca.densify(o) for o in out[:5]]
                         + [out[5].nz[:], out[6].nz[:]])
         self._stage = _Buffered(G)
         self._out_shape = [(G.size1_out(i), G.size2_out(i)) for i in range(5)]
         jr, jc = (np.array(v, int) for v in self._Jsp.get_triplet())
-        hr, hc = (np.array(v, int) for v in self._Hsp.get_triplet())
+        hr, hc = (np.array(v, int) for v in Hsp.get_triplet())
         nj = self._Jsp.size1()
         # flat positions in the (N, rows, nb) and (N, nb, nb) blocks
         self._J_at = (jc // nb) * nj * nb + jr * nb + jc % nb
         self._H_at = (hc // nb) * nb * nb + hr * nb + hc % nb
-        self._J = np.zeros((N, nj, nb))
-        self._H = np.zeros((N, nb, nb))
 
     def _evaluate(self, args: list) -> tuple:
         """(eq, ineq, xnext, terms, grad, J, H) of every interval, H symmetric."""
         T = self.T
-        nb = T.nb
+        N, nb = T.N, T.nb
         out = self._stage.raw(*args)
         vals = [out[i].reshape(self._out_shape[i], order="F").copy() for i in range(5)]
-        J, Hu = self._J, self._H
+        J, Hu = np.zeros((N, self._Jsp.size1(), nb)), np.zeros((N, nb, nb))
         J.put(self._J_at, out[5])
         Hu.put(self._H_at, out[6])
         d = np.arange(nb)
         H = Hu + Hu.transpose(0, 2, 1)
         H[:, d, d] = Hu[:, d, d]
-        return (*vals, J.copy(), H)
+        return (*vals, J, H)
 
     def _qp_solve(self, **args) -> dict:
         """The dense QP through its function buffer (column-major, no conversion)."""

@@ -334,6 +334,21 @@ class Transcribed:
         g0 = ca.vertcat(gap[:, 0], init, eq[:, 0], ineq[:, 0])
         return ca.vertcat(g0, ca.reshape(G[:, 1:], -1, 1)) if self.N > 1 else g0
 
+    def constraint_rows(self) -> dict:
+        """Where each block of :meth:`constraints` sits in the constraint vector.
+
+        ``gap`` (N, nx), ``eq`` (N, stage equalities) and ``ineq`` (N, stage
+        inequalities): the rows of interval k; ``init`` (nx,): the start condition.
+        """
+        N, nxo, n_eq, n_ineq = self.N, self.nxo, self.n_eq, self.n_ineq
+        per = nxo + n_eq + n_ineq
+        start = np.concatenate([[0], 2 * nxo + n_eq + n_ineq + np.arange(N - 1) * per])
+        first = start + nxo + np.where(np.arange(N) == 0, nxo, 0)  # after the gap (, init)
+        return {"gap": start[:, None] + np.arange(nxo)[None, :],
+                "init": np.arange(nxo, 2 * nxo),
+                "eq": first[:, None] + np.arange(n_eq)[None, :],
+                "ineq": (first + n_eq)[:, None] + np.arange(n_ineq)[None, :]}
+
     def extra_cost(self, W, hrow):
         """A cost on the decision vector ``W`` outside the stage function (none here).
 

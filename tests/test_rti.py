@@ -44,14 +44,14 @@ def _hard(mpc):
 
 
 def _linearised(T, cs, args):
-    """(grad f, g, jac g, Hessian of the Lagrangian) of ``T``'s NLP at the step's start."""
+    """(grad f, g, jac g, Lagrangian Hessian, the functions) of the NLP at the start."""
     fns = nlp_options(T, cs)
     w, P = args["x0"], args["p"]
     grad = np.asarray(fns["grad_f"](w, P)[1]).ravel()
     g, J = fns["jac_g"](w, P)
     Hu = fns["hess_lag"](w, P, 1.0, args["lam_g0"]).sparse()
     H = (Hu + Hu.T - sps.diags(Hu.diagonal())).toarray()
-    return grad, np.asarray(g).ravel(), J.sparse(), H
+    return grad, np.asarray(g).ravel(), J.sparse(), H, fns
 
 
 def test_the_step_solves_the_qp_it_condenses(window):
@@ -62,7 +62,7 @@ def test_the_step_solves_the_qp_it_condenses(window):
     rti = CondensedRti(T, cs.fn, "daqp", _qp_options("daqp"))
     sol = rti(**args)
     assert rti.stats()["success"], rti.stats()
-    grad, g0, J, H = _linearised(T, cs, args)
+    grad, g0, J, H, fns = _linearised(T, cs, args)
     w0, d = args["x0"], sol["x"] - args["x0"]
     # the QP's Hessian: the Lagrangian's, each interval's reduced block made convex
     for k in range(T.N):
@@ -87,7 +87,7 @@ def test_the_step_solves_the_qp_it_condenses(window):
     # the stage equations' multipliers are recovered, not zero: the next Hessian is exact
     assert np.max(np.abs(lam[rti.g_eq])) > 1e-6
     # the g it returns is the NLP's at the new iterate (the caller's violation check)
-    g_new = np.asarray(nlp_options(T, cs)["jac_g"](sol["x"], args["p"])[0]).ravel()
+    g_new = np.asarray(fns["jac_g"](sol["x"], args["p"])[0]).ravel()
     assert np.max(np.abs(sol["g"] - g_new)) < 1e-10
 
 
