@@ -2,8 +2,9 @@
 
 :func:`save_animation` takes one or more time series (a simulation, the re-simulation
 of an optimal steering, every layout of a comparison), the vehicles that made them, and
-optionally the path with its corridor, and writes a GIF with matplotlib's Pillow
-writer. Left: the plane, the corridor shaded, the path, each unit's hull and its two
+optionally the path with its corridor, and writes a GIF with Pillow (as matplotlib's
+Pillow writer does, but drawing on each frame only the parts that move: about half the
+time). Left: the plane, the corridor shaded, the path, each unit's hull and its two
 track footprints at the current time, the front CG's trace so far. Where the run is
 much longer than the vehicle the view follows the vehicle (a window of about two
 vehicle lengths), so that the units and a narrow corridor stay visible. Right, against
@@ -124,8 +125,22 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
     its vehicle), so that vehicles on the same path do not hide each other; the panels
     against time overlay them.
     """
-    from matplotlib.animation import PillowWriter
+    images = []
+    for image, _ in _frames(runs, vehicles, corridor=corridor, frames=frames, title=title,
+                            dpi=dpi):
+        images.append(image)
+        if progress is not None:
+            progress()
+    images[0].save(Path(path), save_all=True, append_images=images[1:],
+                   duration=int(1000 / fps), loop=0)
+    return len(images)
+
+
+def _frames(runs, vehicles, *, corridor, frames, title, dpi):
+    """The frames of :func:`save_animation` (PIL images), each with the figure drawn."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.patches import Polygon
+    from PIL import Image
 
     if not runs:
         raise ValueError("no run to animate")
@@ -229,7 +244,7 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
     side[-1].set_xlabel("t (s)")
     for ax in side[:-1]:
         ax.tick_params(labelbottom=False)
-    now = [ax.axvline(t_frames[0], color="0.3", lw=0.8) for ax in side]
+    now = [ax.axvline(t_frames[0], color="0.3", lw=0.8, zorder=3) for ax in side]
     fig.suptitle(title or ", ".join(runs))
     fig.tight_layout()
 
@@ -259,12 +274,29 @@ def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], pat
             text.set_text(f"{label} stopped at t = {stop:.1f} s: "
                           f"{run.stats.get('message', 'failed')}"[:90] if t_now >= stop else "")
 
-    out = Path(path)
-    writer = PillowWriter(fps=fps)
-    with writer.saving(fig, str(out), dpi):
-        for t_now in t_frames:
-            draw(float(t_now))
-            writer.grab_frame()
-            if progress is not None:
-                progress()
-    return len(t_frames)
+    # Each frame draws only what moves: the panels against time are drawn once, without
+    # their time markers, and kept as a background; a frame restores it, draws each plane
+    # whole (its view, ticks and moving outlines) and the markers on top. The markers
+    # are drawn above everything else in their axes (zorder 3, also in the background's
+    # draw), so a frame's pixels are those of drawing the whole figure.
+    canvas = FigureCanvasAgg(fig)
+    fig.set_dpi(dpi)
+    hidden = [*planes, *now]
+    for artist in hidden:
+        artist.set_visible(False)
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    for artist in hidden:
+        artist.set_visible(True)
+    renderer = canvas.get_renderer()
+    for t_now in t_frames:
+        draw(float(t_now))
+        canvas.restore_region(background)
+        for ax in planes:
+            ax.draw(renderer)
+        for line in now:
+            line.axes.draw_artist(line)
+        im = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw",
+                              "RGBA", 0, 1)
+        # as matplotlib's PillowWriter: opaque frames in RGB, which GIF quantises better
+        yield (im.convert("RGB") if im.getextrema()[3][0] == 255 else im.copy()), fig

@@ -101,3 +101,33 @@ def test_each_run_gets_its_own_plane_and_a_failed_run_says_so(tmp_path, monkeypa
     assert "three: front CG (run failed)" in labels and "one: front CG" in labels
     assert any("three stopped at t = 1.0 s: jackknifed (test)" in t.get_text()
                for ax in planes for t in ax.texts)
+
+
+@pytest.mark.parametrize("follow", [False, True], ids=["whole view", "view follows"])
+def test_each_frame_is_the_whole_figure_drawn(follow):
+    """A frame draws only what moves over a background drawn once: its pixels must be
+    those of the whole figure drawn at that time (the view that follows the vehicle
+    changes a plane's limits and ticks on every frame)."""
+    import io
+
+    from atvsteer.dynamics.animation import _frames
+
+    v = vehicle_from_preset("scale_model", "articulated")
+    m = build_model(v)
+    run = simulate(m, ramp_hold(m, 1.0, 0.05, hold=0.1) if follow else ramp_hold(m, 0.2, 0.05),
+                   8.0 if follow else 2.0, 0.1)
+    other = simulate(m, ramp_hold(m, -0.1, 0.05), 3.0, 0.1)  # ends early, stays put
+    path = lane_change(0.1, 6.0 if follow else 0.4, lead_in=0.05, lead_out=0.05)
+    n, views = 0, set()
+    for image, fig in _frames({"a": run, "b": other}, {"a": v, "b": v},
+                              corridor=(path, 0.02), frames=5, title="", dpi=40):
+        buf = io.BytesIO()
+        fig.savefig(buf, format="rgba", dpi=40)
+        w, h = image.size
+        whole = np.frombuffer(buf.getvalue(), np.uint8).reshape(h, w, 4)[..., :3]
+        np.testing.assert_array_equal(np.asarray(image.convert("RGB")), whole)
+        n += 1
+        plane = next(ax for ax in fig.axes if ax.get_ylabel() == "Y (m)")
+        views.add(plane.get_xlim())
+    assert n == 5
+    assert (len(views) == 5) if follow else (len(views) == 1), views

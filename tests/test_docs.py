@@ -1,6 +1,8 @@
 """The documentation site: every public name documented, every example in the gallery,
-and the whole build with warnings as errors (about 40 s: the gallery runs the examples)."""
+and the whole build with warnings as errors (about 50 s: the gallery runs the examples,
+which is also their end-to-end test)."""
 
+import html
 import importlib.util
 import os
 import re
@@ -97,8 +99,16 @@ def test_the_site_builds_without_a_warning(tmp_path):
             continue
         for name in ext.public_names(room):
             assert f"{room}.{name}" in documented, f"{room}.{name}"
-    # every example is a gallery page with its figures; the model's equations rendered
+    # every example is a gallery page with its figures, and it ran end to end on small
+    # settings (the build runs each as a script with --quick; this is the examples' test):
+    # the files its output says it wrote are there, and not empty
     for p in (ROOT / "examples").glob("*.py"):
         page = (out / "auto_examples" / f"{p.stem}.html").read_text()
         assert re.search(r'<img [^>]*src="../_images/sphx_glr_' + p.stem, page), p.stem
+        wrote = [Path(html.unescape(f)) for f in re.findall(r"^wrote (\S+)$", page, re.M)]
+        assert wrote, f"{p.stem} says it wrote no file"
+        for f in wrote:
+            assert f.is_relative_to(tmp_path / "gallery"), f
+            assert f.exists() and f.stat().st_size > 10_000, f
+    # the model's equations rendered
     assert 'class="math' in (out / "model.html").read_text()

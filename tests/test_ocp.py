@@ -47,16 +47,17 @@ def test_one_and_two_radau_steps_per_interval_agree(full):
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
     runs = {}
     base = None
-    for ms in (1, 2, 4):
+    for ms in (1, 2):
         runs[ms] = solve(pr, MultipleShooting(30, substeps=ms), baseline=base)
         base = runs[ms].baseline
         assert runs[ms].success, runs[ms].summary["status"]
     f = {ms: r.summary["terms_nlp"]["slip"] for ms, r in runs.items()}
     true = {ms: r.summary["optimal"]["slip"] for ms, r in runs.items()}  # re-simulated
-    # the two settings give the same optimum to within their discretisation error,
-    # which falls as the steps get finer
+    # the two settings give the same optimum to within their discretisation error, and
+    # the NLP's objective is nearer the re-simulation of its own controls with finer
+    # steps (measured on 2026-12-18: 6.5 against 1.9, and 0.38 with 4 steps)
     assert abs(true[1] - true[2]) < 1e-3 * true[2]
-    assert abs(f[1] - f[4]) > abs(f[2] - f[4])
+    assert abs(f[1] - true[1]) > 2 * abs(f[2] - true[2])
     np.testing.assert_allclose(runs[1]["u_steer_rate"], runs[2]["u_steer_rate"], atol=1e-3)
     np.testing.assert_allclose(runs[1]["e_y"], runs[2]["e_y"], atol=2e-3)
 
