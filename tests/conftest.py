@@ -26,7 +26,9 @@ def _compiled_stage_cache(tmp_path_factory):
     """One fresh cache of compiled stage code for the whole test session.
 
     So the tests never read or fill the user's cache, and each structure is compiled
-    once per session (subprocesses inherit the variables). No background builds: a
+    once per session (subprocesses inherit the variables): the xdist workers share the
+    cache (libraries are written under temporary names and renamed into place, so a
+    worker never loads another's half-written file). No background builds: a
     session runs most structures once, so the optimised libraries and the simulator's
     code it would build in the background (about 40 builds) would only take the second
     core from the tests; the quick stage libraries are still compiled and used, and
@@ -39,7 +41,12 @@ def _compiled_stage_cache(tmp_path_factory):
     from atvsteer.ocp.compiled import CACHE_ENV
 
     old = {k: os.environ.get(k) for k in (CACHE_ENV, BACKGROUND_ENV)}
-    os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("stage_cache"))
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # the session's folder, above the worker's
+        cache = tmp_path_factory.getbasetemp().parent / "stage_cache"
+        cache.mkdir(exist_ok=True)
+    else:
+        cache = tmp_path_factory.mktemp("stage_cache")
+    os.environ[CACHE_ENV] = str(cache)
     os.environ[BACKGROUND_ENV] = "0"
     yield
     for k, v in old.items():

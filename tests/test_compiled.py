@@ -79,7 +79,9 @@ def test_another_problem_of_the_structure_reuses_the_cache(monkeypatch):
     pr, tr, model = _problem()
     first = solve(pr, tr, model=model)
     assert first.success
-    n_libs = len(list(compiled.cache_dir().glob(f"stage_*{compiled.QUICK_LEVEL}.so")))
+    # this structure's libraries (the cache is shared with other test workers)
+    mine = f"stage_{first.summary['stage_code']['key']}*.so"
+    n_libs = len(list(compiled.cache_dir().glob(mine)))
 
     def no_compiler(*a, **k):
         raise AssertionError("compiled again")
@@ -91,7 +93,7 @@ def test_another_problem_of_the_structure_reuses_the_cache(monkeypatch):
         v, terrain=dataclasses.replace(v.terrain, mu0=0.55)))
     res = solve(other, tr, model=model)  # a fresh transcription: the cache on disk
     assert res.success and res.summary["stage_code"]["status"] == "cache hit"
-    assert len(list(compiled.cache_dir().glob(f"stage_*{compiled.QUICK_LEVEL}.so"))) == n_libs
+    assert len(list(compiled.cache_dir().glob(mine))) == n_libs >= 1
 
 
 def test_the_cache_survives_a_process_restart():

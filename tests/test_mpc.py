@@ -196,7 +196,12 @@ def test_bad_mpc_options():
 
 
 def test_mpc_command_writes_the_same_files_twice(tmp_path, capsys):
-    text = ocp_lane_change(60) + MPC_TABLE
+    # the lane change at half its length and offset, its patch with it (the same
+    # command and files as the full case, on half the samples)
+    text = ocp_lane_change(30).replace("offset = 3.5\nlength = 30.0", "offset = 1.75\n"
+                                       "length = 15.0") + MPC_TABLE.replace(
+        "start = 8.0\nend = 16.0", "start = 4.0\nend = 8.0")
+    assert "length = 15.0" in text and "end = 8.0" in text
     code, lines = run_cli(tmp_path, capsys, "mpc", text, out="a")
     assert code == 0, lines
     code, lines = run_cli(tmp_path, capsys, "mpc", text, out="b")

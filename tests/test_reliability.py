@@ -99,11 +99,15 @@ def test_two_writers_of_one_point_leave_one_row(tmp_path):
 # --- Dask -------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(("address", "status", "needle"), [
-    ("tcp://127.0.0.1:9", 1, "no scheduler answered"),  # unreachable: a failed run
+    ("tcp://127.0.0.1:9", 1, "no scheduler answered within 1 s"),  # unreachable: a failed run
     ("no such scheme://x", 2, "no scheduler address"),  # no address at all: bad input
 ])
-def test_a_scheduler_that_cannot_serve_writes_nothing(tmp_path, capsys, address, status,
-                                                      needle):
+def test_a_scheduler_that_cannot_serve_writes_nothing(tmp_path, capsys, monkeypatch, address,
+                                                      status, needle):
+    from atvsteer.studies import runner
+
+    # wait 1 s for the unreachable scheduler, not the default 10 s
+    monkeypatch.setattr(runner.connect, "__defaults__", (1.0,))
     study = _study(tmp_path)
     out = tmp_path / "out"
     code, err = _run(tmp_path, capsys, "study", str(study), "--out", str(out), "--dask",
