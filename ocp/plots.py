@@ -20,8 +20,8 @@ if TYPE_CHECKING:
 
     from .disturbance import Patch
 
-__all__ = ["shade_patches", "plot_ocp_path", "plot_ocp_controls", "plot_ocp_forces",
-           "plot_ocp_slip",
+__all__ = ["shade_patches", "solution_label", "plot_ocp_path", "plot_ocp_controls",
+           "plot_ocp_forces", "plot_ocp_slip",
            "plot_compare_paths", "plot_compare_controls", "plot_compare_forces",
            "plot_compare_slip"]
 
@@ -66,6 +66,16 @@ def _patch_label(q: Patch, k: int) -> str | None:
     return f"patch: {what}" if k < 3 else None
 
 
+def solution_label(res) -> str:
+    """What a result's curves are called: ``"optimal"``, or, for a failed solve, what it is.
+
+    A solve that failed (not converged, stopped by a cap) still has the solver's last
+    iterate and its re-simulation, written for diagnosis; its figures and animations
+    must not call it optimal.
+    """
+    return "optimal" if res.success else "not converged (the solver's last iterate)"
+
+
 def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None,
                   patches: Sequence[Patch] = ()):
     """Path with its corridor, both CGs (re-simulated), the nodes, the baseline.
@@ -81,12 +91,13 @@ def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None,
     if res.baseline is not None:
         ax.plot(res.baseline["x_front"], res.baseline["y_front"], "-", color="0.6", lw=1,
                 label="baseline front CG")
+    what = solution_label(res)
     if res.resim is not None:
         ax.plot(res.resim["x_front"], res.resim["y_front"], "C0-", lw=1.2,
-                label="optimal front CG (re-simulated)")
+                label=f"{what} front CG (re-simulated)")
         if "x_rear" in res.resim.columns:
             ax.plot(res.resim["x_rear"], res.resim["y_rear"], "C1--", lw=1,
-                    label="optimal rear CG (re-simulated)")
+                    label=f"{what} rear CG (re-simulated)")
     ax.plot(res["x_front"], res["y_front"], "C0o", ms=2.5, label="optimiser nodes")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("X (m)")
@@ -191,7 +202,8 @@ def plot_ocp_slip(res, title: str = "", ax=None, patches: Sequence[Patch] = ()):
     fig, ax = subplots(figsize=(9, 4.5), ax=ax)
     shade_patches(ax, patches, lambda s: float(np.interp(s, res["s"], res["t"])))
     if res.resim is not None:
-        ax.plot(res.resim.t, res.resim["slip_power"], "C0-", lw=1, label="optimal (re-sim.)")
+        ax.plot(res.resim.t, res.resim["slip_power"], "C0-", lw=1,
+                label=f"{solution_label(res)} (re-sim.)")
     ax.plot(res["t"], res["slip_power"], "C0o", ms=2.5, label="optimiser nodes")
     if res.baseline is not None:
         ax.plot(res.baseline.t, res.baseline["slip_power"], color="0.6", lw=1,

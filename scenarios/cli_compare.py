@@ -29,10 +29,17 @@ def cmd_compare(args) -> int:
     cmp, problems = run.comparison, run.problems
     with staged_output(args.out) as out:
         write_comparison(out, run, name)
-        runs = {k: r.resim for k, r in cmp.results.items() if r.resim is not None}
+        # a layout whose solve failed is shown as what its row says it is (the solver's
+        # last iterate, not an optimum)
+        status = {r["layout"]: r["status"] for r in cmp.rows if r["kind"] == "optimal"}
+        label = {k: k if r.success else f"{k}: {status[k].replace('_', ' ')}"
+                 for k, r in cmp.results.items()}
+        runs = {label[k]: r.resim for k, r in cmp.results.items() if r.resim is not None}
+        vehicles = {label[k]: problems[k].vehicle for k, r in cmp.results.items()
+                    if r.resim is not None}
         if args.animate and runs:
             first = next(iter(problems.values()))
-            write_animation(out, runs, {k: problems[k].vehicle for k in runs},
+            write_animation(out, runs, vehicles,
                             corridor=(first.path, first.tolerance),
                             title=f"{name}: every layout's optimum", say=say)
         write_json(out / "summary.json", {

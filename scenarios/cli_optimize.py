@@ -38,7 +38,13 @@ def cmd_optimize(args) -> int:
     import time
 
     start = time.perf_counter()
-    from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_forces, plot_ocp_path, plot_ocp_slip
+    from atvsteer.ocp.plots import (
+        plot_ocp_controls,
+        plot_ocp_forces,
+        plot_ocp_path,
+        plot_ocp_slip,
+        solution_label,
+    )
     from atvsteer.ocp.problem import min_turn_radius, reach_text
 
     s = load_scenario(args.scenario)
@@ -65,8 +71,8 @@ def cmd_optimize(args) -> int:
         save_figure(plot_ocp_slip(res, f"{s.name}: slip power", patches=problem.patches),
                     out / "slip_power.png")
         if args.animate and res.resim is not None:
-            write_animation(out, {"optimal (re-simulated)": res.resim},
-                            {"optimal (re-simulated)": problem.vehicle},
+            label = f"{solution_label(res)} (re-simulated)"
+            write_animation(out, {label: res.resim}, {label: problem.vehicle},
                             corridor=(problem.path, problem.tolerance),
                             title=f"{s.name}: {problem.objective_name}", say=say)
     sm = res.summary

@@ -72,7 +72,7 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
 def _ocp_examples(out, bar) -> list[dict]:
     """Solve the optimal-steering acceptance scenarios; path figures, GIFs and a table."""
     from atvsteer.dynamics.animation import save_animation
-    from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_path
+    from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_path, solution_label
 
     from .loader import load_scenario
     from .ocp_run import run_optimize
@@ -84,16 +84,17 @@ def _ocp_examples(out, bar) -> list[dict]:
         s = load_scenario(paper.CASES / f"{name}.toml")
         pr, tr, r = run_optimize(s)
         sm = r.summary
-        save_figure(plot_ocp_path(r, pr.path, pr.tolerance, f"{name}: minimal "
-                                  f"{pr.objective_name}", patches=pr.patches),
+        # a failed solve's figures say so (its last iterate is not a minimum)
+        title = f"{name}: minimal {pr.objective_name}" + (
+            "" if r.success else f" not found ({sm['solver_status']})")
+        save_figure(plot_ocp_path(r, pr.path, pr.tolerance, title, patches=pr.patches),
                     out / "ocp" / f"{name}_path.png")
         save_figure(plot_ocp_controls(r, f"{name}: controls"),
                     out / "ocp" / f"{name}_controls.png")
         if r.resim is not None:
-            label = "optimal (re-simulated)"
+            label = f"{solution_label(r)} (re-simulated)"
             save_animation({label: r.resim}, {label: pr.vehicle}, out / "ocp" / f"{name}.gif",
-                           corridor=(pr.path, pr.tolerance),
-                           title=f"{name}: minimal {pr.objective_name}")
+                           corridor=(pr.path, pr.tolerance), title=title)
         rows.append({"scenario": name, "objective": pr.objective_name,
                      "success": sm["success"], "solver_status": sm["solver_status"],
                      "iterations": sm["iterations"], "intervals": tr.intervals,

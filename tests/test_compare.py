@@ -65,7 +65,7 @@ def test_compare_writes_table_figures_and_winners(tmp_path, capsys):
     assert "Winner per metric" in md and "Does the articulated vehicle still win" in md
 
 
-def test_a_row_whose_baseline_fails_is_still_attempted(tmp_path, capsys):
+def test_a_row_whose_baseline_fails_is_still_attempted(tmp_path, capsys, monkeypatch):
     """The coupled vehicle with a skid-steered rear on the scale-model U-turn of 2 m.
 
     Steady turns down to R = 0.99 m exist for it (eps 1.8, hitch 56.9 deg: the steady
@@ -73,9 +73,17 @@ def test_a_row_whose_baseline_fails_is_still_attempted(tmp_path, capsys):
     Its baseline spins out of the path, so the optimiser starts from the kinematic
     guess, and what the row says is what the optimiser said.
     """
-    code, lines = run_cli(tmp_path, capsys, "compare", UTURN)
+    from atvsteer.scenarios import cli_compare
+
+    gifs = []  # what --animate would draw (the drawing: tests/test_animation.py)
+    monkeypatch.setattr(cli_compare, "write_animation",
+                        lambda out, runs, vehicles, **kw: gifs.append(sorted(runs)))
+    code, lines = run_cli(tmp_path, capsys, "compare", UTURN, extra=["--animate"])
     rows = {(r["layout"], r["kind"]): r for r in _rows(tmp_path / "out")}
     opt, base = rows["coupled_tracks", "optimal"], rows["coupled_tracks", "baseline"]
+    # a failed solve's last iterate is not shown as an optimum
+    assert gifs == [sorted(["single", "coupled_tracks" if opt["status"] == "ok" else
+                            f"coupled_tracks: {opt['status'].replace('_', ' ')}"])], gifs
     assert opt["guess"] == "kinematic"
     assert base["status"] == "not_converged" and "did not drive the whole path" in base["reason"]
     if opt["status"] != "ok":

@@ -21,15 +21,17 @@ SWEEP_EPS = COUPLED.replace("[steering]\nratio = 1.2\nrise_time = 1.0\n", "") + 
 OCP = ocp_lane_change(30)
 
 
-def run_cli(tmp_path, capsys, command, content, out="out"):
-    """Write the scenario, run the command in-process; return (status, stderr lines)."""
+def run_cli(tmp_path, capsys, command, content, out="out", extra=()):
+    """Write the scenario, run the command in-process; return (status, stderr lines).
+
+    ``extra``: more command-line arguments."""
     path = tmp_path / "s.toml"
     if isinstance(content, bytes):
         path.write_bytes(content)
     else:
         path.write_text(content)
     args = [command, str(path)] if command != "reproduce" else [command]
-    code = main([*args, "--out", str(tmp_path / out) if out is not None else ""])
+    code = main([*args, "--out", str(tmp_path / out) if out is not None else "", *extra])
     err = capsys.readouterr().err
     return code, [line for line in err.splitlines() if line.strip()]
 

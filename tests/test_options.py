@@ -137,6 +137,11 @@ def test_the_reproduce_pipeline_obeys_max_wall_time(tmp_path, monkeypatch):
     monkeypatch.setattr(paper, "OCP_CASES", ["ocp_lane_change_slip"])
     monkeypatch.setattr(paper, "COMPARE_CASES", ["compare_lane_change"])
     monkeypatch.setattr(paper, "STUDY_CASES", [])
+    import atvsteer.dynamics.animation as animation
+
+    gifs = []  # the capped solve's GIF is asked for, not drawn (tests/test_animation.py)
+    monkeypatch.setattr(animation, "save_animation",
+                        lambda runs, vehicles, path, **kw: gifs.append((list(runs), kw)))
     out = tmp_path / "out"
     out.mkdir()
     with tqdm(disable=True) as bar:
@@ -144,6 +149,10 @@ def test_the_reproduce_pipeline_obeys_max_wall_time(tmp_path, monkeypatch):
         cmps = reproduce._compare_examples(out, bar)
         studies = reproduce._study_examples(out, bar)
     assert rows[0]["solver_status"] == WALL
+    # the capped solve's last iterate is not passed off as the minimum
+    [(labels, kw)] = gifs
+    assert labels == ["not converged (the solver's last iterate) (re-simulated)"]
+    assert kw["title"] == f"ocp_lane_change_slip: minimal slip not found ({WALL})"
     cmp, _ = cmps["compare_lane_change"]
     solved = [r for r in cmp.rows if r["kind"] == "optimal" and r["status"] != "infeasible"]
     assert solved and all(WALL in r["reason"] for r in solved), solved
