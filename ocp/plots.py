@@ -73,7 +73,7 @@ def solution_label(res) -> str:
     iterate and its re-simulation, written for diagnosis; its figures and animations
     must not call it optimal.
     """
-    return "optimal" if res.success else "not converged (the solver's last iterate)"
+    return "optimal" if res.success else "not converged (last iterate)"
 
 
 def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None,

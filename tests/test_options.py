@@ -151,7 +151,7 @@ def test_the_reproduce_pipeline_obeys_max_wall_time(tmp_path, monkeypatch):
     assert rows[0]["solver_status"] == WALL
     # the capped solve's last iterate is not passed off as the minimum
     [(labels, kw)] = gifs
-    assert labels == ["not converged (the solver's last iterate) (re-simulated)"]
+    assert labels == ["not converged (last iterate) (re-simulated)"]
     assert kw["title"] == f"ocp_lane_change_slip: minimal slip not found ({WALL})"
     cmp, _ = cmps["compare_lane_change"]
     solved = [r for r in cmp.rows if r["kind"] == "optimal" and r["status"] != "infeasible"]
