@@ -20,7 +20,8 @@ if TYPE_CHECKING:
 
     from .disturbance import Patch
 
-__all__ = ["shade_patches", "solution_label", "plot_ocp_path", "plot_ocp_controls",
+__all__ = ["shade_patches", "solution_label", "layout_label", "plot_ocp_path",
+           "plot_ocp_controls",
            "plot_ocp_forces", "plot_ocp_slip",
            "plot_compare_paths", "plot_compare_controls", "plot_compare_forces",
            "plot_compare_slip"]
@@ -74,6 +75,14 @@ def solution_label(res) -> str:
     must not call it optimal.
     """
     return "optimal" if res.success else "not converged (last iterate)"
+
+
+def layout_label(name: str, res) -> str:
+    """A comparison's name for layout ``name``'s result, in its figures and animation.
+
+    The name, and if its solve failed, that its curves are no solution.
+    """
+    return name if res.success else f"{name} (no solution: the solver stopped here)"
 
 
 def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None,
@@ -140,7 +149,8 @@ def plot_ocp_controls(res, title: str = "", ax=None):
     fig, (ax, bx) = subplots(2, 1, figsize=(9, 6), sharex=True, ax=ax)
     t = res["t"]
     first, *extra = spec.control_series()
-    ax.step(t, first.values(res.columns), "C0-", where="post", label=f"{first.label}, optimal")
+    ax.step(t, first.values(res.columns), "C0-", where="post",
+            label=f"{first.label}, {solution_label(res)}")
     if res.baseline is not None:
         ax.plot(res.baseline.t, first.values(res.baseline.columns), color="0.6", lw=1,
                 label="baseline")
@@ -245,8 +255,7 @@ def plot_compare_paths(results: dict, path, tolerance: float, title: str = "", a
     for k, (name, res) in enumerate(results.items()):
         if res.resim is None:
             continue
-        tag = "" if res.success else " (no solution: the solver stopped here)"
-        ax.plot(res.resim["x_front"], res.resim["y_front"], label=f"{name}{tag}",
+        ax.plot(res.resim["x_front"], res.resim["y_front"], label=layout_label(name, res),
                 **_style(k, res.success))
         if "e_y" in res.resim.columns:
             bx.plot(res.resim["s_path"], res.resim["e_y"] * 100, **_style(k, res.success))

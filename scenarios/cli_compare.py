@@ -23,20 +23,18 @@ __all__ = ["cmd_compare"]
 
 def cmd_compare(args) -> int:
     """Entry of ``atvsteer compare``."""
+    from atvsteer.ocp.plots import layout_label
+
     name = Path(args.scenario).stem
     say = stage_printer(name)
     run = run_comparison(args.scenario, progress=say)
     cmp, problems = run.comparison, run.problems
     with staged_output(args.out) as out:
         write_comparison(out, run, name)
-        # a layout whose solve failed is shown as what its row says it is (the solver's
-        # last iterate, not an optimum)
-        status = {r["layout"]: r["status"] for r in cmp.rows if r["kind"] == "optimal"}
-        label = {k: k if r.success else f"{k}: {status[k].replace('_', ' ')}"
-                 for k, r in cmp.results.items()}
-        runs = {label[k]: r.resim for k, r in cmp.results.items() if r.resim is not None}
-        vehicles = {label[k]: problems[k].vehicle for k, r in cmp.results.items()
-                    if r.resim is not None}
+        # named as in the comparison's figures: a failed solve's curves are no solution
+        shown = {layout_label(k, r): k for k, r in cmp.results.items() if r.resim is not None}
+        runs = {label: cmp.results[k].resim for label, k in shown.items()}
+        vehicles = {label: problems[k].vehicle for label, k in shown.items()}
         if args.animate and runs:
             first = next(iter(problems.values()))
             write_animation(out, runs, vehicles,

@@ -81,9 +81,9 @@ def test_a_row_whose_baseline_fails_is_still_attempted(tmp_path, capsys, monkeyp
     code, lines = run_cli(tmp_path, capsys, "compare", UTURN, extra=["--animate"])
     rows = {(r["layout"], r["kind"]): r for r in _rows(tmp_path / "out")}
     opt, base = rows["coupled_tracks", "optimal"], rows["coupled_tracks", "baseline"]
-    # a failed solve's last iterate is not shown as an optimum
+    # a failed solve's last iterate is not shown as an optimum (named as in the figures)
     assert gifs == [sorted(["single", "coupled_tracks" if opt["status"] == "ok" else
-                            f"coupled_tracks: {opt['status'].replace('_', ' ')}"])], gifs
+                            "coupled_tracks (no solution: the solver stopped here)"])], gifs
     assert opt["guess"] == "kinematic"
     assert base["status"] == "not_converged" and "did not drive the whole path" in base["reason"]
     if opt["status"] != "ok":

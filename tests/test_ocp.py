@@ -86,12 +86,13 @@ def test_failed_solve_is_reported_as_failed(full):
     assert not r.success
     assert "did not converge" in r.summary["status"]
     # its figures do not call the last iterate optimal
-    from atvsteer.ocp.plots import plot_ocp_path, plot_ocp_slip
+    from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_path, plot_ocp_slip
 
-    for fig in (plot_ocp_path(r, pr.path, pr.tolerance), plot_ocp_slip(r)):
+    for fig in (plot_ocp_path(r, pr.path, pr.tolerance), plot_ocp_controls(r),
+                plot_ocp_slip(r)):
         labels = [t.get_text() for ax in fig.axes if ax.get_legend()
                   for t in ax.get_legend().get_texts()]
-        assert any(x.startswith("not converged") for x in labels), labels
+        assert any("not converged (last iterate)" in x for x in labels), labels
         assert not any("optimal" in x for x in labels), labels
     assert r.summary["solver_status"] == "Maximum_Iterations_Exceeded"
     assert r.summary["iterations"] == 3
