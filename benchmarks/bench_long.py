@@ -1,12 +1,15 @@
 """Long simulations: what a user waits for, with output every 0.05 s against every 1 s.
 
-Run: ``python benchmarks/bench_long.py [duration_s]`` (default 3600). The Fig. 11 case
-(scale model, 3.6 deg/s up to the joint stop, then held), as whole ``atvsteer
-simulate`` processes with ``sample_dt`` 0.05 s and 1 s, best of 3 each, the compiled
-model code in a private cache filled by a first run. It prints each run's wall time,
-its real-time factor, the simulator's own part (``wall_time_s`` of ``summary.json``),
-and the ratio of the two spacings. Goals of issue 21: at least 2,000 times real time
-with output every 0.05 s, within 1.5 times the run with output every 1 s.
+Run: ``python benchmarks/bench_long.py [duration_s]`` (default 3600; needs the
+``[parquet]`` extra). The Fig. 11 case (scale model, 3.6 deg/s up to the joint stop,
+then held), as whole ``atvsteer simulate`` processes with ``sample_dt`` 1 s and 0.05 s
+(CSV), and 0.05 s with ``--format parquet``, best of 3 each, the compiled model code
+in a private cache filled by a first run. It prints each run's wall time, its
+real-time factor, the simulator's own part (``wall_time_s`` of ``summary.json``), and
+the ratios to the 1 s run. Goals: issue 21, at least 2,000 times real time with
+output every 0.05 s within 1.5 times the 1 s run (out of reach with CSV: its
+formatting alone takes 1.1 s, docs/guide/speed.md); issue 32, the same 2,000 times
+with the Parquet output.
 """
 
 import json
@@ -44,24 +47,27 @@ def main():
         tmp = Path(tmp)
         env = {**os.environ, "ATVSTEER_CACHE": str(tmp / "cache"), "OMP_NUM_THREADS": "1"}
         rows = {}
-        for dt in (1.0, 0.05):
+        for dt, fmt in ((1.0, "csv"), (0.05, "csv"), (0.05, "parquet")):
             sc = scenario(tmp, duration, dt)
-            run([exe, "simulate", str(sc), "--out", str(tmp / "warm"), "--quiet"], env)
+            cmd = [exe, "simulate", str(sc), "--quiet", "--format", fmt]
+            run([*cmd, "--out", str(tmp / "warm")], env)
             while list((tmp / "cache").glob(".*.building")):  # the background build
                 time.sleep(0.5)
             best, sim = float("inf"), float("nan")
             for k in range(3):
-                out = tmp / f"out_{dt:g}_{k}"
-                wall = run([exe, "simulate", str(sc), "--out", str(out), "--quiet"], env)
+                out = tmp / f"out_{dt:g}_{fmt}_{k}"
+                wall = run([*cmd, "--out", str(out)], env)
                 if wall < best:
                     best = wall
                     sim = json.loads((out / "summary.json").read_text())["wall_time_s"]
-            rows[dt] = (best, sim)
-            print(f"output every {dt:g} s: whole process {best:.2f} s "
+            rows[(dt, fmt)] = best
+            print(f"output every {dt:g} s, {fmt}: whole process {best:.2f} s "
                   f"({duration / best:,.0f} times real time), of which simulate {sim:.3f} s")
-        ratio = rows[0.05][0] / rows[1.0][0]
-        print(f"0.05 s over 1 s output: {ratio:.2f} (goal at most 1.5); real-time factor "
-              f"at 0.05 s {duration / rows[0.05][0]:,.0f} (goal at least 2,000)")
+        base = rows[(1.0, "csv")]
+        for fmt in ("csv", "parquet"):
+            wall = rows[(0.05, fmt)]
+            print(f"0.05 s {fmt} over 1 s output: {wall / base:.2f} (goal at most 1.5); "
+                  f"real-time factor {duration / wall:,.0f} (goal at least 2,000)")
 
 
 if __name__ == "__main__":

@@ -95,10 +95,10 @@ class ModelCode:
 
 
 def dae_function(dae: dict) -> ca.Function:
-    """The integrator DAE dict ``dae`` (x, z, p, t, ode, alg; SX) as a named Function."""
+    """The integrator DAE dict ``dae`` (x, z, p, t, ode, alg, quad; SX) as a named Function."""
     u = ca.SX.sym("u", 0)
     return ca.Function("simdae", [dae["t"], dae["x"], dae["z"], dae["p"], u],
-                       [dae["ode"], dae["alg"], ca.SX(0, 1), ca.SX(0, 1)],
+                       [dae["ode"], dae["alg"], dae.get("quad", ca.SX(0, 1)), ca.SX(0, 1)],
                        ca.dyn_in(), ca.dyn_out())
 
 

@@ -337,7 +337,8 @@ def terrain_section(values: dict) -> dict:
     Raises
     ------
     ValueError
-        If the preset name is unknown.
+        If the preset name is unknown, or ``model`` names another terrain model than the
+        preset's (whose keys it would not read).
     """
     values = dict(values)
     name = values.pop("preset", None)
@@ -345,6 +346,10 @@ def terrain_section(values: dict) -> dict:
         return values
     if name not in SOIL_PRESETS:
         raise ValueError(f"preset = {name!r}: allowed are {', '.join(SOIL_PRESETS)}")
+    own = SOIL_PRESETS[name]["model"]
+    if values.get("model", own) != own:  # the preset's keys would do nothing
+        raise ValueError(f"model = {values['model']!r}: preset = {name!r} is a {own} preset, "
+                         f"which model = {values['model']!r} does not read; drop one of them")
     return {**SOIL_PRESETS[name], **values}
 
 

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from .interrupt import c_stderr_held, check, interruptible
-from .io import write_columns
+from .io import read_columns, read_parquet, write_columns, write_parquet
 from .mobility import mark_immobile
 from .model import Model
 from .modelcode import RADAU, ModelCode, model_code
@@ -95,12 +95,17 @@ class SimResult:
         Whether the integrator reached the end.
     stats : dict
         Integrator name, tolerances, wall time (s), message.
+    integrals : dict of str to float
+        Integrals over the run of the integrands a caller asked for
+        (:func:`simulate_zoh`'s ``quadrature``), integrated by the integrator itself to
+        its tolerance (not kept in the CSV file).
     """
 
     t: np.ndarray
     columns: dict[str, np.ndarray]
     success: bool
     stats: dict
+    integrals: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Column ``name`` (``"t"`` gives the times)."""
@@ -114,17 +119,30 @@ class SimResult:
         return tuple(self.columns)
 
     def save(self, path: str | Path, columns: list[str] | None = None) -> None:
-        """Write ``t`` and ``columns`` (default all) to CSV with a header row."""
+        """Write ``t`` and ``columns`` (default all): CSV, or Parquet for a ``.parquet`` path.
+
+        CSV has a header row and :data:`~dynamics.io.DIGITS` significant digits; Parquet
+        (:func:`~dynamics.io.write_parquet`, needs pyarrow) keeps every bit and is written
+        many times faster, for long runs.
+        """
         names = list(self.columns) if columns is None else list(columns)
-        write_columns(path, {"t": self.t, **{n: self.columns[n] for n in names}})
+        data = {"t": self.t, **{n: self.columns[n] for n in names}}
+        if Path(path).suffix == ".parquet":
+            write_parquet(path, data)
+        else:
+            write_columns(path, data)
 
     @classmethod
     def load(cls, path: str | Path) -> SimResult:
-        """Read a CSV written by :meth:`save` (stats and success are not kept there)."""
-        with open(path) as fh:
-            header = fh.readline().strip().split(",")
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-        cols = {n: data[:, k] for k, n in enumerate(header)}
+        """Read a CSV written by :meth:`save` (stats and success are not kept there).
+
+        Raises :class:`~dynamics.io.TableError` (one line) on a file that is no such
+        table: no ``t`` column, times that do not increase, ragged rows, no numbers.
+        """
+        if Path(path).suffix == ".parquet":
+            cols = read_parquet(path, required=("t",))
+        else:
+            cols = read_columns(path, required=("t",), finite=("t",), increasing=("t",))
         t = cols.pop("t")
         return cls(t=t, columns=cols, success=True, stats={"loaded_from": str(path)})
 
@@ -348,11 +366,14 @@ class ZohStepper:
     """
 
     def __init__(self, model: Model, method: str = "radau", substeps: int = 10,
-                 rtol: float = 1e-10, atol: float = 1e-11, compile: bool = True):
+                 rtol: float = 1e-10, atol: float = 1e-11, compile: bool = True,
+                 quadrature: ca.Function | None = None):
         if method not in ("idas", "radau"):
             raise ValueError(f"method = {method!r}: allowed are 'idas', 'radau'")
         self.model, self.method, self.substeps = model, method, substeps
-        if ("zoh_dae",) not in model.cache:
+        self.quadrature = quadrature
+        qkey = _function_id(quadrature)
+        if ("zoh_dae", qkey) not in model.cache:
             x = ca.SX.sym("x", model.nx)
             z = ca.SX.sym("z", model.nz)
             u = ca.SX.sym("u", model.nu)
@@ -360,11 +381,13 @@ class ZohStepper:
             p = ca.SX.sym("p", len(model.param_names))
             T = ca.SX.sym("T")
             tau = ca.SX.sym("tau")
-            xdot, alg, _, _ = model.dae(x, z, u + tau * (u1 - u), p)
-            model.cache[("zoh_dae",)] = {"x": x, "z": z, "t": tau,
-                                         "p": ca.vertcat(T, u, u1, p), "ode": T * xdot,
-                                         "alg": alg}
-        dae = model.cache[("zoh_dae",)]
+            xdot, alg, y, _ = model.dae(x, z, u + tau * (u1 - u), p)
+            d = {"x": x, "z": z, "t": tau, "p": ca.vertcat(T, u, u1, p), "ode": T * xdot,
+                 "alg": alg}
+            if quadrature is not None:  # integrated in time: d/dtau = T d/dt
+                d["quad"] = T * quadrature(y, p)
+            model.cache[("zoh_dae", qkey)] = d
+        dae = model.cache[("zoh_dae", qkey)]
         #: the compiled code of this DAE (IDAS only; :mod:`dynamics.modelcode`): built in
         #: the background on first use, used by every later stepper of this structure
         self.code = ModelCode(RADAU)
@@ -374,28 +397,36 @@ class ZohStepper:
             if code is None or code.ready:
                 code = model.cache[ckey] = model_code(model, dae, enabled=compile)
             self.code = code
-        key = ("zoh", method, substeps, rtol, atol, self.code.loaded)
+        key = ("zoh", method, substeps, rtol, atol, self.code.loaded, qkey)
         if key not in model.cache:
             grid = list(np.linspace(0.0, 1.0, substeps + 1)[1:])
             if method == "radau":
                 model.cache[key] = ca.integrator("zoh", "collocation", dae, 0.0, grid,
                                                  _radau_options(1))
             else:
+                # the quadratures under IDAS's error control too: as accurate as the states
                 model.cache[key] = ca.integrator(
                     "zoh", "idas", self.code.dae if self.code.loaded else dae, 0.0, grid,
-                    {"reltol": rtol, "abstol": atol, "max_num_steps": 100000, **IDAS_QUIET})
+                    {"reltol": rtol, "abstol": atol, "max_num_steps": 100000,
+                     **({"quad_err_con": True} if quadrature is not None else {}),
+                     **IDAS_QUIET})
         self.integ = model.cache[key]
+        #: the quadratures of the last :meth:`step` over its interval (None without them)
+        self.last_quadrature: np.ndarray | None = None
 
     def step(self, x, z, u, duration, p, u_end=None):
         """States and algebraic unknowns at the interval's points, shapes (substeps, n).
 
-        The inputs ramp from ``u`` to ``u_end`` (default: held at ``u``).
+        The inputs ramp from ``u`` to ``u_end`` (default: held at ``u``). With a
+        ``quadrature``, its integrals over the interval are in :attr:`last_quadrature`.
         """
         u = np.ravel(u)
         u1 = u if u_end is None else np.ravel(u_end)
         with c_stderr_held(keep_on_error=False):  # the caller retries or reports it
             r = self.integ(x0=x, z0=z, p=np.concatenate([[duration], u, u1, np.ravel(p)]))
         check()  # a signal swallowed by a call that did not fail
+        if self.quadrature is not None:
+            self.last_quadrature = np.array(r["qf"])[:, -1]
         return np.array(r["xf"]).T, np.array(r["zf"]).T
 
 
@@ -404,8 +435,14 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
                  x0: np.ndarray, p: np.ndarray | None = None, *, method: str = "radau",
                  substeps: int = 10, rtol: float = 1e-10, atol: float = 1e-11,
                  warn: bool = True, inputs_end: np.ndarray | None = None,
-                 compile: bool = True) -> SimResult:
+                 compile: bool = True,
+                 quadrature: tuple[tuple[str, ...], ca.Function] | None = None) -> SimResult:
     """Simulate piecewise-constant inputs: ``inputs[k]`` held for ``durations[k]`` s.
+
+    ``quadrature``: (names, ``q(y, p)``), integrands (per second) of the model outputs
+    ``y`` and parameters ``p``, integrated over the run by the integrator itself, under
+    its error control, into :attr:`SimResult.integrals` (accurate to the integrator's
+    tolerance, where a quadrature of the samples is accurate to the sampling's).
 
     With ``inputs_end`` the inputs of interval k ramp linearly from ``inputs[k]`` to
     ``inputs_end[k]`` instead (first-order hold: an actuator state integrated from a
@@ -427,7 +464,9 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
     p_int = p if p.ndim == 2 else np.broadcast_to(p, (len(inputs), p.size))
     if len(p_int) != len(inputs):
         raise ValueError(f"p has {len(p_int)} rows for {len(inputs)} intervals")
-    stepper = ZohStepper(model, method, substeps, rtol, atol, compile)
+    qnames, qfun = quadrature if quadrature is not None else ((), None)
+    stepper = ZohStepper(model, method, substeps, rtol, atol, compile, qfun)
+    total = np.zeros(len(qnames))
     start = time.perf_counter()
     x = np.asarray(x0, float)
     p = p_int[0]
@@ -442,6 +481,7 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
         u1 = ends[k]
         try:
             X, Z = stepper.step(x, z, u, T, p, u1)
+            q = stepper.last_quadrature
         except RuntimeError as err:
             check()
             # Radau's Newton iteration has no globalisation: redo the interval with 2
@@ -450,13 +490,15 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
             ladder = ((2, "radau"), (4, "radau"), (1, "idas")) if method == "radau" else \
                 ((1, "radau"), (4, "radau"))
             for factor, meth in ladder:
-                alt = ZohStepper(model, meth, factor * substeps, rtol, atol)  # cached
+                alt = ZohStepper(model, meth, factor * substeps, rtol, atol,
+                                 quadrature=qfun)  # cached
                 try:
                     XX, ZZ = alt.step(x, z, u, T, p, u1)
                 except RuntimeError:
                     check()
                     continue
                 X, Z = XX[factor - 1::factor], ZZ[factor - 1::factor]
+                q = alt.last_quadrature
                 fallback.append((k, f"{meth} x{factor}"))
                 break
             if X is None:
@@ -469,6 +511,8 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
         zs += list(Z)
         us += list(u + frac[:, None] * (u1 - u))
         ps += [p] * substeps
+        if q is not None:
+            total += q
         x, z, t0 = X[-1], Z[-1], t0 + T
     stats = {"method": method, "substeps_per_interval": substeps, "message": message,
              "fallback_intervals": fallback, "model_code": stepper.code.status}
@@ -476,7 +520,18 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
     res = result_from_states(model, ts, xs, zs, us, p_int[0] if one else np.array(ps), stats,
                              warn=warn, start=start, outputs=stepper.code.outputs)
     res.success = success
+    res.integrals = {n: float(v) for n, v in zip(qnames, total, strict=True)} if success \
+        else {}
     return mark_immobile(model, _joint_events(model, res, p_int[0], warn))
+
+
+def _function_id(fn: ca.Function | None) -> str:
+    """A key of a CasADi function's expression graph (its serialised form), "" for None."""
+    if fn is None:
+        return ""
+    import hashlib
+
+    return hashlib.sha256(fn.serialize().encode()).hexdigest()[:16]
 
 
 def _polish(model, X, Z, U, P, tol=5e-10, outputs=None):

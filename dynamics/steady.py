@@ -38,7 +38,12 @@ if TYPE_CHECKING:
 
     from .params import Vehicle
 
-__all__ = ["SteadyPoint", "SteadySolver", "kinematic_radius", "track_speeds"]
+__all__ = ["SteadyPoint", "SteadySolver", "SteadyReach", "kinematic_radius", "track_speeds",
+           "REFINE_XTOL"]
+
+#: Tolerance of the scalar search of :meth:`SteadySolver.tightest`, a share of the
+#: bracket it refines (the input found is within this share of the true minimiser).
+REFINE_XTOL = 1e-4
 
 
 def track_speeds(speed: float, eps: float) -> tuple[float, float]:
@@ -89,6 +94,43 @@ class SteadyPoint:
     max_real_eig: float = math.nan
     residual: float = math.nan
     reason: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class SteadyReach:
+    """The tightest steady turn of a vehicle over a range of inputs.
+
+    Attributes
+    ----------
+    radius : float
+        Front-CG turning radius, m (inf if no steady turn was found).
+    steer : float
+        The steady input that gives it (articulation angle in rad, or speed ratio).
+    angle : float
+        Its articulation or hitch angle, rad (0 for a single unit).
+    status : str
+        The steady solver's classification (``ok`` or ``unstable``).
+    swept : str
+        What was searched, in words.
+    refined : bool
+        Whether a scalar search between the sampled inputs improved on the best
+        sampled one (:meth:`SteadySolver.tightest`).
+    """
+
+    radius: float
+    steer: float
+    angle: float
+    status: str
+    swept: str
+    refined: bool = False
+
+    def text(self) -> str:
+        """The turn in words, for reasons and hints."""
+        if not math.isfinite(self.radius):
+            return f"no steady turn found ({self.swept})"
+        return (f"the smallest steady turn found has R = {self.radius:.4g} m at input "
+                f"{self.steer:.4g}, angle {math.degrees(self.angle):.3g} deg, "
+                f"{self.status} ({self.swept})")
 
 
 class SteadySolver:
@@ -250,6 +292,114 @@ class SteadySolver:
             points.append(self._point(value, ws, res, ok))
         return points
 
+    def tightest(self, values: Sequence[float] | np.ndarray, starts: Sequence[float] = (),
+                 bounds: Sequence[tuple[int, float, float]] = (), swept: str = ""
+                 ) -> SteadyReach:
+        """The tightest steady turn over the inputs ``values``: a minimum, then refined.
+
+        At each input every steady turn :meth:`multistart` finds from ``starts`` (hitch
+        angles, rad) that exists (``ok`` or ``unstable``) and keeps each state of
+        ``bounds`` ((state index, low, high)) within its bounds counts; the smallest
+        front-CG radius wins. Then the radius is minimised over the input between the
+        winner's neighbours (the straight-running input below the first value) by a
+        bounded scalar search (SciPy's ``minimize_scalar``, to :data:`REFINE_XTOL` of
+        the bracket), each trial input reached by continuation along the winner's branch
+        (:meth:`solve` with ``from_value``); a trial whose turn does not count gets the
+        sampled minimum, so the search stays where turns exist. A minimum at an edge of
+        existence (a tighter input bogs down, or leaves a bound) is found there too.
+
+        Parameters
+        ----------
+        values : sequence of float
+            The inputs, increasing away from straight running (zeta in rad, or eps).
+        starts : sequence of float
+            Hitch angles (rad) that start Newton besides the kinematic guess.
+        bounds : sequence of (int, float, float)
+            State index and bounds a counted turn keeps.
+        swept : str
+            What is searched, in words (for :meth:`SteadyReach.text`).
+        """
+        from scipy.optimize import minimize_scalar
+
+        i_z = self.model.state_names.index("zeta") if "zeta" in self.model.state_names \
+            else None
+
+        def counts(pt: SteadyPoint) -> bool:
+            return pt.status in ("ok", "unstable") and all(
+                lo - 1e-9 <= pt.x[k] <= hi + 1e-9 for k, lo, hi in bounds)
+
+        def reach(pt: SteadyPoint, value: float, refined: bool = False) -> SteadyReach:
+            return SteadyReach(float(abs(pt.outputs["turn_radius_front"])), float(value),
+                               float(pt.x[i_z]) if i_z is not None else 0.0, pt.status,
+                               swept, refined)
+
+        values = list(values)
+        best, k_best, w_best = SteadyReach(math.inf, math.nan, math.nan, "", swept), -1, None
+        for k, val in enumerate(values):
+            for pt in self.multistart(val, starts):
+                if counts(pt) and abs(pt.outputs["turn_radius_front"]) < best.radius:
+                    best, k_best, w_best = reach(pt, val), k, self._w_of(pt)
+        if k_best < 0:
+            return best
+        straight = 0.0 if self.layout == "articulated" else 1.0
+        a = values[k_best - 1] if k_best > 0 else straight
+        k_hi = min(k_best + 1, len(values) - 1)
+        while True:
+            b = values[k_hi]
+            v0, w0, plateau, found = best.steer, w_best, best.radius, {}
+
+            def radius(v: float) -> float:
+                pt = self.solve(v, w0, from_value=v0)
+                if not counts(pt):
+                    return plateau
+                found[v] = pt
+                return float(abs(pt.outputs["turn_radius_front"]))
+
+            lo, hi = min(a, b), max(a, b)
+            if hi > lo:
+                minimize_scalar(radius, bounds=(lo, hi), method="bounded",
+                                options={"xatol": REFINE_XTOL * (hi - lo)})
+            for v, pt in found.items():  # every trial that counts: the smallest wins
+                if abs(pt.outputs["turn_radius_front"]) < best.radius:
+                    best, w_best = reach(pt, v, refined=True), self._w_of(pt)
+            # a minimum at the bracket's far end (the samples missed the branch beyond
+            # it): the next bracket goes on from there, up to the last input
+            if k_hi + 1 < len(values) and abs(b - best.steer) <= 2 * REFINE_XTOL * (hi - lo):
+                a, k_hi = best.steer, k_hi + 1
+                continue
+            return best
+
+    def edge(self, a: float, b: float, pt_a: SteadyPoint, xtol: float = REFINE_XTOL
+             ) -> SteadyPoint:
+        """The last steady turn between an input ``a`` that has one and ``b`` that has not.
+
+        ``pt_a`` is the steady turn at ``a`` (``ok`` or ``unstable``); at ``b`` there is
+        none (it bogs down, spins or has no solution). Bisection on the input (SciPy's
+        ``bisect`` on the sign of "a steady turn exists", to ``xtol`` of ``|b - a|``),
+        each trial reached by continuation from the last input that has a turn, so the
+        branch is kept. Returns the steady turn at the largest such input found: the
+        edge where, steered any tighter, the vehicle has no steady turn.
+        """
+        from scipy.optimize import bisect
+
+        last: list[tuple[float, SteadyPoint]] = [(a, pt_a)]  # the input farthest from a
+
+        def exists(v: float) -> float:
+            v_last, p_last = last[0]
+            if v == v_last:
+                return 1.0
+            pt = self.solve(v, self._w_of(p_last), from_value=v_last)
+            if pt.status in ("ok", "unstable"):
+                if abs(v - a) > abs(v_last - a):
+                    last[0] = (v, pt)
+                return 1.0
+            return -1.0
+
+        if exists(b) > 0:  # a turn at b after all: the edge is beyond the bracket
+            return last[0][1]
+        bisect(exists, a, b, xtol=xtol * abs(b - a))
+        return last[0][1]
+
     #: Largest continuation step: 0.5 deg of articulation or 0.002 of steering ratio.
     #: Small, because the coupled vehicle with a skid-steered rear has a nearly neutral
     #: hitch angle and several steady turns close together: with steps of 0.02 Newton
@@ -330,11 +480,14 @@ class SteadySolver:
             # zeta is held by the steering servo: its mode is neutral by design (a
             # perturbed angle is just another steady turn), so only its rate is kept
             keep = [3, 4, 5, 7]
-        xs = ca.MX.sym("x", m.nx)
-        us = ca.MX.sym("u", m.nu)
-        xdot = m.closed(xs, us, self.p)[0]
-        J = ca.Function("J", [xs, us], [ca.jacobian(xdot, xs), ca.jacobian(xdot, us)])
-        A, B = (np.array(a) for a in J(x, u))
+        if not hasattr(self, "_J"):  # built once per solver: a sweep calls it per point
+            xs = ca.MX.sym("x", m.nx)
+            us = ca.MX.sym("u", m.nu)
+            ps = ca.MX.sym("p", len(m.param_names))
+            xdot = m.closed(xs, us, ps)[0]
+            self._J = ca.Function("J", [xs, us, ps], [ca.jacobian(xdot, xs),
+                                                      ca.jacobian(xdot, us)])
+        A, B = (np.array(a) for a in self._J(x, u, self.p))
         return A[np.ix_(keep, keep)], B[keep, :]
 
     def max_real_eigenvalue(self, x: np.ndarray, u: np.ndarray) -> float:

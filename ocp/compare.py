@@ -31,6 +31,7 @@ import numpy as np
 
 from atvsteer.dynamics.mobility import straight_immobile
 from atvsteer.dynamics.model import build_model
+from atvsteer.dynamics.steady import SteadyReach
 
 from .options import SolveOptions
 from .problem import PathReachError, Problem, check_reach
@@ -38,7 +39,7 @@ from .solver import RESIM_LIMIT, OcpResult, solve
 from .transcription import MultipleShooting
 
 __all__ = ["Comparison", "compare", "METRICS", "SOIL_METRICS", "metrics_for", "VARIANTS",
-           "steady_reach"]
+           "steady_reach", "SteadyReach"]
 
 #: The layout variants a comparison knows: name -> (layout, rear drive or None).
 VARIANTS = {"articulated": ("articulated", None), "single": ("single", None),
@@ -129,39 +130,6 @@ class Comparison:
         return out
 
 
-@dataclasses.dataclass(frozen=True)
-class SteadyReach:
-    """The tightest steady turn found within a layout's bounds.
-
-    Attributes
-    ----------
-    radius : float
-        Front-CG turning radius, m (inf if no steady turn was found).
-    steer : float
-        The steady input that gives it (articulation angle in rad, or speed ratio).
-    angle : float
-        Its articulation or hitch angle, rad (0 for a single unit).
-    status : str
-        The steady solver's classification (``ok`` or ``unstable``).
-    swept : str
-        What was searched, in words.
-    """
-
-    radius: float
-    steer: float
-    angle: float
-    status: str
-    swept: str
-
-    def text(self) -> str:
-        """The turn in words, for reasons and hints."""
-        if not math.isfinite(self.radius):
-            return f"no steady turn found ({self.swept})"
-        return (f"the smallest steady turn found has R = {self.radius:.3g} m at input "
-                f"{self.steer:.3g}, angle {math.degrees(self.angle):.3g} deg, "
-                f"{self.status} ({self.swept})")
-
-
 #: Hitch angles (fractions of the layout's bound) that start the steady search.
 _STARTS = np.linspace(-1.0, 1.0, 9)
 
@@ -169,14 +137,17 @@ _STARTS = np.linspace(-1.0, 1.0, 9)
 def steady_reach(problem: Problem, model, steps: int = 40) -> SteadyReach:
     """The smallest steady turning radius of the front CG within the layout's bounds.
 
-    For each input from straight running to the layout's steering bound
-    (:meth:`~ocp.layouts.LayoutSpec.steady_sweep`), every steady turn that Newton
-    finds from several starts (:meth:`~dynamics.steady.SteadySolver.multistart`: the
-    kinematic guess and, for a hitch angle that is an unknown, nine starts across its
-    bound) and that exists (``ok`` or ``unstable``) and keeps the model states within
-    the layout's bounds (the hitch angle within ``hitch_max``) is kept; the smallest
-    radius wins. A search, not a proof: a turn it does not find may exist, so a
-    comparison uses it as a hint, never as a reason to skip a solve.
+    The inputs from straight running to the layout's steering bound
+    (:meth:`~ocp.layouts.LayoutSpec.steady_sweep`, ``steps`` of them) are searched by
+    :meth:`~dynamics.steady.SteadySolver.tightest`: at each, every steady turn that
+    Newton finds from the kinematic guess and, for a hitch angle that is an unknown,
+    nine starts across its bound, that exists (``ok`` or ``unstable``) and keeps the
+    model states within the layout's bounds (the hitch angle within ``hitch_max``);
+    the smallest radius, refined between its neighbouring inputs, wins. The one
+    search behind every "smallest steady turn" the tool reports (a comparison's
+    hints, the soft-ground mobility table). A search, not a proof: a turn it does not
+    find may exist, so a comparison uses it as a hint, never as a reason to skip a
+    solve.
     """
     from atvsteer.dynamics.steady import SteadySolver
 
@@ -185,21 +156,9 @@ def steady_reach(problem: Problem, model, steps: int = 40) -> SteadyReach:
     lay = problem.spec.variables(problem, model)
     bounded = [(k, lay.lower[n], lay.upper[n]) for k, n in enumerate(model.state_names)
                if n in lay.variables and n in lay.model_states]
-    i_z = model.state_names.index("zeta") if "zeta" in model.state_names else None
-    hitch = lay.upper.get("zeta", 0.0) if i_z is not None else 0.0
-    best = SteadyReach(math.inf, math.nan, math.nan, "", what)
-    for val in values:
-        for pt in solver.multistart(val, _STARTS * (hitch if math.isfinite(hitch) else 1.0)):
-            if pt.status not in ("ok", "unstable"):
-                continue
-            if any(not lo - 1e-9 <= pt.x[k] <= hi + 1e-9 for k, lo, hi in bounded):
-                continue
-            R = abs(pt.outputs["turn_radius_front"])
-            if R < best.radius:
-                best = SteadyReach(float(R), float(val),
-                                   float(pt.x[i_z]) if i_z is not None else 0.0,
-                                   pt.status, what)
-    return best
+    hitch = lay.upper.get("zeta", 0.0) if "zeta" in model.state_names else 0.0
+    starts = _STARTS * (hitch if math.isfinite(hitch) else 1.0)
+    return solver.tightest(list(values), list(starts), bounded, what)
 
 
 def _row(layout, kind, status, reason, metrics=None, tol=math.nan, objective=math.nan,

@@ -24,7 +24,7 @@ from atvsteer.dynamics.mobility import mark_immobile
 from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.simulate import SimResult, ZohStepper, result_from_states
 
-from .problem import Problem
+from .problem import Problem, integrand_function
 
 if TYPE_CHECKING:
     from .disturbance import Plant
@@ -108,7 +108,10 @@ def drive(problem: Problem, model: Model,
         x[ix["X"]], x[ix["Y"]], x[ix["theta"]], x[ix["vx"]] = X0, Y0, th0, pr.speed
     else:
         x = np.asarray(x0, float).copy()
-    stepper = ZohStepper(model, "idas", substeps, rtol=1e-8, atol=1e-9)
+    # the objective terms integrated with the states (run_metrics reads them)
+    qnames, qfun = integrand_function(pr, model)
+    stepper = ZohStepper(model, "idas", substeps, rtol=1e-8, atol=1e-9, quadrature=qfun)
+    total = np.zeros(len(qnames))
     t, s_now = 0.0, 0.0
     t_max = 4.0 * path.length / pr.speed
     message = "ok"
@@ -138,6 +141,7 @@ def drive(problem: Problem, model: Model,
             check()
             message = f"integration failed at t = {t:.3g} s ({err!s:.60})"
             break
+        total += np.asarray(stepper.last_quadrature)
         frac = np.arange(1, substeps + 1) / substeps
         ts += list(t + dt * frac)
         xs += list(X)
@@ -147,6 +151,7 @@ def drive(problem: Problem, model: Model,
         x, z, t = X[-1], Z[-1], t + dt
     res = result_from_states(model, ts, xs, zs, us, np.array(ps) if plant else p,
                              {"message": message, **(stats or {})}, warn=False)
+    res.integrals = {n: float(v) for n, v in zip(qnames, total, strict=True)}
     s_all, e_all = path.to_frenet(res["x_front"], res["y_front"],
                                   s_hint=np.linspace(0, s_now, len(res.t)))
     res.columns["s_path"] = s_all

@@ -63,7 +63,8 @@ if TYPE_CHECKING:
     from .options import SolveOptions
 
 __all__ = ["MpcOptions", "Mpc", "MpcRun", "MpcSetup", "MpcResult", "run_mpc", "plan_and_mpc",
-           "step_summary", "Window", "window_problem", "default_horizon", "vehicle_length",
+           "step_summary", "Window", "window_problem", "default_horizon", "check_horizon",
+           "vehicle_length",
            "MODES", "STEP_VIOLATION", "RTI_VIOLATION", "END_SHARE", "PREPARE_SHIFT"]
 
 #: The modes of :class:`MpcOptions`.
@@ -188,6 +189,18 @@ def vehicle_length(vehicle) -> float:
             + vehicle.unit("rear").contact_length / 2)
 
 
+def check_horizon(options: MpcOptions, path_length: float) -> None:
+    """Refuse an explicit ``horizon`` longer than the path (``path_length``, m).
+
+    Every window would then preview past the path's end, where its intervals shrink to
+    nothing (:meth:`Mpc.window_grid`): the controller would plan on a few metres only and
+    the key would not do what it says. Raises ValueError naming ``horizon``.
+    """
+    if options.horizon > path_length:
+        raise ValueError(f"horizon = {options.horizon:g} m: longer than the path "
+                         f"({path_length:.4g} m); at most the path's length (0: the default)")
+
+
 def default_horizon(problem: Problem) -> float:
     """The default preview, m: two vehicle lengths or two seconds at V0, whichever is longer.
 
@@ -288,6 +301,7 @@ class Mpc:
         self.problem, self.model, self.options = problem, model, options
         self.nominal = nominal
         o = options
+        check_horizon(o, problem.path.length)
         self.horizon = o.horizon or default_horizon(problem)
         limit = problem.tolerance * (1 - o.margin)
         # the narrowed corridor soft, twice the corridor hard (in both modes: the rti

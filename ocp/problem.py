@@ -16,6 +16,8 @@ import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
+import casadi as ca
+
 from atvsteer.dynamics.model import bias_input
 from atvsteer.dynamics.params import Vehicle
 
@@ -30,7 +32,8 @@ if TYPE_CHECKING:
 
     from .disturbance import Patch
 
-__all__ = ["Problem", "OBJECTIVES", "SOIL_OBJECTIVES", "TERMINALS", "PathReachError", "check_reach",
+__all__ = ["Problem", "integrand_function", "OBJECTIVES", "SOIL_OBJECTIVES", "TERMINALS",
+           "PathReachError", "check_reach",
            "min_turn_radius", "reach_text", "windowed_curvature", "ground_patches",
            "parameters_along", "ground_edges", "open_loop_only"]
 
@@ -73,6 +76,25 @@ def integrands(spec: LayoutSpec, units: Sequence[str], get: Callable[[str], Any]
             "steering": spec.steering_torque(get, par) ** 2, "time": 1.0 + 0.0 * fg,
             "energy": get("sprocket_power"),
             "sinkage": get("sinkage_peak") if soil else 0.0 * fg}
+
+
+def integrand_function(problem: Problem, model: Model) -> tuple[tuple[str, ...], ca.Function]:
+    """The objective terms' integrands as a function of the model's outputs and parameters.
+
+    Returns (term names, ``q(y, p)``): :func:`integrands` of ``problem`` on the model
+    outputs ``y`` and parameter vector ``p``, per second, for an integrator to integrate
+    (:func:`~dynamics.simulate.simulate_zoh`'s ``quadrature``): the metrics of a run are
+    then as accurate as its states.
+    """
+    y = ca.SX.sym("y", len(model.output_names))
+    p = ca.SX.sym("p", len(model.param_names))
+    iy = {n: k for k, n in enumerate(model.output_names)}
+    ip = {n: k for k, n in enumerate(model.param_names)}
+    terms = integrands(problem.spec, problem.vehicle.units, lambda n: y[iy[n]],
+                       lambda n: p[ip[n]], problem.vehicle.terrain.is_soil)
+    names = tuple(terms)
+    return names, ca.Function("integrands", [y, p], [ca.vertcat(*(terms[n] for n in names))],
+                              ["y", "p"], ["q"])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,6 +190,11 @@ class Problem:
 
     def __post_init__(self):
         v = self.vehicle
+        for i, q in enumerate(self.patches):  # a patch off the path would act nowhere
+            if getattr(q, "start", 0.0) >= self.path.length:
+                raise ValueError(f"patches[{i}] [{q.start:g}, {q.end:g}] m: starts at or "
+                                 f"beyond the path's end ({self.path.length:.4g} m), so it "
+                                 "acts nowhere")
         object.__setattr__(self, "patches", ground_patches(v, self.patches))
         spec = self.spec  # raises for a layout that is not registered
         spec.check(self)

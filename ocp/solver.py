@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from atvsteer.dynamics.interrupt import check, interruptible
-from atvsteer.dynamics.io import to_jsonable, write_columns
+from atvsteer.dynamics.io import read_columns, to_jsonable, write_columns
 from atvsteer.dynamics.model import Model, build_model
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
@@ -39,6 +39,7 @@ from .problem import (
     OBJECTIVES,
     Problem,
     check_reach,
+    integrand_function,
     integrands,
     parameters_along,
     vehicle_with,
@@ -48,8 +49,8 @@ from .summary import Attempt, Objective, OcpSummary
 from .transcription import TERMS, MultipleShooting, Transcribed
 
 __all__ = ["OcpResult", "solve", "make_solver", "stage_code", "guess_from_simulation",
-           "run_metrics", "replay", "MAX_ITER", "MAX_WALL_TIME", "SolveOptions",
-           "MESH_MIN_INTERVALS"]
+           "run_metrics", "replay", "solution_columns", "read_solution", "MAX_ITER",
+           "MAX_WALL_TIME", "SolveOptions", "MESH_MIN_INTERVALS"]
 
 RESIM_FACTOR = 10
 RESIM_LIMIT = 0.05  # of the tolerance
@@ -116,10 +117,8 @@ class OcpResult:
     def load(cls, folder: str | FsPath) -> OcpResult:
         """Read a folder written by :meth:`save`."""
         folder = FsPath(folder)
-        with open(folder / "solution.csv") as fh:
-            header = fh.readline().strip().split(",")
-        data = np.loadtxt(folder / "solution.csv", delimiter=",", skiprows=1, ndmin=2)
-        cols = {n: data[:, k] for k, n in enumerate(header)}
+        cols = read_columns(folder / "solution.csv", required=("s", "t"), min_rows=2,
+                            finite=("s",), increasing=("s",))
         summary = OcpSummary.from_dict(json.loads((folder / "summary.json").read_text()))
         resim = SimResult.load(folder / "resim.csv") if (folder / "resim.csv").exists() \
             else None
@@ -213,7 +212,11 @@ def guess_from_simulation(T: Transcribed, sim: SimResult, path=None,
 
 
 def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict:
-    """Objective terms of a time-domain run (trapezoid on its samples) and peaks.
+    """Objective terms of a time-domain run and its peaks.
+
+    The integrals are the run's own (:attr:`~dynamics.simulate.SimResult.integrals`,
+    integrated by the integrator to its tolerance: every re-simulation and every run of
+    :func:`~ocp.drive.drive`), else the trapezoid on its samples (a run read from a file).
 
     The terms use the integrands of the NLP (:func:`~ocp.problem.integrands`). Per unit
     weight, for comparisons between layouts (G the total weight, L the front unit's
@@ -233,8 +236,10 @@ def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict
     soil = v.terrain.is_soil
     integ = integrands(problem.spec, units, c.__getitem__, par.__getitem__, soil)
     forces = [k for k in c if k.startswith("F_") and not k.startswith("FG")]
-    trap = {k: float(np.trapezoid(np.broadcast_to(val, t.shape), t)) for k, val in
-            integ.items()}
+    # the integrator's own quadratures where the run has them (as accurate as its
+    # states), else the trapezoid on the samples
+    trap = {k: sim.integrals[k] if k in sim.integrals else
+            float(np.trapezoid(np.broadcast_to(val, t.shape), t)) for k, val in integ.items()}
     out = {"slip": trap["slip"], "torque": trap["torque"], "steering": trap["steering"],
            "time": float(t[-1] - t[0]), "energy": trap["energy"], "sinkage": trap["sinkage"],
            "peak_sprocket_force_N": float(max(np.max(np.abs(c[k])) for k in forces)),
@@ -378,6 +383,64 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
     return res
 
 
+def solution_columns(problem: Problem, model: Model) -> tuple[str, ...]:
+    """The columns of a solution of ``problem`` (:attr:`OcpResult.columns`), in order.
+
+    ``s`` (m) and ``t`` (s) of the nodes, every model output, the layout's states that
+    are no output, the model inputs ``u_<name>`` and the layout's controls that are no
+    model input (``u_<control>``).
+    """
+    lay = layout_for(problem, model)
+    names = ["s", "t", *model.output_names]
+    names += [n for n in lay.states if n not in names]
+    names += [f"u_{n}" for n in model.input_names]
+    names += [f"u_{c}" for c in lay.controls if f"u_{c}" not in names]
+    return tuple(names)
+
+
+def read_solution(path, problem: Problem, model: Model,
+                  transcription: MultipleShooting) -> dict[str, np.ndarray]:
+    """A ``solution.csv`` of ``problem`` read back and checked for :func:`replay`.
+
+    Parameters
+    ----------
+    path : path-like
+        The file (written by :meth:`OcpResult.save`).
+    problem : Problem
+        The problem it solves (its layout decides the columns, its path and ground the
+        grid).
+    model : Model
+        The problem's vehicle model.
+    transcription : MultipleShooting
+        The grid it was solved on (its node positions, :meth:`MultipleShooting.nodes`).
+
+    Raises
+    ------
+    TableError
+        One line naming the file: a column missing or one the layout does not have
+        (a layout that does not match the columns), a non-finite value in a column
+        :func:`replay` uses, a row count that is not the grid's, ``s`` or ``t`` not
+        increasing, or node positions that are not the grid's.
+    """
+    from atvsteer.dynamics.io import TableError
+
+    names = solution_columns(problem, model)
+    lay = layout_for(problem, model)
+    used = ["s", "t", *lay.states, *(f"u_{n}" for n in model.input_names),
+            *(f"u_{c}" for c in lay.controls)]
+    nodes = transcription.nodes(problem)
+    cols = read_columns(path, required=names, allowed=names, finite=used, min_rows=2,
+                        increasing=("s", "t"))
+    if len(cols["s"]) != len(nodes):
+        raise TableError(f"{path}: {len(cols['s'])} rows; the grid of the scenario's [ocp] "
+                         f"(intervals = {transcription.intervals}) has {len(nodes)} nodes")
+    off = float(np.max(np.abs(cols["s"] - nodes)))
+    if off > 1e-6 * max(problem.path.length, 1.0):
+        raise TableError(f"{path}: column 's' is not the grid's node positions (off by "
+                         f"{off:.3g} m on a path of {problem.path.length:.4g} m)")
+    return cols
+
+
 def replay(columns: dict, problem: Problem, model: Model, substeps: int = RESIM_FACTOR,
            vehicle=None) -> SimResult:
     """The node controls of a solution played back on the vehicle (the re-simulation).
@@ -416,7 +479,8 @@ def replay(columns: dict, problem: Problem, model: Model, substeps: int = RESIM_
     # each interval on its ground (the parameters at its start node)
     p = parameters_along(problem, model, s[:-1], vehicle)
     run = simulate_zoh(model, np.diff(t), uf, x0, p, method="idas",
-                       substeps=substeps, warn=False, inputs_end=u_end)
+                       substeps=substeps, warn=False, inputs_end=u_end,
+                       quadrature=integrand_function(problem, model))
     s_r, e_r = path.to_frenet(run["x_front"], run["y_front"], s_hint=np.interp(run.t, t, s))
     run.columns["s_path"], run.columns["e_y"] = s_r, e_r
     acts = lay.spec.actuator_columns(run.columns)

@@ -85,6 +85,10 @@ class MultipleShooting:
         if self.intervals < 2 or self.substeps < 1 or self.degree < 1:
             raise ValueError("intervals >= 2, substeps >= 1, degree >= 1")
 
+    def nodes(self, problem: Problem) -> np.ndarray:
+        """The arc lengths (m) of the N + 1 nodes on ``problem``'s path and ground."""
+        return _node_grid(problem.path, self.intervals, ground_edges(problem))
+
     def build(self, problem: Problem, model: Model | None = None) -> Transcribed:
         """Transcribe ``problem`` into an NLP (see :class:`Transcribed`)."""
         return Transcribed(self, problem, model or build_model(problem.vehicle))
@@ -264,7 +268,7 @@ class Transcribed:
         m, N = self.model, self.N
         self.stage = self._stage_function()
         npar = len(m.param_names)
-        self.s_nodes = _node_grid(self.problem.path, N, ground_edges(self.problem))
+        self.s_nodes = self.tr.nodes(self.problem)
         # the vehicle's parameters per interval (its ground: Problem.patches)
         self.p_layout = {"p": npar * N, "ufix": m.nu, "x0": self.nxo, "h": N,
                          "kap": N * self.npts, "term_scale": len(TERMS),

@@ -16,28 +16,35 @@ __all__ = ["main"]
 
 def cmd_simulate(args) -> int:
     """``atvsteer simulate SCENARIO --out DIR``."""
-    from tqdm import tqdm
-
     from atvsteer.dynamics.plots import plot_articulation, plot_forces, plot_paths, plot_slip_power
     from atvsteer.dynamics.simulate import JointStopWarning, WheelLiftWarning, summary
 
-    from .console import sim_columns
+    from .console import progress_bar, sim_columns
     from .loader import load_scenario, require_steering
     from .output import save_figure, staged_output, write_json
     from .run import run_simulation
 
     s = load_scenario(args.scenario)
     require_steering(s)
+    table = "timeseries.parquet" if args.format == "parquet" else "timeseries.csv"
+    if args.format == "parquet":
+        from atvsteer.dynamics.io import PARQUET_EXTRA, parquet_available
+
+        from .errors import ScenarioError
+
+        if not parquet_available():
+            raise ScenarioError(f"--format parquet: needs pyarrow, which is not installed "
+                                f"({PARQUET_EXTRA})")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", WheelLiftWarning)
         warnings.simplefilter("always", JointStopWarning)
-        with tqdm(total=s.doc.duration, desc=s.name, unit="s", delay=2.0, leave=False,
+        with progress_bar(total=s.doc.duration, desc=s.name, unit="s", delay=2.0, leave=False,
                   bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated") as bar:
             res, _ = run_simulation(s, progress=lambda t: bar.update(t - bar.n))
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     with staged_output(args.out) as out:
-        res.save(out / "timeseries.csv", sim_columns(res.names))
+        res.save(out / table, sim_columns(res.names))
         summ = summary(res)
         summ["scenario"] = s.resolved()
         summ["scenario_file"] = str(s.source)
@@ -158,6 +165,11 @@ def build_parser() -> argparse.ArgumentParser:
         if name in ("simulate", "optimize", "compare"):
             sp.add_argument("--animate", action="store_true",
                             help="also write animation.gif: the units moving along the path")
+        if name == "simulate":
+            sp.add_argument("--format", choices=("csv", "parquet"), default="csv",
+                            help="the time series as timeseries.csv (default) or "
+                            "timeseries.parquet (columnar, every bit kept, many times "
+                            "faster to write for long runs; needs the [parquet] extra)")
     st = add("study", "a design study: a grid, list or Latin hypercube")
     st.add_argument("scenario", help="study TOML file")
     st.add_argument("--out", required=True, help="output directory (resumable)")
@@ -201,7 +213,7 @@ def main(argv=None) -> int:
     from atvsteer.studies.errors import StudyError
 
     from .errors import ScenarioError
-    from .output import check_output_place
+    from .output import check_output_place, input_scope, note_input
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -212,7 +224,8 @@ def main(argv=None) -> int:
 
     QUIET["on"] = bool(getattr(args, "quiet", False))
     try:
-        with interruptible():
+        with interruptible(), input_scope():
+            note_input(getattr(args, "scenario", None) or getattr(args, "folder", None))
             check_output_place(args.out)
             return _commands()[args.command](args)
     except ScenarioError as err:

@@ -18,11 +18,11 @@ __all__ = ["cmd_linearize"]
 
 def cmd_linearize(args) -> int:
     """Entry of ``atvsteer linearize``."""
-    from tqdm import tqdm
+    from .console import progress_bar
 
     s = load_scenario(args.scenario)
     _, speeds, steers = linearize_spec(s)  # validate before any work
-    with tqdm(total=len(speeds) * len(steers), desc=f"linearize {s.name}", unit="pt",
+    with progress_bar(total=len(speeds) * len(steers), desc=f"linearize {s.name}", unit="pt",
               delay=2.0, leave=False) as bar:
         sweep = run_linearize(s, progress=bar.update)
     rows = sweep.rows()

@@ -92,7 +92,9 @@ def cmd_optimize(args) -> int:
     ob = sm["objective"]
     tol = sm["tolerance_m"]
     dev_b = sm["baseline"].get("max_corridor_deviation_m", float("nan"))
-    if not sm["baseline_reached_end"]:
+    if res.baseline is None:
+        against = "no baseline run (ocp.baseline = false), started from the kinematic guess"
+    elif not sm["baseline_reached_end"]:
         against = (f"the baseline did not reach the end of the path "
                    f"({res.baseline.stats.get('message')}): started from the kinematic "
                    "guess, no baseline to compare with")

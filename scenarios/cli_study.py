@@ -18,12 +18,12 @@ __all__ = ["cmd_study"]
 
 def cmd_study(args) -> int:
     """Entry of ``atvsteer study``."""
-    from tqdm import tqdm
-
+    from .console import progress_bar
     from .study_run import load_study, run_study_folder
 
     study = load_study(args.scenario)
-    with tqdm(total=len(study.tasks), desc="study", unit="pt", delay=2.0, leave=False) as bar:
+    with progress_bar(total=len(study.tasks), desc="study", unit="pt", delay=2.0,
+                      leave=False) as bar:
         res = run_study_folder(study, args.out, workers=args.workers, progress=bar.update,
                                dask=args.dask)
     bad = res["failed"] + res["error"]

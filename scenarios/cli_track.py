@@ -28,12 +28,10 @@ def cmd_track(args) -> int:
     """Entry of ``atvsteer track``."""
     import dataclasses
 
-    from tqdm import tqdm
-
     from atvsteer.ocp.tracking import MPC_METRICS
     from atvsteer.ocp.tracking_plots import LABELS
 
-    from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer
+    from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, progress_bar, stage_printer
     from .output import check_output_place
     from .track_run import (
         ROBUSTNESS_METRICS,
@@ -46,13 +44,19 @@ def cmd_track(args) -> int:
 
     job = load_track(args.scenario)
     s = job.scenario
+    if job.robustness is None and (args.dask or args.workers != 1):
+        from .errors import ScenarioError
+
+        flag = "--dask" if args.dask else "--workers"
+        raise ScenarioError(f"{flag}: {s.source} has no [robustness] Monte Carlo for it to "
+                            "run; add one or drop the option")
     say = stage_printer(s.name)
     out_dir = check_output_place(args.out) if job.robustness is not None else None
     bar = {}  # the Monte Carlo's progress bar, from its first finished sample on
 
     def tick():
         if "bar" not in bar:
-            bar["bar"] = tqdm(total=len(job.samples), desc="robustness", unit="sample",
+            bar["bar"] = progress_bar(total=len(job.samples), desc="robustness", unit="sample",
                               initial=0, leave=False)
         bar["bar"].update()
 

@@ -42,7 +42,7 @@ from atvsteer.dynamics.params import UNITS
 from atvsteer.ocp.compare import METRICS, SOIL_METRICS, VARIANTS, Comparison
 
 from .errors import ScenarioError, clean_loc, short_repr
-from .loader import parse_scenario, read_toml
+from .loader import parse_scenario, read_toml, refuse_unread
 from .ocp_run import OcpSpec, foreign_keys, problem_from_scenario
 from .ocp_run import _fmt as _fmt_ocp
 from .output import md_row
@@ -117,6 +117,7 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
         for key in foreign_keys(layout, ocp):  # the keys of other kinds of steering
             ocp.pop(key, None)
         s = parse_scenario(d, src)
+        refuse_unread(s, "compare")
         pr, tr, os_ = problem_from_scenario(s, check=False)
         problems[name] = pr
         if scenarios is not None:

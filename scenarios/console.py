@@ -10,7 +10,7 @@ import os
 import sys
 
 __all__ = ["SIM_COLUMNS", "SIM_COLUMNS_TWO", "sim_columns", "stage_printer", "quiet",
-           "write_animation"]
+           "write_animation", "progress_bar"]
 
 SIM_COLUMNS = ("x_front", "y_front", "yaw_front", "vx_front", "vy_front", "yaw_rate_front",
                "vt_front_left", "vt_front_right", "F_front_left", "F_front_right",
@@ -33,6 +33,13 @@ QUIET = {"on": False}
 def quiet() -> bool:
     """Whether progress lines are silenced (``--quiet`` or ``ATVSTEER_QUIET=1``)."""
     return QUIET["on"] or os.environ.get("ATVSTEER_QUIET") == "1"
+
+
+def progress_bar(**options):
+    """A tqdm progress bar on stderr (``options`` are tqdm's), off when :func:`quiet`."""
+    from tqdm import tqdm
+
+    return tqdm(disable=quiet(), **options)
 
 
 def stage_printer(name: str):

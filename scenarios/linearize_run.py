@@ -25,7 +25,7 @@ from atvsteer.dynamics.response import ResponseSweep, response_sweep
 from atvsteer.dynamics.steering import steering_of
 
 from .errors import ScenarioError, validate_table
-from .loader import LIMITS, Scenario
+from .loader import LIMITS, Scenario, refuse_unread
 
 __all__ = ["LinearizeSpec", "linearize_spec", "run_linearize", "write_linearize"]
 
@@ -58,6 +58,7 @@ def linearize_spec(s: Scenario) -> tuple[LinearizeSpec, list[float], list[float]
         One line naming the offending key or value.
     """
     src = s.source
+    refuse_unread(s, "linearize")
     spec = validate_table(LinearizeSpec, s.doc.linearize or {}, src, "linearize")
     lo, hi = spec.omega
     if not lo < hi:

@@ -38,7 +38,8 @@ from atvsteer.dynamics.steering import steering_of
 
 from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario", "read_toml", "LIMITS"]
+__all__ = ["Scenario", "load_scenario", "parse_scenario", "read_toml", "LIMITS", "COMMON_KEYS",
+           "COMMAND_KEYS", "refuse_unread"]
 
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 PosReal = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
@@ -320,7 +321,10 @@ def read_toml(path: str | Path) -> dict:
     ScenarioError
         The file cannot be read, is too large, is not UTF-8 or is not TOML.
     """
+    from .output import note_input
+
     path = Path(path)
+    note_input(path)  # no output may land on it
     try:
         raw = path.read_bytes()
     except OSError as err:
@@ -336,6 +340,46 @@ def read_toml(path: str | Path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: malformed TOML: {err}") from None
+
+
+#: The top-level keys every command reads: the labels and the vehicle.
+COMMON_KEYS = ("name", "description", "layout", "preset", "speed", "front", "rear", "joint",
+               "terrain", "smoothing", "drivetrain")
+
+#: The other top-level keys each command reads. A key that the running command does not
+#: read is refused (:func:`refuse_unread`): it would do nothing. (``mpc`` reads
+#: ``[track]`` for its ``truth`` only.)
+COMMAND_KEYS: dict[str, tuple[str, ...]] = {
+    "simulate": ("duration", "sample_dt", "steering", "integrator", "initial"),
+    "steady": ("sweep",),
+    "optimize": ("path", "ocp", "design"),
+    "compare": ("path", "ocp"),
+    "linearize": ("linearize",),
+    "track": ("path", "ocp", "track", "robustness", "mpc", "disturbance"),
+    "mpc": ("path", "ocp", "mpc", "track", "disturbance"),
+}
+
+
+def refuse_unread(s: Scenario, command: str) -> None:
+    """Refuse a top-level key of ``s`` that ``command`` does not read (one line).
+
+    Only the keys the file gives count (a default is no key). Raises ScenarioError
+    naming the key, the commands that read it, and what to do.
+    """
+    given = s.doc.model_fields_set
+    own = set(COMMON_KEYS) | set(COMMAND_KEYS[command])
+    for key in Document.model_fields:
+        if key in given and key not in own:
+            readers = [c for c, keys in COMMAND_KEYS.items() if key in keys]
+            raise ScenarioError(f"{s.source}: {key}: not read by 'atvsteer {command}' (read "
+                                f"by {', '.join(readers)}); remove it, or run a command "
+                                "that reads it")
+    if command == "mpc" and s.doc.track:
+        extra = sorted(set(s.doc.track) - {"truth"})
+        if extra:
+            raise ScenarioError(f"{s.source}: track.{extra[0]}: not read by 'atvsteer mpc' "
+                                "(it reads track.truth only; the rest is for 'atvsteer "
+                                "track'); remove it")
 
 
 def require_steering(s: Scenario) -> Steering:
@@ -361,4 +405,5 @@ def require_steering(s: Scenario) -> Steering:
         if st.hold > lim:
             raise ScenarioError(f"{s.source}: steering.hold = {st.hold:g} deg is beyond the "
                                 f"joint stop (joint.articulation_limit = {lim:.4g} deg)")
+    refuse_unread(s, "simulate")
     return st

@@ -41,7 +41,7 @@ from atvsteer.ocp.problem import Problem
 from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError
-from .loader import Scenario, parse_scenario, read_toml
+from .loader import Scenario, parse_scenario, read_toml, refuse_unread
 from .mpc_spec import load_disturbance, mpc_options
 from .ocp_run import problem_from_scenario, refuse_ground
 
@@ -78,12 +78,14 @@ def load_mpc(path) -> MpcJob:
     if s.doc.design:
         raise ScenarioError(f"{src}: design: co-design is not steered by MPC here; set the "
                             "design's values in the scenario")
+    refuse_unread(s, "mpc")
     plan, tr, options = problem_from_scenario(s)
     refuse_ground(plan, src)
     truth, nominal = load_truth(s, data, src)
-    mpc = mpc_options(s)
+    mpc = mpc_options(s, plan.path.length)
     assert mpc is not None  # the [mpc] table was checked above
-    return MpcJob(s, plan, truth, tr, options, mpc, load_disturbance(s, data, nominal))
+    return MpcJob(s, plan, truth, tr, options, mpc,
+                  load_disturbance(s, data, nominal, plan.path.length))
 
 
 def run_mpc_job(job: MpcJob, progress=None) -> MpcResult:

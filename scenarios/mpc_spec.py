@@ -51,22 +51,33 @@ class DisturbanceSpec(BaseModel):
     patches: list[dict] = []
 
 
-def mpc_options(s: Scenario) -> MpcOptions | None:
-    """The scenario's ``[mpc]`` as :class:`~ocp.mpc.MpcOptions` (None without the table)."""
+def mpc_options(s: Scenario, path_length: float) -> MpcOptions | None:
+    """The scenario's ``[mpc]`` as :class:`~ocp.mpc.MpcOptions` (None without the table).
+
+    ``path_length`` (m): a ``horizon`` longer than the path is refused (it would preview
+    past the path's end in every window; :func:`ocp.mpc.check_horizon`).
+    """
+    from atvsteer.ocp.mpc import check_horizon
+
     if s.doc.mpc is None:
         return None
     src = s.source
     spec = validate_table(MpcSpec, s.doc.mpc, src, "mpc")
     try:
-        return MpcOptions(**spec.model_dump())
+        options = MpcOptions(**spec.model_dump())
+        check_horizon(options, path_length)
     except ValueError as err:
         raise ScenarioError(f"{src}: mpc.{err}") from None
+    return options
 
 
-def load_disturbance(s: Scenario, data: dict, nominal) -> Disturbance | None:
+def load_disturbance(s: Scenario, data: dict, nominal, path_length: float
+                     ) -> Disturbance | None:
     """The scenario's ``[disturbance]`` (None without it), every value validated.
 
-    ``nominal(key)``: the scenario's numeric value of a key (None: no such parameter).
+    ``nominal(key)``: the scenario's numeric value of a key (None: no such parameter);
+    ``path_length`` (m): a patch that starts at or beyond the path's end is refused (it
+    would act nowhere).
     """
     from atvsteer.studies.design import apply_point
 
@@ -87,6 +98,10 @@ def load_disturbance(s: Scenario, data: dict, nominal) -> Disturbance | None:
                                     "(e.g. terrain.mu0, front.mass; speed: a factor on the "
                                     "track speeds)")
         patch = patch_from_table(raw, where)
+        if patch.start >= path_length:
+            raise ScenarioError(f"{where}: [{patch.start:g}, {patch.end:g}] m starts at or "
+                                f"beyond the path's end ({path_length:.4g} m), so it acts "
+                                "nowhere")
         values = patch.values
         scen = apply_point(data, {k: v for k, v in values.items() if k != "speed"})
         try:

@@ -365,6 +365,9 @@ def run_optimize(s: Scenario, progress=None):
     """
     from atvsteer.ocp.solver import solve
 
+    from .loader import refuse_unread
+
+    refuse_unread(s, "optimize")
     problem, transcription, options = problem_from_scenario(s)
     return problem, transcription, solve(problem, transcription, options, progress=progress)
 
@@ -380,38 +383,44 @@ def run_replay(folder):
     Raises
     ------
     ScenarioError
-        A missing or unreadable file, or an invalid scenario (one line).
+        A missing or unreadable file, an invalid scenario, or a solution that is not one
+        of that scenario (:func:`ocp.solver.read_solution`); one line naming the file.
     """
     import json
     from pathlib import Path
 
-    import numpy as np
-
+    from atvsteer.dynamics.io import TableError
     from atvsteer.dynamics.model import build_model
-    from atvsteer.ocp.solver import RESIM_FACTOR, replay
+    from atvsteer.ocp.solver import RESIM_FACTOR, read_solution, replay
 
     from .loader import parse_scenario
+    from .output import note_input
 
     folder = Path(folder)
+    note_input(folder)  # no output may land on the run it replays
     for name in ("scenario.json", "solution.csv"):
         if not (folder / name).is_file():
             raise ScenarioError(f"{folder}: {name}: missing (a folder written by "
                                 "'atvsteer optimize' or by 'atvsteer compare' per layout)")
+    where = folder / "scenario.json"
     try:
-        data = json.loads((folder / "scenario.json").read_text())
-        with open(folder / "solution.csv") as fh:
-            header = fh.readline().strip().split(",")
-        table = np.loadtxt(folder / "solution.csv", delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"{folder}: cannot read the solution ({err})") from None
-    if table.shape[1] != len(header) or table.shape[0] < 2:
-        raise ScenarioError(f"{folder}: solution.csv: {table.shape[0]} rows of "
-                            f"{table.shape[1]} values under {len(header)} names")
-    s = parse_scenario(data, str(folder / "scenario.json"))
+        data = json.loads(where.read_bytes().decode("utf-8"))
+    except (OSError, ValueError) as err:  # UnicodeDecodeError and JSONDecodeError too
+        raise ScenarioError(f"{where}: cannot read it as JSON ({' '.join(str(err).split())})"
+                            ) from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{where}: a scenario is a JSON object of tables, not "
+                            f"{type(data).__name__}")
+    try:
+        s = parse_scenario(data, str(where))
+    except ScenarioError as err:
+        raise ScenarioError(f"{where}: {err}") from None
     problem, tr, _ = problem_from_scenario(s, check=False)
-    columns = {n: table[:, k] for k, n in enumerate(header)}
-    missing = [n for n in ("t", "s", "e_y", "e_psi") if n not in columns]
-    if missing:
-        raise ScenarioError(f"{folder}: solution.csv: column {missing[0]!r} missing")
-    run = replay(columns, problem, build_model(problem.vehicle), RESIM_FACTOR * tr.substeps)
+    model = build_model(problem.vehicle)
+    try:
+        columns = read_solution(folder / "solution.csv", problem, model, tr)
+    except TableError as err:
+        raise ScenarioError(f"{err} (the solution of the {problem.layout_name!r} layout "
+                            f"of {where.name})") from None
+    run = replay(columns, problem, model, RESIM_FACTOR * tr.substeps)
     return s, problem, columns, run

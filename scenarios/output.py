@@ -9,11 +9,18 @@ Every output folder records the files it got in ``.atvsteer-files``; the next ru
 the same folder removes the files of that list that it does not write again (so a
 ``reproduce --quick`` over a full ``results/`` leaves no figure its report no longer
 describes), and never touches a file it did not write itself.
+
+No output lands on an input: every file or folder a command reads is noted
+(:func:`note_input`: the command line's positional argument, every TOML file read,
+replay's run folder, reproduce's cases), and :func:`check_output_place` refuses an
+``--out`` that equals, contains or lies inside one of them, at the start of the
+command and again when the output is written (:func:`staged_output`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import json
 import os
 import shutil
@@ -27,10 +34,56 @@ from atvsteer.dynamics.io import save_figure, to_jsonable
 from .errors import ScenarioError
 
 __all__ = ["check_output_place", "staged_output", "write_json", "save_figure", "md_row", "MANIFEST",
-           "write_failed_plan"]
+           "write_failed_plan", "note_input", "input_scope", "noted_inputs"]
 
 #: The list of files an output folder got from its last run.
 MANIFEST = ".atvsteer-files"
+
+
+#: The files and folders this command has read so far (absolute, symbolic links resolved).
+_INPUTS: contextvars.ContextVar[tuple[Path, ...]] = contextvars.ContextVar(
+    "atvsteer_inputs", default=())
+
+
+def note_input(path) -> None:
+    """Record that the running command reads ``path`` (a file or a folder)."""
+    if path is None or not str(path).strip():
+        return
+    p = Path(path).resolve()
+    if p not in _INPUTS.get():
+        _INPUTS.set((*_INPUTS.get(), p))
+
+
+def noted_inputs() -> tuple[Path, ...]:
+    """What :func:`note_input` recorded in this scope."""
+    return _INPUTS.get()
+
+
+@contextlib.contextmanager
+def input_scope():
+    """A fresh record of inputs for one command (the command line opens one per call)."""
+    token = _INPUTS.set(())
+    try:
+        yield
+    finally:
+        _INPUTS.reset(token)
+
+
+def _refuse_over_inputs(out: str, path: Path) -> None:
+    """``--out`` must not equal, contain or lie inside anything the command reads."""
+    target = path.resolve()
+    for inp in _INPUTS.get():
+        if target == inp:
+            how = "is"
+        elif target in inp.parents:
+            how = "contains"
+        elif inp in target.parents:
+            how = "lies inside"
+        else:
+            continue
+        kind = "folder" if inp.is_dir() else "file"
+        raise ScenarioError(f"--out {out}: {how} the {kind} {inp} that this command reads; "
+                            "give an output folder apart from its inputs")
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -48,12 +101,14 @@ def check_output_place(out) -> Path:
     Raises
     ------
     ScenarioError
-        ``--out`` is empty, names an existing file, sits below a file, or is in a place
-        where no folder can be made (a trial folder is made and removed).
+        ``--out`` is empty, names an existing file, sits below a file, is in a place
+        where no folder can be made (a trial folder is made and removed), or equals,
+        contains or lies inside a file or folder the command reads (:func:`note_input`).
     """
     if out is None or not str(out).strip():
         raise ScenarioError("--out: empty; give the output folder's path")
     path = Path(out)
+    _refuse_over_inputs(str(out), path)
     if path.exists() and not path.is_dir():
         raise ScenarioError(f"--out {out}: exists and is not a folder")
     base = _nearest_existing(path.absolute().parent)

@@ -37,6 +37,10 @@ def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
     runs the
     tracking Monte Carlo with :data:`QUICK_SAMPLES` samples.
     """
+    from .output import check_output_place, note_input
+
+    note_input(paper.CASES)  # every case is read from there
+    check_output_place(out_dir)
     steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12"]
     n_sens = 1 + 2 * len(paper.SENSITIVITY)
     extra = n_sens + len(paper.OCP_CASES) + len(paper.COMPARE_CASES) + len(

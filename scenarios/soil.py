@@ -19,6 +19,7 @@ only. On the soil model (docs/model.md section 3a) this section measures:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -28,13 +29,13 @@ from atvsteer.dynamics.io import write_rows
 from atvsteer.dynamics.model import build_model
 from atvsteer.dynamics.params import vehicle_from_preset
 from atvsteer.dynamics.plots import subplots
-from atvsteer.dynamics.steady import SteadySolver
+from atvsteer.dynamics.steady import SteadyReach, SteadySolver
 from atvsteer.dynamics.steering import steering_of
 
 from .output import md_row
 from .paper import CASES, Claim
 
-__all__ = ["SOILS", "TASKS", "SOIL_STUDY", "STEADY_SWEEPS", "steady_turns", "mobility_limits",
+__all__ = ["SOILS", "TASKS", "SOIL_STUDY", "STEADY_SWEEPS", "steady_turns", "mobility", "Mobility",
            "comparisons", "validation", "soil_claims", "draw_steady", "draw_validation",
            "STEADY_SOIL_COLUMNS", "SIGNIFICANT"]
 
@@ -68,9 +69,16 @@ STEADY_SOIL_COLUMNS = ("preset", "soil", "layout", "input", "status", "R_m", "R_
                        "peak_FG", "reason")
 
 
-def steady_turns(progress=None) -> list[dict]:
-    """Steady turns of every layout on every soil and preset (rows of STEADY_SOIL_COLUMNS)."""
-    rows = []
+def steady_turns(progress=None) -> tuple[list[dict], dict]:
+    """Steady turns of every layout on every soil and preset, and where each bogs down.
+
+    Returns (rows of :data:`STEADY_SOIL_COLUMNS`, edges): ``edges[(preset, soil,
+    layout)]`` is ``(input, R)``: the last steady turn, refined by bisection between the
+    swept inputs (:meth:`~dynamics.steady.SteadySolver.edge`), before the first swept
+    input at which the vehicle bogs down (None where no swept input bogs down), in
+    scenario units (deg or ratio) and m.
+    """
+    rows, edges = [], {}
     for preset, (speed, sweeps) in STEADY_SWEEPS.items():
         for soil in SOILS:
             for layout, inputs in sweeps.items():
@@ -79,7 +87,9 @@ def steady_turns(progress=None) -> list[dict]:
                 st = steering_of(layout)
                 vals = [st.to_si(a) for a in inputs]  # scenario units (deg or ratio) to SI
                 G, L = v.total_weight, v.front.contact_length
-                for value, pt in zip(inputs, SteadySolver(m, speed).sweep(vals), strict=True):
+                solver = SteadySolver(m, speed)
+                pts = solver.sweep(vals)
+                for value, pt in zip(inputs, pts, strict=True):
                     o = pt.outputs
                     def num(k, o=o):
                         return (float(o[k]) if o else math.nan)
@@ -92,21 +102,77 @@ def steady_turns(progress=None) -> list[dict]:
                                  "slip_power_per_weight": num("slip_power") / G,
                                  "sprocket_power_per_weight": num("sprocket_power") / G,
                                  "peak_FG": max(fg), "reason": pt.reason})
+                stuck = next((k for k, pt in enumerate(pts) if pt.status == "immobile"), None)
+                edge = None
+                if stuck and pts[stuck - 1].status in ("ok", "unstable"):
+                    last = solver.edge(vals[stuck - 1], vals[stuck], pts[stuck - 1])
+                    edge = (st.from_si(last.input),
+                            float(abs(last.outputs["turn_radius_front"])))
+                edges[(preset, soil, layout)] = edge
                 if progress is not None:
                     progress()
-    return rows
+    return rows, edges
 
 
-def mobility_limits(rows: list[dict]) -> dict:
-    """(preset, soil, layout) -> (tightest mobile R in m, number of immobile inputs)."""
-    out: dict[tuple[str, str, str], tuple[float, int]] = {}
-    for r in rows:
-        key = (r["preset"], r["soil"], r["layout"])
-        R, n_imm = out.get(key, (math.inf, 0))
-        if r["status"] in ("ok", "unstable") and math.isfinite(r["R_m"]):
-            R = min(R, r["R_m"])
-        n_imm += r["status"] == "immobile"
-        out[key] = (R, n_imm)
+@dataclasses.dataclass(frozen=True)
+class Mobility:
+    """How tight a layout turns steadily on a soil, and where it bogs down.
+
+    Attributes
+    ----------
+    reach : SteadyReach
+        The tightest steady turn within the layout's steering bounds of the optimal
+        steering problem (:func:`ocp.compare.steady_reach`: the one search behind every
+        "smallest steady turn" the tool reports, a comparison's hints included).
+    immobile : int
+        Swept inputs (:data:`STEADY_SWEEPS`) at which the vehicle bogs down.
+    edge : tuple of (float, float) or None
+        (input in scenario units, R in m) of the last steady turn before the first
+        swept input that bogs down (:func:`steady_turns`), None if none bogs down.
+    """
+
+    reach: SteadyReach
+    immobile: int
+    edge: tuple[float, float] | None
+
+    def text(self, layout: str) -> str:
+        """The facts in words (the report's table and claims)."""
+        st = steering_of(layout)
+        unit = st.unit
+        first = f"R = {self.reach.radius:.4g} m at {_input(st, self.reach.steer)}"
+        if self.edge is None:
+            return first
+        at, R = self.edge
+        return (f"{first}; steered tighter, its turn widens to R = {R:.4g} m at "
+                f"{at:.4g}{' ' + unit if unit else ''}, beyond which it bogs down "
+                f"({self.immobile} swept inputs)")
+
+
+def _input(st, value: float) -> str:
+    """A steady input (SI) in the scenario's words: ``zeta 12.3 deg`` or ``eps 1.17``."""
+    v = st.from_si(value)
+    return f"{st.variable} {v:.4g}{' ' + st.unit if st.unit else ''}"
+
+
+def mobility(steady_rows: list[dict], edges: dict, progress=None) -> dict:
+    """(preset, soil, layout) -> :class:`Mobility`, for every swept vehicle."""
+    from atvsteer.ocp.compare import steady_reach
+    from atvsteer.ocp.path import straight
+    from atvsteer.ocp.problem import Problem
+
+    out = {}
+    for preset, (speed, sweeps) in STEADY_SWEEPS.items():
+        for soil in SOILS:
+            for layout in sweeps:
+                v = vehicle_from_preset(preset, layout, terrain={"preset": soil})
+                pr = Problem(vehicle=v, path=straight(10 * v.front.contact_length),
+                             speed=speed)
+                n = sum(r["status"] == "immobile" for r in steady_rows
+                        if (r["preset"], r["soil"], r["layout"]) == (preset, soil, layout))
+                out[(preset, soil, layout)] = Mobility(steady_reach(pr, build_model(v)), n,
+                                                       edges[(preset, soil, layout)])
+                if progress is not None:
+                    progress()
     return out
 
 
@@ -242,8 +308,11 @@ def _ratio_claim(ok: dict, metric: str, figure: str, statement: str, significant
     return Claim(figure, statement, measured, bool(holds_on) and not fails_on)
 
 
-def soil_claims(steady: list[dict], runs: dict, studies: dict | None = None) -> list[Claim]:
-    """The paper's soft-ground claims, each measured (Claim rows of the report)."""
+def soil_claims(mob: dict, runs: dict, studies: dict | None = None) -> list[Claim]:
+    """The paper's soft-ground claims, each measured (Claim rows of the report).
+
+    ``mob``: :func:`mobility`'s table; ``runs``: :func:`comparisons`.
+    """
     ok = _optimal_rows(runs)
     claims = [
         _ratio_claim(ok, "peak_FG", "soil", "articulated vehicles need smaller sprocket "
@@ -256,28 +325,32 @@ def soil_claims(steady: list[dict], runs: dict, studies: dict | None = None) -> 
         _ratio_claim(ok, "energy_per_weight_m", "soil", "articulated vehicles need less "
                      "sprocket work on soft ground (per weight)", 0.0),
     ]
-    lim = mobility_limits(steady)
     bogs, where = [], []
     for preset in STEADY_SWEEPS:
         for soil in SOILS:
-            if (preset, soil, "articulated") not in lim:  # not swept
+            if (preset, soil, "articulated") not in mob:  # not swept
                 continue
-            Ra, na = lim[(preset, soil, "articulated")]
+            ma = mob[(preset, soil, "articulated")]
             for lay in ("single", "coupled"):
-                R, n = lim[(preset, soil, lay)]
-                if n:
-                    bogs.append(f"{preset} on {soil}: the {lay} vehicle's tightest steady turn "
-                                f"is R = {R:.3g} m ({n} tighter inputs bog down), the "
-                                f"articulated one turns down to {Ra:.3g} m"
-                                + (f" ({na} inputs bog down)" if na else " without"))
-            Rs, ns = lim[(preset, soil, "single")]
-            if ns and not na and Ra < Rs:
-                where.append(f"{preset} on {soil} for R below {Rs:.2g} m")
-    calm = [f"{p} on {s}" for p in STEADY_SWEEPS for s in SOILS if (p, s, "single") in lim
-            and not any(lim[(p, s, lay)][1] for lay in ("articulated", "single", "coupled"))]
+                mo = mob[(preset, soil, lay)]
+                if mo.edge is not None:
+                    bogs.append(f"{preset} on {soil}: the {lay} vehicle's tightest steady "
+                                f"turn is {mo.text(lay)}; the articulated one's is "
+                                f"{ma.text('articulated')}"
+                                + ("" if ma.edge is not None else
+                                   ", and no swept input bogs it down"))
+            ms = mob[(preset, soil, "single")]
+            if ms.edge is not None and ma.edge is None and \
+                    ma.reach.radius < ms.reach.radius:
+                where.append(f"{preset} on {soil}: turns tighter than R = "
+                             f"{ms.reach.radius:.3g} m, which the single unit cannot turn "
+                             "steadily and bogs down when steered harder")
+    calm = [f"{p} on {s}" for p in STEADY_SWEEPS for s in SOILS if (p, s, "single") in mob
+            and all(mob[(p, s, lay)].edge is None for lay in ("articulated", "single",
+                                                              "coupled"))]
     tight = [(soil, rows) for (task, soil), rows in ok.items() if task == "soil_tight_turn"]
     ocp = [f"{soil}: {', '.join(sorted(rows)) or 'none'}" for soil, rows in tight]
-    measured = ("Steady sweeps: " + ("; ".join(bogs) or "no layout bogs down")
+    measured = ("Steady turns: " + ("; ".join(bogs) or "no layout bogs down")
                 + (f"; no layout bogs down in the swept turns {', '.join(calm)}" if calm
                    else "") + ". "
                 + (f"Tight turn (scale model, R = 1.5 m) steered optimally, layouts with an "
@@ -391,8 +464,10 @@ def run_section(out, progress=None, studies: dict | None = None) -> dict:
     folder = out / "soil"
     folder.mkdir(parents=True, exist_ok=True)
     say("soil: steady turns")
-    steady = steady_turns()
+    steady, edges = steady_turns()
     write_steady(folder / "steady.csv", steady)
+    say("soil: the tightest steady turns")
+    mob = mobility(steady, edges)
     save_figure(draw_steady(steady, "sinkage_max_m", "peak track sinkage (mm)"),
                 folder / "steady_sinkage.png")
     save_figure(draw_steady(steady, "slip_power_per_weight", "slip power / weight (m/s)"),
@@ -415,18 +490,18 @@ def run_section(out, progress=None, studies: dict | None = None) -> dict:
     res = run_study_folder(study, sfolder, workers=2, timing=False)
     (sfolder / "study.sqlite").unlink()  # the table is study.csv
     studies[SOIL_STUDY] = (study, res["rows"])
-    claims = soil_claims(steady, runs, studies)
+    claims = soil_claims(mob, runs, studies)
     (folder / "claims.json").write_text(json.dumps(
         {"claims": [c.__dict__ for c in claims]}, indent=2) + "\n")
-    return {"steady": steady, "validation": val, "runs": runs, "claims": claims,
-            "studies": studies}
+    return {"steady": steady, "mobility": mob, "validation": val, "runs": runs,
+            "claims": claims, "studies": studies}
 
 
 def soil_report(d: dict) -> str:
     """The section of ``results/README.md``: method, figures, tables and the claims."""
     if not d:
         return ""
-    lim = mobility_limits(d["steady"])
+    mob = d["mobility"]
     L = ["", "## Soft ground: the paper's soft-ground claims on the soil model", "",
          "The paper argues for articulated steering on soft ground and concludes that the "
          "articulated vehicle needs significantly smaller sprocket forces, track slippage "
@@ -439,17 +514,30 @@ def soil_report(d: dict) -> str:
          "2.3; the shear moduli K_j assumed per soil class). Files: `soil/`.", "",
          "### Steady turns", "",
          "![sinkage](soil/steady_sinkage.png)", "", "![slip](soil/steady_slip.png)", "",
-         "Tightest steady turn that does not bog down (front-CG radius, m; `immobile`: the "
-         "steady solver found no turn and a simulation at that input from the last steady "
-         "turn bogged down, or the turn's ground speed is below a fifth of the track "
-         "speed):", "",
+         "Tightest steady turn (front-CG radius, m) within the steering bounds of the "
+         "optimal steering problem ("
+         + "; ".join(sorted({f"{k[2]}: {m.reach.swept}" for k, m in mob.items()}))
+         + "; the hitch angle within its bound): the minimum over the input, refined "
+         "between the sampled "
+         "inputs by a scalar search on the steady solver (`ocp.compare.steady_reach`, "
+         "the same search as the comparisons' hints below, so the same vehicle has one "
+         "number). Where a swept input of `soil/steady.csv` bogs the vehicle down "
+         "(`immobile`: the steady solver found no turn and a simulation at that input "
+         "from the last steady turn bogged down, or the turn's ground speed is below "
+         "a fifth of the track speed), the last steady turn before it (refined by "
+         "bisection on the input) follows in brackets:", "",
          "| preset | soil | articulated | single | coupled (towed rear) |", "|---|---|---|---|---|"]
     for preset in STEADY_SWEEPS:
         for soil in SOILS:
             cells = []
             for lay in ("articulated", "single", "coupled"):
-                R, n = lim[(preset, soil, lay)]
-                cells.append(f"{R:.3g}" + (f" ({n} inputs immobile)" if n else ""))
+                m = mob[(preset, soil, lay)]
+                unit = steering_of(lay).unit
+                cell = f"{m.reach.radius:.4g} ({_input(steering_of(lay), m.reach.steer)})"
+                if m.edge is not None:
+                    cell += (f"; bogs down beyond {m.edge[0]:.4g}{' ' + unit if unit else ''}"
+                             f" (R = {m.edge[1]:.4g} m there; {m.immobile} swept inputs)")
+                cells.append(cell)
             L.append(f"| {preset} | {soil} | " + " | ".join(cells) + " |")
     L += ["", "### Every layout steered optimally on soil", "",
           "Each task of `scenarios/cases/soil_*.toml` on each soil (the file's `[terrain]` "

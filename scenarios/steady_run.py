@@ -11,7 +11,7 @@ from atvsteer.dynamics.steady import SteadyPoint, SteadySolver
 from atvsteer.dynamics.steering import steering_of
 
 from .errors import ScenarioError
-from .loader import LIMITS, Scenario
+from .loader import LIMITS, Scenario, refuse_unread
 
 __all__ = ["STEADY_COLUMNS", "steady_rows", "run_steady", "write_steady_csv", "plot_steady",
            "steady_force_curves", "sweep_values"]
@@ -50,6 +50,7 @@ def sweep_values(s: Scenario) -> tuple[str, list[float]]:
             raise ScenarioError(f"{s.source}: sweep.{kind} = {bad[0]:g} deg is beyond the "
                                 f"joint stop: values must lie in [-{lim:.4g}, {lim:.4g}] deg "
                                 "(joint.articulation_limit)")
+    refuse_unread(s, "steady")
     values = [st.to_si(z) for z in getattr(sw, kind)]
     steps = continuation_steps(s.doc.layout, values)
     if steps > LIMITS["continuation_steps"]:
@@ -113,11 +114,11 @@ def steady_rows(points: list[SteadyPoint], kind: str, s: Scenario) -> list[dict]
 
 def run_steady(s: Scenario) -> tuple[list[dict], str]:
     """Solve the scenario's sweep; returns the rows and the swept input's name."""
-    from tqdm import tqdm
+    from .console import progress_bar
 
     kind, values = sweep_values(s)
     solver = SteadySolver(build_model(s.vehicle), s.doc.speed)
-    with tqdm(total=len(values), desc=f"steady {kind}", unit="pt", delay=2.0,
+    with progress_bar(total=len(values), desc=f"steady {kind}", unit="pt", delay=2.0,
               leave=False) as bar:
         points = solver.sweep(values, progress=bar.update)
     return steady_rows(points, kind, s), kind

@@ -118,8 +118,10 @@ def command_of(base: dict) -> str:
 
 
 def _check_optimize(s):
+    from .loader import refuse_unread
     from .ocp_run import problem_from_scenario
 
+    refuse_unread(s, "optimize")
     problem_from_scenario(s)
 
 
@@ -174,7 +176,9 @@ def run_study_folder(study: Study, out: str | Path, workers: int = 1,
     Dask distributed cluster (``"local"``: a LocalCluster of two workers). Returns
     counts: points, run now, ok, failed, error.
     """
-    out = Path(out)
+    from .output import check_output_place
+
+    out = check_output_place(out)  # not over the study file nor its base
     with dask_client(dask) as client:  # connected before anything is written
         created = not out.exists()
         out.mkdir(parents=True, exist_ok=True)

@@ -44,7 +44,7 @@ from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, TrackResult, plan_and_
 from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validate_table
-from .loader import Scenario, parse_scenario, read_toml
+from .loader import Scenario, parse_scenario, read_toml, refuse_unread
 from .ocp_run import problem_from_scenario, refuse_ground
 
 __all__ = ["TrackSpec", "RobustnessSpec", "TrackJob", "load_track", "robustness_tasks",
@@ -150,6 +150,7 @@ def load_track(path) -> TrackJob:
         raise ScenarioError(f"{src}: design: a co-design profile is not tracked here; "
                             "optimise the design first, set its values in the scenario, "
                             "then track")
+    refuse_unread(s, "track")
     spec = validate_table(TrackSpec, s.doc.track or {}, src, "track")
     base_pr, tr, options = problem_from_scenario(s)
     refuse_ground(base_pr, src)
@@ -158,8 +159,8 @@ def load_track(path) -> TrackJob:
     truth, nominal = load_truth(s, data, src)
     from .mpc_spec import load_disturbance, mpc_options
 
-    mpc = mpc_options(s)
-    disturbance = load_disturbance(s, data, nominal)
+    mpc = mpc_options(s, base_pr.path.length)
+    disturbance = load_disturbance(s, data, nominal, base_pr.path.length)
     rob, samples, points = None, [], []
     if s.doc.robustness is not None:
         rob = validate_table(RobustnessSpec, s.doc.robustness, src, "robustness")
@@ -252,18 +253,21 @@ def run_track(job: TrackJob, store_dir, workers: int = 1, dask: str | None = Non
     The command and ``reproduce`` both call this and :func:`write_track_tables`.
     """
     from atvsteer.studies.robustness import run_robustness
+    from atvsteer.studies.runner import dask_client
 
     from .points import run_point
 
     say = progress or (lambda stage: None)
-    res = plan_job(job, progress=progress)
-    rows, summary = [], []
-    if res.reference is not None and job.robustness is not None:
-        tasks = robustness_tasks(job, res)
-        say(f"Monte Carlo: {len(tasks)} samples x {len(strategies_of(job))} strategies")
-        rows = run_robustness(tasks, store_dir, run_point, workers=workers, dask=dask,
-                              progress=sample_progress)
-        summary = summarise(rows, job.truth.tolerance, strategies_of(job))
+    # the cluster is asked first: one that does not answer stops the run before it plans
+    with dask_client(dask if job.robustness is not None else None) as client:
+        res = plan_job(job, progress=progress)
+        rows, summary = [], []
+        if res.reference is not None and job.robustness is not None:
+            tasks = robustness_tasks(job, res)
+            say(f"Monte Carlo: {len(tasks)} samples x {len(strategies_of(job))} strategies")
+            rows = run_robustness(tasks, store_dir, run_point, workers=workers,
+                                  progress=sample_progress, client=client)
+            summary = summarise(rows, job.truth.tolerance, strategies_of(job))
     return TrackRun(job, res, rows, summary)
 
 

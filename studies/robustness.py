@@ -10,7 +10,9 @@ one's.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
+from typing import Any
 from pathlib import Path
 
 from .runner import dask_client, run_study, run_study_dask
@@ -24,15 +26,18 @@ STORE_NAME = "robustness.sqlite"
 
 def run_robustness(tasks: list[dict], folder: str | Path, runner: Callable[[dict], dict],
                    workers: int = 1, dask: str | None = None,
-                   progress: Callable[[], object] | None = None) -> list[dict]:
+                   progress: Callable[[], object] | None = None,
+                   client: Any = None) -> list[dict]:
     """Run the samples without a row in ``folder``'s store; return this profile's rows.
 
     ``runner(task) -> row`` runs one sample (the application's point runner);
     ``workers`` local processes, or a Dask scheduler address (``"local"``: a
-    LocalCluster of two workers).
+    LocalCluster of two workers), or ``client``: a Dask client the caller connected
+    (:func:`~studies.runner.dask_client`; ``dask`` is then not used).
     """
     folder = Path(folder)
-    with dask_client(dask) as client:  # connected before anything is written
+    with contextlib.nullcontext(client) if client is not None else dask_client(dask) \
+            as client:  # connected before anything is written
         folder.mkdir(parents=True, exist_ok=True)
         store = Store(folder / STORE_NAME)
         try:

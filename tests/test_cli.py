@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from texts import ocp_lane_change
+from texts import ocp_lane_change, vehicle_only
 
 from atvsteer.scenarios.cli import main
 
@@ -219,8 +219,8 @@ def test_steady_bad_input_exits_2(tmp_path, text, needle):
 
 
 def test_steady_writes_rows_for_every_input(tmp_path):
-    text = GOOD.replace('layout = "articulated"', 'layout = "coupled"').replace(
-        "rate = 3.6", "ratio = 1.2") + '[rear]\ndrive = "differential"\n[sweep]\neps = [1.1, 2.0]\n'
+    text = vehicle_only(GOOD.replace('layout = "articulated"', 'layout = "coupled"')) + \
+        '[rear]\ndrive = "differential"\n[sweep]\neps = [1.1, 2.0]\n'
     out = tmp_path / "st"
     assert main(["steady", str(_write(tmp_path, text)), "--out", str(out)]) == 0
     rows = (out / "steady.csv").read_text().splitlines()
@@ -304,3 +304,33 @@ def test_track_writes_the_comparison_and_the_monte_carlo(tmp_path, capsys):
     assert "lqr.max_abs_e_y_m" in mc[0] and "terrain.mu0" in mc[0]
     text = capsys.readouterr().out
     assert "optimal + LQR" in text and "violation rate" in text
+
+
+def test_simulate_writes_parquet_with_every_bit(tmp_path):
+    """``--format parquet``: the same columns as the CSV, the values to the last bit (the
+    CSV keeps 10 digits), read back by SimResult.load."""
+    from atvsteer.dynamics.simulate import SimResult
+
+    scen = _write(tmp_path, GOOD)
+    assert main(["simulate", str(scen), "--out", str(tmp_path / "c")]) == 0
+    assert main(["simulate", str(scen), "--out", str(tmp_path / "p"), "--format",
+                 "parquet"]) == 0
+    assert not (tmp_path / "p" / "timeseries.csv").exists()
+    csv = SimResult.load(tmp_path / "c" / "timeseries.csv")
+    pq = SimResult.load(tmp_path / "p" / "timeseries.parquet")
+    assert list(pq.columns) == list(csv.columns)
+    np.testing.assert_allclose(pq.t, csv.t, rtol=1e-9, atol=1e-12)
+    for name, col in csv.columns.items():
+        np.testing.assert_allclose(pq[name], col, rtol=1e-9, atol=1e-300)
+    assert any(np.any(pq[n] != csv[n]) for n in csv.columns)  # more digits than the CSV
+
+
+def test_parquet_without_pyarrow_is_refused(tmp_path, capsys, monkeypatch):
+    from atvsteer.dynamics import io
+
+    monkeypatch.setattr(io, "parquet_available", lambda: False)
+    code = main(["simulate", str(_write(tmp_path, GOOD)), "--out", str(tmp_path / "p"),
+                 "--format", "parquet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "atvsteer[parquet]" in err[0]
+    assert not (tmp_path / "p").exists()

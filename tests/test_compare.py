@@ -88,7 +88,7 @@ def test_a_row_whose_baseline_fails_is_still_attempted(tmp_path, capsys, monkeyp
     assert base["status"] == "not_converged" and "did not drive the whole path" in base["reason"]
     if opt["status"] != "ok":
         assert ("IPOPT" in opt["reason"] or "solver" in opt["reason"]), opt["reason"]
-        assert "the smallest steady turn found has R = 0.989 m" in opt["reason"]
+        assert "the smallest steady turn found has R = 0.9276 m" in opt["reason"]
         assert any(f"coupled_tracks: {opt['status']}" in line for line in lines)
     assert rows["single", "optimal"]["status"] == "ok"
     assert code == (1 if opt["status"] == "not_converged" else 0), lines
@@ -160,10 +160,23 @@ def test_the_steady_search_finds_the_stable_tight_turns_of_the_towed_tracks():
     pr = problems["coupled_tracks"]
     model = build_model(pr.vehicle)
     reach = steady_reach(pr, model)
-    assert reach.radius == pytest.approx(0.99, abs=0.01)
-    assert reach.steer == pytest.approx(1.8) and reach.status == "ok"
-    assert math.degrees(reach.angle) == pytest.approx(56.9, abs=0.2)
+    # the sampled ratios give R = 0.99 m at 1.8 (the search from the samples misses the
+    # branch at 1.85); refined along the branch, the turn tightens until the hitch angle
+    # reaches its 60 deg bound, at 1.875, R = 0.928 m
+    assert reach.refined and reach.status == "ok"
+    assert reach.radius == pytest.approx(0.9276, abs=1e-4)
+    assert reach.steer == pytest.approx(1.875, abs=1e-3)
+    assert math.degrees(reach.angle) == pytest.approx(60.0, abs=0.01)
     sv = SteadySolver(model, pr.speed)
+    # the branch of the 1.8 turn, continued to the refined input, has that turn; a step
+    # further leaves the hitch bound
+    p18 = next(p for p in sv.multistart(1.8, np.linspace(-1, 1, 9) * pr.hitch_max)
+               if p.status == "ok" and abs(p.outputs["turn_radius_front"] - 0.99) < 0.01)
+    w18 = np.array([p18.x[3], p18.x[4], p18.x[5], p18.x[6], *p18.z])
+    at = sv.solve(reach.steer, w18, from_value=1.8)
+    assert abs(at.outputs["turn_radius_front"]) == pytest.approx(reach.radius, rel=1e-6)
+    beyond = sv.solve(reach.steer + 0.01, w18, from_value=1.8)
+    assert beyond.status not in ("ok", "unstable") or abs(beyond.x[6]) > pr.hitch_max
     for eps, R, hitch in ((1.2, 3.25, 18.9), (1.5, 1.43, 41.2), (1.8, 0.99, 56.9)):
         pts = [p for p in sv.multistart(eps, np.linspace(-1, 1, 9) * pr.hitch_max)
                if p.status == "ok" and abs(p.x[6]) <= pr.hitch_max]

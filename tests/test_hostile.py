@@ -9,14 +9,14 @@ import json
 import math
 
 import pytest
-from texts import SIM, ocp_lane_change
+from texts import SIM, ocp_lane_change, vehicle_only
 
 from atvsteer.scenarios.cli import main
 
 COUPLED = SIM.replace('layout = "articulated"', 'layout = "coupled"').replace(
     "rate = 3.6", "ratio = 1.2\nrise_time = 1.0")
-SWEEP = SIM.replace("[steering]\nrate = 3.6\n", "") + "[sweep]\nzeta = [5.0, 10.0]\n"
-SWEEP_EPS = COUPLED.replace("[steering]\nratio = 1.2\nrise_time = 1.0\n", "") + \
+SWEEP = vehicle_only(SIM) + "[sweep]\nzeta = [5.0, 10.0]\n"
+SWEEP_EPS = vehicle_only(COUPLED) + \
     "[sweep]\neps = [1.1]\n"
 OCP = ocp_lane_change(30)
 
@@ -375,7 +375,7 @@ def test_path_at_the_edge_of_reach_fails_honestly(tmp_path, capsys):
 
 # --- linearize and track ----------------------------------------------------------------
 
-LIN = SIM.replace("[steering]\nrate = 3.6\n", "") + "[linearize]\nspeeds = [0.1, 0.2]\n"
+LIN = vehicle_only(SIM) + "[linearize]\nspeeds = [0.1, 0.2]\n"
 
 
 @pytest.mark.parametrize("old,new,needle", [
@@ -394,8 +394,7 @@ def test_linearize_values(tmp_path, capsys, old, new, needle):
 
 
 def test_linearize_skid_steer_is_a_ratio(tmp_path, capsys):
-    text = COUPLED.replace("[steering]\nratio = 1.2\nrise_time = 1.0\n", "") + \
-        "[linearize]\nsteer = [0.0]\n"
+    text = vehicle_only(COUPLED) + "[linearize]\nsteer = [0.0]\n"
     assert_refused(tmp_path, capsys, "linearize", text, "linearize.steer.0")
 
 
@@ -429,9 +428,10 @@ def test_track_sample_with_an_impossible_value_is_refused(tmp_path, capsys):
     assert_refused(tmp_path, capsys, "track", text, "robustness sample")
 
 
-@pytest.mark.parametrize("command,table", [("track", ""), ("mpc", "[mpc]\n")])
+@pytest.mark.parametrize("command,table", [("track", "[track]\nmargin = 0.05\n"),
+                                           ("mpc", "[mpc]\n")])
 def test_closed_loops_refuse_known_ground(tmp_path, capsys, command, table):
-    text = TRK + table + '[[ocp.patches]]\nstart = 8.0\nend = 16.0\n"terrain.mu0" = 0.45\n'
+    text = OCP + table + '[[ocp.patches]]\nstart = 8.0\nend = 16.0\n"terrain.mu0" = 0.45\n'
     assert_refused(tmp_path, capsys, command, text,
                    "ocp.patches: known ground is for open-loop runs")
 
@@ -439,3 +439,91 @@ def test_closed_loops_refuse_known_ground(tmp_path, capsys, command, table):
 def test_track_refuses_a_co_design(tmp_path, capsys):
     text = TRK + '[design]\n"front.bias" = [-0.1, 0.1]\n'
     assert_refused(tmp_path, capsys, "track", text, "design: a co-design profile")
+
+
+# --- 7. files read back: replay ---------------------------------------------------------
+
+#: A short optimum to replay (scale model, a 2 m straight, few intervals).
+SHORT = """
+layout = "articulated"
+preset = "scale_model"
+speed = 0.2
+[path]
+kind = "lane_change"
+offset = 0.1
+length = 2.0
+[ocp]
+intervals = 12
+baseline = false
+"""
+
+
+@pytest.fixture(scope="module")
+def optimum(tmp_path_factory):
+    """An optimize folder (solution.csv, scenario.json, ...) of :data:`SHORT`."""
+    root = tmp_path_factory.mktemp("opt")
+    (root / "s.toml").write_text(SHORT)
+    assert main(["optimize", str(root / "s.toml"), "--out", str(root / "run")]) == 0
+    return root / "run"
+
+
+def _edit_table(path, edit):
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(edit(lines)) + "\n")
+
+
+def _nan_node(lines):
+    head = lines[0].split(",")
+    cells = lines[3].split(",")
+    cells[head.index("e_y")] = "nan"
+    return [*lines[:3], ",".join(cells), *lines[4:]]
+
+
+def _swap_rows(lines):
+    return [lines[0], lines[1], lines[3], lines[2], *lines[4:]]
+
+
+def _extra_column(lines):
+    return [lines[0] + ",mine", *(ln + ",1" for ln in lines[1:])]
+
+
+def _ragged(lines):
+    return [*lines[:2], lines[2] + ",1", *lines[3:]]
+
+
+@pytest.mark.parametrize("file,edit,needle", [
+    ("solution.csv", _nan_node, "column 'e_y', row 3: nan; every value must be finite"),
+    ("solution.csv", lambda ln: ln[: len(ln) // 2], "rows; the grid of the scenario's [ocp]"),
+    ("solution.csv", _swap_rows, "does not increase"),
+    ("solution.csv", _extra_column, "column 'mine' is not one this table has"),
+    ("solution.csv", _ragged, "row 2 has"),
+    ("solution.csv", lambda ln: [ln[0]], "0 rows of numbers"),
+    ("solution.csv", lambda ln: [], "no header"),
+    ("scenario.json", lambda ln: ['{"layout": "single"'], "cannot read it as JSON"),
+    ("scenario.json", lambda ln: ["[1, 2]"], "a JSON object of tables, not list"),
+    ("scenario.json", lambda ln: [x.replace('"articulated"', '"single"') for x in ln],
+     "layout of scenario.json"),
+    ("scenario.json", lambda ln: [x.replace('"intervals": 12', '"intervals": 14')
+                                  for x in ln], "has 15 nodes"),
+    ("scenario.json", lambda ln: [x.replace('"speed": 0.2', '"speed": NaN') for x in ln],
+     "speed"),
+])
+def test_replay_validates_what_it_reads(tmp_path, capsys, optimum, file, edit, needle):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(optimum, run)
+    _edit_table(run / file, edit)
+    code = main(["replay", str(run), "--out", str(tmp_path / "o")])
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert code == 2, lines
+    assert len(lines) == 1 and needle in lines[0], lines
+    assert str(run / file) in lines[0] or file in lines[0]
+    assert "internal error" not in lines[0] and "Traceback" not in lines[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_replay_of_its_own_folder_plays_back(tmp_path, optimum):
+    code = main(["replay", str(optimum), "--out", str(tmp_path / "o")])
+    assert code == 0
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["reached_end"]

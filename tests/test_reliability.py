@@ -271,3 +271,35 @@ def test_sigterm_to_a_background_job_cleans_up_too(tmp_path):
     err = proc.communicate(timeout=60)[1]
     assert proc.returncode == 143, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # no staging, no out
+
+
+def test_track_asks_the_scheduler_before_it_plans(tmp_path, capsys, monkeypatch):
+    """A closed loop with a Monte Carlo on --dask: a scheduler that does not answer stops
+    the run before the planning solve (which would take seconds), nothing written."""
+    from texts import ocp_lane_change
+
+    from atvsteer.ocp import solver
+    from atvsteer.studies import runner
+
+    monkeypatch.setattr(runner.connect, "__defaults__", (1.0,))
+    planned = []
+    monkeypatch.setattr(solver, "solve", lambda *a, **k: planned.append(1))
+    scen = tmp_path / "t.toml"
+    scen.write_text(ocp_lane_change(10) + '[track]\n[robustness]\nsamples = 2\n'
+                    '[robustness.vary]\n"terrain.mu0" = { uniform = [0.9, 1.1] }\n')
+    out = tmp_path / "out"
+    code, err = _run(tmp_path, capsys, "track", str(scen), "--out", str(out), "--dask",
+                     "tcp://127.0.0.1:9")
+    _one_line(code, err, 1, "no scheduler answered within 1 s")
+    assert not planned and not out.exists()
+
+
+@pytest.mark.parametrize("flag", [["--dask", "local"], ["--workers", "2"]])
+def test_track_refuses_a_pool_without_a_monte_carlo(tmp_path, capsys, flag):
+    from texts import ocp_lane_change
+
+    scen = tmp_path / "t.toml"
+    scen.write_text(ocp_lane_change(10) + '[track]\nmargin = 0.05\n')
+    code, err = _run(tmp_path, capsys, "track", str(scen), "--out", str(tmp_path / "o"), *flag)
+    _one_line(code, err, 2, f"{flag[0]}: ")
+    assert "no [robustness] Monte Carlo" in err[0]

@@ -1,7 +1,6 @@
 """Every command on soil, and the soft-ground section of reproduce (scenarios/soil.py)."""
 
 import json
-import math
 
 import pytest
 from texts import SIM, ocp_lane_change
@@ -128,23 +127,27 @@ def test_validation_against_the_published_predictions():
     assert v["turning"][0]["ratio"] == pytest.approx(1.2, rel=1e-3)  # n = 5
 
 
-def _row(preset, soil_name, layout, status, R):
-    return {"preset": preset, "soil": soil_name, "layout": layout, "status": status,
-            "R_m": R}
+def _mob(R, edge=None):
+    from atvsteer.dynamics.steady import SteadyReach
+
+    return soil.Mobility(SteadyReach(R, 1.2, 0.0, "ok", "speed ratio up to 3"),
+                         0 if edge is None else 3, edge)
 
 
 def test_impassable_claim_holds_only_where_the_single_bogs_and_the_articulated_not():
-    rows = []
-    for preset in soil.STEADY_SWEEPS:
-        for s in soil.SOILS:
-            for lay, R in (("articulated", 3.0), ("single", 5.0), ("coupled", 5.0)):
-                rows.append(_row(preset, s, lay, "ok", R))
-    assert not soil.soil_claims(rows, {})[-1].holds
-    rows.append(_row("scale_model", "snow", "single", "immobile", math.nan))
-    claim = soil.soil_claims(rows, {})[-1]
+    mob = {(preset, s, lay): _mob(R) for preset in soil.STEADY_SWEEPS for s in soil.SOILS
+           for lay, R in (("articulated", 3.0), ("single", 5.0), ("coupled", 5.0))}
+    assert not soil.soil_claims(mob, {})[-1].holds
+    mob[("scale_model", "snow", "single")] = _mob(5.0, (1.6, 7.5))
+    claim = soil.soil_claims(mob, {})[-1]
     assert claim.holds and "scale_model on snow" in claim.measured
-    rows.append(_row("scale_model", "snow", "articulated", "immobile", math.nan))
-    assert not soil.soil_claims(rows, {})[-1].holds
+    # what the results show: the tightest turn, then wider turns, then bogging down
+    assert "R = 5 m at eps 1.2; steered tighter, its turn widens to R = 7.5 m at 1.6" \
+        in claim.measured
+    mob[("scale_model", "snow", "articulated")] = _mob(3.0, (50.0, 4.0))
+    assert not soil.soil_claims(mob, {})[-1].holds
+    mob[("scale_model", "snow", "articulated")] = _mob(6.0)  # no tighter than the single
+    assert not soil.soil_claims(mob, {})[-1].holds
 
 
 def test_differential_claim_compares_the_slip_optima_of_both_studies():
@@ -153,7 +156,7 @@ def test_differential_claim_compares_the_slip_optima_of_both_studies():
                  "metrics": {"slip_energy_J": abs(s - best) + 1.0}} for s in (0.4, 0.5, 0.6)]
 
     same = {soil.HARD_STUDY: (None, rows(0.5)), soil.SOIL_STUDY: (None, rows(0.5))}
-    assert soil.soil_claims([], {}, same)[-1].holds
+    assert soil.soil_claims({}, {}, same)[-1].holds
     moved = {soil.HARD_STUDY: (None, rows(0.5)), soil.SOIL_STUDY: (None, rows(0.6))}
-    claim = soil.soil_claims([], {}, moved)[-1]
+    claim = soil.soil_claims({}, {}, moved)[-1]
     assert not claim.holds and "0.6" in claim.measured

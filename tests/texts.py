@@ -12,6 +12,20 @@ rate = 3.6
 """
 
 
+def vehicle_only(text: str) -> str:
+    """``text`` without its simulation keys (duration, sample_dt, ``[steering]``): the head
+    of a steady, linearize or optimize scenario, which refuse keys they do not read."""
+    keep = []
+    skip = False
+    for line in text.splitlines():
+        if line.startswith("["):
+            skip = line.strip() == "[steering]"
+        if skip or line.startswith(("duration", "sample_dt")):
+            continue
+        keep.append(line)
+    return "\n".join(keep) + "\n"
+
+
 def ocp_lane_change(intervals: int = 30) -> str:
     """The full-size lane change (3.5 m over 30 m) with ``intervals`` intervals."""
     return f"""
