@@ -26,7 +26,13 @@ from . import terrain as soil_law
 from .params import Vehicle
 
 __all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES", "state_names_of",
-           "bias_input", "bias_unit", "TRACK_SPEED_INPUTS"]
+           "bias_input", "bias_unit", "TRACK_SPEED_INPUTS", "DRIVETRAIN_TOLERANCE"]
+
+#: The drivetrain's residual bound, a share of the unit's weight m g: its algebraic
+#: equations (a differential's F2 - F1 = b m g, docs/model.md section 6) hold to this at
+#: every sample a run reports. A quantity these equations fix (|F2 - F1| / G of an open
+#: differential) is zero by construction to this bound, and reported so.
+DRIVETRAIN_TOLERANCE = 1e-9
 
 #: State names of the two-unit layouts; the single vehicle has the first six.
 STATE_NAMES: tuple[str, ...] = ("X", "Y", "theta", "vx", "vy", "r", "zeta", "zeta_rate")

@@ -92,11 +92,29 @@ class ResponseSweep:
                 out.append({"speed_m_s": p.op.speed, "steer": p.row["steer"], "pole": k, **m})
         return out
 
+    def bode_rows(self) -> list[dict]:
+        """The frequency responses behind the Bode plots, one row per point and frequency.
+
+        Speed (m/s), steer, ``omega`` (rad/s) and, per output of :data:`GAIN_OUTPUTS`,
+        its magnitude and phase (deg) per unit of steering.
+        """
+        rows = []
+        for p in self.points:
+            b = p.bode
+            for k, w in enumerate(b["omega"]):
+                row = {"speed_m_s": p.op.speed, "steer": p.row["steer"], "omega": float(w)}
+                for out in GAIN_OUTPUTS:
+                    row[f"{out}_mag"] = float(b[out]["mag"][k])
+                    row[f"{out}_phase_deg"] = float(b[out]["phase_deg"][k])
+                rows.append(row)
+        return rows
+
     def save(self, folder: str | Path) -> None:
-        """Write ``response.csv``, ``poles.csv`` and ``transfer_functions.txt``."""
+        """Write ``response.csv``, ``poles.csv``, ``bode.csv`` and ``transfer_functions.txt``."""
         folder = Path(folder)
         write_rows(folder / "response.csv", self.rows())
         write_rows(folder / "poles.csv", self.pole_rows())
+        write_rows(folder / "bode.csv", self.bode_rows())
         lines = []
         for p in self.points:
             for name, G in p.tf.items():

@@ -26,7 +26,7 @@ import numpy as np
 from .interrupt import c_stderr_held, check, interruptible
 from .io import read_columns, read_parquet, write_columns, write_parquet
 from .mobility import mark_immobile
-from .model import Model
+from .model import DRIVETRAIN_TOLERANCE, Model
 from .modelcode import RADAU, ModelCode, model_code
 from .programs import Program
 
@@ -392,7 +392,7 @@ class ZohStepper:
         #: the background on first use, used by every later stepper of this structure
         self.code = ModelCode(RADAU)
         if method == "idas":
-            ckey = ("zoh_code", compile)
+            ckey = ("zoh_code", compile, qkey)  # the code of this DAE, its quadratures too
             code = model.cache.get(ckey)
             if code is None or code.ready:
                 code = model.cache[ckey] = model_code(model, dae, enabled=compile)
@@ -534,7 +534,7 @@ def _function_id(fn: ca.Function | None) -> str:
     return hashlib.sha256(fn.serialize().encode()).hexdigest()[:16]
 
 
-def _polish(model, X, Z, U, P, tol=5e-10, outputs=None):
+def _polish(model, X, Z, U, P, tol=DRIVETRAIN_TOLERANCE / 2, outputs=None):
     """Newton-correct the algebraic unknowns at the samples; return (Z, alg, Y).
 
     The integrator's z between its steps is interpolated, so its drivetrain residual is

@@ -22,10 +22,23 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["Path", "straight", "arc", "turn", "lane_change", "from_segments",
-           "from_waypoints", "path_from_spec", "PATH_KINDS"]
+           "from_waypoints", "path_from_spec", "PATH_KINDS", "PATH_KEYS", "SEGMENT_KEYS"]
 
 #: The kinds of path a scenario's ``[path]`` names (:func:`path_from_spec` builds them).
 PATH_KINDS = ("straight", "arc", "turn90", "uturn", "lane_change", "segments", "waypoints")
+
+#: The keys each path kind reads (besides ``kind``): :func:`path_from_spec`.
+PATH_KEYS: dict[str, tuple[str, ...]] = {
+    "straight": ("length",), "arc": ("radius", "angle", "lead_in", "transition", "lead_out"),
+    "turn90": ("radius", "lead_in", "lead_out", "transition", "direction"),
+    "uturn": ("radius", "lead_in", "lead_out", "transition", "direction"),
+    "lane_change": ("offset", "length", "lead_in", "lead_out"),
+    "segments": ("segments",), "waypoints": ("points", "smoothing")}
+
+#: The keys each segment kind of a ``segments`` path reads (:func:`from_segments`).
+SEGMENT_KEYS: dict[str, tuple[str, ...]] = {"straight": ("length",),
+                                            "arc": ("radius", "angle"),
+                                            "clothoid": ("length", "k0", "k1")}
 
 
 @dataclasses.dataclass(frozen=True)

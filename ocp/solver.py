@@ -5,9 +5,10 @@ reference), builds the NLP, solves it (IPOPT by default; FATROP as an option), a
 a cold solve fails tries a mesh continuation (the same problem on half the intervals,
 its re-simulated optimum as the start of the fine one) and then a homotopy on the
 friction smoothing speed eps_v; then it
-checks the answer independently: the optimal controls are re-simulated by the
-simulator (CasADi's Radau IIA collocation integrator in time, with 10 times as many
-steps per interval as the optimiser used) and the largest distance between the
+checks the answer independently: the optimal controls are re-simulated (:func:`replay`:
+CasADi's IDAS at :func:`~dynamics.simulate.simulate_zoh`'s tolerances, one call per
+interval, with output at 10 times as many points as the optimiser's Radau steps; an
+interval where IDAS fails is redone by Radau IIA steps) and the largest distance between the
 re-simulated front CG and the optimiser's nodes is reported as ``resim_error_m``. A
 solve counts as a success only if the solver converged and that error is below 5 %
 of the corridor half-width.

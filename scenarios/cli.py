@@ -127,6 +127,13 @@ EXAMPLES = {
 }
 
 
+def _sections() -> tuple[str, ...]:
+    """The sections of ``reproduce --only`` (its module is imported on first use)."""
+    from .reproduce import section_names
+
+    return section_names()
+
+
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -195,7 +202,14 @@ def build_parser() -> argparse.ArgumentParser:
     rl.add_argument("--out", required=True, help="output directory")
     rp = add("reproduce", "reproduce the paper's figures and every example into results/")
     rp.add_argument("--out", default="results", help="output directory (default results)")
-    rp.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")
+    rp.add_argument("--quick", action="store_true", help="the paper's figures, the steering "
+                    "response and a short tracking Monte Carlo only (for tests)")
+    rp.add_argument("--only", metavar="SECTION", default=None,
+                    help="remake one section of an earlier reproduction in --out (its files "
+                    "and its part of README.md): one of " + ", ".join(_sections()))
+    rp.add_argument("--workers", type=_workers, default=None, metavar="N",
+                    help="worker processes, 1 to 64 (default: one per core; 1 runs every "
+                    "job in this process)")
     return p
 
 

@@ -1,9 +1,11 @@
 """``atvsteer replay DIR --out OUT``: an optimal solution played back on its vehicle.
 
 ``DIR`` is a folder written by ``atvsteer optimize`` or, per layout, by ``atvsteer
-compare`` (``scenario.json`` and ``solution.csv``). The node controls are integrated
-as the re-simulation check does (Radau IIA, 10 steps per interval, the actuator ramps
-of the layout). Writes ``timeseries.csv`` (the simulate columns with ``s_path`` and
+compare`` (``scenario.json`` and ``solution.csv``, both checked as they are read:
+:func:`.ocp_run.run_replay`). The node controls are integrated as the re-simulation
+check does (:func:`atvsteer.ocp.solver.replay`: IDAS over each interval, output at 10
+points per Radau step of the solve, the actuator ramps of the layout; Radau IIA steps
+where IDAS fails). Writes ``timeseries.csv`` (the simulate columns with ``s_path`` and
 ``e_y``), ``summary.json`` (the largest distance from the solution's nodes, the peak
 corridor offset and whether it stayed inside, read as the solve's own check does, with
 a slack of 5 % of the corridor; whether it reached the end) and ``path.png``. Exit status 1 if the

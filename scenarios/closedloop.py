@@ -3,7 +3,7 @@
 1. MPC against the LQR around the optimal profile, pure pursuit and the open-loop
    profile, on the full-size lane change and 90-degree turn with a low-friction patch,
    a 15 % heavier vehicle and measurement noise (``scenarios/cases/closedloop_*.toml``),
-   each with its Monte Carlo (the study machinery, two worker processes): the runs and
+   each with its Monte Carlo (the study machinery): the runs and
    tables of ``atvsteer track`` (:func:`.track_run.run_track`,
    :func:`.track_run.write_track_tables`).
 2. The robust profile of the lane change (:func:`ocp.robust.robust_profile`): its
@@ -21,7 +21,8 @@ import dataclasses
 
 from . import paper
 
-__all__ = ["CASES", "TUNING", "CHECK", "run_section", "closedloop_report", "sample_problems"]
+__all__ = ["CASES", "TUNING", "CHECK", "case_part", "robust_part", "closedloop_report",
+           "sample_problems"]
 
 #: The closed-loop cases (scenario files).
 CASES = ("closedloop_lane_change", "closedloop_turn90")
@@ -29,6 +30,18 @@ CASES = ("closedloop_lane_change", "closedloop_turn90")
 TUNING, CHECK = 60, 100
 #: Planning back-offs of the trade curve, in shares of the robust one.
 TRADE_SHARES = (0.0, 0.5, 2.0, 4.0)
+
+
+#: Strategies whose runs here amplify round-off: the open-loop profile on the disturbed
+#: plant (no feedback: a path error, once made, grows), so that two machines' last bits
+#: give numbers that differ in the second digit (0.1416 against 0.1547 m seen). They are
+#: reported to the digits that hold (:data:`ROUGH_NOTE`); their CSV files keep all.
+ROUGH = ("open_loop",)
+ROUGH_NOTE = ("\\* The open loop on the disturbed plant has no feedback, so its path "
+              "amplifies round-off: its numbers differ between machines from the second "
+              "digit on, and are given to one or two significant digits (its violation "
+              "rate to the nearest 10 %); `track.csv` and `robustness_summary.csv` hold "
+              "this machine's values in full.")
 
 
 def sample_problems(job, samples: int, seed: int) -> list:
@@ -51,30 +64,31 @@ def sample_problems(job, samples: int, seed: int) -> list:
     return out
 
 
-def run_section(out, progress=None) -> dict:
-    """Run the section into ``out / "closedloop"``; returns what the report needs."""
-    from atvsteer.ocp.robust import RobustOptions, robust_profile, trade_curve
-    from atvsteer.ocp.tracking_plots import plot_robust_trade
+def case_part(out, name: str) -> str:
+    """Run one closed-loop case into ``out / "closedloop" / name``; its part of the report."""
     from atvsteer.studies.robustness import STORE_NAME
 
-    from .output import save_figure
-    from .track_run import load_track, run_track, write_csv, write_track_tables
+    from .track_run import load_track, run_track, write_track_tables
 
-    say = progress or (lambda stage: None)
-    root = out / "closedloop"
-    cases = {}
-    for name in CASES:
-        say(name)
-        job = load_track(paper.CASES / f"{name}.toml")
-        folder = root / name
-        folder.mkdir(parents=True, exist_ok=True)
-        run = run_track(job, folder, workers=2)
-        if (folder / STORE_NAME).exists():
-            (folder / STORE_NAME).unlink()  # a working file of the run, not a result
-        if run.success:
-            write_track_tables(folder, run, f"{name}: mu0 0.45 patch, mass +15 %, noise")
-        cases[name] = run
-    say("robust profile")
+    job = load_track(paper.CASES / f"{name}.toml")
+    folder = out / "closedloop" / name
+    folder.mkdir(parents=True, exist_ok=True)
+    run = run_track(job, folder, workers=1)
+    if (folder / STORE_NAME).exists():
+        (folder / STORE_NAME).unlink()  # a working file of the run, not a result
+    if run.success:
+        write_track_tables(folder, run, f"{name}: mu0 0.45 patch, mass +15 %, noise")
+    return _case_report(name, run)
+
+
+def robust_part(out) -> str:
+    """The robust profile and its trade curve into ``out / "closedloop" / "robust"``."""
+    from atvsteer.ocp.robust import RobustOptions, robust_profile, trade_curve
+    from atvsteer.ocp.tracking_plots import plot_robust_trade
+
+    from .output import save_figure
+    from .track_run import load_track, write_csv
+
     job = load_track(paper.CASES / f"{paper.TRACK_CASE}.toml")
     assert job.robustness is not None, f"{paper.TRACK_CASE}: [robustness] needed"
     seed = job.robustness.seed
@@ -94,7 +108,7 @@ def run_section(out, progress=None) -> dict:
                      "in_corridor": rob.check_in_corridor, "p95_max_abs_e_y_m": float("nan"),
                      "robust": True})
         rows.sort(key=lambda r: r["backoff_m"])
-        folder = root / "robust"
+        folder = out / "closedloop" / "robust"
         folder.mkdir(parents=True, exist_ok=True)
         write_csv(folder / "trade.csv", [{k: r.get(k, False) for k in
                                           ("backoff_m", "margin", "objective", "in_corridor",
@@ -103,14 +117,15 @@ def run_section(out, progress=None) -> dict:
         title = (f"{paper.TRACK_CASE}: the price of robustness\n(the LQR on {CHECK} fresh "
                  "samples)")
         save_figure(plot_robust_trade(rows, robust.probability, title), folder / "trade.png")
-    return {"cases": cases, "robust": rob, "trade": rows}
+    return _robust_report(rob, rows)
 
 
-def closedloop_report(d: dict) -> str:
-    """The section of ``results/README.md``: the runs, the Monte Carlo and the trade."""
-    from atvsteer.ocp.tracking_plots import LABELS
+def closedloop_report(parts: list[str]) -> str:
+    """The section of ``results/README.md``: its introduction and each part's text.
 
-    if not d:
+    ``parts``: what :func:`case_part` and :func:`robust_part` returned, in order.
+    """
+    if not parts:
         return ""
     L = ["", "## Closed-loop steering: MPC, LQR, pure pursuit (`atvsteer track` with "
          "`[mpc]`)", "",
@@ -121,32 +136,53 @@ def closedloop_report(d: dict) -> str:
          "0.1 s, warm-started from its previous plan shifted, with a soft corridor at 90 % "
          "of the half-width (`ocp/mpc.py`). The slip ratio is against the nominal optimum's "
          "re-simulated slip on the plan model.", ""]
-    for name, run in d["cases"].items():
-        if not run.success:
-            L += [f"`{name}`: the planning solve failed "
-                  f"({run.result.optimal.summary['status']}).", ""]
-            continue
-        from atvsteer.ocp.solver import run_metrics
+    return "\n".join(L) + "\n" + "".join(parts)
 
-        res, plan = run.result, run.job.plan
-        s_nom = run_metrics(res.optimal.resim, plan, plan.vehicle.total_weight)["slip"]
-        L += [f"**`{name}.toml`** (nominal optimum slip {s_nom:.0f} J):", "",
-              "| strategy | peak abs e_y (m) | in the corridor | slip energy (J) | slip / "
-              "nominal | peak sprocket force (N) |", "|---|---|---|---|---|---|"]
-        for n, (_, m) in res.runs.items():
-            L.append(f"| {LABELS[n]} | {m['max_abs_e_y_m']:.4f} | "
-                     f"{'yes' if m['in_corridor'] else 'no'} | {m['slip']:.0f} | "
-                     f"{m['slip'] / s_nom:.3f} | {m['peak_sprocket_force_N']:.0f} |")
-        L += ["", f"![{name}](closedloop/{name}/offsets.png)", "",
-              f"Monte Carlo over {len(run.rows)} samples on top of the disturbance:", "",
-              "| strategy | corridor violation rate | 95th pct. peak abs e_y (m) | mean slip "
-              "(J) |", "|---|---|---|---|"]
-        for r in run.summary:
-            L.append(f"| {LABELS[r['strategy']]} | {r['violation_rate']:.1%} | "
-                     f"{r['p95_max_abs_e_y_m']:.4f} | {r['mean_slip_J']:.0f} |")
-        L.append("")
-    rob = d["robust"]
-    L += ["### Robust optimal profile (`ocp.robust`)", ""]
+
+def _case_report(name: str, run) -> str:
+    """One closed-loop case's tables (:func:`closedloop_report`)."""
+    from atvsteer.ocp.solver import run_metrics
+    from atvsteer.ocp.tracking_plots import LABELS
+
+    from .report import errored_samples
+
+    if not run.success:
+        return (f"`{name}`: the planning solve failed "
+                f"({run.result.optimal.summary['status']}).\n\n")
+    res, plan = run.result, run.job.plan
+    s_nom = run_metrics(res.optimal.resim, plan, plan.vehicle.total_weight)["slip"]
+    L = [f"**`{name}.toml`** (nominal optimum slip {s_nom:.0f} J):", "",
+         "| strategy | peak abs e_y (m) | in the corridor | slip energy (J) | slip / "
+         "nominal | peak sprocket force (N) |", "|---|---|---|---|---|---|"]
+    for n, (_, m) in res.runs.items():
+        if n in ROUGH:  # its path amplifies round-off: the digits that hold
+            L.append(f"| {LABELS[n]} * | {m['max_abs_e_y_m']:.1g} | "
+                     f"{'yes' if m['in_corridor'] else 'no'} | {m['slip']:.2g} | "
+                     f"{m['slip'] / s_nom:.2g} | {m['peak_sprocket_force_N']:.2g} |")
+            continue
+        L.append(f"| {LABELS[n]} | {m['max_abs_e_y_m']:.4f} | "
+                 f"{'yes' if m['in_corridor'] else 'no'} | {m['slip']:.0f} | "
+                 f"{m['slip'] / s_nom:.3f} | {m['peak_sprocket_force_N']:.0f} |")
+    L += ["", f"![{name}](closedloop/{name}/offsets.png)", "",
+          f"Monte Carlo over {len(run.rows)} samples on top of the disturbance:", "",
+          "| strategy | corridor violation rate | 95th pct. peak abs e_y (m) | mean slip "
+          "(J) |", "|---|---|---|---|"]
+    for r in run.summary:
+        if r["strategy"] in ROUGH:
+            L.append(f"| {LABELS[r['strategy']]} * | {round(r['violation_rate'], 1):.0%} | "
+                     f"{r['p95_max_abs_e_y_m']:.1g} | {r['mean_slip_J']:.2g} |")
+            continue
+        L.append(f"| {LABELS[r['strategy']]} | {r['violation_rate']:.1%} | "
+                 f"{r['p95_max_abs_e_y_m']:.4f} | {r['mean_slip_J']:.0f} |")
+    L += ["", ROUGH_NOTE]
+    L += errored_samples(run.rows)
+    L.append("")
+    return "\n".join(L) + "\n"
+
+
+def _robust_report(rob, trade: list[dict]) -> str:
+    """The robust profile's paragraph and table (:func:`closedloop_report`)."""
+    L = ["### Robust optimal profile (`ocp.robust`)", ""]
     if rob.reference is None:
         return "\n".join(L + ["The robust plan failed.", ""]) + "\n"
     L += [f"The lane change of `{paper.TRACK_CASE}.toml` is planned in the corridor narrowed "
@@ -158,7 +194,7 @@ def closedloop_report(d: dict) -> str:
           f"{rob.check_in_corridor:.0%} inside the corridor "
           f"({'meets' if rob.success else 'misses'} the stated 95 %).", "",
           "| back-off (cm) | planned slip (J) | fresh samples inside |", "|---|---|---|"]
-    for r in d["trade"]:
+    for r in trade:
         tag = " (robust)" if r.get("robust") else ""
         L.append(f"| {r['backoff_m'] * 100:.2f}{tag} | {r['objective']:.0f} | "
                  f"{r['in_corridor']:.0%} |")

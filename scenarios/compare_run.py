@@ -45,7 +45,7 @@ from .errors import ScenarioError, clean_loc, short_repr
 from .loader import parse_scenario, read_toml, refuse_unread
 from .ocp_run import OcpSpec, foreign_keys, problem_from_scenario
 from .ocp_run import _fmt as _fmt_ocp
-from .output import md_row
+from .output import md_row, metric_cell
 
 __all__ = ["CompareSpec", "CompareRun", "load_comparison", "run_comparison",
            "write_comparison", "COMPARE_COLUMNS"]
@@ -100,6 +100,9 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
         OcpSpec.model_validate(data.get("ocp") or {})
     except pydantic.ValidationError as err:
         raise ScenarioError(f"{src}: {_fmt_ocp(err, 'ocp', OcpSpec)}") from None
+    if "baseline" in (data.get("ocp") or {}):
+        raise ScenarioError(f"{src}: ocp.baseline: a comparison always runs the baseline "
+                            "controller (its baseline rows); remove the key")
     if "drive" in data.get("rear", {}):
         raise ScenarioError(f"{src}: rear.drive: set by [compare] layouts (coupled_free, "
                             "coupled_differential, coupled_tracks)")
@@ -226,8 +229,10 @@ def _markdown(comparison, problems, title) -> str:
          md_row(head),
          "|" + "---|" * len(head)]
     for r in comparison.rows:
+        fixed = comparison.fixed.get(r["layout"], {})
         L.append(md_row([r["layout"], r["kind"], r["status"], _fmt(r["in_corridor"])]
-                        + [_fmt(r[m]) for m in metrics] + [r["reason"] or ""]))
+                        + [metric_cell(r[m], m in fixed) for m in metrics]
+                        + [r["reason"] or ""]))
     win, skip = comparison.winners(), comparison.excluded()
     L += ["", "Winner per metric (optimal rows that are `ok` and inside the corridor):", ""]
     for m, (desc, better) in metrics.items():

@@ -255,6 +255,25 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
         if key in sections["terrain"].unused_keys:
             raise ScenarioError(f"terrain.{key}: not used by terrain.model = "
                                 f"{sections['terrain'].model!r}")
+    if not sections["terrain"].is_soil:  # the track width sets only the soil's pressure
+        for unit in ("front", "rear"):
+            if "track_width" in getattr(doc, unit):
+                raise ScenarioError(f"{unit}.track_width: read by the soil model only "
+                                    "(terrain.model = 'soil' or a soil preset); on hard "
+                                    "ground it does nothing")
+    given = doc.model_fields_set
+    if "drivetrain" in given and "torque_split" in doc.drivetrain.model_fields_set \
+            and doc.drivetrain.inter_unit != "split":
+        raise ScenarioError("drivetrain.torque_split: acts with inter_unit = 'split' only "
+                            "(the locked propeller shaft sets the units' speeds, not the "
+                            "split of their forces)")
+    if "integrator" in given:
+        own = {"idas": ("rtol", "atol"), "radau": ("step",)}
+        for key in doc.integrator.model_fields_set - {"method"}:
+            if key not in own[doc.integrator.method]:
+                raise ScenarioError(f"integrator.{key}: not read by method = "
+                                    f"{doc.integrator.method!r} (it reads "
+                                    f"{', '.join(own[doc.integrator.method])})")
     try:
         vehicle = Vehicle(
             layout=doc.layout, front=sections["front"], rear=sections.get("rear"),
@@ -405,5 +424,10 @@ def require_steering(s: Scenario) -> Steering:
         if st.hold > lim:
             raise ScenarioError(f"{s.source}: steering.hold = {st.hold:g} deg is beyond the "
                                 f"joint stop (joint.articulation_limit = {lim:.4g} deg)")
+        reach = abs(st.rate) * s.doc.duration if st.rate is not None else 0.0
+        if st.hold >= reach:
+            raise ScenarioError(f"{s.source}: steering.hold = {st.hold:g} deg is never held: "
+                                f"at rate = {st.rate:g} deg/s the run of duration = "
+                                f"{s.doc.duration:g} s ends at {reach:.4g} deg")
     refuse_unread(s, "simulate")
     return st

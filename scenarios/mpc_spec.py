@@ -63,6 +63,9 @@ def mpc_options(s: Scenario, path_length: float) -> MpcOptions | None:
         return None
     src = s.source
     spec = validate_table(MpcSpec, s.doc.mpc, src, "mpc")
+    if spec.mode == "converged" and "qp" in spec.model_fields_set:
+        raise ScenarioError(f"{src}: mpc.qp: the rti mode's QP solver; mode = 'converged' "
+                            "solves each window with IPOPT and does not use it")
     try:
         options = MpcOptions(**spec.model_dump())
         check_horizon(options, path_length)
@@ -85,6 +88,9 @@ def load_disturbance(s: Scenario, data: dict, nominal, path_length: float
         return None
     src = s.source
     spec = validate_table(DisturbanceSpec, s.doc.disturbance, src, "disturbance")
+    if "seed" in spec.model_fields_set and not spec.noise:
+        raise ScenarioError(f"{src}: disturbance.seed: seeds the measurement noise, and "
+                            "there is none (disturbance.noise); remove it or add noise")
     for k in spec.noise:
         if k not in NOISE_KEYS:
             raise ScenarioError(f"{src}: disturbance.noise.{k}: allowed are "

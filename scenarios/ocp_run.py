@@ -58,7 +58,7 @@ from atvsteer.ocp.baseline import PurePursuit
 from atvsteer.ocp.disturbance import Patch
 from atvsteer.ocp.layouts import LAYOUT_OPTIONS, get_layout, option_owners
 from atvsteer.ocp.options import MAX_ITER, MAX_WALL_TIME, SolveOptions
-from atvsteer.ocp.path import Path, path_from_spec
+from atvsteer.ocp.path import PATH_KEYS, SEGMENT_KEYS, Path, path_from_spec
 from atvsteer.ocp.problem import OBJECTIVES, PathReachError, Problem, check_reach, open_loop_only
 from atvsteer.ocp.transcription import MultipleShooting
 
@@ -264,10 +264,25 @@ def problem_from_scenario(s: Scenario, check: bool = True):
         if getattr(ps, key) is None:
             raise ScenarioError(f"{src}: path.{key}: missing required key for kind "
                                 f"{ps.kind!r}")
+    for key in sorted(ps.model_fields_set - {"kind"} - set(PATH_KEYS[ps.kind])):
+        raise ScenarioError(f"{src}: path.{key}: not read by kind {ps.kind!r} (it reads "
+                            f"{', '.join(PATH_KEYS[ps.kind])})")
     try:
         os_ = OcpSpec.model_validate(s.doc.ocp or {})
     except pydantic.ValidationError as err:
         raise ScenarioError(f"{src}: {_fmt(err, 'ocp', OcpSpec)}") from None
+    given = os_.model_fields_set
+    for key, needs, value in (("bias_max", "free_bias", os_.free_bias),
+                              ("speed_min", "free_speed", os_.free_speed),
+                              ("speed_max", "free_speed", os_.free_speed)):
+        if key in given and not value:
+            raise ScenarioError(f"{src}: ocp.{key}: acts with {needs} = true only (the "
+                                f"controls are fixed otherwise)")
+    if os_.baseline is False:
+        for key in ("lookahead", "gain"):
+            if key in given:
+                raise ScenarioError(f"{src}: ocp.{key}: a setting of the baseline "
+                                    "controller, which baseline = false does not run")
     layout = s.doc.layout
     foreign = foreign_keys(layout, s.doc.ocp or {})
     if foreign:
@@ -277,13 +292,14 @@ def problem_from_scenario(s: Scenario, check: bool = True):
         raise ScenarioError(f"{src}: ocp.{key}: an option of the "
                             f"{' and '.join(option_owners(owner))} layout, not of "
                             f"{layout!r} (its own: {', '.join(own) or 'none'})")
-    seg_keys = {"straight": ("length",), "arc": ("radius", "angle"),
-                "clothoid": ("length", "k0", "k1")}
     for k, seg in enumerate(ps.segments or ()):
-        for key in seg_keys[seg.kind]:
+        for key in SEGMENT_KEYS[seg.kind]:
             if getattr(seg, key) is None:
                 raise ScenarioError(f"{src}: path.segments.{k}.{key}: missing required key "
                                     f"for a {seg.kind!r} segment")
+        for key in sorted(seg.model_fields_set - {"kind"} - set(SEGMENT_KEYS[seg.kind])):
+            raise ScenarioError(f"{src}: path.segments.{k}.{key}: not read by a {seg.kind!r} "
+                                f"segment (it reads {', '.join(SEGMENT_KEYS[seg.kind])})")
     spec = ps.model_dump(exclude_none=True)
     if ps.segments is not None:
         spec["segments"] = [seg.model_dump(exclude_none=True) for seg in ps.segments]

@@ -22,10 +22,12 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import json
+import math
 import os
 import shutil
 import signal
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 from atvsteer.dynamics.interrupt import check
@@ -34,7 +36,8 @@ from atvsteer.dynamics.io import save_figure, to_jsonable
 from .errors import ScenarioError
 
 __all__ = ["check_output_place", "staged_output", "write_json", "save_figure", "md_row", "MANIFEST",
-           "write_failed_plan", "note_input", "input_scope", "noted_inputs"]
+           "write_failed_plan", "note_input", "input_scope", "noted_inputs", "metric_cell",
+           "zero_by_construction"]
 
 #: The list of files an output folder got from its last run.
 MANIFEST = ".atvsteer-files"
@@ -131,7 +134,7 @@ def _read_manifest(out: Path) -> list[str]:
 
 
 @contextlib.contextmanager
-def staged_output(out: str | Path):
+def staged_output(out: str | Path, owns: Callable[[str], bool] | None = None):
     """Yield a staging folder; when the block ends without error, move its files to ``out``.
 
     Files are written into a hidden folder in the nearest existing ancestor of ``out``
@@ -139,6 +142,10 @@ def staged_output(out: str | Path):
     staging folder behind. Files in ``out`` with the same names are replaced; files that
     the previous run recorded in :data:`MANIFEST` and this one does not write are
     removed; other files are left alone.
+
+    ``owns(rel)``, if given, says which files (paths relative to ``out``) this run
+    remakes (``reproduce --only``): staged files it does not own are not moved, and the
+    earlier run's files it does not own stay, in the manifest too.
     """
     out = check_output_place(out)
     base = _nearest_existing(out.absolute().parent)
@@ -146,14 +153,16 @@ def staged_output(out: str | Path):
     try:
         yield stage
         check()  # a Ctrl-C that a solver swallowed in the block: do not commit
-        _commit(stage, out)
+        _commit(stage, out, owns)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def _commit(stage: Path, out: Path) -> None:
+def _commit(stage: Path, out: Path, owns: Callable[[str], bool] | None = None) -> None:
     """Move the staged files into ``out`` (SIGINT held off meanwhile)."""
     files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
+    if owns is not None:
+        files = [f for f in files if owns(f)]
     blocked = hasattr(signal, "pthread_sigmask")
     if blocked:
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
@@ -165,6 +174,8 @@ def _commit(stage: Path, out: Path) -> None:
             target.parent.mkdir(parents=True, exist_ok=True)
             (stage / rel).replace(target)
         keep = set(files)
+        kept = [] if owns is None else [r for r in old if not owns(r) and (out / r).is_file()]
+        keep |= set(kept)
         for rel in old:
             target = out / rel
             if rel not in keep and ".." not in Path(rel).parts and target.is_file():
@@ -172,7 +183,8 @@ def _commit(stage: Path, out: Path) -> None:
                 with contextlib.suppress(OSError):  # an emptied sub-folder goes too
                     if target.parent != out and not any(target.parent.iterdir()):
                         target.parent.rmdir()
-        (out / MANIFEST).write_text(json.dumps({"files": files}, indent=1) + "\n")
+        (out / MANIFEST).write_text(json.dumps({"files": sorted({*files, *kept})}, indent=1)
+                                    + "\n")
     finally:
         if blocked:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
@@ -203,6 +215,34 @@ def write_failed_plan(out_dir, name: str, optimal, head: dict, what: str) -> int
           f"{sm['solver_status']}, {sm['iterations']} iterations): {what}; diagnostics "
           f"written to {out_dir}", file=sys.stderr)
     return 1
+
+
+def zero_by_construction(value: float, words: str = "0") -> str:
+    """A quantity the drivetrain's equations fix at zero, as the reports state it.
+
+    Within :data:`~atvsteer.dynamics.model.DRIVETRAIN_TOLERANCE` of zero it is ``words``
+    (its round-off differs between machines and means nothing); beyond, the number.
+    """
+    from atvsteer.dynamics.model import DRIVETRAIN_TOLERANCE
+
+    return words if abs(value) <= DRIVETRAIN_TOLERANCE else f"{value:.2e}"
+
+
+def metric_cell(value, fixed: bool = False, digits: int = 4) -> str:
+    """A comparison table's cell: ``digits`` significant digits, ``n/a`` for no number.
+
+    ``fixed``: a metric the layout fixes by construction (an open differential's
+    |F2 - F1|/G): "0 (fixed)" within the drivetrain's tolerance of zero, else the number
+    with "(fixed)".
+    """
+    from atvsteer.dynamics.model import DRIVETRAIN_TOLERANCE
+
+    if value is None or not math.isfinite(value):
+        return "n/a"
+    if fixed:
+        shown = "0" if abs(value) <= DRIVETRAIN_TOLERANCE else f"{value:.{digits}g}"
+        return f"{shown} (fixed)"
+    return f"{value:.{digits}g}"
 
 
 def md_row(cells) -> str:

@@ -17,11 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from atvsteer.dynamics.model import build_model
+from atvsteer.dynamics.model import DRIVETRAIN_TOLERANCE, build_model
 from atvsteer.dynamics.simulate import SimResult
 from atvsteer.dynamics.steady import SteadySolver
 
 from .loader import Scenario, parse_scenario, require_steering
+from .output import zero_by_construction
 from .run import run_simulation
 from .steady_run import steady_rows, sweep_values
 
@@ -44,6 +45,10 @@ TRACK_CASE = "track_lane_change"
 
 
 #: The three readings of the coupled vehicle's rear drive (docs/model.md section 6).
+#: How a difference the differentials fix at zero reads in the claims (its round-off, below
+#: the drivetrain's tolerance, differs between machines).
+ZERO = f"0 (by construction, below the drivetrain's tolerance of {DRIVETRAIN_TOLERANCE:g} G)"
+
 REAR_DRIVES = {"free": "towed rear (free)", "differential": "driven rear (differential)",
                "tracks": "skid-steered rear (tracks)"}
 
@@ -169,8 +174,8 @@ def fig07_08() -> dict:
                slip_c=slip_c, slip_a4=slip_a4, slip_c4=slip_c4, t90_a=t90_a, t90_c=t90_c)
     out["claims"] = [
         Claim("fig07", "articulated: left and right sprocket forces equal (differential)",
-              f"max |F2 - F1|/G = {diff_a:.2e} (articulated), {diff_c:.3f} (coupled)",
-              diff_a < 1e-9 and diff_c > 0.05),
+              f"max |F2 - F1|/G = {zero_by_construction(diff_a, ZERO)} (articulated), "
+              f"{diff_c:.3f} (coupled)", diff_a <= DRIVETRAIN_TOLERANCE and diff_c > 0.05),
         Claim("fig07", "articulated tractive forces far smaller than the coupled vehicle's",
               f"peak |F|/G = {peak_a:.3f} (articulated) vs {peak_c:.3f} (coupled, towed rear)",
               peak_a < 0.5 * peak_c),
@@ -259,7 +264,8 @@ def fig10(overrides: dict | None = None, drives=tuple(REAR_DRIVES)) -> dict:
     rng = f"R/L in [{rl_s.min():.2f}, {rl_s.max():.2f}]"
     out["claims"] = [
         Claim("fig10", "articulated: |F2 - F1|/G = 0 (open differential) at every radius",
-              f"max over the sweep {da:.2e}", da < 1e-9),
+              f"max over the sweep {zero_by_construction(da, ZERO)}",
+              da <= DRIVETRAIN_TOLERANCE),
         Claim("fig10", "single and coupled units need large braking/driving force differences",
               f"|F2 - F1|/G at equal {rng}: single {ds.min():.3f}-{ds.max():.3f}, coupled "
               f"(towed rear) {dc.min():.3f}-{dc.max():.3f}, articulated 0",

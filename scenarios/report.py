@@ -15,10 +15,10 @@ from atvsteer.dynamics.params import ASSUMED, PRESETS, JointParams
 from atvsteer.dynamics.steering import steering_of
 
 from . import paper
-from .output import md_row
+from .output import md_row, metric_cell, zero_by_construction
 
 __all__ = ["paper_report", "ocp_report", "compare_report", "study_report",
-           "response_report", "tracking_report"]
+           "response_report", "tracking_report", "errored_samples"]
 
 
 def response_report(resp: dict) -> str:
@@ -117,6 +117,7 @@ def tracking_report(tr: dict) -> str:
         L.append(f"| {LABELS[r['strategy']]} | {r['violation_rate']:.1%} | "
                  f"{r['p95_max_abs_e_y_m']:.4f} | {r['mean_slip_J']:.0f} | "
                  f"{r['p95_slip_J']:.0f} |")
+    L += errored_samples(tr["rows"])
     sm = {r["strategy"]: r for r in tr["summary"]}
     ol, lq, pp = (sm[k] for k in ("open_loop", "lqr", "pure_pursuit"))
     L += ["", f"The open-loop profile is a function of time: on another speed or terrain "
@@ -130,6 +131,15 @@ def tracking_report(tr: dict) -> str:
           "Data: `tracking/robustness_summary.csv`, `tracking/track.csv`; figures: "
           "[controls](tracking/controls.png), [sprocket forces](tracking/forces.png).", ""]
     return "\n".join(L) + "\n"
+
+
+def errored_samples(rows: list[dict]) -> list[str]:
+    """A sentence on the Monte Carlo samples whose run raised, if any (report lines)."""
+    bad = [r for r in rows if r["status"] == "error"]
+    if not bad:
+        return []
+    return ["", f"**{len(bad)} of {len(rows)} samples raised an error** and are left out "
+            f"of the table (the first: {bad[0]['error'][:160]})."]
 
 
 def _fmt(x, n=3):
@@ -212,8 +222,9 @@ def paper_report(data, sens, claims) -> str:
         f"eps = 1.18 is {_fmt(d7['radius_m'], 3)} m (steady solver), matched by an "
         f"articulation angle of {_fmt(d7['matched_zeta_deg'], 2)} deg (reached at 4 deg/s "
         f"in {_fmt(d7['matched_zeta_deg'] / 4, 2)} s; `fig07_articulated.toml` records "
-        f"{_fmt(d7['file_hold_deg'], 2)} deg). Articulated: F1/G = F2/G (max difference "
-        f"{d7['diff_a']:.1e}), peak |F|/G {_fmt(d7['peak_a'])}; coupled, towed rear: peak "
+        f"{_fmt(d7['file_hold_deg'], 2)} deg). Articulated: F1/G = F2/G ("
+        f"{zero_by_construction(d7['diff_a'], 'equal to the drivetrain tolerance')}), "
+        f"peak |F|/G {_fmt(d7['peak_a'])}; coupled, towed rear: peak "
         f"|F|/G {_fmt(d7['peak_c'])}, max |F2 - F1|/G {_fmt(d7['diff_c'])}, final F1/G "
         f"{_fmt(c7['free']['FG_front_left'][-1])} and F2/G "
         f"{_fmt(c7['free']['FG_front_right'][-1])}. Mean front slip speed over the first "
@@ -496,7 +507,8 @@ def _compare_table(cmp) -> list[str]:
     head = ["layout", "kind", "status", "in corridor", *[short[m] for m in metrics]]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in cmp.rows:
-        vals = [f"{r[m]:.4g}" if math.isfinite(r[m]) else "n/a" for m in metrics]
+        fixed = cmp.fixed.get(r["layout"], {})
+        vals = [metric_cell(r[m], m in fixed) for m in metrics]
         out.append("| " + " | ".join([r["layout"], r["kind"], r["status"],
                                       "yes" if r["in_corridor"] else "no", *vals]) + " |")
     return out + [""]

@@ -1,232 +1,371 @@
-"""``atvsteer reproduce --out results``: the paper's figures, their data and the report.
+"""``atvsteer reproduce --out results``: the paper's figures, every example and the report.
 
-Runs every case of :mod:`scenarios.paper`, draws the figures of
-:mod:`scenarios.figures`, writes the CSV behind each figure and ``README.md``: each
-figure beside a paragraph on what the paper shows and what the model gives, with the
-numbers measured in this run, and a table of the paper's claims as measured.
+The work is cut into *jobs* (:class:`Job`: a paper figure, an optimal-steering case, a
+comparison, a study, a soil sweep, a closed-loop case, ...), each a deterministic
+function of its inputs that writes its own files into the staging folder and returns
+what its section's report needs. The jobs run on every core through the studies'
+process pool (:func:`atvsteer.studies.runner.pool_map`), longest first, or one after
+another in this process with ``workers=1``: the files are the same to the last byte
+either way (a test checks it), since no job reads another's state and the report is
+assembled afterwards, in a fixed order, from the jobs' returns.
+
+The report, ``README.md``, is one block per :class:`Section` between markers
+(``<!-- atvsteer:section NAME -->`` ... ``<!-- atvsteer:end NAME -->``), so that
+``--only SECTION`` remakes that section's files and its block of an earlier
+reproduction's ``README.md``, leaving every other section's files and block as they were.
+
+Progress names the jobs under way and the time left, from the jobs' measured costs
+(:data:`COSTS`, seconds on the machine they were measured on, scaled by the rate this
+machine goes at).
 """
 
 from __future__ import annotations
 
-from tqdm import tqdm
+import dataclasses
+import os
+import re
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
-from atvsteer.dynamics.io import write_rows
+from .errors import ScenarioError
+from .output import check_output_place, note_input, save_figure, staged_output, write_json
 
-from . import closedloop, figures, paper, report, soil
-from .output import save_figure, staged_output, write_json
-
-__all__ = ["cmd_reproduce", "reproduce"]
-
-
-def _write_runs(path, runs: dict, columns):
-    """Several runs in one table: a ``run`` column, the time and ``columns``."""
-    write_rows(path, [{"run": name, "t": r.t[k], **{c: r[c][k] for c in columns}}
-                      for name, r in runs.items() for k in range(len(r.t))],
-               ["run", "t", *columns])
-
+__all__ = ["cmd_reproduce", "reproduce", "Job", "Section", "SECTIONS", "jobs_of", "run_job",
+           "COSTS", "QUICK_SAMPLES", "section_names"]
 
 #: Monte Carlo samples of the tracking case with ``--quick`` (the file's number otherwise).
 QUICK_SAMPLES = 4
 
 
-def reproduce(out_dir, quick: bool = False) -> list[paper.Claim]:
-    """Run all cases and write the results into ``out_dir`` (staged, then moved).
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """One piece of the reproduction, run by :func:`run_job` (in a worker process).
 
-    ``quick`` leaves out the sensitivity study, the optimal-steering examples, the
-    layout comparisons, the design studies, the soft-ground and closed-loop sections, and
-    runs the
-    tracking Monte Carlo with :data:`QUICK_SAMPLES` samples.
+    Attributes
+    ----------
+    section : str
+        Its :class:`Section`.
+    name : str
+        Its name within the section (a case file's name, ``fig06``, ...).
+    quick : bool
+        Whether it runs with ``--quick`` (at its quick settings).
     """
-    from .output import check_output_place, note_input
 
-    note_input(paper.CASES)  # every case is read from there
-    check_output_place(out_dir)
-    steps = ["fig06", "fig07_08", "fig10", "fig11", "fig12"]
-    n_sens = 1 + 2 * len(paper.SENSITIVITY)
-    extra = n_sens + len(paper.OCP_CASES) + len(paper.COMPARE_CASES) + len(
-        paper.STUDY_CASES) + 1 + 1 + 1
-    total = len(steps) + 1 + len(paper.RESPONSE_CASES) + 1 + (0 if quick else extra)
-    bar = tqdm(total=total, desc="reproduce", unit="step", leave=False)
-    data = {}
-    with staged_output(out_dir) as out:
-        for name in steps:
-            bar.set_postfix_str(name)
-            data[name] = getattr(paper, name)()
-            bar.update()
-        bar.set_postfix_str("sensitivity")
-        sens = [] if quick else paper.sensitivity(progress=bar.update)
-        ocp_rows = [] if quick else _ocp_examples(out, bar)
-        comparisons = {} if quick else _compare_examples(out, bar)
-        studies = {} if quick else _study_examples(out, bar)
-        soil_data = {} if quick else _soil_section(out, bar, studies)
-        response = _response_examples(out, bar)
-        tracking = _tracking_example(out, bar, QUICK_SAMPLES if quick else None)
-        loop = {} if quick else closedloop.run_section(out, progress=bar.set_postfix_str)
-        bar.update(0 if quick else 1)
-        bar.set_postfix_str("report")
-        _write_all(out, data, sens, ocp_rows, comparisons, studies)
-        with open(out / "README.md", "a") as fh:
-            fh.write(report.response_report(response) + report.tracking_report(tracking)
-                     + closedloop.closedloop_report(loop) + soil.soil_report(soil_data))
-        bar.update()
-    bar.close()
-    return [c for d in data.values() for c in d["claims"]]
+    section: str
+    name: str
+    quick: bool = False
+
+    @property
+    def key(self) -> str:
+        """``section/name``: the job's name in progress lines and :data:`COSTS`."""
+        return f"{self.section}/{self.name}"
 
 
-def _ocp_examples(out, bar) -> list[dict]:
-    """Solve the optimal-steering acceptance scenarios; path figures, GIFs and a table."""
+@dataclasses.dataclass(frozen=True)
+class Section:
+    """A part of the reproduction: its jobs, its files and its block of the report.
+
+    Attributes
+    ----------
+    name : str
+        The name ``--only`` takes.
+    folder : str
+        Its folder in the output ("" for the paper's figures at the top).
+    """
+
+    name: str
+    folder: str
+
+    def needs(self) -> tuple[str, ...]:
+        """Keys of other sections' jobs whose returns its report reads too.
+
+        Under ``--only`` they run with it; their files are not kept.
+        """
+        from . import soil
+
+        return (f"studies/{soil.HARD_STUDY}",) if self.name == "soil" else ()
+
+    def owns(self, rel: str) -> bool:
+        """Whether the output file ``rel`` (relative to the output folder) is this one's."""
+        if self.folder:
+            return rel.startswith(self.folder + "/")
+        return "/" not in rel and rel != "README.md" and not rel.startswith(".")
+
+
+#: The sections, in the order of the report.
+SECTIONS = (Section("paper", ""), Section("ocp", "ocp"), Section("compare", "compare"),
+            Section("studies", "studies"), Section("response", "response"),
+            Section("tracking", "tracking"), Section("closedloop", "closedloop"),
+            Section("soil", "soil"))
+
+
+def section_names() -> tuple[str, ...]:
+    """The names ``--only`` takes."""
+    return tuple(s.name for s in SECTIONS)
+
+
+def _section(name: str) -> Section:
+    return next(s for s in SECTIONS if s.name == name)
+
+
+_FIGURES = ("fig06", "fig07_08", "fig10", "fig11", "fig12")
+
+
+def jobs_of(section: str, quick: bool = False) -> list[Job]:
+    """The jobs of a section (``quick``: those of ``--quick`` only)."""
+    from . import closedloop, paper, soil
+
+    if section == "paper":
+        names = [*_FIGURES, "sensitivity"]
+    elif section == "ocp":
+        names = list(paper.OCP_CASES)
+    elif section == "compare":
+        names = list(paper.COMPARE_CASES)
+    elif section == "studies":
+        names = [*paper.STUDY_CASES, paper.CODESIGN_CASE]
+    elif section == "response":
+        names = ["layouts"]
+    elif section == "tracking":
+        names = [paper.TRACK_CASE]
+    elif section == "closedloop":
+        names = [*closedloop.CASES, "robust"]
+    elif section == "soil":
+        names = ["steady", "validation", soil.SOIL_STUDY]
+        names += [f"mobility/{p}/{s}" for p in soil.STEADY_SWEEPS for s in soil.SOILS]
+        names += [f"compare/{t}/{s}" for t in soil.TASKS for s in soil.SOILS]
+    else:
+        raise ValueError(f"section {section!r}: allowed are {', '.join(section_names())}")
+    quick_sections = {"paper": set(_FIGURES), "response": {"layouts"},
+                      "tracking": {paper.TRACK_CASE}}
+    jobs = [Job(section, n, quick and n in quick_sections.get(section, ())) for n in names]
+    return [j for j in jobs if j.quick] if quick else jobs
+
+
+#: Measured cost of each job, seconds (one job at a time on a 2-core machine, a warm
+#: compile cache; ``python benchmarks/bench_reproduce.py`` measures them): the order the
+#: pool takes them in (longest first) and the time left. A job missing here counts 10 s.
+COSTS: dict[str, float] = {}
+
+
+def _cost(job: Job) -> float:
+    return COSTS.get(job.key, 10.0)
+
+
+# --- the jobs ---------------------------------------------------------------------------
+
+def run_job(item: tuple[Job, str]) -> tuple[Any, float]:
+    """Run one job into the staging folder; return (what its report needs, seconds).
+
+    ``item`` is (job, staging folder): picklable, for the pool.
+    """
+    job, stage = item
+    t0 = time.perf_counter()
+    data = _RUNNERS[job.section](job, Path(stage))
+    return data, time.perf_counter() - t0
+
+
+def _paper_job(job: Job, stage: Path):
+    from . import paper
+
+    if job.name == "sensitivity":
+        return paper.sensitivity()
+    return getattr(paper, job.name)()
+
+
+def _ocp_job(job: Job, stage: Path) -> dict:
+    """One optimal-steering acceptance scenario: path figures, GIF and its table row."""
     from atvsteer.dynamics.animation import save_animation
     from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_path, solution_label
 
+    from . import paper
     from .loader import load_scenario
     from .ocp_run import run_optimize
 
-    rows = []
-    (out / "ocp").mkdir(exist_ok=True)
-    for name in paper.OCP_CASES:
-        bar.set_postfix_str(name)
-        s = load_scenario(paper.CASES / f"{name}.toml")
-        pr, tr, r = run_optimize(s)
-        sm = r.summary
-        # a failed solve's figures say so (its last iterate is not a minimum)
-        title = f"{name}: minimal {pr.objective_name}" + (
-            "" if r.success else f" not found ({sm['solver_status']})")
-        save_figure(plot_ocp_path(r, pr.path, pr.tolerance, title, patches=pr.patches),
-                    out / "ocp" / f"{name}_path.png")
-        save_figure(plot_ocp_controls(r, f"{name}: controls"),
-                    out / "ocp" / f"{name}_controls.png")
-        if r.resim is not None:
-            label = f"{solution_label(r)} (re-simulated)"
-            save_animation({label: r.resim}, {label: pr.vehicle}, out / "ocp" / f"{name}.gif",
-                           corridor=(pr.path, pr.tolerance), title=title)
-        rows.append({"scenario": name, "objective": pr.objective_name,
-                     "success": sm["success"], "solver_status": sm["solver_status"],
-                     "iterations": sm["iterations"], "intervals": tr.intervals,
-                     "optimal": sm["objective"]["value_resim"],
-                     "baseline": sm["objective"]["value_baseline"],
-                     "improvement_percent": sm["objective"]["improvement_vs_baseline_percent"],
-                     "slip_energy_J": sm["optimal"]["slip"],
-                     "baseline_slip_energy_J": sm["baseline"]["slip"],
-                     "peak_FG": sm["optimal"]["peak_FG"],
-                     "baseline_peak_FG": sm["baseline"]["peak_FG"],
-                     "max_dev_m": sm["max_corridor_deviation_m"],
-                     "baseline_max_dev_m": sm["baseline"]["max_corridor_deviation_m"],
-                     "baseline_in_corridor": sm["baseline_in_corridor"],
-                     "optimal_in_corridor": sm["optimal_in_corridor"],
-                     "tolerance_m": pr.tolerance, "resim_error_m": sm["resim_error_m"],
-                     "patches": "; ".join(f"{q.start:g}-{q.end:g} m: " + ", ".join(
-                         f"{k} {v:g}" for k, v in q.values.items()) for q in pr.patches),
-                     "final_time_s": sm["final_time_s"],
-                     "baseline_time_s": sm["baseline"]["time"]})
-        bar.update()
-    write_rows(out / "ocp" / "summary.csv", rows)
-    return rows
+    name = job.name
+    folder = stage / "ocp"
+    folder.mkdir(exist_ok=True)
+    s = load_scenario(paper.CASES / f"{name}.toml")
+    pr, tr, r = run_optimize(s)
+    sm = r.summary
+    # a failed solve's figures say so (its last iterate is not a minimum)
+    title = f"{name}: minimal {pr.objective_name}" + (
+        "" if r.success else f" not found ({sm['solver_status']})")
+    save_figure(plot_ocp_path(r, pr.path, pr.tolerance, title, patches=pr.patches),
+                folder / f"{name}_path.png")
+    save_figure(plot_ocp_controls(r, f"{name}: controls"), folder / f"{name}_controls.png")
+    if r.resim is not None:
+        label = f"{solution_label(r)} (re-simulated)"
+        save_animation({label: r.resim}, {label: pr.vehicle}, folder / f"{name}.gif",
+                       corridor=(pr.path, pr.tolerance), title=title)
+    return {"scenario": name, "objective": pr.objective_name,
+            "success": sm["success"], "solver_status": sm["solver_status"],
+            "iterations": sm["iterations"], "intervals": tr.intervals,
+            "optimal": sm["objective"]["value_resim"],
+            "baseline": sm["objective"]["value_baseline"],
+            "improvement_percent": sm["objective"]["improvement_vs_baseline_percent"],
+            "slip_energy_J": sm["optimal"]["slip"],
+            "baseline_slip_energy_J": sm["baseline"]["slip"],
+            "peak_FG": sm["optimal"]["peak_FG"],
+            "baseline_peak_FG": sm["baseline"]["peak_FG"],
+            "max_dev_m": sm["max_corridor_deviation_m"],
+            "baseline_max_dev_m": sm["baseline"]["max_corridor_deviation_m"],
+            "baseline_in_corridor": sm["baseline_in_corridor"],
+            "optimal_in_corridor": sm["optimal_in_corridor"],
+            "tolerance_m": pr.tolerance, "resim_error_m": sm["resim_error_m"],
+            "patches": "; ".join(f"{q.start:g}-{q.end:g} m: " + ", ".join(
+                f"{k} {v:g}" for k, v in q.values.items()) for q in pr.patches),
+            "final_time_s": sm["final_time_s"],
+            "baseline_time_s": sm["baseline"]["time"]}
 
 
-def _compare_examples(out, bar) -> dict:
-    """Every layout steered optimally on the three comparison tasks (results/compare/)."""
+def _compare_job(job: Job, stage: Path):
+    """Every layout steered optimally on one task (``compare/<case>/``)."""
+    from . import paper
     from .compare_run import run_comparison, write_comparison
 
-    done = {}
-    for name in paper.COMPARE_CASES:
-        bar.set_postfix_str(name)
-        run = run_comparison(paper.CASES / f"{name}.toml")
-        cmp, problems = run.comparison, run.problems
-        folder = out / "compare" / name
-        folder.mkdir(parents=True, exist_ok=True)
-        write_comparison(folder, run, name)
-        done[name] = (cmp, problems)
-        bar.update()
-    return done
+    run = run_comparison(paper.CASES / f"{job.name}.toml")
+    folder = stage / "compare" / job.name
+    folder.mkdir(parents=True, exist_ok=True)
+    write_comparison(folder, run, job.name)
+    return run.comparison, run.problems
 
 
-def _study_examples(out, bar) -> dict:
-    """The shipped design studies and the co-design (results/studies/)."""
+def _study_job(job: Job, stage: Path):
+    """A shipped design study (``studies/<case>/``), or the co-design's summary."""
+    from . import paper
     from .loader import load_scenario
     from .ocp_run import run_optimize
     from .study_run import load_study, run_study_folder
 
-    done = {}
-    for name in paper.STUDY_CASES:
-        bar.set_postfix_str(name)
-        study = load_study(paper.CASES / f"{name}.toml")
-        folder = out / "studies" / name
-        res = run_study_folder(study, folder, workers=2, timing=False)
-        (folder / "study.sqlite").unlink()  # the table is study.csv; the database is a
-        done[name] = (study, res["rows"])  # run's working file
-        bar.update()
-    bar.set_postfix_str(paper.CODESIGN_CASE)
-    s = load_scenario(paper.CASES / f"{paper.CODESIGN_CASE}.toml")
-    _, _, r = run_optimize(s)
-    done[paper.CODESIGN_CASE] = r.summary
-    bar.update()
-    return done
+    if job.name == paper.CODESIGN_CASE:
+        _, _, r = run_optimize(load_scenario(paper.CASES / f"{job.name}.toml"))
+        return r.summary
+    study = load_study(paper.CASES / f"{job.name}.toml")
+    folder = stage / "studies" / job.name
+    res = run_study_folder(study, folder, workers=1, timing=False)
+    (folder / "study.sqlite").unlink()  # the table is study.csv; the database is a
+    return study, res["rows"]  # run's working file
 
 
-def _soil_section(out, bar, studies: dict) -> dict:
-    """The soft-ground section (results/soil/, :mod:`scenarios.soil`)."""
-    data = soil.run_section(out, progress=bar.set_postfix_str, studies=studies)
-    bar.update()
-    return data
-
-
-def _response_examples(out, bar) -> dict:
-    """Steering response of the three layouts at full size (results/response/)."""
+def _response_job(job: Job, stage: Path) -> str:
+    """Steering response of the three layouts at full size (``response/``); its block."""
     from atvsteer.dynamics.response_plots import plot_layout_gains
 
+    from . import paper, report
     from .linearize_run import run_linearize, write_linearize
     from .loader import load_scenario
 
     done = {}
     for layout, name in paper.RESPONSE_CASES.items():
-        bar.set_postfix_str(name)
-        s = load_scenario(paper.CASES / f"{name}.toml")
-        sweep = run_linearize(s)
-        folder = out / "response" / layout
+        sweep = run_linearize(load_scenario(paper.CASES / f"{name}.toml"))
+        folder = stage / "response" / layout
         folder.mkdir(parents=True, exist_ok=True)
         write_linearize(folder, sweep, name)
         done[layout] = sweep
-        bar.update()
     save_figure(plot_layout_gains(done, "Full size, straight running: steering response"),
-                out / "response" / "layouts.png")
-    return done
+                stage / "response" / "layouts.png")
+    return report.response_report(done)  # python-control's models do not pickle
 
 
-def _tracking_example(out, bar, samples=None) -> dict:
-    """The lane change tracked on a slipperier terrain, and its Monte Carlo (tracking/).
+def _tracking_job(job: Job, stage: Path) -> str:
+    """The lane change tracked on a slipperier terrain, and its Monte Carlo; its block.
 
     The run and the tables of ``atvsteer track`` (:func:`.track_run.run_track`,
     :func:`.track_run.write_track_tables`); the command's other files (time series,
     gains, the planning solve, ``summary.json``) hold wall times and paths, so that a
     rerun would not give the same files, and are left out of ``results/``.
     """
-    import dataclasses
-
     from atvsteer.studies.robustness import STORE_NAME
 
+    from . import paper, report
     from .track_run import load_track, run_track, write_track_tables
 
-    bar.set_postfix_str(paper.TRACK_CASE)
-    job = load_track(paper.CASES / f"{paper.TRACK_CASE}.toml")
-    if samples is not None:
-        job = dataclasses.replace(job, samples=job.samples[:samples],
-                                  points=job.points[:samples])
-    folder = out / "tracking"
+    tj = load_track(paper.CASES / f"{paper.TRACK_CASE}.toml")
+    if job.quick:
+        tj = dataclasses.replace(tj, samples=tj.samples[:QUICK_SAMPLES],
+                                 points=tj.points[:QUICK_SAMPLES])
+    folder = stage / "tracking"
     folder.mkdir(parents=True, exist_ok=True)
-    run = run_track(job, folder, workers=2)
+    run = run_track(tj, folder, workers=1)
     if (folder / STORE_NAME).exists():
         (folder / STORE_NAME).unlink()  # a working file of the run, not a result
     if run.success:
         write_track_tables(folder, run, f"{paper.TRACK_CASE}: mu0 = "
-                           f"{job.truth.vehicle.terrain.mu0:g} (planned at "
-                           f"{job.plan.vehicle.terrain.mu0:g})")
-    bar.update()
-    return {"job": job, "result": run.result, "rows": run.rows, "summary": run.summary}
+                           f"{tj.truth.vehicle.terrain.mu0:g} (planned at "
+                           f"{tj.plan.vehicle.terrain.mu0:g})")
+    return report.tracking_report({"job": tj, "result": run.result, "rows": run.rows,
+                                   "summary": run.summary})
 
-def _write_all(out, data, sens, ocp_rows=(), comparisons=None, studies=None):
+
+def _closedloop_job(job: Job, stage: Path) -> str:
+    """A closed-loop case or the robust profile (``closedloop/``); its part of the block."""
+    from . import closedloop
+
+    if job.name == "robust":
+        return closedloop.robust_part(stage)
+    return closedloop.case_part(stage, job.name)
+
+
+def _soil_job(job: Job, stage: Path):
+    """A piece of the soft-ground section (``soil/``, :mod:`.soil`)."""
+    from . import paper, soil
+
+    folder = stage / "soil"
+    folder.mkdir(parents=True, exist_ok=True)
+    kind, _, rest = job.name.partition("/")
+    if kind == "steady":
+        return soil.steady_turns()
+    if kind == "validation":
+        return soil.validation()
+    if kind == "mobility":
+        preset, name = rest.split("/")
+        return soil.reach_of(preset, name)
+    if kind == "compare":
+        from .compare_run import write_comparison
+
+        task, name = rest.split("/")
+        run = soil.comparison(task, name)
+        sub = folder / "compare" / task / name
+        sub.mkdir(parents=True, exist_ok=True)
+        write_comparison(sub, run, f"{task} on {name}")
+        return run
+    from .study_run import load_study, run_study_folder
+
+    study = load_study(paper.CASES / f"{soil.SOIL_STUDY}.toml")
+    sfolder = folder / soil.SOIL_STUDY
+    res = run_study_folder(study, sfolder, workers=1, timing=False)
+    (sfolder / "study.sqlite").unlink()  # the table is study.csv
+    return study, res["rows"]
+
+
+_RUNNERS: dict[str, Callable[[Job, Path], Any]] = {
+    "paper": _paper_job, "ocp": _ocp_job, "compare": _compare_job, "studies": _study_job,
+    "response": _response_job, "tracking": _tracking_job, "closedloop": _closedloop_job,
+    "soil": _soil_job}
+
+
+# --- the report blocks ------------------------------------------------------------------
+
+def _write_runs(path, runs: dict, columns):
+    """Several runs in one table: a ``run`` column, the time and ``columns``."""
+    from atvsteer.dynamics.io import write_rows
+
+    write_rows(path, [{"run": name, "t": r.t[k], **{c: r[c][k] for c in columns}}
+                      for name, r in runs.items() for k in range(len(r.t))],
+               ["run", "t", *columns])
+
+
+def _paper_block(out: Path, got: dict, quick: bool) -> str:
+    """The paper's figures, their CSVs, claims.json and the report's first block."""
+    from atvsteer.dynamics.io import write_rows
+
+    from . import figures, paper, report
     from .steady_run import STEADY_COLUMNS
 
-    d6, d7, d10, d11, d12 = (data[k] for k in ("fig06", "fig07_08", "fig10", "fig11", "fig12"))
+    d6, d7, d10, d11, d12 = (got[f"paper/{k}"] for k in _FIGURES)
+    sens = got.get("paper/sensitivity", [])
     save_figure(figures.draw_fig06(d6), out / "fig06.png")
     runs6 = {f"articulated_delta{k}": r for k, r in d6["articulated"].items()}
     runs6 |= {f"coupled_free_Ts{k}": r for k, r in d6["coupled"].items()}
@@ -257,17 +396,188 @@ def _write_all(out, data, sens, ocp_rows=(), comparisons=None, studies=None):
                     out / "sensitivity.png")
         write_rows(out / "sensitivity.csv", sens,
                    ["parameter", "level", "value", *paper.SENSITIVITY_METRICS])
+    data = {k: got[f"paper/{k}"] for k in _FIGURES}
     claims = [c for d in data.values() for c in d["claims"]]
     write_json(out / "claims.json", {"claims": [c.__dict__ for c in claims]})
-    (out / "README.md").write_text(report.paper_report(data, sens, claims)
-                                   + report.ocp_report(ocp_rows)
-                                   + report.compare_report(comparisons or {})
-                                   + report.study_report(studies or {}))
+    return report.paper_report(data, sens, claims)
+
+
+def _ocp_block(out: Path, got: dict, quick: bool) -> str:
+    from atvsteer.dynamics.io import write_rows
+
+    from . import paper, report
+
+    rows = [got[f"ocp/{n}"] for n in paper.OCP_CASES]
+    write_rows(out / "ocp" / "summary.csv", rows)
+    return report.ocp_report(rows)
+
+
+def _compare_block(out: Path, got: dict, quick: bool) -> str:
+    from . import paper, report
+
+    return report.compare_report({n: got[f"compare/{n}"] for n in paper.COMPARE_CASES})
+
+
+def _studies_block(out: Path, got: dict, quick: bool) -> str:
+    from . import paper, report
+
+    return report.study_report({n: got[f"studies/{n}"] for n in
+                                [*paper.STUDY_CASES, paper.CODESIGN_CASE]})
+
+
+def _closedloop_block(out: Path, got: dict, quick: bool) -> str:
+    from . import closedloop
+
+    return closedloop.closedloop_report([got[f"closedloop/{n}"] for n in
+                                         [*closedloop.CASES, "robust"]])
+
+
+def _soil_block(out: Path, got: dict, quick: bool) -> str:
+    from . import soil
+
+    steady, edges = got["soil/steady"]
+    reach = {}
+    for p in soil.STEADY_SWEEPS:
+        for s in soil.SOILS:
+            reach.update(got[f"soil/mobility/{p}/{s}"])
+    runs = {(t, s): got[f"soil/compare/{t}/{s}"] for t in soil.TASKS for s in soil.SOILS}
+    studies = {soil.HARD_STUDY: got[f"studies/{soil.HARD_STUDY}"],
+               soil.SOIL_STUDY: got[f"soil/{soil.SOIL_STUDY}"]}
+    data = soil.write_section(out, steady, edges, reach, got["soil/validation"], runs,
+                              studies)
+    return soil.soil_report(data)
+
+
+_BLOCKS: dict[str, Callable[[Path, dict, bool], str]] = {
+    "paper": _paper_block, "ocp": _ocp_block, "compare": _compare_block,
+    "studies": _studies_block, "response": lambda out, got, q: got["response/layouts"],
+    "tracking": lambda out, got, q: next(v for k, v in got.items() if k.startswith(
+        "tracking/")),
+    "closedloop": _closedloop_block, "soil": _soil_block}
+
+
+def _marked(name: str, text: str) -> str:
+    return f"<!-- atvsteer:section {name} -->\n{text}<!-- atvsteer:end {name} -->\n"
+
+
+def _blocks_of(readme: str) -> dict[str, str]:
+    """The marked blocks of an earlier ``README.md`` (name -> block with its markers)."""
+    pattern = r"<!-- atvsteer:section (\w+) -->\n.*?<!-- atvsteer:end \1 -->\n"
+    return {m.group(1): m.group(0) for m in re.finditer(pattern, readme, flags=re.S)}
+
+
+# --- the run ----------------------------------------------------------------------------
+
+def reproduce(out_dir, quick: bool = False, only: str | None = None,
+              workers: int | None = None,
+              progress: Callable[[float, float, list[str]], object] | None = None,
+              timings: dict[str, float] | None = None) -> list:
+    """Run the reproduction into ``out_dir`` (staged, then moved); return the paper's claims.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        The output folder (``results``).
+    quick : bool
+        Only the paper's figures (no sensitivity study), the steering response and the
+        tracking example with :data:`QUICK_SAMPLES` Monte Carlo samples.
+    only : str, optional
+        One section (:func:`section_names`) to remake in an earlier full reproduction in
+        ``out_dir``: its files and its block of ``README.md``; the rest is kept.
+    workers : int, optional
+        Worker processes (default: one per core this process may use; 1 runs every job
+        in this process).
+    progress : callable, optional
+        ``progress(done, total, running)``: the measured cost (s, :data:`COSTS`) done and
+        in all, and the keys of the jobs under way, after each job.
+    timings : dict, optional
+        Receives each job's wall time in its process, s, by key.
+
+    Raises
+    ------
+    ScenarioError
+        ``only`` names no section, or ``out_dir`` holds no earlier reproduction to
+        update (one line).
+    """
+    from atvsteer.studies.runner import pool_map
+
+    from . import paper
+
+    out = Path(out_dir)
+    note_input(paper.CASES)  # every case is read from there
+    check_output_place(out)
+    if only is not None and only not in section_names():
+        raise ScenarioError(f"--only {only}: allowed are {', '.join(section_names())}")
+    old: dict[str, str] = {}
+    if only is not None:
+        readme = out / "README.md"
+        old = _blocks_of(readme.read_text()) if readme.is_file() else {}
+        missing = [s for s in section_names() if s not in old]
+        if missing:
+            raise ScenarioError(f"--only {only}: {readme} holds no earlier full reproduction "
+                                f"(no block for {missing[0]!r}); run 'atvsteer reproduce' "
+                                "without --only first")
+    sections = [s for s in SECTIONS if only is None or s.name == only]
+    if quick:
+        sections = [s for s in sections if jobs_of(s.name, quick=True)]
+    jobs = [j for s in sections for j in jobs_of(s.name, quick)]
+    needed = {k for s in sections for k in s.needs()}
+    jobs += [j for s in SECTIONS for j in jobs_of(s.name)
+             if j.key in needed and j.key not in {i.key for i in jobs}]
+    order = sorted(range(len(jobs)), key=lambda k: -_cost(jobs[k]))  # longest first
+    n = workers if workers is not None else len(os.sched_getaffinity(0))
+    n = max(1, min(n, len(jobs)))
+    total = sum(_cost(j) for j in jobs)
+    owns = None if only is None else (lambda rel: rel == "README.md"
+                                      or _section(only).owns(rel))
+    got: dict[str, Any] = {}
+    with staged_output(out, owns=owns) as stage:
+        todo = [(jobs[k], str(stage)) for k in order]
+        done, finished = 0.0, set()
+        if progress is not None:
+            progress(0.0, total, [j.key for j, _ in todo[:n]])
+        for idx, (data, seconds) in pool_map(run_job, todo, n):
+            job = todo[idx][0]
+            got[job.key] = data
+            if timings is not None:
+                timings[job.key] = seconds
+            finished.add(idx)
+            done += _cost(job)
+            if progress is not None:
+                running = [todo[k][0].key for k in range(len(todo)) if k not in finished][:n]
+                progress(done, total, running)
+        blocks = dict(old)
+        for s in sections:
+            blocks[s.name] = _marked(s.name, _BLOCKS[s.name](stage, got, quick))
+        (stage / "README.md").write_text("".join(blocks[s.name] for s in SECTIONS
+                                                 if s.name in blocks))
+    if only not in (None, "paper"):
+        return []
+    return [c for k in _FIGURES for c in got[f"paper/{k}"]["claims"]]
 
 
 def cmd_reproduce(args) -> int:
     """Entry of ``atvsteer reproduce``."""
-    claims = reproduce(args.out, quick=getattr(args, "quick", False))
+    from .console import progress_bar
+
+    only = getattr(args, "only", None)
+    bar = progress_bar(total=1.0, desc="reproduce", leave=False, smoothing=0.0,
+                       bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed} elapsed, "
+                       "{remaining} left{postfix}")
+
+    def progress(done: float, total: float, running: list[str]) -> None:
+        bar.total = total
+        bar.update(done - bar.n)  # the rate, and so the time left, of the costs done
+        bar.set_postfix_str(", ".join(running)[:60])
+
+    try:
+        claims = reproduce(args.out, quick=getattr(args, "quick", False), only=only,
+                           workers=getattr(args, "workers", None), progress=progress)
+    finally:
+        bar.close()
+    if only not in (None, "paper"):
+        print(f"wrote {args.out}: section {only} remade (its files and its part of README.md)")
+        return 0
     n_no = sum(not c.holds for c in claims)
     print(f"wrote {args.out}: {len(claims)} claims of the paper measured, {n_no} known "
           "difference(s) (see README.md there)")

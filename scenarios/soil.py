@@ -34,10 +34,11 @@ from atvsteer.dynamics.steering import steering_of
 
 from .output import md_row
 from .paper import CASES, Claim
+from .steady_run import SOIL_FORCE_COLUMNS, soil_forces
 
-__all__ = ["SOILS", "TASKS", "SOIL_STUDY", "STEADY_SWEEPS", "steady_turns", "mobility", "Mobility",
-           "comparisons", "validation", "soil_claims", "draw_steady", "draw_validation",
-           "STEADY_SOIL_COLUMNS", "SIGNIFICANT"]
+__all__ = ["SOILS", "TASKS", "SOIL_STUDY", "STEADY_SWEEPS", "steady_turns", "mobility",
+           "Mobility", "reach_of", "comparison", "write_section", "validation", "soil_claims",
+           "draw_steady", "draw_validation", "STEADY_SOIL_COLUMNS", "SIGNIFICANT"]
 
 #: The soils of the section (presets of :data:`dynamics.params.SOIL_PRESETS`).
 SOILS = ("dry_sand", "clayey_soil", "snow")
@@ -66,7 +67,7 @@ STEADY_SWEEPS: dict[str, tuple[float, dict[str, list[float]]]] = {
 
 STEADY_SOIL_COLUMNS = ("preset", "soil", "layout", "input", "status", "R_m", "R_over_L",
                        "sinkage_max_m", "slip_power_per_weight", "sprocket_power_per_weight",
-                       "peak_FG", "reason")
+                       "peak_FG", *SOIL_FORCE_COLUMNS, "reason")
 
 
 def steady_turns(progress=None) -> tuple[list[dict], dict]:
@@ -101,7 +102,8 @@ def steady_turns(progress=None) -> tuple[list[dict], dict]:
                                  "sinkage_max_m": num("sinkage_max"),
                                  "slip_power_per_weight": num("slip_power") / G,
                                  "sprocket_power_per_weight": num("sprocket_power") / G,
-                                 "peak_FG": max(fg), "reason": pt.reason})
+                                 "peak_FG": max(fg), **soil_forces(o or {}),
+                                 "reason": pt.reason})
                 stuck = next((k for k, pt in enumerate(pts) if pt.status == "immobile"), None)
                 edge = None
                 if stuck and pts[stuck - 1].status in ("ok", "unstable"):
@@ -154,40 +156,42 @@ def _input(st, value: float) -> str:
     return f"{st.variable} {v:.4g}{' ' + st.unit if st.unit else ''}"
 
 
-def mobility(steady_rows: list[dict], edges: dict, progress=None) -> dict:
-    """(preset, soil, layout) -> :class:`Mobility`, for every swept vehicle."""
+def reach_of(preset: str, soil: str) -> dict:
+    """(preset, soil, layout) -> the tightest steady turn of each swept layout on ``soil``.
+
+    :func:`ocp.compare.steady_reach` of a problem with the layout's default steering
+    bounds at the sweep's speed (:data:`STEADY_SWEEPS`): the same search, on the same
+    vehicle, as a comparison's hint.
+    """
     from atvsteer.ocp.compare import steady_reach
     from atvsteer.ocp.path import straight
     from atvsteer.ocp.problem import Problem
 
+    speed, sweeps = STEADY_SWEEPS[preset]
     out = {}
-    for preset, (speed, sweeps) in STEADY_SWEEPS.items():
-        for soil in SOILS:
-            for layout in sweeps:
-                v = vehicle_from_preset(preset, layout, terrain={"preset": soil})
-                pr = Problem(vehicle=v, path=straight(10 * v.front.contact_length),
-                             speed=speed)
-                n = sum(r["status"] == "immobile" for r in steady_rows
-                        if (r["preset"], r["soil"], r["layout"]) == (preset, soil, layout))
-                out[(preset, soil, layout)] = Mobility(steady_reach(pr, build_model(v)), n,
-                                                       edges[(preset, soil, layout)])
-                if progress is not None:
-                    progress()
+    for layout in sweeps:
+        v = vehicle_from_preset(preset, layout, terrain={"preset": soil})
+        pr = Problem(vehicle=v, path=straight(10 * v.front.contact_length), speed=speed)
+        out[(preset, soil, layout)] = steady_reach(pr, build_model(v))
     return out
 
 
-def comparisons(progress=None) -> dict:
-    """Every task on every soil: (task, soil) -> CompareRun."""
+def mobility(steady_rows: list[dict], edges: dict, reach: dict) -> dict:
+    """(preset, soil, layout) -> :class:`Mobility` of every swept vehicle.
+
+    :func:`reach_of`'s turns ``reach``, the sweep's immobile inputs and its edges
+    (:func:`steady_turns`).
+    """
+    return {key: Mobility(r, sum(row["status"] == "immobile" for row in steady_rows
+                                 if (row["preset"], row["soil"], row["layout"]) == key),
+                          edges[key]) for key, r in reach.items()}
+
+
+def comparison(task: str, soil: str):
+    """One task of :data:`TASKS` on one soil: its :class:`~.compare_run.CompareRun`."""
     from .compare_run import run_comparison
 
-    done = {}
-    for task in TASKS:
-        for soil in SOILS:
-            if progress is not None:
-                progress(f"{task} on {soil}")
-            done[(task, soil)] = run_comparison(CASES / f"{task}.toml",
-                                                tables={"terrain": {"preset": soil}})
-    return done
+    return run_comparison(CASES / f"{task}.toml", tables={"terrain": {"preset": soil}})
 
 
 # --- validation against published predictions -------------------------------------------
@@ -447,49 +451,31 @@ def write_steady(path, rows: list[dict]) -> None:
 
 # --- the section --------------------------------------------------------------------------
 
-def run_section(out, progress=None, studies: dict | None = None) -> dict:
-    """Run the soft-ground section into ``out / "soil"``; returns what the report needs.
+def write_section(out, steady: list[dict], edges: dict, reach: dict, val: dict, runs: dict,
+                  studies: dict) -> dict:
+    """The section's tables, figures and claims into ``out / "soil"``; the report's data.
 
-    ``studies``: the hard-ground design studies already run (name -> (study, rows)); the
-    snow study is run here and added.
+    ``steady``, ``edges``: :func:`steady_turns`; ``reach``: every :func:`reach_of`;
+    ``val``: :func:`validation`; ``runs``: (task, soil) -> :func:`comparison` (their
+    folders are written where they run); ``studies``: the hard-ground and the snow
+    differential studies, name -> (study, rows).
     """
     import json
 
     from atvsteer.dynamics.io import save_figure
 
-    from .compare_run import write_comparison
-    from .study_run import load_study, run_study_folder
-
-    say = progress or (lambda text: None)
     folder = out / "soil"
     folder.mkdir(parents=True, exist_ok=True)
-    say("soil: steady turns")
-    steady, edges = steady_turns()
     write_steady(folder / "steady.csv", steady)
-    say("soil: the tightest steady turns")
-    mob = mobility(steady, edges)
     save_figure(draw_steady(steady, "sinkage_max_m", "peak track sinkage (mm)"),
                 folder / "steady_sinkage.png")
     save_figure(draw_steady(steady, "slip_power_per_weight", "slip power / weight (m/s)"),
                 folder / "steady_slip.png")
-    say("soil: validation")
-    val = validation()
     write_rows(folder / "validation_traction.csv", val["traction"],
                list(val["traction"][0]))
     write_rows(folder / "validation_turning.csv", val["turning"], list(val["turning"][0]))
     save_figure(draw_validation(val), folder / "validation.png")
-    runs = comparisons(progress=lambda text: say(f"soil: {text}"))
-    for (task, soil), run in runs.items():
-        sub = folder / "compare" / task / soil
-        sub.mkdir(parents=True, exist_ok=True)
-        write_comparison(sub, run, f"{task} on {soil}")
-    studies = dict(studies or {})
-    say(f"soil: {SOIL_STUDY}")
-    study = load_study(CASES / f"{SOIL_STUDY}.toml")
-    sfolder = folder / SOIL_STUDY
-    res = run_study_folder(study, sfolder, workers=2, timing=False)
-    (sfolder / "study.sqlite").unlink()  # the table is study.csv
-    studies[SOIL_STUDY] = (study, res["rows"])
+    mob = mobility(steady, edges, reach)
     claims = soil_claims(mob, runs, studies)
     (folder / "claims.json").write_text(json.dumps(
         {"claims": [c.__dict__ for c in claims]}, indent=2) + "\n")

@@ -13,7 +13,8 @@ from atvsteer.dynamics.steering import steering_of
 from .errors import ScenarioError
 from .loader import LIMITS, Scenario, refuse_unread
 
-__all__ = ["STEADY_COLUMNS", "steady_rows", "run_steady", "write_steady_csv", "plot_steady",
+__all__ = ["STEADY_COLUMNS", "SOIL_STEADY_COLUMNS", "SOIL_FORCE_COLUMNS", "soil_forces",
+           "steady_rows", "run_steady", "write_steady_csv", "plot_steady",
            "steady_force_curves", "sweep_values"]
 
 STEADY_COLUMNS = ("input", "status", "zeta_deg", "eps", "R_m", "R_over_L", "beta_front_deg",
@@ -22,10 +23,32 @@ STEADY_COLUMNS = ("input", "status", "zeta_deg", "eps", "R_m", "R_over_L", "beta
                   "slip_power_rear_W", "slip_power_per_weight",
                   "joint_torque", "min_load", "max_real_eig", "residual")
 
+#: Per unit and track, the soil's forces (docs/model.md section 3a): the gross thrust and
+#: the drawbar pull of each unit, the compaction resistance of each track, N (NaN for
+#: the rear of a single unit).
+SOIL_FORCE_COLUMNS = ("thrust_front_N", "thrust_rear_N", "drawbar_front_N", "drawbar_rear_N",
+                      "compaction_front_left_N", "compaction_front_right_N",
+                      "compaction_rear_left_N", "compaction_rear_right_N")
+
 #: The columns the soil model adds (docs/model.md section 3a), after STEADY_COLUMNS.
 SOIL_STEADY_COLUMNS = ("sinkage_max_m", "sinkage_front_left_m", "sinkage_front_right_m",
                        "sinkage_rear_left_m", "sinkage_rear_right_m",
-                       "compaction_per_weight", "sprocket_power_W", "reason")
+                       "compaction_per_weight", *SOIL_FORCE_COLUMNS, "sprocket_power_W",
+                       "reason")
+
+
+def soil_forces(outputs: dict) -> dict:
+    """The :data:`SOIL_FORCE_COLUMNS` of a steady turn's model outputs (NaN if none)."""
+    def num(key):
+        return float(outputs[key]) if key in outputs else math.nan
+
+    out = {}
+    for u in ("front", "rear"):
+        out[f"thrust_{u}_N"] = num(f"thrust_{u}")
+        out[f"drawbar_{u}_N"] = num(f"drawbar_{u}")
+        for sd in ("left", "right"):
+            out[f"compaction_{u}_{sd}_N"] = num(f"compaction_{u}_{sd}")
+    return out
 
 
 def sweep_values(s: Scenario) -> tuple[str, list[float]]:
@@ -106,6 +129,7 @@ def steady_rows(points: list[SteadyPoint], kind: str, s: Scenario) -> list[dict]
             row["compaction_per_weight"] = sum(
                 num(f"compaction_{u}_{sd}") for u in v.units
                 for sd in ("left", "right")) / v.total_weight
+            row.update(soil_forces(o or {}))
             row["sprocket_power_W"] = num("sprocket_power")
             row["reason"] = pt.reason
         rows.append(row)

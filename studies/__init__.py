@@ -15,7 +15,7 @@ from .design import DESIGN_KINDS, Design, apply_point, point_key
 from .errors import StudyError
 from .montecarlo import GROUPS, MonteCarlo
 from .robustness import run_robustness
-from .runner import run_study, run_study_dask
+from .runner import pool_map, run_study, run_study_dask
 from .store import Store
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "StudyError",
     "apply_point",
     "point_key",
+    "pool_map",
     "run_study",
     "run_study_dask",
 ]

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 from .runner import dask_client, run_study, run_study_dask
 from .store import Store

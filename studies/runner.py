@@ -12,9 +12,9 @@ what a task holds but its ``key``.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from .errors import StudyError
 
@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 
     from .store import Store
 
-__all__ = ["run_study", "run_study_dask", "connect", "dask_client"]
+__all__ = ["run_study", "run_study_dask", "connect", "dask_client", "pool_map"]
 
 
 def run_study(tasks: list[dict], store: Store, runner: Callable[[dict], dict],
@@ -42,26 +42,40 @@ def run_study(tasks: list[dict], store: Store, runner: Callable[[dict], dict],
         return 0
     store.check_writable()
     tick = progress or (lambda: None)
+    for _, row in pool_map(runner, todo, workers):
+        store.add(row)
+        tick()
+    return len(todo)
+
+
+def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int = 1
+             ) -> Iterator[tuple[int, Any]]:
+    """``(index, fn(item))`` for every item, in the order they finish.
+
+    One worker runs the items in this process, in their order; more run them in a pool
+    of that many processes (at most one per item), which start them in their order and
+    keep what ``fn`` keeps between items (built models and NLPs). ``fn`` and the items
+    must pickle. A Ctrl-C, SIGTERM or error while waiting ends the workers at once (the
+    items under way give no result) and is raised. The pool of studies, Monte Carlo
+    runs and ``atvsteer reproduce``.
+    """
     if workers <= 1:
-        for t in todo:
-            store.add(runner(t))
-            tick()
-        return len(todo)
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_worker_init)
+        for k, item in enumerate(items):
+            yield k, fn(item)
+        return
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=_worker_init)
     try:
-        futures = [pool.submit(runner, t) for t in todo]
+        futures = {pool.submit(fn, item): k for k, item in enumerate(items)}
         for f in as_completed(futures):
-            store.add(f.result())
-            tick()
+            yield futures[f], f.result()
     except BaseException:
-        # a Ctrl-C, SIGTERM or failure here: the points under way leave no row; end the
-        # workers now rather than wait for their points to finish
+        # a Ctrl-C, SIGTERM or failure here: the items under way leave no result; end the
+        # workers now rather than wait for their items to finish
         for p in list(getattr(pool, "_processes", {}).values()):
             p.terminate()
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
-    return len(todo)
 
 
 def _worker_init() -> None:

@@ -5,7 +5,8 @@ Columns: ``key`` (the point's hash, :func:`~studies.design.point_key`; unique),
 ``scenario_hash`` (SHA-256 of the resolved scenario), ``status`` (``ok``, ``failed``: the
 run ended but did not succeed, ``error``: it raised), ``metrics`` (JSON),
 ``wall_time_s`` and ``error`` (the error text). Every row is committed as it arrives,
-so a killed study keeps what it finished and a rerun computes only the missing points.
+so a killed study keeps what it finished and a rerun computes only the missing points
+(and the ``error`` ones again).
 
 The keying rule: a task (a dict with ``key`` and, from a study file, the
 ``scenario_hash`` of its resolved scenario) is done when the store holds a row of its
@@ -56,6 +57,15 @@ def _current(stored_hash: str | None, task: dict) -> bool:
     return stored_hash is not None and task.get("scenario_hash", stored_hash) == stored_hash
 
 
+def _done(stored: tuple[str, str] | None, task: dict) -> bool:
+    """Whether a row of (scenario hash, status) ``stored`` is current and needs no rerun.
+
+    An ``error`` row (the run raised: a bug since fixed, a killed worker) is reported
+    until then, but a rerun tries its point again.
+    """
+    return stored is not None and stored[1] != "error" and _current(stored[0], task)
+
+
 class Store:
     """A study's SQLite database (created if missing)."""
 
@@ -84,8 +94,9 @@ class Store:
 
     def todo(self, tasks: list[dict]) -> list[dict]:
         """The tasks without a current row (see the keying rule in the module docstring)."""
-        have = dict(self.db.execute("SELECT key, scenario_hash FROM points"))
-        return [t for t in tasks if not _current(have.get(t["key"]), t)]
+        have = {k: (h, st) for k, h, st in self.db.execute(
+            "SELECT key, scenario_hash, status FROM points")}
+        return [t for t in tasks if not _done(have.get(t["key"]), t)]
 
     def add(self, row: dict) -> None:
         """Record one point; a row of the same key (a stale one) is replaced."""

@@ -120,8 +120,6 @@ def test_track_obeys_max_wall_time(tmp_path):
 def test_the_reproduce_pipeline_obeys_max_wall_time(tmp_path, monkeypatch):
     """reproduce's optimal-steering, comparison and co-design runs read [ocp] as the
     commands do (run here on copies of one case file each, with the cap added)."""
-    from tqdm import tqdm
-
     from atvsteer.scenarios import paper, reproduce
 
     cases = tmp_path / "cases"
@@ -144,17 +142,17 @@ def test_the_reproduce_pipeline_obeys_max_wall_time(tmp_path, monkeypatch):
                         lambda runs, vehicles, path, **kw: gifs.append((list(runs), kw)))
     out = tmp_path / "out"
     out.mkdir()
-    with tqdm(disable=True) as bar:
-        rows = reproduce._ocp_examples(out, bar)
-        cmps = reproduce._compare_examples(out, bar)
-        studies = reproduce._study_examples(out, bar)
-    assert rows[0]["solver_status"] == WALL
+    row, _ = reproduce.run_job((reproduce.Job("ocp", "ocp_lane_change_slip"), str(out)))
+    (cmp, _), _ = reproduce.run_job((reproduce.Job("compare", "compare_lane_change"),
+                                     str(out)))
+    codesign, _ = reproduce.run_job((reproduce.Job("studies", "codesign_split_bias"),
+                                     str(out)))
+    assert row["solver_status"] == WALL
     # the capped solve's last iterate is not passed off as the minimum
     [(labels, kw)] = gifs
     assert labels == ["not converged (last iterate) (re-simulated)"]
     assert kw["title"] == f"ocp_lane_change_slip: minimal slip not found ({WALL})"
-    cmp, _ = cmps["compare_lane_change"]
     solved = [r for r in cmp.rows if r["kind"] == "optimal" and r["status"] != "infeasible"]
     assert solved and all(WALL in r["reason"] for r in solved), solved
-    assert studies["codesign_split_bias"]["solver_status"] == WALL
+    assert codesign["solver_status"] == WALL
     assert read_toml(cases / "codesign_split_bias.toml")["ocp"]["max_wall_time"] == 0.001

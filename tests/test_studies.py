@@ -87,6 +87,11 @@ def test_a_point_that_raises_gets_its_row_with_the_error(tmp_path):
     store = Store(tmp_path / "x.sqlite")
     store.add(row)
     assert store.rows()[0]["error"] == row["error"]
+    # reported, but a rerun tries the point again (the cause may be fixed since); a
+    # point that ran and failed is done
+    assert store.todo([task]) == [task]
+    store.add({**row, "status": "failed"})
+    assert store.todo([task]) == []
 
 
 def test_study_command_writes_database_csv_and_figures(tmp_path, capsys):
