@@ -404,11 +404,12 @@ class ZohStepper:
                 model.cache[key] = ca.integrator("zoh", "collocation", dae, 0.0, grid,
                                                  _radau_options(1))
             else:
-                # the quadratures under IDAS's error control too: as accurate as the states
+                # the quadratures ride on the states' steps (not under IDAS's error
+                # control, which doubles the steps): on a soil optimum's replay they
+                # agree with error-controlled ones to 1e-10 relative, the tolerance
                 model.cache[key] = ca.integrator(
                     "zoh", "idas", self.code.dae if self.code.loaded else dae, 0.0, grid,
                     {"reltol": rtol, "abstol": atol, "max_num_steps": 100000,
-                     **({"quad_err_con": True} if quadrature is not None else {}),
                      **IDAS_QUIET})
         self.integ = model.cache[key]
         #: the quadratures of the last :meth:`step` over its interval (None without them)
@@ -440,8 +441,8 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
     """Simulate piecewise-constant inputs: ``inputs[k]`` held for ``durations[k]`` s.
 
     ``quadrature``: (names, ``q(y, p)``), integrands (per second) of the model outputs
-    ``y`` and parameters ``p``, integrated over the run by the integrator itself, under
-    its error control, into :attr:`SimResult.integrals` (accurate to the integrator's
+    ``y`` and parameters ``p``, integrated over the run by the integrator itself, along
+    its own steps, into :attr:`SimResult.integrals` (accurate to the integrator's
     tolerance, where a quadrature of the samples is accurate to the sampling's).
 
     With ``inputs_end`` the inputs of interval k ramp linearly from ``inputs[k]`` to

@@ -12,8 +12,10 @@ layout is declared once in :mod:`ocp.layouts` (:class:`LayoutSpec`, :func:`regis
 :func:`plan_and_track`), in the sampled-data loop of :func:`drive`; :mod:`ocp.mpc`
 steers by a receding-horizon optimum every sample (:func:`plan_and_mpc`) on a plant under
 a :class:`Disturbance`, and :mod:`ocp.robust` backs an optimal profile off its corridor
-edge (:func:`robust_profile`). Plots are in
-:mod:`ocp.plots` and :mod:`ocp.tracking_plots` (imported on demand).
+edge (:func:`robust_profile`). :mod:`ocp.mission` designs one vehicle for every task of
+a :class:`Mission` (:func:`solve_mission`: one NLP of every task's steering and the
+shared design; :func:`pareto`). Plots are in :mod:`ocp.plots`,
+:mod:`ocp.tracking_plots` and :mod:`ocp.mission_plots` (imported on demand).
 """
 
 from .baseline import PurePursuit, run_baseline, zeta_for_curvature
@@ -21,6 +23,7 @@ from .compare import METRICS, VARIANTS, Comparison, compare
 from .disturbance import Disturbance, Patch
 from .drive import Observation, drive
 from .layouts import LAYOUTS, Layout, LayoutSpec, Variable, layout_for, register
+from .mission import DesignVariable, Limit, Mission, MissionResult, Task, pareto, solve_mission
 from .mpc import MpcOptions, MpcResult, MpcRun, MpcSetup, plan_and_mpc, run_mpc
 from .options import SolveOptions
 from .path import (
@@ -53,6 +56,13 @@ from .tracking import (
 from .transcription import MultipleShooting
 
 __all__ = [
+    "DesignVariable",
+    "Limit",
+    "Mission",
+    "MissionResult",
+    "Task",
+    "pareto",
+    "solve_mission",
     "Disturbance",
     "Patch",
     "MpcOptions",

@@ -216,7 +216,7 @@ def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict
     """Objective terms of a time-domain run and its peaks.
 
     The integrals are the run's own (:attr:`~dynamics.simulate.SimResult.integrals`,
-    integrated by the integrator to its tolerance: every re-simulation and every run of
+    integrated by IDAS along its steps: every re-simulation and every run of
     :func:`~ocp.drive.drive`), else the trapezoid on its samples (a run read from a file).
 
     The terms use the integrands of the NLP (:func:`~ocp.problem.integrands`). Per unit

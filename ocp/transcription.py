@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
@@ -277,16 +278,7 @@ class Transcribed:
         parts = self.parameter_parts(P)
         W = ca.MX.sym("w", N * self.nb + self.nxo + self.nd)
         Xk, Uk, Vk, xN = self.variable_parts(W)
-        d = W[N * self.nb + self.nxo:] * ca.DM(self.d_scale) if self.nd else None
-        p_eff, ufix_eff = ca.reshape(parts["p"], npar, N), parts["ufix"]
-        if self.nd:  # co-design: these parameters and inputs are decision variables
-            pl, ul = ca.vertsplit(p_eff), ca.vertsplit(ufix_eff)
-            for j, (kind, name) in enumerate(self.design_targets):
-                if kind == "param":  # the same value on every interval
-                    pl[m.param_names.index(name)] = ca.repmat(d[j], 1, N)
-                else:
-                    ul[m.input_names.index(name)] = d[j]
-            p_eff, ufix_eff = ca.vertcat(*pl), ca.vertcat(*ul)
+        p_eff, ufix_eff = self.effective(W, P)
         kapm = ca.reshape(parts["kap"], self.npts, N)
         F = self.stage.map(N, "serial")
         hrow = ca.reshape(parts["h"], 1, N)
@@ -310,6 +302,61 @@ class Transcribed:
         f = f + self.regularisation(Uk, hrow, parts["reg"]) + self.extra_cost(W, hrow)
         self.nlp = {"x": W, "p": P, "f": f, "g": g}
         self._bounds()
+
+    def effective(self, W, P):
+        """The vehicle parameters (npar x N) and fixed inputs the NLP's intervals drive on.
+
+        The problem's, from the parameter vector ``P``, with the co-design variables of
+        the decision vector ``W`` in place of the parameters and inputs they design.
+        """
+        m, N = self.model, self.N
+        parts = self.parameter_parts(P)
+        p_eff = ca.reshape(parts["p"], len(m.param_names), N)
+        ufix_eff = parts["ufix"]
+        if self.nd:  # co-design: these parameters and inputs are decision variables
+            d = W[N * self.nb + self.nxo:] * ca.DM(self.d_scale)
+            pl, ul = ca.vertsplit(p_eff), ca.vertsplit(ufix_eff)
+            for j, (kind, name) in enumerate(self.design_targets):
+                if kind == "param":  # the same value on every interval
+                    pl[m.param_names.index(name)] = ca.repmat(d[j], 1, N)
+                else:
+                    ul[m.input_names.index(name)] = d[j]
+            p_eff, ufix_eff = ca.vertcat(*pl), ca.vertcat(*ul)
+        return p_eff, ufix_eff
+
+    def stage_values(self, values: Callable[[Callable, Callable], list], W, P):
+        """Quantities at every stage point of the NLP: a matrix (count, N * points).
+
+        ``values(get, par)`` returns expressions of the model outputs (``get(name)``)
+        and parameters (``par(name)``) at one stage point, as the objective's integrands
+        are written (for a mission's peak constraints: the steering torque, the
+        sprocket forces). Evaluated on the decision vector ``W`` and parameters ``P``.
+        """
+        m = self.model
+        uc = ca.SX.sym("u", self.nuc)
+        V = ca.SX.sym("V", self.nv)
+        p = ca.SX.sym("p", len(m.param_names))
+        ufix = ca.SX.sym("ufix", m.nu)
+        sc = ca.SX.sym("scale", self.nxo + self.nuc + self.npt)
+        us, ps = sc[self.nxo:self.nxo + self.nuc], sc[self.nxo + self.nuc:]
+        idx = {n: k for k, n in enumerate(m.output_names)}
+        cols = []
+        for q in range(self.npts):
+            blk = V[q * self.npt:(q + 1) * self.npt] * ps
+            X, z, w = blk[:self.nxo], blk[self.nxo:self.nxo + self.nz], blk[self.nxo + self.nz:]
+            st = {n: X[k] for k, n in enumerate(self.states)}
+            ctl = {n: (uc * us)[k] for k, n in enumerate(self.controls)}
+            u_full = ca.vertcat(*self.layout.model_inputs(m, ufix, st.__getitem__,
+                                                          ctl.__getitem__))
+            xm = ca.vertcat(*[st.get(n, 0) for n in m.state_names])
+            y = m.implicit(xm, z, w, u_full, p)[3]
+            cols.append(ca.vertcat(*values(lambda n, y=y: y[idx[n]],
+                                           lambda n: p[m.param_names.index(n)])))
+        fn = ca.Function("stage_values", [uc, V, p, ufix, sc], [ca.horzcat(*cols)])
+        _, Uk, Vk, _ = self.variable_parts(W)
+        p_eff, ufix_eff = self.effective(W, P)
+        out = fn.map(self.N, "serial")(Uk, Vk, p_eff, ufix_eff, ca.DM(self.stage_scale))
+        return out
 
     def parameter_parts(self, P) -> dict:
         """The NLP parameter vector ``P`` split into its named blocks (:attr:`p_layout`)."""

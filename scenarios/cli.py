@@ -74,6 +74,7 @@ def cmd_simulate(args) -> int:
 def _commands():
     """The sub-commands (imported here: they pull in the solver and plotting layers)."""
     from .cli_compare import cmd_compare
+    from .cli_design import cmd_design
     from .cli_linearize import cmd_linearize
     from .cli_mpc import cmd_mpc
     from .cli_optimize import cmd_optimize
@@ -86,7 +87,7 @@ def _commands():
     return {"simulate": cmd_simulate, "steady": cmd_steady, "optimize": cmd_optimize,
             "compare": cmd_compare, "study": cmd_study,
             "linearize": cmd_linearize, "track": cmd_track, "mpc": cmd_mpc,
-            "replay": cmd_replay,
+            "replay": cmd_replay, "design": cmd_design,
             "reproduce": cmd_reproduce}
 
 
@@ -123,6 +124,7 @@ EXAMPLES = {
              "--workers 2",
     "mpc": "atvsteer mpc scenarios/cases/mpc_lane_change.toml --out out/mpc",
     "replay": "atvsteer replay out/compare/articulated --out out/replay",
+    "design": "atvsteer design scenarios/cases/mission_duty.toml --out out/design",
     "reproduce": "atvsteer reproduce --out results",
 }
 
@@ -196,6 +198,17 @@ def build_parser() -> argparse.ArgumentParser:
              "every sample, on a disturbed plant")
     mp.add_argument("scenario", help="scenario TOML file with [path], [ocp] and [mpc]")
     mp.add_argument("--out", required=True, help="output directory")
+    dz = add("design", "one vehicle design for every task of a mission, with each task's "
+             "optimal steering")
+    dz.add_argument("scenario", metavar="mission", help="mission TOML file")
+    dz.add_argument("--out", required=True, help="output directory")
+    dz.add_argument("--method", choices=("joint", "decomposition"), default="joint",
+                    help="one NLP of every task and the design (default), or the design "
+                    "outside and each task's steering inside, on --workers or --dask")
+    dz.add_argument("--workers", type=_workers, default=1, metavar="N",
+                    help="worker processes of the decomposition's task solves (default 1)")
+    dz.add_argument("--dask", metavar="ADDRESS", default=None,
+                    help="the decomposition's task solves on a Dask scheduler (or 'local')")
     rl = add("replay", "play an optimal solution's controls back on its vehicle")
     rl.add_argument("folder", help="a folder of 'atvsteer optimize', or of one layout of "
                     "'atvsteer compare'")

@@ -21,7 +21,8 @@ import dataclasses
 
 from . import paper
 
-__all__ = ["CASES", "TUNING", "CHECK", "case_part", "robust_part", "closedloop_report",
+__all__ = ["CASES", "TUNING", "CHECK", "TRADE_SHARES", "case_plan", "case_part",
+           "robust_plan", "robust_check", "robust_trade", "robust_part", "closedloop_report",
            "sample_problems"]
 
 #: The closed-loop cases (scenario files).
@@ -64,49 +65,98 @@ def sample_problems(job, samples: int, seed: int) -> list:
     return out
 
 
-def case_part(out, name: str) -> str:
-    """Run one closed-loop case into ``out / "closedloop" / name``; its part of the report."""
-    from atvsteer.studies.robustness import STORE_NAME
-
-    from .track_run import load_track, run_track, write_track_tables
+def case_plan(name: str):
+    """A closed-loop case's plan and its Monte Carlo tasks: (job, TrackResult, tasks)."""
+    from .track_run import load_track, plan_samples
 
     job = load_track(paper.CASES / f"{name}.toml")
+    res, tasks = plan_samples(job)
+    return job, res, tasks
+
+
+def case_part(out, name: str, job, res, rows: list[dict]) -> str:
+    """A closed-loop case's tables into ``out / "closedloop" / name``; its report part.
+
+    ``job``, ``res``: :func:`case_plan`'s; ``rows``: its Monte Carlo samples' rows
+    (:func:`.track_run.run_samples`).
+    """
+    from .track_run import track_run_of, write_track_tables
+
+    run = track_run_of(job, res, rows)
     folder = out / "closedloop" / name
     folder.mkdir(parents=True, exist_ok=True)
-    run = run_track(job, folder, workers=1)
-    if (folder / STORE_NAME).exists():
-        (folder / STORE_NAME).unlink()  # a working file of the run, not a result
     if run.success:
         write_track_tables(folder, run, f"{name}: mu0 0.45 patch, mass +15 %, noise")
     return _case_report(name, run)
 
 
-def robust_part(out) -> str:
-    """The robust profile and its trade curve into ``out / "closedloop" / "robust"``."""
-    from atvsteer.ocp.robust import RobustOptions, robust_profile, trade_curve
-    from atvsteer.ocp.tracking_plots import plot_robust_trade
-
-    from .output import save_figure
-    from .track_run import load_track, write_csv
+def _robust_setting():
+    """The robust profile's case: (job, nominal problem, tuning samples, check samples)."""
+    from .track_run import load_track
 
     job = load_track(paper.CASES / f"{paper.TRACK_CASE}.toml")
     assert job.robustness is not None, f"{paper.TRACK_CASE}: [robustness] needed"
     seed = job.robustness.seed
-    tuning = sample_problems(job, TUNING, seed + 100)
-    check = sample_problems(job, CHECK, seed + 101)
     nominal = dataclasses.replace(job.plan, tolerance=job.truth.tolerance)
+    return (job, nominal, sample_problems(job, TUNING, seed + 100),
+            sample_problems(job, CHECK, seed + 101))
+
+
+def robust_plan():
+    """The robust profile tuned on :data:`TUNING` samples.
+
+    Its check on fresh samples is a job of its own (:func:`robust_check`).
+    """
+    from atvsteer.ocp.robust import RobustOptions, robust_profile
+
+    job, nominal, tuning, _ = _robust_setting()
+    return robust_profile(nominal, tuning, [], job.transcription, job.options,
+                          RobustOptions(), weights=job.weights)
+
+
+def robust_check(rob) -> float:
+    """The share of the :data:`CHECK` fresh samples the robust profile's LQR keeps inside."""
+    from atvsteer.dynamics.model import build_model
+    from atvsteer.ocp.robust import lqr_share
+
+    if rob.reference is None:
+        return float("nan")
+    _, nominal, _, check = _robust_setting()
+    inside, _, _ = lqr_share(rob.reference, check, build_model(nominal.vehicle))
+    return float(inside.mean())
+
+
+def robust_trade(rob, share: float) -> dict:
+    """One point of the trade curve: the plan at ``share`` times the robust back-off."""
+    from atvsteer.ocp.robust import trade_curve
+
+    job, nominal, _, check = _robust_setting()
+    return trade_curve(nominal, check, [share * rob.backoff_m], job.transcription,
+                       job.options, weights=job.weights)[0]
+
+
+def robust_part(out, rob, check_share: float, trade: list[dict]) -> str:
+    """The robust profile's files into ``out / "closedloop" / "robust"``; its report part.
+
+    ``rob``: :func:`robust_plan`'s; ``check_share``: :func:`robust_check`'s; ``trade``:
+    :func:`robust_trade`'s rows (:data:`TRADE_SHARES`).
+    """
+    from atvsteer.ocp.robust import RobustOptions
+    from atvsteer.ocp.tracking_plots import plot_robust_trade
+
+    from .output import save_figure
+    from .track_run import write_csv
+
     robust = RobustOptions()
-    rob = robust_profile(nominal, tuning, check, job.transcription, job.options, robust,
-                         weights=job.weights)
+    rob = dataclasses.replace(rob, check_in_corridor=check_share, check_samples=CHECK,
+                              success=bool(check_share >= robust.probability))
     rows = []
     if rob.reference is not None:
-        b = rob.backoff_m
-        rows = trade_curve(nominal, check, [f * b for f in TRADE_SHARES], job.transcription,
-                           job.options, weights=job.weights)
-        rows.append({"backoff_m": b, "margin": b / nominal.tolerance,
-                     "objective": rob.history[-1]["slip_J"],  # the robust plan's optimum
-                     "in_corridor": rob.check_in_corridor, "p95_max_abs_e_y_m": float("nan"),
-                     "robust": True})
+        nominal = _robust_setting()[1]
+        rows = [*trade, {"backoff_m": rob.backoff_m, "margin": rob.backoff_m /
+                         nominal.tolerance, "objective": rob.history[-1]["slip_J"],
+                         "in_corridor": rob.check_in_corridor,
+                         "p95_max_abs_e_y_m": float("nan"), "robust": True}]
         rows.sort(key=lambda r: r["backoff_m"])
         folder = out / "closedloop" / "robust"
         folder.mkdir(parents=True, exist_ok=True)
@@ -131,11 +181,13 @@ def closedloop_report(parts: list[str]) -> str:
          "`[mpc]`)", "",
          "Each case plans the minimal-slip optimum on the preset (mu0 = 0.7) and drives a "
          "plant that is 15 % heavier, crosses a patch of mu0 = 0.45 and is measured with "
-         "noise (sd 5 mm on e_y, 2 mrad on e_psi). The MPC solves the layout's spatial "
+         "noise (sd 5 mm on e_y, 2 mrad on e_psi). The MPC steers by the layout's spatial "
          "optimal control problem over the next two vehicle lengths (40 intervals) every "
-         "0.1 s, warm-started from its previous plan shifted, with a soft corridor at 90 % "
-         "of the half-width (`ocp/mpc.py`). The slip ratio is against the nominal optimum's "
-         "re-simulated slip on the plan model.", ""]
+         "0.1 s, in its real-time mode (`[mpc] mode = \"rti\"`: one exact-Hessian SQP "
+         "step per sample on the QP condensed to the controls, `ocp/rti.py`), from its "
+         "previous plan shifted, with a soft corridor at 90 % of the half-width "
+         "(`ocp/mpc.py`). The slip ratio is against the nominal optimum's re-simulated "
+         "slip on the plan model.", ""]
     return "\n".join(L) + "\n" + "".join(parts)
 
 

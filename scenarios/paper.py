@@ -42,6 +42,8 @@ CODESIGN_CASE = "codesign_split_bias"
 RESPONSE_CASES = {"articulated": "response_articulated", "coupled": "response_coupled",
                   "single": "response_single"}
 TRACK_CASE = "track_lane_change"
+#: The mission of reproduce's mission section (a mission file in ``cases/``).
+MISSION_CASE = "mission_duty"
 
 
 #: The three readings of the coupled vehicle's rear drive (docs/model.md section 6).

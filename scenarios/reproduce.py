@@ -1,10 +1,11 @@
 """``atvsteer reproduce --out results``: the paper's figures, every example and the report.
 
 The work is cut into *jobs* (:class:`Job`: a paper figure, an optimal-steering case, a
-comparison, a study, a soil sweep, a closed-loop case, ...), each a deterministic
-function of its inputs that writes its own files into the staging folder and returns
-what its section's report needs. The jobs run on every core through the studies'
-process pool (:func:`atvsteer.studies.runner.pool_map`), longest first, or one after
+comparison, a study, a soil sweep, a Monte Carlo chunk, ...), each a deterministic
+function of its inputs (and of the returns of the jobs it needs: a chunk needs its
+plan) that writes its own files into the staging folder and returns what its section's
+report needs. The jobs run on every core through the studies' process pool
+(:func:`atvsteer.studies.runner.pool_graph`), the longest chains first, or one after
 another in this process with ``workers=1``: the files are the same to the last byte
 either way (a test checks it), since no job reads another's state and the report is
 assembled afterwards, in a fixed order, from the jobs' returns.
@@ -51,11 +52,15 @@ class Job:
         Its name within the section (a case file's name, ``fig06``, ...).
     quick : bool
         Whether it runs with ``--quick`` (at its quick settings).
+    after : tuple of str
+        Keys of the jobs it needs (their returns are its inputs: a Monte Carlo chunk
+        needs its plan).
     """
 
     section: str
     name: str
     quick: bool = False
+    after: tuple[str, ...] = ()
 
     @property
     def key(self) -> str:
@@ -98,7 +103,7 @@ class Section:
 SECTIONS = (Section("paper", ""), Section("ocp", "ocp"), Section("compare", "compare"),
             Section("studies", "studies"), Section("response", "response"),
             Section("tracking", "tracking"), Section("closedloop", "closedloop"),
-            Section("soil", "soil"))
+            Section("soil", "soil"), Section("mission", "mission"))
 
 
 def section_names() -> tuple[str, ...]:
@@ -113,13 +118,50 @@ def _section(name: str) -> Section:
 _FIGURES = ("fig06", "fig07_08", "fig10", "fig11", "fig12")
 
 
+#: Monte Carlo samples per job (a case's samples run in chunks of this many, in parallel).
+CHUNK = 50
+#: The closed-loop cases' chunks (their samples run the MPC, several seconds each).
+CLOSED_LOOP_CHUNK = 10
+
+
+def _chunks(case: str, size: int, quick: bool) -> int:
+    """How many sample chunks a tracking case file's Monte Carlo makes."""
+    from .loader import read_toml
+    from .paper import CASES
+
+    samples = QUICK_SAMPLES if quick else read_toml(CASES / f"{case}.toml")["robustness"][
+        "samples"]
+    return -(-samples // size)
+
+
+def _monte_carlo(section: str, case: str, size: int, quick: bool) -> list[Job]:
+    """A tracking case as jobs: its plan, then its sample chunks after it."""
+    plan = Job(section, f"{case}/plan", quick)
+    return [plan, *(Job(section, f"{case}/samples/{k}", quick, (plan.key,))
+                    for k in range(_chunks(case, size, quick)))]
+
+
 def jobs_of(section: str, quick: bool = False) -> list[Job]:
-    """The jobs of a section (``quick``: those of ``--quick`` only)."""
+    """The jobs of a section (``quick``: those of ``--quick`` only), each after its needs."""
     from . import closedloop, paper, soil
 
+    if quick and section not in ("paper", "response", "tracking"):
+        return []
     if section == "paper":
-        names = [*_FIGURES, "sensitivity"]
-    elif section == "ocp":
+        return [Job(section, n, quick) for n in _FIGURES] + (
+            [] if quick else [Job(section, "sensitivity")])
+    if section == "tracking":
+        return _monte_carlo(section, paper.TRACK_CASE, CHUNK, quick)
+    if section == "closedloop":
+        jobs = [j for case in closedloop.CASES
+                for j in _monte_carlo(section, case, CLOSED_LOOP_CHUNK, False)]
+        rob = Job(section, "robust/plan")
+        return [*jobs, rob, Job(section, "robust/check", after=(rob.key,)),
+                *(Job(section, f"robust/trade/{k}", after=(rob.key,))
+                  for k in range(len(closedloop.TRADE_SHARES)))]
+    if section == "mission":  # the design and its check study side by side
+        return [Job(section, "design"), Job(section, "study")]
+    if section == "ocp":
         names = list(paper.OCP_CASES)
     elif section == "compare":
         names = list(paper.COMPARE_CASES)
@@ -127,26 +169,78 @@ def jobs_of(section: str, quick: bool = False) -> list[Job]:
         names = [*paper.STUDY_CASES, paper.CODESIGN_CASE]
     elif section == "response":
         names = ["layouts"]
-    elif section == "tracking":
-        names = [paper.TRACK_CASE]
-    elif section == "closedloop":
-        names = [*closedloop.CASES, "robust"]
     elif section == "soil":
         names = ["steady", "validation", soil.SOIL_STUDY]
         names += [f"mobility/{p}/{s}" for p in soil.STEADY_SWEEPS for s in soil.SOILS]
         names += [f"compare/{t}/{s}" for t in soil.TASKS for s in soil.SOILS]
     else:
         raise ValueError(f"section {section!r}: allowed are {', '.join(section_names())}")
-    quick_sections = {"paper": set(_FIGURES), "response": {"layouts"},
-                      "tracking": {paper.TRACK_CASE}}
-    jobs = [Job(section, n, quick and n in quick_sections.get(section, ())) for n in names]
-    return [j for j in jobs if j.quick] if quick else jobs
+    return [Job(section, n, quick) for n in names]
 
 
-#: Measured cost of each job, seconds (one job at a time on a 2-core machine, a warm
-#: compile cache; ``python benchmarks/bench_reproduce.py`` measures them): the order the
-#: pool takes them in (longest first) and the time left. A job missing here counts 10 s.
-COSTS: dict[str, float] = {}
+#: Measured cost of each job, seconds (its wall time in its worker, two workers on a
+#: 2-core machine, an empty compile cache; ``python benchmarks/bench_reproduce.py``
+#: measures them): the order the pool takes them in and the time left. A job missing
+#: here counts 10 s.
+COSTS: dict[str, float] = {
+    "mission/design": 451.9,
+    "soil/compare/soil_tight_turn/snow": 215.1,
+    "mission/study": 206.1,
+    "compare/compare_turn90": 158.3,
+    "closedloop/robust/plan": 115.0,
+    "closedloop/closedloop_turn90/samples/0": 90.0,
+    "closedloop/robust/trade/2": 76.9,
+    "closedloop/closedloop_lane_change/samples/0": 74.8,
+    "compare/compare_uturn": 67.9,
+    "closedloop/closedloop_turn90/samples/1": 66.6,
+    "closedloop/robust/trade/3": 54.7,
+    "soil/study_split_bias_snow": 52.0,
+    "tracking/track_lane_change/samples/0": 51.6,
+    "tracking/track_lane_change/samples/3": 51.1,
+    "tracking/track_lane_change/samples/2": 49.6,
+    "tracking/track_lane_change/samples/1": 48.6,
+    "closedloop/robust/trade/0": 47.9,
+    "closedloop/closedloop_lane_change/samples/1": 46.2,
+    "closedloop/robust/trade/1": 45.7,
+    "studies/study_split_bias": 44.8,
+    "paper/sensitivity": 43.8,
+    "closedloop/robust/check": 43.6,
+    "response/layouts": 25.3,
+    "paper/fig10": 22.0,
+    "studies/codesign_split_bias": 16.2,
+    "soil/steady": 13.7,
+    "closedloop/closedloop_turn90/plan": 11.3,
+    "studies/study_joint_position": 10.9,
+    "closedloop/closedloop_lane_change/plan": 10.8,
+    "soil/compare/soil_tight_turn/clayey_soil": 10.5,
+    "soil/compare/soil_turn90/dry_sand": 10.5,
+    "soil/compare/soil_tight_turn/dry_sand": 10.4,
+    "tracking/track_lane_change/plan": 10.1,
+    "ocp/ocp_lane_change_torque": 9.8,
+    "ocp/ocp_lane_change_slip": 8.7,
+    "soil/compare/soil_turn90/clayey_soil": 8.4,
+    "ocp/ocp_lane_change_ice": 8.3,
+    "soil/compare/soil_lane_change/clayey_soil": 8.3,
+    "soil/mobility/full_size/snow": 8.1,
+    "soil/compare/soil_lane_change/dry_sand": 8.1,
+    "paper/fig06": 7.6,
+    "ocp/ocp_turn90_slip": 7.6,
+    "soil/mobility/full_size/clayey_soil": 7.5,
+    "soil/compare/soil_lane_change/snow": 7.5,
+    "compare/compare_lane_change": 7.4,
+    "soil/compare/soil_turn90/snow": 7.3,
+    "ocp/ocp_turn90_torque": 7.2,
+    "soil/mobility/full_size/dry_sand": 7.2,
+    "ocp/ocp_uturn_torque": 6.9,
+    "soil/mobility/scale_model/dry_sand": 6.9,
+    "ocp/ocp_uturn_slip": 6.7,
+    "soil/mobility/scale_model/snow": 6.6,
+    "soil/mobility/scale_model/clayey_soil": 6.3,
+    "paper/fig07_08": 2.3,
+    "soil/validation": 1.1,
+    "paper/fig12": 0.4,
+    "paper/fig11": 0.3,
+}
 
 
 def _cost(job: Job) -> float:
@@ -155,18 +249,19 @@ def _cost(job: Job) -> float:
 
 # --- the jobs ---------------------------------------------------------------------------
 
-def run_job(item: tuple[Job, str]) -> tuple[Any, float]:
+def run_job(item: tuple[Job, str], inputs: list | None = None) -> tuple[Any, float]:
     """Run one job into the staging folder; return (what its report needs, seconds).
 
-    ``item`` is (job, staging folder): picklable, for the pool.
+    ``item`` is (job, staging folder), ``inputs`` the returns of the jobs it needs
+    (:attr:`Job.after`, in order): picklable, for the pool.
     """
     job, stage = item
     t0 = time.perf_counter()
-    data = _RUNNERS[job.section](job, Path(stage))
+    data = _RUNNERS[job.section](job, Path(stage), [d for d, _ in inputs or []])
     return data, time.perf_counter() - t0
 
 
-def _paper_job(job: Job, stage: Path):
+def _paper_job(job: Job, stage: Path, inputs: list):
     from . import paper
 
     if job.name == "sensitivity":
@@ -174,7 +269,7 @@ def _paper_job(job: Job, stage: Path):
     return getattr(paper, job.name)()
 
 
-def _ocp_job(job: Job, stage: Path) -> dict:
+def _ocp_job(job: Job, stage: Path, inputs: list) -> dict:
     """One optimal-steering acceptance scenario: path figures, GIF and its table row."""
     from atvsteer.dynamics.animation import save_animation
     from atvsteer.ocp.plots import plot_ocp_controls, plot_ocp_path, solution_label
@@ -220,7 +315,7 @@ def _ocp_job(job: Job, stage: Path) -> dict:
             "baseline_time_s": sm["baseline"]["time"]}
 
 
-def _compare_job(job: Job, stage: Path):
+def _compare_job(job: Job, stage: Path, inputs: list):
     """Every layout steered optimally on one task (``compare/<case>/``)."""
     from . import paper
     from .compare_run import run_comparison, write_comparison
@@ -232,7 +327,7 @@ def _compare_job(job: Job, stage: Path):
     return run.comparison, run.problems
 
 
-def _study_job(job: Job, stage: Path):
+def _study_job(job: Job, stage: Path, inputs: list):
     """A shipped design study (``studies/<case>/``), or the co-design's summary."""
     from . import paper
     from .loader import load_scenario
@@ -249,7 +344,7 @@ def _study_job(job: Job, stage: Path):
     return study, res["rows"]  # run's working file
 
 
-def _response_job(job: Job, stage: Path) -> str:
+def _response_job(job: Job, stage: Path, inputs: list) -> str:
     """Steering response of the three layouts at full size (``response/``); its block."""
     from atvsteer.dynamics.response_plots import plot_layout_gains
 
@@ -269,46 +364,49 @@ def _response_job(job: Job, stage: Path) -> str:
     return report.response_report(done)  # python-control's models do not pickle
 
 
-def _tracking_job(job: Job, stage: Path) -> str:
-    """The lane change tracked on a slipperier terrain, and its Monte Carlo; its block.
+def _tracking_job(job: Job, stage: Path, inputs: list):
+    """The lane change tracked on a slipperier terrain: its plan, or a chunk of samples.
 
-    The run and the tables of ``atvsteer track`` (:func:`.track_run.run_track`,
-    :func:`.track_run.write_track_tables`); the command's other files (time series,
-    gains, the planning solve, ``summary.json``) hold wall times and paths, so that a
-    rerun would not give the same files, and are left out of ``results/``.
+    ``track_lane_change/plan``: the plan and the Monte Carlo tasks
+    (:func:`.track_run.plan_samples`); ``.../samples/k``: the k-th :data:`CHUNK` of them
+    (with ``--quick``, :data:`QUICK_SAMPLES` in all). The section's block writes the
+    tables (``atvsteer track``'s :func:`.track_run.write_track_tables`).
     """
-    from atvsteer.studies.robustness import STORE_NAME
+    from . import paper
+    from .track_run import load_track, plan_samples, run_samples
 
-    from . import paper, report
-    from .track_run import load_track, run_track, write_track_tables
-
-    tj = load_track(paper.CASES / f"{paper.TRACK_CASE}.toml")
-    if job.quick:
-        tj = dataclasses.replace(tj, samples=tj.samples[:QUICK_SAMPLES],
-                                 points=tj.points[:QUICK_SAMPLES])
-    folder = stage / "tracking"
-    folder.mkdir(parents=True, exist_ok=True)
-    run = run_track(tj, folder, workers=1)
-    if (folder / STORE_NAME).exists():
-        (folder / STORE_NAME).unlink()  # a working file of the run, not a result
-    if run.success:
-        write_track_tables(folder, run, f"{paper.TRACK_CASE}: mu0 = "
-                           f"{tj.truth.vehicle.terrain.mu0:g} (planned at "
-                           f"{tj.plan.vehicle.terrain.mu0:g})")
-    return report.tracking_report({"job": tj, "result": run.result, "rows": run.rows,
-                                   "summary": run.summary})
+    case, _, part = job.name.partition("/")
+    if part == "plan":
+        tj = load_track(paper.CASES / f"{case}.toml")
+        if job.quick:
+            tj = dataclasses.replace(tj, samples=tj.samples[:QUICK_SAMPLES],
+                                     points=tj.points[:QUICK_SAMPLES])
+        res, tasks = plan_samples(tj)
+        return tj, res, tasks
+    k = int(part.rsplit("/", 1)[1])
+    return run_samples(inputs[0][2][k * CHUNK:(k + 1) * CHUNK])
 
 
-def _closedloop_job(job: Job, stage: Path) -> str:
-    """A closed-loop case or the robust profile (``closedloop/``); its part of the block."""
+def _closedloop_job(job: Job, stage: Path, inputs: list):
+    """A closed-loop case's plan or sample chunk, or a piece of the robust profile."""
     from . import closedloop
+    from .track_run import run_samples
 
-    if job.name == "robust":
-        return closedloop.robust_part(stage)
-    return closedloop.case_part(stage, job.name)
+    case, _, part = job.name.partition("/")
+    if case == "robust":
+        if part == "plan":
+            return closedloop.robust_plan()
+        if part == "check":
+            return closedloop.robust_check(inputs[0])
+        return closedloop.robust_trade(inputs[0], closedloop.TRADE_SHARES[int(
+            part.rsplit("/", 1)[1])])
+    if part == "plan":
+        return closedloop.case_plan(case)
+    k = int(part.rsplit("/", 1)[1])
+    return run_samples(inputs[0][2][k * CLOSED_LOOP_CHUNK:(k + 1) * CLOSED_LOOP_CHUNK])
 
 
-def _soil_job(job: Job, stage: Path):
+def _soil_job(job: Job, stage: Path, inputs: list):
     """A piece of the soft-ground section (``soil/``, :mod:`.soil`)."""
     from . import paper, soil
 
@@ -340,10 +438,21 @@ def _soil_job(job: Job, stage: Path):
     return study, res["rows"]
 
 
-_RUNNERS: dict[str, Callable[[Job, Path], Any]] = {
+def _mission_job(job: Job, stage: Path, inputs: list):
+    """The mission's design (optimum, starting design, front) or its check study."""
+    from . import paper
+    from .mission_run import check_study, load_mission, run_design
+
+    mj = load_mission(paper.CASES / f"{paper.MISSION_CASE}.toml")
+    if job.name == "study":
+        return check_study(mj)
+    return run_design(mj, study=False)
+
+
+_RUNNERS: dict[str, Callable[[Job, Path, list], Any]] = {
     "paper": _paper_job, "ocp": _ocp_job, "compare": _compare_job, "studies": _study_job,
     "response": _response_job, "tracking": _tracking_job, "closedloop": _closedloop_job,
-    "soil": _soil_job}
+    "soil": _soil_job, "mission": _mission_job}
 
 
 # --- the report blocks ------------------------------------------------------------------
@@ -425,11 +534,54 @@ def _studies_block(out: Path, got: dict, quick: bool) -> str:
                                 [*paper.STUDY_CASES, paper.CODESIGN_CASE]})
 
 
+def _samples(got: dict, section: str, case: str) -> list[dict]:
+    """Every chunk's rows of a case's Monte Carlo."""
+    prefix = f"{section}/{case}/samples/"
+    return [r for k, v in got.items() if k.startswith(prefix) for r in v]
+
+
 def _closedloop_block(out: Path, got: dict, quick: bool) -> str:
     from . import closedloop
 
-    return closedloop.closedloop_report([got[f"closedloop/{n}"] for n in
-                                         [*closedloop.CASES, "robust"]])
+    parts = []
+    for case in closedloop.CASES:
+        job, res, _ = got[f"closedloop/{case}/plan"]
+        parts.append(closedloop.case_part(out, case, job, res,
+                                          _samples(got, "closedloop", case)))
+    trade = [got[f"closedloop/robust/trade/{k}"] for k in range(len(closedloop.TRADE_SHARES))]
+    parts.append(closedloop.robust_part(out, got["closedloop/robust/plan"],
+                                        got["closedloop/robust/check"], trade))
+    return closedloop.closedloop_report(parts)
+
+
+def _tracking_block(out: Path, got: dict, quick: bool) -> str:
+    from . import paper, report
+    from .track_run import track_run_of, write_track_tables
+
+    tj, res, _ = got[f"tracking/{paper.TRACK_CASE}/plan"]
+    run = track_run_of(tj, res, _samples(got, "tracking", paper.TRACK_CASE))
+    folder = out / "tracking"
+    folder.mkdir(parents=True, exist_ok=True)
+    if run.success:
+        write_track_tables(folder, run, f"{paper.TRACK_CASE}: mu0 = "
+                           f"{tj.truth.vehicle.terrain.mu0:g} (planned at "
+                           f"{tj.plan.vehicle.terrain.mu0:g})")
+    return report.tracking_report({"job": tj, "result": run.result, "rows": run.rows,
+                                   "summary": run.summary})
+
+
+def _mission_block(out: Path, got: dict, quick: bool) -> str:
+    """The mission's files (``atvsteer design``'s writer) and its part of the report."""
+    from . import paper
+    from .mission_run import design_report, write_design
+
+    run = dataclasses.replace(got["mission/design"], study=got["mission/study"])
+    write_design(out / "mission", run, timings=False)
+    return ("\n## Mission design (`atvsteer design`)\n\n"
+            f"`scenarios/cases/{paper.MISSION_CASE}.toml`, written by the command's own "
+            "writer into `mission/` (each task's folder replays with `atvsteer replay`). "
+            "The starting design is the paper's Table 1 vehicle.\n\n"
+            + design_report(run, "mission"))
 
 
 def _soil_block(out: Path, got: dict, quick: bool) -> str:
@@ -451,9 +603,8 @@ def _soil_block(out: Path, got: dict, quick: bool) -> str:
 _BLOCKS: dict[str, Callable[[Path, dict, bool], str]] = {
     "paper": _paper_block, "ocp": _ocp_block, "compare": _compare_block,
     "studies": _studies_block, "response": lambda out, got, q: got["response/layouts"],
-    "tracking": lambda out, got, q: next(v for k, v in got.items() if k.startswith(
-        "tracking/")),
-    "closedloop": _closedloop_block, "soil": _soil_block}
+    "tracking": _tracking_block,
+    "closedloop": _closedloop_block, "soil": _soil_block, "mission": _mission_block}
 
 
 def _marked(name: str, text: str) -> str:
@@ -467,6 +618,28 @@ def _blocks_of(readme: str) -> dict[str, str]:
 
 
 # --- the run ----------------------------------------------------------------------------
+
+def _schedule(jobs: list[Job]) -> list[int]:
+    """The order the pool takes the jobs in: by the longest chain of costs each starts.
+
+    A job's rank is its cost plus the largest rank of the jobs that need it (a plan
+    before its Monte Carlo chunks, and before the long jobs that do not wait); every job
+    then comes after the jobs it needs. Ties keep the jobs' own order.
+    """
+    keys = {j.key: k for k, j in enumerate(jobs)}
+    users: dict[int, list[int]] = {k: [] for k in range(len(jobs))}
+    for k, j in enumerate(jobs):
+        for a in j.after:
+            users[keys[a]].append(k)
+    rank: dict[int, float] = {}
+
+    def rank_of(k: int) -> float:
+        if k not in rank:
+            rank[k] = _cost(jobs[k]) + max((rank_of(u) for u in users[k]), default=0.0)
+        return rank[k]
+
+    return sorted(range(len(jobs)), key=lambda k: -rank_of(k))
+
 
 def reproduce(out_dir, quick: bool = False, only: str | None = None,
               workers: int | None = None,
@@ -499,7 +672,7 @@ def reproduce(out_dir, quick: bool = False, only: str | None = None,
         ``only`` names no section, or ``out_dir`` holds no earlier reproduction to
         update (one line).
     """
-    from atvsteer.studies.runner import pool_map
+    from atvsteer.studies.runner import pool_graph
 
     from . import paper
 
@@ -524,7 +697,7 @@ def reproduce(out_dir, quick: bool = False, only: str | None = None,
     needed = {k for s in sections for k in s.needs()}
     jobs += [j for s in SECTIONS for j in jobs_of(s.name)
              if j.key in needed and j.key not in {i.key for i in jobs}]
-    order = sorted(range(len(jobs)), key=lambda k: -_cost(jobs[k]))  # longest first
+    order = _schedule(jobs)
     n = workers if workers is not None else len(os.sched_getaffinity(0))
     n = max(1, min(n, len(jobs)))
     total = sum(_cost(j) for j in jobs)
@@ -533,10 +706,17 @@ def reproduce(out_dir, quick: bool = False, only: str | None = None,
     got: dict[str, Any] = {}
     with staged_output(out, owns=owns) as stage:
         todo = [(jobs[k], str(stage)) for k in order]
-        done, finished = 0.0, set()
+        place = {j.key: k for k, (j, _) in enumerate(todo)}
+        after = [[place[a] for a in j.after] for j, _ in todo]
+        done, finished = 0.0, set[int]()
+
+        def running() -> list[str]:  # what pool_graph has started: the first ready ones
+            return [todo[k][0].key for k in range(len(todo)) if k not in finished
+                    and set(after[k]) <= finished][:n]
+
         if progress is not None:
-            progress(0.0, total, [j.key for j, _ in todo[:n]])
-        for idx, (data, seconds) in pool_map(run_job, todo, n):
+            progress(0.0, total, running())
+        for idx, (data, seconds) in pool_graph(run_job, todo, after, n):
             job = todo[idx][0]
             got[job.key] = data
             if timings is not None:
@@ -544,8 +724,7 @@ def reproduce(out_dir, quick: bool = False, only: str | None = None,
             finished.add(idx)
             done += _cost(job)
             if progress is not None:
-                running = [todo[k][0].key for k in range(len(todo)) if k not in finished][:n]
-                progress(done, total, running)
+                progress(done, total, running())
         blocks = dict(old)
         for s in sections:
             blocks[s.name] = _marked(s.name, _BLOCKS[s.name](stage, got, quick))
@@ -561,12 +740,14 @@ def cmd_reproduce(args) -> int:
     from .console import progress_bar
 
     only = getattr(args, "only", None)
-    bar = progress_bar(total=1.0, desc="reproduce", leave=False, smoothing=0.0,
-                       bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed} elapsed, "
-                       "{remaining} left{postfix}")
+    bars: list = []  # made at the first progress, after the input is checked
 
     def progress(done: float, total: float, running: list[str]) -> None:
-        bar.total = total
+        if not bars:
+            bars.append(progress_bar(total=total, desc="reproduce", leave=False,
+                                     smoothing=0.0, bar_format="{desc}: {percentage:3.0f}%|"
+                                     "{bar}| {elapsed} elapsed, {remaining} left{postfix}"))
+        bar = bars[0]
         bar.update(done - bar.n)  # the rate, and so the time left, of the costs done
         bar.set_postfix_str(", ".join(running)[:60])
 
@@ -574,7 +755,8 @@ def cmd_reproduce(args) -> int:
         claims = reproduce(args.out, quick=getattr(args, "quick", False), only=only,
                            workers=getattr(args, "workers", None), progress=progress)
     finally:
-        bar.close()
+        for bar in bars:
+            bar.close()
     if only not in (None, "paper"):
         print(f"wrote {args.out}: section {only} remade (its files and its part of README.md)")
         return 0

@@ -49,7 +49,8 @@ from .ocp_run import problem_from_scenario, refuse_ground
 
 __all__ = ["TrackSpec", "RobustnessSpec", "TrackJob", "load_track", "robustness_tasks",
            "plan_job", "save_track_figures", "ROBUSTNESS_METRICS", "TRACK_COLUMNS", "track_table",
-           "summarise", "write_csv", "TrackRun", "run_track", "write_track_tables"]
+           "summarise", "write_csv", "TrackRun", "run_track", "write_track_tables",
+           "plan_samples", "run_samples", "track_run_of"]
 
 _W: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(LqrWeights)}
 Weight = Annotated[float, Strict(), Field(gt=0, le=1e6, allow_inf_nan=False)]
@@ -268,6 +269,37 @@ def run_track(job: TrackJob, store_dir, workers: int = 1, dask: str | None = Non
             rows = run_robustness(tasks, store_dir, run_point, workers=workers,
                                   progress=sample_progress, client=client)
             summary = summarise(rows, job.truth.tolerance, strategies_of(job))
+    return TrackRun(job, res, rows, summary)
+
+
+def plan_samples(job: TrackJob, progress=None):
+    """The plan of a tracking job and its Monte Carlo tasks: (TrackResult, tasks).
+
+    The first half of :func:`run_track`, for a caller that runs the tasks itself
+    (``reproduce``, in chunks on its pool): the tasks pickle; no tasks without
+    ``[robustness]`` or when the plan failed.
+    """
+    res = plan_job(job, progress=progress)
+    ok = res.reference is not None and job.robustness is not None
+    return res, robustness_tasks(job, res) if ok else []
+
+
+def run_samples(tasks: list[dict]) -> list[dict]:
+    """Run Monte Carlo tasks in this process (the point runner); their rows.
+
+    As a store gives them back (:func:`~atvsteer.studies.store.as_stored`).
+    """
+    from atvsteer.studies.store import as_stored
+
+    from .points import run_point
+
+    return [as_stored(run_point(t)) for t in tasks]
+
+
+def track_run_of(job: TrackJob, res, rows: list[dict]) -> TrackRun:
+    """A :class:`TrackRun` from a plan and its samples' rows (in any order)."""
+    rows = sorted(rows, key=lambda r: r["idx"])
+    summary = summarise(rows, job.truth.tolerance, strategies_of(job)) if rows else []
     return TrackRun(job, res, rows, summary)
 
 

@@ -6,16 +6,18 @@ resumes) through a point runner it is given, in a local process pool, or on a Da
 distributed cluster (:func:`run_study_dask`); figures are in :mod:`studies.plots`
 (imported on demand). :class:`MonteCarlo` samples uncertain parameters as factors on
 their nominal values; :func:`run_robustness` runs tracking samples through the same
-store and runners. This room knows no scenario file: the study files, the tasks made
-from them and the point runner are :mod:`atvsteer.scenarios.study_run` and
-:mod:`atvsteer.scenarios.points`.
+store and runners. :func:`solve_decomposed` optimises a mission's design outside and
+each task's steering inside, its task solves on the same pools. This room knows no
+scenario file: the study files, the tasks made from them and the point runner are
+:mod:`atvsteer.scenarios.study_run` and :mod:`atvsteer.scenarios.points`.
 """
 
 from .design import DESIGN_KINDS, Design, apply_point, point_key
 from .errors import StudyError
+from .mission import solve_decomposed
 from .montecarlo import GROUPS, MonteCarlo
 from .robustness import run_robustness
-from .runner import pool_map, run_study, run_study_dask
+from .runner import pool_graph, pool_map, run_study, run_study_dask
 from .store import Store
 
 __all__ = [
@@ -28,7 +30,9 @@ __all__ = [
     "StudyError",
     "apply_point",
     "point_key",
+    "pool_graph",
     "pool_map",
+    "solve_decomposed",
     "run_study",
     "run_study_dask",
 ]

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 
     from .store import Store
 
-__all__ = ["run_study", "run_study_dask", "connect", "dask_client", "pool_map"]
+__all__ = ["run_study", "run_study_dask", "connect", "dask_client", "pool_map", "pool_graph"]
 
 
 def run_study(tasks: list[dict], store: Store, runner: Callable[[dict], dict],
@@ -71,6 +71,58 @@ def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int = 1
     except BaseException:
         # a Ctrl-C, SIGTERM or failure here: the items under way leave no result; end the
         # workers now rather than wait for their items to finish
+        for p in list(getattr(pool, "_processes", {}).values()):
+            p.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def pool_graph(fn: Callable[[Any, list], Any], items: Sequence[Any],
+               after: Sequence[Sequence[int]], workers: int = 1
+               ) -> Iterator[tuple[int, Any]]:
+    """``(index, fn(item, inputs))`` for items that depend on others, as they finish.
+
+    ``after[k]`` lists the items item k needs; ``inputs`` is their results, in that
+    order. Items are started in their order as soon as what they need is done: with
+    one worker in this process, one after another; with more, at most that many at a
+    time in a pool of processes (so that an item that becomes ready is not queued behind
+    others, and an order by cost is kept). Errors, Ctrl-C and SIGTERM as for
+    :func:`pool_map`. The order of ``items`` must let every item's needs come first.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    need = [list(a) for a in after]
+    done: dict[int, Any] = {}
+    waiting = list(range(len(items)))
+
+    def ready() -> list[int]:
+        return [k for k in waiting if set(need[k]) <= done.keys()]
+
+    if workers <= 1:
+        while waiting:
+            if not ready():
+                raise ValueError("pool_graph: items wait for each other (a cycle)")
+            k = ready()[0]
+            waiting.remove(k)
+            done[k] = fn(items[k], [done[j] for j in need[k]])
+            yield k, done[k]
+        return
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=_worker_init)
+    running: dict = {}
+    try:
+        while waiting or running:
+            for k in ready()[:max(0, workers - len(running))]:
+                waiting.remove(k)
+                running[pool.submit(fn, items[k], [done[j] for j in need[k]])] = k
+            if not running:
+                raise ValueError("pool_graph: items wait for each other (a cycle)")
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in finished:
+                k = running.pop(f)
+                done[k] = f.result()
+                yield k, done[k]
+    except BaseException:
         for p in list(getattr(pool, "_processes", {}).values()):
             p.terminate()
         pool.shutdown(wait=True, cancel_futures=True)

@@ -28,7 +28,7 @@ from atvsteer.dynamics.io import write_rows
 
 from .errors import StudyError
 
-__all__ = ["Store"]
+__all__ = ["Store", "as_stored"]
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS points (
@@ -50,6 +50,16 @@ def _json(obj) -> str:
             return None
         return v
     return json.dumps({k: clean(v) for k, v in obj.items()}, sort_keys=True)
+
+
+def as_stored(row: dict) -> dict:
+    """``row`` as :meth:`Store.rows` gives it back.
+
+    Non-finite metrics become None (NaN where they are read): for rows made without a
+    store, so that both read the same.
+    """
+    return {**row, "point": json.loads(_json(row["point"])),
+            "metrics": json.loads(_json(row["metrics"]))}
 
 
 def _current(stored_hash: str | None, task: dict) -> bool:

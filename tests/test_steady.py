@@ -104,3 +104,42 @@ def test_steady_turn_beyond_the_hitch_limit_is_marked():
     assert pt.status == "hitch_limit"
     ok = SteadySolver(m, 0.2).sweep([1.5])[0]
     assert abs(ok.x[6]) < lim and ok.status == "ok"
+
+
+def _snow_coupled():
+    from atvsteer.dynamics import build_model, vehicle_from_preset
+
+    return build_model(vehicle_from_preset("scale_model", "coupled",
+                                           terrain={"preset": "snow"}))
+
+
+def test_the_tightest_turn_is_the_minimum_between_the_samples():
+    """The coupled scale model on snow: sampled at eps 1.1, 1.2, 1.3 (the last bogs down),
+    the search refines to the minimum a dense continuation (0.001 steps) finds: R = 13.69 m
+    at eps 1.169, where the samples alone give 14.49 m at 1.2."""
+    sv = SteadySolver(_snow_coupled(), 0.2)
+    reach = sv.tightest([1.1, 1.2, 1.3])
+    dense = np.arange(1.14, 1.20, 0.001)
+    pts = sv.sweep(dense)
+    R = np.array([abs(p.outputs["turn_radius_front"]) for p in pts])
+    assert all(p.status == "ok" for p in pts)
+    assert reach.refined and reach.status == "ok"
+    assert reach.radius <= R.min() + 1e-6  # no worse than the dense scan
+    assert reach.radius == pytest.approx(R.min(), rel=1e-4)
+    assert reach.steer == pytest.approx(dense[R.argmin()], abs=1.5e-3)
+    assert reach.radius < 14.0  # below the best sample, 14.49 m at 1.2
+
+
+def test_the_edge_is_the_last_steady_turn_before_bogging_down():
+    """Steered tighter than its tightest turn the coupled vehicle turns wider until, between
+    eps 1.25 and 1.26, it has no steady turn (it bogs down); the edge found by bisection
+    lies there, its turn wider than at 1.25."""
+    sv = SteadySolver(_snow_coupled(), 0.2)
+    p125, p13 = sv.sweep([1.25, 1.3])
+    assert p125.status == "ok" and p13.status == "immobile"
+    last = sv.edge(1.25, 1.3, p125)
+    assert last.status in ("ok", "unstable") and 1.25 < last.input < 1.26
+    dense = sv.sweep(np.arange(1.25, 1.2605, 0.001))
+    ok = [p.input for p in dense if p.status in ("ok", "unstable")]
+    assert last.input == pytest.approx(max(ok), abs=1.5e-3)
+    assert abs(last.outputs["turn_radius_front"]) > abs(p125.outputs["turn_radius_front"])
