@@ -69,11 +69,7 @@ def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int = 1
         for f in as_completed(futures):
             yield futures[f], f.result()
     except BaseException:
-        # a Ctrl-C, SIGTERM or failure here: the items under way leave no result; end the
-        # workers now rather than wait for their items to finish
-        for p in list(getattr(pool, "_processes", {}).values()):
-            p.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+        _abort(pool)
         raise
     pool.shutdown(wait=True)
 
@@ -123,11 +119,19 @@ def pool_graph(fn: Callable[[Any, list], Any], items: Sequence[Any],
                 done[k] = f.result()
                 yield k, done[k]
     except BaseException:
-        for p in list(getattr(pool, "_processes", {}).values()):
-            p.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+        _abort(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def _abort(pool: ProcessPoolExecutor) -> None:
+    """End a pool's workers now (a Ctrl-C, SIGTERM or failure in the parent).
+
+    The items under way leave no result; the workers are ended rather than waited for.
+    """
+    for p in list(getattr(pool, "_processes", {}).values()):
+        p.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _worker_init() -> None:
