@@ -75,7 +75,7 @@ def _quadratic_optimum(points: np.ndarray, values: np.ndarray, lo, hi) -> np.nda
 
     coef, *_ = np.linalg.lstsq(feats(z), values, rcond=None)
     best = z[np.argmin(values)]
-    res = minimize(lambda x: float(feats(x) @ coef), best, bounds=[(0, 1)] * n)
+    res = minimize(lambda x: float((feats(x) @ coef)[0]), best, bounds=[(0, 1)] * n)
     return res.x
 
 
