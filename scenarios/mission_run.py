@@ -190,7 +190,8 @@ def load_mission(path) -> MissionJob:
         Task,
         task_keys,
     )
-    from atvsteer.ocp.problem import design_target
+    from atvsteer.ocp.problem import design_target, vehicle_with
+    from atvsteer.ocp.transcription import _design_value
 
     from .ocp_run import problem_from_scenario
 
@@ -246,8 +247,6 @@ def load_mission(path) -> MissionJob:
                 except ValueError as err:
                     why = str(err).removeprefix(f"design.{key}: ")
                 raise ScenarioError(f"{where}: no task's vehicle has it ({why})")
-            from atvsteer.ocp.transcription import _design_value
-
             start = v.start if v.start is not None else _design_value(
                 owner.problem.vehicle, key)
             vals = (v.min, v.max, start)
@@ -273,8 +272,6 @@ def load_mission(path) -> MissionJob:
         for key in task_keys(task, mission.design):
             dv = mission.variable(key)
             try:
-                from atvsteer.ocp.problem import vehicle_with
-
                 for value in (dv.lower, dv.upper, dv.start):  # type: ignore[union-attr]
                     vehicle_with(task.problem.vehicle, {key: value})
             except ValueError as err:
