@@ -1,6 +1,7 @@
 """Plane-motion models of articulated, coupled and single tracked vehicles.
 
-Parameters and presets (:mod:`dynamics.params`), the symbolic model
+The vehicle's structure (:mod:`dynamics.structure`: its units, joints and drives),
+parameters and presets (:mod:`dynamics.params`), the symbolic model
 (:mod:`dynamics.model`), input programs (:mod:`dynamics.programs`), the simulator
 (:mod:`dynamics.simulate`), steady turning (:mod:`dynamics.steady`), the linearised
 steering response (:mod:`dynamics.linear`, :mod:`dynamics.response`; python-control is
@@ -33,8 +34,13 @@ from .programs import Program, constant, ramp_hold, track_ramp
 from .response import ResponseSweep, response_sweep
 from .simulate import SimResult, initial_state, simulate, simulate_zoh, summary
 from .steady import SteadyPoint, SteadySolver, kinematic_radius, track_speeds
+from .structure import STRUCTURES, JointSpec, Structure, structure_of
 
 __all__ = [
+    "STRUCTURES",
+    "JointSpec",
+    "Structure",
+    "structure_of",
     "ASSUMED",
     "PRESETS",
     "STATE_NAMES",

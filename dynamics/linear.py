@@ -50,6 +50,7 @@ from .pathframe import body_states, frenet_rates, path_frame_rates
 from .programs import constant
 from .simulate import simulate
 from .steady import SteadySolver
+from .structure import STRUCTURES, structure_of
 
 if TYPE_CHECKING:
     from control import StateSpace, TransferFunction
@@ -60,7 +61,7 @@ __all__ = ["frenet_rates", "OperatingPoint", "operating_point", "linearize", "mo
            "default_step"]
 
 #: The steering input of each layout (see the module docstring).
-STEERING_INPUT = {"articulated": "steer_rate", "coupled": "dv", "single": "dv"}
+STEERING_INPUT = {name: "steer_rate" if s.servo else "dv" for name, s in STRUCTURES.items()}
 
 #: Outputs of :func:`linearize` by default (the per-unit ones for every unit).
 DEFAULT_OUTPUTS = ("yaw_rate_front", "ay_front", "e_y", "e_psi", "zeta", "F_front_left",
@@ -117,7 +118,7 @@ def operating_point(model: Model, speed: float, steer: float | None = None,
     ValueError
         If no steady solution was found.
     """
-    straight = 0.0 if model.vehicle.layout == "articulated" else 1.0
+    straight = 0.0 if structure_of(model.vehicle.layout).servo else 1.0
     steer = straight if steer is None else float(steer)
     sv = solver or SteadySolver(model, speed, vehicle=vehicle)
     if not math.isclose(sv.speed, speed, rel_tol=0, abs_tol=1e-12):
@@ -204,7 +205,7 @@ def linearize(model: Model, op: OperatingPoint, vehicle: Vehicle | None = None,
     A, B, C, D = _matrices(model, op, vehicle, outputs)
     states, outs = _names(model, outputs)
     inputs = list(model.input_names)
-    if model.vehicle.layout != "articulated":
+    if not structure_of(model.vehicle.layout).servo:
         i_l, i_r = inputs.index("vt_left"), inputs.index("vt_right")
         bdv = (B[:, i_r] - B[:, i_l]) / 2
         ddv = (D[:, i_r] - D[:, i_l]) / 2
@@ -272,7 +273,7 @@ def steering_tf(sys: StateSpace, output: str, layout: str,
                          C[:, keep], sub.D)
     G = control.ss2tf(sub)
     scale = max(1.0, float(np.max(np.abs(sys.A))))
-    if layout == "articulated":
+    if structure_of(layout).servo:
         if tau is None:
             raise ValueError("articulated: give the servo time constant tau (s)")
         G, inp, tol = G * control.tf([tau, 1.0, 0.0], [1.0]), "zeta", 1e-7 * scale
@@ -296,7 +297,7 @@ def steady_gain(sys: StateSpace, output: str, layout: str) -> float:
     names = list(sys.state_labels)
     k_out = list(sys.output_labels).index(output)
     q = [names.index(n) for n in ("vx", "vy", "r")]
-    if layout == "articulated":
+    if structure_of(layout).servo:
         # d(vx, vy, r)/dt = A_qq dq + A_qz dzeta = 0 with zeta_rate = 0 and no input
         iz = names.index("zeta")
         try:
@@ -321,7 +322,7 @@ def step_inputs(model: Model, op: OperatingPoint, size: float) -> np.ndarray:
     """
     u = op.u.copy()
     names = model.input_names
-    if model.vehicle.layout == "articulated":
+    if structure_of(model.vehicle.layout).servo:
         u[names.index("steer_rate")] += size
     else:
         u[names.index("vt_left")] -= size / 2
@@ -448,4 +449,4 @@ def default_step(model: Model, speed: float) -> float:
     Articulated: 0.001 rad/s of commanded articulation rate (0.29 deg of articulation
     after 5 s); skid steering: dv = 0.002 V0 (track speed ratio 1.002).
     """
-    return 0.001 if model.vehicle.layout == "articulated" else 0.002 * speed
+    return 0.001 if structure_of(model.vehicle.layout).servo else 0.002 * speed

@@ -24,6 +24,7 @@ import numpy as np
 
 from . import terrain as soil_law
 from .params import Vehicle
+from .structure import structure_of
 
 __all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES", "state_names_of",
            "bias_input", "bias_unit", "TRACK_SPEED_INPUTS", "DRIVETRAIN_TOLERANCE"]
@@ -55,7 +56,7 @@ def bias_unit(name: str) -> str | None:
 
 def state_names_of(layout: str) -> tuple[str, ...]:
     """The model's state names of vehicle layout ``layout`` (the joint's with two units)."""
-    return STATE_NAMES if layout != "single" else STATE_NAMES[:6]
+    return STATE_NAMES if structure_of(layout).jointed else STATE_NAMES[:6]
 
 
 _UNIT_KEYS = ("contact_length", "tread", "mass", "cg_height", "yaw_inertia",
@@ -252,7 +253,7 @@ def _rot(a):
 
 def _input_names(v: Vehicle) -> tuple[str, ...]:
     names = []
-    if v.layout == "articulated":
+    if structure_of(v.layout).servo:
         names.append("steer_rate")
     drives = [v.unit(u).drive for u in v.units]
     if "differential" in drives:
@@ -284,7 +285,7 @@ def _alg_names(v: Vehicle) -> tuple[str, ...]:
 
 def _param_names(v: Vehicle) -> tuple[str, ...]:
     names = [f"{u}.{k}" for u in v.units for k in _unit_keys(v)]
-    if v.layout != "single":
+    if structure_of(v.layout).jointed:
         names += [f"joint.{k}" for k in _JOINT_KEYS]
     names += [f"terrain.{k}" for k in _terrain_keys(v)]
     names += [f"smoothing.{k}" for k in _SMOOTH_KEYS]
@@ -433,7 +434,7 @@ def build_model(vehicle: Vehicle) -> Model:
     track speeds V0 + d (front) and V0 - d (rear), so their sum is 2 V0.
     """
     v = vehicle
-    two = v.layout != "single"
+    two = structure_of(v.layout).jointed
     state_names = state_names_of(v.layout)
     nx = len(state_names)
     input_names = _input_names(v)
@@ -496,7 +497,7 @@ def build_model(vehicle: Vehicle) -> Model:
         Ff = ca.vertcat(w[3], w[4])  # joint force on the front unit, front frame
         Fr = -(Rz @ Ff)  # on the rear unit, rear frame
         force = {"front": (Ff[0], Ff[1]), "rear": (Fr[0], Fr[1])}
-        if v.layout == "articulated":
+        if structure_of(v.layout).servo:
             M = w[5]
             tau = Pn["joint.servo_time_constant"]
             servo_cmd = _stop_limited(U["steer_rate"], zeta, Pn["joint.articulation_limit"], tau)
@@ -540,7 +541,7 @@ def build_model(vehicle: Vehicle) -> Model:
     Gf, Lf = unitp["front"]["mass"] * g, unitp["front"]["contact_length"]
     w_scale = [g, g, g / Lf]
     if two:
-        w_scale += [Gf, Gf, Gf * Lf if v.layout == "articulated" else g / lf]
+        w_scale += [Gf, Gf, Gf * Lf if structure_of(v.layout).servo else g / lf]
     w_scale = ca.vertcat(*w_scale)
     A = ca.jacobian(res / res_scale, w) * ca.repmat(w_scale.T, nw, 1)
     b = -ca.substitute(res / res_scale, w, ca.DM.zeros(nw))
@@ -639,7 +640,7 @@ def build_model(vehicle: Vehicle) -> Model:
         resist_power += f["resist_power"]
     if two:
         outs["zeta"], outs["zeta_rate"], outs["zeta_acc"] = zeta, zd, zdd
-        if v.layout == "articulated":
+        if structure_of(v.layout).servo:
             # the rate command the servo follows (differs from u near the joint stop)
             outs["steer_rate_servo"] = servo_cmd
         outs["joint_fx"], outs["joint_fy"] = force["front"]
@@ -672,7 +673,7 @@ def build_model(vehicle: Vehicle) -> Model:
     w_names = ["ax_front", "ay_front", "yaw_acc_front"]
     if two:
         w_names += ["joint_fx", "joint_fy",
-                    "joint_torque" if v.layout == "articulated" else "zeta_acc"]
+                    "joint_torque" if structure_of(v.layout).servo else "zeta_acc"]
 
     # Kinematic (no-slip) guess of the algebraic unknowns.
     guess = []

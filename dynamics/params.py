@@ -13,6 +13,8 @@ from typing import Annotated, Literal, cast
 
 from pydantic import ConfigDict, Strict
 
+from .structure import DRIVES, STRUCTURES, Structure, structure_of
+
 __all__ = [
     "UnitParams",
     "JointParams",
@@ -40,8 +42,7 @@ TerrainModel = Literal["friction", "soil"]
 #: The track-ground laws (docs/model.md sections 3 and 3a).
 TERRAIN_MODELS: tuple[str, ...] = ("friction", "soil")
 
-LAYOUTS: tuple[str, ...] = ("articulated", "coupled", "single")
-DRIVES: tuple[str, ...] = ("differential", "tracks", "free")
+LAYOUTS: tuple[str, ...] = tuple(STRUCTURES)
 _STRICT = ConfigDict(extra="forbid")
 
 
@@ -401,11 +402,11 @@ class Vehicle:
     torque_split: float = 0.5
 
     def __post_init__(self):
-        two = self.layout != "single"
+        two = structure_of(self.layout).jointed
         if two and (self.rear is None or self.joint is None):
             raise ValueError(f"layout {self.layout!r} needs [rear] and [joint]")
         if not two and (self.rear is not None or self.joint is not None):
-            raise ValueError("layout 'single' takes no [rear] or [joint]")
+            raise ValueError(f"layout {self.layout!r} takes no [rear] or [joint]")
         if not 0.0 < self.torque_split < 1.0:
             raise ValueError(f"torque_split = {self.torque_split!r} must lie in (0, 1)")
         if self.inter_unit == "split":
@@ -422,6 +423,11 @@ class Vehicle:
             if ff >= w:
                 raise ValueError(f"{u}.internal_friction = {ff:g} N must be below the unit's "
                                  f"weight m g = {w:g} N")
+
+    @property
+    def structure(self) -> Structure:
+        """The vehicle's structure: its units, joints and their kinds (:mod:`.structure`)."""
+        return structure_of(self.layout)
 
     @property
     def units(self) -> tuple[str, ...]:
@@ -452,9 +458,8 @@ class Vehicle:
         return sum(self.weight(u) for u in self.units)
 
 
-#: The units of each layout.
-UNITS: dict[str, tuple[str, ...]] = {"articulated": ("front", "rear"),
-                                     "coupled": ("front", "rear"), "single": ("front",)}
+#: The units of each layout (its structure's).
+UNITS: dict[str, tuple[str, ...]] = {n: s.units for n, s in STRUCTURES.items()}
 
 
 # --- presets (docs/model.md section 8) ---------------------------------------------------
@@ -488,12 +493,8 @@ ASSUMED: tuple[str, ...] = (
     "terrain.slip_constant", "terrain.rolling_resistance",
 )
 
-#: Default drive per layout and unit (docs/model.md section 6).
-DEFAULT_DRIVE: dict[str, dict[str, str]] = {
-    "articulated": {"front": "differential", "rear": "differential"},
-    "coupled": {"front": "tracks", "rear": "free"},
-    "single": {"front": "tracks"},
-}
+#: Default drive per layout and unit (docs/model.md section 6; its structure's).
+DEFAULT_DRIVE: dict[str, dict[str, str]] = {n: s.default_drive for n, s in STRUCTURES.items()}
 
 
 def preset_sections(preset: str, layout: str) -> dict[str, dict]:
@@ -520,7 +521,7 @@ def preset_sections(preset: str, layout: str) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for unit in DEFAULT_DRIVE[layout]:
         out[unit] = dict(data["unit"], drive=DEFAULT_DRIVE[layout][unit])
-    if layout != "single":
+    if structure_of(layout).jointed:
         out["joint"] = dict(data["joint"])
     out["terrain"] = dict(data["terrain"])
     out["smoothing"] = {}

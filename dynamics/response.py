@@ -33,6 +33,7 @@ from .linear import (
 from .model import Model
 from .params import Vehicle
 from .steady import SteadySolver
+from .structure import structure_of
 
 __all__ = ["ResponsePoint", "ResponseSweep", "response_sweep", "GAIN_OUTPUTS"]
 
@@ -177,16 +178,16 @@ def response_sweep(model: Model, speeds: Sequence[float] | np.ndarray,
     """
     v = model.vehicle if vehicle is None else vehicle
     layout = v.layout
-    straight = 0.0 if layout == "articulated" else 1.0
+    straight = 0.0 if structure_of(layout).servo else 1.0
     steers = [straight] if steers is None else list(steers)
     omega = np.logspace(-2, 2, 200) if omega is None else np.asarray(omega, float)
-    tau = v.hinge.servo_time_constant if layout == "articulated" else None
+    tau = v.hinge.servo_time_constant if structure_of(layout).servo else None
     points = []
     for V in speeds:
         sv = SteadySolver(model, V, vehicle=v)
         for st in steers:
             check()
-            steer = float(math.degrees(st) if layout == "articulated" else st)
+            steer = float(math.degrees(st) if structure_of(layout).servo else st)
             row: dict[str, Any] = {"speed_m_s": float(V), "steer": steer}
             try:
                 op = operating_point(model, V, st, vehicle=v, solver=sv)
@@ -219,5 +220,5 @@ def response_sweep(model: Model, speeds: Sequence[float] | np.ndarray,
             points.append(ResponsePoint(op, poles, row, bode, step, sys, tfs))
             if progress:
                 progress()
-    return ResponseSweep(layout, steering_input(layout) if layout != "articulated"
+    return ResponseSweep(layout, steering_input(layout) if not structure_of(layout).servo
                          else "zeta", points)

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from .plots import subplots
+from .structure import structure_of
 
 __all__ = ["plot_pole_map", "plot_bode", "plot_step", "plot_gains", "plot_layout_gains"]
 
@@ -25,7 +26,7 @@ _UNIT_OUT = {"yaw_rate_front": "1/s", "ay_front": "m/s^2", "e_y": "m"}
 
 
 def _steer_text(sweep, steer: float) -> str:
-    return f"zeta {steer:g} deg" if sweep.layout == "articulated" else f"eps {steer:g}"
+    return f"zeta {steer:g} deg" if structure_of(sweep.layout).servo else f"eps {steer:g}"
 
 
 def _solved(sweep):
@@ -135,7 +136,7 @@ def plot_step(sweep, outputs=("yaw_rate_front", "ay_front", "e_y"), limit: int =
     axes[-1].set_xlabel("Time (s)")
     if pts:
         axes[0].legend(fontsize=7)
-        unit = "steer_rate (rad/s)" if sweep.layout == "articulated" else "dv (m/s)"
+        unit = "steer_rate (rad/s)" if structure_of(sweep.layout).servo else "dv (m/s)"
         axes[0].set_title(title or f"Step of {unit}: change from the steady motion",
                           fontsize=10)
     return fig
@@ -166,7 +167,7 @@ def plot_gains(sweep, title: str = "", against: str = "speed", ax=None):
     axes[2].set_ylabel("largest real part\nof a pole (1/s)")
     axes[2].axhline(0, color="0.3", lw=0.8)
     axes[2].set_xlabel("Mean track speed V0 (m/s)" if by_speed else (
-        "Steady articulation angle zeta (deg)" if sweep.layout == "articulated"
+        "Steady articulation angle zeta (deg)" if structure_of(sweep.layout).servo
         else "Steady track speed ratio eps"))
     for a in axes:
         a.grid(True, alpha=0.3)

@@ -32,6 +32,8 @@ import numpy as np
 from .interrupt import check, interruptible
 from .mobility import IMMOBILE_SLIP
 from .model import Model, bias_unit
+from .steering import steering_of
+from .structure import structure_of
 
 if TYPE_CHECKING:
     from control import StateSpace
@@ -158,7 +160,7 @@ class SteadySolver:
         self.p = model.p_value(self.vehicle) if p is None else np.asarray(p, float)
         self.layout = model.vehicle.layout
         nz = model.nz
-        free_zeta = self.layout == "coupled"
+        free_zeta = structure_of(self.layout).free
         nw = 3 + nz + (1 if free_zeta else 0)
         w = ca.SX.sym("w", nw)
         s = ca.SX.sym("s")  # zeta (articulated) or eps (coupled, single)
@@ -193,10 +195,10 @@ class SteadySolver:
             u[names.index("vt_right")] = v2
         u = ca.vertcat(*u)
         vx, vy, r = w[0], w[1], w[2]
-        if self.layout == "articulated":
+        if structure_of(self.layout).servo:
             x = ca.vertcat(0, 0, 0, vx, vy, r, s, 0)
             z = w[3:]
-        elif self.layout == "coupled":
+        elif structure_of(self.layout).free:
             x = ca.vertcat(0, 0, 0, vx, vy, r, w[3], 0)
             z = w[4:]
         else:
@@ -208,7 +210,7 @@ class SteadySolver:
         """Kinematic (no-slip) first guess of the unknowns for input ``value``."""
         m, V = self.model, self.speed
         v = self.vehicle
-        if self.layout == "articulated":
+        if structure_of(self.layout).servo:
             zeta = value
             if abs(zeta) < 1e-9:
                 r = 0.0
@@ -218,8 +220,8 @@ class SteadySolver:
         else:
             v1, v2 = track_speeds(V, value)
             r = (v2 - v1) / v.front.tread
-            x = np.array([0, 0, 0, V, 0, r] + ([0, 0] if self.layout == "coupled" else []))
-            if self.layout == "coupled" and abs(r) > 1e-12:
+            x = np.array([0, 0, 0, V, 0, r] + ([0, 0] if structure_of(self.layout).free else []))
+            if structure_of(self.layout).free and abs(r) > 1e-12:
                 R = V / r
                 lf, lr = v.hinge.front_to_joint, v.hinge.joint_to_rear
                 phi = math.atan2(lf, R)
@@ -228,7 +230,7 @@ class SteadySolver:
                     x[6] = -(math.atan2(lf, -R) + math.asin(lr / math.hypot(R, lf)))
         u = np.array(self._parts(np.zeros(self._nw), value)[2]).ravel()
         z = np.array(m.z_guess(x, u, self.p)).ravel()
-        w = [x[3], x[4], x[5]] + ([x[6]] if self.layout == "coupled" else []) + list(z)
+        w = [x[3], x[4], x[5]] + ([x[6]] if structure_of(self.layout).free else []) + list(z)
         return np.array(w, float)
 
     def _solve(self, value, w0):
@@ -277,7 +279,7 @@ class SteadySolver:
         """
         w0 = self.guess(value)
         starts = [w0]
-        if self.layout == "coupled":
+        if structure_of(self.layout).free:
             for a in angles:
                 w = w0.copy()
                 w[3] = a
@@ -341,7 +343,7 @@ class SteadySolver:
                     best, k_best, w_best = reach(pt, val), k, self._w_of(pt)
         if k_best < 0:
             return best
-        straight = 0.0 if self.layout == "articulated" else 1.0
+        straight = 0.0 if structure_of(self.layout).servo else 1.0
         a = values[k_best - 1] if k_best > 0 else straight
         k_hi = min(k_best + 1, len(values) - 1)
         while True:
@@ -404,12 +406,12 @@ class SteadySolver:
     #: Small, because the coupled vehicle with a skid-steered rear has a nearly neutral
     #: hitch angle and several steady turns close together: with steps of 0.02 Newton
     #: lands on one or another of them depending on round-off.
-    MAX_STEP = {"articulated": math.radians(0.5), "coupled": 0.002, "single": 0.002}
+    MAX_STEP = {"articulation": math.radians(0.5), "skid": 0.002}  # by SteeringKind.name
 
     @classmethod
     def continuation_steps(cls, layout: str, a: float, b: float) -> int:
         """Steps of a continuation walk from input ``a`` to ``b`` (before any retry)."""
-        return max(1, math.ceil(abs(b - a) / cls.MAX_STEP[layout]))
+        return max(1, math.ceil(abs(b - a) / cls.MAX_STEP[steering_of(layout).name]))
 
     def _continue(self, a, b, w):
         """Walk from input a (solution w) to b in steps no larger than MAX_STEP.
@@ -476,7 +478,7 @@ class SteadySolver:
         """State and input matrices of :meth:`linearize` (numpy arrays)."""
         m = self.model
         keep = [3, 4, 5] + ([6, 7] if m.nx == 8 else [])
-        if self.layout == "articulated":
+        if structure_of(self.layout).servo:
             # zeta is held by the steering servo: its mode is neutral by design (a
             # perturbed angle is just another steady turn), so only its rate is kept
             keep = [3, 4, 5, 7]
@@ -503,7 +505,7 @@ class SteadySolver:
         Solves the steady equations together with |v| = R r for (vx, vy, r, z, zeta)
         with CasADi's Newton rootfinder, from the steady turn at the kinematic angle.
         """
-        if self.layout != "articulated":
+        if not structure_of(self.layout).servo:
             raise ValueError("zeta_for_radius needs an articulated model")
         v = self.vehicle
         lf, lr = v.hinge.front_to_joint, v.hinge.joint_to_rear
@@ -539,7 +541,7 @@ class SteadySolver:
         """
         out = []
         prev_w, prev_v = None, None
-        straight = 0.0 if self.layout == "articulated" else 1.0
+        straight = 0.0 if structure_of(self.layout).servo else 1.0
         w_s, _, ok_s = self._solve(straight, self.guess(straight))
         for val in values:
             if prev_w is None:
@@ -588,5 +590,5 @@ class SteadySolver:
 
     def _w_of(self, pt: SteadyPoint) -> np.ndarray:
         x = pt.x
-        return np.array([x[3], x[4], x[5]] + ([x[6]] if self.layout == "coupled" else [])
+        return np.array([x[3], x[4], x[5]] + ([x[6]] if structure_of(self.layout).free else [])
                         + list(pt.z))

@@ -19,6 +19,7 @@ import dataclasses
 import math
 
 from .programs import ramp_hold, track_ramp
+from .structure import STRUCTURES
 
 __all__ = ["SteeringKind", "ARTICULATION", "SKID", "STEERING", "steering_of"]
 
@@ -87,8 +88,8 @@ ARTICULATION = SteeringKind("articulation", "zeta", 0.0, "deg", ("rate", "hold")
                             "per rad")
 SKID = SteeringKind("skid", "eps", 1.0, "", ("ratio", "rise_time"), False, "per m/s")
 
-#: The steering of each vehicle layout.
-STEERING = {"articulated": ARTICULATION, "coupled": SKID, "single": SKID}
+#: The steering of each vehicle layout: by its articulation where a joint is a servo.
+STEERING = {name: ARTICULATION if s.servo else SKID for name, s in STRUCTURES.items()}
 
 
 def steering_of(layout: str) -> SteeringKind:

@@ -39,7 +39,14 @@ from .solver import RESIM_LIMIT, OcpResult, solve
 from .transcription import MultipleShooting
 
 __all__ = ["Comparison", "compare", "METRICS", "SOIL_METRICS", "metrics_for", "VARIANTS",
-           "steady_reach", "SteadyReach"]
+           "steady_reach", "SteadyReach", "CLAIMED_WINNER", "SINGLE_UNIT"]
+
+#: The layout the paper concludes is best (Watanabe & Kitano 1986: the articulated
+#: vehicle steers with the least slip): the claim the comparisons test, named once.
+CLAIMED_WINNER = "articulated"
+
+#: The one-unit vehicle the comparisons and the mobility tables measure others against.
+SINGLE_UNIT = "single"
 
 #: The layout variants a comparison knows: name -> (layout, rear drive or None).
 VARIANTS = {"articulated": ("articulated", None), "single": ("single", None),

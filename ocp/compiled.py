@@ -19,8 +19,12 @@ values, scales or the number of intervals: a second run of any scenario of the s
 structure, and every worker of a study, loads it instead of compiling it. Where no C
 compiler is found the NLP is solved uncompiled and the summary says so.
 
-Scope: IPOPT without co-design (static design variables couple every interval; the
-compiled path refuses them and the solver falls back to the uncompiled NLP).
+Co-design (static variables appended after x_N, ``Transcribed.design``): the stage
+function then takes the designed parameters and inputs as one more input ``d``
+(physical values, :func:`design_stage`), its derivatives are taken with respect to
+(x0, u, V, d), and the assembly adds each interval's ``d`` columns to the Jacobian, its
+(z, d) and (d, d) blocks to the Hessian and sums the (d, d) blocks over the intervals.
+The design targets are part of the structure (and of the cache key). Scope: IPOPT.
 """
 
 from __future__ import annotations
@@ -45,8 +49,9 @@ from atvsteer.dynamics.codegen import (
     write_source,
 )
 
-__all__ = ["CompiledStage", "compiled_stage", "cache_dir", "find_compiler", "nlp_options",
-           "structure_key", "upgrade", "CACHE_ENV", "OPT_LEVEL", "QUICK_LEVEL"]
+__all__ = ["CompiledStage", "compiled_stage", "cache_dir", "design_stage", "find_compiler",
+           "nlp_options", "stage_derivatives", "structure_key", "upgrade", "CACHE_ENV",
+           "OPT_LEVEL", "QUICK_LEVEL"]
 
 #: File-name prefix of the stage libraries in the cache.
 PREFIX = "stage"
@@ -81,19 +86,46 @@ class CompiledStage:
     level: str = ""
 
 
+def design_stage(T) -> ca.Function:
+    """``T``'s stage function with its co-design targets as one more input ``d``.
+
+    ``stage(x0, u, V, h, kap, p, ufix, scale, d)``: ``d`` (``T.nd``, physical units)
+    takes the place of the parameters and inputs ``T.design_targets`` names, as
+    :meth:`~ocp.transcription.Transcribed.effective` puts them on every interval.
+    ``T.stage`` itself without co-design variables.
+    """
+    st = T.stage
+    if not T.nd:
+        return st
+    m = T.model
+    args = [ca.SX.sym(st.name_in(i), st.sparsity_in(i)) for i in range(st.n_in())]
+    d = ca.SX.sym("d", T.nd)
+    pl, ul = ca.vertsplit(args[5]), ca.vertsplit(args[6])
+    for j, (kind, name) in enumerate(T.design_targets):
+        if kind == "param":
+            pl[m.param_names.index(name)] = d[j]
+        else:
+            ul[m.input_names.index(name)] = d[j]
+    out = st(*args[:5], ca.vertcat(*pl), ca.vertcat(*ul), args[7])
+    return ca.Function("stage_design", [*args, d], out,
+                       [st.name_in(i) for i in range(st.n_in())] + ["d"],
+                       [st.name_out(i) for i in range(st.n_out())])
+
+
 def stage_derivatives(T) -> ca.Function:
     """The SX function of one interval's outputs and derivatives (see module docstring).
 
-    Inputs: the stage function's, then ``wt`` (weights of the objective terms), and the
-    multipliers of ``xnext``, ``eq`` and ``ineq``. Outputs: the stage outputs, the
-    gradient of ``wt . terms`` with respect to the block (x0, u, V), the Jacobian of
+    Inputs: the stage function's (:func:`design_stage`: with ``d`` last under
+    co-design), then ``wt`` (weights of the objective terms), and the multipliers of
+    ``xnext``, ``eq`` and ``ineq``. Outputs: the stage outputs, the gradient of
+    ``wt . terms`` with respect to the block (x0, u, V[, d]), the Jacobian of
     (xnext, eq, ineq) with respect to it, and the upper triangle of the Hessian of
     ``wt . terms + lam_x . xnext + lam_eq . eq + lam_ineq . ineq``.
     """
-    st = T.stage
+    st = design_stage(T)
     args = [ca.SX.sym(st.name_in(i), st.sparsity_in(i)) for i in range(st.n_in())]
     eq, ineq, xnext, terms = st(*args)
-    z = ca.vertcat(args[0], args[1], args[2])
+    z = ca.vertcat(args[0], args[1], args[2], *args[8:])
     wt = ca.SX.sym("wt", terms.numel())
     lx = ca.SX.sym("lam_x", xnext.numel())
     le = ca.SX.sym("lam_eq", eq.numel())
@@ -112,12 +144,14 @@ def stage_derivatives(T) -> ca.Function:
 def structure_key(T) -> str:
     """The cache key of ``T``'s stage code: a hash of its stage function and the recipe.
 
-    The stage function (CasADi's serialisation of its expression graph) holds the
-    model's and the transcription's structure and no parameter value, scale or number
-    of intervals; the recipe is the source of :func:`stage_derivatives` and the CasADi
+    The stage function (CasADi's serialisation of its expression graph,
+    :func:`design_stage`) holds the model's and the transcription's structure (and the
+    co-design targets) and no parameter value, scale or number of intervals; the recipe
+    is the source of :func:`design_stage` and :func:`stage_derivatives` and the CasADi
     version (the optimisation level is in the library's file name).
     """
-    return function_key([T.stage], inspect.getsource(stage_derivatives))
+    return function_key([design_stage(T)], inspect.getsource(design_stage)
+                        + inspect.getsource(stage_derivatives))
 
 
 def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
@@ -165,11 +199,11 @@ def nlp_options(T, cs: CompiledStage) -> dict:
 
     Assembled in MX from ``cs.fn`` mapped over the intervals; the gradient and Hessian
     of the control-rate regularisation come from CasADi's AD of the NLP's own
-    expression (it is quadratic and cheap).
+    expression (it is quadratic and cheap). Co-design variables (scaled in ``W`` by
+    ``T.d_scale``) reach every interval: their columns and blocks are each interval's,
+    the (d, d) block the sum over the intervals.
     """
-    if T.nd:
-        raise ValueError("compiled stage derivatives do not cover co-design variables")
-    N, nxo, nb = T.N, T.nxo, T.nb
+    N, nxo, nb, nd = T.N, T.nxo, T.nb, T.nd
     n_eq, n_ineq = T.n_eq, T.n_ineq
     W, P = T.nlp["x"], T.nlp["p"]
     parts = T.parameter_parts(P)
@@ -179,6 +213,8 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     pm = ca.reshape(parts["p"], -1, N)  # the parameters of each interval
     wt = parts["weights"] / parts["term_scale"]
     sc = ca.DM(T.stage_scale)
+    dsc = ca.diag(ca.DM(T.d_scale)) if nd else None
+    d = [W[N * nb + nxo:] * ca.DM(T.d_scale)] if nd else []  # physical, every interval
     F = cs.fn.map(N, "serial")
     ng = T.nlp["g"].numel()
     lam_f = ca.MX.sym("lam_f")
@@ -194,28 +230,41 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     zero_lam = ca.MX(nxo, N), ca.MX(n_eq, N), ca.MX(n_ineq, N)
     f_reg = T.regularisation(Uk, hrow, parts["reg"]) + T.extra_cost(W, hrow)
     # objective and gradient
-    out = F(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, wt, *zero_lam)
+    out = F(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, *d, wt, *zero_lam)
     f = ca.dot(wt, ca.sum2(out[3])) + f_reg
-    grad = ca.vertcat(ca.reshape(out[4], -1, 1), ca.MX(nxo, 1)) + ca.gradient(f_reg, W)
+    grad = [ca.reshape(out[4][:nb, :], -1, 1), ca.MX(nxo, 1)]
+    if nd:
+        grad.append(ca.mtimes(dsc, ca.sum2(out[4][nb:, :])))
+    grad = ca.vertcat(*grad) + ca.gradient(f_reg, W)
     grad_f = ca.Function("nlp_grad_f", [W, P], [f, grad], ["x", "p"], ["f", "grad"])
     # constraint Jacobian: block rows per interval, then the continuity identities
-    jac_blocks = ca.horzsplit(out[5], nb) if N > 1 else [out[5]]
-    rows = []
+    jac_blocks = ca.horzsplit(out[5], nb + nd) if N > 1 else [out[5]]
+    rows, drows = [], []
     for k, J in enumerate(jac_blocks):
-        pieces = [-J[:nxo, :]]
+        Jz, Jd = J[:, :nb], J[:, nb:]
+        pieces, dpieces = [-Jz[:nxo, :]], [-Jd[:nxo, :]]
         if k == 0:
             pieces.append(ca.MX(nxo, nb))
-        pieces.append(J[nxo:, :])
+            dpieces.append(ca.MX(nxo, nd))
+        pieces.append(Jz[nxo:, :])
+        dpieces.append(Jd[nxo:, :])
         rows.append(ca.vertcat(*pieces))
-    J_main = ca.horzcat(ca.diagcat(*rows), ca.MX(ng, nxo))
+        drows.append(ca.vertcat(*dpieces))
+    J_main = ca.horzcat(ca.diagcat(*rows), ca.MX(ng, nxo),
+                        *([ca.mtimes(ca.vertcat(*drows), dsc)] if nd else []))
     C = _identities(T)
     g = T.constraints(Xk, xN, parts["x0"], out[0], out[1], out[2])
     jac_g = ca.Function("nlp_jac_g", [W, P], [g, J_main + C], ["x", "p"], ["g", "jac"])
     # Hessian of the Lagrangian (upper triangle): stage blocks and the regularisation
-    outl = F(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, lam_f * wt, -lgap, leq,
+    outl = F(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, *d, lam_f * wt, -lgap, leq,
              lin)
-    hess_blocks = ca.horzsplit(outl[6], nb) if N > 1 else [outl[6]]
-    H_main = ca.diagcat(*hess_blocks, ca.MX(nxo, nxo))
+    hess_blocks = ca.horzsplit(outl[6], nb + nd) if N > 1 else [outl[6]]
+    H_main = ca.diagcat(*[H[:nb, :nb] for H in hess_blocks], ca.MX(nxo, nxo))
+    if nd:
+        H_zd = ca.mtimes(ca.vertcat(*[H[:nb, nb:] for H in hess_blocks], ca.MX(nxo, nd)),
+                         dsc)
+        H_dd = ca.mtimes(ca.mtimes(dsc, sum(H[nb:, nb:] for H in hess_blocks)), dsc)
+        H_main = ca.blockcat([[H_main, H_zd], [ca.MX(nd, N * nb + nxo), H_dd]])
     H_reg = ca.triu(ca.hessian(f_reg, W)[0])
     hess = ca.Function("nlp_hess_l", [W, P, lam_f, lam_g], [H_main + lam_f * H_reg],
                        ["x", "p", "lam_f", "lam_g"], ["hess"])

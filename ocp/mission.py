@@ -23,8 +23,10 @@ peak sinkage (soil) at every stage point, and the vehicle's total mass.
 
 :func:`solve_mission` solves it as one NLP: every task's transcription (its own
 decision variables) and the shared design vector, the mission's objective and limits
-on top: exact first and second derivatives through CasADi, the block structure (the
-tasks meet only in the design variables) left to the linear solver. The answer is
+on top: exact first and second derivatives, each task's from its compiled stage code
+(:func:`compile_derivatives`, the design's columns included) and the mission's own rows
+through CasADi, the block structure (the tasks meet only in the design variables) left
+to the linear solver. The answer is
 checked as ``optimize`` checks one: every task's steering re-simulated on the optimal
 design (:class:`MissionResult` holds each task's :class:`~ocp.solver.OcpResult`).
 :func:`pareto` sweeps a second objective by an epsilon constraint, each point started
@@ -36,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -49,12 +52,13 @@ from atvsteer.dynamics.params import Vehicle
 from .baseline import PurePursuit, run_baseline
 from .guess import kinematic_run
 from .problem import Problem, design_target, vehicle_with
-from .solver import _assemble, guess_from_simulation
+from .solver import Solved, assemble, guess_from_simulation
 from .transcription import TERMS, MultipleShooting, Transcribed
 
 __all__ = ["Task", "DesignVariable", "Limit", "Mission", "MissionResult", "solve_mission",
            "pareto", "prepare", "MissionNlp", "objective_at", "SIZING_KEYS", "LIMIT_METRICS",
-           "SECOND_OBJECTIVES", "task_keys", "MissionError", "ACTIVE"]
+           "SECOND_OBJECTIVES", "task_keys", "MissionError", "ACTIVE", "compile_derivatives",
+           "nlp_solver", "run_nlp", "mission_result"]
 
 #: The steering actuator's sizing keys and their units.
 SIZING_KEYS = {"steering.rate_max": "rad/s", "steering.torque_max": "N m"}
@@ -368,7 +372,9 @@ def _part(mission: Mission, task: Task, controller: PurePursuit) -> _Part:
     scales = np.maximum(np.abs(raw), 1e-9)
     P = T.parameters(scales)
     W, Ps = T.nlp["x"], T.nlp["p"]
-    fn = ca.Function(f"task_{task.name}", [W, Ps], [T.nlp["f"], T.nlp["g"]])
+    # a CasADi name is letters, digits and single underscores; a task's name need not be
+    fn = ca.Function("task" + "".join("_" + w for w in re.findall(r"[A-Za-z0-9]+", task.name)),
+                     [W, Ps], [T.nlp["f"], T.nlp["g"]])
     return _Part(task, pr, model, T, keys, P, w0, scales, base, guess, fn)
 
 
@@ -415,6 +421,14 @@ class MissionNlp:
     groups: list[tuple[str, slice]] = dataclasses.field(default_factory=list)
     #: IPOPT solvers of this NLP made so far, by (iteration cap, wall cap, warm start)
     solvers: dict = dataclasses.field(default_factory=dict, repr=False)
+    #: the objective's part beyond the tasks' (the sizing cost), an expression of x
+    f_extra: Any = 0.0
+    #: the rows of g beyond the tasks' (ratings, limits, the Pareto bound): (rows, expr)
+    extras: list = dataclasses.field(default_factory=list, repr=False)
+    #: IPOPT's derivative options from the tasks' compiled stage code (:func:`compile`)
+    options: dict = dataclasses.field(default_factory=dict, repr=False)
+    #: how the derivatives are evaluated: "compiled", or "uncompiled (why)"
+    stage_code: str = "uncompiled (not asked)"
 
     def worst(self, x, g) -> tuple[str, float]:
         """The block of constraints an iterate violates most, and by how much (scaled).
@@ -447,6 +461,7 @@ def _assemble_joint(mission: Mission, parts: list[_Part], second: str | None = N
     f = 0
     g, lbg, ubg, g_slices = [], [], [], []
     groups: list[tuple[str, slice]] = []
+    extras: list[tuple[slice, Any]] = []
     n_g = 0
     for part, sl in zip(parts, slices, strict=True):
         W = ca.vertcat(x[sl.start:sl.stop], *[d[k] for k in part.T.design])
@@ -464,9 +479,12 @@ def _assemble_joint(mission: Mission, parts: list[_Part], second: str | None = N
     # and its max: a cost of SIZING_COST of the weights per full range picks the
     # smallest rating that serves the optimum (the actuator this design needs)
     weight = sum(p.task.weight for p in parts)
+    f_extra = 0
     for dv in mission.design:
         if dv.sizing:
-            f = f + SIZING_COST * weight * (phys[dv.key] - dv.lower) / (dv.upper - dv.lower)
+            f_extra = f_extra + SIZING_COST * weight * (phys[dv.key] - dv.lower) / (
+                dv.upper - dv.lower)
+    f = f + f_extra
     # the steering actuator's rating: every task's commanded rate within it
     rate = mission.variable("steering.rate_max")
     if rate is not None:
@@ -479,6 +497,7 @@ def _assemble_joint(mission: Mission, parts: list[_Part], second: str | None = N
             u = Uk[i, :].T * part.T.u_scale[i]
             rows = ca.vertcat(u - phys[rate.key], -u - phys[rate.key]) / rate.upper
             g.append(rows)
+            extras.append((slice(n_g, n_g + rows.numel()), rows))
             lbg.append(np.full(rows.numel(), -np.inf))
             ubg.append(np.zeros(rows.numel()))
             groups.append((f"task {part.task.name}: its steering rate within "
@@ -500,6 +519,7 @@ def _assemble_joint(mission: Mission, parts: list[_Part], second: str | None = N
                                  parts[0].task.problem.vehicle.unit(u).mass)
             row = ca.vertcat(total / lim.upper)
             g.append(row)
+            extras.append((slice(n_g, n_g + 1), row))
             lbg.append(np.array([-np.inf]))
             ubg.append(np.array([1.0]))
             limit_rows.append((lim, slice(n_g, n_g + 1), lim.upper))
@@ -524,6 +544,7 @@ def _assemble_joint(mission: Mission, parts: list[_Part], second: str | None = N
                 if lim.metric == "peak_sinkage":
                     lo = np.full(rows.numel(), -np.inf)
             g.append(rows)
+            extras.append((slice(n_g, n_g + rows.numel()), rows))
             lbg.append(lo)
             ubg.append(hi)
             what = (f"its steering torque within {torque.key}" if sized else  # type: ignore
@@ -540,6 +561,7 @@ def _assemble_joint(mission: Mission, parts: list[_Part], second: str | None = N
         eps_row = n_g
         groups.append((f"the Pareto front's bound on {second}", slice(n_g, n_g + 1)))
         g.append(s2)
+        extras.append((slice(n_g, n_g + 1), ca.vertcat(s2)))
         lbg.append(np.array([-np.inf]))
         ubg.append(np.array([np.inf]))
         n_g += 1
@@ -549,10 +571,78 @@ def _assemble_joint(mission: Mission, parts: list[_Part], second: str | None = N
                           [mission.variable(k).lower / scale[k] for k in keys]])  # type: ignore
     ubx = np.concatenate([*(p.T.ubx[:n] for p, n in zip(parts, own, strict=True)),
                           [mission.variable(k).upper / scale[k] for k in keys]])  # type: ignore
-    nlp = {"x": x, "f": f, "g": ca.vertcat(*g)}
+    nlp = {"x": x, "p": ca.MX.sym("p", 0, 1), "f": f, "g": ca.vertcat(*g)}
     return MissionNlp(parts, nlp, x0, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg),
-                  slices, {k: n_own + j for j, k in enumerate(keys)}, scale, g_slices,
-                  limit_rows, eps_row, objective_fn, second_fn, groups)
+                      slices, {k: n_own + j for j, k in enumerate(keys)}, scale, g_slices,
+                      limit_rows, eps_row, objective_fn, second_fn, groups, f_extra=f_extra,
+                      extras=extras)
+
+
+def _selection(joint: MissionNlp, k: int) -> ca.DM:
+    """The 0/1 matrix S of task ``k``'s decision vector in the mission's: W = S x."""
+    part, sl = joint.parts[k], joint.slices[k]
+    cols = [*range(sl.start, sl.stop), *(joint.d_index[key] for key in part.T.design)]
+    assert all(a < b for a, b in zip(cols, cols[1:])), "task order = mission order"
+    n = joint.nlp["x"].numel()
+    return ca.DM(ca.Sparsity.triplet(len(cols), n, list(range(len(cols))), cols), 1.0)
+
+
+def compile_derivatives(joint: MissionNlp) -> str:
+    """Give ``joint`` IPOPT's derivatives from every task's compiled stage code.
+
+    Each task's gradient, constraint Jacobian and Lagrangian Hessian are those of
+    ``optimize`` (:func:`ocp.compiled.nlp_options`, its design variables included),
+    mapped into the mission's decision vector by a selection (``W = S x``: the
+    gradient ``S' g``, the Jacobian ``J S``, the Hessian ``S' H S``, upper triangles
+    kept since S keeps the order); the mission's own rows (ratings, limits, the
+    Pareto bound) and its sizing cost are differentiated by CasADi as before. Tasks of
+    one structure share one library. Returns the state (:attr:`MissionNlp.stage_code`):
+    "compiled", or "uncompiled (why)" when a task's code could not be had, the NLP
+    then differentiated by CasADi as a whole.
+    """
+    from .compiled import nlp_options
+    from .solver import stage_code
+
+    task_opts = []
+    for part in joint.parts:
+        cs, info = stage_code(part.T)
+        if cs is None:
+            joint.stage_code = f"task {part.task.name}: {info['status']}"
+            return joint.stage_code
+        if "compiled_nlp" not in part.T.solvers:
+            part.T.solvers["compiled_nlp"] = nlp_options(part.T, cs)
+        task_opts.append(part.T.solvers["compiled_nlp"])
+    x, p = joint.nlp["x"], joint.nlp["p"]
+    nx, ng = x.numel(), joint.lbg.size
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", ng)
+    f, grad, H = joint.f_extra, ca.gradient(joint.f_extra, x), ca.MX(nx, nx)
+    rows: list[tuple[int, Any, Any]] = []  # (first row, g, Jacobian)
+    for k, (part, opts) in enumerate(zip(joint.parts, task_opts, strict=True)):
+        S = _selection(joint, k)
+        W, P, w = ca.mtimes(S, x), ca.DM(part.P), part.task.weight
+        fk, gk = opts["grad_f"](W, P)
+        f, grad = f + w * fk, grad + w * ca.mtimes(S.T, gk)
+        gg, Jk = opts["jac_g"](W, P)
+        rows.append((joint.g_slices[k].start, gg, ca.mtimes(Jk, S)))
+        Hk = opts["hess_lag"](W, P, w * lam_f, lam_g[joint.g_slices[k]])
+        H = H + ca.mtimes(S.T, ca.mtimes(Hk, S))
+    lag = lam_f * joint.f_extra
+    for sl, expr in joint.extras:
+        rows.append((sl.start, expr, ca.jacobian(expr, x)))
+        lag = lag + ca.dot(lam_g[sl], expr)
+    H = H + ca.triu(ca.hessian(lag, x)[0])
+    rows.sort(key=lambda r: r[0])
+    g = ca.vertcat(*(r[1] for r in rows))
+    J = ca.vertcat(*(r[2] for r in rows))
+    joint.options = {
+        "grad_f": ca.Function("nlp_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad"]),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac"]),
+        "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [H],
+                                ["x", "p", "lam_f", "lam_g"], ["hess"])}
+    joint.solvers.clear()
+    joint.stage_code = "compiled"
+    return joint.stage_code
 
 
 #: The second objectives of a Pareto front.
@@ -575,8 +665,21 @@ def _second(mission: Mission, name: str, phys: dict, parts: list[_Part]):
                        "'mass'")
 
 
-def _ipopt(joint: MissionNlp, max_iter: int, max_wall_time: float, warm: bool) -> ca.Function:
-    """The mission NLP's IPOPT solver of these settings (made once per NLP)."""
+def nlp_solver(joint: MissionNlp, max_iter: int, max_wall_time: float, warm: bool
+               ) -> ca.Function:
+    """The mission NLP's IPOPT solver of these settings (made once per NLP, kept on it).
+
+    Parameters
+    ----------
+    joint : MissionNlp
+        The assembled NLP (:func:`prepare`).
+    max_iter : int
+        IPOPT's iteration cap.
+    max_wall_time : float
+        Its wall-time cap, s.
+    warm : bool
+        With IPOPT's warm-start options (a start from a neighbouring solution).
+    """
     key = (int(max_iter), float(max_wall_time), bool(warm))
     if key not in joint.solvers:
         joint.solvers[key] = _make_ipopt(joint, max_iter, max_wall_time, warm)
@@ -593,6 +696,7 @@ def _make_ipopt(joint: MissionNlp, max_iter: int, max_wall_time: float, warm: bo
                      "ipopt.warm_start_bound_push": 1e-3,
                      "ipopt.warm_start_mult_bound_push": 1e-3,
                      "ipopt.warm_start_slack_bound_push": 1e-3})
+    opts.update(joint.options)
     return ca.nlpsol("mission", "ipopt", joint.nlp, opts)
 
 
@@ -604,9 +708,25 @@ def _violation(joint: MissionNlp, x, g) -> float:
     return float(max(np.max(vg, initial=0.0), np.max(vx, initial=0.0)))
 
 
-def _run(joint: MissionNlp, solver: ca.Function, x0, lam=None, eps: float | None = None,
-         fixed: dict | None = None):
-    """One IPOPT run of the joint NLP; ``fixed``: design key -> a value it is held at."""
+def run_nlp(joint: MissionNlp, solver: ca.Function, x0, lam=None, eps: float | None = None,
+            fixed: dict | None = None):
+    """One IPOPT run of the joint NLP: (its solution, status, iterations, violation).
+
+    Parameters
+    ----------
+    joint : MissionNlp
+        The assembled NLP.
+    solver : casadi.Function
+        Its solver (:func:`nlp_solver`).
+    x0 : array_like
+        The start (scaled, as ``joint.x0``).
+    lam : tuple of array_like, optional
+        The start's multipliers (lam_x, lam_g), for a warm start.
+    eps : float, optional
+        The Pareto front's bound on the second objective (its row's upper bound).
+    fixed : dict, optional
+        Design key -> a value it is held at (SI).
+    """
     lbg, ubg = joint.lbg.copy(), joint.ubg.copy()
     if eps is not None and joint.eps_row is not None:
         ubg[joint.eps_row] = eps
@@ -631,19 +751,25 @@ def _run(joint: MissionNlp, solver: ca.Function, x0, lam=None, eps: float | None
 
 def prepare(mission: Mission, second: str | None = None,
             controller: PurePursuit = PurePursuit(),
-            progress: Callable[[str], object] | None = None) -> MissionNlp:
+            progress: Callable[[str], object] | None = None,
+            compile: bool = True) -> MissionNlp:
     """The mission's NLP, assembled once.
 
     Every task transcribed at the starting design and started from its baseline, the
     shared design and the limits; ``second``: the row a Pareto front bounds
-    (:data:`SECOND_OBJECTIVES` or a design key).
+    (:data:`SECOND_OBJECTIVES` or a design key); ``compile``: its derivatives from the
+    tasks' compiled stage code (:func:`compile_derivatives`; else CasADi's of the whole).
     """
     say = progress or (lambda stage: None)
     parts = []
     for task in mission.tasks:
         say(f"task {task.name}: transcription and baseline")
         parts.append(_part(mission, task, controller))
-    return _assemble_joint(mission, parts, second)
+    joint = _assemble_joint(mission, parts, second)
+    if compile:
+        say("the tasks' stage derivatives (compiled C, cached)")
+        compile_derivatives(joint)
+    return joint
 
 
 def solve_mission(mission: Mission, *, controller: PurePursuit = PurePursuit(),
@@ -678,9 +804,9 @@ def solve_mission(mission: Mission, *, controller: PurePursuit = PurePursuit(),
     joint = prepare(mission, second, controller, say)
     t_build = time.perf_counter() - t0
     say(f"solving the mission ({joint.x0.size} variables, {joint.lbg.size} constraints)")
-    solver = _ipopt(joint, max_iter, max_wall_time, warm=False)
-    sol, info = _run(joint, solver, joint.x0)
-    res = _result(mission, joint, sol, info, t_build, resimulate, say)
+    solver = nlp_solver(joint, max_iter, max_wall_time, warm=False)
+    sol, info = run_nlp(joint, solver, joint.x0)
+    res = mission_result(mission, joint, sol, info, t_build, resimulate, say)
     res.solver["build_wall_s"] = t_build
     res.solver["wall_s"] = time.perf_counter() - t0
     res.joint = joint
@@ -700,19 +826,35 @@ def objective_at(joint: MissionNlp, design: dict, start: MissionResult | None = 
     fails), from the tasks' baselines or from ``start``'s solution (IPOPT's warm start).
     """
     if start is not None and start.nlp:
-        solver = _ipopt(joint, 500, 3600.0, warm=True)
-        sol, info = _run(joint, solver, start.nlp["x"],
+        solver = nlp_solver(joint, 500, 3600.0, warm=True)
+        sol, info = run_nlp(joint, solver, start.nlp["x"],
                          (start.nlp["lam_x"], start.nlp["lam_g"]), fixed=design)
         if info["converged"]:
             return float(sol["f"])
-    solver = _ipopt(joint, 500, 3600.0, warm=False)
-    sol, info = _run(joint, solver, joint.x0, fixed=design)
+    solver = nlp_solver(joint, 500, 3600.0, warm=False)
+    sol, info = run_nlp(joint, solver, joint.x0, fixed=design)
     return float(sol["f"]) if info["converged"] else math.nan
 
 
-def _result(mission: Mission, joint: MissionNlp, sol, info, t_build: float, resimulate: bool,
-            say) -> MissionResult:
-    """The mission's result from a joint solution: every task assembled and checked."""
+def mission_result(mission: Mission, joint: MissionNlp, sol, info, t_build: float,
+                   resimulate: bool, say) -> MissionResult:
+    """The mission's result from a joint solution: every task assembled and checked.
+
+    Parameters
+    ----------
+    mission : Mission
+        The mission solved.
+    joint : MissionNlp
+        Its NLP.
+    sol, info : dict
+        The solution and its status (:func:`run_nlp`).
+    t_build : float
+        Wall time of the build, s.
+    resimulate : bool
+        Re-simulate every task's steering on the design found.
+    say : callable
+        ``say(stage)`` as each stage starts.
+    """
     x = np.asarray(sol["x"]).ravel()
     lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
     g = np.asarray(sol["g"]).ravel()
@@ -725,7 +867,6 @@ def _result(mission: Mission, joint: MissionNlp, sol, info, t_build: float, resi
         lx = np.concatenate([lam_x[sl], [lam_x[joint.d_index[k]] for k in T.design]])
         fk, _ = part.fn(W, part.P)
         shares[part.task.name] = part.task.weight * float(fk)
-        X, U, V = T.unpack(W)
         attempt = {"start": f"mission ({part.guess} guess)", "status": info["status"],
                    "converged": info["converged"], "iterations": info["iterations"],
                    "solve_wall_s": info["solve_wall_s"],
@@ -733,9 +874,9 @@ def _result(mission: Mission, joint: MissionNlp, sol, info, t_build: float, resi
         if resimulate:
             say(f"task {part.task.name}: re-simulating its steering on the optimal design")
         task_sol = {"x": W, "f": float(fk), "g": g[gs], "lam_x": lx, "lam_g": lam_g[gs]}
-        tasks[part.task.name] = _assemble(T, part.problem, part.model, X, U, V, task_sol,
-                                          info, [attempt], part.scales, part.base, t_build,
-                                          0.0, "ipopt", resimulate, part.guess, P_nlp=part.P)
+        tasks[part.task.name] = assemble(Solved(
+            T, part.problem, part.model, task_sol, info, [attempt], part.scales, part.base,
+            t_build, 0.0, "ipopt", resimulate, part.guess, part.P))
     total = sum(shares.values())  # the tasks' part of the objective (without sizing)
     shares = {n: v / total if total else math.nan for n, v in shares.items()}
     limits = []
@@ -778,7 +919,7 @@ def _result(mission: Mission, joint: MissionNlp, sol, info, t_build: float, resi
     solver = {"status": info["status"], "iterations": info["iterations"],
               "constraint_violation": info["constraint_violation"],
               "solve_wall_s": info["solve_wall_s"], "variables": int(joint.x0.size),
-              "constraints": int(joint.lbg.size)}
+              "constraints": int(joint.lbg.size), "stage_code": joint.stage_code}
     return MissionResult(success, status, design, start, objective, None, shares, tasks,
                          limits, sens, solver, {"x": x, "lam_x": lam_x, "lam_g": lam_g})
 
@@ -798,7 +939,7 @@ def pareto(joint: MissionNlp, mission: Mission, start: MissionResult,
     result = start
     if joint.eps_row is None:
         raise MissionError("pareto: the mission was solved without a second objective")
-    solver = _ipopt(joint, 500, 3600.0, warm=True)
+    solver = nlp_solver(joint, 500, 3600.0, warm=True)
     x, lam = result.nlp["x"], (result.nlp["lam_x"], result.nlp["lam_g"])
     out: list[MissionResult] = []
     infeasible = math.inf  # the loosest bound found infeasible so far
@@ -806,8 +947,8 @@ def pareto(joint: MissionNlp, mission: Mission, start: MissionResult,
         if eps < infeasible <= max(values):  # inside a set the solver found empty
             continue
         say(f"pareto: second objective <= {eps:g}")
-        sol, info = _run(joint, solver, x, lam, eps=eps)
-        r = _result(mission, joint, sol, info, 0.0, resimulate, say)
+        sol, info = run_nlp(joint, solver, x, lam, eps=eps)
+        r = mission_result(mission, joint, sol, info, 0.0, resimulate, say)
         r.solver["second"] = float(joint.second(sol["x"])) if joint.second else math.nan
         r.solver["second_bound"] = float(eps)
         out.append(r)

@@ -51,7 +51,7 @@ from .transcription import TERMS, MultipleShooting, Transcribed
 
 __all__ = ["OcpResult", "solve", "make_solver", "stage_code", "guess_from_simulation",
            "run_metrics", "replay", "solution_columns", "read_solution", "MAX_ITER",
-           "MAX_WALL_TIME", "SolveOptions", "MESH_MIN_INTERVALS"]
+           "MAX_WALL_TIME", "SolveOptions", "MESH_MIN_INTERVALS", "Solved", "assemble"]
 
 RESIM_FACTOR = 10
 RESIM_LIMIT = 0.05  # of the tolerance
@@ -140,8 +140,6 @@ def stage_code(T: Transcribed, solver: str = "ipopt", compile: bool = True):
         return None, {"status": "uncompiled (compile = false)"}
     if solver != "ipopt":
         return None, {"status": "uncompiled (compiled derivatives are given to IPOPT only)"}
-    if T.nd:
-        return None, {"status": "uncompiled (co-design variables)"}
     from .compiled import OPT_LEVEL, compiled_stage, upgrade
 
     if "compiled" in T.solvers:
@@ -316,7 +314,7 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
     baseline (or a warm start), then, while none has converged and the wall-time cap
     is not used up, the mesh continuation (:mod:`ocp.mesh`; the same problem on half
     the intervals, recursively down to :data:`~ocp.mesh.MESH_MIN_INTERVALS`) and the
-    eps_v homotopy. Without a C compiler, with FATROP or with co-design the NLP is
+    eps_v homotopy. Without a C compiler or with FATROP the NLP is
     solved uncompiled; the summary's ``stage_code`` says which and why.
 
     Raises
@@ -372,13 +370,12 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
             if info["converged"] or not at.budget_left(info):
                 break
             sol, info = fallback(at, sol, info)
-    X, U, V = T.unpack(sol["x"])
     if opts.resimulate:
         say("re-simulating the optimal controls")
     # the nlpsol construction is part of the build (made when the first attempt runs)
-    res = _assemble(T, problem, model, X, U, V, sol, info, at.log, scales, base,
-                    t_build + at.solver_build_s, t_base, opts.solver, opts.resimulate, guess,
-                    P_nlp=at.P)
+    res = assemble(Solved(T, problem, model, sol, info, at.log, scales, base,
+                          t_build + at.solver_build_s, t_base, opts.solver, opts.resimulate,
+                          guess, at.P))
     res.summary.wall_time_s = time.perf_counter() - t_start
     res.summary.stage_code = code_info
     return res
@@ -525,8 +522,72 @@ def _node_outputs(T, model, X, U, vehicle):
     return xm, uf, {n: Y[:, k] for k, n in enumerate(model.output_names)}
 
 
-def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_build,
-              t_base, solver, resimulate, guess="baseline", P_nlp=()):
+@dataclasses.dataclass
+class Solved:
+    """A solve's outcome before it is checked and written up as a result (:func:`assemble`).
+
+    Attributes
+    ----------
+    T : Transcribed
+        The NLP that was solved.
+    problem : Problem
+        The problem it solved (its parameters).
+    model : Model
+        The model of the problem's vehicle.
+    sol : dict
+        The solution: ``x``, ``f``, ``g``, ``lam_x``, ``lam_g`` (scaled, as the NLP's).
+    info : dict
+        The last attempt's ``status``, ``converged``, ``iterations``,
+        ``constraint_violation``.
+    attempts : list of dict
+        Every attempt (:class:`~ocp.summary.Attempt` fields), in order.
+    scales : numpy.ndarray
+        The objective terms' scales (their values on the initial guess).
+    base : SimResult or None
+        The baseline run, if one was made.
+    t_build : float
+        Wall time of the NLP's build, s.
+    t_base : float
+        Wall time of the baseline, s.
+    solver : str
+        "ipopt" or "fatrop".
+    resimulate : bool
+        Re-simulate the optimal controls (the independent check).
+    guess : str
+        The start: "baseline" or "kinematic".
+    P_nlp : array_like
+        The NLP's parameter vector (kept for a warm start).
+    """
+
+    T: Transcribed
+    problem: Problem
+    model: Model
+    sol: dict
+    info: dict
+    attempts: list
+    scales: np.ndarray
+    base: SimResult | None
+    t_build: float
+    t_base: float = 0.0
+    solver: str = "ipopt"
+    resimulate: bool = True
+    guess: str = "baseline"
+    P_nlp: Any = ()
+
+
+def assemble(solved: Solved) -> OcpResult:
+    """The checked result of a solve: node columns, the re-simulation, the summary.
+
+    Parameters
+    ----------
+    solved : Solved
+        The solve's outcome.
+    """
+    T, problem, model, sol, info = (solved.T, solved.problem, solved.model, solved.sol,
+                                    solved.info)
+    attempts, scales, base, resimulate = (solved.attempts, solved.scales, solved.base,
+                                          solved.resimulate)
+    X, U, V = T.unpack(sol["x"])
     design = T.design_values(sol["x"])
     vehicle = vehicle_with(problem.vehicle, design)  # the co-designed vehicle, if any
     xm, uf, ycols = _node_outputs(T, model, X, U, vehicle)
@@ -578,10 +639,11 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
     else:
         status_text = "ok"
     summary = OcpSummary(
-        success=success, status=status_text, solver=solver, solver_status=info["status"],
+        success=success, status=status_text, solver=solved.solver,
+        solver_status=info["status"],
         iterations=info["iterations"], constraint_violation=info["constraint_violation"],
         solve_wall_time_s=sum(a["solve_wall_s"] for a in attempts),
-        build_wall_time_s=t_build, baseline_wall_time_s=t_base,
+        build_wall_time_s=solved.t_build, baseline_wall_time_s=solved.t_base,
         attempts=[Attempt.from_dict(a) for a in attempts],
         objective=Objective(
             name=problem.objective_name, terms=dict(problem.objective),
@@ -611,8 +673,8 @@ def _assemble(T, problem, model, X, U, V, sol, info, attempts, scales, base, t_b
         design=design,
         transcription=T.size,
         controls=list(T.controls),
-        guess=guess, baseline_reached_end=reached,
+        guess=solved.guess, baseline_reached_end=reached,
     )
     nlp = {"x": np.array(sol["x"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel(),
-           "lam_g": np.array(sol["lam_g"]).ravel(), "p": np.asarray(P_nlp, float)}
+           "lam_g": np.array(sol["lam_g"]).ravel(), "p": np.asarray(solved.P_nlp, float)}
     return OcpResult(cols, success, summary, resim, base, nlp)

@@ -59,7 +59,7 @@ from .problem import (
     parameters_along,
 )
 
-__all__ = ["MultipleShooting", "Transcribed", "TERMS"]
+__all__ = ["MultipleShooting", "Transcribed", "TERMS", "design_value"]
 
 TERMS = tuple(OBJECTIVES)
 
@@ -95,8 +95,16 @@ class MultipleShooting:
         return Transcribed(self, problem, model or build_model(problem.vehicle))
 
 
-def _design_value(vehicle, key: str) -> float:
-    """The vehicle's value of a co-design key (the start of its NLP variable)."""
+def design_value(vehicle, key: str) -> float:
+    """The vehicle's value of a co-design key (the start of its NLP variable).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    key : str
+        A co-design key (:func:`~ocp.problem.design_target`), its value in SI units.
+    """
     kind, name = design_target(vehicle, key)
     return vehicle.unit(bias_unit(name)).bias if kind == "input" else param_value(vehicle, name)
 
@@ -516,7 +524,7 @@ class Transcribed:
         N = self.N
         blocks = np.concatenate([X[:N], U, V.reshape(N, -1)], axis=1)
         v = self.problem.vehicle
-        d0 = [float(np.clip(_design_value(v, k), *self.problem.design[k])) for k in self.design]
+        d0 = [float(np.clip(design_value(v, k), *self.problem.design[k])) for k in self.design]
         return np.concatenate([blocks.ravel(), X[N], d0]) / self.dv_scale
 
     def design_values(self, w) -> dict:

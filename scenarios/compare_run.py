@@ -39,7 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from atvsteer.dynamics.io import write_rows
 from atvsteer.dynamics.params import UNITS
-from atvsteer.ocp.compare import METRICS, SOIL_METRICS, VARIANTS, Comparison
+from atvsteer.ocp.compare import CLAIMED_WINNER, METRICS, SOIL_METRICS, VARIANTS, Comparison
 
 from .errors import ScenarioError, clean_loc, short_repr
 from .loader import parse_scenario, read_toml, refuse_unread
@@ -240,10 +240,10 @@ def _markdown(comparison, problems, title) -> str:
             L.append(f"- {desc}: not counted, {skip[m]}")
         else:
             L.append(f"- {desc} ({better} is better): {win.get(m, 'none')}")
-    art = [r for r in comparison.rows if r["layout"] == "articulated" and r["kind"] == "optimal"]
+    art = [r for r in comparison.rows if r["layout"] == CLAIMED_WINNER and r["kind"] == "optimal"]
     if art and art[0]["status"] == "ok":
         counted = len(metrics) - len(skip)
-        wins = [metrics[m][0] for m, who in win.items() if who == "articulated"]
+        wins = [metrics[m][0] for m, who in win.items() if who == CLAIMED_WINNER]
         L += ["", "Does the articulated vehicle still win when every layout is steered "
               "optimally? " + (f"It wins on {len(wins)} of the {counted} metrics counted: "
                                + "; ".join(wins) + "." if wins else "It wins on none of the "

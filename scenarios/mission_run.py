@@ -191,7 +191,7 @@ def load_mission(path) -> MissionJob:
         task_keys,
     )
     from atvsteer.ocp.problem import design_target, vehicle_with
-    from atvsteer.ocp.transcription import _design_value
+    from atvsteer.ocp.transcription import design_value
 
     from .ocp_run import problem_from_scenario
 
@@ -247,7 +247,7 @@ def load_mission(path) -> MissionJob:
                 except ValueError as err:
                     why = str(err).removeprefix(f"design.{key}: ")
                 raise ScenarioError(f"{where}: no task's vehicle has it ({why})")
-            start = v.start if v.start is not None else _design_value(
+            start = v.start if v.start is not None else design_value(
                 owner.problem.vehicle, key)
             vals = (v.min, v.max, start)
         try:
@@ -610,6 +610,8 @@ def design_report(run: DesignRun, folder: str = "") -> str:
     sv = res.solver
     L += ["", f"Solver: {sv.get('status')}, {sv.get('iterations')} iterations"
           + (f", {sv['variables']} variables and {sv['constraints']} constraints"
-             if "constraints" in sv else "") + "; every task re-simulated on the optimal "
+             if "constraints" in sv else "")
+          + (f"; derivatives {sv['stage_code']}" if "stage_code" in sv else "")
+          + "; every task re-simulated on the optimal "
           "design with its optimal steering (the error column above)."]
     return "\n".join(L) + "\n"

@@ -13,6 +13,7 @@ import math
 
 from atvsteer.dynamics.params import ASSUMED, PRESETS, JointParams
 from atvsteer.dynamics.steering import steering_of
+from atvsteer.ocp.compare import CLAIMED_WINNER
 
 from . import paper
 from .output import md_row, metric_cell, zero_by_construction
@@ -516,10 +517,10 @@ def _compare_table(cmp) -> list[str]:
 
 def _verdict(ok: dict) -> str:
     """What the optimal rows say about the paper's conclusion (measured, per weight)."""
-    if "articulated" not in ok:
-        return "The articulated vehicle has no feasible optimum here."
-    a = ok["articulated"]
-    rest = {k: r for k, r in ok.items() if k != "articulated"}
+    if CLAIMED_WINNER not in ok:
+        return f"The {CLAIMED_WINNER} vehicle has no feasible optimum here."
+    a = ok[CLAIMED_WINNER]
+    rest = {k: r for k, r in ok.items() if k != CLAIMED_WINNER}
     if not rest:
         return "No other layout has a feasible optimum to compare with."
     best_slip = min(rest.items(), key=lambda kv: kv[1]["slip_energy_per_weight_m"])

@@ -31,6 +31,7 @@ from atvsteer.dynamics.params import vehicle_from_preset
 from atvsteer.dynamics.plots import subplots
 from atvsteer.dynamics.steady import SteadyReach, SteadySolver
 from atvsteer.dynamics.steering import steering_of
+from atvsteer.ocp.compare import CLAIMED_WINNER, SINGLE_UNIT
 
 from .output import md_row
 from .paper import CASES, Claim
@@ -294,12 +295,12 @@ def _ratio_claim(ok: dict, metric: str, figure: str, statement: str, significant
         ratios = []
         for task in TASKS:
             rows = ok.get((task, soil), {})
-            if "articulated" not in rows:
+            if CLAIMED_WINNER not in rows:
                 continue
-            others = [r[metric] for n, r in rows.items() if n != "articulated"
+            others = [r[metric] for n, r in rows.items() if n != CLAIMED_WINNER
                       and math.isfinite(r[metric])]
             if others:
-                ratios.append((task, rows["articulated"][metric] / min(others)))
+                ratios.append((task, rows[CLAIMED_WINNER][metric] / min(others)))
         if not ratios:
             continue
         good = all(q <= 1 - significant for _, q in ratios)
@@ -332,24 +333,24 @@ def soil_claims(mob: dict, runs: dict, studies: dict | None = None) -> list[Clai
     bogs, where = [], []
     for preset in STEADY_SWEEPS:
         for soil in SOILS:
-            if (preset, soil, "articulated") not in mob:  # not swept
+            if (preset, soil, CLAIMED_WINNER) not in mob:  # not swept
                 continue
-            ma = mob[(preset, soil, "articulated")]
+            ma = mob[(preset, soil, CLAIMED_WINNER)]
             for lay in ("single", "coupled"):
                 mo = mob[(preset, soil, lay)]
                 if mo.edge is not None:
                     bogs.append(f"{preset} on {soil}: the {lay} vehicle's tightest steady "
                                 f"turn is {mo.text(lay)}; the articulated one's is "
-                                f"{ma.text('articulated')}"
+                                f"{ma.text(CLAIMED_WINNER)}"
                                 + ("" if ma.edge is not None else
                                    ", and no swept input bogs it down"))
-            ms = mob[(preset, soil, "single")]
+            ms = mob[(preset, soil, SINGLE_UNIT)]
             if ms.edge is not None and ma.edge is None and \
                     ma.reach.radius < ms.reach.radius:
                 where.append(f"{preset} on {soil}: turns tighter than R = "
                              f"{ms.reach.radius:.3g} m, which the single unit cannot turn "
                              "steadily and bogs down when steered harder")
-    calm = [f"{p} on {s}" for p in STEADY_SWEEPS for s in SOILS if (p, s, "single") in mob
+    calm = [f"{p} on {s}" for p in STEADY_SWEEPS for s in SOILS if (p, s, SINGLE_UNIT) in mob
             and all(mob[(p, s, lay)].edge is None for lay in ("articulated", "single",
                                                               "coupled"))]
     tight = [(soil, rows) for (task, soil), rows in ok.items() if task == "soil_tight_turn"]

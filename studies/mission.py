@@ -31,11 +31,10 @@ from atvsteer.ocp.mission import (
     Mission,
     MissionError,
     MissionResult,
-    _assemble_joint,
-    _ipopt,
-    _part,
-    _result,
-    _run,
+    mission_result,
+    nlp_solver,
+    prepare,
+    run_nlp,
     task_keys,
 )
 
@@ -77,16 +76,15 @@ def task_optimum(item: tuple[Mission, str, dict, bool]) -> dict:
     sub = inner_mission(mission, name)
     key = (name, hashlib.sha256(repr(sub).encode()).hexdigest())
     if key not in _BUILT:
-        part = _part(sub, sub.tasks[0], PurePursuit())
-        joint = _assemble_joint(sub, [part])
-        _BUILT[key] = [joint, _ipopt(joint, 500, 3600.0, warm=False),
-                       _ipopt(joint, 500, 3600.0, warm=True), None]
+        joint = prepare(sub, controller=PurePursuit())  # its derivatives compiled
+        _BUILT[key] = [joint, nlp_solver(joint, 500, 3600.0, warm=False),
+                       nlp_solver(joint, 500, 3600.0, warm=True), None]
     joint, cold, warm, last = _BUILT[key]
     fixed = {k: v for k, v in design.items() if k in joint.d_index}
     if last is None:
-        sol, info = _run(joint, cold, joint.x0, fixed=fixed)
+        sol, info = run_nlp(joint, cold, joint.x0, fixed=fixed)
     else:
-        sol, info = _run(joint, warm, last[0], (last[1], last[2]), fixed=fixed)
+        sol, info = run_nlp(joint, warm, last[0], (last[1], last[2]), fixed=fixed)
     if info["converged"]:
         _BUILT[key][3] = (np.asarray(sol["x"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
                           np.asarray(sol["lam_g"]).ravel())
@@ -97,7 +95,7 @@ def task_optimum(item: tuple[Mission, str, dict, bool]) -> dict:
                            "converged": info["converged"], "status": info["status"],
                            "iterations": info["iterations"]}
     if final:
-        out["result"] = _result(sub, joint, sol, info, 0.0, True, lambda stage: None)
+        out["result"] = mission_result(sub, joint, sol, info, 0.0, True, lambda stage: None)
         out["result"].joint = None  # CasADi objects stay in the worker
     return out
 

@@ -35,10 +35,17 @@ def _problem(layout="articulated", intervals=20, **ocp):
     return pr, tr, build_model(s.vehicle)
 
 
-@pytest.mark.parametrize("layout", ["articulated", "single"])
-def test_compiled_derivatives_equal_casadis_own(layout):
+#: co-design variables: a parameter and an input (the joint's position, the front bias)
+CO_DESIGN = {"joint.front_to_joint": (2.5, 3.7), "front.bias": (-0.1, 0.1)}
+
+
+@pytest.mark.parametrize("layout, design", [("articulated", {}), ("single", {}),
+                                            ("articulated", CO_DESIGN)])
+def test_compiled_derivatives_equal_casadis_own(layout, design):
     pr, tr, model = _problem(layout)
+    pr = dataclasses.replace(pr, design=design)
     T = tr.build(pr, model)
+    assert T.nd == len(design)
     cs, info = stage_code(T)
     assert cs is not None, info
     opts = compiled.nlp_options(T, cs)
@@ -124,12 +131,24 @@ def test_without_a_compiler_the_nlp_is_solved_uncompiled(monkeypatch):
     assert res.summary["stage_code"]["status"] == "uncompiled (no C compiler found)"
 
 
-def test_fatrop_and_co_design_stay_uncompiled():
+def test_fatrop_stays_uncompiled():
     pr, tr, model = _problem(intervals=10)
     T = tr.build(pr, model)
     assert stage_code(T, "fatrop")[1]["status"].startswith("uncompiled (compiled derivatives")
-    cd = dataclasses.replace(pr, design={"front.bias": (-0.1, 0.1)})
-    assert stage_code(tr.build(cd, model))[1]["status"] == "uncompiled (co-design variables)"
+
+
+def test_co_design_compiled_and_uncompiled_give_the_same_optimum():
+    """The design's columns and blocks (module docstring): the same co-design optimum."""
+    pr, tr, model = _problem(intervals=12)
+    pr = dataclasses.replace(pr, design=CO_DESIGN)
+    a = solve(pr, tr, model=model, compile=False)
+    b = solve(pr, tr, model=model, compile=True)
+    assert a.success and b.success
+    assert b.summary["stage_code"]["status"] in ("compiled", "cache hit")
+    fa, fb = a.summary["objective"]["value_nlp"], b.summary["objective"]["value_nlp"]
+    assert abs(fa - fb) <= 1e-8 * abs(fa)
+    for key in CO_DESIGN:
+        assert abs(a.summary["design"][key] - b.summary["design"][key]) <= 1e-6
 
 
 def test_a_cache_miss_compiles_quickly_now_and_optimised_for_later(tmp_path, monkeypatch):

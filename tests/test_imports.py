@@ -95,12 +95,49 @@ def test_no_import_cycle_among_the_scenarios_modules():
             visit(n, [])
 
 
+def _declares_structures(path) -> bool:
+    """The registry of structures and the OCP's layout declarations: where names live."""
+    rel = path.relative_to(ROOT)
+    return rel.as_posix() == "dynamics/structure.py" or "layouts" in rel.parts
+
+
+def test_no_library_code_compares_a_layout_name():
+    """The syntax tree of every room: no comparison with a registered structure's name.
+
+    ``x == "articulated"``, ``"coupled" in rows``, ``layout in ("single", ...)``: a
+    structure is asked what it is made of (:mod:`atvsteer.dynamics.structure`); the
+    paper's claim names its layout once (``ocp.compare.CLAIMED_WINNER``).
+    """
+    import ast
+
+    from atvsteer.dynamics.structure import STRUCTURES
+
+    names = set(STRUCTURES)
+    hits = []
+    for room in ("dynamics", "ocp", "studies", "scenarios"):
+        for p in _files(room):
+            if _declares_structures(p):
+                continue
+            for node in ast.walk(ast.parse(p.read_text())):
+                if not isinstance(node, ast.Compare):
+                    continue
+                consts = set()
+                for side in (node.left, *node.comparators):
+                    elts = side.elts if isinstance(side, (ast.Tuple, ast.List, ast.Set)) \
+                        else [side]
+                    consts |= {e.value for e in elts if isinstance(e, ast.Constant)
+                               and isinstance(e.value, str)}
+                if consts & names:
+                    hits.append(f"{p.relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}")
+    assert not hits, hits
+
+
 def test_nothing_outside_the_layout_declarations_asks_for_the_layout():
     pattern = re.compile(r"layout ==|layout !=|\.layout in\b")
     hits = []
-    for room in ("ocp", "scenarios", "studies"):
+    for room in ("dynamics", "ocp", "scenarios", "studies"):
         for p in _files(room):
-            if "layouts" in p.relative_to(ROOT).parts:
+            if _declares_structures(p):
                 continue
             for k, line in enumerate(p.read_text().splitlines(), 1):
                 if pattern.search(line):

@@ -9,6 +9,8 @@ import dataclasses
 import json
 import math
 
+import casadi as ca
+import numpy as np
 import pytest
 
 from atvsteer.dynamics import vehicle_from_preset
@@ -18,6 +20,7 @@ from atvsteer.ocp.mission import (
     Mission,
     MissionError,
     Task,
+    prepare,
     solve_mission,
 )
 from atvsteer.ocp.path import lane_change
@@ -55,6 +58,36 @@ def test_one_task_is_the_codesign_of_that_task(lane):
     assert t.success and t.summary["resim_error_m"] < t.summary["resim_limit_m"]
     assert t.summary["design"][JOINT] == pytest.approx(r.design[JOINT])
     assert r.shares == {"t0": pytest.approx(1.0)}
+
+
+def test_compiled_mission_derivatives_equal_casadis_own(lane):
+    """The tasks' compiled blocks mapped into the mission (compile_derivatives), with a
+    rating, a limit and the sizing cost on top: CasADi's derivatives of the whole NLP.
+    The tasks' names are no CasADi names (a dot, a dash): they need not be."""
+    tasks = (Task("lane 3.5m", lane, 2.0, GRID),
+             Task("lane-1.5m/s", dataclasses.replace(lane, speed=1.5), 1.0, GRID))
+    design = (DesignVariable(JOINT, 2.5, 3.7, 3.0), DesignVariable("front.bias", -0.05,
+                                                                   0.05, 0.0),
+              DesignVariable("steering.torque_max", 2000.0, 40000.0, 40000.0))
+    joint = prepare(Mission(tasks, design, (Limit("peak_sprocket_force", 2e4),)))
+    assert joint.stage_code == "compiled"
+    ref = ca.nlpsol("ref", "ipopt", joint.nlp, {"print_time": False})
+    rng = np.random.default_rng(5)
+    x = joint.x0 * (1 + 0.01 * rng.normal(size=joint.x0.size))
+    lam = rng.normal(size=joint.lbg.size)
+    f0, g0 = (np.array(a).ravel() for a in ref.get_function("nlp_grad_f")(x, []))
+    f1, g1 = (np.array(a).ravel() for a in joint.options["grad_f"](x, []))
+    np.testing.assert_allclose(f1, f0, rtol=1e-12)
+    np.testing.assert_allclose(g1, g0, rtol=1e-9, atol=1e-12 * np.max(np.abs(g0)))
+    ga, Ja = ref.get_function("nlp_jac_g")(x, [])
+    gb, Jb = joint.options["jac_g"](x, [])
+    np.testing.assert_allclose(np.array(gb).ravel(), np.array(ga).ravel(), atol=1e-12)
+    Ja, Jb = (np.array(ca.densify(J)) for J in (Ja, Jb))
+    np.testing.assert_allclose(Jb, Ja, rtol=1e-9, atol=1e-11 * np.max(np.abs(Ja)))
+    Ha = np.array(ca.densify(ref.get_function("nlp_hess_l")(x, [], 0.7, lam)))
+    Hb = np.array(ca.densify(joint.options["hess_lag"](x, [], 0.7, lam)))
+    assert not np.any(np.tril(Hb, -1))  # IPOPT's upper triangle
+    np.testing.assert_allclose(Hb, np.triu(Ha), rtol=1e-8, atol=1e-10 * np.max(np.abs(Ha)))
 
 
 def test_two_identical_tasks_are_one_task_times_the_sum_of_weights(lane):
