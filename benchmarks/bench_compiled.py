@@ -23,7 +23,7 @@ from atvsteer.ocp import compiled  # noqa: E402
 from atvsteer.ocp.baseline import run_baseline  # noqa: E402
 from atvsteer.ocp.path import lane_change  # noqa: E402
 from atvsteer.ocp.problem import Problem  # noqa: E402
-from atvsteer.ocp.solver import make_solver, solve, stage_code  # noqa: E402
+from atvsteer.ocp.solver import SolveOptions, make_solver, solve, stage_code  # noqa: E402
 from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
 
 
@@ -33,14 +33,14 @@ def _run(pr, model, base, N, compile_, warm_from=None):
     cs, info = stage_code(T, "ipopt", compile_)
     make_solver(T, "ipopt", compiled=cs)
     build = time.perf_counter() - t0
-    res = solve(pr, transcribed=T, baseline=base, resimulate=False, homotopy=False,
-                compile=compile_)
+    res = solve(pr, transcribed=T, baseline=base,
+                options=SolveOptions(resimulate=False, homotopy=False, compile=compile_))
     sm = res.summary
     warm = None
     if warm_from:
         make_solver(T, "ipopt", warm=True, compiled=cs)
-        warm = solve(pr, transcribed=T, baseline=base, warm_from=res, resimulate=False,
-                     compile=compile_).summary
+        warm = solve(pr, transcribed=T, baseline=base, warm_from=res,
+                     options=SolveOptions(resimulate=False, compile=compile_)).summary
     return build, sm, info, warm
 
 

@@ -17,7 +17,7 @@ from atvsteer.dynamics import build_model, vehicle_from_preset  # noqa: E402
 from atvsteer.ocp.compare import VARIANTS  # noqa: E402
 from atvsteer.ocp.path import lane_change  # noqa: E402
 from atvsteer.ocp.problem import Problem  # noqa: E402
-from atvsteer.ocp.solver import make_solver, solve  # noqa: E402
+from atvsteer.ocp.solver import SolveOptions, make_solver, solve  # noqa: E402
 from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
 
 
@@ -34,7 +34,7 @@ def main(N):
         T = MultipleShooting(N).build(pr, model)
         make_solver(T, "ipopt")
         build = time.perf_counter() - t0
-        r = solve(pr, transcribed=T, resimulate=False, homotopy=False)
+        r = solve(pr, transcribed=T, options=SolveOptions(resimulate=False, homotopy=False))
         sm = r.summary
         t = sm["solve_wall_time_s"]
         ref = t if ref is None else ref

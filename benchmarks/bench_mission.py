@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from atvsteer.ocp.mission import DesignVariable, Mission, objective_at, prepare, solve_mission
-from atvsteer.ocp.solver import solve
+from atvsteer.ocp.solver import SolveOptions, solve
 from atvsteer.ocp.transcription import MultipleShooting
 from atvsteer.scenarios.mission_run import load_mission
 from atvsteer.scenarios.paper import CASES
@@ -91,7 +91,7 @@ def main():
 
     lane = m.tasks[0]
     t0 = time.perf_counter()
-    one = solve(lane.problem, lane.transcription, resimulate=False)
+    one = solve(lane.problem, lane.transcription, options=SolveOptions(resimulate=False))
     t_one = time.perf_counter() - t0
     print(f"one task (optimize {lane.name}, N = {args.intervals}): {t_one:.1f} s "
           f"({one.summary['iterations']} iterations, {one.summary['status']})")

@@ -20,7 +20,7 @@ from atvsteer.dynamics import build_model, vehicle_from_preset  # noqa: E402
 from atvsteer.ocp.baseline import run_baseline  # noqa: E402
 from atvsteer.ocp.path import lane_change  # noqa: E402
 from atvsteer.ocp.problem import Problem  # noqa: E402
-from atvsteer.ocp.solver import solve  # noqa: E402
+from atvsteer.ocp.solver import SolveOptions, solve  # noqa: E402
 from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
 
 
@@ -41,12 +41,12 @@ def main(Ns):
             T = MultipleShooting(N).build(pr, model)
             t_tr = time.perf_counter() - t0
             # the one nlpsol that solve() builds (with its options) is timed by solve()
-            cold = solve(pr, transcribed=T, solver=solver, baseline=base, resimulate=False,
-                         homotopy=False)
+            cold = solve(pr, transcribed=T, baseline=base,
+                         options=SolveOptions(solver=solver, resimulate=False, homotopy=False))
             cs = cold.summary
             build = t_tr + cs["build_wall_time_s"]
-            warm = solve(pr, transcribed=T, solver=solver, baseline=base, warm_from=cold,
-                         resimulate=False)
+            warm = solve(pr, transcribed=T, baseline=base, warm_from=cold,
+                         options=SolveOptions(solver=solver, resimulate=False))
             ws = warm.summary
             results[(solver, N)] = cs
             print(f"{solver:7s} {N:4d} {T.size['variables']:6d} {build:8.2f} "

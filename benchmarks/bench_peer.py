@@ -47,7 +47,7 @@ from atvsteer.dynamics import build_model, vehicle_from_preset  # noqa: E402
 from atvsteer.ocp.baseline import run_baseline  # noqa: E402
 from atvsteer.ocp.path import lane_change  # noqa: E402
 from atvsteer.ocp.problem import Problem  # noqa: E402
-from atvsteer.ocp.solver import guess_from_simulation, solve  # noqa: E402
+from atvsteer.ocp.solver import SolveOptions, guess_from_simulation, solve  # noqa: E402
 from atvsteer.ocp.transcription import TERMS, MultipleShooting  # noqa: E402
 
 
@@ -204,11 +204,12 @@ def main(N: int) -> None:
     rows = {}
     for name, comp in (("ours, uncompiled", False), ("ours, compiled (cache filled)", True)):
         if comp:  # fill the cache first: a second run of the structure
-            solve(pr, MultipleShooting(N), model=model, baseline=base, resimulate=False)
+            solve(pr, MultipleShooting(N), model=model, baseline=base,
+                  options=SolveOptions(resimulate=False))
         t0 = time.perf_counter()
         T = MultipleShooting(N).build(pr, model)
-        r = solve(pr, transcribed=T, model=model, baseline=base, resimulate=False,
-                  homotopy=False, compile=comp)
+        r = solve(pr, transcribed=T, model=model, baseline=base,
+                  options=SolveOptions(resimulate=False, homotopy=False, compile=comp))
         sm = r.summary
         total = time.perf_counter() - t0
         rows[name] = (total - sm["solve_wall_time_s"], sm["solve_wall_time_s"],

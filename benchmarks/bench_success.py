@@ -34,7 +34,7 @@ from atvsteer.dynamics.model import build_model  # noqa: E402
 from atvsteer.ocp.compare import steady_reach  # noqa: E402
 from atvsteer.ocp.path import from_segments  # noqa: E402
 from atvsteer.ocp.problem import PathReachError, Problem, check_reach, min_turn_radius  # noqa: E402
-from atvsteer.ocp.solver import solve  # noqa: E402
+from atvsteer.ocp.solver import SolveOptions, solve  # noqa: E402
 from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
 
 LAYOUTS = ("articulated", "single", "coupled")
@@ -119,7 +119,7 @@ def main(count: int, N: int, seed: int, only: set[int] | None = None) -> None:
             continue
         # a baseline that cannot drive the path no longer stops a solve: it starts from
         # the kinematic guess instead (summary "guess")
-        r = solve(pr, MultipleShooting(N), max_wall_time=300)
+        r = solve(pr, MultipleShooting(N), options=SolveOptions(max_wall_time=300))
         sm = r.summary
         if r.success and len(sm["attempts"]) == 1:
             kind = "cold"

@@ -274,8 +274,8 @@ def _objective(metrics: dict, problem: Problem, scales: np.ndarray) -> float:
 def solve(problem: Problem, transcription: MultipleShooting | None = None,
           options: SolveOptions | None = None, *, warm_from: OcpResult | None = None,
           baseline: SimResult | None = None, model: Model | None = None,
-          transcribed: Transcribed | None = None, progress: Callable[[str], object] | None = None,
-          **changes: Any) -> OcpResult:
+          transcribed: Transcribed | None = None, progress: Callable[[str], object] | None = None
+          ) -> OcpResult:
     """Solve ``problem`` under ``transcription`` and check the answer.
 
     Parameters
@@ -305,8 +305,6 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
     progress : callable, optional
         ``progress(stage)`` is called with a short text as each stage starts
         (baseline, build, solve, re-simulation).
-    **changes
-        Fields of :class:`SolveOptions` to change for this call (``max_iter=50``).
 
     Notes
     -----
@@ -323,8 +321,7 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
         The path is tighter than the vehicle or the corridor allows
         (:func:`~ocp.problem.check_reach`), found before any work.
     """
-    opts = (options or SolveOptions()).replace(**changes) if changes else \
-        (options or SolveOptions())
+    opts = options or SolveOptions()
     say = progress or (lambda stage: None)
     check_reach(problem)
     if problem.design and opts.solver != "ipopt":

@@ -20,7 +20,7 @@ from atvsteer.dynamics import codegen
 from atvsteer.dynamics.model import build_model
 from atvsteer.ocp import compiled
 from atvsteer.ocp.baseline import run_baseline
-from atvsteer.ocp.solver import guess_from_simulation, solve, stage_code
+from atvsteer.ocp.solver import SolveOptions, guess_from_simulation, solve, stage_code
 from atvsteer.ocp.transcription import TERMS
 from atvsteer.scenarios.loader import parse_scenario
 from atvsteer.scenarios.ocp_run import problem_from_scenario
@@ -71,8 +71,8 @@ def test_compiled_derivatives_equal_casadis_own(layout, design):
 
 def test_compiled_and_uncompiled_give_the_same_optimum():
     pr, tr, model = _problem()
-    a = solve(pr, tr, model=model, compile=False)
-    b = solve(pr, tr, model=model, compile=True)
+    a = solve(pr, tr, model=model, options=SolveOptions(compile=False))
+    b = solve(pr, tr, model=model, options=SolveOptions(compile=True))
     assert a.success and b.success
     assert a.summary["stage_code"]["status"].startswith("uncompiled")
     assert b.summary["stage_code"]["status"] in ("compiled", "cache hit")
@@ -141,8 +141,8 @@ def test_co_design_compiled_and_uncompiled_give_the_same_optimum():
     """The design's columns and blocks (module docstring): the same co-design optimum."""
     pr, tr, model = _problem(intervals=12)
     pr = dataclasses.replace(pr, design=CO_DESIGN)
-    a = solve(pr, tr, model=model, compile=False)
-    b = solve(pr, tr, model=model, compile=True)
+    a = solve(pr, tr, model=model, options=SolveOptions(compile=False))
+    b = solve(pr, tr, model=model, options=SolveOptions(compile=True))
     assert a.success and b.success
     assert b.summary["stage_code"]["status"] in ("compiled", "cache hit")
     fa, fb = a.summary["objective"]["value_nlp"], b.summary["objective"]["value_nlp"]

@@ -2,7 +2,7 @@
 
 from atvsteer.ocp import lane_change
 from atvsteer.ocp.problem import Problem
-from atvsteer.ocp.solver import solve
+from atvsteer.ocp.solver import SolveOptions, solve
 from atvsteer.ocp.strategies import Attempts
 from atvsteer.ocp.transcription import MultipleShooting
 
@@ -51,7 +51,8 @@ def test_mesh_continuation_rescues_a_failed_cold_solve(full, monkeypatch):
 def test_no_mesh_continuation_below_the_coarsest_grid(full, monkeypatch):
     _one_iteration_when(monkeypatch, lambda k, T: True)
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    res = solve(pr, MultipleShooting(30), homotopy=False)  # 15 < MESH_MIN_INTERVALS
+    res = solve(pr, MultipleShooting(30),
+                options=SolveOptions(homotopy=False))  # 15 < MESH_MIN_INTERVALS
     assert not res.success
     assert [a["start"] for a in res.summary["attempts"]] == ["baseline"]
 
@@ -60,6 +61,6 @@ def test_the_wall_time_cap_stops_the_fallbacks(full, monkeypatch):
     """A first attempt that used the whole cap leaves no time for a mesh or homotopy."""
     _one_iteration_when(monkeypatch, lambda k, T: True)
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    res = solve(pr, MultipleShooting(40), max_wall_time=1e-6)
+    res = solve(pr, MultipleShooting(40), options=SolveOptions(max_wall_time=1e-6))
     assert not res.success
     assert [a["start"] for a in res.summary["attempts"]] == ["baseline"]

@@ -9,7 +9,7 @@ from atvsteer.dynamics import build_model, vehicle_from_preset
 from atvsteer.dynamics.steady import SteadySolver
 from atvsteer.ocp.path import arc, lane_change, straight
 from atvsteer.ocp.problem import Problem
-from atvsteer.ocp.solver import OcpResult, solve
+from atvsteer.ocp.solver import OcpResult, SolveOptions, solve
 from atvsteer.ocp.transcription import MultipleShooting
 
 
@@ -72,7 +72,8 @@ def test_lane_change_beats_baseline_and_resimulates(full, tmp_path):
     assert s["max_corridor_deviation_m"] <= pr.tolerance * (1 + 1e-6)
     assert s["baseline"]["max_corridor_deviation_m"] <= pr.tolerance
     # warm start from the solution converges at once
-    w = solve(pr, MultipleShooting(40), warm_from=r, baseline=r.baseline, resimulate=False)
+    w = solve(pr, MultipleShooting(40), warm_from=r, baseline=r.baseline,
+              options=SolveOptions(resimulate=False))
     assert w.summary["success"] and w.summary["iterations"] <= 5
     r.save(tmp_path)
     back = OcpResult.load(tmp_path)
@@ -82,7 +83,8 @@ def test_lane_change_beats_baseline_and_resimulates(full, tmp_path):
 
 def test_failed_solve_is_reported_as_failed(full):
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    r = solve(pr, MultipleShooting(20), nlp_options={"ipopt.max_iter": 3}, homotopy=False)
+    r = solve(pr, MultipleShooting(20),
+              options=SolveOptions(nlp_options={"ipopt.max_iter": 3}, homotopy=False))
     assert not r.success
     assert "did not converge" in r.summary["status"]
     # its figures do not call the last iterate optimal
@@ -100,9 +102,9 @@ def test_failed_solve_is_reported_as_failed(full):
 
 def test_fatrop_agrees_with_ipopt(full):
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    ri = solve(pr, MultipleShooting(20), resimulate=False)
-    rf = solve(pr, MultipleShooting(20), solver="fatrop", baseline=ri.baseline,
-               resimulate=False)
+    ri = solve(pr, MultipleShooting(20), options=SolveOptions(resimulate=False))
+    rf = solve(pr, MultipleShooting(20), baseline=ri.baseline,
+               options=SolveOptions(solver="fatrop", resimulate=False))
     assert ri.success
     assert rf.summary["objective"]["value_nlp"] == pytest.approx(
         ri.summary["objective"]["value_nlp"], rel=1e-6)
@@ -121,7 +123,8 @@ def test_weighted_objective_and_free_speed(full):
 
 def test_homotopy_is_tried_after_a_failed_cold_solve(full):
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
-    r = solve(pr, MultipleShooting(20), nlp_options={"ipopt.max_iter": 2}, resimulate=False)
+    r = solve(pr, MultipleShooting(20),
+              options=SolveOptions(nlp_options={"ipopt.max_iter": 2}, resimulate=False))
     starts = [a["start"] for a in r.summary["attempts"]]
     assert starts[:2] == ["baseline", "baseline, eps_v x 10"]
     assert not r.success
@@ -175,9 +178,9 @@ def test_a_reused_nlp_solves_the_problem_it_is_given(full):
     T = MultipleShooting(20).build(pa)
     slick = dataclasses.replace(full, terrain=dataclasses.replace(full.terrain, mu0=0.45))
     pb = Problem(slick, path, 2.0, tolerance=0.15)
-    reused = solve(pb, transcribed=T, resimulate=False)
-    fresh = solve(pb, MultipleShooting(20), resimulate=False)
-    own = solve(pa, transcribed=T, resimulate=False)
+    reused = solve(pb, transcribed=T, options=SolveOptions(resimulate=False))
+    fresh = solve(pb, MultipleShooting(20), options=SolveOptions(resimulate=False))
+    own = solve(pa, transcribed=T, options=SolveOptions(resimulate=False))
     assert reused.success and fresh.success and own.success
     f = {k: r.summary["terms_nlp"]["slip"] for k, r in
          (("reused", reused), ("fresh", fresh), ("own", own))}
@@ -212,8 +215,8 @@ def test_a_reused_nlp_runs_the_given_problems_differential_bias(full):
     T = MultipleShooting(20).build(Problem(full, path, 2.0))
     biased = dataclasses.replace(full, front=dataclasses.replace(full.front, bias=0.05))
     pb = Problem(biased, path, 2.0)
-    reused = solve(pb, transcribed=T, resimulate=False)
-    fresh = solve(pb, MultipleShooting(20), resimulate=False)
+    reused = solve(pb, transcribed=T, options=SolveOptions(resimulate=False))
+    fresh = solve(pb, MultipleShooting(20), options=SolveOptions(resimulate=False))
     assert reused.success and fresh.success
     assert np.allclose(reused["u_bias_front"], 0.05)
     F = reused["F_front_right"] - reused["F_front_left"]
@@ -233,7 +236,8 @@ def test_codesign_is_at_least_as_good_as_the_best_grid_point(full):
     slip = {}
     for b in grid:
         vb = dataclasses.replace(full, front=dataclasses.replace(full.front, bias=b))
-        r = solve(Problem(vb, path, 2.0), MultipleShooting(20), resimulate=False)
+        r = solve(Problem(vb, path, 2.0), MultipleShooting(20),
+                  options=SolveOptions(resimulate=False))
         assert r.success
         slip[b] = r.summary["terms_nlp"]["slip"]
     cd = solve(Problem(full, path, 2.0, design={"front.bias": (-0.05, 0.05)}),
