@@ -3,7 +3,8 @@
 The plane-motion model of Watanabe & Kitano (1986) in CasADi (``docs/model.md`` states
 it), its simulation, steady turns and linearised steering response
 (:mod:`atvsteer.dynamics`), optimal steering by direct multiple shooting, layout
-comparisons and closed-loop tracking (:mod:`atvsteer.ocp`), design studies
+comparisons and mission design (:mod:`atvsteer.ocp`), closed-loop steering (tracking,
+MPC, robust profiles: :mod:`atvsteer.closedloop`), design studies
 (:mod:`atvsteer.studies`), and scenario files with the ``atvsteer`` command
 (:mod:`atvsteer.scenarios`).
 
@@ -36,22 +37,23 @@ _API = {
                  "steering_tf", "response_sweep", "operating_point"),
     "ocp": ("Path", "from_segments", "lane_change", "straight", "arc", "turn",
             "from_waypoints", "Problem", "MultipleShooting", "OcpResult", "solve",
-            "run_baseline", "PurePursuit", "compare", "Comparison", "plan_and_track",
-            "track", "Reference", "LqrWeights", "SolveOptions", "LayoutSpec", "register",
-            "MpcOptions", "plan_and_mpc", "run_mpc", "Disturbance", "Patch", "RobustOptions",
-            "robust_profile", "trade_curve"),
+            "run_baseline", "PurePursuit", "compare", "Comparison",
+            "SolveOptions", "LayoutSpec", "register", "Disturbance", "Patch"),
+    "closedloop": ("plan_and_track", "track", "Reference", "LqrWeights", "MpcOptions",
+                   "plan_and_mpc", "run_mpc", "RobustOptions", "robust_profile",
+                   "trade_curve"),
     "studies": ("Design", "Store", "run_study", "run_study_dask", "MonteCarlo"),
     "scenarios": ("load_scenario", "load_study", "study_tasks", "run_study_folder",
                   "run_point"),
 }
 _WHERE = {name: sub for sub, names in _API.items() for name in names}
 
-__all__ = ["__version__", "dynamics", "ocp", "scenarios", "studies", *_WHERE]
+__all__ = ["__version__", "dynamics", "ocp", "closedloop", "scenarios", "studies", *_WHERE]
 
 
 def __getattr__(name: str):
     """Load ``name`` from its subpackage on first use (PEP 562)."""
-    if name in ("dynamics", "ocp", "scenarios", "studies"):
+    if name in ("dynamics", "ocp", "closedloop", "scenarios", "studies"):
         return importlib.import_module(f"{__name__}.{name}")
     if name in _WHERE:
         value = getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)

@@ -1,7 +1,7 @@
 """Model-predictive steering in real time: step times against the sample time.
 
 The full-size lane change (articulated, 3.5 m over 30 m at 2 m/s, minimal slip), a
-40-interval horizon, sample 0.1 s: the closed loop of ``ocp.mpc.run_mpc`` on the plan
+40-interval horizon, sample 0.1 s: the closed loop of ``closedloop.mpc.run_mpc`` on the plan
 model (no disturbance) and on the disturbed plant of ``scenarios/cases/mpc_lane_change.toml``
 (15 % heavier, a mu0 = 0.45 patch, measurement noise), in each mode. Prints per mode and
 plant the step-time percentiles (the whole step: shift, parameters, solve, and in the
@@ -32,10 +32,10 @@ import sys
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import atvsteer as atv  # noqa: E402
+from atvsteer.closedloop.metrics import tracking_metrics  # noqa: E402
+from atvsteer.closedloop.mpc import MpcOptions, run_mpc  # noqa: E402
 from atvsteer.ocp.disturbance import Disturbance  # noqa: E402
-from atvsteer.ocp.mpc import MpcOptions, run_mpc  # noqa: E402
 from atvsteer.ocp.solver import run_metrics  # noqa: E402
-from atvsteer.ocp.tracking import tracking_metrics  # noqa: E402
 from atvsteer.scenarios.mpc_run import load_mpc  # noqa: E402
 from atvsteer.scenarios.paper import CASES  # noqa: E402
 

@@ -22,10 +22,10 @@ import sys
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import atvsteer as atv  # noqa: E402
+from atvsteer.closedloop.metrics import tracking_metrics  # noqa: E402
+from atvsteer.closedloop.mpc import MpcOptions, run_mpc  # noqa: E402
 from atvsteer.ocp.disturbance import Disturbance  # noqa: E402
-from atvsteer.ocp.mpc import MpcOptions, run_mpc  # noqa: E402
 from atvsteer.ocp.solver import run_metrics  # noqa: E402
-from atvsteer.ocp.tracking import tracking_metrics  # noqa: E402
 from atvsteer.scenarios.mpc_run import load_mpc  # noqa: E402
 from atvsteer.scenarios.paper import CASES  # noqa: E402
 

@@ -15,7 +15,7 @@ the track speed difference ``dv`` of skid steering) and, in arc length, the time
 
 and in arc length each is divided by ds/dt. :func:`path_frame_rates` is used by the
 optimal steering transcription (:mod:`atvsteer.ocp.transcription`, in s), the tracking
-LQR (:mod:`atvsteer.ocp.tracking`, in time) and the linearised response
+LQR (:mod:`atvsteer.closedloop.tracking`, in time) and the linearised response
 (:mod:`atvsteer.dynamics.linear`, in time).
 """
 

@@ -8,14 +8,11 @@ joins them under :class:`SolveOptions`, starts from the pure-pursuit baseline
 layout is declared once in :mod:`ocp.layouts` (:class:`LayoutSpec`, :func:`register`);
 :func:`compare` steers every layout optimally on one task. The NLP itself
 (:mod:`ocp.transcription`, :func:`ocp.strategies.make_solver`) is one level down.
-:mod:`ocp.tracking` closes the loop around an optimal profile (a path-scheduled LQR,
-:func:`plan_and_track`), in the sampled-data loop of :func:`drive`; :mod:`ocp.mpc`
-steers by a receding-horizon optimum every sample (:func:`plan_and_mpc`) on a plant under
-a :class:`Disturbance`, and :mod:`ocp.robust` backs an optimal profile off its corridor
-edge (:func:`robust_profile`). :mod:`ocp.mission` designs one vehicle for every task of
+:func:`drive` is the sampled-data loop the baseline drives (closed-loop steering
+above it is :mod:`atvsteer.closedloop`). :mod:`ocp.mission` designs one vehicle for every task of
 a :class:`Mission` (:func:`solve_mission`: one NLP of every task's steering and the
-shared design; :func:`pareto`). Plots are in :mod:`ocp.plots`,
-:mod:`ocp.tracking_plots` and :mod:`ocp.mission_plots` (imported on demand).
+shared design; :func:`pareto`). Plots are in :mod:`ocp.plots` and
+:mod:`ocp.mission_plots` (imported on demand).
 """
 
 from .baseline import PurePursuit, run_baseline, zeta_for_curvature
@@ -24,7 +21,6 @@ from .disturbance import Disturbance, Patch
 from .drive import Observation, drive
 from .layouts import LAYOUTS, Layout, LayoutSpec, Variable, layout_for, register
 from .mission import DesignVariable, Limit, Mission, MissionResult, Task, pareto, solve_mission
-from .mpc import MpcOptions, MpcResult, MpcRun, MpcSetup, plan_and_mpc, run_mpc
 from .options import SolveOptions
 from .path import (
     PATH_KINDS,
@@ -38,21 +34,8 @@ from .path import (
     turn,
 )
 from .problem import OBJECTIVES, PathReachError, Problem, check_reach, integrands
-from .robust import RobustOptions, RobustResult, robust_profile, trade_curve
 from .solver import OcpResult, solve
 from .summary import Attempt, OcpSummary
-from .tracking import (
-    STRATEGIES,
-    LqrWeights,
-    Reference,
-    TrackResult,
-    plan_and_track,
-    reference_from,
-    run_lqr,
-    run_open_loop,
-    track,
-    tracking_metrics,
-)
 from .transcription import MultipleShooting
 
 __all__ = [
@@ -65,28 +48,8 @@ __all__ = [
     "solve_mission",
     "Disturbance",
     "Patch",
-    "MpcOptions",
-    "MpcResult",
-    "MpcRun",
-    "MpcSetup",
-    "plan_and_mpc",
-    "run_mpc",
-    "RobustOptions",
-    "RobustResult",
-    "robust_profile",
-    "trade_curve",
-    "STRATEGIES",
-    "LqrWeights",
     "Observation",
-    "Reference",
-    "TrackResult",
     "drive",
-    "plan_and_track",
-    "reference_from",
-    "run_lqr",
-    "run_open_loop",
-    "track",
-    "tracking_metrics",
     "METRICS",
     "VARIANTS",
     "Comparison",

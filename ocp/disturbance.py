@@ -20,7 +20,7 @@ never on the controller's model:
   the path, one on ``e_psi`` turns the measured heading.
 
 Parameter mismatch between the plan model and the plant (mass, CG height, yaw inertia)
-is the *truth* vehicle of :func:`ocp.tracking.track`, not a disturbance.
+is the *truth* vehicle of :func:`closedloop.tracking.track`, not a disturbance.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ The vehicle is integrated by IDAS over each period. The run ends when the front 
 reaches the end of the path, or after four times the nominal driving time.
 
 The pure-pursuit baseline (:mod:`ocp.baseline`) and the LQR tracking controller
-(:mod:`ocp.tracking`) are policies of this loop.
+(:mod:`closedloop.tracking`) are policies of this loop.
 """
 
 from __future__ import annotations

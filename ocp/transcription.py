@@ -412,7 +412,7 @@ class Transcribed:
         """A cost on the decision vector ``W`` outside the stage function (none here).
 
         ``hrow``: the intervals' lengths (the NLP parameter, a 1 x N row). A subclass may
-        add one (the receding horizon's soft corridor, :mod:`ocp.mpc`); it enters the
+        add one (the receding horizon's soft corridor, :mod:`closedloop.mpc`); it enters the
         NLP's objective, and the compiled derivatives differentiate it as they do the
         regularisation.
         """
@@ -423,7 +423,7 @@ class Transcribed:
 
         ``(state name, limit)``: the cost is then ``sum_k soft_weights(h)_k
         (max(0, |x_k| - limit) / limit)^2`` over the nodes k >= 1, which a solver may
-        write in slack form instead (:mod:`ocp.rti`).
+        write in slack form instead (:mod:`closedloop.rti`).
         """
         return None
 

@@ -2,7 +2,7 @@
 
 Solves the scenario's optimal steering problem over the whole path (the nominal
 optimum), then drives the truth (``[track.truth]``, under ``[disturbance]``) with the
-receding-horizon controller of ``[mpc]`` (:mod:`ocp.mpc`). Writes the files of
+receding-horizon controller of ``[mpc]`` (:mod:`closedloop.mpc`). Writes the files of
 :func:`~atvsteer.scenarios.mpc_run.write_mpc`. Exit status 1 if the nominal solve failed
 (its diagnostics are written) or the vehicle did not reach the end of the path.
 """

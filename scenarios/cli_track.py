@@ -3,7 +3,7 @@
 Plans the optimal profile (``[path]``, ``[ocp]``, corridor narrowed by
 ``track.margin``), computes the LQR gains along it and drives the truth
 (``[track.truth]``) with the open-loop profile, the profile plus LQR and the
-pure-pursuit baseline (:mod:`ocp.tracking`). With ``[robustness]`` every Monte Carlo
+pure-pursuit baseline (:mod:`closedloop.tracking`). With ``[robustness]`` every Monte Carlo
 sample is driven by the three, through the study machinery (resumable store). With
 ``[mpc]`` the model-predictive strategy joins them (its step times are in
 ``robustness.csv``); ``[disturbance]`` acts on every strategy's plant.
@@ -28,8 +28,8 @@ def cmd_track(args) -> int:
     """Entry of ``atvsteer track``."""
     import dataclasses
 
-    from atvsteer.ocp.tracking import MPC_METRICS
-    from atvsteer.ocp.tracking_plots import LABELS
+    from atvsteer.closedloop.tracking import MPC_METRICS
+    from atvsteer.closedloop.tracking_plots import LABELS
 
     from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, progress_bar, stage_printer
     from .output import check_output_place

@@ -6,10 +6,10 @@
    each with its Monte Carlo (the study machinery): the runs and
    tables of ``atvsteer track`` (:func:`.track_run.run_track`,
    :func:`.track_run.write_track_tables`).
-2. The robust profile of the lane change (:func:`ocp.robust.robust_profile`): its
+2. The robust profile of the lane change (:func:`closedloop.robust.robust_profile`): its
    back-off tuned on :data:`TUNING` samples of ``track_lane_change.toml``'s uncertainty,
    checked on :data:`CHECK` fresh ones (another seed), and the trade curve of the
-   planned slip against the in-corridor share (:func:`ocp.robust.trade_curve`).
+   planned slip against the in-corridor share (:func:`closedloop.robust.trade_curve`).
 
 Only deterministic files are written (no wall times): the MPC's step times are
 measured by ``benchmarks/bench_mpc.py`` and printed by ``atvsteer mpc``.
@@ -107,7 +107,7 @@ def robust_plan():
 
     Its check on fresh samples is a job of its own (:func:`robust_check`).
     """
-    from atvsteer.ocp.robust import RobustOptions, robust_profile
+    from atvsteer.closedloop.robust import RobustOptions, robust_profile
 
     job, nominal, tuning, _ = _robust_setting()
     return robust_profile(nominal, tuning, [], job.transcription, job.options,
@@ -116,8 +116,8 @@ def robust_plan():
 
 def robust_check(rob) -> float:
     """The share of the :data:`CHECK` fresh samples the robust profile's LQR keeps inside."""
+    from atvsteer.closedloop.robust import lqr_share
     from atvsteer.dynamics.model import build_model
-    from atvsteer.ocp.robust import lqr_share
 
     if rob.reference is None:
         return float("nan")
@@ -128,7 +128,7 @@ def robust_check(rob) -> float:
 
 def robust_trade(rob, share: float) -> dict:
     """One point of the trade curve: the plan at ``share`` times the robust back-off."""
-    from atvsteer.ocp.robust import trade_curve
+    from atvsteer.closedloop.robust import trade_curve
 
     job, nominal, _, check = _robust_setting()
     return trade_curve(nominal, check, [share * rob.backoff_m], job.transcription,
@@ -141,8 +141,8 @@ def robust_part(out, rob, check_share: float, trade: list[dict]) -> str:
     ``rob``: :func:`robust_plan`'s; ``check_share``: :func:`robust_check`'s; ``trade``:
     :func:`robust_trade`'s rows (:data:`TRADE_SHARES`).
     """
-    from atvsteer.ocp.robust import RobustOptions
-    from atvsteer.ocp.tracking_plots import plot_robust_trade
+    from atvsteer.closedloop.robust import RobustOptions
+    from atvsteer.closedloop.tracking_plots import plot_robust_trade
 
     from .output import save_figure
     from .track_run import write_csv
@@ -184,17 +184,17 @@ def closedloop_report(parts: list[str]) -> str:
          "noise (sd 5 mm on e_y, 2 mrad on e_psi). The MPC steers by the layout's spatial "
          "optimal control problem over the next two vehicle lengths (40 intervals) every "
          "0.1 s, in its real-time mode (`[mpc] mode = \"rti\"`: one exact-Hessian SQP "
-         "step per sample on the QP condensed to the controls, `ocp/rti.py`), from its "
+         "step per sample on the QP condensed to the controls, `closedloop/rti.py`), from its "
          "previous plan shifted, with a soft corridor at 90 % of the half-width "
-         "(`ocp/mpc.py`). The slip ratio is against the nominal optimum's re-simulated "
+         "(`closedloop/mpc.py`). The slip ratio is against the nominal optimum's re-simulated "
          "slip on the plan model.", ""]
     return "\n".join(L) + "\n" + "".join(parts)
 
 
 def _case_report(name: str, run) -> str:
     """One closed-loop case's tables (:func:`closedloop_report`)."""
+    from atvsteer.closedloop.tracking_plots import LABELS
     from atvsteer.ocp.solver import run_metrics
-    from atvsteer.ocp.tracking_plots import LABELS
 
     from .report import errored_samples
 
@@ -234,7 +234,7 @@ def _case_report(name: str, run) -> str:
 
 def _robust_report(rob, trade: list[dict]) -> str:
     """The robust profile's paragraph and table (:func:`closedloop_report`)."""
-    L = ["### Robust optimal profile (`ocp.robust`)", ""]
+    L = ["### Robust optimal profile (`closedloop.robust`)", ""]
     if rob.reference is None:
         return "\n".join(L + ["The robust plan failed.", ""]) + "\n"
     L += [f"The lane change of `{paper.TRACK_CASE}.toml` is planned in the corridor narrowed "

@@ -34,8 +34,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from atvsteer.closedloop.mpc import MpcOptions, MpcResult, plan_and_mpc
 from atvsteer.ocp.disturbance import Disturbance
-from atvsteer.ocp.mpc import MpcOptions, MpcResult, plan_and_mpc
 from atvsteer.ocp.options import SolveOptions
 from atvsteer.ocp.problem import Problem
 from atvsteer.ocp.transcription import MultipleShooting
@@ -89,7 +89,7 @@ def load_mpc(path) -> MpcJob:
 
 
 def run_mpc_job(job: MpcJob, progress=None) -> MpcResult:
-    """``atvsteer mpc``'s run (:func:`ocp.mpc.plan_and_mpc` with the scenario's settings)."""
+    """``atvsteer mpc``'s run (:func:`closedloop.mpc.plan_and_mpc` with the scenario's settings)."""
     return plan_and_mpc(job.plan, job.truth, job.transcription, job.options, job.mpc,
                         disturbance=job.disturbance, progress=progress)
 
@@ -113,7 +113,7 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
     times) and ``timing.json`` (their
     percentiles): the only files that differ between two runs of the same seed.
     """
-    from atvsteer.ocp.tracking_plots import plot_mpc
+    from atvsteer.closedloop.tracking_plots import plot_mpc
 
     from .console import SIM_COLUMNS, SIM_COLUMNS_TWO
     from .output import save_figure, write_json

@@ -11,8 +11,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
+from atvsteer.closedloop.mpc import MpcOptions
 from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance
-from atvsteer.ocp.mpc import MpcOptions
 
 from .errors import ScenarioError, validate_table
 from .loader import Scenario, parse_scenario
@@ -26,7 +26,7 @@ Pos = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
 
 
 class MpcSpec(BaseModel):
-    """``[mpc]`` (see the module docstring; the bounds are :class:`~ocp.mpc.MpcOptions`')."""
+    """``[mpc]`` (see the module docstring; the bounds are :class:`~closedloop.mpc.MpcOptions`')."""
 
     model_config = _F
     mode: Literal["converged", "rti"] = _O["mode"]
@@ -52,12 +52,12 @@ class DisturbanceSpec(BaseModel):
 
 
 def mpc_options(s: Scenario, path_length: float) -> MpcOptions | None:
-    """The scenario's ``[mpc]`` as :class:`~ocp.mpc.MpcOptions` (None without the table).
+    """The scenario's ``[mpc]`` as :class:`~closedloop.mpc.MpcOptions` (None without the table).
 
     ``path_length`` (m): a ``horizon`` longer than the path is refused (it would preview
-    past the path's end in every window; :func:`ocp.mpc.check_horizon`).
+    past the path's end in every window; :func:`closedloop.mpc.check_horizon`).
     """
-    from atvsteer.ocp.mpc import check_horizon
+    from atvsteer.closedloop.mpc import check_horizon
 
     if s.doc.mpc is None:
         return None

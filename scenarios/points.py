@@ -103,8 +103,8 @@ def _optimize(s, warm_start: bool = False):
 
 
 def _track(s, task):
+    from atvsteer.closedloop.tracking import track
     from atvsteer.ocp.baseline import PurePursuit
-    from atvsteer.ocp.tracking import track
 
     from .ocp_run import problem_from_scenario
 
@@ -141,7 +141,7 @@ def run_point(task: dict) -> dict:
 
     ``task``: ``key``, ``idx``, ``point``, ``command``, ``scenario`` (the scenario as a
     dict, with the point applied) and ``source`` (for messages); a ``track`` task (a
-    Monte Carlo sample of :mod:`ocp.tracking`) also ``reference`` (the profile) and
+    Monte Carlo sample of :mod:`closedloop.tracking`) also ``reference`` (the profile) and
     ``controller`` (the pure-pursuit settings).
     """
     from .loader import parse_scenario

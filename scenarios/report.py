@@ -81,7 +81,7 @@ def response_report(resp: dict) -> str:
 
 def tracking_report(tr: dict) -> str:
     """The tracking comparison and its Monte Carlo, measured in this run."""
-    from atvsteer.ocp.tracking_plots import LABELS
+    from atvsteer.closedloop.tracking_plots import LABELS
 
     if not tr:
         return ""

@@ -35,12 +35,12 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
+from atvsteer.closedloop.mpc import MpcOptions
+from atvsteer.closedloop.tracking import STRATEGIES, LqrWeights, TrackResult, plan_and_track
 from atvsteer.dynamics.io import write_rows
 from atvsteer.ocp.disturbance import Disturbance
-from atvsteer.ocp.mpc import MpcOptions
 from atvsteer.ocp.options import SolveOptions
 from atvsteer.ocp.problem import Problem
-from atvsteer.ocp.tracking import STRATEGIES, LqrWeights, TrackResult, plan_and_track
 from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError, validate_table
@@ -209,7 +209,7 @@ def load_truth(s: Scenario, data: dict, src: str):
 def plan_job(job: TrackJob, progress=None):
     """Plan the job's profile and track it on its truth, with the scenario's settings.
 
-    :func:`ocp.tracking.plan_and_track` with the baseline controller, the LQR weights
+    :func:`closedloop.tracking.plan_and_track` with the baseline controller, the LQR weights
     and the solver options of the scenario.
     """
     return plan_and_track(job.plan, job.truth, job.transcription, job.options,
@@ -310,7 +310,7 @@ def write_track_tables(out: Path, run: TrackRun, title: str) -> None:
     ``title``), ``controls.png``, ``forces.png``; with a Monte Carlo also
     ``robustness_summary.csv`` and ``robustness.png``.
     """
-    from atvsteer.ocp.tracking_plots import plot_robustness
+    from atvsteer.closedloop.tracking_plots import plot_robustness
 
     from .output import save_figure
 
@@ -326,7 +326,7 @@ def write_track_tables(out: Path, run: TrackRun, title: str) -> None:
 
 def save_track_figures(out: Path, job: TrackJob, res, title: str) -> None:
     """``offsets.png`` (titled ``title``), ``controls.png`` and ``forces.png`` of a result."""
-    from atvsteer.ocp.tracking_plots import (
+    from atvsteer.closedloop.tracking_plots import (
         plot_track_controls,
         plot_track_forces,
         plot_track_offsets,
@@ -359,11 +359,11 @@ def strategies_of(job: TrackJob) -> tuple:
 def robustness_tasks(job: TrackJob, res) -> list[dict]:
     """One study task per Monte Carlo sample, each carrying the profile (it pickles).
 
-    ``res``: the :class:`~ocp.tracking.TrackResult` of the plan. With ``[mpc]`` a task
+    ``res``: the :class:`~closedloop.tracking.TrackResult` of the plan. With ``[mpc]`` a task
     also carries the MPC's set-up (the plan and its optimum), with ``[disturbance]`` the
     disturbance; both are part of the sample's key.
     """
-    from atvsteer.ocp.mpc import MpcSetup
+    from atvsteer.closedloop.mpc import MpcSetup
     from atvsteer.studies.design import point_key
 
     ref = res.reference

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-ROOMS = ("dynamics", "ocp", "studies", "scenarios")
+ROOMS = ("dynamics", "ocp", "closedloop", "studies", "scenarios")
 
 
 def _module(path: Path) -> str:
@@ -52,8 +52,10 @@ def _files(room: str):
 
 
 @pytest.mark.parametrize("room,forbidden", [
-    ("dynamics", ("atvsteer.ocp", "atvsteer.studies", "atvsteer.scenarios")),
-    ("ocp", ("atvsteer.studies", "atvsteer.scenarios")),
+    ("dynamics", ("atvsteer.ocp", "atvsteer.closedloop", "atvsteer.studies",
+                  "atvsteer.scenarios")),
+    ("ocp", ("atvsteer.closedloop", "atvsteer.studies", "atvsteer.scenarios")),
+    ("closedloop", ("atvsteer.studies", "atvsteer.scenarios")),
     ("studies", ("atvsteer.scenarios",)),
 ])
 def test_library_rooms_do_not_import_the_application(room, forbidden):
@@ -114,7 +116,7 @@ def test_no_library_code_compares_a_layout_name():
 
     names = set(STRUCTURES)
     hits = []
-    for room in ("dynamics", "ocp", "studies", "scenarios"):
+    for room in ("dynamics", "ocp", "closedloop", "studies", "scenarios"):
         for p in _files(room):
             if _declares_structures(p):
                 continue
@@ -135,7 +137,7 @@ def test_no_library_code_compares_a_layout_name():
 def test_nothing_outside_the_layout_declarations_asks_for_the_layout():
     pattern = re.compile(r"layout ==|layout !=|\.layout in\b")
     hits = []
-    for room in ("dynamics", "ocp", "scenarios", "studies"):
+    for room in ("dynamics", "ocp", "closedloop", "scenarios", "studies"):
         for p in _files(room):
             if _declares_structures(p):
                 continue
@@ -148,7 +150,7 @@ def test_nothing_outside_the_layout_declarations_asks_for_the_layout():
 def test_the_layout_is_probed_by_no_name():
     """No ``"dv" in ...`` or ``"u_steer_rate" in ...`` probe of which names exist."""
     pattern = re.compile(r'"(dv|dv_rate|steer_rate|u_steer_rate|u_dv_rate)" (not )?in ')
-    hits = [f"{p.relative_to(ROOT)}:{k}" for room in ("ocp", "scenarios", "studies")
+    hits = [f"{p.relative_to(ROOT)}:{k}" for room in ("ocp", "closedloop", "scenarios", "studies")
             for p in _files(room) if "layouts" not in p.relative_to(ROOT).parts
             for k, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
     assert not hits, hits

@@ -89,9 +89,9 @@ def test_an_unregistered_layout_is_refused():
 
 
 def test_the_made_up_layout_is_tracked_by_the_lqr(locked):
-    from atvsteer.ocp.tracking import reference_from, run_lqr
+    from atvsteer.closedloop.tracking import reference_from, run_lqr
 
-    # planned in a corridor narrowed by a margin, judged on the full one (ocp.tracking)
+    # planned in a corridor narrowed by a margin, judged on the full one (closedloop.tracking)
     plan = Problem(_vehicle(), lane_change(2.0, 40.0), 2.0, tolerance=0.15,
                    layout=locked.name)
     truth = Problem(_vehicle(), lane_change(2.0, 40.0), 2.0, tolerance=0.2,

@@ -1,4 +1,4 @@
-"""Model-predictive steering (ocp.mpc), its disturbances and the ``atvsteer mpc`` command.
+"""Model-predictive steering (closedloop.mpc), its disturbances and the ``atvsteer mpc`` command.
 
 The case: the full-size lane change, a 20-interval horizon (the default 40 is the
 benchmark's, ``benchmarks/bench_mpc.py``), on a plant 15 % heavier than the plan model
@@ -14,12 +14,12 @@ from conftest import lane_change_optimum
 from test_hostile import assert_refused, run_cli
 from texts import ocp_lane_change
 
+from atvsteer.closedloop.metrics import tracking_metrics
+from atvsteer.closedloop.mpc import MpcOptions, _shift_lam_g, _shift_lam_x, run_mpc
 from atvsteer.dynamics.model import build_model
 from atvsteer.ocp.disturbance import Disturbance, Patch
-from atvsteer.ocp.mpc import MpcOptions, _shift_lam_g, _shift_lam_x, run_mpc
 from atvsteer.ocp.problem import vehicle_with
 from atvsteer.ocp.solver import run_metrics, solve
-from atvsteer.ocp.tracking import tracking_metrics
 
 FAST = MpcOptions(intervals=20)
 DIST = Disturbance((Patch(8.0, 16.0, {"terrain.mu0": 0.45}),), {"e_y": 0.005, "e_psi": 0.002},
@@ -77,7 +77,7 @@ def test_same_seed_same_run(case):
 
 def test_a_failed_step_falls_back_to_the_previous_plan_and_says_so(case, monkeypatch):
     pr, truth, model, nom, _ = case
-    from atvsteer.ocp import mpc as mpc_mod
+    from atvsteer.closedloop import mpc as mpc_mod
 
     mpc = mpc_mod.Mpc(pr, model, nom, FAST)
     x0 = mpc.state_vector(0.0, 0.0, {"vx": 2.0, "vy": 0.0, "r": 0.0, "zeta": 0.0,
@@ -95,7 +95,7 @@ def test_a_failed_step_falls_back_to_the_previous_plan_and_says_so(case, monkeyp
 
 def test_shifted_multipliers_keep_their_blocks(case):
     pr, _, model, nom, _ = case
-    from atvsteer.ocp.mpc import Mpc
+    from atvsteer.closedloop.mpc import Mpc
 
     T = Mpc(pr, model, nom, FAST).T
     lx = np.arange(T.nlp["x"].numel(), dtype=float)
@@ -112,7 +112,7 @@ def test_the_soft_corridor_costs_nothing_inside_and_grows_outside(case):
     pr, _, model, nom, _ = case
     import casadi as ca
 
-    from atvsteer.ocp.mpc import Mpc
+    from atvsteer.closedloop.mpc import Mpc
 
     mpc = Mpc(pr, model, nom, FAST)
     T = mpc.T
@@ -131,7 +131,7 @@ def test_the_soft_corridor_costs_nothing_inside_and_grows_outside(case):
 
 
 def test_the_measurement_gain_pulls_noisy_states_towards_the_plans_prediction(case):
-    from atvsteer.ocp.mpc import Mpc
+    from atvsteer.closedloop.mpc import Mpc
 
     pr, _, model, nom, _ = case
     full, half = (Mpc(pr, model, nom, dataclasses.replace(FAST, measurement_gain=g))
@@ -159,7 +159,7 @@ def test_the_measurement_gain_pulls_noisy_states_towards_the_plans_prediction(ca
 def test_the_window_shrinks_at_the_paths_end_and_keeps_its_end_condition(case):
     import dataclasses
 
-    from atvsteer.ocp.mpc import END_SHARE, Mpc
+    from atvsteer.closedloop.mpc import END_SHARE, Mpc
 
     pr, _, model, nom, _ = case
     mpc = Mpc(pr, model, nom, FAST)

@@ -25,7 +25,7 @@ def test_install_puts_only_atvsteer_at_the_top(tmp_path):
     importable = [n for n in top if not n.endswith(".dist-info") and n != "bin"]
     assert importable == ["atvsteer"], top
     pkg = target / "atvsteer"
-    for sub in ("dynamics", "ocp", "scenarios", "studies"):
+    for sub in ("dynamics", "ocp", "closedloop", "scenarios", "studies"):
         assert (pkg / sub / "__init__.py").exists(), sub
     assert (pkg / "scenarios" / "cases" / "fig11_articulated.toml").exists()
     assert (pkg / "py.typed").exists()  # PEP 561: the package's hints are for its users

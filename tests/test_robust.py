@@ -1,4 +1,4 @@
-"""Robust optimal profiles (ocp.robust): the conformal back-off, checked on fresh samples."""
+"""Robust optimal profiles (closedloop.robust): the conformal back-off, checked on fresh samples."""
 
 import dataclasses
 import math
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from atvsteer.ocp.robust import RobustOptions, conformal_quantile
+from atvsteer.closedloop.robust import RobustOptions, conformal_quantile
 
 
 @settings(max_examples=60, deadline=None)
@@ -39,8 +39,8 @@ def test_bad_robust_options(kw, needle):
 @pytest.mark.slow
 def test_robust_profile_reaches_its_probability_on_fresh_samples():
     import atvsteer as atv
+    from atvsteer.closedloop.robust import robust_profile
     from atvsteer.ocp.problem import vehicle_with
-    from atvsteer.ocp.robust import robust_profile
 
     v = atv.vehicle_from_preset("full_size", "articulated")
     pr = atv.Problem(v, atv.lane_change(3.5, 30.0), 2.0, tolerance=0.1)

@@ -1,4 +1,4 @@
-"""The real-time iteration on the condensed QP (ocp.rti).
+"""The real-time iteration on the condensed QP (closedloop.rti).
 
 The window of the full-size lane change (articulated, a 10-interval horizon), linearised
 at the shifted plan of an MPC's start-up solve, from a start state pushed 2 cm off it.
@@ -12,9 +12,9 @@ import pytest
 import scipy.sparse as sps
 from conftest import lane_change_optimum
 
+from atvsteer.closedloop.mpc import PREPARE_SHIFT, Mpc, MpcOptions, Window, _qp_options
+from atvsteer.closedloop.rti import CondensedRti
 from atvsteer.ocp.compiled import nlp_options
-from atvsteer.ocp.mpc import PREPARE_SHIFT, Mpc, MpcOptions, Window, _qp_options
-from atvsteer.ocp.rti import CondensedRti
 from atvsteer.ocp.transcription import MultipleShooting
 
 

@@ -1,4 +1,4 @@
-"""Closed-loop tracking (ocp.tracking) and its Monte Carlo (studies.montecarlo, robustness).
+"""Closed-loop tracking (closedloop.tracking) and its Monte Carlo (studies.montecarlo, robustness).
 
 The acceptance case: the full-size lane change, planned at mu0 = 0.7 in the corridor
 narrowed by 5 %, driven at mu0 = 0.49 (30 % lower). Measured (N = 60): open loop peak
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from texts import ocp_lane_change
 
+from atvsteer.closedloop.tracking import LqrWeights, TrackResult, reference_from, run_lqr, track
 from atvsteer.dynamics.model import build_model
 from atvsteer.ocp.path import straight
-from atvsteer.ocp.tracking import LqrWeights, TrackResult, reference_from, run_lqr, track
 from atvsteer.scenarios.loader import parse_scenario
 from atvsteer.scenarios.ocp_run import problem_from_scenario
 from atvsteer.studies.montecarlo import MonteCarlo
@@ -81,8 +81,8 @@ def test_gains_are_those_of_python_control_lqr(planned):
     import control
 
     pr, plan, model, res, ref = planned
+    from atvsteer.closedloop.tracking import E_PSI_SCALE, _error_dynamics
     from atvsteer.ocp.layouts import layout_for
-    from atvsteer.ocp.tracking import E_PSI_SCALE, _error_dynamics
 
     lay = layout_for(plan, model)
     k = 20

@@ -19,7 +19,7 @@ def _package_tree(tmp_path: Path) -> Path:
     for f in (ROOT / "atvsteer").iterdir():
         if f.suffix in (".py", ".typed"):
             (pkg / f.name).symlink_to(f)
-    for room in ("dynamics", "ocp", "studies", "scenarios"):
+    for room in ("dynamics", "ocp", "closedloop", "studies", "scenarios"):
         (pkg / room).symlink_to(ROOT / room)
     return pkg.parent
 

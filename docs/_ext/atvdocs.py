@@ -37,11 +37,12 @@ logger = logging.getLogger(__name__)
 ROOMS = {
     "atvsteer": "atvsteer: the top-level API",
     "atvsteer.dynamics": "atvsteer.dynamics: the model, simulation, steady turns, response",
-    "atvsteer.ocp": "atvsteer.ocp: optimal steering, comparisons, tracking, MPC",
+    "atvsteer.ocp": "atvsteer.ocp: optimal steering, comparisons, mission design",
+    "atvsteer.closedloop": "atvsteer.closedloop: tracking, MPC, robust profiles",
     "atvsteer.studies": "atvsteer.studies: design studies and Monte Carlo",
     "atvsteer.scenarios": "atvsteer.scenarios: scenario files and their runs",
 }
-PACKAGE_PREFIXES = ("dynamics.", "ocp.", "studies.", "scenarios.")
+PACKAGE_PREFIXES = ("dynamics.", "ocp.", "closedloop.", "studies.", "scenarios.")
 
 
 # --- the API pages -----------------------------------------------------------------

@@ -12,8 +12,7 @@ import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from atvsteer.dynamics.plots import subplots
-
-from .plots import shade_patches
+from atvsteer.ocp.plots import shade_patches
 
 __all__ = ["plot_track_offsets", "plot_track_controls", "plot_track_forces",
            "plot_robustness", "plot_mpc", "plot_robust_trade", "LABELS"]
@@ -144,7 +143,7 @@ def plot_robustness(rows, strategies, tolerance: float, title: str = "", ax=None
 def plot_mpc(result, tolerance: float, margin: float, patches=(), title: str = "", ax=None):
     """A closed loop under MPC: lateral offset, steering control and iterations per step.
 
-    ``result``: an :class:`~ocp.mpc.MpcResult`; the nominal optimum's nodes are drawn
+    ``result``: an :class:`~closedloop.mpc.MpcResult`; the nominal optimum's nodes are drawn
     over the MPC run (the optimiser's plan against the plant). ``patches``: terrain
     patches to shade (:class:`~ocp.disturbance.Patch`).
     """
@@ -190,7 +189,7 @@ def plot_mpc(result, tolerance: float, margin: float, patches=(), title: str = "
 def plot_robust_trade(rows, probability: float, title: str = "", ax=None):
     """The price of robustness: the planned optimum against the in-corridor probability.
 
-    ``rows``: one per planning margin (:func:`ocp.robust.trade_curve`): ``margin``,
+    ``rows``: one per planning margin (:func:`closedloop.robust.trade_curve`): ``margin``,
     ``objective`` (the slip energy of the planned optimum, J) and ``in_corridor`` (the
     share of fresh samples the LQR kept inside). The stated probability is a line.
     """

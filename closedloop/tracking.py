@@ -41,28 +41,30 @@ from atvsteer.dynamics.interrupt import interruptible
 from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.pathframe import path_frame_rates
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
+from atvsteer.ocp.baseline import PurePursuit, run_baseline
+from atvsteer.ocp.drive import Actuated, drive, wrap
+from atvsteer.ocp.layouts import Layout, layout_for
+from atvsteer.ocp.problem import Problem, open_loop_only
+from atvsteer.ocp.solver import OcpResult
 
-from .baseline import PurePursuit, run_baseline
-from .drive import Actuated, drive, wrap
-from .layouts import Layout, layout_for
-from .problem import Problem, open_loop_only
-from .solver import OcpResult, run_metrics
+from .metrics import tracking_metrics
 
 if TYPE_CHECKING:
-    from .disturbance import Disturbance, Plant
+    from atvsteer.ocp.disturbance import Disturbance, Plant
+    from atvsteer.ocp.options import SolveOptions
+    from atvsteer.ocp.transcription import MultipleShooting
+
     from .mpc import MpcOptions, MpcSetup
-    from .options import SolveOptions
-    from .transcription import MultipleShooting
 
 __all__ = ["LqrWeights", "Reference", "reference_from", "track", "run_lqr", "run_open_loop",
-           "tracking_metrics", "plan_and_track", "TrackResult", "STRATEGIES", "E_PSI_SCALE",
+           "plan_and_track", "TrackResult", "STRATEGIES", "E_PSI_SCALE",
            "ALL_STRATEGIES", "MPC_METRICS"]
 
 #: The strategies compared by :func:`track`.
 STRATEGIES = ("open_loop", "lqr", "pure_pursuit")
-#: With the model-predictive one (:mod:`ocp.mpc`), when it is set up.
+#: With the model-predictive one (:mod:`closedloop.mpc`), when it is set up.
 ALL_STRATEGIES = (*STRATEGIES, "mpc")
-#: The step figures of an mpc run added to its metrics (:func:`ocp.mpc.step_summary`).
+#: The step figures of an mpc run added to its metrics (:func:`closedloop.mpc.step_summary`).
 MPC_METRICS = ("step_p50_s", "step_p99_s", "step_max_s", "step_p99_over_sample",
                "feedback_p50_s", "feedback_p99_s", "fallbacks", "recovered",
                "mean_iterations")
@@ -312,29 +314,6 @@ def run_lqr(problem: Problem, model: Model, ref: Reference, p: np.ndarray | None
                         "lqr_failed_nodes": ref.lqr_failed}, columns=act.columns, plant=plant)
 
 
-def tracking_metrics(run: SimResult, problem: Problem) -> dict:
-    """Corridor and energy figures of one run (plain floats).
-
-    ``max_abs_e_y_m``, ``p95_abs_e_y_m`` (95th percentile of |e_y| over the run's
-    samples, in time), ``outside_share`` (share of the run's time outside the corridor),
-    ``in_corridor``, ``reached_end``, and :func:`ocp.solver.run_metrics` (slip energy,
-    peak sprocket force, ...).
-    """
-    e = np.abs(run["e_y"])
-    t = run.t
-    tol = problem.tolerance
-    dt = np.diff(t)
-    out_t = float(np.sum(dt * ((e[1:] > tol) | (e[:-1] > tol)))) if len(t) > 1 else 0.0
-    m = run_metrics(run, problem, problem.vehicle.total_weight)
-    m.update({"max_abs_e_y_m": float(np.max(e)),
-              "p95_abs_e_y_m": float(np.percentile(e, 95)),
-              "outside_share": out_t / float(t[-1] - t[0]) if len(t) > 1 else 0.0,
-              "in_corridor": bool(np.max(e) <= tol * (1 + 1e-6)),
-              "reached_end": bool(run.success),
-              "final_s_m": float(run["s_path"][-1])})
-    return m
-
-
 def track(problem: Problem, model: Model, ref: Reference,
           controller: PurePursuit = PurePursuit(),
           strategies: Sequence[str] | None = None, *,
@@ -344,7 +323,7 @@ def track(problem: Problem, model: Model, ref: Reference,
     ``problem`` is the vehicle as it is (the *truth*): the profile's path and structure,
     with other parameter values or another speed than the optimiser assumed; its
     corridor judges the runs. ``disturbance`` (:class:`~ocp.disturbance.Disturbance`)
-    acts on the plant of every strategy alike. ``mpc`` (:class:`~ocp.mpc.MpcSetup`)
+    acts on the plant of every strategy alike. ``mpc`` (:class:`~closedloop.mpc.MpcSetup`)
     adds the model-predictive strategy ``mpc``. ``strategies``: default
     :data:`STRATEGIES`, and ``mpc`` when ``mpc`` is given. Returns strategy ->
     (SimResult, metrics); the mpc metrics add its step-time figures.
@@ -415,14 +394,13 @@ def plan_and_track(plan: Problem, truth: Problem,
     ``options``: the :class:`~ocp.options.SolveOptions` of the solve (its controller is
     also the pure-pursuit strategy of the tracking). A failed solve is returned as it
     is, with no reference and no runs: a profile that is no solution is not tracked.
-    ``disturbance`` acts on every strategy's plant; ``mpc`` (:class:`~ocp.mpc.MpcOptions`)
+    ``disturbance`` acts on every strategy's plant; ``mpc`` (:class:`~closedloop.mpc.MpcOptions`)
     adds the model-predictive strategy, planned on ``plan``'s vehicle in ``truth``'s
     corridor and started from the profile.
     """
     from atvsteer.dynamics.model import build_model
-
-    from .options import SolveOptions
-    from .solver import solve
+    from atvsteer.ocp.options import SolveOptions
+    from atvsteer.ocp.solver import solve
 
     say = progress or (lambda stage: None)
     options = options or SolveOptions()

@@ -6,7 +6,7 @@ back-off and finds the back-off from the closed-loop error distribution
 (constraint tightening by the observed quantile, as in stochastic MPC):
 
 1. plan in the corridor ``tolerance - b`` (start: b = 0);
-2. track the profile with its LQR (:func:`ocp.tracking.run_lqr`) on each *tuning*
+2. track the profile with its LQR (:func:`closedloop.tracking.run_lqr`) on each *tuning*
    sample (the truth drawn from the stated uncertainty);
 3. measure each run's excess over the corridor it was planned in, max_t |e_y(t)| -
    (tolerance - b), and take its ``probability`` quantile q, the split-conformal one
@@ -37,15 +37,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from atvsteer.dynamics.model import Model, build_model
+from atvsteer.ocp.disturbance import Disturbance
+from atvsteer.ocp.problem import Problem
+from atvsteer.ocp.solver import OcpResult, run_metrics, solve
 
-from .disturbance import Disturbance
-from .problem import Problem
-from .solver import OcpResult, run_metrics, solve
-from .tracking import LqrWeights, Reference, reference_from, run_lqr, tracking_metrics
+from .metrics import tracking_metrics
+from .tracking import LqrWeights, Reference, reference_from, run_lqr
 
 if TYPE_CHECKING:
-    from .options import SolveOptions
-    from .transcription import MultipleShooting
+    from atvsteer.ocp.options import SolveOptions
+    from atvsteer.ocp.transcription import MultipleShooting
 
 __all__ = ["RobustOptions", "RobustResult", "robust_profile", "trade_curve",
            "lqr_share", "conformal_quantile"]

@@ -16,7 +16,7 @@ start state and the window's curvature are NLP parameters, set at every sample.
   :data:`~ocp.strategies.WARM_OPTIONS`) to ``tol`` with at most ``max_iter``
   iterations; ``rti`` makes one SQP iteration per sample with the exact Hessian of the
   Lagrangian, the real-time iteration of Diehl et al. (2005), on the QP condensed to
-  the controls (:mod:`ocp.rti`, solved by the ``qp`` solver CasADi ships, DAQP by
+  the controls (:mod:`closedloop.rti`, solved by the ``qp`` solver CasADi ships, DAQP by
   default), in its two phases: the window of the next sample is prepared (linearised
   and condensed) right after this sample's controls are out, at the arc length this
   sample's plan predicts for the next, and the next measurement is fed back on it.
@@ -50,17 +50,16 @@ import numpy as np
 
 from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.simulate import SimResult
-
-from .disturbance import NOISE_KEYS, Disturbance
-from .drive import Actuated, drive
-from .path import Path
-from .problem import Problem, open_loop_only
-from .solver import OcpResult, guess_from_simulation, run_metrics, stage_code
-from .strategies import make_solver, violation
-from .transcription import TERMS, MultipleShooting, Transcribed
+from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance
+from atvsteer.ocp.drive import Actuated, drive
+from atvsteer.ocp.path import Path
+from atvsteer.ocp.problem import Problem, open_loop_only
+from atvsteer.ocp.solver import OcpResult, guess_from_simulation, run_metrics, stage_code
+from atvsteer.ocp.strategies import make_solver, violation
+from atvsteer.ocp.transcription import TERMS, MultipleShooting, Transcribed
 
 if TYPE_CHECKING:
-    from .options import SolveOptions
+    from atvsteer.ocp.options import SolveOptions
 
 __all__ = ["MpcOptions", "Mpc", "MpcRun", "MpcSetup", "MpcResult", "run_mpc", "plan_and_mpc",
            "step_summary", "Window", "window_problem", "default_horizon", "check_horizon",
@@ -133,7 +132,7 @@ class MpcOptions:
         plan's prediction is close enough that the lag costs nothing there.
     qp : str
         The QP solver of the rti mode (a CasADi ``conic`` plugin), for the dense QP in
-        the controls' steps (:mod:`ocp.rti`). Default DAQP (a dual active-set method for
+        the controls' steps (:mod:`closedloop.rti`). Default DAQP (a dual active-set method for
         dense QPs). Measured on the full-size lane change (a 40-interval horizon, the
         QP of one step with the soft corridor: 80 variables, 1,525 rows, 2026-12-18):
         DAQP 1.2-4.5 ms a QP, a feedback p99 of 8.6-9.2 ms; qpOASES 0.6-1.5 ms a QP but
@@ -305,7 +304,7 @@ class Mpc:
         self.horizon = o.horizon or default_horizon(problem)
         limit = problem.tolerance * (1 - o.margin)
         # the narrowed corridor soft, twice the corridor hard (in both modes: the rti
-        # mode's QP has the soft corridor in slack form, ocp.rti)
+        # mode's QP has the soft corridor in slack form, closedloop.rti)
         self.window = window_problem(problem, self.horizon)
         t0 = time.perf_counter()
         self.T = T = Window(MultipleShooting(o.intervals), self.window, model, limit,
@@ -345,8 +344,9 @@ class Mpc:
         self.steps: list[dict] = []
 
     def _rti_solver(self, cs):
-        """The rti mode's one SQP iteration on the condensed QP (:mod:`ocp.rti`)."""
-        from .compiled import stage_derivatives
+        """The rti mode's one SQP iteration on the condensed QP (:mod:`closedloop.rti`)."""
+        from atvsteer.ocp.compiled import stage_derivatives
+
         from .rti import CondensedRti
 
         qp = self.options.qp
@@ -454,7 +454,7 @@ class Mpc:
     def _rti_step(self, s0: float, x0: np.ndarray, t_step: float) -> tuple[np.ndarray, dict]:
         """A real-time iteration: the prepared window's feedback, the next one prepared.
 
-        See :mod:`ocp.rti`.
+        See :mod:`closedloop.rti`.
 
         The window prepared at the last step starts where that step's plan put the
         vehicle one sample later. If the vehicle is farther than :data:`PREPARE_SHIFT`
@@ -743,7 +743,7 @@ class MpcResult:
     mpc : MpcRun or None
         The closed-loop run on the truth (None if the nominal solve failed).
     metrics : dict
-        :func:`ocp.tracking.tracking_metrics` of the run on the truth's corridor, with
+        :func:`closedloop.tracking.tracking_metrics` of the run on the truth's corridor, with
         ``slip_over_nominal`` (its slip energy over the nominal optimum's re-simulated
         one).
     """
@@ -771,9 +771,9 @@ def plan_and_mpc(plan: Problem, truth: Problem | None = None,
     nominal solve is returned as it is, with no run.
     """
     from atvsteer.dynamics.model import build_model
+    from atvsteer.ocp.solver import solve
 
-    from .solver import solve
-    from .tracking import tracking_metrics
+    from .metrics import tracking_metrics
 
     say = progress or (lambda stage: None)
     truth = truth or plan
