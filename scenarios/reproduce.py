@@ -722,7 +722,9 @@ def reproduce(out_dir, quick: bool = False, only: str | None = None,
             if timings is not None:
                 timings[job.key] = seconds
             finished.add(idx)
-            done += _cost(job)
+            # the last one ends exactly at the total (summed in another order, the costs
+            # done could pass it by a rounding: a bar past 100 %, a negative time left)
+            done = total if len(finished) == len(todo) else min(done + _cost(job), total)
             if progress is not None:
                 progress(done, total, running())
         blocks = dict(old)

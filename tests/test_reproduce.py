@@ -22,8 +22,10 @@ def small(monkeypatch):
 
 def test_the_pool_writes_the_bytes_one_process_writes(tmp_path, small):
     seen = []
+    totals = set()
     reproduce.reproduce(tmp_path / "pool", quick=True, workers=2,
-                        progress=lambda done, total, running: seen.append((done, running)))
+                        progress=lambda done, total, running: (seen.append((done, running)),
+                                                              totals.add(total)))
     reproduce.reproduce(tmp_path / "one", quick=True, workers=1)
     pool, one = _tree(tmp_path / "pool"), _tree(tmp_path / "one")
     assert sorted(pool) == sorted(one)
@@ -32,6 +34,9 @@ def test_the_pool_writes_the_bytes_one_process_writes(tmp_path, small):
     # progress: the cost done grows to the whole, naming the jobs under way
     dones = [d for d, _ in seen]
     assert dones == sorted(dones) and dones[0] == 0.0
+    # and ends exactly at the whole, never past it (a bar past 100 %, a negative time left)
+    (total,) = totals
+    assert dones[-1] == total and max(dones) <= total
     assert all(r.startswith(("paper/", "response/")) for _, run in seen for r in run)
     assert seen[-1][1] == []
 
