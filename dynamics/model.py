@@ -408,68 +408,72 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None):
     return out
 
 
-def build_model(vehicle: Vehicle) -> Model:
-    """Build the symbolic model of ``vehicle`` (docs/model.md sections 1-7).
+@dataclasses.dataclass
+class _Symbols:
+    """The model's symbols and the named views of them that every step reads."""
 
-    Parameters
-    ----------
-    vehicle : Vehicle
-        Layout, drives and default parameter values. Numeric values enter only
-        through ``p`` (see :meth:`Model.p_value`).
+    v: Vehicle
+    two: bool  # a second unit and a joint
+    servo: bool  # the joint is a servo (the articulated layout)
+    soil: bool
+    x: ca.SX
+    z: ca.SX
+    u: ca.SX
+    p: ca.SX
+    Pn: dict  # parameter name -> its symbol
+    U: dict  # input name -> its symbol
+    Z: dict  # algebraic unknown name -> its symbol
+    ter: dict  # terrain key -> its symbol
+    sm: dict  # smoothing key -> its symbol
+    g: ca.SX  # gravity
+    unitp: dict  # unit -> its parameter symbols (and the joint height)
 
-    Returns
-    -------
-    Model
-        The DAE, the closed model and the name tuples.
 
-    Notes
-    -----
-    Inputs (:attr:`Model.input_names`, all SI): ``steer_rate`` (articulated; the
-    commanded articulation rate u_zeta, rad/s), ``speed`` (mean track speed V0 of the
-    differential units, m/s), ``bias_front`` / ``bias_rear`` (differential bias b of
-    that unit), ``vt_left`` / ``vt_right`` (track speeds of units in "tracks" mode; a
-    rear unit in that mode runs the front unit's, docs/model.md section 6).
-
-    With inter-unit "split" the algebraic unknown ``mean_shift`` d gives the mean
-    track speeds V0 + d (front) and V0 - d (rear), so their sum is 2 V0.
-    """
-    v = vehicle
-    two = structure_of(v.layout).jointed
-    state_names = state_names_of(v.layout)
-    nx = len(state_names)
-    input_names = _input_names(v)
-    alg_names = _alg_names(v)
-    param_names = _param_names(v)
-
-    x = ca.SX.sym("x", nx)
-    z = ca.SX.sym("z", len(alg_names))
-    u = ca.SX.sym("u", len(input_names))
-    p = ca.SX.sym("p", len(param_names))
-    Pn = {name: p[k] for k, name in enumerate(param_names)}
-    U = {name: u[k] for k, name in enumerate(input_names)}
-    Z = {name: z[k] for k, name in enumerate(alg_names)}
+def _symbols(v: Vehicle) -> _Symbols:
+    """The symbols x, z, u, p of ``v``'s model (their names: the name tuples)."""
+    st = structure_of(v.layout)
+    two = st.jointed
+    x = ca.SX.sym("x", len(state_names_of(v.layout)))
+    z = ca.SX.sym("z", len(_alg_names(v)))
+    u = ca.SX.sym("u", len(_input_names(v)))
+    p = ca.SX.sym("p", len(_param_names(v)))
+    Pn = {name: p[k] for k, name in enumerate(_param_names(v))}
+    U = {name: u[k] for k, name in enumerate(_input_names(v))}
+    Z = {name: z[k] for k, name in enumerate(_alg_names(v))}
     ter = {k: Pn[f"terrain.{k}"] for k in _terrain_keys(v)}
-    soil = v.terrain.is_soil
     sm = {k: Pn[f"smoothing.{k}"] for k in _SMOOTH_KEYS}
-    g = ter["gravity"]
-
     unitp = {}
     for name in v.units:
         unitp[name] = {k: Pn[f"{name}.{k}"] for k in _unit_keys(v)}
         unitp[name]["joint_height"] = Pn["joint.height"] if two else 0.0
+    return _Symbols(v, two, st.servo, v.terrain.is_soil, x, z, u, p, Pn, U, Z, ter, sm,
+                    ter["gravity"], unitp)
 
-    X, Y, th, vx, vy, r = (x[k] for k in range(6))
-    vel = {"front": (vx, vy, r)}
-    if two:
-        zeta, zd = x[6], x[7]
-        lf, lr = Pn["joint.front_to_joint"], Pn["joint.joint_to_rear"]
+
+def _kinematics(s: _Symbols) -> dict:
+    """Each unit's velocity (vx, vy, r in its frame) and the joint's angle and geometry.
+
+    Keys: ``vel`` (unit -> velocity) and, with a joint, ``zeta``, ``zd`` (its rate),
+    ``lf``, ``lr`` (the joint's distances from the CGs), ``Rz`` (the rotation by zeta),
+    ``rr`` (the rear unit's yaw rate).
+    """
+    X, Y, th, vx, vy, r = (s.x[k] for k in range(6))
+    kin: dict = {"vel": {"front": (vx, vy, r)}}
+    if s.two:
+        zeta, zd = s.x[6], s.x[7]
+        lf, lr = s.Pn["joint.front_to_joint"], s.Pn["joint.joint_to_rear"]
         Rz = _rot(zeta)
         vh = ca.vertcat(vx, vy - lf * r)
         rr = r - zd
         vrear = Rz @ vh - ca.vertcat(0, lr * rr)
-        vel["rear"] = (vrear[0], vrear[1], rr)
+        kin["vel"]["rear"] = (vrear[0], vrear[1], rr)
+        kin.update(zeta=zeta, zd=zd, lf=lf, lr=lr, Rz=Rz, rr=rr)
+    return kin
 
-    # Track speeds per unit.
+
+def _track_speeds(s: _Symbols) -> dict:
+    """Unit -> its (left, right) track speeds: from the drive of each (section 6)."""
+    v, U, Z = s.v, s.U, s.Z
     vt = {}
     for name in v.units:
         drive = v.unit(name).drive
@@ -477,27 +481,41 @@ def build_model(vehicle: Vehicle) -> Model:
             vmean = U["speed"]
             if v.inter_unit == "split":
                 vmean = vmean + (Z["mean_shift"] if name == "front" else -Z["mean_shift"])
-            s = Z[f"split_{name}"]
-            vt[name] = (vmean - s / 2, vmean + s / 2)
+            sp = Z[f"split_{name}"]
+            vt[name] = (vmean - sp / 2, vmean + sp / 2)
         elif drive == "tracks":
             vt[name] = (U["vt_left"], U["vt_right"])
         else:
             vt[name] = (Z[f"vt_{name}_left"], Z[f"vt_{name}_right"])
+    return vt
 
-    # Unknowns of the linear system: the front unit's accelerations, the joint force and
-    # the steering torque M (articulated) or the hitch's angular acceleration (coupled).
-    # The rear unit's accelerations follow from the joint constraint at acceleration
-    # level, R(zeta) (a_x + l r^2, a_y - l alpha) = (a'_x - l' r'^2, a'_y + l' alpha'),
-    # alpha' = alpha - d2(zeta)/dt2, and are substituted (6 unknowns, not 9).
+
+def _motion(s: _Symbols, kin: dict, vt: dict) -> dict:
+    """The equations of motion: the unknowns ``w`` of the linear system and its solution.
+
+    The unknowns are the front unit's accelerations, the joint force and the steering
+    torque M (a servo joint) or the hitch's angular acceleration (a free one). The rear
+    unit's accelerations follow from the joint constraint at acceleration level,
+    R(zeta) (a_x + l r^2, a_y - l alpha) = (a'_x - l' r'^2, a'_y + l' alpha'),
+    alpha' = alpha - d2(zeta)/dt2, and are substituted (6 unknowns, not 9). Keys:
+    ``w``, ``acc``, ``alpha``, ``force`` (the joint force on each unit), ``M``, ``zdd``,
+    ``servo_cmd``, ``forces`` (:func:`_unit_forces` per unit), ``res``, ``res_scale``,
+    ``wsol`` (the unknowns solved, as expressions of x, z, u, p).
+    """
+    v, Pn, U, Z, unitp, g = s.v, s.Pn, s.U, s.Z, s.unitp, s.g
+    r = s.x[5]
+    two = s.two
     nw = 6 if two else 3
     w = ca.SX.sym("w", nw)
     acc = {"front": (w[0], w[1])}
     alpha = {"front": w[2]}
+    servo_cmd = None
     if two:
+        zeta, zd, lf, lr, Rz, rr = (kin[k] for k in ("zeta", "zd", "lf", "lr", "Rz", "rr"))
         Ff = ca.vertcat(w[3], w[4])  # joint force on the front unit, front frame
         Fr = -(Rz @ Ff)  # on the rear unit, rear frame
         force = {"front": (Ff[0], Ff[1]), "rear": (Fr[0], Fr[1])}
-        if structure_of(v.layout).servo:
+        if s.servo:
             M = w[5]
             tau = Pn["joint.servo_time_constant"]
             servo_cmd = _stop_limited(U["steer_rate"], zeta, Pn["joint.articulation_limit"], tau)
@@ -511,22 +529,23 @@ def build_model(vehicle: Vehicle) -> Model:
     else:
         force = {"front": (0, 0)}
         M = 0
+        zdd = None
 
     forces = {}
     res = []
     for name in v.units:
         up = unitp[name]
-        f = _unit_forces(v.unit(name).road_wheels, up, vel[name], vt[name], acc[name],
-                         force[name], sm, ter,
-                         (Z[f"load_{name}_left"], Z[f"load_{name}_right"]) if soil else None)
+        f = _unit_forces(v.unit(name).road_wheels, up, kin["vel"][name], vt[name], acc[name],
+                         force[name], s.sm, s.ter,
+                         (Z[f"load_{name}_left"], Z[f"load_{name}_right"]) if s.soil else None)
         forces[name] = f
         m, iz = up["mass"], up["yaw_inertia"]
         if not two:
             joint_mz = 0
         elif name == "front":
-            joint_mz = -lf * force["front"][1] + M
+            joint_mz = -kin["lf"] * force["front"][1] + M
         else:
-            joint_mz = lr * force["rear"][1] - M
+            joint_mz = kin["lr"] * force["rear"][1] - M
         res += [m * acc[name][0] - f["fx"], m * acc[name][1] - f["fy"],
                 iz * alpha[name] - f["mz"] - joint_mz]
     res = ca.vertcat(*res)
@@ -541,16 +560,19 @@ def build_model(vehicle: Vehicle) -> Model:
     Gf, Lf = unitp["front"]["mass"] * g, unitp["front"]["contact_length"]
     w_scale = [g, g, g / Lf]
     if two:
-        w_scale += [Gf, Gf, Gf * Lf if structure_of(v.layout).servo else g / lf]
+        w_scale += [Gf, Gf, Gf * Lf if s.servo else g / kin["lf"]]
     w_scale = ca.vertcat(*w_scale)
     A = ca.jacobian(res / res_scale, w) * ca.repmat(w_scale.T, nw, 1)
     b = -ca.substitute(res / res_scale, w, ca.DM.zeros(nw))
     wsol = ca.solve(A, b) * w_scale
+    return {"w": w, "acc": acc, "alpha": alpha, "force": force, "M": M, "zdd": zdd,
+            "servo_cmd": servo_cmd, "forces": forces, "res": res, "res_scale": res_scale,
+            "wsol": wsol}
 
-    def solved(expr):
-        return ca.substitute(expr, w, wsol)
 
-    # Drivetrain residuals (alg), scaled by the unit weight.
+def _drivetrain(s: _Symbols, forces: dict) -> tuple[list, dict]:
+    """The drivetrain residuals (``alg``, scaled by the unit weight) and sprocket forces."""
+    v, Pn, U, Z, unitp, g = s.v, s.Pn, s.U, s.Z, s.unitp, s.g
     alg = []
     sprocket = {}
     for name in v.units:
@@ -569,18 +591,27 @@ def build_model(vehicle: Vehicle) -> Model:
         tot_r = sprocket["rear"][0] + sprocket["rear"][1]
         Gt = (unitp["front"]["mass"] + unitp["rear"]["mass"]) * g
         alg.append((tot_f - lam * (tot_f + tot_r)) / Gt)
-    if soil:  # the track loads the sinkage was computed with are the loads of the wheels
+    if s.soil:  # the track loads the sinkage was computed with are the loads of the wheels
         for name in v.units:
             G = unitp[name]["mass"] * g
             for j, side in enumerate(("left", "right")):
                 alg.append((Z[f"load_{name}_{side}"] - forces[name]["track_load"][j]) / G)
+    return alg, sprocket
 
-    # Outputs.
+
+def _outputs(s: _Symbols, kin: dict, vt: dict, mo: dict, sprocket: dict
+             ) -> tuple[ca.SX, dict, list]:
+    """The state derivative, the named outputs (docs/model.md section 7) and the loads."""
+    v, unitp, g = s.v, s.unitp, s.g
+    X, Y, th, vx, vy, r = (s.x[k] for k in range(6))
+    vel, acc, alpha, forces = kin["vel"], mo["acc"], mo["alpha"], mo["forces"]
+    two = s.two
     ax, ay = acc["front"]
     xdot = [vx * ca.cos(th) - vy * ca.sin(th), vx * ca.sin(th) + vy * ca.cos(th), r,
             ax + vy * r, ay - vx * r, alpha["front"]]
     if two:
-        xdot += [zd, zdd]
+        zeta, zd, lf, lr = kin["zeta"], kin["zd"], kin["lf"], kin["lr"]
+        xdot += [zd, mo["zdd"]]
     xdot = ca.vertcat(*xdot)
 
     outs: dict[str, ca.SX] = {}
@@ -620,7 +651,7 @@ def build_model(vehicle: Vehicle) -> Model:
             outs[f"slip_speed_{name}_{side}"] = f["slip"][j]
             outs[f"resist_{name}_{side}"] = f["res"][j]
         outs[f"min_load_{name}"] = ca.mmin(ca.vertcat(*f["loads"]))
-        if soil:
+        if s.soil:
             for j, side in enumerate(("left", "right")):
                 outs[f"sinkage_{name}_{side}"] = f["sinkage"][j]
                 outs[f"compaction_{name}_{side}"] = f["compaction"][j]
@@ -639,15 +670,15 @@ def build_model(vehicle: Vehicle) -> Model:
         slip_power += f["slip_power"]
         resist_power += f["resist_power"]
     if two:
-        outs["zeta"], outs["zeta_rate"], outs["zeta_acc"] = zeta, zd, zdd
-        if structure_of(v.layout).servo:
+        outs["zeta"], outs["zeta_rate"], outs["zeta_acc"] = zeta, zd, mo["zdd"]
+        if s.servo:
             # the rate command the servo follows (differs from u near the joint stop)
-            outs["steer_rate_servo"] = servo_cmd
-        outs["joint_fx"], outs["joint_fy"] = force["front"]
-        outs["joint_torque"] = M
-        outs["steer_power"] = M * zd
+            outs["steer_rate_servo"] = mo["servo_cmd"]
+        outs["joint_fx"], outs["joint_fy"] = mo["force"]["front"]
+        outs["joint_torque"] = mo["M"]
+        outs["steer_power"] = mo["M"] * zd
     outs["min_load"] = ca.mmin(ca.vertcat(*all_loads))
-    if soil:
+    if s.soil:
         sinks = [outs[f"sinkage_{u}_{sd}"] for u in v.units for sd in ("left", "right")]
         outs["sinkage_max"] = ca.mmax(ca.vertcat(*sinks))
         # a smooth peak (the 16-norm: between the max and 4^(1/16) = 1.09 times it), for
@@ -659,23 +690,12 @@ def build_model(vehicle: Vehicle) -> Model:
     outs["resist_power"] = resist_power
     outs["kinetic_energy"] = ke
     outs["kinetic_energy_rate"] = ke_rate
-    output_names = tuple(outs)
-    y = ca.vertcat(*[ca.SX(outs[k]) for k in output_names])
+    return xdot, outs, all_loads
 
-    xdot_s, alg_s, y_s, loads_s = (solved(e) for e in
-                                   (xdot, ca.vertcat(*alg), y, ca.vertcat(*all_loads)))
-    dae = ca.Function("atv_dae", [x, z, u, p], [xdot_s, alg_s, y_s, loads_s],
-                      ["x", "z", "u", "p"], ["xdot", "alg", "y", "loads"])
-    implicit = ca.Function(
-        "atv_implicit", [x, z, w, u, p],
-        [res / res_scale, ca.vertcat(*alg), xdot, y, ca.vertcat(*all_loads)],
-        ["x", "z", "w", "u", "p"], ["res", "alg", "xdot", "y", "loads"])
-    w_names = ["ax_front", "ay_front", "yaw_acc_front"]
-    if two:
-        w_names += ["joint_fx", "joint_fy",
-                    "joint_torque" if structure_of(v.layout).servo else "zeta_acc"]
 
-    # Kinematic (no-slip) guess of the algebraic unknowns.
+def _z_guess(s: _Symbols, vel: dict) -> ca.Function:
+    """The kinematic (no-slip) guess of the algebraic unknowns, ``z_guess(x, u, p)``."""
+    v, unitp, g = s.v, s.unitp, s.g
     guess = []
     for name in v.units:
         uvx, _, ur = vel[name]
@@ -687,13 +707,66 @@ def build_model(vehicle: Vehicle) -> Model:
             guess += [uvx - ur * B / 2, uvx + ur * B / 2]
     if v.inter_unit == "split":
         guess.append(0)
-    if soil:  # the static loads
+    if s.soil:  # the static loads
         guess += [unitp[u]["mass"] * g / 2 for u in v.units for _ in range(2)]
-    z_guess = ca.Function("z_guess", [x, u, p], [ca.vertcat(*guess) if guess else ca.SX(0, 1)],
-                          ["x", "u", "p"], ["z"])
+    return ca.Function("z_guess", [s.x, s.u, s.p],
+                       [ca.vertcat(*guess) if guess else ca.SX(0, 1)], ["x", "u", "p"], ["z"])
 
-    closed, solve_z = _closed_model(dae, z_guess, nx, len(alg_names), len(input_names),
-                                    len(param_names))
+
+def build_model(vehicle: Vehicle) -> Model:
+    """Build the symbolic model of ``vehicle`` (docs/model.md sections 1-7).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Layout, drives and default parameter values. Numeric values enter only
+        through ``p`` (see :meth:`Model.p_value`).
+
+    Returns
+    -------
+    Model
+        The DAE, the closed model and the name tuples.
+
+    Notes
+    -----
+    Inputs (:attr:`Model.input_names`, all SI): ``steer_rate`` (articulated; the
+    commanded articulation rate u_zeta, rad/s), ``speed`` (mean track speed V0 of the
+    differential units, m/s), ``bias_front`` / ``bias_rear`` (differential bias b of
+    that unit), ``vt_left`` / ``vt_right`` (track speeds of units in "tracks" mode; a
+    rear unit in that mode runs the front unit's, docs/model.md section 6).
+
+    With inter-unit "split" the algebraic unknown ``mean_shift`` d gives the mean
+    track speeds V0 + d (front) and V0 - d (rear), so their sum is 2 V0.
+    """
+    v = vehicle
+    s = _symbols(v)
+    x, z, u, p = s.x, s.z, s.u, s.p
+    kin = _kinematics(s)
+    vt = _track_speeds(s)
+    mo = _motion(s, kin, vt)
+    alg, sprocket = _drivetrain(s, mo["forces"])
+    xdot, outs, all_loads = _outputs(s, kin, vt, mo, sprocket)
+    output_names = tuple(outs)
+    y = ca.vertcat(*[ca.SX(outs[k]) for k in output_names])
+
+    w, wsol = mo["w"], mo["wsol"]
+    xdot_s, alg_s, y_s, loads_s = (ca.substitute(e, w, wsol) for e in
+                                   (xdot, ca.vertcat(*alg), y, ca.vertcat(*all_loads)))
+    dae = ca.Function("atv_dae", [x, z, u, p], [xdot_s, alg_s, y_s, loads_s],
+                      ["x", "z", "u", "p"], ["xdot", "alg", "y", "loads"])
+    implicit = ca.Function(
+        "atv_implicit", [x, z, w, u, p],
+        [mo["res"] / mo["res_scale"], ca.vertcat(*alg), xdot, y, ca.vertcat(*all_loads)],
+        ["x", "z", "w", "u", "p"], ["res", "alg", "xdot", "y", "loads"])
+    w_names = ["ax_front", "ay_front", "yaw_acc_front"]
+    if s.two:
+        w_names += ["joint_fx", "joint_fy", "joint_torque" if s.servo else "zeta_acc"]
+    z_guess = _z_guess(s, kin["vel"])
+
+    state_names, alg_names = state_names_of(v.layout), _alg_names(v)
+    input_names, param_names = _input_names(v), _param_names(v)
+    closed, solve_z = _closed_model(dae, z_guess, len(state_names), len(alg_names),
+                                    len(input_names), len(param_names))
     z_new = z - ca.solve(ca.jacobian(alg_s, z), alg_s) if alg_names else z
     _, alg_new, y_new, _ = dae(x, z_new, u, p)
     newton_step = ca.Function("newton_step", [z, x, u, p], [z_new, alg_new, y_new],
