@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Annotated, Literal, cast
+from typing import Annotated, Any, Literal, cast
 
 from pydantic import ConfigDict, Strict
 
 from .structure import DRIVES, STRUCTURES, Structure, structure_of
 
 __all__ = [
+    "vehicle_with",
     "UnitParams",
     "JointParams",
     "TerrainParams",
@@ -558,3 +559,29 @@ def vehicle_from_preset(preset: str, layout: str, **overrides: dict) -> Vehicle:
         smoothing=SmoothingParams(**sections["smoothing"]),
         **vehicle_kw,
     )
+
+
+def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:
+    """``vehicle`` with keys (scenario names) set to ``values``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    values : dict
+        Key -> value: ``front.mass``, ``joint.front_to_joint``, ``terrain.mu0``,
+        ``drivetrain.torque_split``, ... (SI units, as in scenario files).
+    """
+    v = vehicle
+    for key, value in values.items():
+        section, _, leaf = key.partition(".")
+        val: Any = float(value)
+        if section in ("front", "rear"):
+            unit: Any = dataclasses.replace(v.unit(section), **{leaf: val})
+            v = dataclasses.replace(v, **{section: unit})
+        elif section == "drivetrain":
+            v = dataclasses.replace(v, **{leaf: val})
+        else:
+            v = dataclasses.replace(v, **{section: dataclasses.replace(getattr(v, section),
+                                                                       **{leaf: val})})
+    return v

@@ -5,7 +5,7 @@ never on the controller's model:
 
 - **terrain patches** (:class:`Patch`): pieces of the path, in the front CG's arc
   length, where scenario keys take other values (``terrain.mu0``, soil keys such as
-  ``terrain.cohesion`` on soil, any numeric key of :func:`~ocp.problem.vehicle_with`).
+  ``terrain.cohesion`` on soil, any numeric key of :func:`~dynamics.params.vehicle_with`).
   Assumption: a patch acts on the whole vehicle while the front CG is inside it, and
   its values change at the start of a control period (the model has one terrain for
   both units, and the loop's parameters are constant over a period);
@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from atvsteer.dynamics.model import TRACK_SPEED_INPUTS
+from atvsteer.dynamics.params import vehicle_with
 
 if TYPE_CHECKING:
     from atvsteer.dynamics.model import Model
@@ -120,8 +121,6 @@ class Plant:
     """The disturbance bound to one vehicle: what :func:`ocp.drive.drive` asks of it."""
 
     def __init__(self, dist: Disturbance, vehicle: Vehicle, model: Model):
-        from .problem import vehicle_with
-
         self.dist, self.model = dist, model
         self.p_nominal = model.p_value(vehicle)
         self.p_patch = [model.p_value(vehicle_with(vehicle, {k: v for k, v in q.values.items()

@@ -1,7 +1,8 @@
 """Mesh continuation: a failed cold solve retried from the optimum on half the intervals.
 
-The same problem is solved on a grid of N // 2 intervals (by :func:`ocp.solver.solve`
-itself, so recursively, down to :data:`MESH_MIN_INTERVALS`), from the same baseline;
+The same problem is solved on a grid of N // 2 intervals (by the solve that made the
+attempts, ``Attempts.resolve``: :func:`ocp.solver.solve` itself, so recursively, down to
+:data:`MESH_MIN_INTERVALS`; this module imports no solver), from the same baseline;
 its re-simulated optimum then starts the fine grid, with the objective scaled as in
 the cold attempt, so both attempts solve the same NLP. Measured on the random paths of
 ``benchmarks/bench_success.py``: where the cold N = 100 solve failed, the N = 50 one
@@ -14,6 +15,8 @@ import dataclasses
 
 import numpy as np
 
+from .guess import guess_from_simulation
+
 __all__ = ["MESH_MIN_INTERVALS", "mesh_continuation"]
 
 #: Fewest intervals of a coarse grid: a grid of N intervals falls back on N // 2 only
@@ -23,14 +26,12 @@ MESH_MIN_INTERVALS = 20
 
 def mesh_continuation(at, sol, info):
     """The fallback (see the module docstring); returns the (solution, info) to keep."""
-    from .solver import guess_from_simulation, solve
-
     T, o = at.T, at.options
     coarse_n = T.N // 2
     if not (o.mesh and coarse_n >= MESH_MIN_INTERVALS and not T.nd):
         return sol, info
     at.say(f"not converged: mesh continuation from {coarse_n} intervals")
-    coarse = solve(at.problem, dataclasses.replace(T.tr, intervals=coarse_n),
+    coarse = at.resolve(at.problem, dataclasses.replace(T.tr, intervals=coarse_n),
                    o.replace(max_wall_time=o.max_wall_time - at.spent),
                    baseline=at.baseline, model=at.model)
     csm = coarse.summary

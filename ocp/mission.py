@@ -47,11 +47,11 @@ import casadi as ca
 import numpy as np
 
 from atvsteer.dynamics.model import Model, build_model
-from atvsteer.dynamics.params import Vehicle
+from atvsteer.dynamics.params import Vehicle, vehicle_with
 
 from .baseline import PurePursuit, run_baseline
 from .guess import kinematic_run
-from .problem import Problem, design_target, vehicle_with
+from .problem import Problem, design_target
 from .solver import Solved, assemble, guess_from_simulation
 from .transcription import TERMS, MultipleShooting, Transcribed
 

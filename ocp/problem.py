@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 
 from atvsteer.dynamics.model import bias_input
-from atvsteer.dynamics.params import Vehicle
+from atvsteer.dynamics.params import Vehicle, vehicle_with
 
 from .layouts import LAYOUT_OPTIONS, LayoutSpec, get_layout, option_owners
 from .path import Path
@@ -375,23 +375,6 @@ def ground_edges(problem: Problem) -> list[float]:
     """The ends of the problem's patches strictly inside the path, m (node positions)."""
     L = problem.path.length
     return sorted({e for q in problem.patches for e in (q.start, q.end) if 0 < e < L})
-
-
-def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:
-    """``vehicle`` with design keys (scenario names) set to ``values``."""
-    v = vehicle
-    for key, value in values.items():
-        section, _, leaf = key.partition(".")
-        val: Any = float(value)
-        if section in ("front", "rear"):
-            unit: Any = dataclasses.replace(v.unit(section), **{leaf: val})
-            v = dataclasses.replace(v, **{section: unit})
-        elif section == "drivetrain":
-            v = dataclasses.replace(v, **{leaf: val})
-        else:
-            v = dataclasses.replace(v, **{section: dataclasses.replace(getattr(v, section),
-                                                                       **{leaf: val})})
-    return v
 
 
 def min_turn_radius(problem: Problem) -> float:

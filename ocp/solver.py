@@ -32,7 +32,7 @@ from atvsteer.dynamics.model import Model, build_model
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 
 from .baseline import run_baseline
-from .guess import kinematic_run
+from .guess import guess_from_simulation, kinematic_run
 from .layouts import layout_for
 from .mesh import MESH_MIN_INTERVALS
 from .options import MAX_ITER, MAX_WALL_TIME, SolveOptions
@@ -167,47 +167,6 @@ def stage_code(T: Transcribed, solver: str = "ipopt", compile: bool = True):
         return None, {"status": "uncompiled (no C compiler found)"}
     return cs, {"status": cs.status, "key": cs.key, "compile_s": cs.compile_s,
                 "library": cs.path, "level": cs.level}
-
-
-def guess_from_simulation(T: Transcribed, sim: SimResult, path=None,
-                          s0: float = 0.0) -> np.ndarray:
-    """Scaled decision vector sampled from a simulation that drove the path.
-
-    ``sim`` needs the columns ``s_path`` and ``e_y`` (see :func:`~ocp.baseline.run_baseline`)
-    and must reach the end of the path. ``path`` and ``s0``: the path ``sim`` drove and
-    the arc length on it where the transcription's node 0 sits (default: the problem's
-    path, from its start; a receding horizon's window is a piece of a longer path). The
-    time state starts at 0 at node 0.
-    """
-    m = T.model
-    path = T.problem.path if path is None else path
-    s_sim = np.maximum.accumulate(sim["s_path"])
-    # keep samples strictly increasing in s
-    keep = np.concatenate([[True], np.diff(s_sim) > 1e-9])
-    s_sim = s_sim[keep]
-
-    def col(name, s):
-        return np.interp(s, s_sim, sim[name][keep])
-
-    def states(s):
-        th = path.pose(s)[2]
-        e_psi = np.angle(np.exp(1j * (col("yaw_front", s) - th)))
-        known = {"e_psi": e_psi, "t": np.interp(s, s_sim, sim.t[keep]) - t0}
-        return np.column_stack([known[n] if n in known else col(n, s) for n in T.states])
-
-    t0 = float(np.interp(s0, s_sim, sim.t[keep])) if s0 else 0.0
-    s_nodes = T.node_s() + s0
-    X = states(s_nodes)
-    s_pts = T.stage_s() + s0
-    U = np.column_stack([col(f"u_{c}", (s_nodes[:-1] + s_nodes[1:]) / 2)
-                         for c in T.controls]) if T.controls else np.zeros((T.N, 0))
-    V = np.zeros((T.N, T.npts, T.npt))
-    for k in range(T.N):
-        sp = s_pts[k]
-        Z = np.column_stack([col(f"z_{a}", sp) for a in m.alg_names] or [np.zeros((len(sp), 0))])
-        W = np.column_stack([col(w, sp) for w in m.w_names])
-        V[k] = np.concatenate([states(sp), Z, W], axis=1)
-    return T.pack(X, U, V)
 
 
 def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict:
@@ -356,7 +315,7 @@ def solve(problem: Problem, transcription: MultipleShooting | None = None,
     raw = T.terms(w_guess, np.ones(len(TERMS)))
     scales = np.maximum(np.abs(raw), 1e-9)
     at = Attempts(T, T.parameters(scales), w_guess, opts, cs, problem, model, base, scales,
-                  say, guess=guess)
+                  say, guess=guess, resolve=solve)
     say(f"solving with {opts.solver} (at most {opts.max_iter} iterations, "
         f"{opts.max_wall_time:g} s)")
     if warm_from is not None and warm_from.nlp_solution:

@@ -18,7 +18,7 @@ import dataclasses
 import json
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -132,6 +132,9 @@ class Attempts:
     solver_build_s : float
         Wall time spent building ``nlpsol`` instances for the attempts (cached on ``T``
         by options: zero for a reused NLP), s; part of the solve's build time.
+    resolve : callable or None
+        The solve these attempts belong to (:func:`ocp.solver.solve`), for a fallback
+        that solves the problem again on another grid (:func:`~ocp.mesh.mesh_continuation`).
     """
 
     T: Transcribed
@@ -147,6 +150,7 @@ class Attempts:
     guess: str = "baseline"
     log: list = dataclasses.field(default_factory=list)
     solver_build_s: float = 0.0
+    resolve: Callable[..., Any] | None = None
 
     @property
     def spent(self) -> float:

@@ -180,6 +180,7 @@ def load_mission(path) -> MissionJob:
     ScenarioError
         One line naming the task, key or value.
     """
+    from atvsteer.dynamics.params import vehicle_with
     from atvsteer.ocp.mission import (
         LIMIT_METRICS,
         SIZING_KEYS,
@@ -190,7 +191,7 @@ def load_mission(path) -> MissionJob:
         Task,
         task_keys,
     )
-    from atvsteer.ocp.problem import design_target, vehicle_with
+    from atvsteer.ocp.problem import design_target
     from atvsteer.ocp.transcription import design_value
 
     from .ocp_run import problem_from_scenario
@@ -420,8 +421,8 @@ def _peak_steering(job: MissionJob, name: str, result) -> float:
     import numpy as np
 
     from atvsteer.dynamics.model import build_model
+    from atvsteer.dynamics.params import vehicle_with
     from atvsteer.ocp.mission import task_keys
-    from atvsteer.ocp.problem import vehicle_with
 
     task = next(t for t in job.mission.tasks if t.name == name)
     if result.resim is None:

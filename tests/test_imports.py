@@ -76,11 +76,8 @@ def test_no_command_module_imports_another():
         assert not bad, (p.name, bad)
 
 
-def test_no_import_cycle_among_the_scenarios_modules():
-    mods = {p.stem: p for p in _files("scenarios") if p.stem != "__init__"}
-    graph = {name: {m.split(".")[2] for m in _imports(p)
-                    if m.startswith("atvsteer.scenarios.") and m.split(".")[2] in mods}
-             for name, p in mods.items()}
+def _no_cycle(graph: dict) -> None:
+    """Raise naming the first import cycle of ``graph`` (module -> modules it imports)."""
     state = {}
 
     def visit(n, stack):
@@ -95,6 +92,21 @@ def test_no_import_cycle_among_the_scenarios_modules():
     for n in graph:
         if n not in state:
             visit(n, [])
+
+
+def test_no_import_cycle_among_the_scenarios_modules():
+    mods = {p.stem: p for p in _files("scenarios") if p.stem != "__init__"}
+    _no_cycle({name: {m.split(".")[2] for m in _imports(p)
+                      if m.startswith("atvsteer.scenarios.") and m.split(".")[2] in mods}
+               for name, p in mods.items()})
+
+
+@pytest.mark.parametrize("room", ["dynamics", "ocp", "closedloop", "studies"])
+def test_no_import_cycle_among_a_library_rooms_modules(room):
+    """Imports anywhere in a module count (inside functions, under TYPE_CHECKING)."""
+    mods = {_module(p): p for p in _files(room) if p.name != "__init__.py"}
+    _no_cycle({name: {m for m in _imports(p) if m in mods and m != name}
+               for name, p in mods.items()})
 
 
 def _declares_structures(path) -> bool:

@@ -17,8 +17,8 @@ from texts import ocp_lane_change
 from atvsteer.closedloop.metrics import tracking_metrics
 from atvsteer.closedloop.mpc import MpcOptions, _shift_lam_g, _shift_lam_x, run_mpc
 from atvsteer.dynamics.model import build_model
+from atvsteer.dynamics.params import vehicle_with
 from atvsteer.ocp.disturbance import Disturbance, Patch
-from atvsteer.ocp.problem import vehicle_with
 from atvsteer.ocp.solver import run_metrics, solve
 
 FAST = MpcOptions(intervals=20)

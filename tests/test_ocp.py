@@ -287,8 +287,8 @@ def test_ground_over_the_whole_path_is_the_vehicle_on_that_ground(full):
     """Exact identity: a patch covering the path gives the optimum of the vehicle with it."""
     import dataclasses
 
+    from atvsteer.dynamics.params import vehicle_with
     from atvsteer.ocp.disturbance import Patch
-    from atvsteer.ocp.problem import vehicle_with
 
     pr = Problem(full, lane_change(3.5, 30.0), 2.0)
     on_patch = dataclasses.replace(pr, patches=(Patch(0.0, 99.0, {"terrain.mu0": 0.6}),))

@@ -40,7 +40,7 @@ def test_bad_robust_options(kw, needle):
 def test_robust_profile_reaches_its_probability_on_fresh_samples():
     import atvsteer as atv
     from atvsteer.closedloop.robust import robust_profile
-    from atvsteer.ocp.problem import vehicle_with
+    from atvsteer.dynamics.params import vehicle_with
 
     v = atv.vehicle_from_preset("full_size", "articulated")
     pr = atv.Problem(v, atv.lane_change(3.5, 30.0), 2.0, tolerance=0.1)

@@ -174,8 +174,8 @@ def test_zoh_on_idas_agrees_with_radau():
 
 def test_zoh_with_a_parameter_vector_per_interval_is_the_chained_runs():
     """p with one row per interval (a ground that changes) = one run per ground, chained."""
+    from atvsteer.dynamics.params import vehicle_with
     from atvsteer.dynamics.simulate import initial_state, simulate_zoh
-    from atvsteer.ocp.problem import vehicle_with
 
     v = vehicle_from_preset("full_size", "articulated")
     m = build_model(v)

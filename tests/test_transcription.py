@@ -71,8 +71,8 @@ def test_each_interval_drives_on_one_ground(full):
     """Patch ends are nodes; the NLP's parameters of an interval are its ground's."""
     import dataclasses
 
+    from atvsteer.dynamics.params import vehicle_with
     from atvsteer.ocp.disturbance import Patch
-    from atvsteer.ocp.problem import vehicle_with
 
     ice = Patch(8.3, 16.1, {"terrain.mu0": 0.45})
     pr = Problem(full, lane_change(3.5, 30.0), 2.0, patches=(ice,))
