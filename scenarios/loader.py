@@ -35,6 +35,7 @@ from atvsteer.dynamics.params import (
     terrain_section,
 )
 from atvsteer.dynamics.steering import steering_of
+from atvsteer.dynamics.structure import structure_of
 
 from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 
@@ -255,6 +256,10 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
         if key in sections["terrain"].unused_keys:
             raise ScenarioError(f"terrain.{key}: not used by terrain.model = "
                                 f"{sections['terrain'].model!r}")
+    if "servo_time_constant" in doc.joint and not structure_of(doc.layout).servo:
+        raise ScenarioError(f"joint.servo_time_constant: the time constant of a steering "
+                            f"servo; the joint of layout {doc.layout!r} is a free tow pin "
+                            "(no servo), so it would do nothing")
     if not sections["terrain"].is_soil:  # the track width sets only the soil's pressure
         for unit in ("front", "rear"):
             if "track_width" in getattr(doc, unit):

@@ -61,3 +61,20 @@ def test_a_bad_structure_is_refused_in_one_line(build, needle):
     with pytest.raises(ValueError) as err:
         build()
     assert needle in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("layout, refused", [("coupled", True), ("articulated", False)])
+def test_a_servo_key_on_a_free_joint_is_refused(layout, refused):
+    """``joint.servo_time_constant`` acts on a servo joint only: a tow pin has none."""
+    from atvsteer.scenarios.errors import ScenarioError
+    from atvsteer.scenarios.loader import parse_scenario
+
+    data = {"layout": layout, "preset": "full_size", "speed": 2.0,
+            "joint": {"servo_time_constant": 0.1}}
+    if refused:
+        with pytest.raises(ScenarioError) as err:
+            parse_scenario(data)
+        assert str(err.value).startswith("joint.servo_time_constant: ")
+        assert "free tow pin" in str(err.value) and "\n" not in str(err.value)
+    else:
+        assert parse_scenario(data).vehicle.hinge.servo_time_constant == 0.1
