@@ -222,6 +222,95 @@ def _allowed_keys() -> dict:
     return out
 
 
+#: The most units a vehicle of this version's model may have (docs/model.md covers a
+#: chain of one or two; trains of three or more are still to be written).
+MAX_UNITS = 2
+
+
+def chain_tables(data: dict) -> dict:
+    """A scenario written as a chain (``[[units]]``, ``[[joints]]``) in its table form.
+
+    The units are listed front to rear, each a table of ``[front]`` keys (``drive``
+    included) with an optional ``name`` (its position's: ``front``, ``rear``); the
+    joints between neighbours each name their ``kind`` (``servo``: a steered
+    articulation joint; ``free``: a tow pin) and take ``[joint]`` keys, with optional
+    ``ahead`` and ``behind`` (the neighbours). The chain is the registered structure
+    (:data:`~atvsteer.dynamics.structure.STRUCTURES`) it matches: its ``layout``, its
+    units' tables ``[front]``, ``[rear]`` and ``[joint]``. ``data`` without ``units`` or
+    ``joints`` is returned as it is.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the key: the chain's tables beside ``[front]``/``[rear]``/
+        ``[joint]``, joints without units, more units than :data:`MAX_UNITS`, a joint
+        count that does not join the units, an unknown joint kind, a joint that does not
+        join neighbours, an unknown key, a ``layout`` the chain does not make.
+    """
+    from atvsteer.dynamics.structure import JOINT_KINDS, STRUCTURES
+
+    if "units" not in data and "joints" not in data:
+        return data
+    if "units" not in data:
+        raise ScenarioError("joints: needs units, the chain of units they join")
+    for table in ("front", "rear", "joint"):
+        if table in data:
+            raise ScenarioError(f"{table}: the vehicle is written as units and joints; put "
+                                "these keys in its unit's or joint's table instead")
+    units, joints = data["units"], data.get("joints", [])
+    if not isinstance(units, list) or not units or not all(isinstance(u, dict) for u in units):
+        raise ScenarioError("units: a list of tables, one per unit, front to rear "
+                            "([[units]])")
+    if not isinstance(joints, list) or not all(isinstance(j, dict) for j in joints):
+        raise ScenarioError("joints: a list of tables, one per joint ([[joints]])")
+    if len(units) > MAX_UNITS:
+        raise ScenarioError(f"units: {len(units)} units; this version's model covers chains "
+                            f"of at most {MAX_UNITS} units")
+    names = ("front", "rear")[:len(units)]
+    unit_keys = {f.name for f in dataclasses.fields(UnitParams)}
+    joint_keys = {f.name for f in dataclasses.fields(JointParams)}
+    out = {k: v for k, v in data.items() if k not in ("units", "joints")}
+    for k, (u, name) in enumerate(zip(units, names, strict=True)):
+        if u.get("name", name) != name:
+            raise ScenarioError(f"units[{k}].name = {u['name']!r}: the units of this version "
+                                f"are named {' and '.join(names)}, front to rear")
+        for key in u:
+            if key != "name" and key not in unit_keys:
+                raise ScenarioError(f"units[{k}].{key}: unknown key"
+                                    f"{did_you_mean(key, sorted(unit_keys))}")
+        out[name] = {key: v for key, v in u.items() if key != "name"}
+    if len(joints) != len(units) - 1:
+        need = "takes no joint" if len(units) == 1 else f"needs {len(units) - 1} joint"
+        raise ScenarioError(f"joints: a chain of {len(units)} unit{'s' if len(units) > 1 else ''}"
+                            f" {need}, got {len(joints)}")
+    kinds = []
+    for k, j in enumerate(joints):
+        if "kind" not in j:
+            raise ScenarioError(f"joints[{k}].kind: missing required key (allowed: "
+                                f"{', '.join(JOINT_KINDS)})")
+        if j["kind"] not in JOINT_KINDS:
+            raise ScenarioError(f"joints[{k}].kind = {j['kind']!r}: allowed are "
+                                f"{', '.join(JOINT_KINDS)}")
+        pair = (j.get("ahead", names[k]), j.get("behind", names[k + 1]))
+        if pair != names[k:k + 2]:
+            raise ScenarioError(f"joints[{k}] joins {pair[0]!r} and {pair[1]!r}, not the "
+                                f"neighbours {names[k]!r} and {names[k + 1]!r}")
+        for key in j:
+            if key not in ("kind", "ahead", "behind") and key not in joint_keys:
+                raise ScenarioError(f"joints[{k}].{key}: unknown key"
+                                    f"{did_you_mean(key, sorted(joint_keys))}")
+        kinds.append(j["kind"])
+        out["joint"] = {key: v for key, v in j.items() if key not in ("kind", "ahead",
+                                                                       "behind")}
+    made = next(n for n, st in STRUCTURES.items()
+                if st.units == names and tuple(jt.kind for jt in st.joints) == tuple(kinds))
+    if "layout" in data and data["layout"] != made:
+        raise ScenarioError(f"layout = {data['layout']!r}: the units and joints make "
+                            f"{made!r}; remove the key or make them agree")
+    out["layout"] = made
+    return out
+
+
 def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
     """Validate a scenario given as a dict (the parsed TOML).
 
@@ -231,6 +320,7 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
         With one line naming the offending key and what is allowed.
     """
     allowed = _allowed_keys()
+    data = chain_tables(data)
     try:
         doc = Document.model_validate(data)
     except pydantic.ValidationError as err:
@@ -361,9 +451,13 @@ def read_toml(path: str | Path) -> dict:
         raise ScenarioError(f"{path}: not a UTF-8 text file (byte {err.start}: "
                             f"{raw[err.start:err.start + 1]!r}); save it as UTF-8") from None
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: malformed TOML: {err}") from None
+    try:  # a vehicle written as a chain of units and joints: its tables (one form after)
+        return chain_tables(data)
+    except ScenarioError as err:
+        raise ScenarioError(f"{path}: {err}") from None
 
 
 #: The top-level keys every command reads: the labels and the vehicle.

@@ -78,3 +78,102 @@ def test_a_servo_key_on_a_free_joint_is_refused(layout, refused):
         assert "free tow pin" in str(err.value) and "\n" not in str(err.value)
     else:
         assert parse_scenario(data).vehicle.hinge.servo_time_constant == 0.1
+
+
+# --- the scenario file's chain form: [[units]] and [[joints]] --------------------------
+
+def _chain(layout):
+    units = [{"drive": "differential", "mass": 5000.0}, {"mass": 4000.0}]
+    joints = [{"kind": "servo", "front_to_joint": 3.0}]
+    if layout == "coupled":
+        units[0]["drive"] = "tracks"
+        joints = [{"kind": "free", "joint_to_rear": 2.9}]
+    if layout == "single":
+        units, joints = [{"drive": "tracks", "mass": 5000.0}], []
+    return {"preset": "full_size", "speed": 2.0, "units": units, "joints": joints}
+
+
+def _tables(layout):
+    d = {"layout": layout, "preset": "full_size", "speed": 2.0}
+    chain = _chain(layout)
+    for name, u in zip(("front", "rear"), chain["units"], strict=False):
+        d[name] = u
+    if chain["joints"]:
+        d["joint"] = {k: v for k, v in chain["joints"][0].items() if k != "kind"}
+    return d
+
+
+@pytest.mark.parametrize("layout", ["articulated", "coupled", "single"])
+def test_a_chain_of_units_and_joints_is_the_layout_it_makes(layout):
+    """The same vehicle as today's tables: the structure the chain matches."""
+    from atvsteer.scenarios.loader import parse_scenario
+
+    a = parse_scenario(_chain(layout)).vehicle
+    b = parse_scenario(_tables(layout)).vehicle
+    assert a == b and a.layout == layout
+
+
+def _with(base, **changes):
+    d = _chain(base)
+    for key, value in changes.items():
+        d[key] = value
+    return d
+
+
+@pytest.mark.parametrize("data, needle", [
+    (_with("articulated", joints=[{"kind": "servo", "ahead": "rear", "behind": "front"}]),
+     "joints[0] joins 'rear' and 'front', not the neighbours 'front' and 'rear'"),
+    (_with("articulated", joints=[{"kind": "hinge"}]),
+     "joints[0].kind = 'hinge': allowed are servo, free"),
+    (_with("articulated", joints=[{"front_to_joint": 3.0}]),
+     "joints[0].kind: missing required key (allowed: servo, free)"),
+    (_with("coupled", joints=[{"kind": "free", "servo_time_constant": 0.1}]),
+     "joint.servo_time_constant: the time constant of a steering servo"),
+    (_with("single", joints=[{"kind": "servo"}]),
+     "joints: a chain of 1 unit takes no joint, got 1"),
+    (_with("articulated", joints=[]), "joints: a chain of 2 units needs 1 joint, got 0"),
+    (_with("articulated", units=[{}, {}, {}]),
+     "units: 3 units; this version's model covers chains of at most 2 units"),
+    (_with("articulated", joints=[{"kind": "servo", "front_to_joint": 0.0}]),
+     "joint: front_to_joint = 0.0 must be a finite number > 0"),
+    (_with("articulated", units=[{"mass": -1.0}, {}]),
+     "front: mass = -1.0 must be a finite number > 0"),
+    (_with("articulated", units=[{"name": "middle"}, {}]),
+     "units[0].name = 'middle': the units of this version are named front and rear"),
+    (_with("articulated", units=[{"masss": 1.0}, {}]), "units[0].masss: unknown key"),
+    (_with("articulated", front={"mass": 1.0}), "front: the vehicle is written as units"),
+    (_with("articulated", layout="coupled"),
+     "layout = 'coupled': the units and joints make 'articulated'"),
+    ({"preset": "full_size", "speed": 2.0, "joints": [{"kind": "servo"}]},
+     "joints: needs units"),
+])
+def test_a_bad_chain_is_refused_in_one_line_naming_the_key(data, needle):
+    from atvsteer.scenarios.errors import ScenarioError
+    from atvsteer.scenarios.loader import parse_scenario
+
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(data)
+    assert needle in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_the_commands_read_a_chain_and_refuse_a_bad_one_writing_nothing(tmp_path):
+    import subprocess
+    import sys
+
+    good = tmp_path / "chain.toml"
+    good.write_text('preset = "scale_model"\nspeed = 0.2\nduration = 2.0\n'
+                    '[steering]\nrate = 3.6\n'
+                    '[[units]]\nname = "front"\n[[units]]\nname = "rear"\n'
+                    '[[joints]]\nkind = "servo"\nfront_to_joint = 0.5\n')
+    run = [sys.executable, "-m", "atvsteer.scenarios.cli", "simulate"]
+    ok = subprocess.run([*run, str(good), "--out", str(tmp_path / "ok")],
+                        capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert (tmp_path / "ok" / "timeseries.csv").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(good.read_text().replace('kind = "servo"', 'kind = "hinge"'))
+    no = subprocess.run([*run, str(bad), "--out", str(tmp_path / "no")],
+                        capture_output=True, text=True, timeout=300)
+    assert no.returncode == 2
+    assert no.stderr.strip().count("\n") == 0 and "joints[0].kind = 'hinge'" in no.stderr
+    assert "Traceback" not in no.stderr and not (tmp_path / "no").exists()
