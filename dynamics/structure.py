@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-__all__ = ["JointSpec", "Structure", "STRUCTURES", "JOINT_KINDS", "structure_of"]
+__all__ = ["JointSpec", "Structure", "STRUCTURES", "JOINT_KINDS", "DRIVES", "structure_of"]
 
 #: The kinds of joint between neighbouring units.
 JOINT_KINDS: tuple[str, ...] = ("servo", "free")

@@ -32,6 +32,7 @@ import numpy as np
 from atvsteer.dynamics.mobility import straight_immobile
 from atvsteer.dynamics.model import build_model
 from atvsteer.dynamics.steady import SteadyReach
+from atvsteer.dynamics.structure import DRIVES, STRUCTURES
 
 from .options import SolveOptions
 from .problem import PathReachError, Problem, check_reach
@@ -48,11 +49,23 @@ CLAIMED_WINNER = "articulated"
 #: The one-unit vehicle the comparisons and the mobility tables measure others against.
 SINGLE_UNIT = "single"
 
-#: The layout variants a comparison knows: name -> (layout, rear drive or None).
-VARIANTS = {"articulated": ("articulated", None), "single": ("single", None),
-            "coupled_free": ("coupled", "free"),
-            "coupled_differential": ("coupled", "differential"),
-            "coupled_tracks": ("coupled", "tracks")}
+def _variants() -> dict[str, tuple[str, str | None]]:
+    """The comparison's rows, from the registered structures (:data:`VARIANTS`)."""
+    fixed = {n: (n, None) for n, st in STRUCTURES.items() if not st.free}
+    towed = {}
+    for n, st in STRUCTURES.items():
+        if st.free:  # the unit behind a tow pin may be towed, skid-steered or driven
+            first = st.drives[-1]
+            for drive in (first, *(d for d in DRIVES if d != first)):
+                towed[f"{n}_{drive}"] = (n, drive)
+    return {**fixed, **towed}
+
+
+#: The layout variants a comparison knows: name -> (layout, rear drive or None): each
+#: registered structure, and one per drive of the unit behind a free joint (its
+#: default first): articulated, single, coupled_free, coupled_differential,
+#: coupled_tracks.
+VARIANTS = _variants()
 
 #: Metrics of a row (all per unit weight or dimensionless) -> (description, better).
 METRICS = {

@@ -19,6 +19,13 @@ def test_the_registered_structures_are_todays_layouts():
                              "single": {"front": "tracks"}}
     assert STEERING == {"articulated": ARTICULATION, "coupled": SKID, "single": SKID}
     assert STEERING_INPUT == {"articulated": "steer_rate", "coupled": "dv", "single": "dv"}
+    from atvsteer.ocp.compare import VARIANTS  # the comparison's rows, in their order
+
+    assert list(VARIANTS.items()) == [
+        ("articulated", ("articulated", None)), ("single", ("single", None)),
+        ("coupled_free", ("coupled", "free")),
+        ("coupled_differential", ("coupled", "differential")),
+        ("coupled_tracks", ("coupled", "tracks"))]
 
 
 @pytest.mark.parametrize("layout, servo, free, jointed", [
