@@ -427,6 +427,7 @@ class _Symbols:
     sm: dict  # smoothing key -> its symbol
     g: ca.SX  # gravity
     unitp: dict  # unit -> its parameter symbols (and the joint height)
+    xs: dict  # state name -> its symbol
 
 
 def _symbols(v: Vehicle) -> _Symbols:
@@ -446,8 +447,17 @@ def _symbols(v: Vehicle) -> _Symbols:
     for name in v.units:
         unitp[name] = {k: Pn[f"{name}.{k}"] for k in _unit_keys(v)}
         unitp[name]["joint_height"] = Pn["joint.height"] if two else 0.0
+    xs = {name: x[k] for k, name in enumerate(state_names_of(v.layout))}
     return _Symbols(v, two, st.servo, v.terrain.is_soil, x, z, u, p, Pn, U, Z, ter, sm,
-                    ter["gravity"], unitp)
+                    ter["gravity"], unitp, xs)
+
+
+def _w_names(s: _Symbols) -> list[str]:
+    """The unknowns of the linear system, by name (:attr:`Model.w_names`)."""
+    names = ["ax_front", "ay_front", "yaw_acc_front"]
+    if s.two:
+        names += ["joint_fx", "joint_fy", "joint_torque" if s.servo else "zeta_acc"]
+    return names
 
 
 def _kinematics(s: _Symbols) -> dict:
@@ -457,10 +467,10 @@ def _kinematics(s: _Symbols) -> dict:
     ``lf``, ``lr`` (the joint's distances from the CGs), ``Rz`` (the rotation by zeta),
     ``rr`` (the rear unit's yaw rate).
     """
-    X, Y, th, vx, vy, r = (s.x[k] for k in range(6))
+    vx, vy, r = (s.xs[n] for n in ("vx", "vy", "r"))
     kin: dict = {"vel": {"front": (vx, vy, r)}}
     if s.two:
-        zeta, zd = s.x[6], s.x[7]
+        zeta, zd = s.xs["zeta"], s.xs["zeta_rate"]
         lf, lr = s.Pn["joint.front_to_joint"], s.Pn["joint.joint_to_rear"]
         Rz = _rot(zeta)
         vh = ca.vertcat(vx, vy - lf * r)
@@ -503,26 +513,28 @@ def _motion(s: _Symbols, kin: dict, vt: dict) -> dict:
     ``wsol`` (the unknowns solved, as expressions of x, z, u, p).
     """
     v, Pn, U, Z, unitp, g = s.v, s.Pn, s.U, s.Z, s.unitp, s.g
-    r = s.x[5]
+    r = s.xs["r"]
     two = s.two
-    nw = 6 if two else 3
-    w = ca.SX.sym("w", nw)
-    acc = {"front": (w[0], w[1])}
-    alpha = {"front": w[2]}
+    names = _w_names(s)
+    w = ca.SX.sym("w", len(names))
+    W = {name: w[k] for k, name in enumerate(names)}
+    acc = {"front": (W["ax_front"], W["ay_front"])}
+    alpha = {"front": W["yaw_acc_front"]}
     servo_cmd = None
     if two:
         zeta, zd, lf, lr, Rz, rr = (kin[k] for k in ("zeta", "zd", "lf", "lr", "Rz", "rr"))
-        Ff = ca.vertcat(w[3], w[4])  # joint force on the front unit, front frame
+        # joint force on the front unit, front frame
+        Ff = ca.vertcat(W["joint_fx"], W["joint_fy"])
         Fr = -(Rz @ Ff)  # on the rear unit, rear frame
         force = {"front": (Ff[0], Ff[1]), "rear": (Fr[0], Fr[1])}
         if s.servo:
-            M = w[5]
+            M = W["joint_torque"]
             tau = Pn["joint.servo_time_constant"]
             servo_cmd = _stop_limited(U["steer_rate"], zeta, Pn["joint.articulation_limit"], tau)
             zdd = (servo_cmd - zd) / tau
         else:
             M = 0
-            zdd = w[5]
+            zdd = W["zeta_acc"]
         alpha["rear"] = alpha["front"] - zdd
         ah = Rz @ ca.vertcat(acc["front"][0] + lf * r**2, acc["front"][1] - lf * alpha["front"])
         acc["rear"] = (ah[0] + lr * rr**2, ah[1] - lr * alpha["rear"])
@@ -562,8 +574,8 @@ def _motion(s: _Symbols, kin: dict, vt: dict) -> dict:
     if two:
         w_scale += [Gf, Gf, Gf * Lf if s.servo else g / kin["lf"]]
     w_scale = ca.vertcat(*w_scale)
-    A = ca.jacobian(res / res_scale, w) * ca.repmat(w_scale.T, nw, 1)
-    b = -ca.substitute(res / res_scale, w, ca.DM.zeros(nw))
+    A = ca.jacobian(res / res_scale, w) * ca.repmat(w_scale.T, len(names), 1)
+    b = -ca.substitute(res / res_scale, w, ca.DM.zeros(len(names)))
     wsol = ca.solve(A, b) * w_scale
     return {"w": w, "acc": acc, "alpha": alpha, "force": force, "M": M, "zdd": zdd,
             "servo_cmd": servo_cmd, "forces": forces, "res": res, "res_scale": res_scale,
@@ -603,7 +615,7 @@ def _outputs(s: _Symbols, kin: dict, vt: dict, mo: dict, sprocket: dict
              ) -> tuple[ca.SX, dict, list]:
     """The state derivative, the named outputs (docs/model.md section 7) and the loads."""
     v, unitp, g = s.v, s.unitp, s.g
-    X, Y, th, vx, vy, r = (s.x[k] for k in range(6))
+    X, Y, th, vx, vy, r = (s.xs[n] for n in ("X", "Y", "theta", "vx", "vy", "r"))
     vel, acc, alpha, forces = kin["vel"], mo["acc"], mo["alpha"], mo["forces"]
     two = s.two
     ax, ay = acc["front"]
@@ -758,9 +770,7 @@ def build_model(vehicle: Vehicle) -> Model:
         "atv_implicit", [x, z, w, u, p],
         [mo["res"] / mo["res_scale"], ca.vertcat(*alg), xdot, y, ca.vertcat(*all_loads)],
         ["x", "z", "w", "u", "p"], ["res", "alg", "xdot", "y", "loads"])
-    w_names = ["ax_front", "ay_front", "yaw_acc_front"]
-    if s.two:
-        w_names += ["joint_fx", "joint_fy", "joint_torque" if s.servo else "zeta_acc"]
+    w_names = _w_names(s)
     z_guess = _z_guess(s, kin["vel"])
 
     state_names, alg_names = state_names_of(v.layout), _alg_names(v)
