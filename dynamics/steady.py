@@ -159,18 +159,20 @@ class SteadySolver:
         self.vehicle = model.vehicle if vehicle is None else vehicle
         self.p = model.p_value(self.vehicle) if p is None else np.asarray(p, float)
         self.layout = model.vehicle.layout
-        nz = model.nz
-        free_zeta = structure_of(self.layout).free
-        nw = 3 + nz + (1 if free_zeta else 0)
+        st = structure_of(self.layout)
+        #: the states a steady turn solves for (the front unit's velocities and a free
+        #: joint's angle; the positions and heading do not enter), then the model's
+        #: algebraic unknowns: the unknowns ``w`` of the steady equations, in order
+        self.states = ("vx", "vy", "r") + (("zeta",) if st.free else ())
+        nw = len(self.states) + model.nz
         w = ca.SX.sym("w", nw)
         s = ca.SX.sym("s")  # zeta (articulated) or eps (coupled, single)
         pp = ca.SX.sym("p", len(model.param_names))
         x, z, u = self._assemble(w, s, speed)
         xdot, alg, _, _ = model.dae(x, z, u, pp)
-        eqs = [xdot[3], xdot[4], xdot[5]]
-        if free_zeta:
-            eqs.append(xdot[7])
-        eqs = ca.vertcat(*eqs, alg)
+        # the rates that vanish in a steady turn: the velocities', a free joint's angle's
+        rates = ("vx", "vy", "r") + (("zeta_rate",) if st.free else ())
+        eqs = ca.vertcat(*[xdot[model.state_names.index(n)] for n in rates], alg)
         self._nw = nw
         self._g = ca.Function("steady_eqs", [w, ca.vertcat(s, pp)], [eqs])
         self._rf = ca.rootfinder("steady", "newton", self._g,
@@ -194,43 +196,40 @@ class SteadySolver:
             u[names.index("vt_left")] = v1
             u[names.index("vt_right")] = v2
         u = ca.vertcat(*u)
-        vx, vy, r = w[0], w[1], w[2]
-        if structure_of(self.layout).servo:
-            x = ca.vertcat(0, 0, 0, vx, vy, r, s, 0)
-            z = w[3:]
-        elif structure_of(self.layout).free:
-            x = ca.vertcat(0, 0, 0, vx, vy, r, w[3], 0)
-            z = w[4:]
-        else:
-            x = ca.vertcat(0, 0, 0, vx, vy, r)
-            z = w[3:]
+        known = {n: w[k] for k, n in enumerate(self.states)}
+        if structure_of(self.layout).servo:  # the steering holds the joint's angle
+            known["zeta"] = s
+        x = ca.vertcat(*[known.get(n, 0) for n in m.state_names])
+        z = w[len(self.states):]
         return x, z, u
 
     def guess(self, value: float) -> np.ndarray:
         """Kinematic (no-slip) first guess of the unknowns for input ``value``."""
         m, V = self.model, self.speed
         v = self.vehicle
+        known = {"vx": V, "vy": 0.0}
         if structure_of(self.layout).servo:
             zeta = value
             if abs(zeta) < 1e-9:
-                r = 0.0
+                known["r"] = 0.0
             else:
-                r = V / kinematic_radius(v.hinge.front_to_joint, v.hinge.joint_to_rear, zeta)
-            x = np.array([0, 0, 0, V, 0, r, zeta, 0])
+                known["r"] = V / kinematic_radius(v.hinge.front_to_joint,
+                                                  v.hinge.joint_to_rear, zeta)
+            known["zeta"] = zeta
         else:
             v1, v2 = track_speeds(V, value)
-            r = (v2 - v1) / v.front.tread
-            x = np.array([0, 0, 0, V, 0, r] + ([0, 0] if structure_of(self.layout).free else []))
+            r = known["r"] = (v2 - v1) / v.front.tread
             if structure_of(self.layout).free and abs(r) > 1e-12:
                 R = V / r
                 lf, lr = v.hinge.front_to_joint, v.hinge.joint_to_rear
                 phi = math.atan2(lf, R)
-                x[6] = phi + math.asin(np.clip(lr / math.hypot(R, lf), -1, 1))
+                known["zeta"] = phi + math.asin(np.clip(lr / math.hypot(R, lf), -1, 1))
                 if R < 0:
-                    x[6] = -(math.atan2(lf, -R) + math.asin(lr / math.hypot(R, lf)))
+                    known["zeta"] = -(math.atan2(lf, -R) + math.asin(lr / math.hypot(R, lf)))
+        x = np.array([known.get(n, 0.0) for n in m.state_names], float)
         u = np.array(self._parts(np.zeros(self._nw), value)[2]).ravel()
         z = np.array(m.z_guess(x, u, self.p)).ravel()
-        w = [x[3], x[4], x[5]] + ([x[6]] if structure_of(self.layout).free else []) + list(z)
+        w = [known.get(n, 0.0) for n in self.states] + list(z)
         return np.array(w, float)
 
     def _solve(self, value, w0):
@@ -282,7 +281,7 @@ class SteadySolver:
         if structure_of(self.layout).free:
             for a in angles:
                 w = w0.copy()
-                w[3] = a
+                w[self.states.index("zeta")] = a
                 starts.append(w)
         found: list[np.ndarray] = []
         points: list[SteadyPoint] = []
@@ -477,11 +476,12 @@ class SteadySolver:
     def _jacobians(self, x, u):
         """State and input matrices of :meth:`linearize` (numpy arrays)."""
         m = self.model
-        keep = [3, 4, 5] + ([6, 7] if m.nx == 8 else [])
+        kept = ("vx", "vy", "r") + (("zeta", "zeta_rate") if "zeta" in m.state_names else ())
         if structure_of(self.layout).servo:
             # zeta is held by the steering servo: its mode is neutral by design (a
             # perturbed angle is just another steady turn), so only its rate is kept
-            keep = [3, 4, 5, 7]
+            kept = ("vx", "vy", "r", "zeta_rate")
+        keep = [m.state_names.index(n) for n in kept]
         if not hasattr(self, "_J"):  # built once per solver: a sweep calls it per point
             xs = ca.MX.sym("x", m.nx)
             us = ca.MX.sym("u", m.nu)
@@ -518,7 +518,8 @@ class SteadySolver:
             par = ca.SX.sym("par", 2 + len(self.p))
             w, zeta, R, pp = wz[:-1], wz[-1], par[0], par[2:]
             eqs = self._g(w, ca.vertcat(zeta, pp))
-            eq_r = R * w[2] - ca.sqrt(w[0] ** 2 + w[1] ** 2)
+            vx, vy, r = (w[self.states.index(n)] for n in ("vx", "vy", "r"))
+            eq_r = R * r - ca.sqrt(vx ** 2 + vy ** 2)
             g = ca.Function("radius_eqs", [wz, par], [ca.vertcat(eqs, eq_r)])
             self._g_radius = g
             self._rf_radius = ca.rootfinder("steady_radius", "newton", g,
@@ -589,6 +590,5 @@ class SteadySolver:
                                    f"this input from the last steady turn {reason}")
 
     def _w_of(self, pt: SteadyPoint) -> np.ndarray:
-        x = pt.x
-        return np.array([x[3], x[4], x[5]] + ([x[6]] if structure_of(self.layout).free else [])
-                        + list(pt.z))
+        names = self.model.state_names
+        return np.array([pt.x[names.index(n)] for n in self.states] + list(pt.z))
