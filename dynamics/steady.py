@@ -322,7 +322,7 @@ class SteadySolver:
         """
         from scipy.optimize import minimize_scalar
 
-        i_z = self.model.state_names.index("zeta") if "zeta" in self.model.state_names \
+        i_z = self.model.state_names.index("zeta") if structure_of(self.layout).jointed \
             else None
 
         def counts(pt: SteadyPoint) -> bool:
@@ -442,7 +442,8 @@ class SteadySolver:
         _, _, y, _ = m.dae(x, z, u, self.p)
         out = dict(zip(m.output_names, np.array(y).ravel(), strict=True))
         eig = self.max_real_eigenvalue(x, u)
-        lim = self.vehicle.hinge.articulation_limit if "zeta" in out else math.inf
+        jointed = structure_of(self.layout).jointed
+        lim = self.vehicle.hinge.articulation_limit if jointed else math.inf
         ground = math.hypot(out["vx_front"], out["vy_front"])
         reason = ""
         if self.model.vehicle.terrain.is_soil and ground < (1 - IMMOBILE_SLIP) * self.speed:
@@ -451,7 +452,7 @@ class SteadySolver:
                       f"of {self.speed:g} m/s: bogged down")
         elif out["vx_front"] <= 0 or abs(out["beta_front"]) > math.radians(60):
             status = "spin"
-        elif abs(out["zeta"] if "zeta" in out else 0.0) > lim:
+        elif abs(out["zeta"] if jointed else 0.0) > lim:
             status = "hitch_limit"
         elif eig > 1e-6:
             status = "unstable"
@@ -476,7 +477,8 @@ class SteadySolver:
     def _jacobians(self, x, u):
         """State and input matrices of :meth:`linearize` (numpy arrays)."""
         m = self.model
-        kept = ("vx", "vy", "r") + (("zeta", "zeta_rate") if "zeta" in m.state_names else ())
+        kept = ("vx", "vy", "r") + (("zeta", "zeta_rate") if structure_of(self.layout).jointed
+                                    else ())
         if structure_of(self.layout).servo:
             # zeta is held by the steering servo: its mode is neutral by design (a
             # perturbed angle is just another steady turn), so only its rate is kept

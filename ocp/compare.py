@@ -176,7 +176,7 @@ def steady_reach(problem: Problem, model, steps: int = 40) -> SteadyReach:
     lay = problem.spec.variables(problem, model)
     bounded = [(k, lay.lower[n], lay.upper[n]) for k, n in enumerate(model.state_names)
                if n in lay.variables and n in lay.model_states]
-    hitch = lay.upper.get("zeta", 0.0) if "zeta" in model.state_names else 0.0
+    hitch = lay.upper.get("zeta", 0.0) if model.vehicle.structure.jointed else 0.0
     starts = _STARTS * (hitch if math.isfinite(hitch) else 1.0)
     return solver.tightest(list(values), list(starts), bounded, what)
 
