@@ -50,6 +50,7 @@ from .pathframe import body_states, frenet_rates, path_frame_rates
 from .programs import constant
 from .simulate import simulate
 from .steady import SteadySolver
+from .steering import steering_of
 from .structure import STRUCTURES, structure_of
 
 if TYPE_CHECKING:
@@ -118,7 +119,7 @@ def operating_point(model: Model, speed: float, steer: float | None = None,
     ValueError
         If no steady solution was found.
     """
-    straight = 0.0 if structure_of(model.vehicle.layout).servo else 1.0
+    straight = steering_of(model.vehicle.layout).straight
     steer = straight if steer is None else float(steer)
     sv = solver or SteadySolver(model, speed, vehicle=vehicle)
     if not math.isclose(sv.speed, speed, rel_tol=0, abs_tol=1e-12):
@@ -205,7 +206,7 @@ def linearize(model: Model, op: OperatingPoint, vehicle: Vehicle | None = None,
     A, B, C, D = _matrices(model, op, vehicle, outputs)
     states, outs = _names(model, outputs)
     inputs = list(model.input_names)
-    if not structure_of(model.vehicle.layout).servo:
+    if not model.vehicle.structure.servo:
         i_l, i_r = inputs.index("vt_left"), inputs.index("vt_right")
         bdv = (B[:, i_r] - B[:, i_l]) / 2
         ddv = (D[:, i_r] - D[:, i_l]) / 2
@@ -322,7 +323,7 @@ def step_inputs(model: Model, op: OperatingPoint, size: float) -> np.ndarray:
     """
     u = op.u.copy()
     names = model.input_names
-    if structure_of(model.vehicle.layout).servo:
+    if model.vehicle.structure.servo:
         u[names.index("steer_rate")] += size
     else:
         u[names.index("vt_left")] -= size / 2
@@ -449,4 +450,4 @@ def default_step(model: Model, speed: float) -> float:
     Articulated: 0.001 rad/s of commanded articulation rate (0.29 deg of articulation
     after 5 s); skid steering: dv = 0.002 V0 (track speed ratio 1.002).
     """
-    return 0.001 if structure_of(model.vehicle.layout).servo else 0.002 * speed
+    return 0.001 if model.vehicle.structure.servo else 0.002 * speed

@@ -253,7 +253,7 @@ def _rot(a):
 
 def _input_names(v: Vehicle) -> tuple[str, ...]:
     names = []
-    if structure_of(v.layout).servo:
+    if v.structure.servo:
         names.append("steer_rate")
     drives = [v.unit(u).drive for u in v.units]
     if "differential" in drives:
@@ -285,7 +285,7 @@ def _alg_names(v: Vehicle) -> tuple[str, ...]:
 
 def _param_names(v: Vehicle) -> tuple[str, ...]:
     names = [f"{u}.{k}" for u in v.units for k in _unit_keys(v)]
-    if structure_of(v.layout).jointed:
+    if v.structure.jointed:
         names += [f"joint.{k}" for k in _JOINT_KEYS]
     names += [f"terrain.{k}" for k in _terrain_keys(v)]
     names += [f"smoothing.{k}" for k in _SMOOTH_KEYS]
@@ -432,7 +432,7 @@ class _Symbols:
 
 def _symbols(v: Vehicle) -> _Symbols:
     """The symbols x, z, u, p of ``v``'s model (their names: the name tuples)."""
-    st = structure_of(v.layout)
+    st = v.structure
     two = st.jointed
     x = ca.SX.sym("x", len(state_names_of(v.layout)))
     z = ca.SX.sym("z", len(_alg_names(v)))

@@ -403,7 +403,7 @@ class Vehicle:
     torque_split: float = 0.5
 
     def __post_init__(self):
-        two = structure_of(self.layout).jointed
+        two = self.structure.jointed
         if two and (self.rear is None or self.joint is None):
             raise ValueError(f"layout {self.layout!r} needs [rear] and [joint]")
         if not two and (self.rear is not None or self.joint is not None):

@@ -33,6 +33,7 @@ from .linear import (
 from .model import Model
 from .params import Vehicle
 from .steady import SteadySolver
+from .steering import steering_of
 from .structure import structure_of
 
 __all__ = ["ResponsePoint", "ResponseSweep", "response_sweep", "GAIN_OUTPUTS"]
@@ -178,7 +179,7 @@ def response_sweep(model: Model, speeds: Sequence[float] | np.ndarray,
     """
     v = model.vehicle if vehicle is None else vehicle
     layout = v.layout
-    straight = 0.0 if structure_of(layout).servo else 1.0
+    straight = steering_of(layout).straight
     steers = [straight] if steers is None else list(steers)
     omega = np.logspace(-2, 2, 200) if omega is None else np.asarray(omega, float)
     tau = v.hinge.servo_time_constant if structure_of(layout).servo else None
@@ -187,7 +188,7 @@ def response_sweep(model: Model, speeds: Sequence[float] | np.ndarray,
         sv = SteadySolver(model, V, vehicle=v)
         for st in steers:
             check()
-            steer = float(math.degrees(st) if structure_of(layout).servo else st)
+            steer = steering_of(layout).from_si(st)
             row: dict[str, Any] = {"speed_m_s": float(V), "steer": steer}
             try:
                 op = operating_point(model, V, st, vehicle=v, solver=sv)

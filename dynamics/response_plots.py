@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from .plots import subplots
+from .steering import steering_of
 from .structure import structure_of
 
 __all__ = ["plot_pole_map", "plot_bode", "plot_step", "plot_gains", "plot_layout_gains"]
@@ -26,7 +27,7 @@ _UNIT_OUT = {"yaw_rate_front": "1/s", "ay_front": "m/s^2", "e_y": "m"}
 
 
 def _steer_text(sweep, steer: float) -> str:
-    return f"zeta {steer:g} deg" if structure_of(sweep.layout).servo else f"eps {steer:g}"
+    return steering_of(sweep.layout).describe(steer)
 
 
 def _solved(sweep):

@@ -29,7 +29,6 @@ from .mobility import mark_immobile
 from .model import DRIVETRAIN_TOLERANCE, Model
 from .modelcode import RADAU, ModelCode, model_code
 from .programs import Program
-from .structure import structure_of
 
 __all__ = ["SimResult", "simulate", "simulate_zoh", "ZohStepper", "initial_state",
            "result_from_states", "summary", "WheelLiftWarning", "JointStopWarning"]
@@ -61,7 +60,7 @@ def _joint_events(model: Model, res: SimResult, p, warn: bool) -> SimResult:
     if lim is None or "zeta" not in res.columns or not len(res.t):
         return res
     zeta = res.columns["zeta"]
-    if structure_of(model.vehicle.layout).servo:
+    if model.vehicle.structure.servo:
         sat = np.abs(res.columns["steer_rate_servo"] - res.columns["u_steer_rate"]) > 1e-9
         hit = np.flatnonzero(sat & (np.abs(zeta) > lim - math.radians(5.0)))
         if warn and hit.size:

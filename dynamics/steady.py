@@ -33,7 +33,6 @@ from .interrupt import check, interruptible
 from .mobility import IMMOBILE_SLIP
 from .model import Model, bias_unit
 from .steering import steering_of
-from .structure import structure_of
 
 if TYPE_CHECKING:
     from control import StateSpace
@@ -159,7 +158,8 @@ class SteadySolver:
         self.vehicle = model.vehicle if vehicle is None else vehicle
         self.p = model.p_value(self.vehicle) if p is None else np.asarray(p, float)
         self.layout = model.vehicle.layout
-        st = structure_of(self.layout)
+        #: the vehicle's structure (its units and joints)
+        self.structure = st = model.vehicle.structure
         #: the states a steady turn solves for (the front unit's velocities and a free
         #: joint's angle; the positions and heading do not enter), then the model's
         #: algebraic unknowns: the unknowns ``w`` of the steady equations, in order
@@ -197,7 +197,7 @@ class SteadySolver:
             u[names.index("vt_right")] = v2
         u = ca.vertcat(*u)
         known = {n: w[k] for k, n in enumerate(self.states)}
-        if structure_of(self.layout).servo:  # the steering holds the joint's angle
+        if self.structure.servo:  # the steering holds the joint's angle
             known["zeta"] = s
         x = ca.vertcat(*[known.get(n, 0) for n in m.state_names])
         z = w[len(self.states):]
@@ -208,7 +208,7 @@ class SteadySolver:
         m, V = self.model, self.speed
         v = self.vehicle
         known = {"vx": V, "vy": 0.0}
-        if structure_of(self.layout).servo:
+        if self.structure.servo:
             zeta = value
             if abs(zeta) < 1e-9:
                 known["r"] = 0.0
@@ -219,7 +219,7 @@ class SteadySolver:
         else:
             v1, v2 = track_speeds(V, value)
             r = known["r"] = (v2 - v1) / v.front.tread
-            if structure_of(self.layout).free and abs(r) > 1e-12:
+            if self.structure.free and abs(r) > 1e-12:
                 R = V / r
                 lf, lr = v.hinge.front_to_joint, v.hinge.joint_to_rear
                 phi = math.atan2(lf, R)
@@ -278,7 +278,7 @@ class SteadySolver:
         """
         w0 = self.guess(value)
         starts = [w0]
-        if structure_of(self.layout).free:
+        if self.structure.free:
             for a in angles:
                 w = w0.copy()
                 w[self.states.index("zeta")] = a
@@ -322,7 +322,7 @@ class SteadySolver:
         """
         from scipy.optimize import minimize_scalar
 
-        i_z = self.model.state_names.index("zeta") if structure_of(self.layout).jointed \
+        i_z = self.model.state_names.index("zeta") if self.structure.jointed \
             else None
 
         def counts(pt: SteadyPoint) -> bool:
@@ -342,7 +342,7 @@ class SteadySolver:
                     best, k_best, w_best = reach(pt, val), k, self._w_of(pt)
         if k_best < 0:
             return best
-        straight = 0.0 if structure_of(self.layout).servo else 1.0
+        straight = steering_of(self.layout).straight
         a = values[k_best - 1] if k_best > 0 else straight
         k_hi = min(k_best + 1, len(values) - 1)
         while True:
@@ -442,7 +442,7 @@ class SteadySolver:
         _, _, y, _ = m.dae(x, z, u, self.p)
         out = dict(zip(m.output_names, np.array(y).ravel(), strict=True))
         eig = self.max_real_eigenvalue(x, u)
-        jointed = structure_of(self.layout).jointed
+        jointed = self.structure.jointed
         lim = self.vehicle.hinge.articulation_limit if jointed else math.inf
         ground = math.hypot(out["vx_front"], out["vy_front"])
         reason = ""
@@ -477,9 +477,9 @@ class SteadySolver:
     def _jacobians(self, x, u):
         """State and input matrices of :meth:`linearize` (numpy arrays)."""
         m = self.model
-        kept = ("vx", "vy", "r") + (("zeta", "zeta_rate") if structure_of(self.layout).jointed
+        kept = ("vx", "vy", "r") + (("zeta", "zeta_rate") if self.structure.jointed
                                     else ())
-        if structure_of(self.layout).servo:
+        if self.structure.servo:
             # zeta is held by the steering servo: its mode is neutral by design (a
             # perturbed angle is just another steady turn), so only its rate is kept
             kept = ("vx", "vy", "r", "zeta_rate")
@@ -507,7 +507,7 @@ class SteadySolver:
         Solves the steady equations together with |v| = R r for (vx, vy, r, z, zeta)
         with CasADi's Newton rootfinder, from the steady turn at the kinematic angle.
         """
-        if not structure_of(self.layout).servo:
+        if not self.structure.servo:
             raise ValueError("zeta_for_radius needs an articulated model")
         v = self.vehicle
         lf, lr = v.hinge.front_to_joint, v.hinge.joint_to_rear
@@ -544,7 +544,7 @@ class SteadySolver:
         """
         out = []
         prev_w, prev_v = None, None
-        straight = 0.0 if structure_of(self.layout).servo else 1.0
+        straight = steering_of(self.layout).straight
         w_s, _, ok_s = self._solve(straight, self.guess(straight))
         for val in values:
             if prev_w is None:

@@ -24,10 +24,15 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-__all__ = ["JointSpec", "Structure", "STRUCTURES", "JOINT_KINDS", "DRIVES", "structure_of"]
+__all__ = ["JointSpec", "Structure", "STRUCTURES", "JOINT_KINDS", "DRIVES", "SERVO_KEYS",
+           "structure_of"]
 
 #: The kinds of joint between neighbouring units.
 JOINT_KINDS: tuple[str, ...] = ("servo", "free")
+
+#: The ``[joint]`` keys only a servo joint reads (a free tow pin has no servo): key ->
+#: what it is.
+SERVO_KEYS: dict[str, str] = {"servo_time_constant": "the time constant of a steering servo"}
 
 #: The drives of a unit (docs/model.md section 6).
 DRIVES: tuple[str, ...] = ("differential", "tracks", "free")

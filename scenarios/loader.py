@@ -35,7 +35,7 @@ from atvsteer.dynamics.params import (
     terrain_section,
 )
 from atvsteer.dynamics.steering import steering_of
-from atvsteer.dynamics.structure import structure_of
+from atvsteer.dynamics.structure import SERVO_KEYS, STRUCTURES, structure_of
 
 from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 
@@ -222,9 +222,10 @@ def _allowed_keys() -> dict:
     return out
 
 
-#: The most units a vehicle of this version's model may have (docs/model.md covers a
-#: chain of one or two; trains of three or more are still to be written).
-MAX_UNITS = 2
+#: The most units a vehicle of this version's model may have: its longest registered
+#: structure's (docs/model.md covers a chain of one or two; trains of three or more are
+#: still to be written).
+MAX_UNITS = max(len(st.units) for st in STRUCTURES.values())
 
 
 def chain_tables(data: dict) -> dict:
@@ -247,7 +248,7 @@ def chain_tables(data: dict) -> dict:
         count that does not join the units, an unknown joint kind, a joint that does not
         join neighbours, an unknown key, a ``layout`` the chain does not make.
     """
-    from atvsteer.dynamics.structure import JOINT_KINDS, STRUCTURES
+    from atvsteer.dynamics.structure import JOINT_KINDS
 
     if "units" not in data and "joints" not in data:
         return data
@@ -266,7 +267,8 @@ def chain_tables(data: dict) -> dict:
     if len(units) > MAX_UNITS:
         raise ScenarioError(f"units: {len(units)} units; this version's model covers chains "
                             f"of at most {MAX_UNITS} units")
-    names = ("front", "rear")[:len(units)]
+    # the units' names by position: those of the registered chains of that length
+    names = next(st.units for st in STRUCTURES.values() if len(st.units) == len(units))
     unit_keys = {f.name for f in dataclasses.fields(UnitParams)}
     joint_keys = {f.name for f in dataclasses.fields(JointParams)}
     out = {k: v for k, v in data.items() if k not in ("units", "joints")}
@@ -302,8 +304,12 @@ def chain_tables(data: dict) -> dict:
         kinds.append(j["kind"])
         out["joint"] = {key: v for key, v in j.items() if key not in ("kind", "ahead",
                                                                        "behind")}
-    made = next(n for n, st in STRUCTURES.items()
-                if st.units == names and tuple(jt.kind for jt in st.joints) == tuple(kinds))
+    made = next((n for n, st in STRUCTURES.items()
+                 if st.units == names and tuple(jt.kind for jt in st.joints) == tuple(kinds)),
+                None)
+    if made is None:
+        raise ScenarioError(f"joints: no registered structure has {len(units)} units joined "
+                            f"by {', '.join(kinds)} joints (registered: {', '.join(STRUCTURES)})")
     if "layout" in data and data["layout"] != made:
         raise ScenarioError(f"layout = {data['layout']!r}: the units and joints make "
                             f"{made!r}; remove the key or make them agree")
@@ -346,10 +352,10 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
         if key in sections["terrain"].unused_keys:
             raise ScenarioError(f"terrain.{key}: not used by terrain.model = "
                                 f"{sections['terrain'].model!r}")
-    if "servo_time_constant" in doc.joint and not structure_of(doc.layout).servo:
-        raise ScenarioError(f"joint.servo_time_constant: the time constant of a steering "
-                            f"servo; the joint of layout {doc.layout!r} is a free tow pin "
-                            "(no servo), so it would do nothing")
+    for key, what in SERVO_KEYS.items():
+        if key in doc.joint and not structure_of(doc.layout).servo:
+            raise ScenarioError(f"joint.{key}: {what}; the joint of layout {doc.layout!r} is "
+                                "a free tow pin (no servo), so it would do nothing")
     if not sections["terrain"].is_soil:  # the track width sets only the soil's pressure
         for unit in ("front", "rear"):
             if "track_width" in getattr(doc, unit):
