@@ -80,15 +80,15 @@ def _length(vehicle: Vehicle) -> float:
     if vehicle.rear is None or vehicle.joint is None:
         return 2 * n
     r = HULL_OVER_CONTACT * vehicle.rear.contact_length / 2
-    return n + vehicle.hinge.front_to_joint + vehicle.hinge.joint_to_rear + r
+    joints = sum(vehicle.joint_params(j).front_to_joint + vehicle.joint_params(j).joint_to_rear
+                 for j in vehicle.joint_names)
+    return n + joints + r
 
 
 def _units(vehicle: Vehicle, run: SimResult):
     """(unit params, x, y, yaw columns) of the units present in ``run``."""
-    out = [(vehicle.front, run["x_front"], run["y_front"], run["yaw_front"])]
-    if vehicle.rear is not None and "x_rear" in run.columns:
-        out.append((vehicle.rear, run["x_rear"], run["y_rear"], run["yaw_rear"]))
-    return out
+    return [(vehicle.unit(u), run[f"x_{u}"], run[f"y_{u}"], run[f"yaw_{u}"])
+            for u in vehicle.units if f"x_{u}" in run.columns]
 
 
 def save_animation(runs: dict[str, SimResult], vehicles: dict[str, Vehicle], path,

@@ -58,11 +58,22 @@ if TYPE_CHECKING:
 
 __all__ = ["frenet_rates", "OperatingPoint", "operating_point", "linearize", "modes",
            "steering_input", "steering_tf", "steady_gain", "path_errors", "step_inputs",
-           "STEERING_INPUT", "DEFAULT_OUTPUTS", "StepComparison", "step_comparison",
-           "default_step"]
+           "STEERING_INPUT", "STEER_ALL", "steering_variable", "DEFAULT_OUTPUTS",
+           "StepComparison", "step_comparison", "default_step"]
+
+#: The input of a chain with several servo joints that commands them all alike (the
+#: steering of :mod:`.steady` and of :func:`~dynamics.programs.ramp_hold`), rad/s.
+STEER_ALL = "steer_all"
+
+
+def _steering_input(st) -> str:
+    if not st.servo:
+        return "dv"
+    return st.servo_joints[0].steer if len(st.servo_joints) == 1 else STEER_ALL
+
 
 #: The steering input of each layout (see the module docstring).
-STEERING_INPUT = {name: "steer_rate" if s.servo else "dv" for name, s in STRUCTURES.items()}
+STEERING_INPUT = {name: _steering_input(s) for name, s in STRUCTURES.items()}
 
 #: Outputs of :func:`linearize` by default (the per-unit ones for every unit).
 DEFAULT_OUTPUTS = ("yaw_rate_front", "ay_front", "e_y", "e_psi", "zeta", "F_front_left",
@@ -137,8 +148,24 @@ def operating_point(model: Model, speed: float, steer: float | None = None,
 
 
 def steering_input(layout: str) -> str:
-    """Name of the steering input of the state-space model of ``layout``."""
-    return STEERING_INPUT[layout]
+    """Name of the steering input of the state-space model of ``layout``.
+
+    ``dv`` (skid steering), the servo joint's rate command (one servo joint) or
+    :data:`STEER_ALL`, every servo joint's command together (several).
+    """
+    return _steering_input(structure_of(layout))
+
+
+def steering_variable(layout: str) -> str:
+    """What :func:`steering_tf` is per: ``dv``, an angle or ``zeta_all``.
+
+    ``dv`` (m/s) for skid steering, the servo joint's angle (rad) or, with several servo
+    joints, ``zeta_all``: each of their angles alike (rad).
+    """
+    st = structure_of(layout)
+    if not st.servo:
+        return "dv"
+    return st.servo_joints[0].angle if len(st.servo_joints) == 1 else "zeta_all"
 
 
 def _names(model: Model, outputs):
@@ -206,7 +233,13 @@ def linearize(model: Model, op: OperatingPoint, vehicle: Vehicle | None = None,
     A, B, C, D = _matrices(model, op, vehicle, outputs)
     states, outs = _names(model, outputs)
     inputs = list(model.input_names)
-    if not model.vehicle.structure.servo:
+    servo = model.vehicle.structure.servo_joints
+    if len(servo) > 1:  # the command of every servo joint at once
+        idx = [inputs.index(j.steer) for j in servo]
+        B = np.column_stack([B[:, idx].sum(axis=1), B])
+        D = np.column_stack([D[:, idx].sum(axis=1), D])
+        inputs = [STEER_ALL, *inputs]
+    if not servo:
         i_l, i_r = inputs.index("vt_left"), inputs.index("vt_right")
         bdv = (B[:, i_r] - B[:, i_l]) / 2
         ddv = (D[:, i_r] - D[:, i_l]) / 2
@@ -274,10 +307,12 @@ def steering_tf(sys: StateSpace, output: str, layout: str,
                          C[:, keep], sub.D)
     G = control.ss2tf(sub)
     scale = max(1.0, float(np.max(np.abs(sys.A))))
-    if structure_of(layout).servo:
+    st = structure_of(layout)
+    if st.servo:
         if tau is None:
             raise ValueError("articulated: give the servo time constant tau (s)")
-        G, inp, tol = G * control.tf([tau, 1.0, 0.0], [1.0]), "zeta", 1e-7 * scale
+        G, inp, tol = G * control.tf([tau, 1.0, 0.0], [1.0]), steering_variable(layout), \
+            1e-7 * scale
     else:
         inp, tol = "dv", 1e-9 * scale
     G = control.minreal(G, tol=tol, verbose=False)
@@ -297,15 +332,21 @@ def steady_gain(sys: StateSpace, output: str, layout: str) -> float:
     A, B, C, D = (np.asarray(a) for a in (sys.A, sys.B, sys.C, sys.D))
     names = list(sys.state_labels)
     k_out = list(sys.output_labels).index(output)
+    st = structure_of(layout)
     q = [names.index(n) for n in ("vx", "vy", "r")]
-    if structure_of(layout).servo:
-        # d(vx, vy, r)/dt = A_qq dq + A_qz dzeta = 0 with zeta_rate = 0 and no input
-        iz = names.index("zeta")
+    if st.servo:
+        # d(q)/dt = A_qq dq + A_qz dzeta = 0 with every servo joint's rate 0 and no input:
+        # q the velocities and each free joint's angle and rate, dzeta the same change of
+        # every servo joint's angle
+        q += [names.index(n) for j in st.free_joints for n in (j.angle, j.rate)]
+        iz = [names.index(j.angle) for j in st.servo_joints]
+        a_qz = A[q, iz[0]] if len(iz) == 1 else A[np.ix_(q, iz)].sum(axis=1)
+        c_z = C[k_out, iz[0]] if len(iz) == 1 else C[k_out, iz].sum()
         try:
-            dq = -np.linalg.solve(A[np.ix_(q, q)], A[q, iz])
+            dq = -np.linalg.solve(A[np.ix_(q, q)], a_qz)
         except np.linalg.LinAlgError:
             return math.nan
-        return float(C[k_out, q] @ dq + C[k_out, iz])
+        return float(C[k_out, q] @ dq + c_z)
     idx = [k for k, n in enumerate(names) if n not in ("e_y", "e_psi")]
     j = list(sys.input_labels).index("dv")
     try:
@@ -324,7 +365,8 @@ def step_inputs(model: Model, op: OperatingPoint, size: float) -> np.ndarray:
     u = op.u.copy()
     names = model.input_names
     if model.vehicle.structure.servo:
-        u[names.index("steer_rate")] += size
+        for j in model.vehicle.structure.servo_joints:  # every servo joint alike
+            u[names.index(j.steer)] += size
     else:
         u[names.index("vt_left")] -= size / 2
         u[names.index("vt_right")] += size / 2

@@ -55,8 +55,11 @@ def bias_unit(name: str) -> str | None:
 
 
 def state_names_of(layout: str) -> tuple[str, ...]:
-    """The model's state names of vehicle layout ``layout`` (the joint's with two units)."""
-    return STATE_NAMES if structure_of(layout).jointed else STATE_NAMES[:6]
+    """The model's state names of vehicle layout ``layout`` (:attr:`Structure.states`).
+
+    The front unit's pose and velocities, then each joint's angle and rate.
+    """
+    return structure_of(layout).states
 
 
 _UNIT_KEYS = ("contact_length", "tread", "mass", "cg_height", "yaw_inertia",
@@ -182,6 +185,23 @@ class Model:
         return np.array([v.weight(n.split("_")[1]) / 2 if n.startswith("load_")
                          else 0.1 * speed for n in self.alg_names])
 
+    def w_scale(self, vehicle: Vehicle | None = None) -> np.ndarray:
+        """Typical magnitude of each unknown of :attr:`w_names`, for an optimiser's scaling.
+
+        Accelerations 0.1 g (m/s^2), the front unit's yaw acceleration 0.1 g / L (1/s^2),
+        a joint's force 0.1 m g and a servo joint's torque 0.1 m g L of the unit ahead of
+        it (N, N m), a free joint's angular acceleration 1 (1/s^2).
+        """
+        v = self.vehicle if vehicle is None else vehicle
+        g = v.terrain.gravity
+        front = v.unit(v.units[0])
+        out = [0.1 * g, 0.1 * g, 0.1 * g / front.contact_length]
+        for j in v.structure.joints:
+            a = v.unit(j.ahead)
+            out += [0.1 * a.mass * g, 0.1 * a.mass * g,
+                    0.1 * a.mass * g * a.contact_length if j.servo else 1.0]
+        return np.array(out)
+
     def index(self, name: str) -> int:
         """Position of output ``name`` in ``y``."""
         return self.output_names.index(name)
@@ -195,9 +215,10 @@ class Model:
         speed.
         """
         v = self.vehicle if vehicle is None else vehicle
+        steer = {j.steer for j in v.structure.servo_joints}
         values = []
         for name in self.input_names:
-            if name == "steer_rate":
+            if name in steer:
                 values.append(0.0)
             elif name in TRACK_SPEED_INPUTS:
                 values.append(speed)
@@ -225,9 +246,11 @@ def param_value(v: Vehicle, name: str) -> float:
 
 def _param_value(v: Vehicle, name: str) -> float:
     section, key = name.split(".")
-    if section in ("front", "rear"):
+    if section in v.units:
         unit = v.unit(section)
         return unit.iz if key == "yaw_inertia" else getattr(unit, key)
+    if section in v.joint_names:
+        return getattr(v.joint_params(section), key)
     if section == "vehicle":
         return getattr(v, key)
     return getattr(getattr(v, section), key)
@@ -252,9 +275,7 @@ def _rot(a):
 
 
 def _input_names(v: Vehicle) -> tuple[str, ...]:
-    names = []
-    if v.structure.servo:
-        names.append("steer_rate")
+    names = [j.steer for j in v.structure.servo_joints]
     drives = [v.unit(u).drive for u in v.units]
     if "differential" in drives:
         names.append("speed")
@@ -285,8 +306,8 @@ def _alg_names(v: Vehicle) -> tuple[str, ...]:
 
 def _param_names(v: Vehicle) -> tuple[str, ...]:
     names = [f"{u}.{k}" for u in v.units for k in _unit_keys(v)]
-    if v.structure.jointed:
-        names += [f"joint.{k}" for k in _JOINT_KEYS]
+    for j in v.structure.joints:
+        names += [f"{j.name}.{k}" for k in _JOINT_KEYS]
     names += [f"terrain.{k}" for k in _terrain_keys(v)]
     names += [f"smoothing.{k}" for k in _SMOOTH_KEYS]
     if v.inter_unit == "split":
@@ -294,7 +315,7 @@ def _param_names(v: Vehicle) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None):
+def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None, hitches=None):
     """Contact forces of one unit as affine functions of the unknowns.
 
     Parameters
@@ -310,13 +331,17 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None):
     acc : tuple of SX
         CG acceleration (a_x, a_y), body frame, m/s^2 (unknowns).
     force : tuple of SX
-        Joint force on the unit (F_x, F_y), body frame, N (unknowns; zeros if none).
+        The sum of the joint forces on the unit (F_x, F_y), body frame, N (unknowns; zeros
+        if none).
     sm, ter : dict
         Smoothing and terrain parameters (SX).
     track_load : tuple of SX, optional
         Soil model (docs/model.md section 3a): the algebraic unknowns of the loads the
         left and right track carry, N, from which the sinkage and the compaction
         resistance follow. ``None``: the friction law (section 3).
+    hitches : list of tuple, optional
+        Each joint's (height Hh, F_x, F_y) on the unit: its pitch and roll moments about
+        the ground (section 4). ``None``: no joint.
     """
     soil = track_load is not None
     L, B, m, H = P["contact_length"], P["tread"], P["mass"], P["cg_height"]
@@ -335,9 +360,11 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None):
     vx, vy, r = vel
     ax, ay = acc
     Fx, Fy = force
-    Hh = P["joint_height"]
-    pitch = -H * m * ax + Hh * Fx
-    roll = -H * m * ay + Hh * Fy
+    pitch = -H * m * ax
+    roll = -H * m * ay
+    for Hh, hx, hy in hitches or [(0.0, 0, 0)]:
+        pitch = pitch + Hh * hx
+        roll = roll + Hh * hy
     out = {"loads": [], "Qx": [0, 0], "Qy": [0, 0], "slip": [0, 0], "res": [0, 0],
            "mz": 0, "slip_power": 0, "sinkage": [0, 0], "compaction": [0, 0],
            "track_load": [0, 0]}
@@ -413,8 +440,7 @@ class _Symbols:
     """The model's symbols and the named views of them that every step reads."""
 
     v: Vehicle
-    two: bool  # a second unit and a joint
-    servo: bool  # the joint is a servo (the articulated layout)
+    two: bool  # more than one unit: joints
     soil: bool
     x: ca.SX
     z: ca.SX
@@ -426,15 +452,14 @@ class _Symbols:
     ter: dict  # terrain key -> its symbol
     sm: dict  # smoothing key -> its symbol
     g: ca.SX  # gravity
-    unitp: dict  # unit -> its parameter symbols (and the joint height)
+    unitp: dict  # unit -> its parameter symbols
     xs: dict  # state name -> its symbol
 
 
 def _symbols(v: Vehicle) -> _Symbols:
     """The symbols x, z, u, p of ``v``'s model (their names: the name tuples)."""
     st = v.structure
-    two = st.jointed
-    x = ca.SX.sym("x", len(state_names_of(v.layout)))
+    x = ca.SX.sym("x", len(st.states))
     z = ca.SX.sym("z", len(_alg_names(v)))
     u = ca.SX.sym("u", len(_input_names(v)))
     p = ca.SX.sym("p", len(_param_names(v)))
@@ -443,41 +468,45 @@ def _symbols(v: Vehicle) -> _Symbols:
     Z = {name: z[k] for k, name in enumerate(_alg_names(v))}
     ter = {k: Pn[f"terrain.{k}"] for k in _terrain_keys(v)}
     sm = {k: Pn[f"smoothing.{k}"] for k in _SMOOTH_KEYS}
-    unitp = {}
-    for name in v.units:
-        unitp[name] = {k: Pn[f"{name}.{k}"] for k in _unit_keys(v)}
-        unitp[name]["joint_height"] = Pn["joint.height"] if two else 0.0
-    xs = {name: x[k] for k, name in enumerate(state_names_of(v.layout))}
-    return _Symbols(v, two, st.servo, v.terrain.is_soil, x, z, u, p, Pn, U, Z, ter, sm,
+    unitp = {name: {k: Pn[f"{name}.{k}"] for k in _unit_keys(v)} for name in v.units}
+    xs = {name: x[k] for k, name in enumerate(st.states)}
+    return _Symbols(v, st.jointed, v.terrain.is_soil, x, z, u, p, Pn, U, Z, ter, sm,
                     ter["gravity"], unitp, xs)
 
 
 def _w_names(s: _Symbols) -> list[str]:
-    """The unknowns of the linear system, by name (:attr:`Model.w_names`)."""
-    names = ["ax_front", "ay_front", "yaw_acc_front"]
-    if s.two:
-        names += ["joint_fx", "joint_fy", "joint_torque" if s.servo else "zeta_acc"]
+    """The unknowns of the linear system, by name (:attr:`Model.w_names`).
+
+    The front unit's accelerations, then per joint its force on the unit ahead and its
+    torque (a servo) or angular acceleration (a free joint).
+    """
+    front = s.v.units[0]
+    names = [f"ax_{front}", f"ay_{front}", f"yaw_acc_{front}"]
+    for j in s.v.structure.joints:
+        names += [f"{j.name}_fx", f"{j.name}_fy", f"{j.name}_torque" if j.servo else j.acc]
     return names
 
 
 def _kinematics(s: _Symbols) -> dict:
-    """Each unit's velocity (vx, vy, r in its frame) and the joint's angle and geometry.
+    """Each unit's velocity (vx, vy, r in its frame) and each joint's angle and geometry.
 
-    Keys: ``vel`` (unit -> velocity) and, with a joint, ``zeta``, ``zd`` (its rate),
-    ``lf``, ``lr`` (the joint's distances from the CGs), ``Rz`` (the rotation by zeta),
-    ``rr`` (the rear unit's yaw rate).
+    Keys: ``vel`` (unit -> velocity) and ``joints`` (joint name -> ``zeta``, ``zd`` (its
+    rate), ``lf``, ``lr`` (its distances from the CGs ahead and behind), ``Rz`` (the
+    rotation by zeta)). Front to rear, unit k + 1 follows from unit k (docs/model.md
+    section 5a): v' = R(zeta) (vx, vy - l r) - (0, l' r'), r' = r - d(zeta)/dt.
     """
     vx, vy, r = (s.xs[n] for n in ("vx", "vy", "r"))
-    kin: dict = {"vel": {"front": (vx, vy, r)}}
-    if s.two:
-        zeta, zd = s.xs["zeta"], s.xs["zeta_rate"]
-        lf, lr = s.Pn["joint.front_to_joint"], s.Pn["joint.joint_to_rear"]
+    kin: dict = {"vel": {s.v.units[0]: (vx, vy, r)}, "joints": {}}
+    for j in s.v.structure.joints:
+        uvx, uvy, ur = kin["vel"][j.ahead]
+        zeta, zd = s.xs[j.angle], s.xs[j.rate]
+        lf, lr = s.Pn[f"{j.name}.front_to_joint"], s.Pn[f"{j.name}.joint_to_rear"]
         Rz = _rot(zeta)
-        vh = ca.vertcat(vx, vy - lf * r)
-        rr = r - zd
-        vrear = Rz @ vh - ca.vertcat(0, lr * rr)
-        kin["vel"]["rear"] = (vrear[0], vrear[1], rr)
-        kin.update(zeta=zeta, zd=zd, lf=lf, lr=lr, Rz=Rz, rr=rr)
+        vh = ca.vertcat(uvx, uvy - lf * ur)
+        rr = ur - zd
+        vb = Rz @ vh - ca.vertcat(0, lr * rr)
+        kin["vel"][j.behind] = (vb[0], vb[1], rr)
+        kin["joints"][j.name] = {"zeta": zeta, "zd": zd, "lf": lf, "lr": lr, "Rz": Rz}
     return kin
 
 
@@ -485,12 +514,12 @@ def _track_speeds(s: _Symbols) -> dict:
     """Unit -> its (left, right) track speeds: from the drive of each (section 6)."""
     v, U, Z = s.v, s.U, s.Z
     vt = {}
-    for name in v.units:
+    for k, name in enumerate(v.units):
         drive = v.unit(name).drive
         if drive == "differential":
             vmean = U["speed"]
-            if v.inter_unit == "split":
-                vmean = vmean + (Z["mean_shift"] if name == "front" else -Z["mean_shift"])
+            if v.inter_unit == "split":  # two units (Vehicle checks it)
+                vmean = vmean + (Z["mean_shift"] if k == 0 else -Z["mean_shift"])
             sp = Z[f"split_{name}"]
             vt[name] = (vmean - sp / 2, vmean + sp / 2)
         elif drive == "tracks":
@@ -503,63 +532,80 @@ def _track_speeds(s: _Symbols) -> dict:
 def _motion(s: _Symbols, kin: dict, vt: dict) -> dict:
     """The equations of motion: the unknowns ``w`` of the linear system and its solution.
 
-    The unknowns are the front unit's accelerations, the joint force and the steering
-    torque M (a servo joint) or the hitch's angular acceleration (a free one). The rear
-    unit's accelerations follow from the joint constraint at acceleration level,
+    The unknowns are the front unit's accelerations and, per joint, its force on the
+    unit ahead and the steering torque M (a servo joint) or the joint's angular
+    acceleration (a free one). Each unit behind a joint has its accelerations from the
+    joint constraint at acceleration level,
     R(zeta) (a_x + l r^2, a_y - l alpha) = (a'_x - l' r'^2, a'_y + l' alpha'),
-    alpha' = alpha - d2(zeta)/dt2, and are substituted (6 unknowns, not 9). Keys:
-    ``w``, ``acc``, ``alpha``, ``force`` (the joint force on each unit), ``M``, ``zdd``,
-    ``servo_cmd``, ``forces`` (:func:`_unit_forces` per unit), ``res``, ``res_scale``,
-    ``wsol`` (the unknowns solved, as expressions of x, z, u, p).
+    alpha' = alpha - d2(zeta)/dt2, substituted front to rear (3 N unknowns for N units,
+    not 6 N - 3). Keys: ``w``, ``acc``, ``alpha``, ``force`` (joint name -> its force on
+    the unit ahead, that frame), ``M``, ``zdd``, ``servo_cmd`` (joint name -> each),
+    ``forces`` (:func:`_unit_forces` per unit), ``res``, ``res_scale``, ``wsol`` (the
+    unknowns solved, as expressions of x, z, u, p).
     """
     v, Pn, U, Z, unitp, g = s.v, s.Pn, s.U, s.Z, s.unitp, s.g
-    r = s.xs["r"]
-    two = s.two
+    st = v.structure
     names = _w_names(s)
     w = ca.SX.sym("w", len(names))
     W = {name: w[k] for k, name in enumerate(names)}
-    acc = {"front": (W["ax_front"], W["ay_front"])}
-    alpha = {"front": W["yaw_acc_front"]}
-    servo_cmd = None
-    if two:
-        zeta, zd, lf, lr, Rz, rr = (kin[k] for k in ("zeta", "zd", "lf", "lr", "Rz", "rr"))
-        # joint force on the front unit, front frame
-        Ff = ca.vertcat(W["joint_fx"], W["joint_fy"])
-        Fr = -(Rz @ Ff)  # on the rear unit, rear frame
-        force = {"front": (Ff[0], Ff[1]), "rear": (Fr[0], Fr[1])}
-        if s.servo:
-            M = W["joint_torque"]
-            tau = Pn["joint.servo_time_constant"]
-            servo_cmd = _stop_limited(U["steer_rate"], zeta, Pn["joint.articulation_limit"], tau)
-            zdd = (servo_cmd - zd) / tau
+    front = v.units[0]
+    acc = {front: (W[f"ax_{front}"], W[f"ay_{front}"])}
+    alpha = {front: W[f"yaw_acc_{front}"]}
+    force, M, zdd, servo_cmd = {}, {}, {}, {}
+    # per unit: the joint terms of its load transfer (height, F_x, F_y) and of its yaw
+    # moment, the joint ahead of it first
+    hitch: dict = {u: [] for u in v.units}
+    joint_mz: dict = {u: [] for u in v.units}
+    for j in st.joints:
+        a, b = j.ahead, j.behind
+        jk = kin["joints"][j.name]
+        zeta, zd, lf, lr, Rz = (jk[k] for k in ("zeta", "zd", "lf", "lr", "Rz"))
+        rr = kin["vel"][b][2]
+        Ff = ca.vertcat(W[f"{j.name}_fx"], W[f"{j.name}_fy"])  # on the unit ahead, its frame
+        Fr = -(Rz @ Ff)  # on the unit behind, its frame
+        force[j.name] = (Ff[0], Ff[1])
+        if j.servo:
+            Mj = W[f"{j.name}_torque"]
+            tau = Pn[f"{j.name}.servo_time_constant"]
+            servo_cmd[j.name] = _stop_limited(U[j.steer], zeta,
+                                              Pn[f"{j.name}.articulation_limit"], tau)
+            zdd[j.name] = (servo_cmd[j.name] - zd) / tau
         else:
-            M = 0
-            zdd = W["zeta_acc"]
-        alpha["rear"] = alpha["front"] - zdd
-        ah = Rz @ ca.vertcat(acc["front"][0] + lf * r**2, acc["front"][1] - lf * alpha["front"])
-        acc["rear"] = (ah[0] + lr * rr**2, ah[1] - lr * alpha["rear"])
-    else:
-        force = {"front": (0, 0)}
-        M = 0
-        zdd = None
+            Mj = 0
+            zdd[j.name] = W[j.acc]
+        M[j.name] = Mj
+        alpha[b] = alpha[a] - zdd[j.name]
+        ah = Rz @ ca.vertcat(acc[a][0] + lf * kin["vel"][a][2]**2, acc[a][1] - lf * alpha[a])
+        acc[b] = (ah[0] + lr * rr**2, ah[1] - lr * alpha[b])
+        Hh = Pn[f"{j.name}.height"]
+        hitch[a].append((Hh, Ff[0], Ff[1]))
+        hitch[b].append((Hh, Fr[0], Fr[1]))
+        joint_mz[a].append(-lf * Ff[1] + Mj)
+        joint_mz[b].append(lr * Fr[1] - Mj)
 
     forces = {}
     res = []
     for name in v.units:
         up = unitp[name]
+        terms = hitch[name]
+        fsum = (0, 0)
+        if terms:
+            fsum = (terms[0][1], terms[0][2])
+            for _, hx, hy in terms[1:]:
+                fsum = (fsum[0] + hx, fsum[1] + hy)
         f = _unit_forces(v.unit(name).road_wheels, up, kin["vel"][name], vt[name], acc[name],
-                         force[name], s.sm, s.ter,
-                         (Z[f"load_{name}_left"], Z[f"load_{name}_right"]) if s.soil else None)
+                         fsum, s.sm, s.ter,
+                         (Z[f"load_{name}_left"], Z[f"load_{name}_right"]) if s.soil else None,
+                         terms or None)
         forces[name] = f
         m, iz = up["mass"], up["yaw_inertia"]
-        if not two:
-            joint_mz = 0
-        elif name == "front":
-            joint_mz = -kin["lf"] * force["front"][1] + M
-        else:
-            joint_mz = kin["lr"] * force["rear"][1] - M
+        mz = 0
+        if joint_mz[name]:
+            mz = joint_mz[name][0]
+            for extra in joint_mz[name][1:]:
+                mz = mz + extra
         res += [m * acc[name][0] - f["fx"], m * acc[name][1] - f["fy"],
-                iz * alpha[name] - f["mz"] - joint_mz]
+                iz * alpha[name] - f["mz"] - mz]
     res = ca.vertcat(*res)
     # scales of the linear system's rows (N, N, N m per unit)
     res_scale = []
@@ -569,10 +615,10 @@ def _motion(s: _Symbols, kin: dict, vt: dict) -> dict:
     res_scale = ca.vertcat(*res_scale)
     # column scales of the unknowns (m/s^2, 1/s^2, N, N m), so that the symbolic solve
     # works on an equilibrated matrix (less round-off in the accelerations)
-    Gf, Lf = unitp["front"]["mass"] * g, unitp["front"]["contact_length"]
-    w_scale = [g, g, g / Lf]
-    if two:
-        w_scale += [Gf, Gf, Gf * Lf if s.servo else g / kin["lf"]]
+    w_scale = [g, g, g / unitp[front]["contact_length"]]
+    for j in st.joints:
+        Ga, La = unitp[j.ahead]["mass"] * g, unitp[j.ahead]["contact_length"]
+        w_scale += [Ga, Ga, Ga * La if j.servo else g / kin["joints"][j.name]["lf"]]
     w_scale = ca.vertcat(*w_scale)
     A = ca.jacobian(res / res_scale, w) * ca.repmat(w_scale.T, len(names), 1)
     b = -ca.substitute(res / res_scale, w, ca.DM.zeros(len(names)))
@@ -597,11 +643,12 @@ def _drivetrain(s: _Symbols, forces: dict) -> tuple[list, dict]:
             alg.append((sprocket[name][1] - sprocket[name][0] - U[bias_input(name)] * G) / G)
         elif drive == "free":
             alg += [sprocket[name][0] / G, sprocket[name][1] / G]
-    if v.inter_unit == "split":
+    if v.inter_unit == "split":  # two units (Vehicle checks it)
+        uf, ur = v.units
         lam = Pn["vehicle.torque_split"]
-        tot_f = sprocket["front"][0] + sprocket["front"][1]
-        tot_r = sprocket["rear"][0] + sprocket["rear"][1]
-        Gt = (unitp["front"]["mass"] + unitp["rear"]["mass"]) * g
+        tot_f = sprocket[uf][0] + sprocket[uf][1]
+        tot_r = sprocket[ur][0] + sprocket[ur][1]
+        Gt = (unitp[uf]["mass"] + unitp[ur]["mass"]) * g
         alg.append((tot_f - lam * (tot_f + tot_r)) / Gt)
     if s.soil:  # the track loads the sinkage was computed with are the loads of the wheels
         for name in v.units:
@@ -615,24 +662,27 @@ def _outputs(s: _Symbols, kin: dict, vt: dict, mo: dict, sprocket: dict
              ) -> tuple[ca.SX, dict, list]:
     """The state derivative, the named outputs (docs/model.md section 7) and the loads."""
     v, unitp, g = s.v, s.unitp, s.g
+    st = v.structure
     X, Y, th, vx, vy, r = (s.xs[n] for n in ("X", "Y", "theta", "vx", "vy", "r"))
     vel, acc, alpha, forces = kin["vel"], mo["acc"], mo["alpha"], mo["forces"]
-    two = s.two
-    ax, ay = acc["front"]
+    front = v.units[0]
+    ax, ay = acc[front]
     xdot = [vx * ca.cos(th) - vy * ca.sin(th), vx * ca.sin(th) + vy * ca.cos(th), r,
-            ax + vy * r, ay - vx * r, alpha["front"]]
-    if two:
-        zeta, zd, lf, lr = kin["zeta"], kin["zd"], kin["lf"], kin["lr"]
-        xdot += [zd, mo["zdd"]]
+            ax + vy * r, ay - vx * r, alpha[front]]
+    for jt in st.joints:
+        xdot += [kin["joints"][jt.name]["zd"], mo["zdd"][jt.name]]
     xdot = ca.vertcat(*xdot)
 
     outs: dict[str, ca.SX] = {}
-    yaw = {"front": th}
-    pos = {"front": (X, Y)}
-    if two:
-        yaw["rear"] = th - zeta
-        pos["rear"] = (X - lf * ca.cos(th) - lr * ca.cos(th - zeta),
-                       Y - lf * ca.sin(th) - lr * ca.sin(th - zeta))
+    yaw = {front: th}
+    pos = {front: (X, Y)}
+    for jt in st.joints:
+        jk = kin["joints"][jt.name]
+        zeta, lf, lr = jk["zeta"], jk["lf"], jk["lr"]
+        ya, (xa, ya_) = yaw[jt.ahead], pos[jt.ahead]
+        yaw[jt.behind] = ya - zeta
+        pos[jt.behind] = (xa - lf * ca.cos(ya) - lr * ca.cos(ya - zeta),
+                          ya_ - lf * ca.sin(ya) - lr * ca.sin(ya - zeta))
     ke = 0
     ke_rate = 0
     sprocket_power = 0
@@ -681,14 +731,20 @@ def _outputs(s: _Symbols, kin: dict, vt: dict, mo: dict, sprocket: dict
         sprocket_power += upow
         slip_power += f["slip_power"]
         resist_power += f["resist_power"]
-    if two:
-        outs["zeta"], outs["zeta_rate"], outs["zeta_acc"] = zeta, zd, mo["zdd"]
-        if s.servo:
+    several = len(st.joints) > 1
+    for jt in st.joints:
+        zd = kin["joints"][jt.name]["zd"]
+        outs[jt.angle], outs[jt.rate], outs[jt.acc] = kin["joints"][jt.name]["zeta"], zd, \
+            mo["zdd"][jt.name]
+        if jt.servo:
             # the rate command the servo follows (differs from u near the joint stop)
-            outs["steer_rate_servo"] = mo["servo_cmd"]
-        outs["joint_fx"], outs["joint_fy"] = mo["force"]["front"]
-        outs["joint_torque"] = mo["M"]
-        outs["steer_power"] = mo["M"] * zd
+            outs[f"{jt.steer}_servo"] = mo["servo_cmd"][jt.name]
+        outs[f"{jt.name}_fx"], outs[f"{jt.name}_fy"] = mo["force"][jt.name]
+        outs[f"{jt.name}_torque"] = mo["M"][jt.name]
+        # a chain of several joints: each joint's steering power, and their sum below
+        outs[f"steer_power_{jt.name}" if several else "steer_power"] = mo["M"][jt.name] * zd
+    if several:
+        outs["steer_power"] = sum(outs[f"steer_power_{jt.name}"] for jt in st.joints)
     outs["min_load"] = ca.mmin(ca.vertcat(*all_loads))
     if s.soil:
         sinks = [outs[f"sinkage_{u}_{sd}"] for u in v.units for sd in ("left", "right")]
@@ -773,7 +829,7 @@ def build_model(vehicle: Vehicle) -> Model:
     w_names = _w_names(s)
     z_guess = _z_guess(s, kin["vel"])
 
-    state_names, alg_names = state_names_of(v.layout), _alg_names(v)
+    state_names, alg_names = v.structure.states, _alg_names(v)
     input_names, param_names = _input_names(v), _param_names(v)
     closed, solve_z = _closed_model(dae, z_guess, len(state_names), len(alg_names),
                                     len(input_names), len(param_names))

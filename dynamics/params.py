@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Annotated, Any, Literal, cast
+from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Strict
 
@@ -36,7 +36,7 @@ __all__ = [
 Real = Annotated[float, Strict()]
 Count = Annotated[int, Strict()]
 Drive = Literal["differential", "tracks", "free"]
-Layout = Literal["articulated", "coupled", "single"]
+Layout = str  # a registered structure's name (dynamics.structure.STRUCTURES)
 InterUnit = Literal["locked", "split"]
 TerrainModel = Literal["friction", "soil"]
 
@@ -374,11 +374,17 @@ class SmoothingParams:
 
 @dataclasses.dataclass(frozen=True)
 class Vehicle:
-    """A complete vehicle: layout, units, joint, terrain and smoothing.
+    """A complete vehicle: layout, units, joints, terrain and smoothing.
+
+    The units and joints are those of the layout's structure (:attr:`structure`), front
+    to rear: the first unit is stored in ``front``, the last of two or more in ``rear``,
+    those between in ``inner``; the first joint in ``joint``, the others in
+    ``more_joints``. :meth:`unit` and :meth:`joint_params` find them by name.
 
     Attributes
     ----------
-    layout : {"articulated", "coupled", "single"}
+    layout : str
+        A registered structure (``articulated``, ``coupled``, ``single``, ``train``).
     front : UnitParams
     rear : UnitParams or None
         ``None`` for the single vehicle.
@@ -391,6 +397,10 @@ class Vehicle:
     torque_split : float
         lambda, share of the total sprocket force taken by the front unit in
         "split" mode, dimensionless in (0, 1).
+    inner : tuple of UnitParams
+        The units between the front and the rear one (chains of three or more units).
+    more_joints : tuple of JointParams
+        The joints behind the first (chains of three or more units).
     """
 
     layout: Layout
@@ -401,17 +411,28 @@ class Vehicle:
     smoothing: SmoothingParams = SmoothingParams()
     inter_unit: InterUnit = "locked"
     torque_split: float = 0.5
+    inner: tuple[UnitParams, ...] = ()
+    more_joints: tuple[JointParams, ...] = ()
 
     def __post_init__(self):
-        two = self.structure.jointed
+        st = self.structure
+        two = st.jointed
         if two and (self.rear is None or self.joint is None):
             raise ValueError(f"layout {self.layout!r} needs [rear] and [joint]")
         if not two and (self.rear is not None or self.joint is not None):
             raise ValueError(f"layout {self.layout!r} takes no [rear] or [joint]")
+        if len(self.inner) != max(0, len(st.units) - 2):
+            raise ValueError(f"layout {self.layout!r} has {max(0, len(st.units) - 2)} inner "
+                             f"units ({', '.join(st.units[1:-1]) or 'none'}), not "
+                             f"{len(self.inner)}")
+        if len(self.more_joints) != max(0, len(st.joints) - 1):
+            raise ValueError(f"layout {self.layout!r} has {len(st.joints)} joints, not "
+                             f"{len(self.more_joints) + (self.joint is not None)}")
         if not 0.0 < self.torque_split < 1.0:
             raise ValueError(f"torque_split = {self.torque_split!r} must lie in (0, 1)")
         if self.inter_unit == "split":
-            if not two or self.front.drive != "differential" or self.rear.drive != "differential":
+            if (len(st.units) != 2 or self.front.drive != "differential"
+                    or self.unit(st.units[1]).drive != "differential"):
                 raise ValueError(
                     "inter_unit = 'split' needs two units both with drive = 'differential'"
                 )
@@ -432,19 +453,60 @@ class Vehicle:
 
     @property
     def units(self) -> tuple[str, ...]:
-        """Names of the units present: ``("front",)`` or ``("front", "rear")``."""
-        return UNITS[self.layout]
+        """Names of the units, front to rear: ``("front",)``, ``("front", "rear")``, ..."""
+        return self.structure.units
 
     def unit(self, name: str) -> UnitParams:
-        """Return the parameters of unit ``name`` ("front" or "rear")."""
-        unit = self.front if name == "front" else self.rear
-        if unit is None:
+        """Return the parameters of unit ``name`` (``front``, ``rear``, ...)."""
+        units = self.units
+        if name not in units:
             raise ValueError(f"layout {self.layout!r} has no {name} unit")
+        k = units.index(name)
+        unit = self.front if k == 0 else self.rear if k == len(units) - 1 else self.inner[k - 1]
+        assert unit is not None  # __post_init__ checked the chain
         return unit
+
+    def with_unit(self, name: str, unit: UnitParams) -> Vehicle:
+        """The vehicle with unit ``name``'s parameters replaced by ``unit``."""
+        self.unit(name)  # a unit of the structure
+        units = self.units
+        k = units.index(name)
+        if k == 0:
+            return dataclasses.replace(self, front=unit)
+        if k == len(units) - 1:
+            return dataclasses.replace(self, rear=unit)
+        inner = list(self.inner)
+        inner[k - 1] = unit
+        return dataclasses.replace(self, inner=tuple(inner))
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joints' parameter sections, front to rear (``joint``, ``joint2``, ...)."""
+        return tuple(j.name for j in self.structure.joints)
+
+    def joint_params(self, name: str) -> JointParams:
+        """The parameters of joint ``name`` (its section: ``joint``, ``joint2``, ...)."""
+        names = self.joint_names
+        if name not in names:
+            raise ValueError(f"layout {self.layout!r} has no joint {name!r}")
+        k = names.index(name)
+        jp = self.joint if k == 0 else self.more_joints[k - 1]
+        assert jp is not None
+        return jp
+
+    def with_joint(self, name: str, params: JointParams) -> Vehicle:
+        """The vehicle with joint ``name``'s parameters replaced by ``params``."""
+        self.joint_params(name)  # a joint of the structure
+        k = self.joint_names.index(name)
+        if k == 0:
+            return dataclasses.replace(self, joint=params)
+        more = list(self.more_joints)
+        more[k - 1] = params
+        return dataclasses.replace(self, more_joints=tuple(more))
 
     @property
     def hinge(self) -> JointParams:
-        """The joint's parameters; ValueError for a layout without a joint (single)."""
+        """The (first) joint's parameters; ValueError for a layout without a joint."""
         if self.joint is None:
             raise ValueError(f"layout {self.layout!r} has no joint")
         return self.joint
@@ -516,14 +578,13 @@ def preset_sections(preset: str, layout: str) -> dict[str, dict]:
     """
     if preset not in PRESETS:
         raise ValueError(f"preset = {preset!r}: allowed are {', '.join(PRESETS)}")
-    if layout not in LAYOUTS:
-        raise ValueError(f"layout = {layout!r}: allowed are {', '.join(LAYOUTS)}")
+    st = structure_of(layout)
     data = PRESETS[preset]
     out: dict[str, dict] = {}
-    for unit in DEFAULT_DRIVE[layout]:
-        out[unit] = dict(data["unit"], drive=DEFAULT_DRIVE[layout][unit])
-    if structure_of(layout).jointed:
-        out["joint"] = dict(data["joint"])
+    for unit, drive in st.default_drive.items():
+        out[unit] = dict(data["unit"], drive=drive)
+    for j in st.joints:  # every joint of a chain the preset's joint (an assumption beyond two)
+        out[j.name] = dict(data["joint"])
     out["terrain"] = dict(data["terrain"])
     out["smoothing"] = {}
     return out
@@ -550,13 +611,34 @@ def vehicle_from_preset(preset: str, layout: str, **overrides: dict) -> Vehicle:
         if name == "terrain":
             values = terrain_section(values)
         sections[name].update(values)
+    return vehicle_from_sections(layout, sections, **vehicle_kw)
+
+
+def vehicle_from_sections(layout: str, sections: dict, **vehicle_kw) -> Vehicle:
+    """A :class:`Vehicle` of ``layout`` from its sections (unit and joint names -> keys).
+
+    Parameters
+    ----------
+    layout : str
+        A registered structure.
+    sections : dict
+        One table per unit (``front``, ``rear``, ...) and joint (``joint``, ...) of the
+        structure, ``terrain`` and ``smoothing`` (SI values, as in scenario files).
+    **vehicle_kw
+        ``inter_unit``, ``torque_split``.
+    """
+    st = structure_of(layout)
+    units = [UnitParams(**sections[u]) for u in st.units]
+    joints = [JointParams(**sections[j.name]) for j in st.joints]
     return Vehicle(
-        layout=cast(Layout, layout),  # Vehicle.__post_init__ checks the name
-        front=UnitParams(**sections["front"]),
-        rear=UnitParams(**sections["rear"]) if "rear" in sections else None,
-        joint=JointParams(**sections["joint"]) if "joint" in sections else None,
+        layout=layout,
+        front=units[0],
+        rear=units[-1] if len(units) > 1 else None,
+        joint=joints[0] if joints else None,
         terrain=TerrainParams(**sections["terrain"]),
-        smoothing=SmoothingParams(**sections["smoothing"]),
+        smoothing=SmoothingParams(**sections.get("smoothing", {})),
+        inner=tuple(units[1:-1]),
+        more_joints=tuple(joints[1:]),
         **vehicle_kw,
     )
 
@@ -576,9 +658,11 @@ def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:
     for key, value in values.items():
         section, _, leaf = key.partition(".")
         val: Any = float(value)
-        if section in ("front", "rear"):
-            unit: Any = dataclasses.replace(v.unit(section), **{leaf: val})
-            v = dataclasses.replace(v, **{section: unit})
+        if section in v.units:
+            v = v.with_unit(section, dataclasses.replace(v.unit(section), **{leaf: val}))
+        elif section in v.joint_names:
+            v = v.with_joint(section, dataclasses.replace(v.joint_params(section),
+                                                          **{leaf: val}))
         elif section == "drivetrain":
             v = dataclasses.replace(v, **{leaf: val})
         else:

@@ -104,16 +104,26 @@ def same_line(a, b) -> bool:
     return bool(a.shape == b.shape and np.max(np.abs(a - b), initial=0.0) <= 1e-6 * scale)
 
 
-def _two(res: SimResult) -> bool:
-    return "x_rear" in res.columns
+def angles_in(columns) -> list[str]:
+    """The joint angles of a run, front to rear: columns with ``_rate`` and ``_acc`` ones."""
+    return [k for k in columns if f"{k}_rate" in columns and f"{k}_acc" in columns]
+
+
+def units_in(columns) -> list[str]:
+    """The units of a run, front to rear (in the columns' order, the model's).
+
+    Those with ``x_<unit>``, ``y_<unit>`` and ``yaw_<unit>`` columns.
+    """
+    return [k[2:] for k in columns if k.startswith("x_") and f"y_{k[2:]}" in columns
+            and f"yaw_{k[2:]}" in columns]
 
 
 def plot_paths(res: SimResult, title: str = "", ax=None):
     """Paths of the CGs in the ground frame (m), equal axes."""
     fig, ax = subplots(figsize=(6, 5), ax=ax)
-    ax.plot(*_trace(res["x_front"], res["y_front"]), label="front CG")
-    if _two(res):
-        ax.plot(*_trace(res["x_rear"], res["y_rear"]), "--", label="rear CG")
+    for k, u in enumerate(units_in(res.columns)):
+        ax.plot(*_trace(res[f"x_{u}"], res[f"y_{u}"]), "-" if k == 0 else ("--", ":", "-.")[
+            (k - 1) % 3], label=f"{u} CG")
     ax.set_xlabel("X (m)")
     ax.set_ylabel("Y (m)")
     ax.set_aspect("equal", adjustable="datalim")
@@ -126,8 +136,8 @@ def plot_paths(res: SimResult, title: str = "", ax=None):
 def plot_forces(res: SimResult, title: str = "", ax=None):
     """Sprocket forces per unit weight F/G of every track against time."""
     fig, ax = subplots(figsize=(7, 4), ax=ax)
-    units = ("front", "rear") if _two(res) else ("front",)
-    for unit, ls in zip(units, ("-", "--"), strict=False):
+    units = units_in(res.columns)
+    for unit, ls in zip(units, ("-", "--", ":", "-.") * 2, strict=False):
         left, right = res[f"FG_{unit}_left"], res[f"FG_{unit}_right"]
         if same_line(left, right):  # one line, said so: no legend entry without a line
             ax.plot(*_series(res.t, left), ls, label=f"{unit} F1/G = F2/G (left = right)")
@@ -146,9 +156,11 @@ def plot_forces(res: SimResult, title: str = "", ax=None):
 def plot_articulation(res: SimResult, title: str = "", ax=None):
     """Articulation (hitch) angle and its rate against time, deg and deg/s."""
     fig, ax = subplots(figsize=(7, 4), ax=ax)
-    if _two(res):
-        ax.plot(*_series(res.t, np.rad2deg(res["zeta"])), label="zeta (deg)")
-        ax.plot(*_series(res.t, np.rad2deg(res["zeta_rate"])), "--", label="d zeta/dt (deg/s)")
+    angles = angles_in(res.columns)
+    for a in angles:
+        ax.plot(*_series(res.t, np.rad2deg(res[a])), label=f"{a} (deg)")
+        ax.plot(*_series(res.t, np.rad2deg(res[f"{a}_rate"])), "--", label=f"d {a}/dt (deg/s)")
+    if angles:
         ax.legend()
     else:
         ax.text(0.5, 0.5, "single vehicle: no articulation", ha="center",

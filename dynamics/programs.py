@@ -101,12 +101,18 @@ def ramp_hold(model: Model, speed: float, rate: float, hold: float | None = None
     once the rate is cut, catches up, so zeta settles at ``hold`` to within
     rate * tau_s * exp(-t_h / tau_s) (an assumption where the issue is silent: the
     switch by time is exact and keeps the run smooth between breakpoints).
+
+    A chain of several servo joints (a train) gets the same command at every joint (an
+    assumption: its units then follow each other on a train of equal joints, and a
+    steady turn holds every servo joint at the same angle, as :mod:`.steady` does).
     """
-    if "steer_rate" not in model.input_names:
-        raise ValueError("ramp_hold needs an articulated model")
+    steer = [j.steer for j in model.vehicle.structure.servo_joints]
+    if not steer:
+        raise ValueError("ramp_hold needs a model steered by a servo joint")
     base = _base(model, speed, biases)
-    base["steer_rate"] = rate
-    idx = model.input_names.index("steer_rate")
+    for name in steer:
+        base[name] = rate
+    idx = [model.input_names.index(name) for name in steer]
     nu = len(model.input_names)
     bps: tuple[float, ...] = ()
     t_hold = 1e300  # never
@@ -117,7 +123,8 @@ def ramp_hold(model: Model, speed: float, rate: float, hold: float | None = None
 
     def fn(t, q):
         vals = [q[k] for k in range(nu)]
-        vals[idx] = ca.if_else(t < q[nu], q[idx], 0.0)
+        for i in idx:
+            vals[i] = ca.if_else(t < q[nu], q[i], 0.0)
         return ca.vertcat(*vals)
 
     return Program(fn, q, "ramp_hold", bps,

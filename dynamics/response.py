@@ -26,8 +26,8 @@ from .linear import (
     modes,
     operating_point,
     steady_gain,
-    steering_input,
     steering_tf,
+    steering_variable,
     step_comparison,
 )
 from .model import Model
@@ -221,5 +221,4 @@ def response_sweep(model: Model, speeds: Sequence[float] | np.ndarray,
             points.append(ResponsePoint(op, poles, row, bode, step, sys, tfs))
             if progress:
                 progress()
-    return ResponseSweep(layout, steering_input(layout) if not structure_of(layout).servo
-                         else "zeta", points)
+    return ResponseSweep(layout, steering_variable(layout), points)

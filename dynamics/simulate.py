@@ -29,6 +29,7 @@ from .mobility import mark_immobile
 from .model import DRIVETRAIN_TOLERANCE, Model
 from .modelcode import RADAU, ModelCode, model_code
 from .programs import Program
+from .structure import JointSpec
 
 __all__ = ["SimResult", "simulate", "simulate_zoh", "ZohStepper", "initial_state",
            "result_from_states", "summary", "WheelLiftWarning", "JointStopWarning"]
@@ -42,10 +43,21 @@ class JointStopWarning(UserWarning):
     """The articulated vehicle's steering servo saturated at the joint stop."""
 
 
-def _joint_limit(model: Model, p) -> float | None:
-    if "joint.articulation_limit" not in model.param_names:
-        return None
-    return float(np.asarray(p, float)[model.param_names.index("joint.articulation_limit")])
+#: A joint of the default names (``joint``, ``zeta``, ``steer_rate``): a run of a vehicle
+#: with one such joint records its limit under the key it always had.
+_DEFAULT_JOINT = JointSpec("servo", "front", "rear")
+
+
+def _default_names(j: JointSpec) -> bool:
+    d = _DEFAULT_JOINT
+    return (j.name, j.angle, j.steer) == (d.name, d.angle, d.steer)
+
+
+def _joint_limits(model: Model, p) -> dict[str, float]:
+    """Joint name -> its articulation limit (rad) in the parameters ``p``."""
+    p = np.asarray(p, float)
+    return {j.name: float(p[model.param_names.index(f"{j.name}.articulation_limit")])
+            for j in model.vehicle.structure.joints}
 
 
 def _joint_events(model: Model, res: SimResult, p, warn: bool) -> SimResult:
@@ -56,26 +68,32 @@ def _joint_events(model: Model, res: SimResult, p, warn: bool) -> SimResult:
     limit means the units touch (jackknife), which the model does not describe, so
     the run is cut at the first sample there and marked as failed.
     """
-    lim = _joint_limit(model, p)
-    if lim is None or "zeta" not in res.columns or not len(res.t):
+    if not len(res.t):
         return res
-    zeta = res.columns["zeta"]
-    if model.vehicle.structure.servo:
-        sat = np.abs(res.columns["steer_rate_servo"] - res.columns["u_steer_rate"]) > 1e-9
-        hit = np.flatnonzero(sat & (np.abs(zeta) > lim - math.radians(5.0)))
-        if warn and hit.size:
-            warnings.warn(f"the steering reached the joint stop ({math.degrees(lim):.4g} deg) "
-                          f"at t = {res.t[hit[0]]:.3g} s and was held there",
-                          JointStopWarning, stacklevel=4)
-        return res
-    over = np.flatnonzero(np.abs(zeta) >= lim)
-    if over.size:
-        k = int(over[0])
+    limits = _joint_limits(model, p)
+    several = len(limits) > 1
+    first: tuple[int, str, float] | None = None  # the first free joint at its limit
+    for j in model.vehicle.structure.joints:
+        lim, zeta = limits[j.name], res.columns[j.angle]
+        which = f" of {j.name}" if several else ""
+        if j.servo:
+            sat = np.abs(res.columns[f"{j.steer}_servo"] - res.columns[f"u_{j.steer}"]) > 1e-9
+            hit = np.flatnonzero(sat & (np.abs(zeta) > lim - math.radians(5.0)))
+            if warn and hit.size:
+                warnings.warn(f"the steering{which} reached the joint stop "
+                              f"({math.degrees(lim):.4g} deg) at t = {res.t[hit[0]]:.3g} s "
+                              "and was held there", JointStopWarning, stacklevel=4)
+            continue
+        over = np.flatnonzero(np.abs(zeta) >= lim)
+        if over.size and (first is None or over[0] < first[0]):
+            first = (int(over[0]), which, lim)
+    if first is not None:
+        k, which, lim = first
         res = SimResult(t=res.t[:k + 1], columns={n: c[:k + 1] for n, c in res.columns.items()},
                         success=False, stats=dict(res.stats))
-        res.stats["message"] = (f"jackknife: the hitch angle reached the articulation limit "
-                                f"({math.degrees(lim):.4g} deg) at t = {res.t[k]:.4g} s; the "
-                                "units touch there and the run stops")
+        res.stats["message"] = (f"jackknife: the hitch angle{which} reached the articulation "
+                                f"limit ({math.degrees(lim):.4g} deg) at t = {res.t[k]:.4g} s; "
+                                "the units touch there and the run stops")
         res.stats["simulated_s"] = float(res.t[-1] - res.t[0])
     return res
 
@@ -343,9 +361,14 @@ def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool =
     if start is not None:
         stats["wall_time_s"] = time.perf_counter() - start
     stats["simulated_s"] = float(t[-1] - t[0]) if n else 0.0
-    lim = _joint_limit(model, p)
-    if lim is not None:
-        stats["articulation_limit_rad"] = lim
+    limits = _joint_limits(model, p)
+    joints = model.vehicle.structure.joints
+    if len(joints) == 1 and _default_names(joints[0]):
+        stats["articulation_limit_rad"] = limits[joints[0].name]
+    elif joints:  # each joint with the columns of its angle and servo input
+        stats["articulation_limits_rad"] = {
+            j.name: {"limit": limits[j.name], "angle": j.angle,
+                     "steer": j.steer if j.servo else None} for j in joints}
     if warn and n and np.min(cols["min_load"]) < 0:
         k = int(np.argmin(cols["min_load"]))
         warnings.warn(f"a road wheel lifts: min load {cols['min_load'][k]:.4g} N at "
@@ -785,18 +808,27 @@ class _RadauChain:
 def _stop_summary(result: SimResult) -> dict:
     """The joint stop in a run's summary: limit, largest angle, when it was reached."""
     c = result.columns
-    if "zeta" not in c or "articulation_limit_rad" not in result.stats:
-        return {}
-    lim = result.stats["articulation_limit_rad"]
-    out: dict[str, Any] = {"articulation_limit_deg": math.degrees(lim),
-           "max_abs_zeta_deg": float(np.degrees(np.max(np.abs(c["zeta"]))))}
-    if "steer_rate_servo" in c:
-        sat = np.flatnonzero(np.abs(c["steer_rate_servo"] - c["u_steer_rate"]) > 1e-9)
-        out["joint_stop_reached"] = bool(sat.size)
-        out["joint_stop_first_t_s"] = float(result.t[sat[0]]) if sat.size else None
-    else:
-        out["jackknife"] = bool(np.max(np.abs(c["zeta"])) >= lim)
-    return {"joint": out}
+    st = result.stats
+    joints = dict(st.get("articulation_limits_rad", {}))
+    if "articulation_limit_rad" in st:  # one joint of the default names
+        d = _DEFAULT_JOINT
+        joints[d.name] = {"limit": st["articulation_limit_rad"], "angle": d.angle,
+                          "steer": d.steer if f"{d.steer}_servo" in c else None}
+    out: dict[str, Any] = {}
+    for name, rec_in in joints.items():
+        lim, angle, steer = rec_in["limit"], rec_in["angle"], rec_in["steer"]
+        if angle not in c:
+            continue
+        rec: dict[str, Any] = {"articulation_limit_deg": math.degrees(lim),
+                               f"max_abs_{angle}_deg": float(np.degrees(np.max(np.abs(c[angle]))))}
+        if steer is not None:
+            sat = np.flatnonzero(np.abs(c[f"{steer}_servo"] - c[f"u_{steer}"]) > 1e-9)
+            rec["joint_stop_reached"] = bool(sat.size)
+            rec["joint_stop_first_t_s"] = float(result.t[sat[0]]) if sat.size else None
+        else:
+            rec["jackknife"] = bool(np.max(np.abs(c[angle])) >= lim)
+        out[name] = rec
+    return out
 
 
 def summary(result: SimResult) -> dict:

@@ -52,6 +52,35 @@ def track_speeds(speed: float, eps: float) -> tuple[float, float]:
     return 2 * speed / (1 + eps), 2 * speed * eps / (1 + eps)
 
 
+def kinematic_angle(l_front: float, l_rear: float, radius: float) -> float:
+    """No-slip joint angle (rad) behind a unit whose CG turns on ``radius`` (m, signed).
+
+    The inverse of :func:`kinematic_radius`: zeta = atan(l / R) + asin(l' / sqrt(R^2 + l^2))
+    for R > 0, odd in R.
+    """
+    R, lf, lr = radius, l_front, l_rear
+    if R < 0:
+        return -(math.atan2(lf, -R) + math.asin(lr / math.hypot(R, lf)))
+    return math.atan2(lf, R) + math.asin(np.clip(lr / math.hypot(R, lf), -1, 1))
+
+
+def chain_radius(l_front: float, l_rear: float, radius: float, zeta: float) -> float:
+    """CG turning radius (m, signed) of the unit behind a joint at angle ``zeta`` (rad).
+
+    In a steady turn the whole chain turns about one centre; the unit ahead's CG turns on
+    ``radius`` about the point (0, R) of its lateral axis. ``l_front`` and ``l_rear`` are
+    the joint's distances from the CG ahead and to the CG behind. The result is that
+    centre's coordinate along the lateral axis of the unit behind, measured from its CG:
+    its radius when that unit does not slip sideways at its CG (the joint at its no-slip
+    angle, :func:`kinematic_angle`: then sqrt(R^2 + l^2 - l'^2)); a first guess otherwise.
+    """
+    c, s_ = math.cos(zeta), math.sin(zeta)
+    # the CG behind, in the frame ahead: (-l - l' cos zeta, l' sin zeta); its lateral
+    # axis (sin zeta, cos zeta)
+    cx, cy = -l_front - l_rear * c, l_rear * s_
+    return (0.0 - cx) * s_ + (radius - cy) * c
+
+
 def kinematic_radius(l_front: float, l_rear: float, zeta: float) -> float:
     """No-slip turning radius of the front CG for articulation ``zeta`` (rad), m.
 
@@ -163,7 +192,7 @@ class SteadySolver:
         #: the states a steady turn solves for (the front unit's velocities and a free
         #: joint's angle; the positions and heading do not enter), then the model's
         #: algebraic unknowns: the unknowns ``w`` of the steady equations, in order
-        self.states = ("vx", "vy", "r") + (("zeta",) if st.free else ())
+        self.states = ("vx", "vy", "r") + tuple(j.angle for j in st.free_joints)
         nw = len(self.states) + model.nz
         w = ca.SX.sym("w", nw)
         s = ca.SX.sym("s")  # zeta (articulated) or eps (coupled, single)
@@ -171,7 +200,7 @@ class SteadySolver:
         x, z, u = self._assemble(w, s, speed)
         xdot, alg, _, _ = model.dae(x, z, u, pp)
         # the rates that vanish in a steady turn: the velocities', a free joint's angle's
-        rates = ("vx", "vy", "r") + (("zeta_rate",) if st.free else ())
+        rates = ("vx", "vy", "r") + tuple(j.rate for j in st.free_joints)
         eqs = ca.vertcat(*[xdot[model.state_names.index(n)] for n in rates], alg)
         self._nw = nw
         self._g = ca.Function("steady_eqs", [w, ca.vertcat(s, pp)], [eqs])
@@ -183,22 +212,20 @@ class SteadySolver:
     def _assemble(self, w, s, speed):
         m = self.model
         names = m.input_names
-        u = [0.0] * len(names)
+        u = [0.0] * len(names)  # the servo joints' rate commands 0
         for k, name in enumerate(names):
             if name == "speed":
                 u[k] = speed
             elif bias_unit(name):
                 u[k] = self.vehicle.unit(bias_unit(name)).bias
-            elif name == "steer_rate":
-                u[k] = 0.0
         if "vt_left" in names:
             v1, v2 = 2 * speed / (1 + s), 2 * speed * s / (1 + s)
             u[names.index("vt_left")] = v1
             u[names.index("vt_right")] = v2
         u = ca.vertcat(*u)
         known = {n: w[k] for k, n in enumerate(self.states)}
-        if self.structure.servo:  # the steering holds the joint's angle
-            known["zeta"] = s
+        for j in self.structure.servo_joints:  # the steering holds each servo joint's angle
+            known[j.angle] = s
         x = ca.vertcat(*[known.get(n, 0) for n in m.state_names])
         z = w[len(self.states):]
         return x, z, u
@@ -207,25 +234,31 @@ class SteadySolver:
         """Kinematic (no-slip) first guess of the unknowns for input ``value``."""
         m, V = self.model, self.speed
         v = self.vehicle
+        st = self.structure
         known = {"vx": V, "vy": 0.0}
-        if self.structure.servo:
+        if st.servo:
             zeta = value
+            first = v.joint_params(st.servo_joints[0].name)
             if abs(zeta) < 1e-9:
                 known["r"] = 0.0
-            else:
-                known["r"] = V / kinematic_radius(v.hinge.front_to_joint,
-                                                  v.hinge.joint_to_rear, zeta)
-            known["zeta"] = zeta
+            else:  # the first servo joint's no-slip turn (exact for two units)
+                known["r"] = V / kinematic_radius(first.front_to_joint, first.joint_to_rear,
+                                                  zeta)
+            for j in st.servo_joints:
+                known[j.angle] = zeta
         else:
             v1, v2 = track_speeds(V, value)
-            r = known["r"] = (v2 - v1) / v.front.tread
-            if self.structure.free and abs(r) > 1e-12:
-                R = V / r
-                lf, lr = v.hinge.front_to_joint, v.hinge.joint_to_rear
-                phi = math.atan2(lf, R)
-                known["zeta"] = phi + math.asin(np.clip(lr / math.hypot(R, lf), -1, 1))
-                if R < 0:
-                    known["zeta"] = -(math.atan2(lf, -R) + math.asin(lr / math.hypot(R, lf)))
+            known["r"] = (v2 - v1) / v.front.tread
+        if st.free and abs(known["r"]) > 1e-12:
+            # each free joint at its no-slip angle, front to rear along the chain
+            R = V / known["r"]
+            for j in st.joints:
+                jp = v.joint_params(j.name)
+                lf, lr = jp.front_to_joint, jp.joint_to_rear
+                angle = kinematic_angle(lf, lr, R)
+                if not j.servo:
+                    known[j.angle] = angle
+                R = chain_radius(lf, lr, R, known.get(j.angle, angle))
         x = np.array([known.get(n, 0.0) for n in m.state_names], float)
         u = np.array(self._parts(np.zeros(self._nw), value)[2]).ravel()
         z = np.array(m.z_guess(x, u, self.p)).ravel()
@@ -279,9 +312,10 @@ class SteadySolver:
         w0 = self.guess(value)
         starts = [w0]
         if self.structure.free:
-            for a in angles:
+            for a in angles:  # every free joint at the angle
                 w = w0.copy()
-                w[self.states.index("zeta")] = a
+                for j in self.structure.free_joints:
+                    w[self.states.index(j.angle)] = a
                 starts.append(w)
         found: list[np.ndarray] = []
         points: list[SteadyPoint] = []
@@ -322,8 +356,9 @@ class SteadySolver:
         """
         from scipy.optimize import minimize_scalar
 
-        i_z = self.model.state_names.index("zeta") if self.structure.jointed \
-            else None
+        # the reach reports the first joint's angle
+        i_z = self.model.state_names.index(self.structure.joints[0].angle) \
+            if self.structure.jointed else None
 
         def counts(pt: SteadyPoint) -> bool:
             return pt.status in ("ok", "unstable") and all(
@@ -442,8 +477,8 @@ class SteadySolver:
         _, _, y, _ = m.dae(x, z, u, self.p)
         out = dict(zip(m.output_names, np.array(y).ravel(), strict=True))
         eig = self.max_real_eigenvalue(x, u)
-        jointed = self.structure.jointed
-        lim = self.vehicle.hinge.articulation_limit if jointed else math.inf
+        over = any(abs(out[j.angle]) > self.vehicle.joint_params(j.name).articulation_limit
+                   for j in self.structure.joints)
         ground = math.hypot(out["vx_front"], out["vy_front"])
         reason = ""
         if self.model.vehicle.terrain.is_soil and ground < (1 - IMMOBILE_SLIP) * self.speed:
@@ -452,7 +487,7 @@ class SteadySolver:
                       f"of {self.speed:g} m/s: bogged down")
         elif out["vx_front"] <= 0 or abs(out["beta_front"]) > math.radians(60):
             status = "spin"
-        elif abs(out["zeta"] if jointed else 0.0) > lim:
+        elif over:
             status = "hitch_limit"
         elif eig > 1e-6:
             status = "unstable"
@@ -477,12 +512,11 @@ class SteadySolver:
     def _jacobians(self, x, u):
         """State and input matrices of :meth:`linearize` (numpy arrays)."""
         m = self.model
-        kept = ("vx", "vy", "r") + (("zeta", "zeta_rate") if self.structure.jointed
-                                    else ())
-        if self.structure.servo:
-            # zeta is held by the steering servo: its mode is neutral by design (a
+        kept: tuple[str, ...] = ("vx", "vy", "r")
+        for j in self.structure.joints:
+            # a servo joint's angle is held by its servo: its mode is neutral by design (a
             # perturbed angle is just another steady turn), so only its rate is kept
-            kept = ("vx", "vy", "r", "zeta_rate")
+            kept += (j.rate,) if j.servo else (j.angle, j.rate)
         keep = [m.state_names.index(n) for n in kept]
         if not hasattr(self, "_J"):  # built once per solver: a sweep calls it per point
             xs = ca.MX.sym("x", m.nx)

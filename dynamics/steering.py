@@ -19,7 +19,7 @@ import dataclasses
 import math
 
 from .programs import ramp_hold, track_ramp
-from .structure import STRUCTURES
+from .structure import STRUCTURES, structure_of
 
 __all__ = ["SteeringKind", "ARTICULATION", "SKID", "STEERING", "steering_of"]
 
@@ -93,5 +93,9 @@ STEERING = {name: ARTICULATION if s.servo else SKID for name, s in STRUCTURES.it
 
 
 def steering_of(layout: str) -> SteeringKind:
-    """The :class:`SteeringKind` of vehicle layout ``layout``."""
-    return STEERING[layout]
+    """The :class:`SteeringKind` of vehicle layout ``layout``.
+
+    By its articulation where a joint is a servo; read from the structure, so that a
+    structure registered later has one.
+    """
+    return ARTICULATION if structure_of(layout).servo else SKID

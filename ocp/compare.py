@@ -50,10 +50,15 @@ CLAIMED_WINNER = "articulated"
 SINGLE_UNIT = "single"
 
 def _variants() -> dict[str, tuple[str, str | None]]:
-    """The comparison's rows, from the registered structures (:data:`VARIANTS`)."""
-    fixed = {n: (n, None) for n, st in STRUCTURES.items() if not st.free}
+    """The comparison's rows, from the registered structures (:data:`VARIANTS`).
+
+    The structures of the paper's comparison (``Structure.paper``); a train is compared
+    in its own study (issue 34).
+    """
+    paper = {n: st for n, st in STRUCTURES.items() if st.paper}
+    fixed = {n: (n, None) for n, st in paper.items() if not st.free}
     towed = {}
-    for n, st in STRUCTURES.items():
+    for n, st in paper.items():
         if st.free:  # the unit behind a tow pin may be towed, skid-steered or driven
             first = st.drives[-1]
             for drive in (first, *(d for d in DRIVES if d != first)):

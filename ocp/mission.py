@@ -379,9 +379,9 @@ def _part(mission: Mission, task: Task, controller: PurePursuit) -> _Part:
 
 
 def _steering(part: _Part) -> Callable:
-    """The stage-point values of the steering torque (N m) of a task's layout."""
+    """The stage-point values of the steering torques (N m) of a task's layout."""
     spec = part.problem.spec
-    return lambda get, par: [spec.steering_torque(get, par)]
+    return spec.steering_torques
 
 
 def _forces(part: _Part) -> Callable:

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from atvsteer.dynamics.plots import same_line, subplots
+from atvsteer.dynamics.plots import same_line, subplots, units_in
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -104,9 +104,9 @@ def plot_ocp_path(res, path, tolerance: float, title: str = "", ax=None,
     if res.resim is not None:
         ax.plot(res.resim["x_front"], res.resim["y_front"], "C0-", lw=1.2,
                 label=f"{what} front CG (re-simulated)")
-        if "x_rear" in res.resim.columns:
-            ax.plot(res.resim["x_rear"], res.resim["y_rear"], "C1--", lw=1,
-                    label=f"{what} rear CG (re-simulated)")
+        for k, u in enumerate(units_in(res.resim.columns)[1:]):  # the units behind
+            ax.plot(res.resim[f"x_{u}"], res.resim[f"y_{u}"], f"C{k + 1}--", lw=1,
+                    label=f"{what} {u} CG (re-simulated)")
     ax.plot(res["x_front"], res["y_front"], "C0o", ms=2.5, label="optimiser nodes")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("X (m)")
@@ -180,7 +180,7 @@ def plot_ocp_forces(res, title: str = "", ax=None):
     """Sprocket forces F/G of every track against time."""
     fig, ax = subplots(figsize=(9, 5), ax=ax)
     tracks = []  # (unit, sides drawn as one line, label)
-    for u in ("front", "rear"):
+    for u in units_in(res.columns):
         if f"FG_{u}_left" not in res.columns:
             continue
         if same_line(res[f"FG_{u}_left"], res[f"FG_{u}_right"]):  # an open differential

@@ -72,8 +72,12 @@ def integrands(spec: LayoutSpec, units: Sequence[str], get: Callable[[str], Any]
     re-simulated and baseline runs (numeric), so that both measure the same thing.
     """
     fg = sum(get(f"FG_{u}_{sd}") ** 2 for u in units for sd in ("left", "right"))
+    torques = spec.steering_torques(get, par)
+    steering = torques[0] ** 2
+    for m in torques[1:]:  # a chain steered at several joints: the sum of the squares
+        steering = steering + m ** 2
     return {"slip": get("slip_power"), "torque": fg,
-            "steering": spec.steering_torque(get, par) ** 2, "time": 1.0 + 0.0 * fg,
+            "steering": steering, "time": 1.0 + 0.0 * fg,
             "energy": get("sprocket_power"),
             "sinkage": get("sinkage_peak") if soil else 0.0 * fg}
 

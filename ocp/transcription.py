@@ -172,23 +172,11 @@ class Transcribed:
     # --- scaling --------------------------------------------------------------------
     def _scales(self):
         pr, v, m = self.problem, self.problem.vehicle, self.model
-        V0, g = pr.speed, v.terrain.gravity
+        V0 = pr.speed
         lay = self.layout
         self.x_scale = np.array([lay.scale[n] for n in self.states])
         self.z_scale = m.alg_scale(V0, v)
-        ws = []
-        for name in m.w_names:
-            if name.startswith(("ax_", "ay_")):
-                ws.append(0.1 * g)
-            elif name.startswith("yaw_acc_"):
-                ws.append(0.1 * g / v.front.contact_length)
-            elif name.startswith("joint_f"):
-                ws.append(0.1 * v.front.mass * g)
-            elif name == "joint_torque":
-                ws.append(0.1 * v.front.mass * g * v.front.contact_length)
-            else:
-                ws.append(1.0)
-        self.w_scale = np.array(ws)
+        self.w_scale = m.w_scale(v)
         self.u_scale = np.array([lay.scale[n] for n in self.controls])
         self.pt_scale = np.concatenate([self.x_scale, self.z_scale, self.w_scale])
         self.block_scale = np.concatenate([self.x_scale, self.u_scale,

@@ -123,7 +123,7 @@ class Document(BaseModel):
     model_config = _FORBID
     name: str | None = None
     description: str | None = None
-    layout: Literal["articulated", "coupled", "single"]
+    layout: str
     preset: Literal["full_size", "scale_model"]
     speed: Annotated[float, Strict(), Field(ge=LIMITS["speed_min"], le=LIMITS["speed_max"],
                                             allow_inf_nan=False)]
@@ -149,6 +149,15 @@ class Document(BaseModel):
     robustness: dict[str, Any] | None = None
     mpc: dict[str, Any] | None = None
     disturbance: dict[str, Any] | None = None
+
+    @pydantic.field_validator("layout")
+    @classmethod
+    def _registered(cls, value: str) -> str:
+        if value not in STRUCTURES:
+            names = [repr(n) for n in STRUCTURES]
+            raise ValueError(f"Input should be {', '.join(names[:-1])} or {names[-1]}, "
+                             f"got {value!r}")
+        return value
 
 
 _SECTIONS = {"front": UnitParams, "rear": UnitParams, "joint": JointParams,
@@ -186,8 +195,8 @@ class Scenario:
             d[unit] = dataclasses.asdict(v.unit(unit))
             d[unit]["yaw_inertia"] = v.unit(unit).iz
             d[unit]["yaw_inertia_assumed_rule"] = v.unit(unit).yaw_inertia is None
-        if v.joint is not None:
-            d["joint"] = dataclasses.asdict(v.joint)
+        for joint in v.joint_names:
+            d[joint] = dataclasses.asdict(v.joint_params(joint))
         d["terrain"] = dataclasses.asdict(v.terrain)
         for key in v.terrain.unused_keys:  # not read by this terrain model: no value
             d["terrain"][key] = None
@@ -222,9 +231,9 @@ def _allowed_keys() -> dict:
     return out
 
 
-#: The most units a vehicle of this version's model may have: its longest registered
-#: structure's (docs/model.md covers a chain of one or two; trains of three or more are
-#: still to be written).
+#: The most units a chain in a scenario file may have: its longest registered
+#: structure's (a chain of units is a registered structure; the model itself covers up
+#: to :data:`~atvsteer.dynamics.structure.MAX_UNITS`).
 MAX_UNITS = max(len(st.units) for st in STRUCTURES.values())
 
 
@@ -286,6 +295,7 @@ def chain_tables(data: dict) -> dict:
         raise ScenarioError(f"joints: a chain of {len(units)} unit{'s' if len(units) > 1 else ''}"
                             f" {need}, got {len(joints)}")
     kinds = []
+    tables = []
     for k, j in enumerate(joints):
         if "kind" not in j:
             raise ScenarioError(f"joints[{k}].kind: missing required key (allowed: "
@@ -302,8 +312,8 @@ def chain_tables(data: dict) -> dict:
                 raise ScenarioError(f"joints[{k}].{key}: unknown key"
                                     f"{did_you_mean(key, sorted(joint_keys))}")
         kinds.append(j["kind"])
-        out["joint"] = {key: v for key, v in j.items() if key not in ("kind", "ahead",
-                                                                       "behind")}
+        tables.append({key: v for key, v in j.items() if key not in ("kind", "ahead",
+                                                                      "behind")})
     made = next((n for n, st in STRUCTURES.items()
                  if st.units == names and tuple(jt.kind for jt in st.joints) == tuple(kinds)),
                 None)
@@ -313,6 +323,8 @@ def chain_tables(data: dict) -> dict:
     if "layout" in data and data["layout"] != made:
         raise ScenarioError(f"layout = {data['layout']!r}: the units and joints make "
                             f"{made!r}; remove the key or make them agree")
+    for jt, tab in zip(STRUCTURES[made].joints, tables, strict=True):
+        out[jt.name] = tab  # each joint's table under its section ([joint], [joint2], ...)
     out["layout"] = made
     return out
 
@@ -327,13 +339,30 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
     """
     allowed = _allowed_keys()
     data = chain_tables(data)
+    # the sections of a longer chain's units and joints beyond [front], [rear] and
+    # [joint] ([middle], [joint2], ...): named by its structure, validated below
+    name = data.get("layout")
+    st = STRUCTURES.get(name) if isinstance(name, str) else None
+    more: dict[str, Any] = {}
+    if st is not None:
+        classes = {**{u: UnitParams for u in st.units}, **{j.name: JointParams for j in st.joints}}
+        for name in classes:
+            if name not in _SECTIONS and name in data:
+                if not isinstance(data[name], dict):
+                    raise ScenarioError(f"{name}: a table of keys ([{name}])")
+                more[name] = data[name]
+                allowed[name] = {f.name for f in dataclasses.fields(classes[name])}
+        data = {k: v for k, v in data.items() if k not in more}
     try:
         doc = Document.model_validate(data)
     except pydantic.ValidationError as err:
         raise ScenarioError(_format(err, "", allowed)) from None
+    st = structure_of(doc.layout)
     sections: dict[str, Any] = preset_sections(doc.preset, doc.layout)
-    for name, cls in _SECTIONS.items():
-        given = getattr(doc, name)
+    kinds = {**_SECTIONS, **{u: UnitParams for u in st.units},
+             **{j.name: JointParams for j in st.joints}}
+    for name, cls in kinds.items():
+        given = more[name] if name in more else getattr(doc, name, {})
         if given and name not in sections:
             raise ScenarioError(f"[{name}]: not used by layout {doc.layout!r}")
         if name not in sections:
@@ -352,13 +381,16 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
         if key in sections["terrain"].unused_keys:
             raise ScenarioError(f"terrain.{key}: not used by terrain.model = "
                                 f"{sections['terrain'].model!r}")
-    for key, what in SERVO_KEYS.items():
-        if key in doc.joint and not structure_of(doc.layout).servo:
-            raise ScenarioError(f"joint.{key}: {what}; the joint of layout {doc.layout!r} is "
-                                "a free tow pin (no servo), so it would do nothing")
+    given_of = {**{n: getattr(doc, n) for n in _SECTIONS}, **more}
+    for jt in st.free_joints:
+        for key, what in SERVO_KEYS.items():
+            if key in given_of.get(jt.name, {}):
+                raise ScenarioError(f"{jt.name}.{key}: {what}; the {jt.name} of layout "
+                                    f"{doc.layout!r} is a free tow pin (no servo), so it "
+                                    "would do nothing")
     if not sections["terrain"].is_soil:  # the track width sets only the soil's pressure
-        for unit in ("front", "rear"):
-            if "track_width" in getattr(doc, unit):
+        for unit in st.units:
+            if "track_width" in given_of.get(unit, {}):
                 raise ScenarioError(f"{unit}.track_width: read by the soil model only "
                                     "(terrain.model = 'soil' or a soil preset); on hard "
                                     "ground it does nothing")
@@ -375,23 +407,29 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
                 raise ScenarioError(f"integrator.{key}: not read by method = "
                                     f"{doc.integrator.method!r} (it reads "
                                     f"{', '.join(own[doc.integrator.method])})")
+    units = [sections[u] for u in st.units]
+    joints = [sections[j.name] for j in st.joints]
     try:
         vehicle = Vehicle(
-            layout=doc.layout, front=sections["front"], rear=sections.get("rear"),
-            joint=sections.get("joint"), terrain=sections["terrain"],
+            layout=doc.layout, front=units[0], rear=units[-1] if len(units) > 1 else None,
+            joint=joints[0] if joints else None, terrain=sections["terrain"],
             smoothing=sections["smoothing"], inter_unit=doc.drivetrain.inter_unit,
-            torque_split=doc.drivetrain.torque_split)
+            torque_split=doc.drivetrain.torque_split, inner=tuple(units[1:-1]),
+            more_joints=tuple(joints[1:]))
     except ValueError as err:
         raise ScenarioError(f"vehicle: {err}") from None
     states = state_names_of(doc.layout)
+    angles = {j.angle: j.name for j in st.joints}
+    rates = {j.rate for j in st.joints}
     for key, val in doc.initial.items():
         if key not in states:
             raise ScenarioError(f"initial.{key}: unknown state{did_you_mean(key, states)}")
-        lim = vehicle.hinge.articulation_limit if key == "zeta" else INITIAL_RANGE[key]
+        lim = (vehicle.joint_params(angles[key]).articulation_limit if key in angles
+               else INITIAL_RANGE["zeta_rate"] if key in rates else INITIAL_RANGE[key])
         if abs(val) > lim:
-            unit = {"X": "m", "Y": "m", "vx": "m/s", "vy": "m/s", "r": "rad/s",
-                    "zeta_rate": "rad/s"}.get(key, "rad")
-            what = " (joint.articulation_limit)" if key == "zeta" else ""
+            unit = {"X": "m", "Y": "m", "vx": "m/s", "vy": "m/s", "r": "rad/s"}.get(
+                key, "rad/s" if key in rates else "rad")
+            what = f" ({angles[key]}.articulation_limit)" if key in angles else ""
             raise ScenarioError(f"initial.{key} = {val!r} must lie in [-{lim:.6g}, {lim:.6g}] "
                                 f"{unit}{what}")
     if doc.duration is not None and doc.sample_dt > doc.duration:

@@ -431,9 +431,9 @@ def _peak_steering(job: MissionJob, name: str, result) -> float:
     model = build_model(vehicle_with(task.problem.vehicle, {
         k: design[k] for k in task_keys(task, job.mission.design) if k in design}))
     par = dict(zip(model.param_names, np.asarray(model.p_value()).ravel(), strict=True))
-    torque = task.problem.spec.steering_torque(result.resim.columns.__getitem__,
-                                               par.__getitem__)
-    return float(np.max(np.abs(torque)))
+    torques = task.problem.spec.steering_torques(result.resim.columns.__getitem__,
+                                                 par.__getitem__)
+    return float(max(np.max(np.abs(t)) for t in torques))
 
 
 def _without_walls(value):

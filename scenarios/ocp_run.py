@@ -289,8 +289,9 @@ def problem_from_scenario(s: Scenario, check: bool = True):
         key = foreign[0]
         owner = next(o for o, keys in OPTION_KEYS.items() if key in keys)
         own = layout_keys(layout)
-        raise ScenarioError(f"{src}: ocp.{key}: an option of the "
-                            f"{' and '.join(option_owners(owner))} layout, not of "
+        owners = option_owners(owner)
+        raise ScenarioError(f"{src}: ocp.{key}: an option of the {' and '.join(owners)} "
+                            f"layout{'s' if len(owners) > 1 else ''}, not of "
                             f"{layout!r} (its own: {', '.join(own) or 'none'})")
     for k, seg in enumerate(ps.segments or ()):
         for key in SEGMENT_KEYS[seg.kind]:

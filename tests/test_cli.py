@@ -165,7 +165,7 @@ def test_optimize_writes_outputs(tmp_path):
     (OCP.replace("intervals = 30", "intervals = 1"), "ocp.intervals"),
     (OCP.replace('layout = "articulated"', 'layout = "single"').replace(
         "intervals = 30", "intervals = 30\nzeta_max = 30.0"),
-     "ocp.zeta_max: an option of the articulated layout"),
+     "ocp.zeta_max: an option of the articulated and train layouts"),
     (OCP.replace("intervals = 30", "intervals = 30\nhitch_max = 30.0"), "ocp.hitch_max"),
 ])
 def test_optimize_bad_input_exits_2(tmp_path, text, needle):

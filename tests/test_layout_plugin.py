@@ -76,7 +76,8 @@ def test_the_made_up_layout_solves_a_lane_change(locked, tmp_path):
 
 
 def test_the_made_up_layout_takes_only_its_own_options(locked):
-    with pytest.raises(ValueError, match="zeta_max is an option of the articulated layout"):
+    with pytest.raises(ValueError,
+                       match="zeta_max is an option of the articulated and train layouts"):
         Problem(_vehicle(), lane_change(2.0, 40.0), 2.0, layout=locked.name, zeta_max=0.3)
     with pytest.raises(ValueError, match="front.drive must be 'tracks'"):
         Problem(vehicle_from_preset("full_size", "articulated"), lane_change(2.0, 40.0), 2.0,

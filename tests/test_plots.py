@@ -101,7 +101,8 @@ def test_each_figure_of_a_long_run_draws_fewer_points(plot, monkeypatch):
     n = 30_000
     t = np.linspace(0, 1500, n)
     cols = {name: np.sin(t / (50 + i)) for i, name in enumerate(
-        ["x_front", "y_front", "x_rear", "y_rear", "zeta", "zeta_rate", "slip_power",
+        ["x_front", "y_front", "yaw_front", "x_rear", "y_rear", "yaw_rear", "zeta",
+         "zeta_rate", "zeta_acc", "slip_power",
          "sprocket_power", "FG_front_left", "FG_front_right", "FG_rear_left",
          "FG_rear_right"])}
     cols["x_front"], cols["y_front"] = t, np.sin(t / 30)  # 1.5 km at 5 cm spacing:

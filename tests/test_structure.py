@@ -10,15 +10,22 @@ from atvsteer.dynamics.structure import STRUCTURES, JointSpec, Structure, struct
 
 
 def test_the_registered_structures_are_todays_layouts():
-    """What the tables keyed by layout said before they were read from the structures."""
-    assert LAYOUTS == ("articulated", "coupled", "single")
+    """What the tables keyed by layout said before they were read from the structures.
+
+    (And the three-unit train of issue 34 after them.)
+    """
+    assert LAYOUTS == ("articulated", "coupled", "single", "train")
     assert UNITS == {"articulated": ("front", "rear"), "coupled": ("front", "rear"),
-                     "single": ("front",)}
+                     "single": ("front",), "train": ("front", "middle", "rear")}
     assert DEFAULT_DRIVE == {"articulated": {"front": "differential", "rear": "differential"},
                              "coupled": {"front": "tracks", "rear": "free"},
-                             "single": {"front": "tracks"}}
-    assert STEERING == {"articulated": ARTICULATION, "coupled": SKID, "single": SKID}
-    assert STEERING_INPUT == {"articulated": "steer_rate", "coupled": "dv", "single": "dv"}
+                             "single": {"front": "tracks"},
+                             "train": dict.fromkeys(("front", "middle", "rear"),
+                                                    "differential")}
+    assert STEERING == {"articulated": ARTICULATION, "coupled": SKID, "single": SKID,
+                        "train": ARTICULATION}
+    assert STEERING_INPUT == {"articulated": "steer_rate", "coupled": "dv", "single": "dv",
+                              "train": "steer_all"}
     from atvsteer.ocp.compare import VARIANTS  # the comparison's rows, in their order
 
     assert list(VARIANTS.items()) == [
@@ -41,12 +48,14 @@ def test_a_structure_says_what_it_is_made_of(layout, servo, free, jointed):
 
 def test_a_new_structure_is_data():
     """A chain of three units declared here, checked as the registered ones are."""
-    s = Structure("train", ("front", "middle", "rear"),
-                  (JointSpec("servo", "front", "middle"), JointSpec("free", "middle", "rear")),
+    s = Structure("hauler", ("front", "middle", "rear"),
+                  (JointSpec("servo", "front", "middle"),
+                   JointSpec("free", "middle", "rear", "hitch", "psi")),
                   ("differential", "tracks", "free"))
     assert s.servo and s.free and s.jointed
     assert s.default_drive["middle"] == "tracks"
-    assert "train" not in STRUCTURES
+    assert s.states[6:] == ("zeta", "zeta_rate", "psi", "psi_rate")
+    assert "hauler" not in STRUCTURES
 
 
 @pytest.mark.parametrize("build, needle", [
@@ -61,6 +70,15 @@ def test_a_new_structure_is_data():
     (lambda: Structure("x", ("front",), (), ("wheels",)),
      "drive = 'wheels': allowed are differential, tracks, free"),
     (lambda: Structure("x", (), (), ()), "no unit"),
+    (lambda: Structure("x", ("front", "middle", "rear"),
+                       (JointSpec("servo", "front", "middle"), JointSpec("servo", "middle",
+                                                                          "rear")),
+                       ("tracks",) * 3), "a joint name used twice in ['joint', 'joint']"),
+    (lambda: JointSpec("servo", "front", "rear", "joint 2"), "joint name = 'joint 2': a name"),
+    (lambda: Structure("x", tuple(f"u{k}" for k in range(7)),
+                       tuple(JointSpec("free", f"u{k}", f"u{k + 1}", f"j{k}", f"z{k}")
+                             for k in range(6)), ("tracks",) * 7),
+     "7 units; the model covers chains of at most 6 units"),
     (lambda: structure_of("tandem"), "layout = 'tandem': allowed are articulated, coupled, "
                                      "single"),
 ])
@@ -139,8 +157,8 @@ def _with(base, **changes):
     (_with("single", joints=[{"kind": "servo"}]),
      "joints: a chain of 1 unit takes no joint, got 1"),
     (_with("articulated", joints=[]), "joints: a chain of 2 units needs 1 joint, got 0"),
-    (_with("articulated", units=[{}, {}, {}]),
-     "units: 3 units; this version's model covers chains of at most 2 units"),
+    (_with("articulated", units=[{}] * 4),
+     "units: 4 units; this version's model covers chains of at most 3 units"),
     (_with("articulated", joints=[{"kind": "servo", "front_to_joint": 0.0}]),
      "joint: front_to_joint = 0.0 must be a finite number > 0"),
     (_with("articulated", units=[{"mass": -1.0}, {}]),

@@ -4,7 +4,8 @@ A layout is a :class:`LayoutSpec` subclass (see :mod:`.base` for what it declare
 registered by name with :func:`register`. A problem's layout is
 ``Problem.layout`` (a registered name), by default the one named as its vehicle's
 layout: :class:`Articulated` (``articulated``), :class:`Single` (``single``),
-:class:`Coupled` (``coupled``). A new layout is one module with one class and one
+:class:`Coupled` (``coupled``), :class:`Train` (``train``, three units). A new
+layout is one module with one class and one
 ``register`` call; nothing else changes.
 """
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from .articulated import Articulated, zeta_for_curvature
+from .articulated import Articulated, Train, zeta_for_curvature
 from .base import LAYOUT_OPTIONS, Layout, LayoutSpec, Series, Variable, pursuit_curvature
 from .skid import Coupled, Single, SkidSteering
 
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
     from ..problem import Problem
 
 __all__ = ["LAYOUTS", "LAYOUT_OPTIONS", "Layout", "LayoutSpec", "Series", "Variable",
-           "Articulated", "Single", "Coupled", "SkidSteering", "register", "get_layout",
+           "Articulated", "Single", "Coupled", "Train", "SkidSteering", "register", "get_layout",
            "layout_for", "pursuit_curvature", "zeta_for_curvature", "option_owners"]
 
 #: Registered layouts by name (registration order is the order of listings).
@@ -41,7 +42,7 @@ def register(spec: LayoutSpec) -> LayoutSpec:
     return spec
 
 
-for _spec in (Articulated(), Single(), Coupled()):
+for _spec in (Articulated(), Single(), Coupled(), Train()):
     register(_spec)
 
 

@@ -1,15 +1,20 @@
-"""The articulated layout: steered by the articulation joint's commanded rate.
+"""The articulated layouts: steered by the articulation joints' commanded rates.
 
-The model's articulation angle ``zeta`` and rate ``zeta_rate`` are states, bounded by
-``zeta_max``; the control is the commanded articulation rate ``steer_rate`` (bounded
-by ``rate_max``), with ``free_bias`` the differential biases ``bias_<unit>`` (bounded
-by ``bias_max``), with ``free_speed`` the mean track speed ``speed`` (within
-``speed_bounds``). Both units drive through differentials. The steering torque of the
-objective is the joint torque M.
+Each servo joint's angle (``zeta``, ``zeta2``, ...) and rate are states, bounded by
+``zeta_max``; the controls are the commanded articulation rates (``steer_rate``,
+``steer_rate2``, ...; bounded by ``rate_max``), with ``free_bias`` the differential
+biases ``bias_<unit>`` (bounded by ``bias_max``), with ``free_speed`` the mean track
+speed ``speed`` (within ``speed_bounds``). Every unit drives through a differential. The
+steering torque of the objective is each joint's torque M (the steering term sums
+their squares). :class:`Articulated` steers the two-unit vehicle, :class:`Train` the
+train of three units (the same declaration over the structure's servo joints, with
+the same bounds at every joint).
 
-Baseline: the pure-pursuit curvature becomes the no-slip articulation angle
-(:func:`zeta_for_curvature`) and the command is the articulation rate
-k_p (zeta_d - zeta), clipped to the rate and angle bounds.
+Baseline: the pure-pursuit curvature becomes the no-slip articulation angle zeta_d of
+the first joint (:func:`zeta_for_curvature`) and its command is the articulation rate
+k_p (zeta_d - zeta), clipped to the rate and angle bounds; a joint behind it follows the
+angle of the joint ahead of it the same way (a train's joints come to steer alike, as
+its steady turns do).
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from atvsteer.dynamics.model import bias_input, bias_unit
 
 from .base import LayoutSpec, Series, Variable, pursuit_curvature
 
-__all__ = ["Articulated", "zeta_for_curvature"]
+__all__ = ["Articulated", "Train", "zeta_for_curvature"]
 
 
 def zeta_for_curvature(kappa: ArrayLike, l_front: float, l_rear: float) -> np.ndarray:
@@ -49,19 +54,27 @@ class Articulated(LayoutSpec):
     steering_panel = "articulation angle zeta (deg)"
 
     def check(self, problem) -> None:
-        """Both units must drive through differentials."""
+        """Every unit must drive through a differential, every joint be a servo."""
         super().check(problem)
         v = problem.vehicle
         for u in v.units:
             if v.unit(u).drive != "differential":
                 raise ValueError(f"{u}.drive must be 'differential' for optimal steering "
-                                 "of the articulated layout")
+                                 f"of the {self.name} layout")
+        if not v.structure.servo:
+            raise ValueError(f"the {self.name} layout steers by servo joints; "
+                             f"{v.layout!r} has none")
+
+    @staticmethod
+    def _joints(problem):
+        return problem.vehicle.structure.servo_joints
 
     def control_names(self, problem, input_names) -> tuple[str, ...]:
-        """The model inputs that are controls: the rate, freed biases, the freed speed."""
+        """The model inputs that are controls: the rates, freed biases, the freed speed."""
+        steer = {j.steer for j in self._joints(problem)}
         out = []
         for name in input_names:
-            if name == "steer_rate":
+            if name in steer:
                 out.append(name)
             elif bias_unit(name) and problem.free_bias:
                 out.append(name)
@@ -73,29 +86,47 @@ class Articulated(LayoutSpec):
         """Path and body states, zeta and its rate; the rate, biases and speed as controls."""
         pr = problem
         var = self.common_variables(pr, model)
-        var["zeta"] = Variable("zeta", "rad", -pr.zeta_max, pr.zeta_max, pr.zeta_max,
-                               "articulation angle")
-        var["zeta_rate"] = Variable("zeta_rate", "rad/s", scale=pr.rate_max,
-                                    description="articulation rate")
+        joints = self._joints(pr)
+        several = len(pr.vehicle.structure.joints) > 1
+        states: tuple[str, ...] = ("vx", "vy", "r")
+        for j in pr.vehicle.structure.joints:  # a free joint's angle: within zeta_max too
+            at = f" at {j.name}" if several else ""
+            what = "articulation" if j.servo else "hitch"
+            var[j.angle] = Variable(j.angle, "rad", -pr.zeta_max, pr.zeta_max, pr.zeta_max,
+                                    f"{what} angle{at}")
+            var[j.rate] = Variable(j.rate, "rad/s", scale=pr.rate_max,
+                                   description=f"{what} rate{at}")
+            states += (j.angle, j.rate)
+        steer = {j.steer: (f" at {j.name}" if several else "") for j in joints}
         controls = self.control_names(pr, model.input_names)
         for name in controls:
-            if name == "steer_rate":
+            if name in steer:
                 var[name] = Variable(name, "rad/s", -pr.rate_max, pr.rate_max, pr.rate_max,
-                                     "commanded articulation rate")
+                                     f"commanded articulation rate{steer[name]}")
             elif name == "speed":
                 lo, hi = pr.speed_bounds
                 var[name] = Variable(name, "m/s", lo, hi, pr.speed, "mean track speed")
             else:
                 var[name] = Variable(name, "-", -pr.bias_max, pr.bias_max, pr.bias_max,
                                      f"differential bias of the {bias_unit(name)} unit")
-        return self.assemble(pr, model, ("vx", "vy", "r", "zeta", "zeta_rate"), {}, controls,
-                             "steer_rate", var)
+        return self.assemble(pr, model, states, {}, controls, joints[0].steer, var)
 
     steering_torque_name = "the joint torque M"
 
     def steering_torque(self, get, par):
-        """The joint torque M of the steering actuator, N m."""
-        return get("joint_torque")
+        """The joint torque M of the (first) steering actuator, N m."""
+        return get(f"{self.structure.joints[0].name}_torque")
+
+    def steering_torques(self, get, par):
+        """Each servo joint's torque M, N m."""
+        return [get(f"{j.name}_torque") for j in self.structure.servo_joints]
+
+    @property
+    def structure(self):
+        """The structure the layout steers."""
+        from atvsteer.dynamics.structure import structure_of
+
+        return structure_of(self.vehicle_layout)
 
     def fixed_metrics(self, problem) -> dict:
         """With fixed biases each differential sets F2 - F1 = b G of its unit."""
@@ -126,15 +157,21 @@ class Articulated(LayoutSpec):
         pr, path = problem, problem.path
         lf, lr = self.pursuit_lengths(pr.vehicle)
         ufix = model.default_inputs(pr.speed, pr.vehicle)
-        i_rate = model.input_names.index("steer_rate")
+        joints = self._joints(pr)
+        rates = [(model.input_names.index(j.steer), j.angle) for j in joints]
 
         def policy(obs):
             kappa = pursuit_curvature(obs, path, lookahead)
             u = ufix.copy()
             zeta_d = float(zeta_for_curvature(kappa, lf, lr))
             zeta_d = float(np.clip(zeta_d, -pr.zeta_max, pr.zeta_max))
-            u[i_rate] = float(np.clip(controller.gain * (zeta_d - obs.state["zeta"]),
-                                      -pr.rate_max, pr.rate_max))
+            for i_rate, angle in rates:
+                u[i_rate] = float(np.clip(controller.gain * (zeta_d - obs.state[angle]),
+                                          -pr.rate_max, pr.rate_max))
+                # a joint behind the first follows the angle of the joint ahead of it
+                # (so the units behind fall in line; steering every joint towards the
+                # pursuit angle at once would multiply the loop's gain)
+                zeta_d = float(obs.state[angle])
             return u, u
 
         return policy, None
@@ -144,16 +181,31 @@ class Articulated(LayoutSpec):
         lf, lr = self.pursuit_lengths(problem.vehicle)
         zeta = np.clip(zeta_for_curvature(kappa, lf, lr), -problem.zeta_max, problem.zeta_max)
         rate = np.gradient(zeta, t) if len(t) > 1 else 0 * zeta
-        return ({"r": problem.speed * kappa, "zeta": zeta, "zeta_rate": rate},
-                {"steer_rate": np.clip(rate, -problem.rate_max, problem.rate_max)})
+        states, inputs = {"r": problem.speed * kappa}, {}
+        for j in self._joints(problem):  # every joint alike
+            states[j.angle], states[j.rate] = zeta, rate
+            inputs[j.steer] = np.clip(rate, -problem.rate_max, problem.rate_max)
+        return states, inputs
 
     def control_series(self):
         """The commanded articulation rate (deg/s); freed biases (%)."""
-        return [Series("u_steer_rate", lambda c: np.rad2deg(c["u_steer_rate"]),
-                       "commanded articulation rate (deg/s)"),
+        st = self.structure
+        several = len(st.servo_joints) > 1
+        return [*(Series(f"u_{j.steer}", lambda c, n=j.steer: np.rad2deg(c[f"u_{n}"]),
+                         f"commanded articulation rate{' at ' + j.name if several else ''} "
+                         "(deg/s)") for j in st.servo_joints),
                 *(Series(f"u_{b}", lambda c, b=b: 100 * c[f"u_{b}"], f"{b} (%)")
-                  for b in map(bias_input, ("front", "rear")))]
+                  for b in map(bias_input, st.units))]
 
     def steering_series(self):
-        """The articulation angle, deg."""
-        return Series("zeta", lambda c: np.rad2deg(c["zeta"]), "articulation angle (deg)", "zeta")
+        """The (first joint's) articulation angle, deg."""
+        a = self.structure.servo_joints[0].angle
+        return Series(a, lambda c: np.rad2deg(c[a]), "articulation angle (deg)", a)
+
+
+class Train(Articulated):
+    """The train of three units, steered at both joints (see the module docstring)."""
+
+    name = "train"
+    vehicle_layout = "train"
+    description = "articulation-rate steering at every joint, differentials in every unit"

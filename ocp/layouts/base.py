@@ -272,6 +272,13 @@ class LayoutSpec:
         """The torque that steers the vehicle, N m (``get``: an output, ``par``: a parameter)."""
         raise NotImplementedError
 
+    def steering_torques(self, get: Callable[[str], Any], par: Callable[[str], Any]) -> list:
+        """Every torque that steers the vehicle, N m (one per steering actuator).
+
+        The steering objective sums their squares. Default: :meth:`steering_torque` alone.
+        """
+        return [self.steering_torque(get, par)]
+
     #: What :meth:`steering_torque` is, in words: layouts whose steering torques are
     #: different quantities are not compared on the steering effort.
     steering_torque_name: str = ""
