@@ -50,7 +50,7 @@ import numpy as np
 
 from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.simulate import SimResult
-from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance
+from atvsteer.ocp.disturbance import Disturbance, noise_of
 from atvsteer.ocp.drive import Actuated, drive
 from atvsteer.ocp.path import Path
 from atvsteer.ocp.problem import Problem, open_loop_only
@@ -181,11 +181,13 @@ class MpcOptions:
 
 def vehicle_length(vehicle) -> float:
     """Length of the vehicle's track contacts, front of the front to back of the rear, m."""
-    L = vehicle.front.contact_length
-    if vehicle.joint is None:
-        return L
-    return (L / 2 + vehicle.hinge.front_to_joint + vehicle.hinge.joint_to_rear
-            + vehicle.unit("rear").contact_length / 2)
+    units = vehicle.units
+    if len(units) == 1:
+        return vehicle.unit(units[0]).contact_length
+    L = vehicle.unit(units[0]).contact_length / 2
+    for j in vehicle.joint_names:  # the joints' spans, front to rear (the same sums as before)
+        L = L + vehicle.joint_params(j).front_to_joint + vehicle.joint_params(j).joint_to_rear
+    return L + vehicle.unit(units[-1]).contact_length / 2
 
 
 def check_horizon(options: MpcOptions, path_length: float) -> None:
@@ -320,7 +322,8 @@ class Mpc:
         self.i_h = T.p_layout_index("h")
         self.h = self.horizon / o.intervals
         #: the states a measurement's noise reaches (MpcOptions.measurement_gain)
-        self.noisy = [k for k, n in enumerate(T.layout.states) if n in NOISE_KEYS]
+        reached = noise_of(problem.vehicle.structure)
+        self.noisy = [k for k, n in enumerate(T.layout.states) if n in reached]
         #: where an interval's stage points lie, as shares of its length
         self.loc = np.concatenate([(sub + T.c) / T.ms for sub in range(T.ms)])
         # bounds: node 0 and interval 0's stage points start where the vehicle is (the

@@ -51,19 +51,32 @@ def plot_track_offsets(runs: dict, ref, tolerance: float, plan_tolerance: float,
     return fig
 
 
+def _series(layout: str, control: str):
+    """The figure series of one of a layout's controls (values in the plotted unit, label).
+
+    As the layout declares it (:meth:`~ocp.layouts.LayoutSpec.control_series`).
+    """
+    from atvsteer.ocp.layouts import get_layout
+
+    return next(ser for ser in get_layout(layout).control_series()
+                if ser.column == f"u_{control}")
+
+
 def plot_track_controls(runs: dict, ref, title: str = "", ax=None):
-    """The steering control of each strategy against arc length, over the profile's."""
+    """The steering control of each strategy against arc length, over the profile's.
+
+    The control the tracking feedback acts on (``ref.steer``), in the layout's unit.
+    """
     fig, ax = subplots(figsize=(8, 3.8), ax=ax)
-    j = ref.controls.index(ref.steer)
-    deg = ref.steer == "steer_rate"
-    f = 180 / np.pi if deg else 1.0
-    ax.step(ref.s[:-1], ref.U[:, j] * f, where="post", color="0.3", lw=0.9,
+    ser = _series(ref.layout, ref.steer)
+    planned = {f"u_{c}": ref.U[:, k] for k, c in enumerate(ref.controls)}
+    ax.step(ref.s[:-1], ser.values(planned), where="post", color="0.3", lw=0.9,
             label="optimal profile")
     for name, run in runs.items():
-        ax.plot(run["s_path"], run[f"u_{ref.steer}"] * f, lw=1.1, label=LABELS[name],
+        ax.plot(run["s_path"], ser.values(run.columns), lw=1.1, label=LABELS[name],
                 **_STYLE[name])
     ax.set_xlabel("arc length s (m)")
-    ax.set_ylabel("steer_rate (deg/s)" if deg else "dv_rate (m/s^2)")
+    ax.set_ylabel(ser.label)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(title or "Steering control")
@@ -162,13 +175,23 @@ def plot_mpc(result, tolerance: float, margin: float, patches=(), title: str = "
     a.legend(fontsize=7, ncol=2, loc="lower left")
     a.grid(True, alpha=0.3)
     a.set_title(title or "Model-predictive steering")
-    steer = next(c for c in ("steer_rate", "dv_rate") if f"u_{c}" in run.columns)
-    f = 180 / np.pi if steer == "steer_rate" else 1.0
+    from atvsteer.ocp.layouts import get_layout
+
     b = axes[1]
-    b.step(opt["s"], opt[f"u_{steer}"] * f, where="post", color="0.3", lw=0.9,
-           label="nominal optimum")
-    b.plot(run["s_path"], run[f"u_{steer}"] * f, lw=1.1, label="MPC", **_STYLE["mpc"])
-    b.set_ylabel("steer_rate (deg/s)" if f != 1.0 else "dv_rate (m/s^2)")
+    spec = get_layout(opt.summary["layout"])  # every steering control the MPC moves
+    first, *rest = [ser for ser in spec.control_series() if ser.column in run.columns
+                    and ser.column[2:] in opt.summary["controls"]]
+    unit = first.label.rsplit(" (", 1)[-1]  # the others of the same unit: every joint's
+    drawn = [first, *(ser for ser in rest if ser.label.endswith(f" ({unit}"))]
+    for k, ser in enumerate(drawn):
+        what = ser.label.rsplit(" (", 1)[0]  # "... at joint2": the joint's name
+        tag = f" ({what.rsplit(' at ', 1)[-1]})" if len(drawn) > 1 else ""
+        ls = ("-", "--", ":", "-.")[k % 4]
+        b.step(opt["s"], ser.values(opt.columns), where="post", color="0.3", lw=0.9, ls=ls,
+               label="nominal optimum" + tag)
+        b.plot(run["s_path"], ser.values(run.columns), lw=1.1, label="MPC" + tag,
+               **{**_STYLE["mpc"], "ls": ls})
+    b.set_ylabel(first.label if len(drawn) == 1 else f"{spec.controls_label} ({unit}")
     b.legend(fontsize=7)
     b.grid(True, alpha=0.3)
     c = axes[2]

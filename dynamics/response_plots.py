@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from .linear import steering_input
 from .plots import subplots
 from .steering import steering_of
 from .structure import structure_of
@@ -22,7 +23,12 @@ __all__ = ["plot_pole_map", "plot_bode", "plot_step", "plot_gains", "plot_layout
 
 _LABEL = {"yaw_rate_front": "yaw rate", "ay_front": "lateral acceleration",
           "e_y": "lateral offset"}
-_UNIT_IN = {"zeta": "rad", "dv": "m/s"}
+
+
+def _unit_in(sweep) -> str:
+    """The unit of the steering a sweep's responses are per (rad of articulation, m/s)."""
+    return steering_of(sweep.layout).gain_unit.removeprefix("per ")
+
 _UNIT_OUT = {"yaw_rate_front": "1/s", "ay_front": "m/s^2", "e_y": "m"}
 
 
@@ -99,7 +105,7 @@ def plot_bode(sweep, output: str = "yaw_rate_front", steer: float | None = None,
         am.semilogx(b["omega"], 20 * np.log10(np.maximum(b[output]["mag"], 1e-300)),
                     color=f"C{k % 10}", label=f"{p.op.speed:g} m/s")
         ap.semilogx(b["omega"], b[output]["phase_deg"], color=f"C{k % 10}")
-    unit_in = _UNIT_IN[sweep.steering]
+    unit_in = _unit_in(sweep)
     am.set_ylabel(f"Magnitude (dB re 1 {_UNIT_OUT.get(output, '')} per {unit_in})")
     ap.set_ylabel("Phase (deg)")
     ap.set_xlabel("Frequency (rad/s)")
@@ -137,7 +143,8 @@ def plot_step(sweep, outputs=("yaw_rate_front", "ay_front", "e_y"), limit: int =
     axes[-1].set_xlabel("Time (s)")
     if pts:
         axes[0].legend(fontsize=7)
-        unit = "steer_rate (rad/s)" if structure_of(sweep.layout).servo else "dv (m/s)"
+        unit = f"{steering_input(sweep.layout)} (" + (
+            "rad/s" if structure_of(sweep.layout).servo else "m/s") + ")"
         axes[0].set_title(title or f"Step of {unit}: change from the steady motion",
                           fontsize=10)
     return fig
@@ -163,12 +170,12 @@ def plot_gains(sweep, title: str = "", against: str = "speed", ax=None):
                      label=lab)
         axes[1].plot(xs, [p.row["least_damping"] for p in sel], "o-", color=f"C{k % 10}")
         axes[2].plot(xs, [p.row["max_real_pole_1_s"] for p in sel], "o-", color=f"C{k % 10}")
-    axes[0].set_ylabel(f"yaw-rate gain\n(1/s per {_UNIT_IN[sweep.steering]})")
+    axes[0].set_ylabel(f"yaw-rate gain\n(1/s per {_unit_in(sweep)})")
     axes[1].set_ylabel("least damping ratio\n(complex poles)")
     axes[2].set_ylabel("largest real part\nof a pole (1/s)")
     axes[2].axhline(0, color="0.3", lw=0.8)
     axes[2].set_xlabel("Mean track speed V0 (m/s)" if by_speed else (
-        "Steady articulation angle zeta (deg)" if structure_of(sweep.layout).servo
+        f"Steady articulation angle {sweep.steering} (deg)" if structure_of(sweep.layout).servo
         else "Steady track speed ratio eps"))
     for a in axes:
         a.grid(True, alpha=0.3)
@@ -192,7 +199,7 @@ def plot_layout_gains(sweeps: dict, title: str = "", ax=None):
     for k, (name, sw) in enumerate(sweeps.items()):
         sel = sorted((p for p in _solved(sw) if p.op.kappa == 0), key=lambda p: p.op.speed)
         V = [p.op.speed for p in sel]
-        unit = _UNIT_IN[sw.steering]
+        unit = _unit_in(sw)
         axes[0].semilogy(V, [p.row["ay_front_gain"] for p in sel], "o-", color=f"C{k}",
                          label=f"{name} (per {unit} of {sw.steering})")
         axes[1].plot(V, [p.row["max_real_pole_1_s"] for p in sel], "o-", color=f"C{k}")

@@ -40,6 +40,7 @@ from .solver import RESIM_LIMIT, OcpResult, solve
 from .transcription import MultipleShooting
 
 __all__ = ["Comparison", "compare", "METRICS", "SOIL_METRICS", "metrics_for", "VARIANTS",
+           "ALL_VARIANTS",
            "steady_reach", "SteadyReach", "CLAIMED_WINNER", "SINGLE_UNIT"]
 
 #: The layout the paper concludes is best (Watanabe & Kitano 1986: the articulated
@@ -71,6 +72,11 @@ def _variants() -> dict[str, tuple[str, str | None]]:
 #: default first): articulated, single, coupled_free, coupled_differential,
 #: coupled_tracks.
 VARIANTS = _variants()
+
+#: Every variant a comparison may list: the paper's (:data:`VARIANTS`, the default) and
+#: each other registered structure without a free joint under its own name (``train``).
+ALL_VARIANTS = {**VARIANTS, **{n: (n, None) for n, st in STRUCTURES.items()
+                               if not st.paper and not st.free}}
 
 #: Metrics of a row (all per unit weight or dimensionless) -> (description, better).
 METRICS = {

@@ -17,7 +17,10 @@ never on the controller's model:
   rad; ``vx``, ``vy``, m/s; ``r``, ``zeta_rate``, rad/s; ``zeta``, rad), drawn anew in
   every control period from ``numpy.random.default_rng(seed)`` in that order, so a seed
   always gives the same run. An error on ``e_y`` moves the measured position normal to
-  the path, one on ``e_psi`` turns the measured heading.
+  the path, one on ``e_psi`` turns the measured heading. ``zeta`` and ``zeta_rate``
+  are the errors of every joint's angle and rate sensor (a train's ``zeta2``, ...:
+  one independent draw per joint, front to rear, angle before rate); a vehicle without
+  a joint refuses them (they would act on nothing).
 
 Parameter mismatch between the plan model and the plant (mass, CG height, yaw inertia)
 is the *truth* vehicle of :func:`closedloop.tracking.track`, not a disturbance.
@@ -38,10 +41,32 @@ if TYPE_CHECKING:
     from atvsteer.dynamics.model import Model
     from atvsteer.dynamics.params import Vehicle
 
-__all__ = ["Patch", "Disturbance", "NOISE_KEYS"]
+__all__ = ["Patch", "Disturbance", "NOISE_KEYS", "noise_of"]
 
-#: The measured quantities that can carry noise, in the order their errors are drawn.
+#: The measured quantities that can carry noise, in the order their errors are drawn
+#: (``zeta``, ``zeta_rate``: each joint's angle and rate, :func:`noise_of`).
 NOISE_KEYS = ("e_y", "e_psi", "vx", "vy", "r", "zeta", "zeta_rate")
+
+#: The noise keys of the front unit's states: the state they act on is named alike.
+_BODY_NOISE = ("vx", "vy", "r")
+
+
+def noise_of(structure) -> dict[str, str]:
+    """State -> the noise key that reaches it, for a vehicle of ``structure``.
+
+    In the order the errors are drawn: the path errors ``e_y`` and ``e_psi`` (which act
+    on the measured pose), ``vx``, ``vy``, ``r``, then each joint's angle (``zeta``) and
+    rate (``zeta_rate``), front to rear.
+
+    Parameters
+    ----------
+    structure : dynamics.structure.Structure
+        The vehicle's units and joints.
+    """
+    out = {n: n for n in ("e_y", "e_psi", *_BODY_NOISE)}
+    for j in structure.joints:
+        out[j.angle], out[j.rate] = "zeta", "zeta_rate"
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,6 +154,8 @@ class Plant:
         self.i_speed = [k for k, n in enumerate(model.input_names) if n in TRACK_SPEED_INPUTS]
         self.rng = np.random.default_rng(dist.seed)
         self.names = model.state_names
+        #: state -> its noise key, in the order the errors are drawn
+        self.noisy = noise_of(vehicle.structure)
 
     def _patch(self, s: float):
         for k, q in enumerate(self.dist.patches):
@@ -156,14 +183,16 @@ class Plant:
         noise = self.dist.noise
         if not any(noise.values()):
             return x, e_y, e_psi
-        err = {k: float(self.rng.normal(0.0, noise[k])) if noise.get(k) else 0.0
-               for k in NOISE_KEYS}
+        def draw(key):
+            return float(self.rng.normal(0.0, noise[key])) if noise.get(key) else 0.0
+
+        err = {n: draw(key) for n, key in self.noisy.items()}
         x = np.array(x, float)
         ix = {n: k for k, n in enumerate(self.names)}
         x[ix["X"]] -= math.sin(heading) * err["e_y"]
         x[ix["Y"]] += math.cos(heading) * err["e_y"]
         x[ix["theta"]] += err["e_psi"]
-        for n in ("vx", "vy", "r", "zeta", "zeta_rate"):
+        for n in self.noisy:
             if n in ix:
                 x[ix[n]] += err[n]
         return x, e_y + err["e_y"], e_psi + err["e_psi"]

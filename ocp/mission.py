@@ -240,6 +240,11 @@ class Mission:
                         _rated(t.problem) for t in self.tasks):
                     raise MissionError(f"design.{dv.key}: sizes the articulation servo's "
                                        "rate; no task's layout steers by it")
+                own = next(((t.name, j) for t in self.tasks for j, b in
+                            t.problem.joint_bounds.items() if "rate_max" in b), None)
+                if dv.key == "steering.rate_max" and own is not None:
+                    raise MissionError(f"tasks.{own[0]}: ocp.joints.{own[1]}.rate_max: the "
+                                       f"rate is sized by design.{dv.key}; remove one")
             elif not any(dv.key in task_keys(t, self.design) for t in self.tasks):
                 why = self._why_not(dv.key)
                 raise MissionError(f"design.{dv.key}: no task's vehicle has it ({why})")

@@ -123,9 +123,15 @@ class Problem:
     tolerance : float
         Corridor half-width for the front CG, m.
     zeta_max : float
-        Articulation angle bound, rad.
+        Articulation angle bound, rad (every joint's, unless ``joint_bounds`` gives one
+        its own).
     rate_max : float
-        Commanded articulation rate bound, rad/s.
+        Commanded articulation rate bound, rad/s (every servo joint's, likewise).
+    joint_bounds : dict
+        Joint name (``joint``, ``joint2``, ...) -> its own bounds: ``zeta_max`` (rad)
+        and, for a servo joint, ``rate_max`` (rad/s); a joint not listed, or a bound not
+        given, takes ``zeta_max`` and ``rate_max`` (:meth:`angle_max`,
+        :meth:`rate_bound`).
     free_bias : bool
         Whether the differential biases are controls (else fixed at the units' bias).
     bias_max : float
@@ -180,6 +186,7 @@ class Problem:
     tolerance: float = 0.1
     zeta_max: float = math.radians(45.0)
     rate_max: float = math.radians(10.0)
+    joint_bounds: dict = dataclasses.field(default_factory=dict)
     free_bias: bool = False
     bias_max: float = 0.2
     free_speed: bool = False
@@ -232,6 +239,16 @@ class Problem:
         if not (self.tolerance > 0 and self.zeta_max > 0 and self.rate_max > 0
                 and self.speed > 0):
             raise ValueError("tolerance, zeta_max, rate_max and speed must be > 0")
+        for name, bounds in self.joint_bounds.items():
+            joint = v.structure.joint(name)  # raises for a joint the vehicle has not
+            allowed = ("zeta_max", "rate_max") if joint.servo else ("zeta_max",)
+            for key, val in bounds.items():
+                if key not in allowed:
+                    raise ValueError(f"joint_bounds.{name}.{key}: allowed for the "
+                                     f"{joint.kind} joint {name!r} are {', '.join(allowed)}")
+                if not (isinstance(val, (int, float)) and 0 < val <= math.pi / 2):
+                    raise ValueError(f"joint_bounds.{name}.{key} = {val!r} must lie in "
+                                     "(0, pi/2]")
         if self.terminal not in TERMINALS:
             raise ValueError(f"terminal = {self.terminal!r}: allowed are {', '.join(TERMINALS)}")
         lo, hi = self.speed_bounds
@@ -249,13 +266,25 @@ class Problem:
         """The name of the problem's layout."""
         return self.spec.name
 
+    def angle_max(self, joint: str) -> float:
+        """The angle bound of the joint named ``joint``, rad (its own, else ``zeta_max``)."""
+        return self.joint_bounds.get(joint, {}).get("zeta_max", self.zeta_max)
+
+    def rate_bound(self, joint: str) -> float:
+        """The commanded rate bound of the servo joint ``joint``, rad/s (else ``rate_max``)."""
+        return self.joint_bounds.get(joint, {}).get("rate_max", self.rate_max)
+
     @property
     def zeta_reach(self) -> float:
-        """Largest articulation angle the problem may use, rad: its bound and the joint stop."""
+        """Largest articulation angle the problem may use, rad: its bound and the joint stop.
+
+        Of the first joint (the one whose angle sets the turning radius).
+        """
         joint = self.vehicle.joint
         if joint is None:
             raise ValueError(f"{self.layout_name}: the layout has no articulation joint")
-        return min(self.zeta_max, joint.articulation_limit)
+        first = self.vehicle.structure.joints[0].name
+        return min(self.angle_max(first), joint.articulation_limit)
 
     @property
     def dv_max(self) -> float:
@@ -278,7 +307,14 @@ class Problem:
 
 
 #: The defaults of the layout options (to tell an option that was set).
-_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Problem) if f.name in LAYOUT_OPTIONS}
+def _default(field: dataclasses.Field):
+    """A field's default value (made by its factory where it has one)."""
+    if field.default_factory is not dataclasses.MISSING:
+        return field.default_factory()
+    return field.default
+
+
+_DEFAULTS = {f.name: _default(f) for f in dataclasses.fields(Problem) if f.name in LAYOUT_OPTIONS}
 
 
 def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
@@ -299,17 +335,17 @@ def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
             raise ValueError("design.drivetrain.torque_split needs drivetrain.inter_unit = "
                              "'split'")
         return "param", "vehicle.torque_split"
-    numeric = {"front": ("contact_length", "tread", "mass", "cg_height", "yaw_inertia",
-                         "internal_friction"),
-               "joint": ("front_to_joint", "joint_to_rear", "height", "servo_time_constant"),
-               "terrain": vehicle.terrain.used_keys}
-    numeric["rear"] = numeric["front"]
-    if section in numeric and leaf in numeric[section] and (
-            section != "rear" or "rear" in vehicle.units) and (
-            section != "joint" or vehicle.joint is not None):
+    unit_keys = ("contact_length", "tread", "mass", "cg_height", "yaw_inertia",
+                 "internal_friction")
+    joint_keys = ("front_to_joint", "joint_to_rear", "height", "servo_time_constant")
+    numeric = {"terrain": vehicle.terrain.used_keys,
+               **dict.fromkeys(vehicle.units, unit_keys),
+               **dict.fromkeys(vehicle.joint_names, joint_keys)}
+    if section in numeric and leaf in numeric[section]:
         return "param", key
+    tables = ", ".join(f"[{t}]" for t in (*vehicle.units, *vehicle.joint_names, "terrain"))
     raise ValueError(f"design.{key}: not a design variable (biases, drivetrain.torque_split, "
-                     "numeric keys of [front], [rear], [joint], [terrain])")
+                     f"numeric keys of {tables})")
 
 
 def ground_patches(vehicle: Vehicle, patches: Sequence[Patch]) -> tuple[Patch, ...]:

@@ -56,7 +56,7 @@ def sample_problems(job, samples: int, seed: int) -> list:
 
     mc = MonteCarlo(dict(job.robustness.vary), samples, seed)
     out = []
-    for pt in mc.points(_nominal(job.scenario)):
+    for pt in mc.points(_nominal(job.scenario), job.scenario.vehicle.units):
         scen = apply_point(job.data, pt)
         for k in ("track", "robustness", "mpc", "disturbance"):
             scen.pop(k, None)

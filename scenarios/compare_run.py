@@ -15,7 +15,8 @@ objective = "slip"
 intervals = 60
 [compare]
 layouts = ["articulated", "single", "coupled_free", "coupled_differential",
-           "coupled_tracks"]          # the default: all of them
+           "coupled_tracks"]          # the default: all of the paper's
+equal_weight = false                  # true: every vehicle as heavy as the longest one
 ```
 
 Each entry of ``layouts`` (see :data:`ocp.compare.VARIANTS`) becomes one scenario of
@@ -23,7 +24,14 @@ that layout (a coupled entry sets the rear unit's drive). ``[front]``, ``[terrai
 ``[smoothing]`` apply to every layout, ``[rear]`` and ``[joint]`` to the two-unit ones;
 keys of ``[ocp]`` that belong to one kind of steering apply where they mean something
 (``zeta_max``, ``rate_max`` articulated; ``eps_max``, ``eps_rate_max`` skid steering;
-``hitch_max`` coupled).
+``hitch_max`` coupled). ``layouts`` may also name a chain of more units (``train``), whose
+``[middle]`` and ``[joint2]`` tables apply to it alone.
+
+``equal_weight = true`` compares vehicles of the same total weight (and so the same
+payload): the listed vehicle with the most units keeps its units' masses, and every other
+vehicle's total mass is made the same, shared equally among its units (their yaw
+inertias by the rule of docs/model.md section 8 unless given; dimensions unchanged: an
+assumption, a heavier unit of the same size).
 """
 
 from __future__ import annotations
@@ -39,7 +47,15 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from atvsteer.dynamics.io import write_rows
 from atvsteer.dynamics.params import UNITS
-from atvsteer.ocp.compare import CLAIMED_WINNER, METRICS, SOIL_METRICS, VARIANTS, Comparison
+from atvsteer.dynamics.structure import STRUCTURES
+from atvsteer.ocp.compare import (
+    ALL_VARIANTS,
+    CLAIMED_WINNER,
+    METRICS,
+    SOIL_METRICS,
+    VARIANTS,
+    Comparison,
+)
 
 from .errors import ScenarioError, clean_loc, short_repr
 from .loader import parse_scenario, read_toml, refuse_unread
@@ -60,11 +76,16 @@ SOIL_COMPARE_COLUMNS = COMPARE_COLUMNS[:-2] + tuple(SOIL_METRICS) + COMPARE_COLU
 
 
 class CompareSpec(BaseModel):
-    """``[compare]``: the layouts to compare (names of :data:`ocp.compare.VARIANTS`)."""
+    """``[compare]``: the layouts to compare and whether every vehicle weighs the same.
+
+    ``layouts`` are names of :data:`ocp.compare.ALL_VARIANTS`; ``equal_weight``: see the
+    module docstring.
+    """
 
     model_config = ConfigDict(extra="forbid")
-    layouts: Annotated[list[Literal[tuple(VARIANTS)]],  # type: ignore[valid-type]
+    layouts: Annotated[list[Literal[tuple(ALL_VARIANTS)]],  # type: ignore[valid-type]
                        Field(min_length=1)] = list(VARIANTS)
+    equal_weight: Annotated[bool, pydantic.Strict()] = False
 
 
 def load_comparison(path, scenarios: dict | None = None, tables: dict | None = None):
@@ -91,7 +112,8 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
         e = err.errors()[0]
         key = ".".join(["compare", *clean_loc(e["loc"])])
         if e["type"] == "extra_forbidden":
-            raise ScenarioError(f"{src}: {key}: unknown key (allowed: layouts)") from None
+            raise ScenarioError(f"{src}: {key}: unknown key (allowed: layouts, "
+                                "equal_weight)") from None
         raise ScenarioError(f"{src}: {key}: {e['msg']}, got {short_repr(e.get('input'))}"
                             ) from None
     if len(set(spec.layouts)) != len(spec.layouts):
@@ -107,13 +129,37 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
         raise ScenarioError(f"{src}: rear.drive: set by [compare] layouts (coupled_free, "
                             "coupled_differential, coupled_tracks)")
     problems, tr, os_ = {}, None, None
+    chains = {n: STRUCTURES[ALL_VARIANTS[n][0]] for n in spec.layouts}
+    longest = max(chains.values(), key=lambda st: len(st.units))
+    own = {sec for st in chains.values() if not st.paper
+           for sec in (*st.units, *(j.name for j in st.joints))} - {"front", "rear", "joint"}
+    target = None
+    if spec.equal_weight:
+        for name, st in chains.items():
+            for u in st.units:
+                if st is not longest and "mass" in data.get(u, {}):
+                    raise ScenarioError(f"{src}: {u}.mass: set by compare.equal_weight for "
+                                        f"{name} (its units share the weight of "
+                                        f"{longest.name}); remove one of them")
+        ref = copy.deepcopy(data)
+        ref["layout"] = longest.name
+        for section in own - {*longest.units, *(j.name for j in longest.joints)}:
+            ref.pop(section, None)
+        target = sum(parse_scenario(_alone(ref, longest), src).vehicle.unit(u).mass
+                     for u in longest.units)
     for name in spec.layouts:
-        layout, drive = VARIANTS[name]
+        layout, drive = ALL_VARIANTS[name]
+        st = chains[name]
         d = copy.deepcopy(data)
         d["layout"] = layout
         for section in set(UNIT_SECTIONS) - set(UNITS[layout]):
             d.pop(section, None)  # [rear] and [joint] go with the rear unit
             d.pop("joint", None)
+        for section in own - {*st.units, *(j.name for j in st.joints)}:
+            d.pop(section, None)  # a train's [middle] and [joint2] go with it
+        if target is not None and st is not longest:
+            for u in st.units:
+                d.setdefault(u, {})["mass"] = target / len(st.units)
         if drive is not None:
             d.setdefault("rear", {})["drive"] = drive
         ocp = d.setdefault("ocp", {})
@@ -126,6 +172,12 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
         if scenarios is not None:
             scenarios[name] = d
     return problems, tr, os_
+
+
+def _alone(data: dict, st) -> dict:
+    """``data`` with only the unit and joint tables of structure ``st`` (and the rest)."""
+    drop = {"rear", "joint"} - {*st.units, *(j.name for j in st.joints)}
+    return {k: v for k, v in data.items() if k not in drop}
 
 
 @dataclasses.dataclass
@@ -214,6 +266,23 @@ def write_comparison(out, run: CompareRun, title: str) -> str:
     return table
 
 
+def _weights(problems) -> list[str]:
+    """A line on the vehicles' total weights and their units' masses.
+
+    Where a vehicle has more than two units (a train) or vehicles of different numbers of
+    units weigh the same (``equal_weight``); nothing otherwise (the paper's comparisons,
+    whose single unit is the articulated vehicle's front unit).
+    """
+    w = {n: pr.vehicle.total_weight for n, pr in problems.items()}
+    counts = {len(pr.vehicle.units) for pr in problems.values()}
+    if max(counts) <= 2 and not (len(set(w.values())) == 1 and len(counts) > 1):
+        return []
+    parts = [f"{n} {w[n] / 1e3:.4g} kN (units of "
+             + " + ".join(f"{pr.vehicle.unit(u).mass:.5g}" for u in pr.vehicle.units)
+             + " kg)" for n, pr in problems.items()]
+    return ["Total weight G of each vehicle: " + "; ".join(parts) + ".", ""]
+
+
 def _markdown(comparison, problems, title) -> str:
     pr = next(iter(problems.values()))
     metrics = comparison.metrics
@@ -226,6 +295,7 @@ def _markdown(comparison, problems, title) -> str:
          "baseline controller (pure pursuit). Metrics per unit weight (G the vehicle's "
          "total weight, L the front unit's contact length); a row that is not `ok`, or "
          "that left the corridor, wins nothing.", "",
+         *_weights(problems),
          md_row(head),
          "|" + "---|" * len(head)]
     for r in comparison.rows:

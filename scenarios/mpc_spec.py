@@ -95,6 +95,9 @@ def load_disturbance(s: Scenario, data: dict, nominal, path_length: float
         if k not in NOISE_KEYS:
             raise ScenarioError(f"{src}: disturbance.noise.{k}: allowed are "
                                 f"{', '.join(NOISE_KEYS)}")
+        if k in ("zeta", "zeta_rate") and not s.vehicle.joint_names:
+            raise ScenarioError(f"{src}: disturbance.noise.{k}: the {s.vehicle.layout} "
+                                "vehicle has no joint to measure")
     patches = []
     for i, raw in enumerate(spec.patches):
         where = f"{src}: disturbance.patches[{i}]"

@@ -24,7 +24,9 @@ the vehicle cannot turn, or one tighter than the corridor, is refused before any
 
 ``[ocp]``: ``objective`` (a term name or a table of weights, terms ``slip``,
 ``torque``, ``steering``, ``time``), ``tolerance`` (m; default 0.1 full size, 0.02
-scale model), ``zeta_max`` (deg, 45), ``rate_max`` (deg/s, 10), ``free_bias``
+scale model), ``zeta_max`` (deg, 45), ``rate_max`` (deg/s, 10) (every joint's; a
+table ``[ocp.joints.<joint>]`` with ``zeta_max`` and, on a servo joint, ``rate_max``
+gives one joint of a train its own), ``free_bias``
 (false), ``bias_max`` (0.2), ``free_speed`` (false), ``speed_min``/``speed_max``
 (m/s, default 0.5 and 1.5 times ``speed``), ``regularization`` (1e-3), ``intervals``
 (N, 100), ``substeps`` (Radau steps per interval, 1), ``solver`` ("ipopt" or
@@ -135,6 +137,16 @@ _REQUIRED = {"straight": ("length",), "arc": ("radius", "angle"), "turn90": ("ra
 _DEFAULT: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(Problem)}
 
 
+class _JointBounds(BaseModel):
+    """``[ocp.joints.<joint>]``: one joint's own bounds (deg, deg/s)."""
+
+    model_config = _F
+    zeta_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] | None = \
+        None
+    rate_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] | None = \
+        None
+
+
 class OcpSpec(BaseModel):
     """``[ocp]`` of a scenario (see the module docstring)."""
 
@@ -147,6 +159,7 @@ class OcpSpec(BaseModel):
         round(math.degrees(_DEFAULT["zeta_max"]), 9)
     rate_max: Annotated[float, Strict(), Field(gt=0, le=90.0, allow_inf_nan=False)] = \
         round(math.degrees(_DEFAULT["rate_max"]), 9)
+    joints: dict[str, _JointBounds] = {}
     free_bias: bool = False
     bias_max: Annotated[float, Strict(), Field(gt=0, lt=1)] = _DEFAULT["bias_max"]
     free_speed: bool = False
@@ -179,6 +192,7 @@ class OcpSpec(BaseModel):
 #: The ``[ocp]`` keys of each layout option of :class:`ocp.problem.Problem` (the layouts
 #: declare which options they take: :attr:`ocp.layouts.LayoutSpec.options`).
 OPTION_KEYS = {"zeta_max": ("zeta_max",), "rate_max": ("rate_max",),
+               "joint_bounds": ("joints",),
                "free_bias": ("free_bias",), "bias_max": ("bias_max",),
                "free_speed": ("free_speed",), "speed_bounds": ("speed_min", "speed_max"),
                "eps_max": ("eps_max",), "eps_rate_max": ("eps_rate_max",),
@@ -199,6 +213,8 @@ def foreign_keys(layout: str, table: dict) -> list[str]:
 def _layout_options(os_: OcpSpec, layout: str, speed: float) -> dict:
     """The Problem options of ``layout`` from the table (SI units)."""
     values = {"zeta_max": math.radians(os_.zeta_max), "rate_max": math.radians(os_.rate_max),
+              "joint_bounds": {name: {k: math.radians(v) for k, v in b.model_dump().items()
+                                      if v is not None} for name, b in os_.joints.items()},
               "free_bias": os_.free_bias, "bias_max": os_.bias_max,
               "free_speed": os_.free_speed,
               "speed_bounds": (os_.speed_min or 0.5 * speed, os_.speed_max or 1.5 * speed),
@@ -335,6 +351,8 @@ def problem_from_scenario(s: Scenario, check: bool = True):
         if key in own and getattr(os_, key) > lim:
             raise ScenarioError(f"{src}: ocp.{key} = {getattr(os_, key):g} deg is {what} "
                                 f"(joint.articulation_limit = {lim:.4g} deg)")
+    if "joint_bounds" in own:
+        _check_joint_bounds(s, os_, src)
     tol = os_.tolerance if os_.tolerance is not None else (
         0.02 if s.doc.preset == "scale_model" else 0.1)
     ground = tuple(patch_from_table(raw, f"{src}: ocp.patches[{i}]")
@@ -358,6 +376,27 @@ def problem_from_scenario(s: Scenario, check: bool = True):
     except PathReachError as err:
         raise ScenarioError(f"{src}: path: {err}") from None
     return pr, MultipleShooting(os_.intervals, os_.substeps), solve_options(os_)
+
+
+def _check_joint_bounds(s: Scenario, os_: OcpSpec, src: str) -> None:
+    """``[ocp.joints.<joint>]``: a joint of the vehicle, its keys its kind's, within its stop."""
+    structure = s.vehicle.structure
+    names = [j.name for j in structure.joints]
+    for name, b in os_.joints.items():
+        if name not in names:
+            raise ScenarioError(f"{src}: ocp.joints.{name}: the {s.vehicle.layout} vehicle "
+                                f"has no such joint (it has {', '.join(names) or 'none'})")
+        if not b.model_fields_set:
+            raise ScenarioError(f"{src}: ocp.joints.{name}: give zeta_max or rate_max")
+        joint = structure.joint(name)
+        if b.rate_max is not None and not joint.servo:
+            raise ScenarioError(f"{src}: ocp.joints.{name}.rate_max: {name} is a free joint "
+                                "(a tow pin): no rate to command")
+        lim = math.degrees(s.vehicle.joint_params(name).articulation_limit)
+        if b.zeta_max is not None and b.zeta_max > lim:
+            raise ScenarioError(f"{src}: ocp.joints.{name}.zeta_max = {b.zeta_max:g} deg is "
+                                f"beyond the joint stop ({name}.articulation_limit = "
+                                f"{lim:.4g} deg)")
 
 
 def refuse_ground(problem: Problem, src: str) -> None:

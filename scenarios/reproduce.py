@@ -103,7 +103,7 @@ class Section:
 SECTIONS = (Section("paper", ""), Section("ocp", "ocp"), Section("compare", "compare"),
             Section("studies", "studies"), Section("response", "response"),
             Section("tracking", "tracking"), Section("closedloop", "closedloop"),
-            Section("soil", "soil"), Section("mission", "mission"))
+            Section("soil", "soil"), Section("mission", "mission"), Section("trains", "trains"))
 
 
 def section_names() -> tuple[str, ...]:
@@ -165,6 +165,10 @@ def jobs_of(section: str, quick: bool = False) -> list[Job]:
         names = list(paper.OCP_CASES)
     elif section == "compare":
         names = list(paper.COMPARE_CASES)
+    elif section == "trains":
+        from . import train
+
+        names = list(train.CASES)
     elif section == "studies":
         names = [*paper.STUDY_CASES, paper.CODESIGN_CASE]
     elif section == "response":
@@ -183,63 +187,65 @@ def jobs_of(section: str, quick: bool = False) -> list[Job]:
 #: measures them): the order the pool takes them in and the time left. A job missing
 #: here counts 10 s.
 COSTS: dict[str, float] = {
-    "soil/compare/soil_tight_turn/snow": 239.7,
-    "closedloop/robust/plan": 168.1,
-    "compare/compare_turn90": 149.5,
-    "mission/design": 142.0,
-    "closedloop/robust/trade/1": 92.8,
-    "closedloop/robust/check": 81.3,
-    "closedloop/closedloop_turn90/samples/1": 60.9,
-    "closedloop/robust/trade/3": 60.5,
-    "closedloop/closedloop_turn90/samples/0": 56.9,
-    "compare/compare_uturn": 56.7,
-    "closedloop/robust/trade/0": 50.8,
-    "tracking/track_lane_change/samples/0": 50.5,
-    "tracking/track_lane_change/samples/3": 50.1,
-    "studies/study_split_bias": 48.6,
-    "closedloop/closedloop_lane_change/samples/1": 47.1,
-    "tracking/track_lane_change/samples/1": 46.7,
-    "tracking/track_lane_change/samples/2": 45.5,
-    "closedloop/closedloop_lane_change/samples/0": 43.1,
-    "closedloop/robust/trade/2": 42.0,
-    "paper/sensitivity": 41.3,
-    "soil/study_split_bias_snow": 40.0,
-    "mission/study": 37.1,
-    "soil/compare/soil_lane_change/dry_sand": 24.4,
-    "ocp/ocp_turn90_slip": 23.7,
-    "response/layouts": 22.6,
-    "soil/steady": 16.0,
-    "studies/study_joint_position": 13.4,
-    "studies/codesign_split_bias": 13.2,
-    "soil/compare/soil_tight_turn/clayey_soil": 11.2,
-    "soil/compare/soil_tight_turn/dry_sand": 10.1,
-    "soil/compare/soil_lane_change/clayey_soil": 10.0,
-    "ocp/ocp_uturn_slip": 9.5,
-    "ocp/ocp_lane_change_ice": 9.1,
-    "soil/mobility/full_size/snow": 8.8,
-    "ocp/ocp_lane_change_torque": 8.8,
-    "ocp/ocp_turn90_torque": 8.7,
-    "soil/compare/soil_turn90/snow": 8.5,
-    "compare/compare_lane_change": 8.5,
-    "ocp/ocp_lane_change_slip": 8.5,
-    "soil/compare/soil_turn90/clayey_soil": 8.2,
-    "soil/mobility/scale_model/snow": 7.9,
-    "soil/mobility/full_size/clayey_soil": 7.7,
-    "tracking/track_lane_change/plan": 7.7,
-    "closedloop/closedloop_turn90/plan": 7.4,
-    "soil/compare/soil_turn90/dry_sand": 7.4,
-    "closedloop/closedloop_lane_change/plan": 7.3,
-    "soil/mobility/full_size/dry_sand": 7.2,
-    "soil/mobility/scale_model/dry_sand": 7.0,
-    "ocp/ocp_uturn_torque": 6.7,
-    "soil/compare/soil_lane_change/snow": 6.5,
-    "soil/mobility/scale_model/clayey_soil": 6.3,
-    "paper/fig10": 4.8,
-    "paper/fig06": 3.1,
-    "paper/fig07_08": 0.6,
-    "soil/validation": 0.3,
-    "paper/fig12": 0.2,
-    "paper/fig11": 0.1
+    "soil/compare/soil_tight_turn/snow": 233.3,
+    "closedloop/robust/plan": 126.4,
+    "compare/compare_turn90": 108.0,
+    "mission/design": 77.9,
+    "closedloop/closedloop_turn90/samples/1": 73.3,
+    "closedloop/closedloop_turn90/samples/0": 70.3,
+    "tracking/track_lane_change/samples/3": 59.3,
+    "compare/compare_uturn": 57.1,
+    "closedloop/robust/trade/1": 51.6,
+    "closedloop/robust/trade/3": 50.7,
+    "closedloop/closedloop_lane_change/samples/0": 50.4,
+    "closedloop/closedloop_lane_change/samples/1": 46.7,
+    "closedloop/robust/trade/2": 46.2,
+    "tracking/track_lane_change/samples/2": 44.9,
+    "tracking/track_lane_change/samples/1": 44.7,
+    "closedloop/robust/check": 39.9,
+    "closedloop/robust/trade/0": 38.6,
+    "tracking/track_lane_change/samples/0": 38.4,
+    "soil/study_split_bias_snow": 37.1,
+    "mission/study": 35.2,
+    "trains/train_lane_change": 33.6,
+    "trains/train_turn90": 33.2,
+    "studies/study_split_bias": 32.8,
+    "paper/sensitivity": 22.0,
+    "response/layouts": 14.5,
+    "soil/steady": 14.0,
+    "studies/study_joint_position": 10.7,
+    "soil/compare/soil_tight_turn/clayey_soil": 10.1,
+    "soil/compare/soil_tight_turn/dry_sand": 9.4,
+    "closedloop/closedloop_lane_change/plan": 8.4,
+    "closedloop/closedloop_turn90/plan": 8.2,
+    "studies/codesign_split_bias": 7.2,
+    "ocp/ocp_turn90_slip": 7.2,
+    "tracking/track_lane_change/plan": 6.5,
+    "ocp/ocp_lane_change_torque": 6.4,
+    "ocp/ocp_lane_change_ice": 6.4,
+    "soil/mobility/full_size/snow": 6.0,
+    "ocp/ocp_turn90_torque": 5.8,
+    "soil/compare/soil_turn90/clayey_soil": 5.6,
+    "ocp/ocp_uturn_slip": 5.5,
+    "ocp/ocp_lane_change_slip": 5.4,
+    "soil/compare/soil_lane_change/clayey_soil": 5.4,
+    "compare/compare_lane_change": 5.3,
+    "soil/mobility/full_size/clayey_soil": 5.2,
+    "soil/mobility/full_size/dry_sand": 5.1,
+    "soil/compare/soil_turn90/dry_sand": 4.9,
+    "soil/mobility/scale_model/dry_sand": 4.9,
+    "ocp/ocp_uturn_torque": 4.8,
+    "soil/compare/soil_turn90/snow": 4.7,
+    "soil/compare/soil_lane_change/dry_sand": 4.6,
+    "soil/mobility/scale_model/snow": 4.6,
+    "soil/compare/soil_lane_change/snow": 4.4,
+    "soil/mobility/scale_model/clayey_soil": 4.3,
+    "paper/fig10": 3.3,
+    "paper/fig06": 2.5,
+    "paper/fig07_08": 2.2,
+    "soil/validation": 1.0,
+    "paper/fig12": 0.5,
+    "paper/fig11": 0.3
 }
 
 
@@ -316,12 +322,15 @@ def _ocp_job(job: Job, stage: Path, inputs: list) -> dict:
 
 
 def _compare_job(job: Job, stage: Path, inputs: list):
-    """Every layout steered optimally on one task (``compare/<case>/``)."""
+    """Every layout of a comparison file steered optimally on one task.
+
+    Into ``<section>/<case>/``: ``compare/<case>/``, the train's ``trains/<case>/``.
+    """
     from . import paper
     from .compare_run import run_comparison, write_comparison
 
     run = run_comparison(paper.CASES / f"{job.name}.toml")
-    folder = stage / "compare" / job.name
+    folder = stage / job.section / job.name
     folder.mkdir(parents=True, exist_ok=True)
     write_comparison(folder, run, job.name)
     return run.comparison, run.problems
@@ -452,7 +461,7 @@ def _mission_job(job: Job, stage: Path, inputs: list):
 _RUNNERS: dict[str, Callable[[Job, Path, list], Any]] = {
     "paper": _paper_job, "ocp": _ocp_job, "compare": _compare_job, "studies": _study_job,
     "response": _response_job, "tracking": _tracking_job, "closedloop": _closedloop_job,
-    "soil": _soil_job, "mission": _mission_job}
+    "soil": _soil_job, "mission": _mission_job, "trains": _compare_job}
 
 
 # --- the report blocks ------------------------------------------------------------------
@@ -525,6 +534,15 @@ def _compare_block(out: Path, got: dict, quick: bool) -> str:
     from . import paper, report
 
     return report.compare_report({n: got[f"compare/{n}"] for n in paper.COMPARE_CASES})
+
+
+def _train_block(out: Path, got: dict, quick: bool) -> str:
+    from . import train
+    from .output import save_figure
+
+    comparisons = {n: got[f"trains/{n}"] for n in train.CASES}
+    save_figure(train.plot_train_paths(comparisons), out / "trains" / "paths.png")
+    return train.train_report(comparisons)
 
 
 def _studies_block(out: Path, got: dict, quick: bool) -> str:
@@ -604,7 +622,8 @@ _BLOCKS: dict[str, Callable[[Path, dict, bool], str]] = {
     "paper": _paper_block, "ocp": _ocp_block, "compare": _compare_block,
     "studies": _studies_block, "response": lambda out, got, q: got["response/layouts"],
     "tracking": _tracking_block,
-    "closedloop": _closedloop_block, "soil": _soil_block, "mission": _mission_block}
+    "closedloop": _closedloop_block, "soil": _soil_block, "mission": _mission_block,
+    "trains": _train_block}
 
 
 def _marked(name: str, text: str) -> str:

@@ -123,7 +123,7 @@ def _nominal(s: Scenario):
         if key == "speed":
             return s.doc.speed
         section, _, leaf = key.partition(".")
-        if section not in ("front", "rear", "joint", "terrain", "smoothing"):
+        if section not in (*s.vehicle.units, *s.vehicle.joint_names, "terrain", "smoothing"):
             return None
         v = (res.get(section) or {}).get(leaf)
         return v if isinstance(v, (int, float)) and not isinstance(v, bool) else None
@@ -175,7 +175,7 @@ def load_track(path) -> TrackJob:
             mc = MonteCarlo(dict(rob.vary), rob.samples, rob.seed)
         except ValueError as err:
             raise ScenarioError(f"{src}: robustness.{err}") from None
-        for k, pt in enumerate(mc.points(nominal)):
+        for k, pt in enumerate(mc.points(nominal, s.vehicle.units)):
             scen = _apply(data, pt)
             try:
                 parse_scenario(scen, src)

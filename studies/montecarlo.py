@@ -8,8 +8,9 @@ distribution reads the same for any preset:
 
 Keys are scenario keys (``terrain.mu0``, ``front.mass``, ``joint.height``, ...),
 ``speed`` (the mean track speed), and the groups ``mass`` and ``cg_height`` (one factor
-for both units' values). The samples come from ``numpy.random.default_rng(seed)``, one
-variable after the other in the order given, so a seed always gives the same samples.
+for that value of every unit of the vehicle, however many units it has). The samples
+come from ``numpy.random.default_rng(seed)``, one variable after the other in the order
+given, so a seed always gives the same samples.
 """
 
 from __future__ import annotations
@@ -22,9 +23,10 @@ import numpy as np
 
 __all__ = ["MonteCarlo", "GROUPS"]
 
-#: Keys that stand for one factor on several scenario keys (the units present).
-GROUPS = {"mass": ("front.mass", "rear.mass"), "cg_height": ("front.cg_height",
-                                                            "rear.cg_height")}
+#: Keys that stand for one factor on a key of every unit table (group -> the key in each
+#: unit's table): ``mass`` sets ``front.mass``, ``middle.mass``, ``rear.mass``, ... of the
+#: units the vehicle has.
+GROUPS = {"mass": "mass", "cg_height": "cg_height"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,17 +85,25 @@ class MonteCarlo:
                 cols[key] = rng.uniform(val[0], val[1], self.samples)
         return [{k: float(c[i]) for k, c in cols.items()} for i in range(self.samples)]
 
-    def points(self, nominal: Callable[[str], float | None]) -> list[dict]:
+    def points(self, nominal: Callable[[str], float | None],
+               units: tuple[str, ...]) -> list[dict]:
         """Sampled values: scenario key -> value, from ``nominal(key) -> value``.
 
-        A group (:data:`GROUPS`) sets each of its keys that ``nominal`` knows (returns
-        not None), with the group's one factor.
+        Parameters
+        ----------
+        nominal : callable
+            Scenario key -> its nominal value (SI units), or None where the vehicle has
+            no such key.
+        units : tuple of str
+            The vehicle's unit tables (``Vehicle.units``): a group (:data:`GROUPS`) sets
+            its key in each of them that ``nominal`` knows, with the group's one factor.
         """
         out = []
         for fac in self.factors():
             pt = {}
             for key, f in fac.items():
-                for k in GROUPS.get(key, (key,)):
+                keys = ((f"{u}.{GROUPS[key]}" for u in units) if key in GROUPS else (key,))
+                for k in keys:
                     v = nominal(k)
                     if v is not None:
                         pt[k] = float(v) * f

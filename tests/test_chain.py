@@ -201,7 +201,7 @@ def test_the_train_is_linearised_with_one_steering_input_for_all_joints():
                                                                          rel=1e-4)
 
 
-def _lane(layout, preset, intervals, offset=3.5, length=30.0, speed=2.0):
+def _lane(layout, preset, intervals, offset=3.5, length=30.0, speed=2.0, extra=""):
     from atvsteer.scenarios.loader import parse_scenario
     from atvsteer.scenarios.ocp_run import problem_from_scenario
 
@@ -216,7 +216,7 @@ length = {length}
 [ocp]
 objective = "slip"
 intervals = {intervals}
-"""
+{extra}"""
     return problem_from_scenario(parse_scenario(tomllib.loads(text), "lane"))
 
 
@@ -235,6 +235,54 @@ def test_a_chain_is_optimised_one_rate_per_servo_joint(layout, preset, offset, l
     assert res.summary["resim_error_m"] < 0.01
     for j in st.joints:  # every joint within its bound at the nodes
         assert np.max(np.abs(res[j.angle])) <= pr.zeta_max + 1e-9
+
+
+def test_a_joint_of_a_train_keeps_its_own_bounds():
+    """[ocp.joints.joint2]: the rear joint's rate and angle bounds, the front one's shared."""
+    from atvsteer.ocp.solver import solve
+
+    pr, tr, _ = _lane("train", "full_size", 20, extra="[ocp.joints.joint2]\n"
+                      "rate_max = 1.0\nzeta_max = 6.0\n")
+    assert pr.rate_bound("joint2") == pytest.approx(np.radians(1.0))
+    assert pr.rate_bound("joint") == pr.rate_max
+    res = solve(pr, tr)
+    assert res.success, res.summary["status"]
+    rate1, rate2 = np.abs(res["u_steer_rate"]), np.abs(res["u_steer_rate2"])
+    assert rate2.max() <= np.radians(1.0) + 1e-9 and np.abs(res["zeta2"]).max() <= np.radians(
+        6.0) + 1e-9
+    assert rate1.max() > np.radians(1.0) * 1.5  # the front joint's bound is the shared one
+    free, _, _ = _lane("train", "full_size", 20)
+    assert free.rate_bound("joint2") == free.rate_max
+
+
+@pytest.mark.parametrize("extra, needle", [
+    ("[ocp.joints.joint3]\nzeta_max = 10.0\n", "ocp.joints.joint3: the train vehicle has no "
+                                                 "such joint (it has joint, joint2)"),
+    ("[ocp.joints.joint2]\n", "ocp.joints.joint2: give zeta_max or rate_max"),
+    ("[ocp.joints.joint2]\nzeta_max = 88.0\n", "beyond the joint stop"),
+    ("[ocp.joints.joint2]\nrate_max = -1.0\n", "ocp.joints.joint2.rate_max"),
+    ("[ocp.joints.joint2]\nrate = 1.0\n", "ocp.joints.joint2.rate"),
+])
+def test_bad_joint_bounds_are_refused_in_one_line(extra, needle):
+    from atvsteer.scenarios.errors import ScenarioError
+
+    with pytest.raises(ScenarioError) as err:
+        _lane("train", "full_size", 20, extra=extra)
+    assert needle in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_a_free_joint_has_no_rate_bound():
+    from atvsteer.ocp.problem import Problem
+
+    pr, _, _ = _lane("tandem4", "scale_model", 20, 0.5, 6.0, 0.2)
+    assert pr.vehicle.structure.joint("joint2").kind == "free"
+    with pytest.raises(ValueError, match="joint_bounds.joint2.rate_max: allowed for the free"):
+        Problem(pr.vehicle, pr.path, pr.speed, joint_bounds={"joint2": {"rate_max": 0.1}})
+    ok = Problem(pr.vehicle, pr.path, pr.speed, joint_bounds={"joint2": {"zeta_max": 0.2}})
+    assert ok.angle_max("joint2") == 0.2 and ok.angle_max("joint3") == ok.zeta_max
+    single = _lane("single", "full_size", 20)[0]
+    with pytest.raises(ValueError, match="joint_bounds is an option of the articulated"):
+        Problem(single.vehicle, single.path, 2.0, joint_bounds={"joint": {"zeta_max": 0.2}})
 
 
 def test_a_train_in_chain_form_is_the_train():
@@ -281,3 +329,39 @@ def test_a_bad_chain_scenario_is_refused_in_one_line(data, needle):
     with pytest.raises(ScenarioError) as err:
         parse_scenario(full)
     assert needle in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_a_train_is_tracked_by_the_lqr_on_slipperier_ground():
+    """The LQR acts on the first joint's command; the second follows its profile."""
+    import dataclasses
+
+    from atvsteer.closedloop.tracking import reference_from, track
+    from atvsteer.ocp.solver import solve
+
+    pr, tr, _ = _lane("train", "full_size", 30)
+    plan = dataclasses.replace(pr, tolerance=pr.tolerance * 0.95)
+    model = build_model(pr.vehicle)
+    res = solve(plan, tr, model=model)
+    assert res.success, res.summary["status"]
+    ref = reference_from(res, plan, model)
+    assert ref.lqr_failed == 0 and np.all(np.isfinite(ref.gains))
+    assert "zeta" in ref.states and "zeta2" not in ref.states  # fed back: the first joint
+    v = pr.vehicle
+    truth = dataclasses.replace(pr, vehicle=dataclasses.replace(
+        v, terrain=dataclasses.replace(v.terrain, mu0=0.7 * v.terrain.mu0)))
+    out = track(truth, model, ref, strategies=("open_loop", "lqr"))
+    ol, lqr = out["open_loop"][1], out["lqr"][1]
+    assert lqr["reached_end"] and lqr["in_corridor"], lqr["max_abs_e_y_m"]
+    assert lqr["max_abs_e_y_m"] < ol["max_abs_e_y_m"]  # the feedback does something
+
+
+@pytest.mark.slow
+def test_a_train_is_steered_by_mpc():
+    from atvsteer.closedloop.mpc import MpcOptions, plan_and_mpc
+
+    pr, tr, _ = _lane("train", "full_size", 40)
+    out = plan_and_mpc(pr, transcription=tr, mpc=MpcOptions(mode="rti"))
+    assert out.optimal.success
+    m = out.metrics
+    assert m["reached_end"] and m["in_corridor"], m["max_abs_e_y_m"]
+    assert m["slip_over_nominal"] < 1.2

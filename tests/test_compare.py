@@ -253,3 +253,35 @@ def test_replay_of_a_folder_without_a_solution_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "scenario.json: missing" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_equal_weight_gives_every_vehicle_the_longest_ones_weight(tmp_path):
+    from atvsteer.scenarios.compare_run import load_comparison
+
+    text = LANE.replace('layouts = ["articulated", "single"]',
+                        'layouts = ["train", "articulated", "single"]\nequal_weight = true'
+                        ) + "[middle]\nmass = 5000.0\n"
+    (tmp_path / "c.toml").write_text(text)
+    problems, _, _ = load_comparison(tmp_path / "c.toml")
+    v = {n: pr.vehicle for n, pr in problems.items()}
+    masses = {n: [v[n].unit(u).mass for u in v[n].units] for n in v}
+    total = sum(masses["train"])
+    assert masses["train"][1] == 5000.0  # the train's own [middle] stays its own
+    assert masses["articulated"] == [total / 2] * 2 and masses["single"] == [total]
+    assert len({round(x.total_weight, 6) for x in v.values()}) == 1
+    # the other vehicles' geometry is not the train's: no middle unit, one joint
+    assert v["articulated"].units == ("front", "rear") and v["single"].units == ("front",)
+    (tmp_path / "d.toml").write_text(text.replace("equal_weight = true", ""))
+    problems, _, _ = load_comparison(tmp_path / "d.toml")
+    assert problems["single"].vehicle.total_weight < problems["train"].vehicle.total_weight
+
+
+@pytest.mark.parametrize("old,new,needle", [
+    ("[compare]", "[rear]\nmass = 4000.0\n[compare]", "rear.mass: set by compare.equal_weight"),
+    ("equal_weight = true", "equal_weight = 1", "compare.equal_weight"),
+    ("equal_weight = true", "equal_weight = true\nequal_mass = true", "compare.equal_mass"),
+])
+def test_equal_weight_bad_input(tmp_path, capsys, old, new, needle):
+    text = LANE.replace('layouts = ["articulated", "single"]',
+                        'layouts = ["train", "articulated"]\nequal_weight = true')
+    assert_refused(tmp_path, capsys, "compare", text.replace(old, new), needle)

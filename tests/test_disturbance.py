@@ -98,3 +98,23 @@ def test_a_disturbance_pickles():
     d = Disturbance((Patch(1.0, 2.0, {"terrain.mu0": 0.4}),), {"e_y": 0.01}, 3)
     assert pickle.loads(pickle.dumps(d)) == d
     assert dataclasses.replace(d, seed=4) != d
+
+
+def test_joint_noise_reaches_every_joint_of_a_train():
+    from atvsteer.ocp.disturbance import noise_of
+
+    v = vehicle_from_preset("full_size", "train")
+    model = build_model(v)
+    reached = noise_of(v.structure)
+    assert [n for n, k in reached.items() if k == "zeta"] == ["zeta", "zeta2"]
+    assert [n for n, k in reached.items() if k == "zeta_rate"] == ["zeta_rate", "zeta2_rate"]
+    plant = Disturbance(noise={"zeta": 0.01}, seed=2).plant(v, model)
+    x = np.zeros(len(model.state_names))
+    seen = np.array([plant.measure(x, 0.0, 0.0, 0.0)[0] for _ in range(400)])
+    ix = {n: k for k, n in enumerate(model.state_names)}
+    for n in model.state_names:  # both joint angles are noisy, independently; nothing else
+        sd = np.std(seen[:, ix[n]])
+        assert (0.008 < sd < 0.012) if n in ("zeta", "zeta2") else sd == 0.0, n
+    assert abs(np.corrcoef(seen[:, ix["zeta"]], seen[:, ix["zeta2"]])[0, 1]) < 0.15
+    assert noise_of(vehicle_from_preset("full_size", "single").structure).keys() == {
+        "e_y", "e_psi", "vx", "vy", "r"}

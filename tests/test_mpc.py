@@ -235,6 +235,12 @@ def test_bad_mpc_scenarios_are_refused_in_one_line(tmp_path, capsys, extra, need
     assert_refused(tmp_path, capsys, "mpc", ocp_lane_change(60) + extra, needle)
 
 
+def test_joint_noise_on_a_vehicle_without_a_joint_is_refused(tmp_path, capsys):
+    text = ocp_lane_change(60).replace('layout = "articulated"', 'layout = "single"')
+    assert_refused(tmp_path, capsys, "mpc", text + "[mpc]\n[disturbance]\n"
+                   "noise = { zeta = 0.01 }\n", "disturbance.noise.zeta: the single vehicle")
+
+
 def test_mpc_needs_its_table(tmp_path, capsys):
     assert_refused(tmp_path, capsys, "mpc", ocp_lane_change(60), "missing required table [mpc]")
 

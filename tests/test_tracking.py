@@ -124,9 +124,13 @@ def test_monte_carlo_is_reproducible_and_within_its_bounds():
     assert mu.min() >= 0.7 - 1e-12 and mu.max() <= 1.3 + 1e-12
     assert abs(mu.mean() - 1.0) < 0.02 and abs(mu.std() - 0.1) < 0.02
     nominal = {"terrain.mu0": 0.5, "front.mass": 1000.0, "rear.mass": 2000.0}.get
-    pts = mc.points(nominal)
+    pts = mc.points(nominal, ("front", "rear"))
     ratio = np.array([p["rear.mass"] / p["front.mass"] for p in pts])
     np.testing.assert_allclose(ratio, 2.0)  # one factor for the group
+    three = {"front.mass": 1000.0, "middle.mass": 1500.0, "rear.mass": 2000.0}.get
+    for p in mc.points(three, ("front", "middle", "rear")):  # every unit of a train
+        assert p["middle.mass"] / p["front.mass"] == pytest.approx(1.5)
+        assert p["rear.mass"] / p["front.mass"] == pytest.approx(2.0)
     assert MonteCarlo(mc.variables, 500, seed=4).factors() != a
 
 

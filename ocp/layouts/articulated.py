@@ -47,7 +47,8 @@ class Articulated(LayoutSpec):
 
     name = "articulated"
     vehicle_layout = "articulated"
-    options = ("zeta_max", "rate_max", "free_bias", "bias_max", "free_speed", "speed_bounds")
+    options = ("zeta_max", "rate_max", "joint_bounds", "free_bias", "bias_max", "free_speed",
+               "speed_bounds")
     reach_option = "zeta_max"
     description = "articulation-rate steering, differentials in both units"
     controls_label = "controls"
@@ -92,17 +93,19 @@ class Articulated(LayoutSpec):
         for j in pr.vehicle.structure.joints:  # a free joint's angle: within zeta_max too
             at = f" at {j.name}" if several else ""
             what = "articulation" if j.servo else "hitch"
-            var[j.angle] = Variable(j.angle, "rad", -pr.zeta_max, pr.zeta_max, pr.zeta_max,
-                                    f"{what} angle{at}")
-            var[j.rate] = Variable(j.rate, "rad/s", scale=pr.rate_max,
+            zmax = pr.angle_max(j.name)
+            var[j.angle] = Variable(j.angle, "rad", -zmax, zmax, zmax, f"{what} angle{at}")
+            var[j.rate] = Variable(j.rate, "rad/s", scale=pr.rate_bound(j.name),
                                    description=f"{what} rate{at}")
             states += (j.angle, j.rate)
-        steer = {j.steer: (f" at {j.name}" if several else "") for j in joints}
+        steer = {j.steer: (f" at {j.name}" if several else "", pr.rate_bound(j.name))
+                 for j in joints}
         controls = self.control_names(pr, model.input_names)
         for name in controls:
             if name in steer:
-                var[name] = Variable(name, "rad/s", -pr.rate_max, pr.rate_max, pr.rate_max,
-                                     f"commanded articulation rate{steer[name]}")
+                at, rmax = steer[name]
+                var[name] = Variable(name, "rad/s", -rmax, rmax, rmax,
+                                     f"commanded articulation rate{at}")
             elif name == "speed":
                 lo, hi = pr.speed_bounds
                 var[name] = Variable(name, "m/s", lo, hi, pr.speed, "mean track speed")
@@ -110,6 +113,16 @@ class Articulated(LayoutSpec):
                 var[name] = Variable(name, "-", -pr.bias_max, pr.bias_max, pr.bias_max,
                                      f"differential bias of the {bias_unit(name)} unit")
         return self.assemble(pr, model, states, {}, controls, joints[0].steer, var)
+
+    def lqr_states(self, layout):
+        """All but the time and, with several servo joints, the joints' behind the first.
+
+        The tracking LQR acts on the first joint's command (:attr:`Layout.steer`); the
+        joints behind it follow their planned profile, so their angles and rates, which
+        that command cannot move, are left out (else the LQR is not stabilisable).
+        """
+        behind = {n for j in layout.spec.structure.servo_joints[1:] for n in (j.angle, j.rate)}
+        return tuple(n for n in layout.states if n != "t" and n not in behind)
 
     steering_torque_name = "the joint torque M"
 
@@ -135,7 +148,7 @@ class Articulated(LayoutSpec):
         v = problem.vehicle
         b = ", ".join(f"{u} {v.unit(u).bias:g}" for u in v.units)
         return {"peak_dF_FG": f"the differentials fix F2 - F1 = b G of each unit "
-                              f"(b: {b}) for the articulated layout"}
+                              f"(b: {b}) for the {self.name} layout"}
 
     def min_turn_radius(self, problem) -> float:
         """R = (l' + l cos zeta) / sin zeta at the largest usable angle (zeta_reach)."""
@@ -158,16 +171,17 @@ class Articulated(LayoutSpec):
         lf, lr = self.pursuit_lengths(pr.vehicle)
         ufix = model.default_inputs(pr.speed, pr.vehicle)
         joints = self._joints(pr)
-        rates = [(model.input_names.index(j.steer), j.angle) for j in joints]
+        rates = [(model.input_names.index(j.steer), j.angle, pr.angle_max(j.name),
+                  pr.rate_bound(j.name)) for j in joints]
 
         def policy(obs):
             kappa = pursuit_curvature(obs, path, lookahead)
             u = ufix.copy()
             zeta_d = float(zeta_for_curvature(kappa, lf, lr))
-            zeta_d = float(np.clip(zeta_d, -pr.zeta_max, pr.zeta_max))
-            for i_rate, angle in rates:
+            for i_rate, angle, zmax, rmax in rates:
+                zeta_d = float(np.clip(zeta_d, -zmax, zmax))
                 u[i_rate] = float(np.clip(controller.gain * (zeta_d - obs.state[angle]),
-                                          -pr.rate_max, pr.rate_max))
+                                          -rmax, rmax))
                 # a joint behind the first follows the angle of the joint ahead of it
                 # (so the units behind fall in line; steering every joint towards the
                 # pursuit angle at once would multiply the loop's gain)
@@ -179,12 +193,14 @@ class Articulated(LayoutSpec):
     def kinematic(self, problem, t, kappa):
         """The no-slip articulation angle of each curvature, its rate as the command."""
         lf, lr = self.pursuit_lengths(problem.vehicle)
-        zeta = np.clip(zeta_for_curvature(kappa, lf, lr), -problem.zeta_max, problem.zeta_max)
-        rate = np.gradient(zeta, t) if len(t) > 1 else 0 * zeta
+        free = zeta_for_curvature(kappa, lf, lr)
         states, inputs = {"r": problem.speed * kappa}, {}
-        for j in self._joints(problem):  # every joint alike
+        for j in self._joints(problem):  # every joint alike, within its own bounds
+            zmax, rmax = problem.angle_max(j.name), problem.rate_bound(j.name)
+            zeta = np.clip(free, -zmax, zmax)
+            rate = np.gradient(zeta, t) if len(t) > 1 else 0 * zeta
             states[j.angle], states[j.rate] = zeta, rate
-            inputs[j.steer] = np.clip(rate, -problem.rate_max, problem.rate_max)
+            inputs[j.steer] = np.clip(rate, -rmax, rmax)
         return states, inputs
 
     def control_series(self):

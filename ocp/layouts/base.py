@@ -45,8 +45,8 @@ if TYPE_CHECKING:
 __all__ = ["Variable", "Layout", "LayoutSpec", "Series", "LAYOUT_OPTIONS", "pursuit_curvature"]
 
 #: Problem options that belong to some layouts only (each layout lists the ones it takes).
-LAYOUT_OPTIONS = ("zeta_max", "rate_max", "free_bias", "bias_max", "free_speed",
-                  "speed_bounds", "eps_max", "eps_rate_max", "hitch_max")
+LAYOUT_OPTIONS = ("zeta_max", "rate_max", "joint_bounds", "free_bias", "bias_max",
+                  "free_speed", "speed_bounds", "eps_max", "eps_rate_max", "hitch_max")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,7 +90,7 @@ class Series:
     """
 
     column: str
-    values: object
+    values: Callable[[Any], np.ndarray]
     label: str
     short: str = ""
 
