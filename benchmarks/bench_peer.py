@@ -99,11 +99,11 @@ def _rockit_task(stage, pr, model, T, scales, design=None):
                 lo.append(loads[start + j * n + i] / (G / (2 * n)))
         start += 2 * n
     for expr in ([-pr.tolerance <= e_y, e_y <= pr.tolerance, vx >= 0.2 * pr.speed,
-                  -pr.zeta_max <= st["zeta"], st["zeta"] <= pr.zeta_max]
+                  -pr.options.zeta_max <= st["zeta"], st["zeta"] <= pr.options.zeta_max]
                  + [q >= 0 for q in lo]):
         stage.subject_to(expr, grid="integrator_roots")
-    stage.subject_to(-pr.rate_max <= u)
-    stage.subject_to(u <= pr.rate_max)
+    stage.subject_to(-pr.options.rate_max <= u)
+    stage.subject_to(u <= pr.options.rate_max)
     x0 = T.x0_value()
     stage.subject_to(stage.at_t0(ca.vertcat(*[st[n] for n in names])) == x0)
     slip = y[model.index("slip_power")] / sdot

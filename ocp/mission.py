@@ -51,6 +51,7 @@ from atvsteer.dynamics.params import Vehicle, vehicle_with
 
 from .baseline import PurePursuit, run_baseline
 from .guess import kinematic_run
+from .layouts import ArticulationOptions
 from .problem import Problem, design_target
 from .solver import Solved, assemble, guess_from_simulation
 from .transcription import TERMS, MultipleShooting, Transcribed
@@ -240,8 +241,10 @@ class Mission:
                         _rated(t.problem) for t in self.tasks):
                     raise MissionError(f"design.{dv.key}: sizes the articulation servo's "
                                        "rate; no task's layout steers by it")
-                own = next(((t.name, j) for t in self.tasks for j, b in
-                            t.problem.joint_bounds.items() if "rate_max" in b), None)
+                own = next(((t.name, j) for t in self.tasks
+                            if isinstance(t.problem.options, ArticulationOptions)
+                            for j, b in t.problem.options.joint_bounds.items()
+                            if "rate_max" in b), None)
                 if dv.key == "steering.rate_max" and own is not None:
                     raise MissionError(f"tasks.{own[0]}: ocp.joints.{own[1]}.rate_max: the "
                                        f"rate is sized by design.{dv.key}; remove one")
@@ -281,12 +284,12 @@ class Mission:
 
 
 def _rated(problem: Problem) -> bool:
-    """Whether a task steers by a servo rate that ``rate_max`` bounds.
+    """Whether a task steers by servo rates that the rate rating bounds.
 
-    A layout that takes the ``rate_max`` option steers by the commanded rate its
-    :attr:`~ocp.layouts.base.Layout.steer` control is (the articulated layout's servo).
+    Those its layout names (:meth:`~ocp.layouts.LayoutSpec.rated_controls`: the
+    commanded rate of every servo joint).
     """
-    return "rate_max" in problem.spec.options
+    return bool(problem.spec.rated_controls(problem))
 
 
 @dataclasses.dataclass
@@ -365,7 +368,8 @@ def _part(mission: Mission, task: Task, controller: PurePursuit) -> _Part:
         k: (mission.variable(k).lower, mission.variable(k).upper) for k in keys}}  # type: ignore
     rate = mission.variable("steering.rate_max")
     if rate is not None and _rated(task.problem):
-        changes["rate_max"] = rate.upper  # the rating bounds the rate, not the option
+        # the rating bounds the rate, not the option
+        changes["options"] = dataclasses.replace(task.problem.options, rate_max=rate.upper)
     pr = dataclasses.replace(task.problem, **changes)
     model = build_model(pr.vehicle)
     T = task.transcription.build(pr, model)
@@ -498,16 +502,17 @@ def _assemble_joint(mission: Mission, parts: list[_Part], second: str | None = N
                 continue
             W = ca.vertcat(x[sl.start:sl.stop], *[d[k] for k in part.T.design])
             _, Uk, _, _ = part.T.variable_parts(W)
-            i = part.T.controls.index(part.T.layout.steer)
-            u = Uk[i, :].T * part.T.u_scale[i]
-            rows = ca.vertcat(u - phys[rate.key], -u - phys[rate.key]) / rate.upper
-            g.append(rows)
-            extras.append((slice(n_g, n_g + rows.numel()), rows))
-            lbg.append(np.full(rows.numel(), -np.inf))
-            ubg.append(np.zeros(rows.numel()))
-            groups.append((f"task {part.task.name}: its steering rate within "
-                           f"{rate.key}", slice(n_g, n_g + rows.numel())))
-            n_g += rows.numel()
+            for name in part.problem.spec.rated_controls(part.problem):  # every servo's
+                i = part.T.controls.index(name)
+                u = Uk[i, :].T * part.T.u_scale[i]
+                rows = ca.vertcat(u - phys[rate.key], -u - phys[rate.key]) / rate.upper
+                g.append(rows)
+                extras.append((slice(n_g, n_g + rows.numel()), rows))
+                lbg.append(np.full(rows.numel(), -np.inf))
+                ubg.append(np.zeros(rows.numel()))
+                groups.append((f"task {part.task.name}: its steering rate within "
+                               f"{rate.key}", slice(n_g, n_g + rows.numel())))
+                n_g += rows.numel()
     limit_rows = []
     torque = mission.variable("steering.torque_max")
     bounds = list(mission.limits)

@@ -21,7 +21,7 @@ import casadi as ca
 from atvsteer.dynamics.model import bias_input
 from atvsteer.dynamics.params import Vehicle, vehicle_with
 
-from .layouts import LAYOUT_OPTIONS, LayoutSpec, get_layout, option_owners
+from .layouts import LayoutSpec, get_layout
 from .path import Path
 
 if TYPE_CHECKING:
@@ -122,37 +122,17 @@ class Problem:
         (du/ds / u_range)^2 times the path length).
     tolerance : float
         Corridor half-width for the front CG, m.
-    zeta_max : float
-        Articulation angle bound, rad (every joint's, unless ``joint_bounds`` gives one
-        its own).
-    rate_max : float
-        Commanded articulation rate bound, rad/s (every servo joint's, likewise).
-    joint_bounds : dict
-        Joint name (``joint``, ``joint2``, ...) -> its own bounds: ``zeta_max`` (rad)
-        and, for a servo joint, ``rate_max`` (rad/s); a joint not listed, or a bound not
-        given, takes ``zeta_max`` and ``rate_max`` (:meth:`angle_max`,
-        :meth:`rate_bound`).
-    free_bias : bool
-        Whether the differential biases are controls (else fixed at the units' bias).
-    bias_max : float
-        Bound of |b| when the biases are free.
-    free_speed : bool
-        Whether the mean track speed is a control (else fixed at ``speed``).
-    speed_bounds : tuple of float
-        Bounds of the mean track speed when free, m/s.
+    options : options record, optional
+        The layout's options (its record type is :attr:`LayoutSpec.options
+        <atvsteer.ocp.layouts.LayoutSpec.options>`: :class:`~ocp.layouts.ArticulationOptions`
+        of the articulated layouts, the angle and rate bounds of every joint, the free
+        biases and speed; :class:`~ocp.layouts.SkidOptions` of the single vehicle,
+        :class:`~ocp.layouts.CoupledOptions` of the coupled one); default: the record's
+        defaults. A record of another layout is refused.
     terminal : {"free", "on_path"}
         End condition of the front CG: "free" (anywhere in the corridor at the path's
         end) or "on_path" (lateral offset and heading error zero there, as a lane change
         that must end in its lane).
-    eps_max : float
-        Skid steering (single, coupled): bound of the track speed ratio
-        eps = V_t2 / V_t1 and of its inverse, dimensionless (> 1).
-    eps_rate_max : float
-        Skid steering: bound of the rate of change of the speed ratio at straight
-        running, 1/s (the track speed difference changes at most eps_rate_max * V0
-        m/s per second).
-    hitch_max : float
-        Coupled: bound of the hitch angle |zeta|, rad (jackknife).
     design : dict
         Co-design: scenario keys (``front.bias``, ``rear.bias``,
         ``drivetrain.torque_split``, ``joint.front_to_joint``, ...) -> (min, max): static
@@ -173,9 +153,8 @@ class Problem:
     articulation rate (articulated; with ``free_bias`` the differential biases, with
     ``free_speed`` the mean track speed), the rate of change of the track speed
     difference (single and coupled; the difference itself is a state, bounded by
-    ``eps_max``). The options of :data:`~ocp.layouts.LAYOUT_OPTIONS` belong to the
-    layouts that list them; another layout refuses them at a value other than the
-    default.
+    ``eps_max``). Each layout's options are its own record (``options``), so an option
+    is never set where it does nothing.
     """
 
     vehicle: Vehicle
@@ -184,17 +163,8 @@ class Problem:
     objective: dict = dataclasses.field(default_factory=lambda: {"slip": 1.0})
     regularization: float = 1e-3
     tolerance: float = 0.1
-    zeta_max: float = math.radians(45.0)
-    rate_max: float = math.radians(10.0)
-    joint_bounds: dict = dataclasses.field(default_factory=dict)
-    free_bias: bool = False
-    bias_max: float = 0.2
-    free_speed: bool = False
-    speed_bounds: tuple[float, float] = (0.0, math.inf)
+    options: Any = None
     terminal: str = "free"
-    eps_max: float = 3.0
-    eps_rate_max: float = 0.5
-    hitch_max: float = math.radians(60.0)
     design: dict = dataclasses.field(default_factory=dict)
     layout: str = ""
     patches: tuple = ()
@@ -208,19 +178,12 @@ class Problem:
                                  "acts nowhere")
         object.__setattr__(self, "patches", ground_patches(v, self.patches))
         spec = self.spec  # raises for a layout that is not registered
+        if self.options is None:
+            object.__setattr__(self, "options", spec.options())
+        elif type(self.options) is not spec.options:
+            raise ValueError(f"options: the {spec.name} layout takes "
+                             f"{spec.options.__name__}, not {type(self.options).__name__}")
         spec.check(self)
-        for name in LAYOUT_OPTIONS:
-            if name not in spec.options and getattr(self, name) != _DEFAULTS[name]:
-                owners = option_owners(name)
-                raise ValueError(f"{name} is an option of the {' and '.join(owners)} "
-                                 f"layout{'s' if len(owners) > 1 else ''}, not of "
-                                 f"{spec.name!r}")
-        if not (self.eps_max > 1 and math.isfinite(self.eps_max)):
-            raise ValueError(f"eps_max = {self.eps_max!r} must be a finite number > 1")
-        if not (self.eps_rate_max > 0 and math.isfinite(self.eps_rate_max)):
-            raise ValueError(f"eps_rate_max = {self.eps_rate_max!r} must be finite and > 0")
-        if not 0 < self.hitch_max <= math.pi / 2:
-            raise ValueError(f"hitch_max = {self.hitch_max!r} must lie in (0, pi/2] rad")
         for key, bounds in self.design.items():
             design_target(v, key)  # raises for a key that is no design variable
             lo, hi = bounds
@@ -236,25 +199,10 @@ class Problem:
         soil_only = [t for t in SOIL_OBJECTIVES if self.objective.get(t, 0.0) > 0]
         if soil_only and not self.vehicle.terrain.is_soil:
             raise ValueError(f"objective {soil_only[0]!r} needs terrain.model = 'soil'")
-        if not (self.tolerance > 0 and self.zeta_max > 0 and self.rate_max > 0
-                and self.speed > 0):
-            raise ValueError("tolerance, zeta_max, rate_max and speed must be > 0")
-        for name, bounds in self.joint_bounds.items():
-            joint = v.structure.joint(name)  # raises for a joint the vehicle has not
-            allowed = ("zeta_max", "rate_max") if joint.servo else ("zeta_max",)
-            for key, val in bounds.items():
-                if key not in allowed:
-                    raise ValueError(f"joint_bounds.{name}.{key}: allowed for the "
-                                     f"{joint.kind} joint {name!r} are {', '.join(allowed)}")
-                if not (isinstance(val, (int, float)) and 0 < val <= math.pi / 2):
-                    raise ValueError(f"joint_bounds.{name}.{key} = {val!r} must lie in "
-                                     "(0, pi/2]")
+        if not (self.tolerance > 0 and self.speed > 0):
+            raise ValueError("tolerance and speed must be > 0")
         if self.terminal not in TERMINALS:
             raise ValueError(f"terminal = {self.terminal!r}: allowed are {', '.join(TERMINALS)}")
-        lo, hi = self.speed_bounds
-        if self.free_speed and not (0 < lo <= self.speed <= hi < math.inf):
-            raise ValueError("free_speed needs finite speed_bounds (min, max) with "
-                             "0 < min <= speed <= max")
 
     @property
     def spec(self) -> LayoutSpec:
@@ -266,14 +214,6 @@ class Problem:
         """The name of the problem's layout."""
         return self.spec.name
 
-    def angle_max(self, joint: str) -> float:
-        """The angle bound of the joint named ``joint``, rad (its own, else ``zeta_max``)."""
-        return self.joint_bounds.get(joint, {}).get("zeta_max", self.zeta_max)
-
-    def rate_bound(self, joint: str) -> float:
-        """The commanded rate bound of the servo joint ``joint``, rad/s (else ``rate_max``)."""
-        return self.joint_bounds.get(joint, {}).get("rate_max", self.rate_max)
-
     @property
     def zeta_reach(self) -> float:
         """Largest articulation angle the problem may use, rad: its bound and the joint stop.
@@ -284,20 +224,17 @@ class Problem:
         if joint is None:
             raise ValueError(f"{self.layout_name}: the layout has no articulation joint")
         first = self.vehicle.structure.joints[0].name
-        return min(self.angle_max(first), joint.articulation_limit)
+        return min(self.options.angle_max(first), joint.articulation_limit)
 
     @property
     def dv_max(self) -> float:
-        """Skid steering: bound of the track speed difference V_t2 - V_t1, m/s.
-
-        From eps_max: V_t2 / V_t1 = eps_max at V_t1,2 = V0 -/+ dv/2.
-        """
-        return 2 * self.speed * (self.eps_max - 1) / (self.eps_max + 1)
+        """Skid steering: bound of the track speed difference V_t2 - V_t1, m/s."""
+        return self.options.dv_max(self.speed)
 
     @property
     def dv_rate_max(self) -> float:
         """Skid steering: bound of d(V_t2 - V_t1)/dt, m/s^2 (eps_rate_max V0)."""
-        return self.eps_rate_max * self.speed
+        return self.options.dv_rate_max(self.speed)
 
     @property
     def objective_name(self) -> str:
@@ -307,16 +244,6 @@ class Problem:
 
 
 #: The defaults of the layout options (to tell an option that was set).
-def _default(field: dataclasses.Field):
-    """A field's default value (made by its factory where it has one)."""
-    if field.default_factory is not dataclasses.MISSING:
-        return field.default_factory()
-    return field.default
-
-
-_DEFAULTS = {f.name: _default(f) for f in dataclasses.fields(Problem) if f.name in LAYOUT_OPTIONS}
-
-
 def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
     """Where a co-design key acts: ("param", model parameter) or ("input", model input).
 

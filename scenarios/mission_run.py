@@ -406,7 +406,7 @@ def _task_scenario_at(job: MissionJob, name: str, design: dict) -> dict:
     task = next(t for t in job.mission.tasks if t.name == name)
     point = {k: design[k] for k in task_keys(task, job.mission.design)}
     scen = apply_point(job.scenarios[name], point)
-    if "steering.rate_max" in design and "rate_max" in task.problem.spec.options:
+    if "steering.rate_max" in design and task.problem.spec.rated_controls(task.problem):
         scen = apply_point(scen, {"ocp.rate_max": math.degrees(design["steering.rate_max"])})
     return scen
 

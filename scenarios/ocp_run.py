@@ -58,7 +58,13 @@ from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from atvsteer.ocp.baseline import PurePursuit
 from atvsteer.ocp.disturbance import Patch
-from atvsteer.ocp.layouts import LAYOUT_OPTIONS, get_layout, option_owners
+from atvsteer.ocp.layouts import (
+    LAYOUT_OPTIONS,
+    ArticulationOptions,
+    CoupledOptions,
+    get_layout,
+    option_owners,
+)
 from atvsteer.ocp.options import MAX_ITER, MAX_WALL_TIME, SolveOptions
 from atvsteer.ocp.path import PATH_KEYS, SEGMENT_KEYS, Path, path_from_spec
 from atvsteer.ocp.problem import OBJECTIVES, PathReachError, Problem, check_reach, open_loop_only
@@ -134,7 +140,9 @@ _REQUIRED = {"straight": ("length",), "arc": ("radius", "angle"), "turn90": ("ra
 
 
 #: The library's defaults of the problem (written once, in :class:`ocp.problem.Problem`).
-_DEFAULT: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(Problem)}
+_DEFAULT: dict[str, Any] = {f.name: f.default for r in (Problem, ArticulationOptions,
+                                                         CoupledOptions)
+                            for f in dataclasses.fields(r)}
 
 
 class _JointBounds(BaseModel):
@@ -201,7 +209,7 @@ OPTION_KEYS = {"zeta_max": ("zeta_max",), "rate_max": ("rate_max",),
 
 def layout_keys(layout: str) -> tuple[str, ...]:
     """The layout-specific ``[ocp]`` keys that ``layout`` accepts."""
-    return tuple(k for o in get_layout(layout).options for k in OPTION_KEYS[o])
+    return tuple(k for o in get_layout(layout).option_names for k in OPTION_KEYS[o])
 
 
 def foreign_keys(layout: str, table: dict) -> list[str]:
@@ -210,8 +218,8 @@ def foreign_keys(layout: str, table: dict) -> list[str]:
     return [k for o in LAYOUT_OPTIONS for k in OPTION_KEYS[o] if k in table and k not in own]
 
 
-def _layout_options(os_: OcpSpec, layout: str, speed: float) -> dict:
-    """The Problem options of ``layout`` from the table (SI units)."""
+def _layout_options(os_: OcpSpec, layout: str, speed: float):
+    """The options record of ``layout`` from the table (SI units; ``Problem.options``)."""
     values = {"zeta_max": math.radians(os_.zeta_max), "rate_max": math.radians(os_.rate_max),
               "joint_bounds": {name: {k: math.radians(v) for k, v in b.model_dump().items()
                                       if v is not None} for name, b in os_.joints.items()},
@@ -220,7 +228,8 @@ def _layout_options(os_: OcpSpec, layout: str, speed: float) -> dict:
               "speed_bounds": (os_.speed_min or 0.5 * speed, os_.speed_max or 1.5 * speed),
               "eps_max": os_.eps_max, "eps_rate_max": os_.eps_rate_max,
               "hitch_max": math.radians(os_.hitch_max)}
-    return {o: values[o] for o in get_layout(layout).options}
+    spec = get_layout(layout)
+    return spec.options(**{o: values[o] for o in spec.option_names})
 
 
 def solve_options(os_: OcpSpec) -> SolveOptions:
@@ -344,7 +353,7 @@ def problem_from_scenario(s: Scenario, check: bool = True):
         raise ScenarioError(f"{src}: ocp.intervals: {os_.intervals} intervals x "
                             f"{os_.substeps} substeps = {stages} Radau steps, more than the "
                             f"limit of {OCP_LIMITS['stages']}")
-    own = get_layout(layout).options
+    own = get_layout(layout).option_names
     lim = math.degrees(s.vehicle.hinge.articulation_limit) if s.vehicle.joint else math.inf
     for key, what in (("hitch_max", "beyond the joint limit"), ("zeta_max", "beyond the joint "
                                                                 "stop")):
@@ -362,7 +371,7 @@ def problem_from_scenario(s: Scenario, check: bool = True):
                      regularization=os_.regularization, tolerance=tol,
                      terminal=os_.terminal, patches=ground,
                      design={k: tuple(v) for k, v in (s.doc.design or {}).items()},
-                     **_layout_options(os_, layout, s.doc.speed))
+                     options=_layout_options(os_, layout, s.doc.speed))
     except ValueError as err:
         msg = str(err)  # design.<key>: ..., patches[i]...: ... (ocp.patches), or an option
         where = "" if msg.startswith("design.") else "ocp." if msg.startswith("patches") \

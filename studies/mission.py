@@ -54,7 +54,7 @@ def inner_mission(mission: Mission, name: str) -> Mission:
     keys = set(task_keys(task, mission.design))
     design = tuple(dv for dv in mission.design if dv.key in keys or (
         dv.sizing and (dv.key != "steering.rate_max"
-                       or "rate_max" in task.problem.spec.options)))
+                       or task.problem.spec.rated_controls(task.problem))))
     limits = tuple(dataclasses.replace(lim, tasks=()) for lim in mission.limits
                    if lim.metric != "mass" and task in mission.limited(lim))
     return Mission((dataclasses.replace(task, weight=1.0),), design, limits)

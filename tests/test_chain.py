@@ -234,7 +234,7 @@ def test_a_chain_is_optimised_one_rate_per_servo_joint(layout, preset, offset, l
     assert ob["value_resim"] < ob["value_baseline"]
     assert res.summary["resim_error_m"] < 0.01
     for j in st.joints:  # every joint within its bound at the nodes
-        assert np.max(np.abs(res[j.angle])) <= pr.zeta_max + 1e-9
+        assert np.max(np.abs(res[j.angle])) <= pr.options.zeta_max + 1e-9
 
 
 def test_a_joint_of_a_train_keeps_its_own_bounds():
@@ -243,8 +243,8 @@ def test_a_joint_of_a_train_keeps_its_own_bounds():
 
     pr, tr, _ = _lane("train", "full_size", 20, extra="[ocp.joints.joint2]\n"
                       "rate_max = 1.0\nzeta_max = 6.0\n")
-    assert pr.rate_bound("joint2") == pytest.approx(np.radians(1.0))
-    assert pr.rate_bound("joint") == pr.rate_max
+    assert pr.options.rate_bound("joint2") == pytest.approx(np.radians(1.0))
+    assert pr.options.rate_bound("joint") == pr.options.rate_max
     res = solve(pr, tr)
     assert res.success, res.summary["status"]
     rate1, rate2 = np.abs(res["u_steer_rate"]), np.abs(res["u_steer_rate2"])
@@ -252,7 +252,7 @@ def test_a_joint_of_a_train_keeps_its_own_bounds():
         6.0) + 1e-9
     assert rate1.max() > np.radians(1.0) * 1.5  # the front joint's bound is the shared one
     free, _, _ = _lane("train", "full_size", 20)
-    assert free.rate_bound("joint2") == free.rate_max
+    assert free.options.rate_bound("joint2") == free.options.rate_max
 
 
 @pytest.mark.parametrize("extra, needle", [
@@ -272,17 +272,23 @@ def test_bad_joint_bounds_are_refused_in_one_line(extra, needle):
 
 
 def test_a_free_joint_has_no_rate_bound():
+    from atvsteer.ocp.layouts import ArticulationOptions as Opt
     from atvsteer.ocp.problem import Problem
 
     pr, _, _ = _lane("tandem4", "scale_model", 20, 0.5, 6.0, 0.2)
     assert pr.vehicle.structure.joint("joint2").kind == "free"
     with pytest.raises(ValueError, match="joint_bounds.joint2.rate_max: allowed for the free"):
-        Problem(pr.vehicle, pr.path, pr.speed, joint_bounds={"joint2": {"rate_max": 0.1}})
-    ok = Problem(pr.vehicle, pr.path, pr.speed, joint_bounds={"joint2": {"zeta_max": 0.2}})
-    assert ok.angle_max("joint2") == 0.2 and ok.angle_max("joint3") == ok.zeta_max
-    single = _lane("single", "full_size", 20)[0]
-    with pytest.raises(ValueError, match="joint_bounds is an option of the articulated"):
-        Problem(single.vehicle, single.path, 2.0, joint_bounds={"joint": {"zeta_max": 0.2}})
+        Problem(pr.vehicle, pr.path, pr.speed,
+                options=Opt(joint_bounds={"joint2": {"rate_max": 0.1}}))
+    ok = Problem(pr.vehicle, pr.path, pr.speed,
+                 options=Opt(joint_bounds={"joint2": {"zeta_max": 0.2}}))
+    assert ok.options.angle_max("joint2") == 0.2
+    assert ok.options.angle_max("joint3") == ok.options.zeta_max
+    with pytest.raises(ValueError, match="has no joint 'joint9'"):
+        Problem(pr.vehicle, pr.path, pr.speed,
+                options=Opt(joint_bounds={"joint9": {"zeta_max": 0.2}}))
+    with pytest.raises(ValueError, match="joint_bounds.joint2.angle: allowed are"):
+        Opt(joint_bounds={"joint2": {"angle": 0.2}})
 
 
 def test_a_train_in_chain_form_is_the_train():

@@ -170,16 +170,16 @@ def test_the_steady_search_finds_the_stable_tight_turns_of_the_towed_tracks():
     sv = SteadySolver(model, pr.speed)
     # the branch of the 1.8 turn, continued to the refined input, has that turn; a step
     # further leaves the hitch bound
-    p18 = next(p for p in sv.multistart(1.8, np.linspace(-1, 1, 9) * pr.hitch_max)
+    p18 = next(p for p in sv.multistart(1.8, np.linspace(-1, 1, 9) * pr.options.hitch_max)
                if p.status == "ok" and abs(p.outputs["turn_radius_front"] - 0.99) < 0.01)
     w18 = np.array([p18.x[3], p18.x[4], p18.x[5], p18.x[6], *p18.z])
     at = sv.solve(reach.steer, w18, from_value=1.8)
     assert abs(at.outputs["turn_radius_front"]) == pytest.approx(reach.radius, rel=1e-6)
     beyond = sv.solve(reach.steer + 0.01, w18, from_value=1.8)
-    assert beyond.status not in ("ok", "unstable") or abs(beyond.x[6]) > pr.hitch_max
+    assert beyond.status not in ("ok", "unstable") or abs(beyond.x[6]) > pr.options.hitch_max
     for eps, R, hitch in ((1.2, 3.25, 18.9), (1.5, 1.43, 41.2), (1.8, 0.99, 56.9)):
-        pts = [p for p in sv.multistart(eps, np.linspace(-1, 1, 9) * pr.hitch_max)
-               if p.status == "ok" and abs(p.x[6]) <= pr.hitch_max]
+        pts = [p for p in sv.multistart(eps, np.linspace(-1, 1, 9) * pr.options.hitch_max)
+               if p.status == "ok" and abs(p.x[6]) <= pr.options.hitch_max]
         assert any(abs(p.outputs["turn_radius_front"] - R) < 0.01
                    and abs(math.degrees(p.x[6]) - hitch) < 0.2 for p in pts), (eps, pts)
 

@@ -76,9 +76,15 @@ def test_the_made_up_layout_solves_a_lane_change(locked, tmp_path):
 
 
 def test_the_made_up_layout_takes_only_its_own_options(locked):
-    with pytest.raises(ValueError,
-                       match="zeta_max is an option of the articulated and train layouts"):
-        Problem(_vehicle(), lane_change(2.0, 40.0), 2.0, layout=locked.name, zeta_max=0.3)
+    from atvsteer.ocp.layouts import ArticulationOptions, SkidOptions
+
+    with pytest.raises(ValueError, match="options: the locked_joint layout takes SkidOptions, "
+                                         "not ArticulationOptions"):
+        Problem(_vehicle(), lane_change(2.0, 40.0), 2.0, layout=locked.name,
+                options=ArticulationOptions(zeta_max=0.3))
+    own = Problem(_vehicle(), lane_change(2.0, 40.0), 2.0, layout=locked.name,
+                  options=SkidOptions(eps_max=2.0))
+    assert own.dv_max == pytest.approx(2 * 2.0 * (2.0 - 1) / (2.0 + 1))
     with pytest.raises(ValueError, match="front.drive must be 'tracks'"):
         Problem(vehicle_from_preset("full_size", "articulated"), lane_change(2.0, 40.0), 2.0,
                 layout=locked.name)

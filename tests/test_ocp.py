@@ -7,6 +7,7 @@ import pytest
 
 from atvsteer.dynamics import build_model, vehicle_from_preset
 from atvsteer.dynamics.steady import SteadySolver
+from atvsteer.ocp.layouts import ArticulationOptions, SkidOptions
 from atvsteer.ocp.path import arc, lane_change, straight
 from atvsteer.ocp.problem import Problem
 from atvsteer.ocp.solver import OcpResult, SolveOptions, solve
@@ -14,7 +15,8 @@ from atvsteer.ocp.transcription import MultipleShooting
 
 
 def test_straight_path_gives_zero_steering_and_bias(full):
-    pr = Problem(full, straight(12.0), 2.0, objective={"slip": 1.0}, free_bias=True)
+    pr = Problem(full, straight(12.0), 2.0, objective={"slip": 1.0},
+                 options=ArticulationOptions(free_bias=True))
     r = solve(pr, MultipleShooting(20))
     assert r.success, r.summary["status"]
     assert np.max(np.abs(r["zeta"])) < 1e-6
@@ -113,7 +115,7 @@ def test_fatrop_agrees_with_ipopt(full):
 
 def test_weighted_objective_and_free_speed(full):
     pr = Problem(full, lane_change(3.5, 30.0), 2.0, objective={"slip": 1.0, "time": 0.5},
-                 free_speed=True, speed_bounds=(1.5, 2.5))
+                 options=ArticulationOptions(free_speed=True, speed_bounds=(1.5, 2.5)))
     r = solve(pr, MultipleShooting(20))
     assert r.success, r.summary["status"]
     assert r.summary["objective"]["name"] == "slip+0.5*time"
@@ -134,15 +136,16 @@ def test_problem_validation(full):
     with pytest.raises(ValueError, match="objective"):
         Problem(full, straight(5.0), 2.0, objective={"fuel": 1.0})
     single = vehicle_from_preset("full_size", "single")
-    with pytest.raises(ValueError, match="articulated"):
-        Problem(single, straight(5.0), 2.0, free_bias=True)
+    with pytest.raises(ValueError, match="the single layout takes SkidOptions, not "
+                                         "ArticulationOptions"):
+        Problem(single, straight(5.0), 2.0, options=ArticulationOptions(free_bias=True))
     with pytest.raises(ValueError, match="eps_max"):
-        Problem(single, straight(5.0), 2.0, eps_max=1.0)
+        Problem(single, straight(5.0), 2.0, options=SkidOptions(eps_max=1.0))
     with pytest.raises(ValueError, match="tracks"):
         Problem(vehicle_from_preset("full_size", "single", front={"drive": "differential"}),
                 straight(5.0), 2.0)
     with pytest.raises(ValueError, match="speed_bounds"):
-        Problem(full, straight(5.0), 2.0, free_speed=True)
+        Problem(full, straight(5.0), 2.0, options=ArticulationOptions(free_speed=True))
 
 
 def test_terminal_on_path_ends_in_the_target_lane(full):

@@ -66,9 +66,12 @@ def test_the_layout_options_are_one_schema(full):
     assert foreign_keys("single", {"hitch_max": 50.0, "eps_max": 2.0, "zeta_max": 3.0}) == [
         "zeta_max", "hitch_max"]
     for name, spec in LAYOUTS.items():
-        assert set(spec.options) <= set(LAYOUT_OPTIONS), name
-    with pytest.raises(ValueError, match="eps_max is an option of the single and coupled"):
-        Problem(full, straight(10.0), 2.0, eps_max=2.0)
+        assert set(spec.option_names) <= set(LAYOUT_OPTIONS), name
+    from atvsteer.ocp.layouts import CoupledOptions
+
+    with pytest.raises(ValueError, match="the articulated layout takes ArticulationOptions, "
+                                         "not CoupledOptions"):
+        Problem(full, straight(10.0), 2.0, options=CoupledOptions(eps_max=2.0))
 
 
 def test_optimize_obeys_max_wall_time(tmp_path):

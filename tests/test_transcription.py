@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from atvsteer.dynamics import build_model, vehicle_from_preset
+from atvsteer.ocp.layouts import ArticulationOptions
 from atvsteer.ocp.path import lane_change, straight, turn
 from atvsteer.ocp.problem import Problem
 from atvsteer.ocp.transcription import MultipleShooting, _node_grid
@@ -60,7 +61,8 @@ def test_rebind_refuses_another_structure(full):
     with pytest.raises(ValueError, match="node grid"):
         T.rebind(Problem(full, lane_change(3.5, 40.0), 2.0))
     with pytest.raises(ValueError, match="states"):
-        T.rebind(Problem(full, lane_change(3.5, 30.0), 2.0, free_bias=True))
+        T.rebind(Problem(full, lane_change(3.5, 30.0), 2.0,
+                         options=ArticulationOptions(free_bias=True)))
     single = vehicle_from_preset("full_size", "single")
     with pytest.raises(ValueError):
         T.rebind(Problem(single, lane_change(3.5, 30.0), 2.0))

@@ -14,7 +14,14 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from .articulated import Articulated, Train, zeta_for_curvature
-from .base import LAYOUT_OPTIONS, Layout, LayoutSpec, Series, Variable, pursuit_curvature
+from .base import Layout, LayoutSpec, Series, Variable, pursuit_curvature
+from .options import (
+    LAYOUT_OPTIONS,
+    ArticulationOptions,
+    CoupledOptions,
+    NoOptions,
+    SkidOptions,
+)
 from .skid import Coupled, Single, SkidSteering
 
 if TYPE_CHECKING:
@@ -24,7 +31,8 @@ if TYPE_CHECKING:
 
 __all__ = ["LAYOUTS", "LAYOUT_OPTIONS", "Layout", "LayoutSpec", "Series", "Variable",
            "Articulated", "Single", "Coupled", "Train", "SkidSteering", "register", "get_layout",
-           "layout_for", "pursuit_curvature", "zeta_for_curvature", "option_owners"]
+           "layout_for", "pursuit_curvature", "zeta_for_curvature", "option_owners",
+           "NoOptions", "ArticulationOptions", "SkidOptions", "CoupledOptions"]
 
 #: Registered layouts by name (registration order is the order of listings).
 LAYOUTS: dict[str, LayoutSpec] = {}
@@ -34,7 +42,7 @@ def register(spec: LayoutSpec) -> LayoutSpec:
     """Register the layout ``spec`` under ``spec.name`` (replacing one of that name)."""
     if not spec.name or not spec.vehicle_layout:
         raise ValueError(f"{spec!r}: a layout needs a name and a vehicle_layout")
-    unknown = set(spec.options) - set(LAYOUT_OPTIONS)
+    unknown = set(spec.option_names) - set(LAYOUT_OPTIONS)
     if unknown:
         raise ValueError(f"{spec.name}: options {sorted(unknown)} are not layout options "
                          f"({', '.join(LAYOUT_OPTIONS)})")
@@ -56,7 +64,7 @@ def get_layout(name: str) -> LayoutSpec:
 
 def option_owners(option: str) -> list[str]:
     """The registered layouts that accept the Problem option ``option``."""
-    return [n for n, s in LAYOUTS.items() if option in s.options]
+    return [n for n, s in LAYOUTS.items() if option in s.option_names]
 
 
 def layout_for(problem: Problem, model: Model) -> Layout:

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 from atvsteer.dynamics.model import bias_input, bias_unit
 
 from .base import LayoutSpec, Series, Variable, pursuit_curvature
+from .options import ArticulationOptions
 
 __all__ = ["Articulated", "Train", "zeta_for_curvature"]
 
@@ -47,8 +48,7 @@ class Articulated(LayoutSpec):
 
     name = "articulated"
     vehicle_layout = "articulated"
-    options = ("zeta_max", "rate_max", "joint_bounds", "free_bias", "bias_max", "free_speed",
-               "speed_bounds")
+    options = ArticulationOptions
     reach_option = "zeta_max"
     description = "articulation-rate steering, differentials in both units"
     controls_label = "controls"
@@ -65,10 +65,24 @@ class Articulated(LayoutSpec):
         if not v.structure.servo:
             raise ValueError(f"the {self.name} layout steers by servo joints; "
                              f"{v.layout!r} has none")
+        o = problem.options
+        for name, bounds in o.joint_bounds.items():
+            joint = v.structure.joint(name)  # raises for a joint the vehicle has not
+            if "rate_max" in bounds and not joint.servo:
+                raise ValueError(f"joint_bounds.{name}.rate_max: allowed for the free joint "
+                                 f"{name!r} is zeta_max only (a tow pin has no rate command)")
+        lo, hi = o.speed_bounds
+        if o.free_speed and not (0 < lo <= problem.speed <= hi < math.inf):
+            raise ValueError("free_speed needs finite speed_bounds (min, max) with "
+                             "0 < min <= speed <= max")
 
     @staticmethod
     def _joints(problem):
         return problem.vehicle.structure.servo_joints
+
+    def rated_controls(self, problem) -> tuple[str, ...]:
+        """The commanded rate of every servo joint (one servo rating for all)."""
+        return tuple(j.steer for j in self._joints(problem))
 
     def control_names(self, problem, input_names) -> tuple[str, ...]:
         """The model inputs that are controls: the rates, freed biases, the freed speed."""
@@ -77,9 +91,9 @@ class Articulated(LayoutSpec):
         for name in input_names:
             if name in steer:
                 out.append(name)
-            elif bias_unit(name) and problem.free_bias:
+            elif bias_unit(name) and problem.options.free_bias:
                 out.append(name)
-            elif name == "speed" and problem.free_speed:
+            elif name == "speed" and problem.options.free_speed:
                 out.append(name)
         return tuple(out)
 
@@ -93,12 +107,12 @@ class Articulated(LayoutSpec):
         for j in pr.vehicle.structure.joints:  # a free joint's angle: within zeta_max too
             at = f" at {j.name}" if several else ""
             what = "articulation" if j.servo else "hitch"
-            zmax = pr.angle_max(j.name)
+            zmax = pr.options.angle_max(j.name)
             var[j.angle] = Variable(j.angle, "rad", -zmax, zmax, zmax, f"{what} angle{at}")
-            var[j.rate] = Variable(j.rate, "rad/s", scale=pr.rate_bound(j.name),
+            var[j.rate] = Variable(j.rate, "rad/s", scale=pr.options.rate_bound(j.name),
                                    description=f"{what} rate{at}")
             states += (j.angle, j.rate)
-        steer = {j.steer: (f" at {j.name}" if several else "", pr.rate_bound(j.name))
+        steer = {j.steer: (f" at {j.name}" if several else "", pr.options.rate_bound(j.name))
                  for j in joints}
         controls = self.control_names(pr, model.input_names)
         for name in controls:
@@ -107,10 +121,11 @@ class Articulated(LayoutSpec):
                 var[name] = Variable(name, "rad/s", -rmax, rmax, rmax,
                                      f"commanded articulation rate{at}")
             elif name == "speed":
-                lo, hi = pr.speed_bounds
+                lo, hi = pr.options.speed_bounds
                 var[name] = Variable(name, "m/s", lo, hi, pr.speed, "mean track speed")
             else:
-                var[name] = Variable(name, "-", -pr.bias_max, pr.bias_max, pr.bias_max,
+                bmax = pr.options.bias_max
+                var[name] = Variable(name, "-", -bmax, bmax, bmax,
                                      f"differential bias of the {bias_unit(name)} unit")
         return self.assemble(pr, model, states, {}, controls, joints[0].steer, var)
 
@@ -143,7 +158,7 @@ class Articulated(LayoutSpec):
 
     def fixed_metrics(self, problem) -> dict:
         """With fixed biases each differential sets F2 - F1 = b G of its unit."""
-        if problem.free_bias:
+        if problem.options.free_bias:
             return {}
         v = problem.vehicle
         b = ", ".join(f"{u} {v.unit(u).bias:g}" for u in v.units)
@@ -171,8 +186,8 @@ class Articulated(LayoutSpec):
         lf, lr = self.pursuit_lengths(pr.vehicle)
         ufix = model.default_inputs(pr.speed, pr.vehicle)
         joints = self._joints(pr)
-        rates = [(model.input_names.index(j.steer), j.angle, pr.angle_max(j.name),
-                  pr.rate_bound(j.name)) for j in joints]
+        rates = [(model.input_names.index(j.steer), j.angle, pr.options.angle_max(j.name),
+                  pr.options.rate_bound(j.name)) for j in joints]
 
         def policy(obs):
             kappa = pursuit_curvature(obs, path, lookahead)
@@ -196,7 +211,7 @@ class Articulated(LayoutSpec):
         free = zeta_for_curvature(kappa, lf, lr)
         states, inputs = {"r": problem.speed * kappa}, {}
         for j in self._joints(problem):  # every joint alike, within its own bounds
-            zmax, rmax = problem.angle_max(j.name), problem.rate_bound(j.name)
+            zmax, rmax = problem.options.angle_max(j.name), problem.options.rate_bound(j.name)
             zeta = np.clip(free, -zmax, zmax)
             rate = np.gradient(zeta, t) if len(t) > 1 else 0 * zeta
             states[j.angle], states[j.rate] = zeta, rate

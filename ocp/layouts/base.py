@@ -16,8 +16,9 @@ A layout is declared once, as a subclass of :class:`LayoutSpec` registered with
 - its reach: the no-slip turning radius, the steady sweep of its steering bound and
   the words for both (:meth:`LayoutSpec.min_turn_radius`, :meth:`LayoutSpec.steady_sweep`,
   :meth:`LayoutSpec.reach_text`, :attr:`LayoutSpec.reach_option`),
-- the :class:`~atvsteer.ocp.problem.Problem` options it accepts (:attr:`LayoutSpec.options`:
-  one schema, read by the problem, the scenario loader and the comparison),
+- its options record (:attr:`LayoutSpec.options`, a dataclass of :mod:`.options`: the
+  ``Problem.options`` it takes, with their defaults; one schema, read by the problem,
+  the scenario loader and the comparison),
 - its plot labels (:meth:`LayoutSpec.control_series`, :meth:`LayoutSpec.steering_series`).
 
 The transcription, solver, baseline driver, tracking, comparison and plots are written
@@ -33,6 +34,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .options import LAYOUT_OPTIONS, NoOptions, option_names
+
 if TYPE_CHECKING:
     from atvsteer.dynamics.model import Model
     from atvsteer.dynamics.params import Vehicle
@@ -44,9 +47,6 @@ if TYPE_CHECKING:
 
 __all__ = ["Variable", "Layout", "LayoutSpec", "Series", "LAYOUT_OPTIONS", "pursuit_curvature"]
 
-#: Problem options that belong to some layouts only (each layout lists the ones it takes).
-LAYOUT_OPTIONS = ("zeta_max", "rate_max", "joint_bounds", "free_bias", "bias_max",
-                  "free_speed", "speed_bounds", "eps_max", "eps_rate_max", "hitch_max")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -194,12 +194,17 @@ class LayoutSpec:
     name: str = ""
     #: The model structure it runs on: ``articulated``, ``coupled`` or ``single``.
     vehicle_layout: str = ""
-    #: The layout-specific Problem options it accepts (names from :data:`LAYOUT_OPTIONS`).
-    options: tuple[str, ...] = ()
+    #: Its options record (a dataclass of :mod:`.options`): the type of ``Problem.options``.
+    options: type = NoOptions
     #: The ``[ocp]`` key that bounds its steering (named in reach messages).
     reach_option: str = ""
     #: One line for messages and listings.
     description: str = ""
+
+    @property
+    def option_names(self) -> tuple[str, ...]:
+        """The names of its options (the fields of :attr:`options`)."""
+        return option_names(self.options)
 
     def __reduce__(self):
         return (type(self), ())
@@ -220,6 +225,13 @@ class LayoutSpec:
         if v.layout != self.vehicle_layout:
             raise ValueError(f"the {self.name} layout steers a {self.vehicle_layout} vehicle, "
                              f"not a {v.layout} one")
+
+    def rated_controls(self, problem: Problem) -> tuple[str, ...]:
+        """The controls a steering actuator's rate rating bounds (none by default).
+
+        Mission design's ``steering.rate_max`` (:mod:`ocp.mission`) bounds each of them.
+        """
+        return ()
 
     def variables(self, problem: Problem, model: Model) -> Layout:
         """The :class:`Layout` of ``problem`` on ``model`` (bounds from the problem)."""

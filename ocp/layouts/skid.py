@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import LayoutSpec, Series, Variable, pursuit_curvature, typical_curvature
+from .options import CoupledOptions, SkidOptions
 
 __all__ = ["SkidSteering", "Single", "Coupled"]
 
@@ -27,7 +28,7 @@ __all__ = ["SkidSteering", "Single", "Coupled"]
 class SkidSteering(LayoutSpec):
     """Skid steering of the front unit by its track speed difference (module docstring)."""
 
-    options: tuple[str, ...] = ("eps_max", "eps_rate_max")
+    options: type = SkidOptions
     reach_option = "eps_max"
     controls_label = "control"
     steering_panel = "track speed ratio eps = V2/V1"
@@ -88,12 +89,12 @@ class SkidSteering(LayoutSpec):
 
     def reach_text(self, problem) -> str:
         """The speed ratio bound."""
-        return f"track speed ratio up to {problem.eps_max:g}, no slip"
+        return f"track speed ratio up to {problem.options.eps_max:g}, no slip"
 
     def steady_sweep(self, problem, steps: int):
         """Speed ratios from straight running to eps_max."""
-        values = np.linspace(1.0, problem.eps_max, steps + 1)[1:]
-        return values, f"speed ratio up to {problem.eps_max:g}"
+        values = np.linspace(1.0, problem.options.eps_max, steps + 1)[1:]
+        return values, f"speed ratio up to {problem.options.eps_max:g}"
 
     def baseline_policy(self, problem, model, controller, lookahead, substeps):
         """Pure pursuit to a yaw rate, a ramp of dv towards the track speed difference."""
@@ -163,7 +164,7 @@ class Coupled(SkidSteering):
 
     name = "coupled"
     vehicle_layout = "coupled"
-    options = ("eps_max", "eps_rate_max", "hitch_max")
+    options = CoupledOptions
     description = "skid steering of the front unit, the rear towed at a pin"
     model_states = ("vx", "vy", "r", "zeta", "zeta_rate")
 
@@ -171,8 +172,8 @@ class Coupled(SkidSteering):
         """The skid variables and the hitch angle, bounded by hitch_max."""
         pr = problem
         var = self.skid_variables(pr, model)
-        var["zeta"] = Variable("zeta", "rad", -pr.hitch_max, pr.hitch_max, pr.hitch_max,
-                               "hitch angle")
+        hmax = pr.options.hitch_max
+        var["zeta"] = Variable("zeta", "rad", -hmax, hmax, hmax, "hitch angle")
         var["zeta_rate"] = Variable("zeta_rate", "rad/s", scale=pr.speed * typical_curvature(pr),
                                     description="hitch angle rate")
         return self.assemble(pr, model, self.model_states, {"dv": "dv_rate"}, ("dv_rate",),
@@ -184,7 +185,7 @@ class Coupled(SkidSteering):
 
         states, inputs = super().kinematic(problem, t, kappa)
         lf, lr = self.pursuit_lengths(problem.vehicle)
-        zeta = np.clip(zeta_for_curvature(kappa, lf, lr), -problem.hitch_max,
-                       problem.hitch_max)
+        zeta = np.clip(zeta_for_curvature(kappa, lf, lr), -problem.options.hitch_max,
+                       problem.options.hitch_max)
         states.update(zeta=zeta, zeta_rate=np.gradient(zeta, t) if len(t) > 1 else 0 * zeta)
         return states, inputs
