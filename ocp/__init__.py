@@ -19,7 +19,17 @@ from .baseline import PurePursuit, run_baseline, zeta_for_curvature
 from .compare import METRICS, VARIANTS, Comparison, compare
 from .disturbance import Disturbance, Patch
 from .drive import Observation, drive
-from .layouts import LAYOUTS, Layout, LayoutSpec, Variable, layout_for, register
+from .layouts import (
+    LAYOUTS,
+    ArticulationOptions,
+    CoupledOptions,
+    Layout,
+    LayoutSpec,
+    SkidOptions,
+    Variable,
+    layout_for,
+    register,
+)
 from .mission import DesignVariable, Limit, Mission, MissionResult, Task, pareto, solve_mission
 from .options import SolveOptions
 from .path import (
@@ -56,6 +66,9 @@ __all__ = [
     "LAYOUTS",
     "Layout",
     "LayoutSpec",
+    "ArticulationOptions",
+    "SkidOptions",
+    "CoupledOptions",
     "Variable",
     "register",
     "SolveOptions",
