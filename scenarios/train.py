@@ -160,8 +160,9 @@ def train_report(comparisons: dict, folder: str = "trains") -> str:
           "weight, both optimal)?", "", *verdicts, "",
           "\\* A single unit's only CG is the front CG, which the corridor holds: its "
           "offset is the corridor's, not off-tracking, and is not compared.", "",
-          "The integral of (F/G)^2 sums over the tracks, so a vehicle with more tracks "
-          "carries more terms (the train six, the articulated vehicle four, the single "
-          "unit two): compare the peak |F|/G per track across vehicles, the integral "
-          "within one.", ""]
+          "The integral of (F/G)^2 sums over the tracks (the train six, the articulated "
+          "vehicle four, the single unit two): the same total sprocket force shared by "
+          "n tracks adds up to 1/n of one track's square, so it measures the drive's "
+          "effort with the number of sprockets included (the torque objective, the "
+          "comparison's winner on it); the peak |F|/G is per track.", ""]
     return "\n".join(L) + "\n"
