@@ -66,11 +66,23 @@ class ArticulationOptions:
                                      "(0, pi/2]")
 
     def angle_max(self, joint: str) -> float:
-        """The angle bound of the joint named ``joint``, rad (its own, else ``zeta_max``)."""
+        """The angle bound of a joint, rad (its own, else ``zeta_max``).
+
+        Parameters
+        ----------
+        joint : str
+            The joint's name (``joint``, ``joint2``, ...).
+        """
         return self.joint_bounds.get(joint, {}).get("zeta_max", self.zeta_max)
 
     def rate_bound(self, joint: str) -> float:
-        """The commanded rate bound of the servo joint ``joint``, rad/s (else ``rate_max``)."""
+        """The commanded rate bound of a servo joint, rad/s (its own, else ``rate_max``).
+
+        Parameters
+        ----------
+        joint : str
+            The joint's name (``joint``, ``joint2``, ...).
+        """
         return self.joint_bounds.get(joint, {}).get("rate_max", self.rate_max)
 
 
@@ -98,14 +110,25 @@ class SkidOptions:
             raise ValueError(f"eps_rate_max = {self.eps_rate_max!r} must be finite and > 0")
 
     def dv_max(self, speed: float) -> float:
-        """Bound of |V_t2 - V_t1| at mean track speed ``speed`` (m/s), m/s.
+        """Bound of |V_t2 - V_t1|, m/s.
 
         From eps_max: V_t2 / V_t1 = eps_max at V_t1,2 = V0 -/+ dv/2.
+
+        Parameters
+        ----------
+        speed : float
+            The mean track speed V0, m/s.
         """
         return 2 * speed * (self.eps_max - 1) / (self.eps_max + 1)
 
     def dv_rate_max(self, speed: float) -> float:
-        """Bound of d(V_t2 - V_t1)/dt at mean track speed ``speed`` (m/s), m/s^2."""
+        """Bound of d(V_t2 - V_t1)/dt, m/s^2 (eps_rate_max V0).
+
+        Parameters
+        ----------
+        speed : float
+            The mean track speed V0, m/s.
+        """
         return self.eps_rate_max * speed
 
 
@@ -132,7 +155,13 @@ RECORDS = (NoOptions, ArticulationOptions, SkidOptions, CoupledOptions)
 
 
 def option_names(record: type) -> tuple[str, ...]:
-    """The option names (fields) of an options record type."""
+    """The option names (fields) of an options record type.
+
+    Parameters
+    ----------
+    record : type
+        A dataclass of this module (or a layout's own record).
+    """
     return tuple(f.name for f in dataclasses.fields(record))
 
 
