@@ -11,6 +11,8 @@ import tomllib
 import numpy as np
 import pytest
 from conftest import assert_power_balance
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from atvsteer.dynamics import build_model, vehicle_from_preset
 from atvsteer.dynamics.programs import ramp_hold
@@ -98,6 +100,36 @@ def test_power_balance_and_loads_on_a_chain(layout, rng):
         joints = m.vehicle.structure.joints
         assert y["steer_power"] == pytest.approx(
             sum(y[f"{j.name}_torque"] * y[j.rate] for j in joints), rel=1e-12, abs=1e-9)
+
+
+@settings(max_examples=12, deadline=None)
+@given(kinds=st.lists(st.sampled_from(["servo", "free"]), min_size=1, max_size=4),
+       seed=st.integers(0, 2**31 - 1))
+def test_any_chain_keeps_the_power_balance_and_carries_its_weight(kinds, seed):
+    """Property over chains drawn at random (2 to 5 units, servo or free joints).
+
+    Each is declared as data (a unit behind a free joint towed, every other through a
+    differential), built, and its model keeps the exact power balance of docs/model.md
+    section 7 and the loads' sum at a random state; nothing in the library changes.
+    """
+    drives = ["differential"] + ["free" if k == "free" else "differential" for k in kinds]
+    name = "h_" + "_".join(kinds)
+    structure = chain(name, tuple(kinds), tuple(drives))
+    fresh = name not in STRUCTURES
+    register(structure)
+    try:
+        m = _model(name)
+        assert m.state_names == structure.states
+        rng = np.random.default_rng(seed)
+        x, z, u = _random(m, rng)
+        _, _, y, loads = m.dae(x, z, u, m.p_value())
+        y = dict(zip(m.output_names, np.array(y).ravel(), strict=True))
+        assert_power_balance(y)
+        assert float(np.sum(np.array(loads))) == pytest.approx(m.vehicle.total_weight,
+                                                               rel=1e-12)
+    finally:
+        if fresh:
+            STRUCTURES.pop(name)
 
 
 @pytest.mark.parametrize("layout", ["train", "tandem4"])
