@@ -231,10 +231,14 @@ def _allowed_keys() -> dict:
     return out
 
 
-#: The most units a chain in a scenario file may have: its longest registered
-#: structure's (a chain of units is a registered structure; the model itself covers up
-#: to :data:`~atvsteer.dynamics.structure.MAX_UNITS`).
-MAX_UNITS = max(len(st.units) for st in STRUCTURES.values())
+def max_units() -> int:
+    """The most units a chain in a scenario file may have: the longest registered structure's.
+
+    A chain of units is a registered structure (the model itself covers up to
+    :data:`~atvsteer.dynamics.structure.MAX_UNITS`); read when a file is read, so a
+    structure registered after this module's import counts.
+    """
+    return max(len(st.units) for st in STRUCTURES.values())
 
 
 def chain_tables(data: dict) -> dict:
@@ -253,7 +257,7 @@ def chain_tables(data: dict) -> dict:
     ------
     ScenarioError
         One line naming the key: the chain's tables beside ``[front]``/``[rear]``/
-        ``[joint]``, joints without units, more units than :data:`MAX_UNITS`, a joint
+        ``[joint]``, joints without units, more units than :func:`max_units`, a joint
         count that does not join the units, an unknown joint kind, a joint that does not
         join neighbours, an unknown key, a ``layout`` the chain does not make.
     """
@@ -273,9 +277,9 @@ def chain_tables(data: dict) -> dict:
                             "([[units]])")
     if not isinstance(joints, list) or not all(isinstance(j, dict) for j in joints):
         raise ScenarioError("joints: a list of tables, one per joint ([[joints]])")
-    if len(units) > MAX_UNITS:
+    if len(units) > max_units():
         raise ScenarioError(f"units: {len(units)} units; this version's model covers chains "
-                            f"of at most {MAX_UNITS} units")
+                            f"of at most {max_units()} units")
     # the units' names by position: those of the registered chains of that length
     names = next(st.units for st in STRUCTURES.values() if len(st.units) == len(units))
     unit_keys = {f.name for f in dataclasses.fields(UnitParams)}

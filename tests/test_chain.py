@@ -323,6 +323,16 @@ def test_a_free_joint_has_no_rate_bound():
         Opt(joint_bounds={"joint2": {"angle": 0.2}})
 
 
+def test_a_chain_registered_after_the_loader_is_read_by_it():
+    """tandem4, registered by this file after the loader's import, loads from a file."""
+    from atvsteer.scenarios.loader import max_units, parse_scenario
+
+    assert max_units() == 4
+    s = parse_scenario({"preset": "scale_model", "speed": 0.2, "units": [{}] * 4,
+                        "joints": [{"kind": "servo"}, {"kind": "free"}, {"kind": "servo"}]})
+    assert s.vehicle.layout == "tandem4" and s.vehicle.units == TANDEM.units
+
+
 def test_a_train_in_chain_form_is_the_train():
     """[[units]] and [[joints]] of three units and two servo joints make the train."""
     from atvsteer.scenarios.loader import parse_scenario
