@@ -340,8 +340,8 @@ def steady_gain(sys: StateSpace, output: str, layout: str) -> float:
         # every servo joint's angle
         q += [names.index(n) for j in st.free_joints for n in (j.angle, j.rate)]
         iz = [names.index(j.angle) for j in st.servo_joints]
-        a_qz = A[q, iz[0]] if len(iz) == 1 else A[np.ix_(q, iz)].sum(axis=1)
-        c_z = C[k_out, iz[0]] if len(iz) == 1 else C[k_out, iz].sum()
+        a_qz = A[np.ix_(q, iz)].sum(axis=1)  # one joint: its column, to the bit
+        c_z = C[k_out, iz].sum()
         try:
             dq = -np.linalg.solve(A[np.ix_(q, q)], a_qz)
         except np.linalg.LinAlgError:

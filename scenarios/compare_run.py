@@ -46,7 +46,6 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
 from atvsteer.dynamics.io import write_rows
-from atvsteer.dynamics.params import UNITS
 from atvsteer.dynamics.structure import STRUCTURES
 from atvsteer.ocp.compare import (
     ALL_VARIANTS,
@@ -65,9 +64,6 @@ from .output import md_row, metric_cell
 
 __all__ = ["CompareSpec", "CompareRun", "load_comparison", "run_comparison",
            "write_comparison", "COMPARE_COLUMNS"]
-
-#: The sections of a scenario that describe a unit.
-UNIT_SECTIONS = ("front", "rear")
 
 COMPARE_COLUMNS = ("layout", "kind", "status", "in_corridor", "max_dev_m", "objective",
                    *METRICS, "guess", "reason")
@@ -131,8 +127,8 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
     problems, tr, os_ = {}, None, None
     chains = {n: STRUCTURES[ALL_VARIANTS[n][0]] for n in spec.layouts}
     longest = max(chains.values(), key=lambda st: len(st.units))
-    own = {sec for st in chains.values() if not st.paper
-           for sec in (*st.units, *(j.name for j in st.joints))} - {"front", "rear", "joint"}
+    # every unit and joint table a listed vehicle may have (the two-unit ones always)
+    tables = {"rear", "joint"} | {sec for st in chains.values() for sec in _tables(st)}
     target = None
     if spec.equal_weight:
         for name, st in chains.items():
@@ -141,22 +137,16 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
                     raise ScenarioError(f"{src}: {u}.mass: set by compare.equal_weight for "
                                         f"{name} (its units share the weight of "
                                         f"{longest.name}); remove one of them")
-        ref = copy.deepcopy(data)
-        ref["layout"] = longest.name
-        for section in own - {*longest.units, *(j.name for j in longest.joints)}:
-            ref.pop(section, None)
-        target = sum(parse_scenario(_alone(ref, longest), src).vehicle.unit(u).mass
+        ref = {**_only(data, longest, tables), "layout": longest.name}
+        target = sum(parse_scenario(copy.deepcopy(ref), src).vehicle.unit(u).mass
                      for u in longest.units)
     for name in spec.layouts:
         layout, drive = ALL_VARIANTS[name]
         st = chains[name]
-        d = copy.deepcopy(data)
+        # the tables of the units and joints it has ([rear] and [joint] go with the rear
+        # unit, a train's [middle] and [joint2] with the train)
+        d = copy.deepcopy(_only(data, st, tables))
         d["layout"] = layout
-        for section in set(UNIT_SECTIONS) - set(UNITS[layout]):
-            d.pop(section, None)  # [rear] and [joint] go with the rear unit
-            d.pop("joint", None)
-        for section in own - {*st.units, *(j.name for j in st.joints)}:
-            d.pop(section, None)  # a train's [middle] and [joint2] go with it
         if target is not None and st is not longest:
             for u in st.units:
                 d.setdefault(u, {})["mass"] = target / len(st.units)
@@ -174,9 +164,14 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
     return problems, tr, os_
 
 
-def _alone(data: dict, st) -> dict:
-    """``data`` with only the unit and joint tables of structure ``st`` (and the rest)."""
-    drop = {"rear", "joint"} - {*st.units, *(j.name for j in st.joints)}
+def _tables(st) -> tuple[str, ...]:
+    """The unit and joint tables of a vehicle of structure ``st``."""
+    return (*st.units, *(j.name for j in st.joints))
+
+
+def _only(data: dict, st, tables: set) -> dict:
+    """``data`` without the tables of ``tables`` that structure ``st`` has not."""
+    drop = tables - set(_tables(st))
     return {k: v for k, v in data.items() if k not in drop}
 
 

@@ -12,6 +12,8 @@ keeps the corridor by construction).
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from atvsteer.dynamics.plots import subplots, units_in
@@ -23,6 +25,14 @@ CASES = ("train_lane_change", "train_turn90")
 
 #: The rows of the train's table: the comparison's layouts, the train first.
 LAYOUTS = ("train", "articulated", "single")
+
+
+def _rear_offset(resim, path):
+    """(s, e) of the rearmost unit's CG of a run, where it projects inside the path."""
+    rear = units_in(resim.columns)[-1]
+    s, e = path.to_frenet(resim[f"x_{rear}"], resim[f"y_{rear}"])
+    inside = (s > 1e-6) & (s < path.length - 1e-6)
+    return s[inside], e[inside]
 
 
 def offtracking(res, path) -> float:
@@ -40,10 +50,8 @@ def offtracking(res, path) -> float:
     """
     if res.resim is None:
         return float("nan")
-    rear = units_in(res.resim.columns)[-1]
-    s, e = path.to_frenet(res.resim[f"x_{rear}"], res.resim[f"y_{rear}"])
-    inside = (s > 1e-6) & (s < path.length - 1e-6)
-    return float(np.max(np.abs(e[inside]))) if inside.any() else float("nan")
+    _, e = _rear_offset(res.resim, path)
+    return float(np.max(np.abs(e))) if e.size else float("nan")
 
 
 def plot_train_paths(comparisons: dict, title: str = ""):
@@ -71,13 +79,11 @@ def plot_train_paths(comparisons: dict, title: str = ""):
             if res is None or res.resim is None:
                 continue
             units = units_in(res.resim.columns)
-            for u, ls in zip(units, ("-", "--", ":"), strict=False):
+            for u, ls in zip(units, itertools.cycle(("-", "--", ":", "-.")), strict=False):
                 ax.plot(res.resim[f"x_{u}"], res.resim[f"y_{u}"], ls, color=f"C{k}", lw=1.2,
                         label=f"{name}: {u} CG")
-            sr, er = path.to_frenet(res.resim[f"x_{units[-1]}"], res.resim[f"y_{units[-1]}"])
-            inside = (sr > 1e-6) & (sr < path.length - 1e-6)
-            bx.plot(sr[inside], 100 * er[inside], color=f"C{k}",
-                    label=f"{name}: {units[-1]} CG")
+            sr, er = _rear_offset(res.resim, path)
+            bx.plot(sr, 100 * er, color=f"C{k}", label=f"{name}: {units[-1]} CG")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("X (m)")
         ax.set_ylabel("Y (m)")
