@@ -128,7 +128,7 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
     chains = {n: STRUCTURES[ALL_VARIANTS[n][0]] for n in spec.layouts}
     longest = max(chains.values(), key=lambda st: len(st.units))
     # every unit and joint table a listed vehicle may have (the two-unit ones always)
-    tables = {"rear", "joint"} | {sec for st in chains.values() for sec in _tables(st)}
+    sections = {"rear", "joint"} | {sec for st in chains.values() for sec in _tables(st)}
     target = None
     if spec.equal_weight:
         for name, st in chains.items():
@@ -137,7 +137,7 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
                     raise ScenarioError(f"{src}: {u}.mass: set by compare.equal_weight for "
                                         f"{name} (its units share the weight of "
                                         f"{longest.name}); remove one of them")
-        ref = {**_only(data, longest, tables), "layout": longest.name}
+        ref = {**_only(data, longest, sections), "layout": longest.name}
         target = sum(parse_scenario(copy.deepcopy(ref), src).vehicle.unit(u).mass
                      for u in longest.units)
     for name in spec.layouts:
@@ -145,7 +145,7 @@ def load_comparison(path, scenarios: dict | None = None, tables: dict | None = N
         st = chains[name]
         # the tables of the units and joints it has ([rear] and [joint] go with the rear
         # unit, a train's [middle] and [joint2] with the train)
-        d = copy.deepcopy(_only(data, st, tables))
+        d = copy.deepcopy(_only(data, st, sections))
         d["layout"] = layout
         if target is not None and st is not longest:
             for u in st.units:
@@ -169,9 +169,9 @@ def _tables(st) -> tuple[str, ...]:
     return (*st.units, *(j.name for j in st.joints))
 
 
-def _only(data: dict, st, tables: set) -> dict:
-    """``data`` without the tables of ``tables`` that structure ``st`` has not."""
-    drop = tables - set(_tables(st))
+def _only(data: dict, st, sections: set) -> dict:
+    """``data`` without the tables of ``sections`` that structure ``st`` has not."""
+    drop = sections - set(_tables(st))
     return {k: v for k, v in data.items() if k not in drop}
 
 
