@@ -10,11 +10,22 @@ loads the library instead of compiling it again.
 Compiling is done in one of two ways: :func:`compile_now` (the caller waits) and
 :func:`compile_in_background` (a detached shell that puts the library in place when it
 is done; the caller goes on without it). Both write to temporary names and rename into
-place, so a concurrent process never loads a half-written file.
+place, so a concurrent process never loads a half-written file. Background compiles
+run one at a time per cache folder and at a lower CPU priority (``flock`` and
+``nice``, where the system has them), so that a session which meets many new
+structures does not start a compiler for each at once and starve its own work.
+
+Which of the two a library missing from the cache gets is the process's *build
+policy* (:func:`build_policy`): ``"background"`` (the default, for interactive runs:
+no run waits for the optimised library) or ``"now"`` (for batch runs such as
+``atvsteer reproduce``, which meet each structure many times: the optimised library is
+compiled at once and waited for, by one process per library, :func:`compile_once`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import os
 import shlex
@@ -29,7 +40,9 @@ import casadi as ca
 
 __all__ = ["CACHE_ENV", "OPT_LEVEL", "QUICK_LEVEL", "cache_dir", "find_compiler",
            "function_key", "library_path", "write_source", "compile_now",
-           "compile_in_background", "BUILDING_TIMEOUT", "BACKGROUND_ENV", "background_builds"]
+           "compile_in_background", "compile_once", "BUILDING_TIMEOUT", "BACKGROUND_ENV",
+           "background_builds", "BUILD_POLICIES", "build_policy", "set_build_policy",
+           "policy_set"]
 
 #: Environment variable naming the cache folder.
 CACHE_ENV = "ATVSTEER_CACHE"
@@ -46,6 +59,53 @@ BUILDING_TIMEOUT = 600.0
 #: is). For a session that runs each structure once and would only pay for builds it
 #: never uses: the test suite sets it, and tests of the background builds unset it.
 BACKGROUND_ENV = "ATVSTEER_BACKGROUND_BUILDS"
+
+
+#: The build policies (:func:`build_policy`): the first is the default.
+BUILD_POLICIES = ("background", "now")
+_POLICY = [BUILD_POLICIES[0]]
+
+
+def build_policy() -> str:
+    """The build policy of this process, for libraries missing from the cache.
+
+    ``"background"``: a compile the caller waits for is the quick one, the optimised
+    library is built in the background for later runs (the NLP's stage code), or the
+    run goes on uncompiled (the simulator's code). ``"now"``: the optimised library is
+    compiled now and waited for (:func:`compile_once`), so that a batch of runs of the
+    same structures compiles each library once, at the level every run then uses.
+    """
+    return _POLICY[0]
+
+
+def set_build_policy(policy: str) -> None:
+    """Set :func:`build_policy` for this process (one of :data:`BUILD_POLICIES`).
+
+    Parameters
+    ----------
+    policy : str
+        ``"background"`` or ``"now"``.
+    """
+    if policy not in BUILD_POLICIES:
+        raise ValueError(f"build policy {policy!r}: allowed are {', '.join(BUILD_POLICIES)}")
+    _POLICY[0] = policy
+
+
+@contextlib.contextmanager
+def policy_set(policy: str):
+    """:func:`set_build_policy` for the block, the previous policy after it.
+
+    Parameters
+    ----------
+    policy : str
+        One of :data:`BUILD_POLICIES`.
+    """
+    old = build_policy()
+    set_build_policy(policy)
+    try:
+        yield
+    finally:
+        set_build_policy(old)
 
 
 def background_builds() -> bool:
@@ -116,6 +176,30 @@ def compile_now(cc: str, src: Path, lib: Path, level: str) -> float:
     return time.perf_counter() - t0
 
 
+def compile_once(cc: str, src: Path, lib: Path, level: str) -> float:
+    """Compile ``src`` into ``lib`` at ``level`` unless it is there; wait for it.
+
+    One process per library compiles it: the others wait on its lock file and then
+    find the library. Returns this call's compile time, s (0 when it was found).
+
+    Parameters
+    ----------
+    cc : str
+        The C compiler.
+    src, lib : Path
+        The C source and the library to make.
+    level : str
+        The optimisation flag, e.g. ``"-O1"``.
+    """
+    lib = Path(lib)
+    with open(lib.with_name(f".{lib.name}.lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            return 0.0 if lib.exists() else compile_now(cc, src, lib, level)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 def compile_in_background(cc: str, src: Path, lib: Path, level: str) -> bool:
     """Start compiling ``src`` into ``lib`` in a detached process; do not wait.
 
@@ -135,7 +219,13 @@ def compile_in_background(cc: str, src: Path, lib: Path, level: str) -> bool:
     marker.touch()
     part = lib.with_name(f".{lib.stem}.{os.getpid()}.so")
     q = shlex.quote
-    cmd = (f"{q(cc)} -shared -fPIC {level} {q(str(src))} -o {q(str(part))} -lm && "
+    # one background compile at a time per cache folder, at a lower priority
+    queue = ""
+    if shutil.which("flock"):
+        queue += f"flock {q(str(lib.with_name('.background.lock')))} "
+    if shutil.which("nice"):
+        queue += "nice -n 10 "
+    cmd = (f"{queue}{q(cc)} -shared -fPIC {level} {q(str(src))} -o {q(str(part))} -lm && "
            f"mv -f {q(str(part))} {q(str(lib))}; rm -f {q(str(part))} {q(str(marker))}")
     subprocess.Popen(["/bin/sh", "-c", cmd], stdin=subprocess.DEVNULL,
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

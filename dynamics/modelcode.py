@@ -11,9 +11,11 @@ function (:attr:`Model.dae`) as C, compiles them with the system C compiler
 evaluates the same expressions in the same order as CasADi's virtual machine: a run
 with it gives the same numbers, to the last bit, as one without (a test checks this).
 
-Policy, chosen so that no simulation ever waits for a compiler: on a cache miss the
-source is generated (about 0.1 s) and an optimised (-O1) build is started in a detached
-background process; the run goes on with the uncompiled model. Every later call (in
+Policy, chosen so that no interactive simulation waits for a compiler: on a cache miss
+the source is generated (about 0.1 s) and an optimised (-O1) build is started in a
+detached background process; the run goes on with the uncompiled model. Under the
+build policy ``"now"`` (:func:`~atvsteer.dynamics.codegen.build_policy`: a batch of
+runs, such as ``atvsteer reproduce``) the build is done at once and waited for. Every later call (in
 this process or any other) finds the library and uses it. The outcome is reported in
 ``SimResult.stats["model_code"]``: "compiled", "uncompiled: compiling in the
 background", "uncompiled: no C compiler", "uncompiled: off", "uncompiled: background
@@ -36,8 +38,10 @@ import casadi as ca
 from .codegen import (
     OPT_LEVEL,
     background_builds,
+    build_policy,
     cache_dir,
     compile_in_background,
+    compile_once,
     find_compiler,
     function_key,
     library_path,
@@ -105,23 +109,27 @@ def dae_function(dae: dict) -> ca.Function:
 def dae_jacobian(dae: dict) -> ca.Function:
     """The Jacobian ``jac_simdae`` of :func:`dae_function`, as ``casadi.external`` wants it.
 
-    Its blocks with respect to x and z are IDAS's own (the ``jacF`` of the integrator
-    CasADi builds from the same DAE), so that a run with the compiled code takes the
-    same steps as one without and gives the same numbers to the last bit; the blocks
-    with respect to t, p and u (never used by a simulation, there for completeness) are
-    CasADi's Jacobians.
+    It holds the blocks IDAS's Newton iteration uses, those of (ode, alg) with respect
+    to x and z, and they are IDAS's own (the ``jacF`` of the integrator CasADi builds
+    from the same DAE), so that a run with the compiled code takes the same steps as one
+    without and gives the same numbers to the last bit. Every other block (with respect
+    to t, p and u, and of the quadratures) is declared structurally zero: no simulation
+    uses them (IDAS runs forward, without sensitivities), and written out they were four
+    fifths of the library's code and of its compile time (75,000 SX instructions against
+    15,000 for the full-size articulated model with its objective quadratures). So the
+    compiled code must not be differentiated with respect to t, p or u.
     """
     f = dae_function(dae)
     jac_idas = ca.integrator("jac_source", "idas", dae, 0.0, [1.0]).get_function("jacF")
     args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
-    outs = f(*args)
     blocks = dict(zip(jac_idas.name_out(), jac_idas(*args), strict=True))
     names, jacs = [], []
     for io, oname in enumerate(f.name_out()):
         for ii, iname in enumerate(f.name_in()):
             name = f"jac_{oname}_{iname}"
             names.append(name)
-            jacs.append(blocks[name] if name in blocks else ca.jacobian(outs[io], args[ii]))
+            jacs.append(blocks[name] if name in blocks else
+                        ca.SX(f.sparsity_out(io).numel(), f.sparsity_in(ii).numel()))
     nominal = [ca.SX.sym(f"out_{f.name_out(i)}", f.sparsity_out(i)) for i in range(f.n_out())]
     return ca.Function("jac_simdae", args + nominal, jacs,
                        [*f.name_in(), *(f"out_{n}" for n in f.name_out())], names)
@@ -138,7 +146,8 @@ def model_code(model, dae: dict, *, enabled: bool = True,
     Loaded from the cache when it is there (status :data:`COMPILED`); otherwise its
     source is generated and a background build started, or found under way
     (:data:`BUILDING`), or there is no C compiler (:data:`NO_COMPILER`), or ``enabled``
-    is False (:data:`OFF`).
+    is False (:data:`OFF`). Under the build policy ``"now"`` a missing library is
+    compiled at once, waited for and loaded (:data:`COMPILED`).
     """
     if not enabled:
         return ModelCode(OFF)
@@ -150,6 +159,11 @@ def model_code(model, dae: dict, *, enabled: bool = True,
     folder = Path(cache) if cache is not None else cache_dir()
     lib = library_path(folder, PREFIX, key, OPT_LEVEL)
     if lib.exists():
+        return ModelCode(COMPILED, key, str(lib), ca.external("simdae", str(lib)),
+                         ca.external("atv_dae", str(lib)))
+    if build_policy() == "now":  # a batch of runs: compiled once, now, and used
+        compile_once(cc, write_source(folder, PREFIX, key, _functions(model, dae)), lib,
+                     OPT_LEVEL)
         return ModelCode(COMPILED, key, str(lib), ca.external("simdae", str(lib)),
                          ca.external("atv_dae", str(lib)))
     if not background_builds():

@@ -40,9 +40,11 @@ from atvsteer.dynamics.codegen import (
     CACHE_ENV,
     OPT_LEVEL,
     QUICK_LEVEL,
+    build_policy,
     cache_dir,
     compile_in_background,
     compile_now,
+    compile_once,
     find_compiler,
     function_key,
     library_path,
@@ -161,9 +163,11 @@ def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
     the quick one (:data:`QUICK_LEVEL`). On a miss the C code is compiled quickly, now,
     and once more optimised by a detached background process that puts its library
     into the cache when done, for later runs: so the first run of a structure pays
-    only the quick compile. Returns None where no C compiler is found. Libraries are
-    written to temporary names and renamed into place, so concurrent workers never load
-    a half-written file.
+    only the quick compile. Under the build policy ``"now"``
+    (:func:`~atvsteer.dynamics.codegen.build_policy`, a batch of runs) the optimised
+    library is compiled at once instead and waited for, by one process per structure.
+    Returns None where no C compiler is found. Libraries are written to temporary names
+    and renamed into place, so concurrent workers never load a half-written file.
     """
     cc = find_compiler()
     if cc is None:
@@ -178,6 +182,11 @@ def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
             return CompiledStage(ca.external("stage_derivs", str(lib)), "cache hit", key,
                                  str(lib), 0.0, level)
     src = write_source(folder, PREFIX, key, [stage_derivatives(T)])
+    if build_policy() == "now":
+        spent = compile_once(cc, src, best, OPT_LEVEL)
+        return CompiledStage(ca.external("stage_derivs", str(best)),
+                             "compiled" if spent else "cache hit", key, str(best),
+                             time.perf_counter() - t0, OPT_LEVEL)
     compile_now(cc, src, quick, QUICK_LEVEL)
     # the optimised library, for later runs: compiled apart from this process
     compile_in_background(cc, src, best, OPT_LEVEL)

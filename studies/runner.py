@@ -16,6 +16,8 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import TYPE_CHECKING, Any
 
+from atvsteer.dynamics.codegen import build_policy, set_build_policy
+
 from .errors import StudyError
 
 if TYPE_CHECKING:
@@ -63,7 +65,8 @@ def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int = 1
         for k, item in enumerate(items):
             yield k, fn(item)
         return
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=_worker_init)
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=_worker_init,
+                               initargs=(build_policy(),))
     try:
         futures = {pool.submit(fn, item): k for k, item in enumerate(items)}
         for f in as_completed(futures):
@@ -104,7 +107,8 @@ def pool_graph(fn: Callable[[Any, list], Any], items: Sequence[Any],
             done[k] = fn(items[k], [done[j] for j in need[k]])
             yield k, done[k]
         return
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=_worker_init)
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=_worker_init,
+                               initargs=(build_policy(),))
     running: dict = {}
     try:
         while waiting or running:
@@ -134,14 +138,17 @@ def _abort(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _worker_init() -> None:
+def _worker_init(policy: str) -> None:
     """Ignore SIGINT in a pool worker: the parent handles a Ctrl-C and ends the workers.
 
-    So no worker turns a Ctrl-C at the terminal into an error row.
+    So no worker turns a Ctrl-C at the terminal into an error row. The worker builds
+    missing libraries as its parent does (``policy``,
+    :func:`~atvsteer.dynamics.codegen.build_policy`).
     """
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    set_build_policy(policy)
 
 
 @contextlib.contextmanager

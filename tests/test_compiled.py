@@ -174,3 +174,18 @@ def test_a_cache_miss_compiles_quickly_now_and_optimised_for_later(tmp_path, mon
     cs, info = stage_code(T)
     assert cs.level == compiled.OPT_LEVEL and info["level"] == compiled.OPT_LEVEL
     assert solve(pr, transcribed=T, model=model).success
+
+
+def test_in_a_batch_a_cache_miss_compiles_the_optimised_library_once_now(tmp_path,
+                                                                        monkeypatch):
+    """Build policy "now": no quick library, no background build; the next call loads it."""
+    started = []
+    monkeypatch.delenv(codegen.BACKGROUND_ENV, raising=False)
+    monkeypatch.setattr(compiled, "compile_in_background", lambda *a: started.append(a))
+    pr, tr, model = _problem("single", intervals=10)
+    with codegen.policy_set("now"):
+        first = compiled.compiled_stage(tr.build(pr, model), cache=tmp_path)
+        again = compiled.compiled_stage(tr.build(pr, model), cache=tmp_path)
+    assert first.status == "compiled" and first.level == compiled.OPT_LEVEL
+    assert first.compile_s > 0 and again.status == "cache hit" and again.path == first.path
+    assert not started and not list(tmp_path.glob(f"*{compiled.QUICK_LEVEL}.so"))

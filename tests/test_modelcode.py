@@ -136,3 +136,15 @@ def test_with_background_builds_off_a_miss_starts_no_build(tmp_path, monkeypatch
     assert res.success and res.stats["model_code"] == modelcode.NO_BACKGROUND
     time.sleep(1.0)
     assert not list(tmp_path.iterdir())  # no source written, no build started
+
+
+def test_in_a_batch_a_miss_is_compiled_now_and_used(tmp_path, monkeypatch, built):
+    """Build policy "now": the first run already uses the code (with builds off too)."""
+    _, _, first = built
+    monkeypatch.setenv(codegen.CACHE_ENV, str(tmp_path))
+    monkeypatch.setenv(codegen.BACKGROUND_ENV, "0")
+    model = _model()
+    with codegen.policy_set("now"):
+        res = simulate(model, _program(model), 3.0, 0.05)
+    assert res.stats["model_code"] == modelcode.COMPILED and len(_libraries(tmp_path)) == 1
+    assert np.array_equal(res["x_front"], first["x_front"])  # the same numbers

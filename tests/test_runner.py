@@ -47,3 +47,23 @@ def test_pool_graph_refuses_a_cycle(workers):
 def test_pool_graph_passes_a_workers_error_on():
     with pytest.raises(TypeError):
         list(pool_graph(_sum_of_needs, [1, "x"], [[], [0]], 2))
+
+
+def _policy(_item):
+    from atvsteer.dynamics import codegen
+
+    return codegen.build_policy()
+
+
+def _policy_of_needs(_item, _inputs):
+    return _policy(_item)
+
+
+@pytest.mark.parametrize("policy", ["background", "now"])
+def test_pool_workers_build_libraries_as_their_parent_does(policy):
+    from atvsteer.dynamics import codegen
+
+    with codegen.policy_set(policy):
+        assert set(dict(pool_map(_policy, [0, 1, 2], 2)).values()) == {policy}
+        assert set(dict(pool_graph(_policy_of_needs, [0, 1], [[], [0]], 2)).values()) == {
+            policy}
