@@ -7,7 +7,8 @@ interval, the stage outputs, the gradient of the weighted objective terms, the
 Jacobian of the stage's constraint rows and the upper triangle of the stage
 Lagrangian's Hessian as one SX function, generates its C code with CasADi's code
 generator, compiles it with the system C compiler, and loads it with
-``casadi.external``. The NLP then gets its ``grad_f``, ``jac_g`` and ``hess_lag``
+``casadi.external``, beside the same function without the Hessian (``stage_first``,
+:func:`first_order`). The NLP then gets its ``grad_f``, ``jac_g`` and ``hess_lag``
 (the ``nlpsol`` options of IPOPT) assembled from that function mapped over the
 intervals: block-diagonal pieces, the continuity identities and the control-rate
 regularisation, which is quadratic and differentiated by CasADi as before.
@@ -52,8 +53,8 @@ from atvsteer.dynamics.codegen import (
 )
 
 __all__ = ["CompiledStage", "compiled_stage", "cache_dir", "design_stage", "find_compiler",
-           "nlp_options", "stage_derivatives", "structure_key", "upgrade", "CACHE_ENV",
-           "OPT_LEVEL", "QUICK_LEVEL"]
+           "first_order", "nlp_options", "stage_derivatives", "structure_key", "upgrade",
+           "CACHE_ENV", "OPT_LEVEL", "QUICK_LEVEL"]
 
 #: File-name prefix of the stage libraries in the cache.
 PREFIX = "stage"
@@ -68,6 +69,11 @@ class CompiledStage:
     fn : casadi.Function
         ``stage_derivs(x0, u, V, h, kap, p, ufix, scale, wt, lam_x, lam_eq, lam_ineq)
         -> (eq, ineq, xnext, terms, grad, jac, hess)``.
+    first : casadi.Function
+        ``stage_first``, the same inputs and every output but ``hess``
+        (:func:`first_order`): what the objective's gradient and the constraint
+        Jacobian need, at a quarter of the cost of the whole (the Hessian is three
+        quarters of the stage's instructions).
     status : str
         "cache hit" or "compiled".
     key : str
@@ -81,11 +87,27 @@ class CompiledStage:
     """
 
     fn: ca.Function
+    first: ca.Function
     status: str
     key: str
     path: str
     compile_s: float
     level: str = ""
+
+    @classmethod
+    def load(cls, lib: Path | str, status: str, key: str, compile_s: float,
+             level: str) -> CompiledStage:
+        """Both functions of the library ``lib``.
+
+        Parameters
+        ----------
+        lib : path-like
+            The shared library.
+        status, key, compile_s, level
+            As the attributes.
+        """
+        return cls(ca.external("stage_derivs", str(lib)), ca.external("stage_first", str(lib)),
+                   status, key, str(lib), compile_s, level)
 
 
 def design_stage(T) -> ca.Function:
@@ -143,6 +165,26 @@ def stage_derivatives(T) -> ca.Function:
                        ["eq", "ineq", "xnext", "terms", "grad", "jac", "hess"])
 
 
+def first_order(full: ca.Function) -> ca.Function:
+    """``stage_first``: :func:`stage_derivatives`' function without its ``hess`` output.
+
+    The same expression graph, so every output it has equals the whole function's to the
+    last bit; evaluated alone it skips the Hessian (for ``grad_f`` and ``jac_g``, called
+    as often as the Hessian).
+
+    Parameters
+    ----------
+    full : casadi.Function
+        :func:`stage_derivatives` of a transcription.
+    """
+    args = [ca.SX.sym(full.name_in(i), full.sparsity_in(i)) for i in range(full.n_in())]
+    out = full(*args)
+    keep = [k for k in range(full.n_out()) if full.name_out(k) != "hess"]
+    return ca.Function("stage_first", args, [out[k] for k in keep],
+                       [full.name_in(i) for i in range(full.n_in())],
+                       [full.name_out(k) for k in keep])
+
+
 def structure_key(T) -> str:
     """The cache key of ``T``'s stage code: a hash of its stage function and the recipe.
 
@@ -153,7 +195,8 @@ def structure_key(T) -> str:
     version (the optimisation level is in the library's file name).
     """
     return function_key([design_stage(T)], inspect.getsource(design_stage)
-                        + inspect.getsource(stage_derivatives))
+                        + inspect.getsource(stage_derivatives)
+                        + inspect.getsource(first_order))
 
 
 def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
@@ -179,19 +222,17 @@ def compiled_stage(T, cache: Path | None = None) -> CompiledStage | None:
     quick = library_path(folder, PREFIX, key, QUICK_LEVEL)
     for lib, level in ((best, OPT_LEVEL), (quick, QUICK_LEVEL)):
         if lib.exists():
-            return CompiledStage(ca.external("stage_derivs", str(lib)), "cache hit", key,
-                                 str(lib), 0.0, level)
-    src = write_source(folder, PREFIX, key, [stage_derivatives(T)])
+            return CompiledStage.load(lib, "cache hit", key, 0.0, level)
+    full = stage_derivatives(T)
+    src = write_source(folder, PREFIX, key, [full, first_order(full)])
     if build_policy() == "now":
         spent = compile_once(cc, src, best, OPT_LEVEL)
-        return CompiledStage(ca.external("stage_derivs", str(best)),
-                             "compiled" if spent else "cache hit", key, str(best),
-                             time.perf_counter() - t0, OPT_LEVEL)
+        return CompiledStage.load(best, "compiled" if spent else "cache hit", key,
+                                  time.perf_counter() - t0, OPT_LEVEL)
     compile_now(cc, src, quick, QUICK_LEVEL)
     # the optimised library, for later runs: compiled apart from this process
     compile_in_background(cc, src, best, OPT_LEVEL)
-    return CompiledStage(ca.external("stage_derivs", str(quick)), "compiled", key, str(quick),
-                         time.perf_counter() - t0, QUICK_LEVEL)
+    return CompiledStage.load(quick, "compiled", key, time.perf_counter() - t0, QUICK_LEVEL)
 
 
 def upgrade(cs: CompiledStage) -> CompiledStage | None:
@@ -199,14 +240,14 @@ def upgrade(cs: CompiledStage) -> CompiledStage | None:
     best = library_path(Path(cs.path).parent, PREFIX, cs.key, OPT_LEVEL)
     if cs.level == OPT_LEVEL or not best.exists():
         return None
-    return CompiledStage(ca.external("stage_derivs", str(best)), "cache hit", cs.key,
-                         str(best), 0.0, OPT_LEVEL)
+    return CompiledStage.load(best, "cache hit", cs.key, 0.0, OPT_LEVEL)
 
 
 def nlp_options(T, cs: CompiledStage) -> dict:
     """``nlpsol`` options ``grad_f``, ``jac_g``, ``hess_lag`` of ``T`` from ``cs``.
 
-    Assembled in MX from ``cs.fn`` mapped over the intervals; the gradient and Hessian
+    Assembled in MX from ``cs.first`` (the gradient and the Jacobian) and ``cs.fn`` (the
+    Hessian) mapped over the intervals; the gradient and Hessian
     of the control-rate regularisation come from CasADi's AD of the NLP's own
     expression (it is quadratic and cheap). Co-design variables (scaled in ``W`` by
     ``T.d_scale``) reach every interval: their columns and blocks are each interval's,
@@ -225,6 +266,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     dsc = ca.diag(ca.DM(T.d_scale)) if nd else None
     d = [W[N * nb + nxo:] * ca.DM(T.d_scale)] if nd else []  # physical, every interval
     F = cs.fn.map(N, "serial")
+    F1 = cs.first.map(N, "serial")  # without the Hessian
     ng = T.nlp["g"].numel()
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", ng)
@@ -239,7 +281,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     zero_lam = ca.MX(nxo, N), ca.MX(n_eq, N), ca.MX(n_ineq, N)
     f_reg = T.regularisation(Uk, hrow, parts["reg"]) + T.extra_cost(W, hrow)
     # objective and gradient
-    out = F(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, *d, wt, *zero_lam)
+    out = F1(Xk, Uk, Vk, hrow, kapm, pm, parts["ufix"], sc, *d, wt, *zero_lam)
     f = ca.dot(wt, ca.sum2(out[3])) + f_reg
     grad = [ca.reshape(out[4][:nb, :], -1, 1), ca.MX(nxo, 1)]
     if nd:

@@ -69,6 +69,23 @@ def test_compiled_derivatives_equal_casadis_own(layout, design):
     np.testing.assert_allclose(Hb, np.triu(Ha), rtol=1e-8, atol=1e-10 * np.max(np.abs(Ha)))
 
 
+@pytest.mark.parametrize("layout, design", [("articulated", {}), ("articulated", CO_DESIGN)])
+def test_the_first_order_function_equals_the_whole_to_the_last_bit(layout, design):
+    """``stage_first`` (no Hessian) gives the whole function's other outputs bit for bit."""
+    pr, tr, model = _problem(layout)
+    T = tr.build(dataclasses.replace(pr, design=design), model)
+    cs, info = stage_code(T)
+    assert cs is not None, info
+    rng = np.random.default_rng(5)
+    x = [rng.normal(size=cs.fn.size_in(i)) for i in range(cs.fn.n_in())]
+    x[3] = np.abs(x[3]) + 0.1  # interval lengths
+    whole, first = cs.fn(*x), cs.first(*x)
+    assert cs.first.n_out() == cs.fn.n_out() - 1 and "hess" not in cs.first.name_out()
+    for k in range(cs.first.n_out()):
+        assert cs.first.name_out(k) == cs.fn.name_out(k)
+        assert np.array_equal(np.array(first[k]), np.array(whole[k]))
+
+
 def test_compiled_and_uncompiled_give_the_same_optimum():
     pr, tr, model = _problem()
     a = solve(pr, tr, model=model, options=SolveOptions(compile=False))
