@@ -121,7 +121,16 @@ class Path:
         s_hint : array_like, optional
             Approximate arc lengths; the search is then limited to +-5 m around them
             (for paths that come close to themselves).
+
+        One point given as scalars (a closed loop's every step) is projected on scalars
+        (:meth:`_frenet_point`), the same operations, to the same bits, in about half
+        the time.
         """
+        if np.ndim(x) == 0 and np.ndim(y) == 0 and (s_hint is None or np.size(s_hint) == 1):
+            # one point (a closed loop's every step): the same operations on scalars
+            hint = None if s_hint is None else float(np.ravel(s_hint)[0])
+            sp, ep = self._frenet_point(float(x), float(y), hint)
+            return np.array([sp]), np.array([ep])
         x = np.atleast_1d(np.asarray(x, float))
         y = np.atleast_1d(np.asarray(y, float))
         s_out = np.empty_like(x)
@@ -163,6 +172,47 @@ class Path:
             s_out = np.clip(s_out + along / (1 - self.curvature(s_out) * e_out), 0, self.length)
             px, py, th = self.pose(s_out)
             e_out = -(x - px) * np.sin(th) + (y - py) * np.cos(th)
+        return s_out, e_out
+
+    def _frenet_point(self, x: float, y: float, hint: float | None) -> tuple[float, float]:
+        """:meth:`to_frenet` of one point, on scalars: the same operations, the same bits."""
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return math.nan, math.nan
+        if hint is None or not math.isfinite(hint):
+            lo, hi = 0, len(self.s)
+        else:
+            hint = min(max(hint, 0.0), self.length)
+            lo = int(np.searchsorted(self.s, hint - 5.0))
+            hi = max(int(np.searchsorted(self.s, hint + 5.0)) + 1, lo + 2)
+        d2 = (self.x[lo:hi] - x) ** 2 + (self.y[lo:hi] - y) ** 2
+        i = lo + int(np.argmin(d2))
+        best = (math.inf, float(self.s[i]), 0.0)
+        for a in (i - 1, i):
+            if a < 0 or a + 1 >= len(self.s):
+                continue
+            xa, ya = float(self.x[a]), float(self.y[a])
+            ex, ey = float(self.x[a + 1]) - xa, float(self.y[a + 1]) - ya
+            seg2 = ex * ex + ey * ey
+            if seg2 == 0.0:
+                continue
+            lam = min(max(((x - xa) * ex + (y - ya) * ey) / seg2, 0.0), 1.0)
+            qx, qy = xa + lam * ex, ya + lam * ey
+            dist2 = (x - qx) ** 2 + (y - qy) ** 2
+            if dist2 < best[0]:
+                side = ex * (y - ya) - ey * (x - xa)
+                sa = float(self.s[a])
+                best = (dist2, sa + lam * (float(self.s[a + 1]) - sa),
+                        math.copysign(math.sqrt(dist2), side))
+        s_out, e_out = best[1], best[2]
+        for _ in range(3):
+            px, py, th = (float(np.interp(s_out, self.s, v))
+                          for v in (self.x, self.y, self.heading))
+            along = (x - px) * float(np.cos(th)) + (y - py) * float(np.sin(th))
+            kap = float(np.interp(s_out, self.s, self.kappa))
+            s_out = min(max(s_out + along / (1 - kap * e_out), 0.0), self.length)
+            px, py, th = (float(np.interp(s_out, self.s, v))
+                          for v in (self.x, self.y, self.heading))
+            e_out = -(x - px) * float(np.sin(th)) + (y - py) * float(np.cos(th))
         return s_out, e_out
 
 

@@ -57,3 +57,29 @@ def test_segments_and_spec():
     assert math.degrees(q.heading[-1]) == pytest.approx(180.0, abs=1e-3)
     with pytest.raises(ValueError):
         path_from_spec({"kind": "spiral"})
+
+
+_PATHS = {"turn": turn(15.0, 90.0, 5.0, 5.0),
+          "lane": lane_change(3.5, 30.0, lead_in=5.0, lead_out=5.0)}
+
+
+@pytest.mark.parametrize("name", sorted(_PATHS))
+def test_one_point_projects_as_the_array_form_to_the_last_bit(name):
+    """The scalar form of to_frenet (a closed loop's every step) is the array form's."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    p = _PATHS[name]
+    finite = st.floats(-5.0, 45.0, allow_nan=False)
+
+    @settings(max_examples=300, deadline=None)
+    @given(x=finite, y=st.floats(-3.0, 7.0), hint=st.one_of(st.none(), finite,
+                                                           st.just(math.nan)))
+    def check(x, y, hint):
+        a = p.to_frenet(np.array([x]), np.array([y]),
+                        s_hint=None if hint is None else np.array([hint]))
+        b = p.to_frenet(x, y, s_hint=hint)
+        assert np.array_equal(a[0], b[0], equal_nan=True)
+        assert np.array_equal(a[1], b[1], equal_nan=True)
+
+    check()
