@@ -129,7 +129,7 @@ class Path:
         if np.ndim(x) == 0 and np.ndim(y) == 0 and (s_hint is None or np.size(s_hint) == 1):
             # one point (a closed loop's every step): the same operations on scalars
             hint = None if s_hint is None else float(np.ravel(s_hint)[0])
-            sp, ep = self._frenet_point(float(x), float(y), hint)
+            sp, ep = self._frenet_point(float(np.ravel(x)[0]), float(np.ravel(y)[0]), hint)
             return np.array([sp]), np.array([ep])
         x = np.atleast_1d(np.asarray(x, float))
         y = np.atleast_1d(np.asarray(y, float))
