@@ -158,16 +158,14 @@ def model_code(model, dae: dict, *, enabled: bool = True,
     key = function_key([dae_function(dae), model.dae], recipe)
     folder = Path(cache) if cache is not None else cache_dir()
     lib = library_path(folder, PREFIX, key, OPT_LEVEL)
-    if lib.exists():
-        return ModelCode(COMPILED, key, str(lib), ca.external("simdae", str(lib)),
-                         ca.external("atv_dae", str(lib)))
-    if build_policy() == "now":  # a batch of runs: compiled once, now, and used
-        compile_once(cc, write_source(folder, PREFIX, key, _functions(model, dae)), lib,
-                     OPT_LEVEL)
-        return ModelCode(COMPILED, key, str(lib), ca.external("simdae", str(lib)),
-                         ca.external("atv_dae", str(lib)))
-    if not background_builds():
-        return ModelCode(NO_BACKGROUND, key)
-    src = write_source(folder, PREFIX, key, _functions(model, dae))
-    compile_in_background(cc, src, lib, OPT_LEVEL)
-    return ModelCode(BUILDING, key, str(lib))
+    if not lib.exists():
+        now = build_policy() == "now"  # a batch of runs: compiled once, now, and used
+        if not now and not background_builds():
+            return ModelCode(NO_BACKGROUND, key)
+        src = write_source(folder, PREFIX, key, _functions(model, dae))
+        if not now:
+            compile_in_background(cc, src, lib, OPT_LEVEL)
+            return ModelCode(BUILDING, key, str(lib))
+        compile_once(cc, src, lib, OPT_LEVEL)
+    return ModelCode(COMPILED, key, str(lib), ca.external("simdae", str(lib)),
+                     ca.external("atv_dae", str(lib)))

@@ -65,8 +65,7 @@ def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int = 1
         for k, item in enumerate(items):
             yield k, fn(item)
         return
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=_worker_init,
-                               initargs=(build_policy(),))
+    pool = _pool(min(workers, len(items)))
     try:
         futures = {pool.submit(fn, item): k for k, item in enumerate(items)}
         for f in as_completed(futures):
@@ -107,8 +106,7 @@ def pool_graph(fn: Callable[[Any, list], Any], items: Sequence[Any],
             done[k] = fn(items[k], [done[j] for j in need[k]])
             yield k, done[k]
         return
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=_worker_init,
-                               initargs=(build_policy(),))
+    pool = _pool(min(workers, len(items)))
     running: dict = {}
     try:
         while waiting or running:
@@ -136,6 +134,12 @@ def _abort(pool: ProcessPoolExecutor) -> None:
     for p in list(getattr(pool, "_processes", {}).values()):
         p.terminate()
     pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` processes, each set up by :func:`_worker_init`."""
+    return ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                               initargs=(build_policy(),))
 
 
 def _worker_init(policy: str) -> None:
