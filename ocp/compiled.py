@@ -72,8 +72,8 @@ class CompiledStage:
     first : casadi.Function
         ``stage_first``, the same inputs and every output but ``hess``
         (:func:`first_order`): what the objective's gradient and the constraint
-        Jacobian need, at a quarter of the cost of the whole (the Hessian is three
-        quarters of the stage's instructions).
+        Jacobian need, at a quarter to two fifths of the cost of the whole (the Hessian
+        is three quarters of the stage's instructions).
     status : str
         "cache hit" or "compiled".
     key : str
