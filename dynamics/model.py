@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from . import terrain as soil_law
+from .ground import ground_gradient, ground_height
 from .params import Vehicle
 from .structure import structure_of
 
@@ -234,9 +235,11 @@ def structure(v: Vehicle) -> tuple:
 
     Vehicles with equal structure share a model; their numbers differ only in p.
     """
-    return (v.layout, v.inter_unit,
-            tuple((v.unit(u).road_wheels, v.unit(u).drive) for u in v.units),
-            v.terrain.model)
+    out = (v.layout, v.inter_unit,
+           tuple((v.unit(u).road_wheels, v.unit(u).drive) for u in v.units),
+           v.terrain.model)
+    # level ground adds nothing: its models are those of before section 4a
+    return out if v.ground.is_level else out + (v.ground.key,)
 
 
 def param_value(v: Vehicle, name: str) -> float:
@@ -312,10 +315,13 @@ def _param_names(v: Vehicle) -> tuple[str, ...]:
     names += [f"smoothing.{k}" for k in _SMOOTH_KEYS]
     if v.inter_unit == "split":
         names.append("vehicle.torque_split")
+    if v.ground.kind == "plane":  # a plane's slopes, deg (a map's numbers are structure)
+        names += ["ground.grade", "ground.cross_slope"]
     return tuple(names)
 
 
-def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None, hitches=None):
+def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None, hitches=None,
+                 slope=None):
     """Contact forces of one unit as affine functions of the unknowns.
 
     Parameters
@@ -342,6 +348,11 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None, hitches=No
     hitches : list of tuple, optional
         Each joint's (height Hh, F_x, F_y) on the unit: its pitch and roll moments about
         the ground (section 4). ``None``: no joint.
+    slope : tuple of SX, optional
+        Ground that is not level (section 4a): the weight's components along the unit's
+        body axes (W_x, W_y, N) and the normal one, N, which the road wheels carry.
+        ``None``: level ground, the weight m g straight down (the expressions of
+        before, bit for bit).
     """
     soil = track_load is not None
     L, B, m, H = P["contact_length"], P["tread"], P["mass"], P["cg_height"]
@@ -362,13 +373,16 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None, hitches=No
     Fx, Fy = force
     pitch = -H * m * ax
     roll = -H * m * ay
+    if slope is not None:  # the weight's components along the ground act at the CG
+        pitch = pitch + H * slope[0]
+        roll = roll + H * slope[1]
     for Hh, hx, hy in hitches or [(0.0, 0, 0)]:
         pitch = pitch + Hh * hx
         roll = roll + Hh * hy
     out = {"loads": [], "Qx": [0, 0], "Qy": [0, 0], "slip": [0, 0], "res": [0, 0],
            "mz": 0, "slip_power": 0, "sinkage": [0, 0], "compaction": [0, 0],
-           "track_load": [0, 0]}
-    P0 = m * g / (2 * n)
+           "track_load": [0, 0], "track_sum": [0, 0]}
+    P0 = m * g / (2 * n) if slope is None else slope[2] / (2 * n)
     for j, (yj, sj) in enumerate(((B / 2, 1.0), (-B / 2, -1.0))):
         # Q_ij = c_ij P_ij (+ e_ij, the cohesion's share on soil) with c_ij, e_ij from
         # the state only and P_ij = P0 + a_i pitch + b_j roll affine in the unknowns: sum
@@ -407,6 +421,7 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None, hitches=No
             out["slip"][j] += (w - eps) / n
             load_sum += Pij
         base = P0 + bj * roll
+        out["track_sum"][j] = load_sum
         out["Qx"][j] = sums["x0"] * base + sums["x1"] * pitch
         out["Qy"][j] = sums["y0"] * base + sums["y1"] * pitch
         if soil:
@@ -432,6 +447,9 @@ def _unit_forces(n, P, vel, vt, acc, force, sm, ter, track_load=None, hitches=No
                               enumerate((B / 2, -B / 2)))
     out["fx"] = out["Qx"][0] + out["Qx"][1] + out["res"][0] + out["res"][1] + Fx
     out["fy"] = out["Qy"][0] + out["Qy"][1] + Fy
+    if slope is not None:
+        out["fx"] = out["fx"] + slope[0]
+        out["fy"] = out["fy"] + slope[1]
     return out
 
 
@@ -485,6 +503,51 @@ def _w_names(s: _Symbols) -> list[str]:
     for j in s.v.structure.joints:
         names += [f"{j.name}_fx", f"{j.name}_fy", f"{j.name}_torque" if j.servo else j.acc]
     return names
+
+
+def _poses(s: _Symbols, kin: dict) -> tuple[dict, dict]:
+    """Each unit's yaw and CG position (unit -> SX), front to rear along the chain."""
+    front = s.v.units[0]
+    yaw = {front: s.xs["theta"]}
+    pos = {front: (s.xs["X"], s.xs["Y"])}
+    for jt in s.v.structure.joints:
+        jk = kin["joints"][jt.name]
+        zeta, lf, lr = jk["zeta"], jk["lf"], jk["lr"]
+        ya, (xa, ya_) = yaw[jt.ahead], pos[jt.ahead]
+        yaw[jt.behind] = ya - zeta
+        pos[jt.behind] = (xa - lf * ca.cos(ya) - lr * ca.cos(ya - zeta),
+                          ya_ - lf * ca.sin(ya) - lr * ca.sin(ya - zeta))
+    return yaw, pos
+
+
+def _slopes(s: _Symbols, kin: dict) -> dict | None:
+    """The ground's slope under each unit (docs/model.md section 4a); None on level ground.
+
+    Unit -> ``grad`` (dh/dX, dh/dY at its CG: the sines of the slope along the ground
+    axes), ``body`` (the same in its body frame), ``weight`` (W_x, W_y, N: the weight's
+    components along its body axes and into the ground, N), ``height`` (h at its CG, m)
+    and ``slope`` (the local slope angle, rad).
+    """
+    ground = s.v.ground
+    if ground.is_level:
+        return None
+    grade = cross = None
+    if ground.kind == "plane":
+        grade, cross = s.Pn["ground.grade"], s.Pn["ground.cross_slope"]
+    yaw, pos = _poses(s, kin)
+    out = {}
+    for name in s.v.units:
+        X, Y = pos[name]
+        gx, gy = ground_gradient(ground, X, Y, grade, cross)
+        c, sn = ca.cos(yaw[name]), ca.sin(yaw[name])
+        bx, by = c * gx + sn * gy, -sn * gx + c * gy
+        G = s.unitp[name]["mass"] * s.g
+        s2 = gx**2 + gy**2
+        out[name] = {"grad": (gx, gy), "body": (bx, by),
+                     "weight": (-G * bx, -G * by, G * ca.sqrt(1 - s2)),
+                     "height": ground_height(ground, X, Y, grade, cross),
+                     "slope": ca.asin(ca.sqrt(s2 + 1e-300))}
+    return out
 
 
 def _kinematics(s: _Symbols) -> dict:
@@ -583,6 +646,7 @@ def _motion(s: _Symbols, kin: dict, vt: dict) -> dict:
         joint_mz[a].append(-lf * Ff[1] + Mj)
         joint_mz[b].append(lr * Fr[1] - Mj)
 
+    slopes = _slopes(s, kin)
     forces = {}
     res = []
     for name in v.units:
@@ -596,7 +660,7 @@ def _motion(s: _Symbols, kin: dict, vt: dict) -> dict:
         f = _unit_forces(v.unit(name).road_wheels, up, kin["vel"][name], vt[name], acc[name],
                          fsum, s.sm, s.ter,
                          (Z[f"load_{name}_left"], Z[f"load_{name}_right"]) if s.soil else None,
-                         terms or None)
+                         terms or None, None if slopes is None else slopes[name]["weight"])
         forces[name] = f
         m, iz = up["mass"], up["yaw_inertia"]
         mz = 0
@@ -625,7 +689,7 @@ def _motion(s: _Symbols, kin: dict, vt: dict) -> dict:
     wsol = ca.solve(A, b) * w_scale
     return {"w": w, "acc": acc, "alpha": alpha, "force": force, "M": M, "zdd": zdd,
             "servo_cmd": servo_cmd, "forces": forces, "res": res, "res_scale": res_scale,
-            "wsol": wsol}
+            "wsol": wsol, "slopes": slopes}
 
 
 def _drivetrain(s: _Symbols, forces: dict) -> tuple[list, dict]:
@@ -674,15 +738,7 @@ def _outputs(s: _Symbols, kin: dict, vt: dict, mo: dict, sprocket: dict
     xdot = ca.vertcat(*xdot)
 
     outs: dict[str, ca.SX] = {}
-    yaw = {front: th}
-    pos = {front: (X, Y)}
-    for jt in st.joints:
-        jk = kin["joints"][jt.name]
-        zeta, lf, lr = jk["zeta"], jk["lf"], jk["lr"]
-        ya, (xa, ya_) = yaw[jt.ahead], pos[jt.ahead]
-        yaw[jt.behind] = ya - zeta
-        pos[jt.behind] = (xa - lf * ca.cos(ya) - lr * ca.cos(ya - zeta),
-                          ya_ - lf * ca.sin(ya) - lr * ca.sin(ya - zeta))
+    yaw, pos = _poses(s, kin)
     ke = 0
     ke_rate = 0
     sprocket_power = 0
@@ -731,6 +787,8 @@ def _outputs(s: _Symbols, kin: dict, vt: dict, mo: dict, sprocket: dict
         sprocket_power += upow
         slip_power += f["slip_power"]
         resist_power += f["resist_power"]
+    if mo["slopes"] is not None:
+        _slope_outputs(s, outs, vel, mo)
     several = len(st.joints) > 1
     for jt in st.joints:
         zd = kin["joints"][jt.name]["zd"]
@@ -759,6 +817,51 @@ def _outputs(s: _Symbols, kin: dict, vt: dict, mo: dict, sprocket: dict
     outs["kinetic_energy"] = ke
     outs["kinetic_energy_rate"] = ke_rate
     return xdot, outs, all_loads
+
+
+def _slope_outputs(s: _Symbols, outs: dict, vel: dict, mo: dict) -> None:
+    """The outputs of ground that is not level (docs/model.md section 4a), into ``outs``.
+
+    Per unit: each track's load (``track_load_<unit>_<side>``, N), the load-transfer
+    ratio |left - right| / (left + right) (``load_transfer_<unit>``), the load into the
+    ground (``normal_load_<unit>``, N), the local slope (``slope_<unit>``, rad), the
+    ground's height at the CG (``height_<unit>``, m) and the margin to sliding down the
+    slope, 1 - (the weight along the ground) / (the largest force along the ground the
+    tracks can give): mu0 N on hard ground, N tan(phi) + c 2 b L on soil
+    (``slide_margin_<unit>``, < 0 beyond the grip). Overall the smallest track load
+    (``min_track_load``), the potential energy m g h (``potential_energy``, J) and its
+    rate (``potential_energy_rate``, W), the term the power balance of section 7 gains.
+    """
+    slopes, forces, unitp, g = mo["slopes"], mo["forces"], s.unitp, s.g
+    tracks = []
+    pe = 0
+    pe_rate = 0
+    for name in s.v.units:
+        sl, f, up = slopes[name], forces[name], unitp[name]
+        G = up["mass"] * g
+        left, right = f["track_sum"]
+        outs[f"track_load_{name}_left"], outs[f"track_load_{name}_right"] = left, right
+        tracks += [left, right]
+        wx, wy, normal = sl["weight"]
+        outs[f"normal_load_{name}"] = normal
+        outs[f"load_transfer_{name}"] = ca.fabs(left - right) / (left + right)
+        outs[f"slope_{name}"] = sl["slope"]
+        outs[f"height_{name}"] = sl["height"]
+        bx, by = sl["body"]
+        # + 1e-300: a finite derivative on a flat spot of a map (the value is unchanged)
+        pull = G * ca.sqrt(bx**2 + by**2 + 1e-300)
+        if s.soil:
+            grip = (normal * ca.tan(s.ter["friction_angle"] * (np.pi / 180))
+                    + s.ter["cohesion"] * 2 * up["track_width"] * up["contact_length"])
+        else:
+            grip = s.ter["mu0"] * normal
+        outs[f"slide_margin_{name}"] = 1 - pull / grip
+        pe = pe + G * sl["height"]
+        uvx, uvy, _ = vel[name]
+        pe_rate = pe_rate - (wx * uvx + wy * uvy)
+    outs["min_track_load"] = ca.mmin(ca.vertcat(*tracks))
+    outs["potential_energy"] = pe
+    outs["potential_energy_rate"] = pe_rate
 
 
 def _z_guess(s: _Symbols, vel: dict) -> ca.Function:

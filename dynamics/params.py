@@ -13,6 +13,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Strict
 
+from .ground import LEVEL, GroundParams
 from .structure import DRIVES, STRUCTURES, Structure, structure_of
 
 __all__ = [
@@ -401,6 +402,9 @@ class Vehicle:
         The units between the front and the rear one (chains of three or more units).
     more_joints : tuple of JointParams
         The joints behind the first (chains of three or more units).
+    ground : GroundParams
+        The ground's geometry (:mod:`.ground`): level (the default), a plane of constant
+        grade and cross slope, or a height map.
     """
 
     layout: Layout
@@ -413,6 +417,7 @@ class Vehicle:
     torque_split: float = 0.5
     inner: tuple[UnitParams, ...] = ()
     more_joints: tuple[JointParams, ...] = ()
+    ground: GroundParams = LEVEL
 
     def __post_init__(self):
         st = self.structure

@@ -134,13 +134,17 @@ def random_point(model, rng, speed=0.2):
 def assert_power_balance(y: dict) -> None:
     """The exact power balance of docs/model.md section 7 at outputs ``y`` (name -> value).
 
-    d(KE)/dt = sum (F_j - F_f) V_tj - P_slip + sum R_j u_j + M d(zeta)/dt, to 1e-9 of the
-    terms' magnitudes, and P_slip >= 0.
+    d(KE)/dt + d(PE)/dt = sum (F_j - F_f) V_tj - P_slip + sum R_j u_j + M d(zeta)/dt, to
+    1e-9 of the terms' magnitudes, and P_slip >= 0 (PE: the potential energy on ground that
+    is not level, section 4a; none on level ground).
     """
     steer = y.get("steer_power", 0.0)
+    # ground that is not level (docs/model.md section 4a): the potential energy's rate
+    pe = y.get("potential_energy_rate", 0.0)
     rhs = y["net_sprocket_power"] - y["slip_power"] + y["resist_power"] + steer
-    scale = abs(y["net_sprocket_power"]) + y["slip_power"] + abs(y["resist_power"]) + abs(steer)
-    assert abs(y["kinetic_energy_rate"] - rhs) <= 1e-9 * scale
+    scale = (abs(y["net_sprocket_power"]) + y["slip_power"] + abs(y["resist_power"])
+             + abs(steer) + abs(pe))
+    assert abs(y["kinetic_energy_rate"] + pe - rhs) <= 1e-9 * scale
     assert y["slip_power"] >= 0
 
 
