@@ -358,6 +358,16 @@ class GroundParams:
             h = h + np.asarray(fn(pts)).reshape(h.shape)
         return h
 
+    def gradient(self, X, Y) -> tuple[np.ndarray, np.ndarray]:
+        """(dh/dX, dh/dY) at the points (X, Y) (numpy arrays; the sines of the slope)."""
+        X, Y = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float))
+        if self.is_level:
+            return np.zeros(X.shape), np.zeros(X.shape)
+        P = ca.SX.sym("P", 2)
+        fn = ca.Function("grad", [P], [ca.vertcat(*ground_gradient(self, P[0], P[1]))])
+        out = np.asarray(fn.map(X.size)(np.vstack([X.ravel(), Y.ravel()])))
+        return out[0].reshape(X.shape), out[1].reshape(X.shape)
+
     def contains(self, X, Y) -> np.ndarray:
         """Whether each point lies on the ground (off a gridded map's edge: False)."""
         X, Y = np.asarray(X, float), np.asarray(Y, float)

@@ -29,6 +29,7 @@ from .mobility import mark_immobile
 from .model import DRIVETRAIN_TOLERANCE, Model
 from .modelcode import RADAU, ModelCode, model_code
 from .programs import Program
+from .stability import mark_slope, stability_summary
 from .structure import JointSpec
 
 __all__ = ["SimResult", "simulate", "simulate_zoh", "ZohStepper", "initial_state",
@@ -320,7 +321,7 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
     run = result_from_states(model, t_ok, X, Z, U, p, stats, warn=warn, start=start,
                              outputs=code.outputs)
     run.success = success and n_ok == len(times)
-    return mark_immobile(model, _joint_events(model, run, p, warn))
+    return mark_slope(model, mark_immobile(model, _joint_events(model, run, p, warn)))
 
 
 def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool = True,
@@ -546,7 +547,7 @@ def simulate_zoh(model: Model, durations: Sequence[float] | np.ndarray, inputs: 
     res.success = success
     res.integrals = {n: float(v) for n, v in zip(qnames, total, strict=True)} if success \
         else {}
-    return mark_immobile(model, _joint_events(model, res, p_int[0], warn))
+    return mark_slope(model, mark_immobile(model, _joint_events(model, res, p_int[0], warn)))
 
 
 def _function_id(fn: ca.Function | None) -> str:
@@ -849,6 +850,8 @@ def summary(result: SimResult) -> dict:
         "wheel_lift": bool(np.min(c["min_load"]) < 0),
         **_stop_summary(result),
         **({"immobile": result.stats["immobile"]} if "immobile" in result.stats else {}),
+        # ground that is not level: its statuses and figures (none on level ground)
+        **({"stability": stab} if (stab := stability_summary(result)) else {}),
         "max_drivetrain_residual": float(max((np.max(np.abs(c[k])) for k in c
                                               if k.startswith("residual_")), default=0.0)),
         "integrator": result.stats,

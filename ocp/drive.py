@@ -23,6 +23,7 @@ from atvsteer.dynamics.interrupt import check
 from atvsteer.dynamics.mobility import mark_immobile
 from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.simulate import SimResult, ZohStepper, result_from_states
+from atvsteer.dynamics.stability import mark_slope
 
 from .problem import Problem, integrand_function
 
@@ -161,7 +162,7 @@ def drive(problem: Problem, model: Model,
     res.success = message == "ok" and s_now >= path.length - 1e-9
     if not res.success and message == "ok":
         res.stats["message"] = f"did not reach the end of the path in {t_max:.3g} s"
-    return mark_immobile(model, res)
+    return mark_slope(model, mark_immobile(model, res))
 
 
 def wrap(a: float) -> float:

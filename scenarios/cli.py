@@ -60,11 +60,16 @@ def cmd_simulate(args) -> int:
             write_animation(out, {s.vehicle.layout: res}, {s.vehicle.layout: s.vehicle},
                             title=s.name, say=stage_printer(s.name))
     if not res.success:
-        what = "run stopped" if "jackknife" in res.stats["message"] else "integration failed"
+        stopped = ("jackknife" in res.stats["message"] or "lift_off" in res.stats
+                   or "off_map" in res.stats)
+        what = "run stopped" if stopped else "integration failed"
         print(f"error: {what}: {res.stats['message']}; wrote {args.out}", file=sys.stderr)
         return 1
     if "immobile" in res.stats:
         print(f"{s.name}: immobile: {res.stats['immobile']}; wrote {args.out}")
+        return 0
+    if "slides" in res.stats:
+        print(f"{s.name}: {res.stats['slides']}; wrote {args.out}")
         return 0
     print(f"{s.name}: {res.stats['simulated_s']:g} s simulated in "
           f"{res.stats['wall_time_s']:.3f} s wall; wrote {args.out}")

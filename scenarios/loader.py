@@ -24,6 +24,7 @@ from typing import Annotated, Any, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
+from atvsteer.dynamics.ground import FEATURE_KINDS, Feature, GroundParams, read_height_grid
 from atvsteer.dynamics.model import state_names_of
 from atvsteer.dynamics.params import (
     JointParams,
@@ -40,7 +41,7 @@ from atvsteer.dynamics.structure import SERVO_KEYS, STRUCTURES, structure_of
 from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "read_toml", "LIMITS", "COMMON_KEYS",
-           "COMMAND_KEYS", "refuse_unread"]
+           "COMMAND_KEYS", "refuse_unread", "ground_section", "GROUND_KEYS"]
 
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 PosReal = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
@@ -141,6 +142,7 @@ class Document(BaseModel):
     joint: dict[str, Any] = {}
     terrain: dict[str, Any] = {}
     smoothing: dict[str, Any] = {}
+    ground: dict[str, Any] = {}
     path: dict[str, Any] | None = None
     ocp: dict[str, Any] | None = None
     design: dict[str, Annotated[list[Real], Field(min_length=2, max_length=2)]] | None = None
@@ -190,7 +192,8 @@ class Scenario:
     def resolved(self) -> dict:
         """Every parameter as used, defaults included (JSON-ready)."""
         v = self.vehicle
-        d = self.doc.model_dump(exclude={"front", "rear", "joint", "terrain", "smoothing"})
+        d = self.doc.model_dump(exclude={"front", "rear", "joint", "terrain", "smoothing",
+                                         "ground"})
         for unit in v.units:
             d[unit] = dataclasses.asdict(v.unit(unit))
             d[unit]["yaw_inertia"] = v.unit(unit).iz
@@ -201,6 +204,13 @@ class Scenario:
         for key in v.terrain.unused_keys:  # not read by this terrain model: no value
             d["terrain"][key] = None
         d["smoothing"] = dataclasses.asdict(v.smoothing)
+        if not v.ground.is_level:  # level ground: the scenario as it always was written
+            g = v.ground
+            d["ground"] = {"kind": g.kind, "grade": g.grade, "cross_slope": g.cross_slope,
+                           "features": [{k: val for k, val in dataclasses.asdict(f).items()
+                                         if val is not None} for f in g.features],
+                           "map": self.doc.ground.get("map"),
+                           "map_digest": g.grid.digest() if g.grid is not None else None}
         return d
 
 
@@ -413,13 +423,14 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
                                     f"{', '.join(own[doc.integrator.method])})")
     units = [sections[u] for u in st.units]
     joints = [sections[j.name] for j in st.joints]
+    ground = ground_section(doc.ground, source)
     try:
         vehicle = Vehicle(
             layout=doc.layout, front=units[0], rear=units[-1] if len(units) > 1 else None,
             joint=joints[0] if joints else None, terrain=sections["terrain"],
             smoothing=sections["smoothing"], inter_unit=doc.drivetrain.inter_unit,
             torque_split=doc.drivetrain.torque_split, inner=tuple(units[1:-1]),
-            more_joints=tuple(joints[1:]))
+            more_joints=tuple(joints[1:]), ground=ground)
     except ValueError as err:
         raise ScenarioError(f"vehicle: {err}") from None
     states = state_names_of(doc.layout)
@@ -457,6 +468,76 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
             raise ScenarioError(f"integrator.step = {doc.integrator.step} must not exceed "
                                 f"sample_dt = {doc.sample_dt}")
     return Scenario(doc=doc, vehicle=vehicle, source=source)
+
+
+#: The keys of ``[ground]``: a plane's, or a height map's (``map``, a CSV file, and
+#: ``[[ground.features]]``, analytic terms).
+GROUND_KEYS = ("grade", "cross_slope", "map", "features")
+
+
+def ground_section(table: dict, source: str = "<string>") -> GroundParams:
+    """The ground of a ``[ground]`` table (:class:`~atvsteer.dynamics.ground.GroundParams`).
+
+    ``grade`` and ``cross_slope`` (deg) make a plane; ``map`` (a CSV file of heights,
+    m, relative to the scenario file's folder, :func:`~atvsteer.dynamics.ground.
+    read_height_grid`) and ``[[ground.features]]`` (tables with ``kind`` and its keys) a
+    height map. An empty table is level ground.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the key: an unknown key, a slope of 90 degrees or more, a map
+        file that is missing, ragged, holds NaN or a zero spacing, a feature's missing or
+        foreign key, a plane's key beside a height map.
+    """
+    if not table:
+        return GroundParams()
+    for key in table:
+        if key not in GROUND_KEYS:
+            raise ScenarioError(f"ground.{key}: unknown key{did_you_mean(key, GROUND_KEYS)}")
+    mapped = "map" in table or "features" in table
+    for key in ("grade", "cross_slope"):
+        if key in table and mapped:
+            raise ScenarioError(f"ground.{key}: a plane's key on a ground with a height map "
+                                "(map or features); give the plane as a feature of kind "
+                                "'plane' instead")
+    grid = None
+    if "map" in table:
+        name = table["map"]
+        if not isinstance(name, str) or not name:
+            raise ScenarioError(f"ground.map = {short_repr(name)}: the path of a CSV file of "
+                                "heights")
+        path = Path(name)
+        if not path.is_absolute() and source != "<string>":
+            path = Path(source).parent / path
+        try:
+            grid = read_height_grid(path)
+        except ValueError as err:
+            raise ScenarioError(f"ground.map: {err}") from None
+    features = table.get("features", [])
+    if not isinstance(features, list) or not all(isinstance(f, dict) for f in features):
+        raise ScenarioError("ground.features: a list of tables ([[ground.features]]), each "
+                            f"with a kind ({', '.join(FEATURE_KINDS)}) and its keys")
+    feats = []
+    for k, f in enumerate(features):
+        where = f"ground.features[{k}]"
+        if "kind" not in f:
+            raise ScenarioError(f"{where}.kind: missing required key (allowed: "
+                                f"{', '.join(FEATURE_KINDS)})")
+        if f["kind"] not in FEATURE_KINDS:
+            raise ScenarioError(f"{where}.kind = {short_repr(f['kind'])}: allowed are "
+                                f"{', '.join(FEATURE_KINDS)}")
+        try:
+            feats.append(pydantic.TypeAdapter(Feature).validate_python(f))
+        except pydantic.ValidationError as err:
+            allowed = {where: set(FEATURE_KINDS[f["kind"]]) | {"kind"}}
+            raise ScenarioError(_format(err, where, allowed)) from None
+    try:
+        return pydantic.TypeAdapter(GroundParams).validate_python(
+            {k: v for k, v in table.items() if k in ("grade", "cross_slope")}
+            | {"features": tuple(feats), "grid": grid})
+    except pydantic.ValidationError as err:
+        raise ScenarioError(_format(err, "ground", {"ground": set(GROUND_KEYS)})) from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -510,7 +591,7 @@ def read_toml(path: str | Path) -> dict:
 
 #: The top-level keys every command reads: the labels and the vehicle.
 COMMON_KEYS = ("name", "description", "layout", "preset", "speed", "front", "rear", "joint",
-               "terrain", "smoothing", "drivetrain")
+               "terrain", "smoothing", "drivetrain", "ground")
 
 #: The other top-level keys each command reads. A key that the running command does not
 #: read is refused (:func:`refuse_unread`): it would do nothing. (``mpc`` reads
