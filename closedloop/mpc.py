@@ -402,8 +402,8 @@ class Mpc:
         P[self.i_x0:self.i_x0 + T.nxo] = x0
         h, s_pts = self.window_grid(s0)
         P[self.i_h:self.i_h + T.N] = h
-        kap = self.problem.path.curvature(s_pts - 1e-9 * self.horizon)
-        P[self.i_kap:self.i_kap + kap.size] = kap.ravel()
+        kap = T.path_values(self.problem.path, s_pts - 1e-9 * self.horizon)
+        P[self.i_kap:self.i_kap + kap.size] = kap
         return P
 
     def plan(self, s0: float, x0: np.ndarray) -> tuple[np.ndarray, dict]:

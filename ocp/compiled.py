@@ -259,7 +259,7 @@ def nlp_options(T, cs: CompiledStage) -> dict:
     parts = T.parameter_parts(P)
     Xk, Uk, Vk, xN = T.variable_parts(W)
     hrow = ca.reshape(parts["h"], 1, N)
-    kapm = ca.reshape(parts["kap"], T.npts, N)
+    kapm = ca.reshape(parts["kap"], T.npts * T.npath, N)
     pm = ca.reshape(parts["p"], -1, N)  # the parameters of each interval
     wt = parts["weights"] / parts["term_scale"]
     sc = ca.DM(T.stage_scale)

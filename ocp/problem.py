@@ -146,6 +146,10 @@ class Problem:
         (``terrain.mu0``, ``terrain.cohesion``, ... ; not ``gravity``) take other values.
         The optimiser, the baseline run and the re-simulation all drive on it (see
         :func:`parameters_along`); not overlapping.
+    max_load_transfer : float or None
+        A path constraint on every unit's load-transfer ratio |left - right| /
+        (left + right) of its track loads at every stage point (the rollover indicator of
+        docs/model.md section 4a), dimensionless in (0, 1); None (the default): off.
 
     Notes
     -----
@@ -168,9 +172,14 @@ class Problem:
     design: dict = dataclasses.field(default_factory=dict)
     layout: str = ""
     patches: tuple = ()
+    max_load_transfer: float | None = None
 
     def __post_init__(self):
         v = self.vehicle
+        lt = self.max_load_transfer
+        if lt is not None and not (math.isfinite(lt) and 0.0 < lt < 1.0):
+            raise ValueError(f"max_load_transfer = {lt!r} must lie in (0, 1) (1: a track "
+                             "unloaded)")
         for i, q in enumerate(self.patches):  # a patch off the path would act nowhere
             if getattr(q, "start", 0.0) >= self.path.length:
                 raise ValueError(f"patches[{i}] [{q.start:g}, {q.end:g}] m: starts at or "

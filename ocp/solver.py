@@ -185,7 +185,9 @@ def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict
     one, m g / (2 n)), ``energy_per_weight_m`` (sprocket work / G, J/N). On soil also
     ``peak_sinkage_m`` and ``mean_sinkage_m`` (the deepest track's sinkage: its peak and
     time mean, m) and ``peak_compaction_per_weight`` (the compaction resistance of all
-    tracks / G).
+    tracks / G). On ground that is not level also ``peak_load_transfer`` (the largest
+    load-transfer ratio of a unit), ``min_slide_margin`` (the smallest of a unit) and
+    ``climb_m`` (the rise in potential energy over G: the mean height gained, m).
     """
     c, t = sim.columns, sim.t
     v = problem.vehicle
@@ -221,6 +223,11 @@ def run_metrics(sim: SimResult, problem: Problem, vehicle_weight: float) -> dict
     out["min_load_per_wheel_load"] = float(min(
         np.min(c[f"min_load_{u}"]) / (v.weight(u) / (2 * v.unit(u).road_wheels))
         for u in units))
+    if not v.ground.is_level:  # docs/model.md section 4a: the slope's figures
+        out["peak_load_transfer"] = float(max(np.max(c[f"load_transfer_{u}"]) for u in units))
+        out["min_slide_margin"] = float(min(np.min(c[f"slide_margin_{u}"]) for u in units))
+        out["climb_m"] = float(c["potential_energy"][-1] - c["potential_energy"][0]) \
+            / vehicle_weight
     return out
 
 

@@ -159,6 +159,10 @@ class Transcribed:
         self.nuc = len(self.controls)
         self.npt = self.nxo + self.nz + self.nw
         self.npts = self.ms * self.d  # stage points per interval
+        #: path values per stage point in the ``kap`` input: the curvature; on ground that
+        #: is not level also the path's pose (x, y, heading), from which the model's pose
+        #: follows (the ground's slope depends on where the vehicle is and how it heads)
+        self.npath = 1 if v.ground.is_level else 4
         self.nv = self.npts * self.npt
         self.nb = self.nxo + self.nuc + self.nv  # block of one interval
         self.n_load = 4 * len(v.units)
@@ -187,13 +191,42 @@ class Transcribed:
                                         self.d_scale])
 
     # --- model in d/ds -------------------------------------------------------------
+    def model_state(self, st: dict, path):
+        """The model's state at a stage point from the problem's states ``st`` (by name).
+
+        ``path``: that point's block of the ``kap`` input. On level ground the pose
+        (X, Y, theta) does not enter the model and is 0; on a slope it is the front CG's,
+        from the path's pose (x, y, heading) and the path errors (e_y, e_psi).
+        """
+        m = self.model
+        if self.npath == 1:
+            return ca.vertcat(*[st.get(n, 0) for n in m.state_names])  # pose: not needed
+        px, py, hd = path[1], path[2], path[3]
+        pose = {"X": px - ca.sin(hd) * st["e_y"], "Y": py + ca.cos(hd) * st["e_y"],
+                "theta": hd + st["e_psi"]}
+        return ca.vertcat(*[pose[n] if n in pose else st[n] for n in m.state_names])
+
+    def path_values(self, path, s_pts) -> np.ndarray:
+        """The ``kap`` input's values at stage arc lengths ``s_pts`` (m) of ``path``.
+
+        Per stage point its curvature (1/m) and, on ground that is not level, the path's
+        pose (x, y in m, heading in rad): flat, stage point by stage point.
+        """
+        s_pts = np.asarray(s_pts, float).ravel()
+        kap = path.curvature(s_pts)
+        if self.npath == 1:
+            return kap
+        px, py, hd = path.pose(s_pts)
+        return np.column_stack([kap, px, py, hd]).ravel()
+
     def _point(self, X, z, w, uc, ufix, kap, p):
         """Derivatives d/ds, residuals, loads and integrands at one stage point."""
         m, lay = self.model, self.layout
         st = {n: X[k] for k, n in enumerate(self.states)}
         ctl = {n: uc[k] for k, n in enumerate(self.controls)}
         u_full = ca.vertcat(*lay.model_inputs(m, ufix, st.__getitem__, ctl.__getitem__))
-        xm = ca.vertcat(*[st.get(n, 0) for n in m.state_names])  # pose: not needed
+        xm = self.model_state(st, kap)
+        kap = kap[0]
         res, alg, xdot, y, loads = m.implicit(xm, z, w, u_full, p)
         rates, sdot = path_frame_rates(
             self.states, st, {n: xdot[m.state_names.index(n)] for n in lay.model_states},
@@ -214,6 +247,16 @@ class Transcribed:
                 for i in (0, n - 1):
                     lo.append(loads[start + j * n + i] / (G / (2 * n)))
             start += 2 * n
+        if self.problem.max_load_transfer is not None:
+            # each unit's load-transfer ratio (left - right) / (left + right): the sum is
+            # the normal load, > 0, so the ratio is smooth; bounded by +-max_load_transfer
+            start = 0
+            for unit in m.vehicle.units:
+                n = m.vehicle.unit(unit).road_wheels
+                left = ca.sum1(loads[start:start + n])
+                right = ca.sum1(loads[start + n:start + 2 * n])
+                lo.append((left - right) / (left + right))
+                start += 2 * n
         return dX, ca.vertcat(res, alg), ca.vertcat(*lo), terms
 
     def _stage_function(self):
@@ -222,7 +265,7 @@ class Transcribed:
         uc = ca.SX.sym("u", self.nuc)
         V = ca.SX.sym("V", self.nv)
         h = ca.SX.sym("h")
-        kap = ca.SX.sym("kap", self.npts)
+        kap = ca.SX.sym("kap", self.npts * self.npath)
         p = ca.SX.sym("p", len(m.param_names))
         ufix = ca.SX.sym("ufix", m.nu)
         # the scales are an input, not constants: the stage function is then the same
@@ -240,7 +283,9 @@ class Transcribed:
                 blk = V[q:q + self.npt] * ps
                 pts.append((blk[:self.nxo], blk[self.nxo:self.nxo + self.nz],
                             blk[self.nxo + self.nz:]))
-            evals = [self._point(X, z, w, u_phys, ufix, kap[sub * self.d + i], p)
+            q0 = sub * self.d
+            evals = [self._point(X, z, w, u_phys, ufix,
+                                 kap[(q0 + i) * self.npath:(q0 + i + 1) * self.npath], p)
                      for i, (X, z, w) in enumerate(pts)]
             for i in range(self.d):
                 coll = pts[i][0] - X0 - hs * sum(self.A[i, j] * evals[j][0]
@@ -268,14 +313,14 @@ class Transcribed:
         self.s_nodes = self.tr.nodes(self.problem)
         # the vehicle's parameters per interval (its ground: Problem.patches)
         self.p_layout = {"p": npar * N, "ufix": m.nu, "x0": self.nxo, "h": N,
-                         "kap": N * self.npts, "term_scale": len(TERMS),
+                         "kap": N * self.npts * self.npath, "term_scale": len(TERMS),
                          "weights": len(TERMS), "reg": 1}
         P = ca.MX.sym("P", sum(self.p_layout.values()))
         parts = self.parameter_parts(P)
         W = ca.MX.sym("w", N * self.nb + self.nxo + self.nd)
         Xk, Uk, Vk, xN = self.variable_parts(W)
         p_eff, ufix_eff = self.effective(W, P)
-        kapm = ca.reshape(parts["kap"], self.npts, N)
+        kapm = ca.reshape(parts["kap"], self.npts * self.npath, N)
         F = self.stage.map(N, "serial")
         hrow = ca.reshape(parts["h"], 1, N)
         eq, ineq, xnext, terms = F(Xk, Uk, Vk, hrow, kapm, p_eff, ufix_eff,
@@ -291,6 +336,7 @@ class Transcribed:
         ubg1 = np.concatenate([np.zeros(self.nxo + self.n_eq), np.full(self.n_ineq, np.inf)])
         self.lbg = np.concatenate([lbg0] + [lbg1] * (N - 1))
         self.ubg = np.concatenate([ubg0] + [ubg1] * (N - 1))
+        self._ltr_bounds()
         # objective: weighted, scaled terms plus the control-rate regularisation
         tot = ca.sum2(terms)
         self.terms_fn = ca.Function("terms", [W, P], [tot])
@@ -298,6 +344,24 @@ class Transcribed:
         f = f + self.regularisation(Uk, hrow, parts["reg"]) + self.extra_cost(W, hrow)
         self.nlp = {"x": W, "p": P, "f": f, "g": g}
         self._bounds()
+
+    def _ltr_rows(self) -> np.ndarray:
+        """The rows of the load-transfer constraints in the constraint vector (or none)."""
+        if self.problem.max_load_transfer is None:
+            return np.zeros(0, int)
+        nu = len(self.model.vehicle.units)
+        per_point = self.n_ineq // self.npts
+        local = np.concatenate([q * per_point + per_point - nu + np.arange(nu)
+                                for q in range(self.npts)])
+        return self.constraint_rows()["ineq"][:, local].ravel()
+
+    def _ltr_bounds(self):
+        """Bound the load-transfer rows by +-max_load_transfer (the problem's; see rebind)."""
+        rows = self._ltr_rows()
+        if rows.size:
+            lt = self.problem.max_load_transfer
+            self.lbg, self.ubg = self.lbg.copy(), self.ubg.copy()
+            self.lbg[rows], self.ubg[rows] = -lt, lt
 
     def effective(self, W, P):
         """The vehicle parameters (npar x N) and fixed inputs the NLP's intervals drive on.
@@ -336,6 +400,7 @@ class Transcribed:
         sc = ca.SX.sym("scale", self.nxo + self.nuc + self.npt)
         us, ps = sc[self.nxo:self.nxo + self.nuc], sc[self.nxo + self.nuc:]
         idx = {n: k for k, n in enumerate(m.output_names)}
+        kap = ca.SX.sym("kap", self.npts * self.npath)
         cols = []
         for q in range(self.npts):
             blk = V[q * self.npt:(q + 1) * self.npt] * ps
@@ -344,14 +409,15 @@ class Transcribed:
             ctl = {n: (uc * us)[k] for k, n in enumerate(self.controls)}
             u_full = ca.vertcat(*self.layout.model_inputs(m, ufix, st.__getitem__,
                                                           ctl.__getitem__))
-            xm = ca.vertcat(*[st.get(n, 0) for n in m.state_names])
+            xm = self.model_state(st, kap[q * self.npath:(q + 1) * self.npath])
             y = m.implicit(xm, z, w, u_full, p)[3]
             cols.append(ca.vertcat(*values(lambda n, y=y: y[idx[n]],
                                            lambda n: p[m.param_names.index(n)])))
-        fn = ca.Function("stage_values", [uc, V, p, ufix, sc], [ca.horzcat(*cols)])
+        fn = ca.Function("stage_values", [uc, V, kap, p, ufix, sc], [ca.horzcat(*cols)])
         _, Uk, Vk, _ = self.variable_parts(W)
         p_eff, ufix_eff = self.effective(W, P)
-        out = fn.map(self.N, "serial")(Uk, Vk, p_eff, ufix_eff, ca.DM(self.stage_scale))
+        kapm = ca.reshape(self.parameter_parts(P)["kap"], self.npts * self.npath, self.N)
+        out = fn.map(self.N, "serial")(Uk, Vk, kapm, p_eff, ufix_eff, ca.DM(self.stage_scale))
         return out
 
     def parameter_parts(self, P) -> dict:
@@ -470,9 +536,14 @@ class Transcribed:
             raise ValueError("problem's path has another node grid (length, breakpoints or "
                              "patch ends) than the transcription's; build a new "
                              "transcription")
+        if (problem.max_load_transfer is None) != (self.problem.max_load_transfer is None):
+            raise ValueError("problem's load-transfer constraint (max_load_transfer) is "
+                             f"{'off' if problem.max_load_transfer is None else 'on'}, the "
+                             "transcription's not; build a new transcription")
         new = copy.copy(self)  # shares nlp, stage function and the solver cache
         new.problem, new.layout = problem, lay
         new._bounds()
+        new._ltr_bounds()
         return new
 
     # --- parameters, packing ---------------------------------------------------------
@@ -500,7 +571,7 @@ class Transcribed:
                 "h": np.diff(self.s_nodes),
                 # left limit at the stage points: the last point of an interval sits on
                 # its end node, which may be a breakpoint where the curvature jumps
-                "kap": pr.path.curvature(self.stage_s() - 1e-9 * pr.path.length).ravel(),
+                "kap": self.path_values(pr.path, self.stage_s() - 1e-9 * pr.path.length),
                 "term_scale": term_scale, "weights": weights, "reg": [pr.regularization]}
         return np.concatenate([np.asarray(vals[k], float).ravel() for k in self.p_layout])
 

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
+
 from .console import SIM_COLUMNS, SIM_COLUMNS_TWO, stage_printer, write_animation
 from .loader import load_scenario, read_toml
 from .ocp_run import run_optimize
@@ -88,6 +90,14 @@ def cmd_optimize(args) -> int:
                   f"no-slip turning radius {min_turn_radius(problem):.3g} m "
                   f"({reach_text(problem)}); a wider corridor (ocp.tolerance), a larger "
                   f"{bound} or an easier path may help", file=sys.stderr)
+            lt = problem.max_load_transfer
+            if lt is not None:
+                base = res.baseline.columns if res.baseline is not None else {}
+                seen = max((float(np.max(base[k])) for k in base
+                            if k.startswith("load_transfer_")), default=float("nan"))
+                print(f"hint: ocp.max_load_transfer = {lt:g} bounds every unit's load-"
+                      f"transfer ratio; the baseline run reaches {seen:.3g}: a larger limit "
+                      "may be needed on this ground", file=sys.stderr)
         return 1
     ob = sm["objective"]
     tol = sm["tolerance_m"]

@@ -195,6 +195,8 @@ class OcpSpec(BaseModel):
     compile: bool = True
     baseline: bool | None = None
     patches: Annotated[list[dict], Field(max_length=OCP_LIMITS["patches"])] = []
+    max_load_transfer: Annotated[float, Strict(), Field(gt=0, lt=1, allow_inf_nan=False)] \
+        | None = None
 
 
 #: The ``[ocp]`` keys of each layout option of :class:`ocp.problem.Problem` (the layouts
@@ -370,6 +372,7 @@ def problem_from_scenario(s: Scenario, check: bool = True):
         pr = Problem(vehicle=s.vehicle, path=path, speed=s.doc.speed, objective=objective,
                      regularization=os_.regularization, tolerance=tol,
                      terminal=os_.terminal, patches=ground,
+                     max_load_transfer=os_.max_load_transfer,
                      design={k: tuple(v) for k, v in (s.doc.design or {}).items()},
                      options=_layout_options(os_, layout, s.doc.speed))
     except ValueError as err:

@@ -84,7 +84,7 @@ def _optimize(s, warm_start: bool = False):
     pr, tr, options = problem_from_scenario(s)
     model = _model(s.vehicle)
     key = ("nlp", structure(s.vehicle), tr, round(pr.path.length, 9),
-           tuple(round(b, 9) for b in pr.path.breakpoints))
+           tuple(round(b, 9) for b in pr.path.breakpoints), pr.max_load_transfer is None)
     T = _BUILT.get(key)
     if T is None:
         T = _BUILT[key] = tr.build(pr, model)
