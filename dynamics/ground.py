@@ -4,7 +4,7 @@ The vehicle moves in plane motion on the local tangent plane of the ground
 (docs/model.md section 4a). Its coordinates (X, Y) are distances measured along the
 ground, and the ground is described by its height h(X, Y) above a horizontal
 reference, m, whose gradient ``s = (dh/dX, dh/dY)`` is the sine of the local slope
-along each axis: |s| = sin(beta) at a local slope angle beta, so |s| < 1 everywhere.
+along each axis: ``|s| = sin(beta)`` at a local slope angle beta, so ``|s| < 1``.
 Gravity then splits, per unit of mass, into ``-g s`` along the ground (the pull down
 the slope) and ``g sqrt(1 - |s|^2) = g cos(beta)`` into it, and the potential energy
 is ``m g h``: the power balance of docs/model.md section 7 holds exactly with it.
@@ -138,7 +138,7 @@ class Feature:
 
     @property
     def max_slope(self) -> float:
-        """The largest |grad h| of this term alone (the sine of its steepest slope)."""
+        """The largest ``|grad h|`` of this term alone (the sine of its steepest slope)."""
         if self.kind in ("plane", "ramp"):
             return abs(math.sin(math.radians(self.angle)))
         if self.kind == "ditch":

@@ -823,7 +823,7 @@ def _slope_outputs(s: _Symbols, outs: dict, vel: dict, mo: dict) -> None:
     """The outputs of ground that is not level (docs/model.md section 4a), into ``outs``.
 
     Per unit: each track's load (``track_load_<unit>_<side>``, N), the load-transfer
-    ratio |left - right| / (left + right) (``load_transfer_<unit>``), the load into the
+    ratio ``|left - right| / (left + right)`` (``load_transfer_<unit>``), the load into the
     ground (``normal_load_<unit>``, N), the local slope (``slope_<unit>``, rad), the
     ground's height at the CG (``height_<unit>``, m) and the margin to sliding down the
     slope, 1 - (the weight along the ground) / (the largest force along the ground the

@@ -18,6 +18,7 @@ number:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -64,7 +65,7 @@ def sliding(model: Model, result) -> str | None:
     """The reason the run slides down the slope out of control (see the module), or None.
 
     The downhill slip speed: the front CG's velocity less the mean track speed along its
-    body x, in the ground frame, along -grad h / |grad h| at the CG.
+    body x, in the ground frame, along ``-grad h / |grad h|`` at the CG.
     """
     c = result.columns
     t = result.t
@@ -116,14 +117,12 @@ def mark_slope(model: Model, result):
                    f"({ground.grid.source}: X in [{x0:g}, {x1:g}] m, Y in [{y0:g}, "
                    f"{y1:g}] m) at t = {result.t[k]:.4g} s; the run stops at the last sample on it")
     if off is not None:
-        from .simulate import SimResult
-
         k, reason = off
         status = reason.split(":", 1)[0]
-        result = SimResult(t=result.t[:k + 1],
-                           columns={n: col[:k + 1] for n, col in result.columns.items()},
-                           success=False, stats=dict(result.stats),
-                           integrals=dict(result.integrals))
+        result = dataclasses.replace(
+            result, t=result.t[:k + 1],
+            columns={n: col[:k + 1] for n, col in result.columns.items()}, success=False,
+            stats=dict(result.stats), integrals=dict(result.integrals))
         result.stats[status] = reason
         result.stats["message"] = reason
         result.stats["simulated_s"] = float(result.t[-1] - result.t[0])

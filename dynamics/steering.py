@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from .programs import ramp_hold, track_ramp
+from .programs import constant, ramp_hold, track_ramp
 from .structure import STRUCTURES, structure_of
 
 __all__ = ["SteeringKind", "ARTICULATION", "SKID", "STEERING", "steering_of"]
@@ -83,6 +83,27 @@ class SteeringKind:
             return ramp_hold(model, speed, math.radians(table.rate), hold, biases)
         return track_ramp(model, speed, table.ratio, table.rise_time or 0.0, biases)
 
+
+    def hold_program(self, model, speed: float, value: float, biases: dict | None = None):
+        """A program that reaches the steady input ``value`` (SI) and holds it.
+
+        Articulation: the joint turned at :data:`HOLD_RATE` to ``value`` (rad) and held;
+        skid: the steering ratio ``value`` reached over :data:`HOLD_RISE` s. Straight
+        running (``value`` at :attr:`straight`): constant inputs. Assumed entries (the
+        transient before the held input; a run on a slope starts straight).
+        """
+        if value == self.straight:
+            return constant(model, speed)
+        if self.name == "articulation":
+            return ramp_hold(model, speed, math.copysign(HOLD_RATE, value), abs(value), biases)
+        return track_ramp(model, speed, value, HOLD_RISE, biases)
+
+
+#: The articulation rate at which :meth:`SteeringKind.hold_program` turns the joint, rad/s.
+HOLD_RATE = math.radians(10.0)
+
+#: The time over which :meth:`SteeringKind.hold_program` reaches a steering ratio, s.
+HOLD_RISE = 1.0
 
 ARTICULATION = SteeringKind("articulation", "zeta", 0.0, "deg", ("rate", "hold"), True,
                             "per rad")

@@ -147,8 +147,8 @@ class Problem:
         The optimiser, the baseline run and the re-simulation all drive on it (see
         :func:`parameters_along`); not overlapping.
     max_load_transfer : float or None
-        A path constraint on every unit's load-transfer ratio |left - right| /
-        (left + right) of its track loads at every stage point (the rollover indicator of
+        A path constraint on every unit's load-transfer ratio ``|left - right| /
+        (left + right)`` of its track loads at every stage point (the rollover indicator of
         docs/model.md section 4a), dimensionless in (0, 1); None (the default): off.
 
     Notes

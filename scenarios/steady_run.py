@@ -13,7 +13,7 @@ from atvsteer.dynamics.steering import steering_of
 from .errors import ScenarioError
 from .loader import LIMITS, Scenario, refuse_unread
 
-__all__ = ["STEADY_COLUMNS", "SOIL_STEADY_COLUMNS", "SOIL_FORCE_COLUMNS", "soil_forces",
+__all__ = ["plot_slope_turns", "STEADY_COLUMNS", "SOIL_STEADY_COLUMNS", "SOIL_FORCE_COLUMNS", "soil_forces",
            "steady_rows", "run_steady", "write_steady_csv", "plot_steady",
            "steady_force_curves", "sweep_values"]
 
@@ -137,10 +137,26 @@ def steady_rows(points: list[SteadyPoint], kind: str, s: Scenario) -> list[dict]
 
 
 def run_steady(s: Scenario) -> tuple[list[dict], str]:
-    """Solve the scenario's sweep; returns the rows and the swept input's name."""
+    """Solve the scenario's sweep; returns the rows and the swept input's name.
+
+    On ground that is not level there is no steady turn: each input is held in a run
+    and its drifting turn measured (:func:`~atvsteer.dynamics.slopeturn.slope_turn`),
+    one row of :data:`~atvsteer.dynamics.slopeturn.SLOPE_TURN_COLUMNS` each.
+    """
     from .console import progress_bar
 
     kind, values = sweep_values(s)
+    if not s.vehicle.ground.is_level:
+        from atvsteer.dynamics.slopeturn import slope_turn
+
+        model = build_model(s.vehicle)
+        rows = []
+        with progress_bar(total=len(values), desc=f"slope turns {kind}", unit="pt",
+                          delay=2.0, leave=False) as bar:
+            for value in values:
+                rows.append(slope_turn(model, s.doc.speed, value).row(s.vehicle.layout))
+                bar.update(1)
+        return rows, kind
     solver = SteadySolver(build_model(s.vehicle), s.doc.speed)
     with progress_bar(total=len(values), desc=f"steady {kind}", unit="pt", delay=2.0,
               leave=False) as bar:
@@ -150,8 +166,47 @@ def run_steady(s: Scenario) -> tuple[list[dict], str]:
 
 def write_steady_csv(rows: list[dict], path) -> None:
     """Write the rows with a header; missing values as ``nan``."""
+    from atvsteer.dynamics.slopeturn import SLOPE_TURN_COLUMNS
+
+    if rows and "drift_m" in rows[0]:  # turns on a slope
+        write_rows(path, rows, SLOPE_TURN_COLUMNS)
+        return
     soil = bool(rows) and "reason" in rows[0]
     write_rows(path, rows, STEADY_COLUMNS + (SOIL_STEADY_COLUMNS if soil else ()))
+
+
+def plot_slope_turns(rows: list[dict], kind: str, layout: str, title: str = ""):
+    """Turns on a slope against the held input: mean radius, drift per revolution, peak
+    load-transfer ratio (rows of :func:`run_steady` on ground that is not level)."""
+    fig, axes = subplots(1, 3, figsize=(12, 4))
+    unit = " (deg)" if kind == "zeta" else " (-)"
+    ok = [r for r in rows if r["status"] == "ok"]
+    straight = steering_of(layout).from_si(steering_of(layout).straight)
+    for side, pick in (("left turns", lambda r: r["input"] > straight),
+                       ("right turns", lambda r: r["input"] < straight)):
+        turns = sorted((r for r in ok if math.isfinite(r["R_m"]) and pick(r)),
+                       key=lambda r: r["input"])
+        x = [r["input"] for r in turns]
+        axes[0].plot(x, [r["R_m"] for r in turns], "o-", ms=3, label=side)
+        axes[1].plot(x, [r["drift_m"] for r in turns], "o-", ms=3, label=side)
+    axes[0].set_ylabel("mean radius of a revolution (m)")
+    axes[1].set_ylabel("drift per revolution (m)")
+    axes[0].legend(fontsize=7)
+    axes[2].plot([r["input"] for r in ok], [r["peak_load_transfer"] for r in ok], "o-", ms=3,
+                 label="ok")
+    for status, mark in (("lift_off", "v"), ("slides", "x"), ("no_turn", "s"),
+                         ("off_map", "+"), ("failed", "*")):
+        bad = [r for r in rows if r["status"] == status]
+        if bad:
+            axes[2].plot([r["input"] for r in bad], [1.0] * len(bad), mark, ms=7,
+                         label=f"{status} ({len(bad)})")
+    axes[2].set_ylabel("peak load-transfer ratio (-)")
+    axes[2].legend(fontsize=7)
+    for ax in axes:
+        ax.set_xlabel(f"held {kind}{unit}")
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(title or "Turns on a slope")
+    return fig
 
 
 def steady_force_curves(ax, label: str, rows: list[dict], color: str) -> list[dict]:
