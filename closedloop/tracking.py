@@ -39,7 +39,7 @@ import numpy as np
 
 from atvsteer.dynamics.interrupt import interruptible
 from atvsteer.dynamics.model import Model
-from atvsteer.dynamics.pathframe import path_frame_rates
+from atvsteer.dynamics.pathframe import model_state, path_frame_rates
 from atvsteer.dynamics.simulate import SimResult, simulate_zoh
 from atvsteer.ocp.baseline import PurePursuit, run_baseline
 from atvsteer.ocp.drive import Actuated, drive, wrap
@@ -154,7 +154,11 @@ class Reference:
 
 
 def _error_dynamics(model: Model, layout: Layout):
-    """``f(x, u, ufix, p, kappa) -> (A, B)``: Jacobians of the path-error dynamics in time."""
+    """``f(x, u, ufix, p, kappa, pose) -> (A, B)``: Jacobians of the path-error dynamics.
+
+    In time; ``pose`` is the path's (x, y, heading) at the point, which the model reads on
+    ground that is not level (:func:`~atvsteer.dynamics.pathframe.model_state`).
+    """
     names = layout.spec.lqr_states(layout)
     key = ("tracking", layout.name, names, layout.controls)
     if key in model.cache:
@@ -164,16 +168,18 @@ def _error_dynamics(model: Model, layout: Layout):
     ufix = ca.MX.sym("ufix", model.nu)
     p = ca.MX.sym("p", len(model.param_names))
     kap = ca.MX.sym("kappa")
+    pose = ca.MX.sym("pose", 3)
     st = {n: x[k] for k, n in enumerate(names)}
     ct = {n: u[k] for k, n in enumerate(layout.controls)}
     uin = ca.vertcat(*layout.model_inputs(model, ca.vertsplit(ufix), st.__getitem__,
                                           ct.__getitem__))
-    xm = ca.vertcat(*[st.get(n, 0) for n in model.state_names])
+    xm = model_state(model.state_names, st,
+                     None if model.vehicle.ground.is_level else (pose[0], pose[1], pose[2]))
     xdot = model.closed(xm, uin, p)[0]
     f, _ = path_frame_rates(names, st, {n: xdot[model.state_names.index(n)]
                                         for n in layout.model_states},
                             {a: ct[c] for a, c in layout.actuators.items()}, kap)
-    fn = ca.Function("error_dynamics", [x, u, ufix, p, kap],
+    fn = ca.Function("error_dynamics", [x, u, ufix, p, kap, pose],
                      [ca.jacobian(f, x), ca.jacobian(f, u)])
     model.cache[key] = fn
     return fn
@@ -200,6 +206,7 @@ def reference_from(result: OcpResult, problem: Problem, model: Model,
     ufix = model.default_inputs(problem.speed, problem.vehicle)
     p = model.p_value(problem.vehicle)
     kappa = problem.path.curvature(s)
+    poses = np.column_stack(problem.path.pose(s))
     scale = {n: lay.scale[n] for n in names}
     scale["e_y"], scale["e_psi"] = problem.tolerance, E_PSI_SCALE
     w = {"e_y": weights.e_y, "e_psi": weights.e_psi}
@@ -208,7 +215,7 @@ def reference_from(result: OcpResult, problem: Problem, model: Model,
     gains = np.full((len(s), len(names)), np.nan)
     for k in range(len(s)):
         A, B = (np.array(a, float) for a in fn(X[k], U[min(k, len(U) - 1)], ufix, p,
-                                                kappa[k]))
+                                                kappa[k], poses[k]))
         try:
             K, _, _ = control.lqr(A, B[:, [j]], Q, R)
             gains[k] = np.asarray(K).ravel()

@@ -136,32 +136,41 @@ class Feature:
         """The ramp's transition length, m (2 m when not given: an assumption)."""
         return 2.0 if self.transition is None else float(self.transition)
 
+    def num(self, name: str) -> float:
+        """The value of key ``name`` of this kind (given: checked when it was made)."""
+        value = getattr(self, name)
+        if value is None:  # pragma: no cover - __post_init__ requires the kind's keys
+            raise ValueError(f"{name}: missing required key of kind = {self.kind!r}")
+        return float(value)
+
     @property
     def max_slope(self) -> float:
         """The largest ``|grad h|`` of this term alone (the sine of its steepest slope)."""
+        n = self.num
         if self.kind in ("plane", "ramp"):
-            return abs(math.sin(math.radians(self.angle)))
+            return abs(math.sin(math.radians(n("angle"))))
         if self.kind == "ditch":
-            return self.depth / self.width * _GAUSS_SLOPE
-        return abs(self.height) / self.radius * _GAUSS_SLOPE
+            return n("depth") / n("width") * _GAUSS_SLOPE
+        return abs(n("height")) / n("radius") * _GAUSS_SLOPE
 
     def height_at(self, X, Y):
         """The term's height at (X, Y), m (CasADi symbols or numpy arrays)."""
         lib = ca if isinstance(X, (ca.SX, ca.MX)) else np
+        n = self.num
         if self.kind == "hummock":
-            return self.height * lib.exp(-((X - self.x) ** 2 + (Y - self.y) ** 2)
-                                         / self.radius ** 2)
-        a = math.radians(self.direction)
+            return n("height") * lib.exp(-((X - n("x")) ** 2 + (Y - n("y")) ** 2)
+                                         / n("radius") ** 2)
+        a = math.radians(n("direction"))
         d = math.cos(a) * X + math.sin(a) * Y
         if self.kind == "plane":
-            return math.sin(math.radians(self.angle)) * d
+            return math.sin(math.radians(n("angle"))) * d
         if self.kind == "ditch":
-            return -self.depth * lib.exp(-((d - self.position) / self.width) ** 2)
+            return -n("depth") * lib.exp(-((d - n("position")) / n("width")) ** 2)
         w = self.ramp_transition
-        t = (d - self.start) / w
+        t = (d - n("start")) / w
         # w softplus(t), written so that exp never overflows: log(1 + e^-|t|) + max(t, 0)
         soft = lib.log1p(lib.exp(-lib.fabs(t))) + lib.fmax(t, 0)
-        return math.sin(math.radians(self.angle)) * w * soft
+        return math.sin(math.radians(n("angle"))) * w * soft
 
 
 @dataclasses.dataclass(frozen=True)

@@ -46,7 +46,7 @@ import numpy as np
 
 from .model import Model
 from .params import Vehicle
-from .pathframe import body_states, frenet_rates, path_frame_rates
+from .pathframe import body_states, frenet_rates, model_state, path_frame_rates
 from .programs import constant
 from .simulate import simulate
 from .steady import SteadySolver
@@ -100,6 +100,12 @@ class OperatingPoint:
         Curvature of the front CG's steady course, 1/m (left +).
     beta : float
         Side slip angle of the front CG, rad.
+    heading : float
+        The heading of the steady course (the line the front CG moves along) in the
+        ground frame, rad: on a plane that is not level (docs/model.md section 4a) the
+        weight's pull depends on the vehicle's yaw, heading + e_psi, so the heading error
+        turns the vehicle against the slope. The operating point's yaw is 0 (the plane's
+        X axis), so the course heads at beta. 0 (and unused) on level ground.
     """
 
     speed: float
@@ -109,6 +115,7 @@ class OperatingPoint:
     u: np.ndarray
     kappa: float
     beta: float
+    heading: float = 0.0
 
     @property
     def radius(self) -> float:
@@ -132,9 +139,22 @@ def operating_point(model: Model, speed: float, steer: float | None = None,
     """
     straight = steering_of(model.vehicle.layout).straight
     steer = straight if steer is None else float(steer)
+    ground = model.vehicle.ground
+    if not ground.is_level:
+        # a slope: no steady turn (dynamics.slopeturn); on a plane the straight traverse
+        # at heading 0 (the ground's X axis) is an equilibrium if it holds its line
+        if ground.kind != "plane":
+            raise ValueError("no operating point on a height map: its slope changes along "
+                             "the way (linearise on a plane: [ground] grade, cross_slope)")
+        if steer != straight:
+            raise ValueError(f"steer {steer:g}: no steady turn on a slope (a held input "
+                             "drifts, see 'atvsteer steady'); only straight running "
+                             "linearises there")
     sv = solver or SteadySolver(model, speed, vehicle=vehicle)
     if not math.isclose(sv.speed, speed, rel_tol=0, abs_tol=1e-12):
         raise ValueError(f"the steady solver is for {sv.speed} m/s, not {speed} m/s")
+    if not ground.is_level:
+        steer = _trim(sv, straight)
     pt = sv.solve(steer) if steer == straight else sv.sweep([steer])[0]
     if pt.status == "no_solution":
         raise ValueError(f"no steady motion at speed {speed:g} m/s, steer {steer:g} "
@@ -142,9 +162,50 @@ def operating_point(model: Model, speed: float, steer: float | None = None,
     out = pt.outputs
     vx, vy = out["vx_front"], out["vy_front"]
     v2 = vx * vx + vy * vy
-    kappa = out["yaw_rate_front"] / math.sqrt(v2) if steer != straight else 0.0
+    # straight running, and on a slope the trimmed straight traverse (its yaw rate zero
+    # to the trim's tolerance, not exactly): a line
+    turn = steer != straight and ground.is_level
+    kappa = out["yaw_rate_front"] / math.sqrt(v2) if turn else 0.0
+    beta = float(out["beta_front"])
     return OperatingPoint(speed, steer, pt.status, pt.x.copy(), pt.u.copy(), float(kappa),
-                          float(out["beta_front"]))
+                          beta, 0.0 if ground.is_level else beta)
+
+
+#: How far from straight running :func:`_trim` looks for the steering trim of a straight
+#: traverse on a slope: an articulation angle (rad) or a speed ratio's distance from 1.
+TRIM_RANGE = {"articulation": math.radians(10.0), "skid": 0.2}
+
+
+def _trim(sv: SteadySolver, straight: float) -> float:
+    """The steering input that holds a straight line across a plane (yaw rate zero).
+
+    On a slope the loads of the two tracks differ, and with them their forces: straight
+    running at the straight input turns slowly, and the straight traverse needs a trim
+    (a small articulation angle or speed ratio). Found by Brent's method (scipy) on the
+    steady yaw rate within :data:`TRIM_RANGE` of straight running; ValueError if the yaw
+    rate keeps its sign there (no straight traverse).
+    """
+    from scipy.optimize import brentq
+
+    kind = steering_of(sv.model.vehicle.layout)
+
+    def rate(value: float) -> float:
+        pt = sv.solve(value)
+        if pt.status == "no_solution":
+            raise ValueError(f"no steady motion at {kind.describe(kind.from_si(value))}")
+        return float(pt.outputs["yaw_rate_front"])
+
+    r0 = rate(straight)
+    if r0 == 0.0:
+        return straight
+    span = TRIM_RANGE[kind.name]
+    lo, hi = straight - span, straight + span
+    r_lo, r_hi = rate(lo), rate(hi)
+    if r_lo * r_hi > 0:
+        raise ValueError(f"no straight traverse on this slope: the steady yaw rate keeps its "
+                         f"sign from {kind.describe(kind.from_si(lo))} to "
+                         f"{kind.describe(kind.from_si(hi))} ({r_lo:.3g} to {r_hi:.3g} rad/s)")
+    return float(brentq(rate, lo, hi, xtol=1e-12, rtol=1e-12))
 
 
 def steering_input(layout: str) -> str:
@@ -188,16 +249,19 @@ def _jacobian_function(model: Model, outputs: tuple[str, ...]) -> ca.Function:
     u = ca.MX.sym("u", model.nu)
     p = ca.MX.sym("p", len(model.param_names))
     kap = ca.MX.sym("kappa")
+    heading = ca.MX.sym("heading")
     st = {n: xl[k] for k, n in enumerate(states)}
-    xm = ca.vertcat(*[st.get(n, 0) for n in model.state_names])  # pose zero: not needed
+    # on a plane the position does not matter, the course's heading does
+    xm = model_state(model.state_names, st,
+                     None if model.vehicle.ground.is_level else (0, 0, heading))
     xdot, y, _ = model.closed(xm, u, p)
     f, _ = path_frame_rates(states, st, {n: xdot[model.state_names.index(n)]
                                          for n in states[2:]}, {}, kap)
     yo = ca.vertcat(*[st[n] if n in st else y[model.index(n)] for n in outputs])
-    fn = ca.Function("linear", [xl, u, p, kap],
+    fn = ca.Function("linear", [xl, u, p, kap, heading],
                      [ca.jacobian(f, xl), ca.jacobian(f, u), ca.jacobian(yo, xl),
                       ca.jacobian(yo, u), f, yo],
-                     ["x", "u", "p", "kappa"], ["A", "B", "C", "D", "f", "y"])
+                     ["x", "u", "p", "kappa", "heading"], ["A", "B", "C", "D", "f", "y"])
     model.cache[key] = fn
     return fn
 
@@ -254,7 +318,7 @@ def _matrices(model, op, vehicle, outputs):
     fn = _jacobian_function(model, outs)
     p = model.p_value(vehicle)
     A, B, C, D, f, _ = (np.array(a, float) for a in fn(_x_linear(model, op), op.u, p,
-                                                         op.kappa))
+                                                         op.kappa, op.heading))
     if np.max(np.abs(f)) > 1e-6 * max(1.0, op.speed):
         raise ValueError(f"not an equilibrium: largest rate {np.max(np.abs(f)):.3g}")
     return A, B, C, D

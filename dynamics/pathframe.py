@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-__all__ = ["POSE", "body_states", "frenet_rates", "path_frame_rates"]
+__all__ = ["POSE", "body_states", "frenet_rates", "path_frame_rates", "model_state"]
 
 #: The model states of the ground-frame pose, replaced by (e_y, e_psi) in the path frame.
 POSE = ("X", "Y", "theta")
@@ -32,6 +32,30 @@ POSE = ("X", "Y", "theta")
 def body_states(state_names) -> tuple[str, ...]:
     """The model's states without the pose: those the path frame carries as they are."""
     return tuple(n for n in state_names if n not in POSE)
+
+
+def model_state(state_names, state, path_pose=None):
+    """The model's state vector from path-frame states (CasADi), by name.
+
+    Parameters
+    ----------
+    state_names : sequence of str
+        The model's states (:attr:`Model.state_names`).
+    state : mapping of str
+        Values of the path-frame states: ``e_y``, ``e_psi`` and the body-frame states.
+    path_pose : tuple, optional
+        The path's pose (x in m, y in m, heading in rad) at the point. On level ground the
+        model does not depend on its pose: ``None`` puts (X, Y, theta) = 0. On ground that
+        is not level (docs/model.md section 4a) the slope under each unit depends on
+        where the vehicle is and how it heads: the front CG's pose is then
+        X = x - sin(heading) e_y, Y = y + cos(heading) e_y, theta = heading + e_psi.
+    """
+    if path_pose is None:
+        return ca.vertcat(*[state.get(n, 0) for n in state_names])
+    px, py, hd = path_pose
+    pose = {"X": px - ca.sin(hd) * state["e_y"], "Y": py + ca.cos(hd) * state["e_y"],
+            "theta": hd + state["e_psi"]}
+    return ca.vertcat(*[pose[n] if n in pose else state[n] for n in state_names])
 
 
 def frenet_rates(e_y, e_psi, vx, vy, r, kappa):

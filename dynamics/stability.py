@@ -126,9 +126,9 @@ def mark_slope(model: Model, result):
         result.stats[status] = reason
         result.stats["message"] = reason
         result.stats["simulated_s"] = float(result.t[-1] - result.t[0])
-    reason = sliding(model, result)
-    if reason is not None:
-        result.stats["slides"] = reason
+    slid = sliding(model, result)
+    if slid is not None:
+        result.stats["slides"] = slid
     return result
 
 

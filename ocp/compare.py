@@ -39,7 +39,8 @@ from .problem import PathReachError, Problem, check_reach
 from .solver import RESIM_LIMIT, OcpResult, solve
 from .transcription import MultipleShooting
 
-__all__ = ["Comparison", "compare", "METRICS", "SOIL_METRICS", "metrics_for", "VARIANTS",
+__all__ = ["Comparison", "compare", "METRICS", "SOIL_METRICS", "SLOPE_METRICS", "metrics_for",
+           "VARIANTS",
            "ALL_VARIANTS",
            "steady_reach", "SteadyReach", "CLAIMED_WINNER", "SINGLE_UNIT"]
 
@@ -98,10 +99,17 @@ SOIL_METRICS = {
 }
 
 
+#: Metrics ground that is not level adds (docs/model.md section 4a).
+SLOPE_METRICS = {
+    "peak_load_transfer": ("peak load-transfer ratio of a unit", "lower"),
+}
+
+
 def metrics_for(problems) -> dict:
     """The metrics of a comparison of ``problems`` (name -> description, better)."""
     soil = any(pr.vehicle.terrain.is_soil for pr in problems)
-    return {**METRICS, **(SOIL_METRICS if soil else {})}
+    slope = any(not pr.vehicle.ground.is_level for pr in problems)
+    return {**METRICS, **(SOIL_METRICS if soil else {}), **(SLOPE_METRICS if slope else {})}
 
 
 @dataclasses.dataclass

@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
+import numpy as np
 
 from atvsteer.dynamics.model import bias_input
 from atvsteer.dynamics.params import Vehicle, vehicle_with
@@ -186,6 +187,7 @@ class Problem:
                                  f"beyond the path's end ({self.path.length:.4g} m), so it "
                                  "acts nowhere")
         object.__setattr__(self, "patches", ground_patches(v, self.patches))
+        on_the_map(v, self.path, self.tolerance)
         spec = self.spec  # raises for a layout that is not registered
         if self.options is None:
             object.__setattr__(self, "options", spec.options())
@@ -282,6 +284,37 @@ def design_target(vehicle: Vehicle, key: str) -> tuple[str, str]:
     tables = ", ".join(f"[{t}]" for t in (*vehicle.units, *vehicle.joint_names, "terrain"))
     raise ValueError(f"design.{key}: not a design variable (biases, drivetrain.torque_split, "
                      f"numeric keys of {tables})")
+
+
+def on_the_map(vehicle: Vehicle, path: Path, tolerance: float) -> None:
+    """Refuse a path that leaves the vehicle's gridded height map (nothing else to check).
+
+    The corridor (the path +- ``tolerance``) and, at the start, the units behind the
+    front one (the chain's length straight back along the start heading) must lie on
+    the map: beyond its edge the ground is not known. Raises ValueError naming where.
+    """
+    grid = vehicle.ground.grid
+    if grid is None:
+        return
+    s = np.linspace(0.0, path.length, max(2, int(math.ceil(path.length / 0.5)) + 1))
+    for side in (-tolerance, tolerance):
+        x, y = path.to_cartesian(s, side)
+        off = np.flatnonzero(~grid.contains(x, y))
+        if off.size:
+            k = int(off[0])
+            raise ValueError(f"path: leaves the height map at s = {s[k]:.4g} m (X = "
+                             f"{x[k]:.4g} m, Y = {y[k]:.4g} m; {grid.source} covers X in "
+                             f"[{grid.x[0]:g}, {grid.x[-1]:g}] m, Y in [{grid.y[0]:g}, "
+                             f"{grid.y[-1]:g}] m)")
+    back = sum(vehicle.joint_params(j).front_to_joint + vehicle.joint_params(j).joint_to_rear
+               for j in vehicle.joint_names)
+    px, py, hd = (float(a) for a in path.pose(0.0))
+    bx, by = px - back * math.cos(hd), py - back * math.sin(hd)
+    if back and not grid.contains(bx, by):
+        raise ValueError(f"path: the units behind the front one start off the height map "
+                         f"(the rear CG at X = {bx:.4g} m, Y = {by:.4g} m; {grid.source} "
+                         f"covers X in [{grid.x[0]:g}, {grid.x[-1]:g}] m, Y in "
+                         f"[{grid.y[0]:g}, {grid.y[-1]:g}] m)")
 
 
 def ground_patches(vehicle: Vehicle, patches: Sequence[Patch]) -> tuple[Patch, ...]:

@@ -46,7 +46,7 @@ import casadi as ca
 import numpy as np
 
 from atvsteer.dynamics.model import Model, bias_unit, build_model, param_value
-from atvsteer.dynamics.pathframe import path_frame_rates
+from atvsteer.dynamics.pathframe import model_state, path_frame_rates
 
 from .collocation import radau_tableau
 from .layouts import Layout, layout_for
@@ -198,13 +198,8 @@ class Transcribed:
         (X, Y, theta) does not enter the model and is 0; on a slope it is the front CG's,
         from the path's pose (x, y, heading) and the path errors (e_y, e_psi).
         """
-        m = self.model
-        if self.npath == 1:
-            return ca.vertcat(*[st.get(n, 0) for n in m.state_names])  # pose: not needed
-        px, py, hd = path[1], path[2], path[3]
-        pose = {"X": px - ca.sin(hd) * st["e_y"], "Y": py + ca.cos(hd) * st["e_y"],
-                "theta": hd + st["e_psi"]}
-        return ca.vertcat(*[pose[n] if n in pose else st[n] for n in m.state_names])
+        names = self.model.state_names
+        return model_state(names, st, None if self.npath == 1 else (path[1], path[2], path[3]))
 
     def path_values(self, path, s_pts) -> np.ndarray:
         """The ``kap`` input's values at stage arc lengths ``s_pts`` (m) of ``path``.

@@ -21,7 +21,8 @@ def cmd_steady(args) -> int:
         write_steady_csv(rows, out / "steady.csv")
         write_json(out / "steady.json", {"scenario": s.resolved(), "swept": kind,
                                          "rows": rows})
-        fig = (plot_slope_turns(rows, kind, s.vehicle.layout, f"{s.name}: turns on a slope (no steady turn)")
+        fig = (plot_slope_turns(rows, kind, s.vehicle.layout,
+                                f"{s.name}: turns on a slope (no steady turn)")
                if sloped else plot_steady({s.name: rows}, f"{s.name}: steady turning"))
         save_figure(fig, out / "steady.png")
     names = (("ok", "lift_off", "slides", "no_turn", "off_map", "failed") if sloped else

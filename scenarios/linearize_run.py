@@ -80,6 +80,19 @@ def linearize_spec(s: Scenario) -> tuple[LinearizeSpec, list[float], list[float]
                                     f"ratio in [{LIMITS['eps_min']:g}, {LIMITS['eps_max']:g}] "
                                     "(1 is straight running)")
         steers_si = list(steers)
+    ground = s.vehicle.ground
+    if ground.kind == "map":
+        raise ScenarioError(f"{src}: ground: linearize needs a constant slope (grade, "
+                            "cross_slope): on a height map the slope changes along the way, so "
+                            "there is no operating point")
+    if not ground.is_level:
+        for k, value in enumerate(steers_si):
+            if value != kind.straight:
+                raise ScenarioError(
+                    f"{src}: linearize.steer.{k}: {steers[k]:g}: no steady turn on a slope "
+                    f"(a held input drifts, see 'atvsteer steady'); only straight running "
+                    f"({kind.from_si(kind.straight):g}, trimmed to hold its line) "
+                    "linearises on ground that is not level")
     if len(speeds) * len(steers) > MAX_POINTS:
         raise ScenarioError(f"{src}: linearize: {len(speeds)} speeds x {len(steers)} steers "
                             f"= {len(speeds) * len(steers)} operating points, more than the "

@@ -41,7 +41,7 @@ from atvsteer.dynamics.structure import SERVO_KEYS, STRUCTURES, structure_of
 from .errors import ScenarioError, clean_loc, did_you_mean, short_repr
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "read_toml", "LIMITS", "COMMON_KEYS",
-           "COMMAND_KEYS", "refuse_unread", "ground_section", "GROUND_KEYS"]
+           "COMMAND_KEYS", "refuse_unread", "ground_section", "GROUND_KEYS", "GroundSpec"]
 
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 PosReal = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
@@ -470,9 +470,26 @@ def parse_scenario(data: dict, source: str = "<string>") -> Scenario:
     return Scenario(doc=doc, vehicle=vehicle, source=source)
 
 
+class GroundSpec(BaseModel):
+    """``[ground]``: the ground's geometry (docs/model.md section 4a; level when empty).
+
+    ``grade`` and ``cross_slope`` (deg, in (-90, 90)) make a plane: the angles by which
+    the ground's X and Y axes rise. ``map`` (a CSV file of heights, relative to the
+    scenario file's folder) and ``[[ground.features]]`` (analytic terms, each a table
+    with ``kind`` = plane, ramp, ditch or hummock and its keys) make a height map; a
+    plane's keys beside a map are refused.
+    """
+
+    model_config = _FORBID
+    grade: Annotated[float, Strict(), Field(gt=-90, lt=90, allow_inf_nan=False)] = 0.0
+    cross_slope: Annotated[float, Strict(), Field(gt=-90, lt=90, allow_inf_nan=False)] = 0.0
+    map: Annotated[str, Strict(), Field(min_length=1)] | None = None
+    features: Annotated[list[dict[str, Any]], Field(max_length=100)] = []
+
+
 #: The keys of ``[ground]``: a plane's, or a height map's (``map``, a CSV file, and
 #: ``[[ground.features]]``, analytic terms).
-GROUND_KEYS = ("grade", "cross_slope", "map", "features")
+GROUND_KEYS = tuple(GroundSpec.model_fields)
 
 
 def ground_section(table: dict, source: str = "<string>") -> GroundParams:
@@ -492,9 +509,10 @@ def ground_section(table: dict, source: str = "<string>") -> GroundParams:
     """
     if not table:
         return GroundParams()
-    for key in table:
-        if key not in GROUND_KEYS:
-            raise ScenarioError(f"ground.{key}: unknown key{did_you_mean(key, GROUND_KEYS)}")
+    try:
+        GroundSpec.model_validate(table)
+    except pydantic.ValidationError as err:
+        raise ScenarioError(_format(err, "ground", {"ground": set(GROUND_KEYS)})) from None
     mapped = "map" in table or "features" in table
     for key in ("grade", "cross_slope"):
         if key in table and mapped:
@@ -503,11 +521,7 @@ def ground_section(table: dict, source: str = "<string>") -> GroundParams:
                                 "'plane' instead")
     grid = None
     if "map" in table:
-        name = table["map"]
-        if not isinstance(name, str) or not name:
-            raise ScenarioError(f"ground.map = {short_repr(name)}: the path of a CSV file of "
-                                "heights")
-        path = Path(name)
+        path = Path(table["map"])
         if not path.is_absolute() and source != "<string>":
             path = Path(source).parent / path
         try:
@@ -515,9 +529,6 @@ def ground_section(table: dict, source: str = "<string>") -> GroundParams:
         except ValueError as err:
             raise ScenarioError(f"ground.map: {err}") from None
     features = table.get("features", [])
-    if not isinstance(features, list) or not all(isinstance(f, dict) for f in features):
-        raise ScenarioError("ground.features: a list of tables ([[ground.features]]), each "
-                            f"with a kind ({', '.join(FEATURE_KINDS)}) and its keys")
     feats = []
     for k, f in enumerate(features):
         where = f"ground.features[{k}]"

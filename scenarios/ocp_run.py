@@ -377,8 +377,8 @@ def problem_from_scenario(s: Scenario, check: bool = True):
                      options=_layout_options(os_, layout, s.doc.speed))
     except ValueError as err:
         msg = str(err)  # design.<key>: ..., patches[i]...: ... (ocp.patches), or an option
-        where = "" if msg.startswith("design.") else "ocp." if msg.startswith("patches") \
-            else "ocp: "
+        where = "" if msg.startswith(("design.", "path: ")) else "ocp." if \
+            msg.startswith("patches") else "ocp: "
         raise ScenarioError(f"{src}: {where}{err}") from None
     if pr.design and os_.solver != "ipopt":
         raise ScenarioError(f"{src}: ocp.solver: co-design ([design]) needs 'ipopt'")

@@ -13,7 +13,8 @@ from atvsteer.dynamics.steering import steering_of
 from .errors import ScenarioError
 from .loader import LIMITS, Scenario, refuse_unread
 
-__all__ = ["plot_slope_turns", "STEADY_COLUMNS", "SOIL_STEADY_COLUMNS", "SOIL_FORCE_COLUMNS", "soil_forces",
+__all__ = ["plot_slope_turns", "STEADY_COLUMNS", "SOIL_STEADY_COLUMNS", "SOIL_FORCE_COLUMNS",
+           "soil_forces",
            "steady_rows", "run_steady", "write_steady_csv", "plot_steady",
            "steady_force_curves", "sweep_values"]
 
@@ -176,8 +177,22 @@ def write_steady_csv(rows: list[dict], path) -> None:
 
 
 def plot_slope_turns(rows: list[dict], kind: str, layout: str, title: str = ""):
-    """Turns on a slope against the held input: mean radius, drift per revolution, peak
-    load-transfer ratio (rows of :func:`run_steady` on ground that is not level)."""
+    """Turns on a slope against the held input (rows of :func:`run_steady` on a slope).
+
+    Mean radius, drift per revolution and peak load-transfer ratio, with the inputs whose
+    run lifted a track, slid or did not turn marked.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :data:`~atvsteer.dynamics.slopeturn.SLOPE_TURN_COLUMNS` rows.
+    kind : str
+        The swept input (``zeta`` in deg or ``eps``).
+    layout : str
+        The vehicle's layout (its straight input).
+    title : str
+        The figure's title.
+    """
     fig, axes = subplots(1, 3, figsize=(12, 4))
     unit = " (deg)" if kind == "zeta" else " (-)"
     ok = [r for r in rows if r["status"] == "ok"]

@@ -130,7 +130,8 @@ BASE = {"layout": "articulated", "preset": "full_size", "speed": 2.0, "duration"
 
 
 @pytest.mark.parametrize("ground, says", [
-    ({"grade": 90.0}, "ground: grade = 90.0 must lie in (-90, 90) deg"),
+    ({"grade": 90.0}, "ground.grade: Input should be less than 90"),
+    ({"grade": 50.0, "cross_slope": 50.0}, "ground: grade = 50.0 and cross_slope = 50.0"),
     ({"slope": 5.0}, "ground.slope: unknown key"),
     ({"grade": 5.0, "features": [{"kind": "plane", "angle": 3.0, "direction": 0.0}]},
      "ground.grade: a plane's key on a ground with a height map"),
@@ -138,7 +139,7 @@ BASE = {"layout": "articulated", "preset": "full_size", "speed": 2.0, "duration"
     ({"features": [{"kind": "hummock", "height": 1.0, "radius": 2.0, "x": 0.0}]},
      "y: missing required key"),
     ({"map": "nothere.csv"}, "ground.map: "),
-    ({"map": 3}, "ground.map = 3"),
+    ({"map": 3}, "ground.map: Input should be a valid string"),
 ])
 def test_scenario_ground_errors(ground, says):
     with pytest.raises(ScenarioError) as err:
@@ -165,7 +166,7 @@ def test_cli_refuses_a_bad_ground_and_writes_nothing(tmp_path):
     r = subprocess.run([sys.executable, "-m", "atvsteer.scenarios.cli", "simulate", str(scen),
                         "--out", str(out)], capture_output=True, text=True)
     assert r.returncode == 2
-    assert r.stderr.count("\n") == 1 and "ground: cross_slope = 91.0" in r.stderr
+    assert r.stderr.count("\n") == 1 and "ground.cross_slope: " in r.stderr
     assert "Traceback" not in r.stderr
     assert not out.exists()
 

@@ -46,7 +46,7 @@ SCHEMAS = [("", "loader:Document"), ("steering", "loader:Steering"),
            ("track", "track_run:TrackSpec"), ("track.weights", "track_run:_Weights"),
            ("robustness", "track_run:RobustnessSpec"), ("mpc", "mpc_spec:MpcSpec"),
            ("disturbance", "mpc_spec:DisturbanceSpec"), ("study", "study_run:StudySpec"),
-           ("study.design", "study_run:_DesignSpec")]
+           ("study.design", "study_run:_DesignSpec"), ("ground", "loader:GroundSpec")]
 #: The vehicle tables: (table, parameter dataclass).
 SECTIONS = [("front", "UnitParams"), ("rear", "UnitParams"), ("joint", "JointParams"),
             ("terrain", "TerrainParams"), ("smoothing", "SmoothingParams")]
@@ -307,6 +307,14 @@ CASES = [
     ("smoothing.slip_eps", "sim", F(1e-4, 5e-4)),
     ("smoothing.v_min", "sim", F(0.06, 0.2)),
     ("smoothing.v_resist", "sim", F(0.06, 0.2)),
+    # the ground (simulate): a plane, a height map file, analytic features
+    ("ground", "sim", st.just({"cross_slope": 8.0})),
+    ("ground.grade", "sim", F(2.0, 10.0)),
+    ("ground.cross_slope", "sim", F(-10.0, -2.0)),
+    ("ground.map", "sim", st.just(str(Path(__file__).parents[1] / "examples" / "data"
+                                      / "rolling_field.csv"))),
+    ("ground.features", "sim", st.just([{"kind": "hummock", "height": 0.05, "radius": 0.5,
+                                         "x": 0.2, "y": 0.0}])),
     # steady
     ("sweep.zeta", "steady", st.lists(F(1.0, 40.0), min_size=1, max_size=3)),
     ("sweep.eps", "steady", st.lists(F(1.05, 2.0), min_size=1, max_size=2)),
@@ -375,6 +383,7 @@ SLOW_CASES = [
     ("ocp.baseline", "opt", C([False])),
     ("ocp.joints", "opt", st.just({"joint": {"rate_max": 1.0}})),
     ("ocp.patches", "opt", st.just([{"start": 0.5, "end": 1.5, "terrain.mu0": 0.4}])),
+    ("ocp.max_load_transfer", "opt", F(0.02, 0.1)),
     ("compare.layouts", "compare", C([["articulated", "coupled_free"], ["single"]])),
     ("compare.equal_weight", "compare", C([True])),
     ("linearize.speeds", "lin", st.lists(F(0.1, 0.5), min_size=1, max_size=2)),

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from conftest import model_for
 
-from atvsteer.dynamics import linear
+from atvsteer.dynamics import build_model, linear, vehicle_from_preset
 from atvsteer.dynamics.steady import SteadySolver, track_speeds
 
 #: (layout, steady steering) at full size and 5 m/s: straight and a turn of each layout
@@ -80,8 +80,8 @@ def test_jacobian_matches_central_differences(layout, steer):
         xp, xm = x0.copy(), x0.copy()
         xp[k] += h
         xm[k] -= h
-        fp = np.array(fn(xp, op.u, p, op.kappa)[4]).ravel()
-        fm = np.array(fn(xm, op.u, p, op.kappa)[4]).ravel()
+        fp = np.array(fn(xp, op.u, p, op.kappa, op.heading)[4]).ravel()
+        fm = np.array(fn(xm, op.u, p, op.kappa, op.heading)[4]).ravel()
         A_fd[:, k] = (fp - fm) / (2 * h)
     A = np.asarray(sys.A)
     np.testing.assert_allclose(A, A_fd, rtol=1e-5, atol=1e-5 * np.max(np.abs(A)))
@@ -91,7 +91,7 @@ def test_operating_point_is_an_equilibrium_of_the_path_errors():
     m = model_for("full_size", "articulated")
     op = linear.operating_point(m, 4.0, math.radians(15))
     fn = linear._jacobian_function(m, ("yaw_rate_front",))
-    f = np.array(fn(linear._x_linear(m, op), op.u, m.p_value(), op.kappa)[4]).ravel()
+    f = np.array(fn(linear._x_linear(m, op), op.u, m.p_value(), op.kappa, op.heading)[4]).ravel()
     assert np.max(np.abs(f)) < 1e-9
     assert op.radius == pytest.approx(1 / abs(op.kappa))
 
@@ -164,3 +164,55 @@ def test_unknown_output_is_refused():
     m = model_for("full_size", "single")
     with pytest.raises(ValueError, match="zeta"):
         linear.linearize(m, linear.operating_point(m, 2.0), outputs=["zeta"])
+
+
+@pytest.mark.parametrize("layout", ["articulated", "coupled", "single"])
+def test_straight_traverse_of_a_side_slope_linearises(layout):
+    """On a plane the trimmed straight traverse is an equilibrium; A is its Jacobian, with
+    the heading error turning the weight's pull (docs/model.md section 4a)."""
+    import dataclasses
+
+    from atvsteer.dynamics.ground import GroundParams
+
+    v = dataclasses.replace(vehicle_from_preset("full_size", layout),
+                            ground=GroundParams(grade=3.0, cross_slope=10.0))
+    m = build_model(v)
+    op = linear.operating_point(m, 3.0)
+    assert op.kappa == 0.0 and op.heading == op.beta
+    sys = linear.linearize(m, op)
+    fn = linear._jacobian_function(m, tuple(sys.output_labels))
+    x0 = linear._x_linear(m, op)
+    p = m.p_value()
+    f0 = np.array(fn(x0, op.u, p, op.kappa, op.heading)[4]).ravel()
+    assert np.max(np.abs(f0)) < 1e-9
+    A = np.asarray(sys.A)
+    k = 1  # e_psi: the vehicle's yaw, so the slope's pull in its body frame
+    h = 1e-6
+    xp, xm = x0.copy(), x0.copy()
+    xp[k] += h
+    xm[k] -= h
+    col = (np.array(fn(xp, op.u, p, op.kappa, op.heading)[4]).ravel()
+           - np.array(fn(xm, op.u, p, op.kappa, op.heading)[4]).ravel()) / (2 * h)
+    np.testing.assert_allclose(A[:, k], col, rtol=1e-5, atol=1e-6)
+    g = v.terrain.gravity
+    iv = list(sys.state_labels).index("vy")
+    # d(vy)/dt gains -g sin(cross) cos(e_psi + ...) changes: its e_psi derivative is the
+    # weight's pull along x of the body, -g sin(grade) at yaw 0 (up to the crab angle)
+    assert abs(A[iv, k]) > 0.5 * g * math.sin(math.radians(3.0))
+    step = linear.step_comparison(m, op, duration=3.0, dt=0.02)
+    assert step.relative_error("yaw_rate_front") < 0.02
+
+
+def test_no_operating_point_of_a_turn_on_a_slope():
+    import dataclasses
+
+    from atvsteer.dynamics.ground import Feature, GroundParams
+
+    v = vehicle_from_preset("full_size", "articulated")
+    m = build_model(dataclasses.replace(v, ground=GroundParams(cross_slope=10.0)))
+    with pytest.raises(ValueError, match="no steady turn on a slope"):
+        linear.operating_point(m, 3.0, math.radians(15))
+    bump = GroundParams(features=(Feature(kind="hummock", height=0.3, radius=3.0, x=0.0,
+                                          y=0.0),))
+    with pytest.raises(ValueError, match="height map"):
+        linear.operating_point(build_model(dataclasses.replace(v, ground=bump)), 3.0)

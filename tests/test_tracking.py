@@ -88,7 +88,7 @@ def test_gains_are_those_of_python_control_lqr(planned):
     k = 20
     A, B = (np.array(a) for a in _error_dynamics(model, lay)(
         ref.X[k], ref.U[k], model.default_inputs(plan.speed), model.p_value(),
-        plan.path.curvature(ref.s[k])))
+        plan.path.curvature(ref.s[k]), np.array(plan.path.pose(ref.s[k]))))
     scale = {n: lay.scale[n] for n in ref.states} | {"e_y": plan.tolerance,
                                                       "e_psi": E_PSI_SCALE}
     w = LqrWeights()
