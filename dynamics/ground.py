@@ -303,6 +303,11 @@ class GroundParams:
         The analytic terms of a height map.
     grid : HeightGrid or None
         A gridded height map added to the features.
+    plane : bool
+        A plane even where both slopes are zero (its model, with the outputs of
+        docs/model.md section 4a, the same numbers as level ground's): so that a sweep of
+        the slopes through zero keeps one model and its outputs. A scenario's ``[ground]``
+        with ``grade`` or ``cross_slope`` sets it. False: level ground when both are 0.
     """
 
     __pydantic_config__ = _STRICT
@@ -311,6 +316,7 @@ class GroundParams:
     cross_slope: Real = 0.0
     features: tuple[Feature, ...] = ()
     grid: HeightGrid | None = None
+    plane: bool = False
 
     def __post_init__(self):
         for name in ("grade", "cross_slope"):
@@ -323,8 +329,8 @@ class GroundParams:
                              "deg make a plane of 90 deg or steeper (sin^2 grade + sin^2 "
                              "cross_slope must be below 1)")
         mapped = bool(self.features) or self.grid is not None
-        if mapped and (self.grade or self.cross_slope):
-            name = "grade" if self.grade else "cross_slope"
+        if mapped and (self.grade or self.cross_slope or self.plane):
+            name = "grade" if self.grade else "cross_slope" if self.cross_slope else "plane"
             raise ValueError(f"{name}: a plane's key on a ground with a height map; give the "
                              "plane as a feature of kind 'plane' instead")
         if self.features and sum(f.max_slope for f in self.features) >= 1:
@@ -337,7 +343,7 @@ class GroundParams:
         """``"level"``, ``"plane"`` or ``"map"``."""
         if self.features or self.grid is not None:
             return "map"
-        return "plane" if (self.grade or self.cross_slope) else "level"
+        return "plane" if (self.plane or self.grade or self.cross_slope) else "level"
 
     @property
     def is_level(self) -> bool:

@@ -847,6 +847,7 @@ def _slope_outputs(s: _Symbols, outs: dict, vel: dict, mo: dict) -> None:
         outs[f"load_transfer_{name}"] = ca.fabs(left - right) / (left + right)
         outs[f"slope_{name}"] = sl["slope"]
         outs[f"height_{name}"] = sl["height"]
+        outs[f"grad_x_{name}"], outs[f"grad_y_{name}"] = sl["grad"]
         bx, by = sl["body"]
         # + 1e-300: a finite derivative on a flat spot of a map (the value is unchanged)
         pull = G * ca.sqrt(bx**2 + by**2 + 1e-300)

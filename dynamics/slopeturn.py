@@ -219,7 +219,8 @@ def slope_turn(model: Model, speed: float, value: float, p: np.ndarray | None = 
         return col[kb - 1] + f * (col[kb] - col[kb - 1])
 
     dx, dy = at(c["X"]) - c["X"][ka], at(c["Y"]) - c["Y"][ka]
-    gx, gy = v.ground.gradient(c["X"][ka], c["Y"][ka])
+    front = v.units[0]
+    gx, gy = c[f"grad_x_{front}"][ka], c[f"grad_y_{front}"][ka]  # the run's slope (its p)
     down = math.atan2(-float(gy), -float(gx))
     direction = math.remainder(math.atan2(dy, dx) - down, 2 * math.pi)
     sel = (t >= t[ka]) & (t <= t[kb])

@@ -72,7 +72,7 @@ def sliding(model: Model, result) -> str | None:
     if len(t) < 2 or model.vehicle.ground.is_level:
         return None
     front = model.vehicle.units[0]
-    gx, gy = model.vehicle.ground.gradient(c["X"], c["Y"])
+    gx, gy = c[f"grad_x_{front}"], c[f"grad_y_{front}"]  # the run's own slope (its p)
     norm = np.hypot(gx, gy)
     vts = [c[k] for k in c if k.startswith(f"vt_{front}_")]
     vmean = np.mean(vts, axis=0) if vts else np.zeros(len(t))

@@ -278,6 +278,19 @@ def _weights(problems) -> list[str]:
     return ["Total weight G of each vehicle: " + "; ".join(parts) + ".", ""]
 
 
+def _ground_line(ground) -> list[str]:
+    """The ground's geometry in words (none on level ground: the text as it was)."""
+    if ground.is_level:
+        return []
+    if ground.kind == "plane":
+        return [f"Ground: a plane of grade {ground.grade:.4g} deg (its X axis rising) and "
+                f"cross slope {ground.cross_slope:.4g} deg (its Y axis rising); "
+                "docs/model.md section 4a.", ""]
+    what = [f.kind for f in ground.features] + (
+        [f"the height map {ground.grid.source}"] if ground.grid is not None else [])
+    return [f"Ground: a height map ({', '.join(what)}); docs/model.md section 4a.", ""]
+
+
 def _markdown(comparison, problems, title) -> str:
     pr = next(iter(problems.values()))
     metrics = comparison.metrics
@@ -290,6 +303,7 @@ def _markdown(comparison, problems, title) -> str:
          "baseline controller (pure pursuit). Metrics per unit weight (G the vehicle's "
          "total weight, L the front unit's contact length); a row that is not `ok`, or "
          "that left the corridor, wins nothing.", "",
+         *_ground_line(pr.vehicle.ground),
          *_weights(problems),
          md_row(head),
          "|" + "---|" * len(head)]

@@ -544,9 +544,9 @@ def ground_section(table: dict, source: str = "<string>") -> GroundParams:
             allowed = {where: set(FEATURE_KINDS[f["kind"]]) | {"kind"}}
             raise ScenarioError(_format(err, where, allowed)) from None
     try:
+        plane = {k: v for k, v in table.items() if k in ("grade", "cross_slope")}
         return pydantic.TypeAdapter(GroundParams).validate_python(
-            {k: v for k, v in table.items() if k in ("grade", "cross_slope")}
-            | {"features": tuple(feats), "grid": grid})
+            plane | {"features": tuple(feats), "grid": grid, "plane": bool(plane)})
     except pydantic.ValidationError as err:
         raise ScenarioError(_format(err, "ground", {"ground": set(GROUND_KEYS)})) from None
 

@@ -483,7 +483,7 @@ def compare_report(comparisons: dict) -> str:
               f"({pr.vehicle.front.mass:g} kg units, {pr.speed:g} m/s, corridor "
               f"+-{pr.tolerance:g} m)", "",
               f"![{name} paths](compare/{name}/compare_paths.png)", ""]
-        L += _compare_table(cmp)
+        L += compare_table(cmp)
         L += [_verdict(ok), ""]
         others = [r for r in cmp.rows if r["status"] != "ok" or r["reason"]]
         for r in others:
@@ -495,7 +495,7 @@ def compare_report(comparisons: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def _compare_table(cmp) -> list[str]:
+def compare_table(cmp) -> list[str]:
     """A comparison's table as Markdown lines (optimal and baseline rows)."""
     short = {"slip_energy_per_weight_m": "slip/G (J/N)", "torque": "int (F/G)^2 (s)",
              "peak_FG": "peak \\|F\\|/G", "peak_dF_FG": "peak \\|F2-F1\\|/G",
@@ -503,7 +503,8 @@ def _compare_table(cmp) -> list[str]:
              "min_load_per_wheel_load": "min load ratio", "time": "time (s)",
              "energy_per_weight_m": "work/G (J/N)", "peak_sinkage_m": "peak sinkage (m)",
              "mean_sinkage_m": "mean sinkage (m)",
-             "peak_compaction_per_weight": "peak compaction/G"}
+             "peak_compaction_per_weight": "peak compaction/G",
+             "peak_load_transfer": "peak LTR"}
     metrics = cmp.metrics
     head = ["layout", "kind", "status", "in corridor", *[short[m] for m in metrics]]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

@@ -103,7 +103,8 @@ class Section:
 SECTIONS = (Section("paper", ""), Section("ocp", "ocp"), Section("compare", "compare"),
             Section("studies", "studies"), Section("response", "response"),
             Section("tracking", "tracking"), Section("closedloop", "closedloop"),
-            Section("soil", "soil"), Section("mission", "mission"), Section("trains", "trains"))
+            Section("soil", "soil"), Section("mission", "mission"), Section("trains", "trains"),
+            Section("slopes", "slopes"))
 
 
 def section_names() -> tuple[str, ...]:
@@ -173,6 +174,11 @@ def jobs_of(section: str, quick: bool = False) -> list[Job]:
         names = [*paper.STUDY_CASES, paper.CODESIGN_CASE]
     elif section == "response":
         names = ["layouts"]
+    elif section == "slopes":
+        from . import slopes
+
+        names = [f"limits/{t}/{lay}" for t in slopes.TERRAINS for lay in slopes.LAYOUTS]
+        names += [f"compare/{c}" for c in slopes.COMPARE_CASES]
     elif section == "soil":
         names = ["steady", "validation", soil.SOIL_STUDY]
         names += [f"mobility/{p}/{s}" for p in soil.STEADY_SWEEPS for s in soil.SOILS]
@@ -447,6 +453,23 @@ def _soil_job(job: Job, stage: Path, inputs: list):
     return study, res["rows"]
 
 
+def _slopes_job(job: Job, stage: Path, inputs: list):
+    """A piece of the slopes section (``slopes/``, :mod:`.slopes`)."""
+    from . import paper, slopes
+
+    kind, _, rest = job.name.partition("/")
+    if kind == "limits":
+        terrain, layout = rest.split("/")
+        return slopes.limits(terrain, layout)
+    from .compare_run import run_comparison, write_comparison
+
+    run = run_comparison(paper.CASES / f"{rest}.toml")
+    folder = stage / "slopes" / "compare" / rest
+    folder.mkdir(parents=True, exist_ok=True)
+    write_comparison(folder, run, rest)
+    return run
+
+
 def _mission_job(job: Job, stage: Path, inputs: list):
     """The mission's design (optimum, starting design, front) or its check study."""
     from . import paper
@@ -461,7 +484,8 @@ def _mission_job(job: Job, stage: Path, inputs: list):
 _RUNNERS: dict[str, Callable[[Job, Path, list], Any]] = {
     "paper": _paper_job, "ocp": _ocp_job, "compare": _compare_job, "studies": _study_job,
     "response": _response_job, "tracking": _tracking_job, "closedloop": _closedloop_job,
-    "soil": _soil_job, "mission": _mission_job, "trains": _compare_job}
+    "soil": _soil_job, "mission": _mission_job, "trains": _compare_job,
+    "slopes": _slopes_job}
 
 
 # --- the report blocks ------------------------------------------------------------------
@@ -618,12 +642,21 @@ def _soil_block(out: Path, got: dict, quick: bool) -> str:
     return soil.soil_report(data)
 
 
+def _slopes_block(out: Path, got: dict, quick: bool) -> str:
+    from . import slopes
+
+    limit_runs = {(t, lay): got[f"slopes/limits/{t}/{lay}"] for t in slopes.TERRAINS
+                  for lay in slopes.LAYOUTS}
+    comparisons = {c: got[f"slopes/compare/{c}"] for c in slopes.COMPARE_CASES}
+    return slopes.slopes_report(slopes.write_section(out, limit_runs, comparisons))
+
+
 _BLOCKS: dict[str, Callable[[Path, dict, bool], str]] = {
     "paper": _paper_block, "ocp": _ocp_block, "compare": _compare_block,
     "studies": _studies_block, "response": lambda out, got, q: got["response/layouts"],
     "tracking": _tracking_block,
     "closedloop": _closedloop_block, "soil": _soil_block, "mission": _mission_block,
-    "trains": _train_block}
+    "trains": _train_block, "slopes": _slopes_block}
 
 
 def _marked(name: str, text: str) -> str:

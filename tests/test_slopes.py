@@ -215,3 +215,19 @@ def test_mirror_symmetry_on_a_side_slope():
             np.testing.assert_allclose(a[name], b["track_load_front_right"], rtol=1e-7)
             continue
         np.testing.assert_allclose(a[name], parity * b[name], rtol=1e-7, atol=1e-9)
+
+
+def test_a_plane_of_zero_slope_is_level_ground_with_its_outputs(rng):
+    """GroundParams(plane=True) at zero slopes: the level model's numbers, and the outputs
+    of section 4a (so a sweep of the slope through zero keeps one model)."""
+    v = vehicle_from_preset("scale_model", "articulated")
+    level = build_model(v)
+    flat = build_model(_on(v, GroundParams(plane=True)))
+    assert flat.vehicle.ground.kind == "plane" and "load_transfer_front" in flat.output_names
+    for _ in range(5):
+        x, z, u = random_point(level, rng)
+        xl, yl, ll = _outputs(level, x, z, u)
+        xf, yf, lf = _outputs(flat, x, z, u)
+        np.testing.assert_allclose(xf, xl, rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(lf, ll, rtol=1e-14)
+        assert yf["potential_energy_rate"] == 0.0
