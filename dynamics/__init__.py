@@ -1,14 +1,17 @@
 """Plane-motion models of articulated, coupled and single tracked vehicles.
 
 The vehicle's structure (:mod:`dynamics.structure`: its units, joints and drives),
-parameters and presets (:mod:`dynamics.params`), the symbolic model
+parameters and presets (:mod:`dynamics.params`), the ground's geometry
+(:mod:`dynamics.ground`: level, a plane, a height map), the symbolic model
 (:mod:`dynamics.model`), input programs (:mod:`dynamics.programs`), the simulator
-(:mod:`dynamics.simulate`), steady turning (:mod:`dynamics.steady`), the linearised
-steering response (:mod:`dynamics.linear`, :mod:`dynamics.response`; python-control is
-imported when a state-space model is made) and plots (:mod:`dynamics.plots`,
+(:mod:`dynamics.simulate`; on a slope the statuses of :mod:`dynamics.stability`), steady
+turning (:mod:`dynamics.steady`; turns on a slope, :mod:`dynamics.slopeturn`), the
+linearised steering response (:mod:`dynamics.linear`, :mod:`dynamics.response`;
+python-control is imported when a state-space model is made) and plots (:mod:`dynamics.plots`,
 :mod:`dynamics.response_plots`, imported on demand: they load matplotlib).
 """
 
+from .ground import Feature, GroundParams, HeightGrid, read_height_grid
 from .linear import (
     OperatingPoint,
     linearize,
@@ -42,6 +45,10 @@ __all__ = [
     "Structure",
     "structure_of",
     "ASSUMED",
+    "Feature",
+    "GroundParams",
+    "HeightGrid",
+    "read_height_grid",
     "PRESETS",
     "STATE_NAMES",
     "JointParams",

@@ -75,6 +75,8 @@ class _TaskSpec(BaseModel):
     path: dict[str, Any] | None = None
     ocp: dict[str, Any] | None = None
     terrain: dict[str, Any] | None = None
+    # the task's ground geometry (docs/model.md section 4a): a slope, a height map
+    ground: dict[str, Any] | None = None
 
 
 class _Var(BaseModel):
@@ -148,7 +150,7 @@ def _task_scenario(spec: MissionSpec, t: _TaskSpec, folder: Path, src: str) -> d
 
     if t.scenario is not None:
         data = read_toml(folder / t.scenario)
-        for key in ("path", "ocp", "terrain"):
+        for key in ("path", "ocp", "terrain", "ground"):
             if getattr(t, key) is not None:
                 data[key] = getattr(t, key)
         if t.speed is not None:
@@ -158,7 +160,7 @@ def _task_scenario(spec: MissionSpec, t: _TaskSpec, folder: Path, src: str) -> d
             raise ScenarioError(f"{src}: tasks.{t.name}: no scenario file and no [vehicle] "
                                 "table for an inline task")
         data = {**spec.vehicle}
-        for key in ("path", "ocp", "terrain"):
+        for key in ("path", "ocp", "terrain", "ground"):
             if getattr(t, key) is not None:
                 data[key] = getattr(t, key)
         if t.speed is not None:
@@ -506,7 +508,13 @@ def write_design(out: Path, run: DesignRun, timings: bool = True) -> None:
 
 def _ground(scen: dict) -> str:
     t = scen.get("terrain") or {}
-    return str(t.get("preset") or t.get("model") or "hard ground (the preset's)")
+    text = str(t.get("preset") or t.get("model") or "hard ground (the preset's)")
+    g = scen.get("ground") or {}
+    if g:  # a slope or a height map (level ground: the text as it was)
+        text += ", " + ", ".join(f"{k} {v:g} deg" if isinstance(v, (int, float)) else
+                                 f"{k} {v}" if k != "features" else f"{len(v)} features"
+                                 for k, v in g.items())
+    return text
 
 
 def _path(scen: dict) -> str:

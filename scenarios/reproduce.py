@@ -225,6 +225,16 @@ COSTS: dict[str, float] = {
     "tracking/track_lane_change/plan": 7.9,
     "studies/study_joint_position": 7.5,
     "trains/train_turn90": 7.2,
+    # the slopes section: first estimates (2026-12-25, a warm compile cache, one
+    # process), before bench_reproduce.py measures them with the rest
+    "slopes/limits/sandy_loam/coupled": 21.0,
+    "slopes/compare/slope_lane_change": 20.0,
+    "slopes/compare/slope_turn_grade": 20.0,
+    "slopes/limits/hard/coupled": 2.5,
+    "slopes/limits/sandy_loam/articulated": 1.7,
+    "slopes/limits/hard/articulated": 1.0,
+    "slopes/limits/sandy_loam/single": 0.9,
+    "slopes/limits/hard/single": 0.6,
     "soil/compare/soil_tight_turn/clayey_soil": 6.8,
     "ocp/ocp_lane_change_slip": 6.6,
     "ocp/ocp_turn90_slip": 6.5,

@@ -338,3 +338,52 @@ def test_codesign_on_known_ground(full):
     assert r.summary["resim_error_m"] < 0.05 * pr.tolerance
     flat = solve(dataclasses.replace(pr, patches=()), MultipleShooting(20))
     assert r.summary["slip_energy_J"] != pytest.approx(flat.summary["slip_energy_J"], rel=1e-3)
+
+
+def _on_slope(vehicle, **ground):
+    import dataclasses
+
+    from atvsteer.dynamics.ground import GroundParams
+
+    return dataclasses.replace(vehicle, ground=GroundParams(**ground))
+
+
+def test_optimum_on_a_side_slope_resimulates_on_the_full_model(full):
+    """The stage points' pose from the path's pose: the nodes equal the re-simulation of
+    the controls in the ground frame on the slope (docs/model.md section 4a)."""
+    pr = Problem(_on_slope(full, cross_slope=12.0, grade=-3.0), lane_change(3.5, 30.0), 2.0)
+    r = solve(pr, MultipleShooting(40))
+    assert r.success, r.summary["status"]
+    assert r.summary["resim_error_m"] < 1e-3
+    level = solve(Problem(full, lane_change(3.5, 30.0), 2.0), MultipleShooting(40))
+    # the slope costs slip: the tracks hold the vehicle against the pull along the ground
+    assert r.summary["optimal"]["slip"] > 1.5 * level.summary["optimal"]["slip"]
+    assert r.summary["optimal"]["peak_load_transfer"] > 0.2
+    assert "peak_load_transfer" not in level.summary["optimal"]
+
+
+def test_load_transfer_bound_holds_and_rebinds(full):
+    """max_load_transfer bounds every unit's ratio at every stage point; rebinding moves
+    the bound, and a problem without it is refused by a transcription with it."""
+    from atvsteer.ocp.transcription import MultipleShooting as MS
+
+    v = _on_slope(full, cross_slope=15.0)
+    free = solve(Problem(v, lane_change(3.5, 30.0), 2.0), MS(40))
+    assert free.success
+    peak = free.summary["optimal"]["peak_load_transfer"]
+    limit = peak - 0.004
+    pr = Problem(v, lane_change(3.5, 30.0), 2.0, max_load_transfer=limit)
+    T = MS(40).build(pr)
+    r = solve(pr, transcribed=T)
+    assert r.success, r.summary["status"]
+    assert r.summary["optimal"]["peak_load_transfer"] < peak
+    # the bound at the stage points: the re-simulated run may pass it by its own error
+    assert r.summary["optimal"]["peak_load_transfer"] <= limit + 1e-3
+    assert r.summary["optimal"]["slip"] >= free.summary["optimal"]["slip"] * (1 - 1e-6)
+    looser = T.rebind(Problem(v, lane_change(3.5, 30.0), 2.0, max_load_transfer=0.9))
+    rows = looser._ltr_rows()
+    assert rows.size and np.all(looser.ubg[rows] == 0.9) and np.all(T.ubg[rows] == limit)
+    with pytest.raises(ValueError, match="max_load_transfer"):
+        T.rebind(Problem(v, lane_change(3.5, 30.0), 2.0))
+    with pytest.raises(ValueError, match="max_load_transfer"):
+        Problem(v, lane_change(3.5, 30.0), 2.0, max_load_transfer=1.0)

@@ -1,0 +1,226 @@
+"""Slopes: the success suite on random height maps, and the cost of a slope.
+
+Run: ``python benchmarks/bench_slopes.py [count] [N] [seed]`` (default 30 100 0).
+
+1. **Success on height maps.** The success suite's random paths
+   (``bench_success.py``: a lead-in, then clothoids, arcs and straights within the
+   layout's reach; layouts, presets and objectives in turn), each on its own random
+   height map: a plane of random direction and a Gaussian hummock or ditch on the path,
+   their steepest slopes together at most 20 degrees (sin 20 deg), drawn from the seed.
+   Each case is solved on the map and, for the time ratio, on level ground; it prints
+   the share converged (goal: at least 99 %), every failure with its reason, and the
+   median ratio of the solver's wall time on the map to level ground's (goal: at most
+   1.3), both solved on their optimised stage code (the build policy ``now``). A map is
+   part of the model's structure, so each case compiles its own stage code: the build is
+   timed apart and not in the ratio.
+2. **Simulation on a height map.** The Fig. 6 articulated case (full size, 4 deg/s,
+   10 s, samples every 0.05 s, IDAS) on level ground, on a plane of 10 degrees and on the
+   example map ``examples/data/rolling_field.csv`` (analytic hummocks as well), the
+   compiled model code (built first, best of 5): the ratio of each run's wall time to
+   level ground's (goal: at most 1.3 on the map).
+
+The ratios are measured in one run on one machine; the machines are shared, so the
+absolute times vary.
+"""
+
+import dataclasses
+import math
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from atvsteer.dynamics import build_model, vehicle_from_preset  # noqa: E402
+from atvsteer.dynamics.ground import Feature, GroundParams, read_height_grid  # noqa: E402
+from atvsteer.dynamics.programs import ramp_hold  # noqa: E402
+from atvsteer.dynamics.simulate import simulate  # noqa: E402
+from atvsteer.ocp.compare import steady_reach  # noqa: E402
+from atvsteer.ocp.path import from_segments  # noqa: E402
+from atvsteer.ocp.problem import PathReachError, Problem, check_reach, min_turn_radius  # noqa: E402
+from atvsteer.ocp.solver import SolveOptions, solve  # noqa: E402
+from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
+
+LAYOUTS = ("articulated", "single", "coupled")
+PRESETS = {"full_size": (2.0, 0.1), "scale_model": (0.2, 0.02)}
+OBJECTIVES = ("slip", "torque")
+MAX_SLOPE = math.sin(math.radians(20.0))
+GOAL_SUCCESS, GOAL_RATIO = 0.99, 1.3
+MAP = Path(__file__).resolve().parents[1] / "examples" / "data" / "rolling_field.csv"
+
+
+def random_path(rng, k_max: float, scale: float):
+    """The success suite's random path (``bench_success.py``'s recipe, lengths x scale)."""
+    segs = [{"kind": "straight", "length": 3.0 * scale}]
+    k = 0.0
+    for _ in range(rng.integers(2, 5)):
+        kind = rng.choice(["clothoid", "arc", "straight"], p=[0.5, 0.3, 0.2])
+        if kind == "clothoid":
+            k1 = float(rng.uniform(-k_max, k_max))
+            segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 12)) * scale,
+                         "k0": k, "k1": k1})
+            k = k1
+        elif kind == "arc" and abs(k) > 0.05 * k_max:
+            ang = math.degrees(float(rng.uniform(4, 12)) * scale * abs(k))
+            segs.append({"kind": "arc", "radius": 1 / abs(k), "angle": math.copysign(ang, k)})
+        else:
+            if abs(k) > 1e-12:
+                segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 10)) * scale,
+                             "k0": k, "k1": 0.0})
+                k = 0.0
+            segs.append({"kind": "straight", "length": float(rng.uniform(2, 8)) * scale})
+    if abs(k) > 1e-12:
+        segs.append({"kind": "clothoid", "length": 6.0 * scale, "k0": k, "k1": 0.0})
+    segs.append({"kind": "straight", "length": 2.0 * scale})
+    return from_segments(segs)
+
+
+def random_ground(rng, path, scale: float) -> GroundParams:
+    """A plane of random direction and a hummock or a ditch on the path, <= 20 deg."""
+    total = float(rng.uniform(0.0, MAX_SLOPE))
+    share = float(rng.uniform(0.3, 0.9))
+    plane = Feature(kind="plane", angle=math.degrees(math.asin(total * share)),
+                    direction=float(rng.uniform(-180, 180)))
+    width = float(rng.uniform(2.0, 6.0)) * scale
+    bump = total * (1 - share) * width / (math.sqrt(2) * math.exp(-0.5)) * 0.999
+    s0 = float(rng.uniform(0.2, 0.8)) * path.length
+    x, y, heading = (float(a) for a in path.pose(s0))
+    if rng.random() < 0.5:
+        feat = Feature(kind="hummock", height=bump, radius=width, x=x, y=y)
+    else:
+        d = float(rng.uniform(-60, 60)) + math.degrees(heading)
+        pos = x * math.cos(math.radians(d)) + y * math.sin(math.radians(d))
+        feat = Feature(kind="ditch", depth=bump, width=width, position=pos, direction=d)
+    return GroundParams(features=(plane, feat))
+
+
+_REACH: dict = {}
+
+
+def reach(problem) -> float:
+    key = (problem.vehicle.layout, problem.speed)
+    if key not in _REACH:
+        _REACH[key] = steady_reach(problem, build_model(problem.vehicle)).radius
+    return _REACH[key]
+
+
+def draw_cases(count: int, seed: int):
+    """(number, label, problem on the map, the same on level ground)."""
+    rng = np.random.default_rng(seed)
+    for i in range(count):
+        layout = LAYOUTS[i % 3]
+        preset = list(PRESETS)[(i // 3) % 2]
+        objective = OBJECTIVES[(i // 6) % 2]
+        speed, tol = PRESETS[preset]
+        v = vehicle_from_preset(preset, layout)
+        scale = 1.0 if preset == "full_size" else 0.1
+        probe = Problem(v, from_segments([{"kind": "straight", "length": 10 * scale}]), speed,
+                        {objective: 1.0}, tolerance=tol)
+        k_max = 0.6 / max(min_turn_radius(probe), reach(probe))
+        for _ in range(20):
+            level = Problem(v, random_path(rng, k_max, scale), speed, {objective: 1.0},
+                            tolerance=tol)
+            try:
+                check_reach(level)
+                break
+            except PathReachError:
+                continue
+        ground = random_ground(rng, level.path, scale)
+        mapped = dataclasses.replace(level, vehicle=dataclasses.replace(v, ground=ground))
+        steep = math.degrees(math.asin(min(1.0, sum(f.max_slope for f in ground.features))))
+        label = (f"{i:3d} {layout:11s} {preset:11s} {objective:6s} L = "
+                 f"{level.path.length:5.1f} m, slopes <= {steep:4.1f} deg")
+        yield i, label, mapped, level
+
+
+def success(count: int, N: int, seed: int) -> None:
+    from atvsteer.dynamics.codegen import policy_set
+
+    with policy_set("now"):  # both on their optimised stage code, built before the solve
+        _success(count, N, seed)
+
+
+def _success(count: int, N: int, seed: int) -> None:
+    ok, ratios, per_it, builds, failures = 0, [], [], [], []
+    t_all = time.perf_counter()
+    for _, label, mapped, level in draw_cases(count, seed):
+        tr = MultipleShooting(N)
+        opts = SolveOptions(max_wall_time=300)
+        t0 = time.perf_counter()
+        r = solve(mapped, tr, options=opts)
+        sm = r.summary
+        builds.append(sm["build_wall_time_s"])
+        r0 = solve(level, tr, options=opts)
+        if r.success:
+            ok += 1
+            if r0.success:
+                s0 = r0.summary
+                ratios.append(sm["solve_wall_time_s"] / s0["solve_wall_time_s"])
+                per_it.append((sm["solve_wall_time_s"] / max(sm["iterations"], 1))
+                              / (s0["solve_wall_time_s"] / max(s0["iterations"], 1)))
+        else:
+            failures.append(f"{label}: {sm['status']} (attempts: " + ", ".join(
+                f"{a['start']}: {a['status']} after {a['iterations']}"
+                for a in sm["attempts"]) + ")")
+        print(f"{label}: {'ok' if r.success else 'FAILED':6s} {sm['iterations']:3d} "
+              f"iterations, {sm['solve_wall_time_s']:6.2f} s solve (level "
+              f"{r0.summary['solve_wall_time_s']:5.2f} s), {time.perf_counter() - t0:5.1f} s "
+              "in all", flush=True)
+    n = count
+    med = statistics.median(ratios) if ratios else math.nan
+    print(f"\n{n} cases on random height maps at N = {N} (seed {seed}), "
+          f"{time.perf_counter() - t_all:.0f} s: converged {ok} ({ok / n:.1%}); goal "
+          f"{GOAL_SUCCESS:.0%}: {'met' if ok >= GOAL_SUCCESS * n else 'MISSED'}")
+    print(f"solver wall time on the map / on level ground: median {med:.3f}, "
+          f"p90 {np.percentile(ratios, 90) if ratios else math.nan:.3f} over {len(ratios)} "
+          f"pairs; goal <= {GOAL_RATIO}: {'met' if med <= GOAL_RATIO else 'MISSED'}; per "
+          f"iteration: median {statistics.median(per_it) if per_it else math.nan:.3f}")
+    print(f"NLP build (a new map each case: its stage code compiled): median "
+          f"{statistics.median(builds):.2f} s")
+    for f in failures:
+        print("  failure:", f)
+
+
+def simulation(repeats: int = 5) -> None:
+    base = vehicle_from_preset("full_size", "articulated")
+    grounds = {
+        "level": GroundParams(),
+        "plane 10 deg": GroundParams(grade=3.0, cross_slope=9.5),
+        "map (grid + hummock)": GroundParams(
+            grid=read_height_grid(MAP),
+            features=(Feature(kind="hummock", height=0.3, radius=4.0, x=12.0, y=2.0),)),
+    }
+    times = {}
+    for name, ground in grounds.items():
+        m = build_model(dataclasses.replace(base, ground=ground))
+        prog = ramp_hold(m, 2.0, math.radians(4.0))
+        simulate(m, prog, 10.0, 0.05)  # builds the compiled code (background)
+        for _ in range(600):  # wait for the library, at most 60 s
+            r = simulate(m, prog, 10.0, 0.05)
+            if r.stats["model_code"] == "compiled":
+                break
+            time.sleep(0.1)
+        best = math.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            r = simulate(m, prog, 10.0, 0.05)
+            best = min(best, time.perf_counter() - t0)
+        times[name] = (best, r.stats["model_code"], r.success)
+    lv = times["level"][0]
+    for name, (t, code, okay) in times.items():
+        print(f"simulate Fig. 6 (10 s) on {name:22s}: {t * 1e3:7.1f} ms ({code}, "
+              f"{'ok' if okay else 'FAILED'}), {t / lv:.3f} x level")
+    ratio = times["map (grid + hummock)"][0] / lv
+    print(f"simulation on the map / level: {ratio:.3f}; goal <= {GOAL_RATIO}: "
+          f"{'met' if ratio <= GOAL_RATIO else 'MISSED'}")
+
+
+if __name__ == "__main__":
+    args = [int(a) for a in sys.argv[1:4]]
+    count, N, seed = args + [30, 100, 0][len(args):]
+    simulation()
+    success(count, N, seed)
