@@ -465,12 +465,14 @@ def _soil_job(job: Job, stage: Path, inputs: list):
 
 def _slopes_job(job: Job, stage: Path, inputs: list):
     """A piece of the slopes section (``slopes/``, :mod:`.slopes`)."""
-    from . import paper, slopes
+    from . import paper
 
     kind, _, rest = job.name.partition("/")
     if kind == "limits":
+        from atvsteer.studies.sideslope import limits
+
         terrain, layout = rest.split("/")
-        return slopes.limits(terrain, layout)
+        return limits(terrain, layout)
     from .compare_run import run_comparison, write_comparison
 
     run = run_comparison(paper.CASES / f"{rest}.toml")
