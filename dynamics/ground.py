@@ -33,7 +33,7 @@ import dataclasses
 import hashlib
 import math
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -153,7 +153,7 @@ class Feature:
             return n("depth") / n("width") * _GAUSS_SLOPE
         return abs(n("height")) / n("radius") * _GAUSS_SLOPE
 
-    def height_at(self, X, Y):
+    def height_at(self, X: Any, Y: Any) -> Any:
         """The term's height at (X, Y), m (CasADi symbols or numpy arrays)."""
         lib = ca if isinstance(X, (ca.SX, ca.MX)) else np
         n = self.num
@@ -233,7 +233,7 @@ class HeightGrid:
         return ca.interpolant(f"height_{self.digest()}", "bspline",
                               [list(self.x), list(self.y)], values.tolist())
 
-    def contains(self, X, Y) -> np.ndarray:
+    def contains(self, X: Any, Y: Any) -> np.ndarray:
         """Whether each point (X, Y) lies on the map (arrays, m)."""
         x0, x1, y0, y1 = self.bounds
         X, Y = np.asarray(X, float), np.asarray(Y, float)
@@ -358,7 +358,7 @@ class GroundParams:
         feats = tuple(dataclasses.astuple(f) for f in self.features)
         return ("map", feats, self.grid.digest() if self.grid is not None else None)
 
-    def height(self, X, Y) -> np.ndarray:
+    def height(self, X: Any, Y: Any) -> np.ndarray:
         """The ground's height at (X, Y), m (numpy; a plane's from its grade and slope)."""
         X, Y = np.asarray(X, float), np.asarray(Y, float)
         if self.kind == "plane":
@@ -373,7 +373,7 @@ class GroundParams:
             h = h + np.asarray(fn(pts)).reshape(h.shape)
         return h
 
-    def gradient(self, X, Y) -> tuple[np.ndarray, np.ndarray]:
+    def gradient(self, X: Any, Y: Any) -> tuple[np.ndarray, np.ndarray]:
         """(dh/dX, dh/dY) at the points (X, Y) (numpy arrays; the sines of the slope)."""
         X, Y = np.broadcast_arrays(np.asarray(X, float), np.asarray(Y, float))
         if self.is_level:
@@ -383,7 +383,7 @@ class GroundParams:
         out = np.asarray(fn.map(X.size)(np.vstack([X.ravel(), Y.ravel()])))
         return out[0].reshape(X.shape), out[1].reshape(X.shape)
 
-    def contains(self, X, Y) -> np.ndarray:
+    def contains(self, X: Any, Y: Any) -> np.ndarray:
         """Whether each point lies on the ground (off a gridded map's edge: False)."""
         X, Y = np.asarray(X, float), np.asarray(Y, float)
         if self.grid is None:
@@ -395,7 +395,8 @@ class GroundParams:
 LEVEL = GroundParams()
 
 
-def ground_height(ground: GroundParams, X, Y, grade=None, cross=None):
+def ground_height(ground: GroundParams, X: Any, Y: Any, grade: Any = None,
+                  cross: Any = None) -> Any:
     """The height h(X, Y) (m) as a CasADi expression of the position (m).
 
     Parameters
@@ -420,7 +421,8 @@ def ground_height(ground: GroundParams, X, Y, grade=None, cross=None):
     return h
 
 
-def ground_gradient(ground: GroundParams, X, Y, grade=None, cross=None):
+def ground_gradient(ground: GroundParams, X: Any, Y: Any, grade: Any = None,
+                    cross: Any = None) -> tuple[Any, Any]:
     """The gradient (dh/dX, dh/dY) at (X, Y): the sines of the slope along X and Y.
 
     Parameters as :func:`ground_height`. A plane's is constant: (sin grade, sin cross).
