@@ -40,7 +40,7 @@ from atvsteer.dynamics.ground import Feature, GroundParams, read_height_grid  # 
 from atvsteer.dynamics.programs import ramp_hold  # noqa: E402
 from atvsteer.dynamics.simulate import simulate  # noqa: E402
 from atvsteer.ocp.compare import steady_reach  # noqa: E402
-from atvsteer.ocp.path import from_segments  # noqa: E402
+from atvsteer.ocp.path import from_segments, random_path  # noqa: E402
 from atvsteer.ocp.problem import PathReachError, Problem, check_reach, min_turn_radius  # noqa: E402
 from atvsteer.ocp.solver import SolveOptions, solve  # noqa: E402
 from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
@@ -51,32 +51,6 @@ OBJECTIVES = ("slip", "torque")
 MAX_SLOPE = math.sin(math.radians(20.0))
 GOAL_SUCCESS, GOAL_RATIO = 0.99, 1.3
 MAP = Path(__file__).resolve().parents[1] / "examples" / "data" / "rolling_field.csv"
-
-
-def random_path(rng, k_max: float, scale: float):
-    """The success suite's random path (``bench_success.py``'s recipe, lengths x scale)."""
-    segs = [{"kind": "straight", "length": 3.0 * scale}]
-    k = 0.0
-    for _ in range(rng.integers(2, 5)):
-        kind = rng.choice(["clothoid", "arc", "straight"], p=[0.5, 0.3, 0.2])
-        if kind == "clothoid":
-            k1 = float(rng.uniform(-k_max, k_max))
-            segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 12)) * scale,
-                         "k0": k, "k1": k1})
-            k = k1
-        elif kind == "arc" and abs(k) > 0.05 * k_max:
-            ang = math.degrees(float(rng.uniform(4, 12)) * scale * abs(k))
-            segs.append({"kind": "arc", "radius": 1 / abs(k), "angle": math.copysign(ang, k)})
-        else:
-            if abs(k) > 1e-12:
-                segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 10)) * scale,
-                             "k0": k, "k1": 0.0})
-                k = 0.0
-            segs.append({"kind": "straight", "length": float(rng.uniform(2, 8)) * scale})
-    if abs(k) > 1e-12:
-        segs.append({"kind": "clothoid", "length": 6.0 * scale, "k0": k, "k1": 0.0})
-    segs.append({"kind": "straight", "length": 2.0 * scale})
-    return from_segments(segs)
 
 
 def random_ground(rng, path, scale: float) -> GroundParams:

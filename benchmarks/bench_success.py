@@ -20,7 +20,6 @@ with its reason.
 """
 
 import collections
-import math
 import os
 import sys
 import time
@@ -32,7 +31,7 @@ import numpy as np  # noqa: E402
 from atvsteer.dynamics import vehicle_from_preset  # noqa: E402
 from atvsteer.dynamics.model import build_model  # noqa: E402
 from atvsteer.ocp.compare import steady_reach  # noqa: E402
-from atvsteer.ocp.path import from_segments  # noqa: E402
+from atvsteer.ocp.path import from_segments, random_path  # noqa: E402
 from atvsteer.ocp.problem import PathReachError, Problem, check_reach, min_turn_radius  # noqa: E402
 from atvsteer.ocp.solver import SolveOptions, solve  # noqa: E402
 from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
@@ -40,32 +39,6 @@ from atvsteer.ocp.transcription import MultipleShooting  # noqa: E402
 LAYOUTS = ("articulated", "single", "coupled")
 PRESETS = {"full_size": (2.0, 0.1), "scale_model": (0.2, 0.02)}
 OBJECTIVES = ("slip", "torque")
-
-
-def random_path(rng, k_max: float, scale: float):
-    """A random path: lead-in, then clothoids, arcs and straights (lengths x ``scale``)."""
-    segs = [{"kind": "straight", "length": 3.0 * scale}]
-    k = 0.0
-    for _ in range(rng.integers(2, 5)):
-        kind = rng.choice(["clothoid", "arc", "straight"], p=[0.5, 0.3, 0.2])
-        if kind == "clothoid":
-            k1 = float(rng.uniform(-k_max, k_max))
-            segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 12)) * scale,
-                         "k0": k, "k1": k1})
-            k = k1
-        elif kind == "arc" and abs(k) > 0.05 * k_max:
-            ang = math.degrees(float(rng.uniform(4, 12)) * scale * abs(k))
-            segs.append({"kind": "arc", "radius": 1 / abs(k), "angle": math.copysign(ang, k)})
-        else:
-            if abs(k) > 1e-12:  # back to straight first
-                segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 10)) * scale,
-                             "k0": k, "k1": 0.0})
-                k = 0.0
-            segs.append({"kind": "straight", "length": float(rng.uniform(2, 8)) * scale})
-    if abs(k) > 1e-12:
-        segs.append({"kind": "clothoid", "length": 6.0 * scale, "k0": k, "k1": 0.0})
-    segs.append({"kind": "straight", "length": 2.0 * scale})
-    return from_segments(segs)
 
 
 _REACH = {}

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["Path", "straight", "arc", "turn", "lane_change", "from_segments",
+__all__ = ["Path", "straight", "arc", "turn", "lane_change", "from_segments", "random_path",
            "from_waypoints", "path_from_spec", "PATH_KINDS", "PATH_KEYS", "SEGMENT_KEYS"]
 
 #: The kinds of path a scenario's ``[path]`` names (:func:`path_from_spec` builds them).
@@ -394,6 +394,46 @@ def from_waypoints(points: ArrayLike, smoothing: float = 0.0) -> Path:
     start = (float(sx(0.0)), float(sy(0.0)), math.atan2(dy[0], dx[0]))
     return Path.from_curvature(s, kap, start, {"kind": "waypoints", "points": P.tolist(),
                                                "smoothing": smoothing})
+
+
+def random_path(rng: np.random.Generator, k_max: float, scale: float = 1.0) -> Path:
+    """A random path of the success suites (``benchmarks/bench_success.py``, ``bench_slopes``).
+
+    A straight lead-in, then 2 to 4 pieces of clothoids, arcs and straights (a clothoid
+    back to straight before a straight), back to straight at the end.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The random numbers (the draw is a function of its state).
+    k_max : float
+        The largest curvature a clothoid reaches, 1/m.
+    scale : float
+        The pieces' lengths are those of the full-size vehicle times this (0.1 for the
+        scale model), dimensionless.
+    """
+    segs: list[dict] = [{"kind": "straight", "length": 3.0 * scale}]
+    k = 0.0
+    for _ in range(rng.integers(2, 5)):
+        kind = rng.choice(["clothoid", "arc", "straight"], p=[0.5, 0.3, 0.2])
+        if kind == "clothoid":
+            k1 = float(rng.uniform(-k_max, k_max))
+            segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 12)) * scale,
+                         "k0": k, "k1": k1})
+            k = k1
+        elif kind == "arc" and abs(k) > 0.05 * k_max:
+            ang = math.degrees(float(rng.uniform(4, 12)) * scale * abs(k))
+            segs.append({"kind": "arc", "radius": 1 / abs(k), "angle": math.copysign(ang, k)})
+        else:
+            if abs(k) > 1e-12:  # back to straight first
+                segs.append({"kind": "clothoid", "length": float(rng.uniform(4, 10)) * scale,
+                             "k0": k, "k1": 0.0})
+                k = 0.0
+            segs.append({"kind": "straight", "length": float(rng.uniform(2, 8)) * scale})
+    if abs(k) > 1e-12:
+        segs.append({"kind": "clothoid", "length": 6.0 * scale, "k0": k, "k1": 0.0})
+    segs.append({"kind": "straight", "length": 2.0 * scale})
+    return from_segments(segs)
 
 
 def path_from_spec(spec: dict) -> Path:

@@ -83,3 +83,16 @@ def test_one_point_projects_as_the_array_form_to_the_last_bit(name):
         assert np.array_equal(a[1], b[1], equal_nan=True)
 
     check()
+
+
+def test_random_path_is_a_drawn_smooth_path():
+    """The success suites' random path: the seed's draw, straight at both ends, within k_max."""
+    from atvsteer.ocp.path import random_path
+
+    a = random_path(np.random.default_rng(7), 0.05)
+    b = random_path(np.random.default_rng(7), 0.05)
+    np.testing.assert_array_equal(a.kappa, b.kappa)
+    assert np.max(np.abs(a.kappa)) <= 0.05 + 1e-12
+    assert a.kappa[0] == 0.0 and a.kappa[-1] == 0.0
+    small = random_path(np.random.default_rng(7), 0.5, scale=0.1)
+    assert small.length == pytest.approx(a.length * 0.1, rel=1e-6)
