@@ -14,10 +14,12 @@ Run: ``python benchmarks/bench_slopes.py [count] [N] [seed]`` (default 30 100 0)
    part of the model's structure, so each case compiles its own stage code: the build is
    timed apart and not in the ratio.
 2. **Simulation on a height map.** The Fig. 6 articulated case (full size, 4 deg/s,
-   10 s, samples every 0.05 s, IDAS) on level ground, on a plane of 10 degrees and on the
-   example map ``examples/data/rolling_field.csv`` (analytic hummocks as well), the
-   compiled model code (built first, best of 5): the ratio of each run's wall time to
-   level ground's (goal: at most 1.3 on the map).
+   10 s, samples every 0.05 s, IDAS) on level ground, on a plane of 10 degrees, on a map
+   of analytic features (a plane, a hummock, a ditch) and on the gridded example map
+   ``examples/data/rolling_field.csv``, the compiled model code (built first, best of
+   5): the ratio of each run's wall time to level ground's (goal: at most 1.3), with
+   IDAS (its own steps, which the slope changes) and with fixed Radau IIA steps (the
+   same number of steps: the cost of evaluating the model on the ground).
 
 The ratios are measured in one run on one machine; the machines are shared, so the
 absolute times vary.
@@ -164,33 +166,44 @@ def simulation(repeats: int = 5) -> None:
     grounds = {
         "level": GroundParams(),
         "plane 10 deg": GroundParams(grade=3.0, cross_slope=9.5),
-        "map (grid + hummock)": GroundParams(
-            grid=read_height_grid(MAP),
-            features=(Feature(kind="hummock", height=0.3, radius=4.0, x=12.0, y=2.0),)),
+        "map of features": GroundParams(features=(
+            Feature(kind="plane", angle=6.0, direction=60.0),
+            Feature(kind="hummock", height=0.3, radius=4.0, x=12.0, y=2.0),
+            Feature(kind="ditch", depth=0.2, width=2.0, position=8.0, direction=20.0))),
+        "gridded map": GroundParams(grid=read_height_grid(MAP)),
     }
-    times = {}
-    for name, ground in grounds.items():
-        m = build_model(dataclasses.replace(base, ground=ground))
-        prog = ramp_hold(m, 2.0, math.radians(4.0))
-        simulate(m, prog, 10.0, 0.05)  # builds the compiled code (background)
-        for _ in range(600):  # wait for the library, at most 60 s
-            r = simulate(m, prog, 10.0, 0.05)
-            if r.stats["model_code"] == "compiled":
-                break
-            time.sleep(0.1)
-        best = math.inf
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            r = simulate(m, prog, 10.0, 0.05)
-            best = min(best, time.perf_counter() - t0)
-        times[name] = (best, r.stats["model_code"], r.success)
-    lv = times["level"][0]
-    for name, (t, code, okay) in times.items():
-        print(f"simulate Fig. 6 (10 s) on {name:22s}: {t * 1e3:7.1f} ms ({code}, "
-              f"{'ok' if okay else 'FAILED'}), {t / lv:.3f} x level")
-    ratio = times["map (grid + hummock)"][0] / lv
-    print(f"simulation on the map / level: {ratio:.3f}; goal <= {GOAL_RATIO}: "
-          f"{'met' if ratio <= GOAL_RATIO else 'MISSED'}")
+    for method in ("idas", "radau"):
+        times = {}
+        for name, ground in grounds.items():
+            m = build_model(dataclasses.replace(base, ground=ground))
+            prog = ramp_hold(m, 2.0, math.radians(4.0))
+
+            def run(m=m, prog=prog):
+                return simulate(m, prog, 10.0, 0.05, method=method, step=0.01)
+
+            run()  # builds the compiled code (background)
+            for _ in range(600):  # wait for the library, at most 60 s
+                r = run()
+                if r.stats["model_code"] == "compiled":
+                    break
+                time.sleep(0.1)
+            best = math.inf
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                r = run()
+                best = min(best, time.perf_counter() - t0)
+            times[name] = (best, r.stats["model_code"], r.success)
+        lv = times["level"][0]
+        what = ("IDAS (its own steps: a slope changes the motion, so the steps)" if method ==
+                "idas" else "Radau IIA, fixed 0.01 s steps (the same work per step)")
+        print(f"{what}:")
+        for name, (t, code, okay) in times.items():
+            print(f"  simulate Fig. 6 (10 s) on {name:22s}: {t * 1e3:7.1f} ms ({code}, "
+                  f"{'ok' if okay else 'FAILED'}), {t / lv:.3f} x level")
+        for name in ("map of features", "gridded map"):
+            ratio = times[name][0] / lv
+            print(f"  simulation on the {name} / level ({method}): {ratio:.3f}; goal <= "
+                  f"{GOAL_RATIO}: {'met' if ratio <= GOAL_RATIO else 'MISSED'}")
 
 
 if __name__ == "__main__":

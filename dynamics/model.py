@@ -472,6 +472,8 @@ class _Symbols:
     g: ca.SX  # gravity
     unitp: dict  # unit -> its parameter symbols
     xs: dict  # state name -> its symbol
+    #: (symbol, expression) pairs substituted at the end (a gridded map's slope)
+    placeholders: list = dataclasses.field(default_factory=list)
 
 
 def _symbols(v: Vehicle) -> _Symbols:
@@ -539,6 +541,14 @@ def _slopes(s: _Symbols, kin: dict) -> dict | None:
     for name in s.v.units:
         X, Y = pos[name]
         gx, gy = ground_gradient(ground, X, Y, grade, cross)
+        if ground.grid is not None:
+            # a gridded map's B-spline is a call node, and differentiating one (the linear
+            # system's matrix, with respect to its unknowns) instantiates a derivative
+            # call per direction though none depends on them: symbols here, the calls put
+            # in once the model's expressions are made (build_model)
+            gs = ca.SX.sym(f"grad_{name}", 2)
+            s.placeholders.append((gs, ca.vertcat(gx, gy)))
+            gx, gy = gs[0], gs[1]
         c, sn = ca.cos(yaw[name]), ca.sin(yaw[name])
         bx, by = c * gx + sn * gy, -sn * gx + c * gy
         G = s.unitp[name]["mass"] * s.g
@@ -924,11 +934,17 @@ def build_model(vehicle: Vehicle) -> Model:
     w, wsol = mo["w"], mo["wsol"]
     xdot_s, alg_s, y_s, loads_s = (ca.substitute(e, w, wsol) for e in
                                    (xdot, ca.vertcat(*alg), y, ca.vertcat(*all_loads)))
+    imp = [mo["res"] / mo["res_scale"], ca.vertcat(*alg), xdot, y, ca.vertcat(*all_loads)]
+    if s.placeholders:  # a gridded map's slope: its B-spline calls, once each
+        syms = [a for a, _ in s.placeholders]
+        vals = [b for _, b in s.placeholders]
+        xdot_s, alg_s, y_s, loads_s = ca.substitute([xdot_s, alg_s, y_s, loads_s], syms,
+                                                    vals)
+        imp = ca.substitute(imp, syms, vals)
     dae = ca.Function("atv_dae", [x, z, u, p], [xdot_s, alg_s, y_s, loads_s],
                       ["x", "z", "u", "p"], ["xdot", "alg", "y", "loads"])
     implicit = ca.Function(
-        "atv_implicit", [x, z, w, u, p],
-        [mo["res"] / mo["res_scale"], ca.vertcat(*alg), xdot, y, ca.vertcat(*all_loads)],
+        "atv_implicit", [x, z, w, u, p], imp,
         ["x", "z", "w", "u", "p"], ["res", "alg", "xdot", "y", "loads"])
     w_names = _w_names(s)
     z_guess = _z_guess(s, kin["vel"])

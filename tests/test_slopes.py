@@ -15,7 +15,7 @@ from conftest import VARIANTS, assert_power_balance, random_point
 from scipy.optimize import brentq
 
 from atvsteer.dynamics import build_model, vehicle_from_preset
-from atvsteer.dynamics.ground import Feature, GroundParams
+from atvsteer.dynamics.ground import Feature, GroundParams, HeightGrid
 from atvsteer.dynamics.programs import constant, ramp_hold
 from atvsteer.dynamics.simulate import simulate
 
@@ -26,6 +26,12 @@ MAP = GroundParams(features=(
     Feature(kind="ditch", depth=0.2, width=1.5, position=1.0, direction=100.0),
     Feature(kind="ramp", angle=10.0, direction=-40.0, start=0.5, transition=1.0),
 ))
+
+
+_XS = tuple(float(v) for v in np.linspace(-8.0, 8.0, 9))
+GRID = GroundParams(grid=HeightGrid(
+    x=_XS, y=_XS, heights=tuple(tuple(0.3 * math.sin(0.4 * x) * math.cos(0.3 * y) + 0.05 * y
+                                      for x in _XS) for y in _XS)))
 
 
 def _on(vehicle, ground):
@@ -39,7 +45,7 @@ def _outputs(model, x, z, u, p=None):
                                              strict=True)), np.array(loads).ravel())
 
 
-@pytest.mark.parametrize("ground", [PLANE, MAP], ids=["plane", "map"])
+@pytest.mark.parametrize("ground", [PLANE, MAP, GRID], ids=["plane", "map", "grid"])
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_power_balance_with_potential_energy(variant, ground, rng):
     kw = dict(VARIANTS[variant])
