@@ -17,7 +17,7 @@ Run: ``python benchmarks/bench_slopes.py [count] [N] [seed]`` (default 30 100 0)
    10 s, samples every 0.05 s, IDAS) on level ground, on a plane of 10 degrees, on a map
    of analytic features (a plane, a hummock, a ditch) and on the gridded example map
    ``examples/data/rolling_field.csv``, the compiled model code (built first, best of
-   5): the ratio of each run's wall time to level ground's (goal: at most 1.3), with
+   3): the ratio of each run's wall time to level ground's (goal: at most 1.3), with
    IDAS (its own steps, which the slope changes) and with fixed Radau IIA steps (the
    same number of steps: the cost of evaluating the model on the ground).
 
@@ -161,7 +161,7 @@ def _success(count: int, N: int, seed: int) -> None:
         print("  failure:", f)
 
 
-def simulation(repeats: int = 5) -> None:
+def simulation(repeats: int = 3) -> None:
     base = vehicle_from_preset("full_size", "articulated")
     grounds = {
         "level": GroundParams(),
@@ -181,12 +181,12 @@ def simulation(repeats: int = 5) -> None:
             def run(m=m, prog=prog):
                 return simulate(m, prog, 10.0, 0.05, method=method, step=0.01)
 
-            run()  # builds the compiled code (background)
+            r = run()  # builds the compiled code (background); Radau runs uncompiled
             for _ in range(600):  # wait for the library, at most 60 s
-                r = run()
-                if r.stats["model_code"] == "compiled":
+                if method == "radau" or r.stats["model_code"] == "compiled":
                     break
                 time.sleep(0.1)
+                r = run()
             best = math.inf
             for _ in range(repeats):
                 t0 = time.perf_counter()
@@ -195,7 +195,7 @@ def simulation(repeats: int = 5) -> None:
             times[name] = (best, r.stats["model_code"], r.success)
         lv = times["level"][0]
         what = ("IDAS (its own steps: a slope changes the motion, so the steps)" if method ==
-                "idas" else "Radau IIA, fixed 0.01 s steps (the same work per step)")
+                "idas" else "Radau IIA, fixed 0.01 s steps (the same work per step; uncompiled)")
         print(f"{what}:")
         for name, (t, code, okay) in times.items():
             print(f"  simulate Fig. 6 (10 s) on {name:22s}: {t * 1e3:7.1f} ms ({code}, "
