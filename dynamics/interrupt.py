@@ -105,7 +105,7 @@ _HELD: dict[str, Any] = {"file": None}
 
 
 @contextlib.contextmanager
-def c_stderr_held(keep_on_error: bool = True):
+def c_stderr_held(keep_on_error: bool = True, drop: bool = False):
     """Hold what C code writes to stderr (file descriptor 2) during the block.
 
     When the block ends the held text is written out as it came, unless a signal
@@ -113,7 +113,8 @@ def c_stderr_held(keep_on_error: bool = True):
     ends with the command's one line and not with what SUNDIALS printed about the
     evaluation that the signal broke. With ``keep_on_error=False`` it is dropped too
     when the block raises: for a call whose failure the caller handles and reports
-    (CasADi prints a failed Radau step's inputs, which say nothing to a user). Main
+    (CasADi prints a failed Radau step's inputs, which say nothing to a user); with
+    ``drop`` always (a caller that classifies the failed runs it makes itself). Main
     thread only (the descriptor is the process's); elsewhere, and where stderr has no
     descriptor, it does nothing.
     """
@@ -141,7 +142,7 @@ def c_stderr_held(keep_on_error: bool = True):
     finally:
         os.dup2(saved, 2)
         os.close(saved)
-        if not _STATE["hit"] and not (failed and not keep_on_error):
+        if not _STATE["hit"] and not drop and not (failed and not keep_on_error):
             held.seek(0)
             text = held.read()
             if text:

@@ -220,7 +220,7 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
              method: str = "idas", rtol: float = 1e-10, atol: float = 1e-11,
              step: float = 0.01, warn: bool = True,
              progress: Callable[[float], object] | None = None,
-             compile: bool = True) -> SimResult:
+             compile: bool = True, quiet: bool = False) -> SimResult:
     """Integrate ``model`` under ``program`` from ``x0`` for ``duration`` seconds.
 
     Parameters
@@ -252,6 +252,10 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         Use the model code compiled to C (:mod:`dynamics.modelcode`) for IDAS and the
         outputs when it is in the cache; on a miss its build starts in the background
         and this run is uncompiled. ``stats["model_code"]`` says which it was.
+    quiet : bool
+        Drop what the integrator prints to stderr when it fails (the reason is in
+        ``stats["message"]`` either way): for a caller that classifies its failed runs
+        itself (a bisection across a slope's sliding limit).
 
     Returns
     -------
@@ -280,10 +284,10 @@ def simulate(model: Model, program: Program, duration: float, sample_dt: float,
         pq = np.concatenate([[a], program.q, p])
         try:
             if isinstance(integ, ca.Function):
-                with c_stderr_held():
+                with c_stderr_held(drop=quiet):
                     res = _call(model, integ, {"x0": xk, "z0": zk, "p": pq}, ("xf", "zf"))
             else:
-                with c_stderr_held():
+                with c_stderr_held(drop=quiet):
                     res = integ(x0=xk, z0=zk, p=pq)
                 res = {k: np.array(res[k]).T for k in ("xf", "zf")}
         except RuntimeError as err:

@@ -178,7 +178,7 @@ def slope_turn(model: Model, speed: float, value: float, p: np.ndarray | None = 
     prog = kind.hold_program(model, speed, value)
     while True:
         duration = sample_dt * math.ceil(min(duration, MAX_DURATION_S) / sample_dt - 1e-9)
-        run = simulate(model, prog, duration, sample_dt, x0, p, warn=False)
+        run = simulate(model, prog, duration, sample_dt, x0, p, warn=False, quiet=True)
         if not grow or duration >= MAX_DURATION_S or not run.success or "slides" in run.stats:
             break
         ka = int(np.searchsorted(run.t, entry + SETTLE_S - 1e-9))

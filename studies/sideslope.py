@@ -126,7 +126,7 @@ def maneuver(model: Model, p: np.ndarray, kind: str, value: float, radius: float
         prog = kind_s.hold_program(model, SPEED, turn)
         entry = abs(turn) / HOLD_RATE if kind_s.name == "articulation" else HOLD_RISE
         duration = 0.05 * math.ceil((entry + 3 * (math.pi / 2) * radius / SPEED) / 0.05)
-    run = simulate(model, prog, duration, 0.05, x0, p, warn=False)
+    run = simulate(model, prog, duration, 0.05, x0, p, warn=False, quiet=True)
     off = lift_off(run)
     turned = True
     if kind != "straight":  # up to a quarter turn
@@ -166,7 +166,7 @@ def _settled(model: Model, p: np.ndarray) -> np.ndarray:
     x0[model.state_names.index("vx")] = SPEED
     kind = steering_of(model.vehicle.layout)
     run = simulate(model, kind.hold_program(model, SPEED, kind.straight), SETTLE_S, 0.05, x0,
-                   p, warn=False)
+                   p, warn=False, quiet=True)
     if not run.success or lift_off(run) is not None:
         return x0
     x = np.array([run.columns[n][-1] for n in model.state_names])
