@@ -52,12 +52,12 @@ GEP_SLOPE = 15.0
 #: The articulated vehicle's held articulation angle in a turn, rad.
 TURN_ZETA = math.radians(25.0)
 #: How long the straight traverse runs, s.
-STRAIGHT_S = 10.0
+STRAIGHT_S = 8.0
 #: How long a manoeuvre's start settles on the straight traverse, s.
 SETTLE_S = 3.0
 #: The bisection's bracket and tolerance on the cross slope, deg.
 BRACKET = (0.0, 50.0)
-TOLERANCE_DEG = 0.25
+TOLERANCE_DEG = 0.5
 LIMIT_COLUMNS = ("terrain", "layout", "maneuver", "input", "limit_deg", "stopped_by",
                  "min_liftoff_margin_at_limit", "min_liftoff_margin_gep",
                  "min_slide_margin_gep", "peak_load_transfer_gep", "reason")
@@ -106,7 +106,8 @@ def maneuver(model: Model, p: np.ndarray, kind: str, value: float, radius: float
     """One manoeuvre (see the module docstring) with the parameters ``p``.
 
     ``value`` is the turn's held input, ``radius`` its steady radius on level ground
-    (m): a turn runs for its entry and three times a quarter turn's time at that radius.
+    (m): a turn runs for its entry and three times a quarter turn's time at that radius
+    (a turn that has not turned 90 degrees by then is ``no_turn``).
 
     Returns ``status`` (``ok``; ``lift_off``, ``slides`` (:mod:`~atvsteer.dynamics.
     stability`); ``jackknife`` (a tow pin at its limit); ``no_turn`` (the heading did
