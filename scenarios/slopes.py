@@ -32,7 +32,9 @@ from atvsteer.studies.sideslope import (
     LIMIT_COLUMNS,
     MANEUVERS,
     SPEED,
+    STRAIGHT_S,
     TERRAINS,
+    TOLERANCE_DEG,
     TURN_ZETA,
 )
 
@@ -182,9 +184,13 @@ def slopes_report(data: dict) -> str:
             L.append(md_row([terrain, layout] + [
                 f"{r[k]['limit_deg']:.4g} ({r[k]['stopped_by']})" for k in MANEUVERS]
                 + [" / ".join(f"{r[k]['min_liftoff_margin_gep']:.3f}" for k in MANEUVERS)]))
-    L += ["", "In parentheses what happens just above the limit: `slides` (the tracks cannot "
-          "hold the vehicle on the slope), `lift_off` (a track loses its load), `none` "
-          f"(still fine at {BRACKET[1]:g} deg). ![limits](slopes/limits.png)", "",
+    L += ["", f"Each limit by bisection to within {TOLERANCE_DEG:g} deg; in parentheses what "
+          "happens just above it: `slides` (the tracks cannot hold the vehicle on the "
+          "slope: the ground under them moving downhill faster than 0.5 m/s at the end of "
+          f"the run, {STRAIGHT_S:g} s straight), `lift_off` (a track loses its load), "
+          "`no_turn` (the turn did not reach 90 deg in three times a quarter turn's time on "
+          f"level ground), `none` (still fine at {BRACKET[1]:g} deg). "
+          "![limits](slopes/limits.png)", "",
           "### The Gibson-Elliott-Persson observation (`margins.png`)", "",
           "Gibson, Elliott and Persson (J. Terramechanics 8(2), 65-79, 1971) found that "
           "frame steering lowered the side-slope stability of articulated-frame machines "
