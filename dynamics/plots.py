@@ -15,11 +15,14 @@ non-finite value is drawn whole. The data files are never reduced.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .simulate import SimResult
 
-__all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power", "subplots",
+__all__ = ["plot_paths", "plot_forces", "plot_articulation", "plot_slip_power", "plot_stability",
+           "subplots",
            "same_line", "DRAW_ROWS", "DRAW_BINS", "DRAW_CELLS"]
 
 #: Lines of more points than this are drawn from a subset of them (module docstring).
@@ -124,12 +127,62 @@ def plot_paths(res: SimResult, title: str = "", ax=None):
     for k, u in enumerate(units_in(res.columns)):
         ax.plot(*_trace(res[f"x_{u}"], res[f"y_{u}"]), "-" if k == 0 else ("--", ":", "-.")[
             (k - 1) % 3], label=f"{u} CG")
+    c = res.columns
+    if "grad_x_front" in c and len(res.t):  # a slope: which way is down, at the start
+        gx, gy = float(c["grad_x_front"][0]), float(c["grad_y_front"][0])
+        norm = math.hypot(gx, gy)
+        if norm > 1e-12:
+            span = max(float(np.ptp(c["X"])), float(np.ptp(c["Y"])), 1.0)
+            ax.annotate("", xy=(c["X"][0] - 0.15 * span * gx / norm,
+                                c["Y"][0] - 0.15 * span * gy / norm),
+                        xytext=(c["X"][0], c["Y"][0]),
+                        arrowprops={"arrowstyle": "->", "color": "0.4"})
+            ax.plot([], [], color="0.4",
+                    label=f"downhill at the start ({math.degrees(math.asin(norm)):.3g} deg)")
     ax.set_xlabel("X (m)")
     ax.set_ylabel("Y (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend()
     ax.set_title(title or "Paths of the centres of gravity")
+    return fig
+
+
+def plot_stability(res: SimResult, title: str = "", ax=None):
+    """A run on a slope: each unit's load-transfer ratio and slide margin against time.
+
+    Parameters
+    ----------
+    res : SimResult
+        A run on ground that is not level (its ``load_transfer_<unit>`` columns).
+    title : str
+        The figure's title.
+    ax : matplotlib Axes, optional
+        Draw into it (default: a new figure).
+    """
+    fig, ax = subplots(figsize=(7, 4), ax=ax)
+    units = units_in(res.columns)
+    for k, unit in enumerate(units):
+        ls = ("-", "--", ":", "-.")[k % 4]
+        ax.plot(*_series(res.t, res[f"load_transfer_{unit}"]), ls, color="C0",
+                label=f"{unit}: load-transfer ratio |L - R| / (L + R)")
+    margins = [res[f"slide_margin_{u}"] for u in units]
+    if all(same_line(margins[0], m) for m in margins[1:]):  # one line, said so
+        ax.plot(*_series(res.t, margins[0]), "-", color="C1",
+                label="slide margin (" + " = ".join(units) + ")")
+    else:
+        for k, (unit, m) in enumerate(zip(units, margins, strict=True)):
+            ax.plot(*_series(res.t, m), ("-", "--", ":", "-.")[k % 4], color="C1",
+                    label=f"{unit}: slide margin")
+    ax.axhline(1.0, color="k", lw=0.5)
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("ratio, margin (-)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title((title or "Stability on the slope")
+                 + "\n(a track lifts at a ratio of 1; the vehicle slides below a margin of 0)",
+                 fontsize=10)
     return fig
 
 

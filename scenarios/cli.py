@@ -54,6 +54,11 @@ def cmd_simulate(args) -> int:
         save_figure(plot_forces(res, f"{s.name}: sprocket forces"), out / "forces.png")
         save_figure(plot_articulation(res, f"{s.name}: articulation"), out / "articulation.png")
         save_figure(plot_slip_power(res, f"{s.name}: slip power"), out / "slip_power.png")
+        if not s.vehicle.ground.is_level:  # a slope: its load transfer and slide margin
+            from atvsteer.dynamics.plots import plot_stability
+
+            save_figure(plot_stability(res, f"{s.name}: stability on the slope"),
+                        out / "stability.png")
         if args.animate:
             from .console import stage_printer, write_animation
 
