@@ -111,3 +111,29 @@ def test_each_figure_of_a_long_run_draws_fewer_points(plot, monkeypatch):
     fig = getattr(plots, plot)(res)
     lines = fig.axes[0].get_lines()
     assert lines and all(len(ln.get_xdata()) < n / 4 for ln in lines)
+
+
+def test_a_run_on_a_slope_draws_its_stability_and_downhill():
+    """On a slope: the load-transfer ratio of each unit and one slide margin where the
+    units' agree; the paths show the downhill direction (a labelled arrow)."""
+    import dataclasses
+
+    from atvsteer.dynamics import build_model, vehicle_from_preset
+    from atvsteer.dynamics.ground import GroundParams
+    from atvsteer.dynamics.programs import ramp_hold
+    from atvsteer.dynamics.simulate import simulate
+
+    v = dataclasses.replace(vehicle_from_preset("full_size", "articulated"),
+                            ground=GroundParams(cross_slope=15.0))
+    m = build_model(v)
+    run = simulate(m, ramp_hold(m, 2.0, np.radians(4.0), np.radians(20.0)), 6.0, 0.1,
+                   compile=False)
+    ax = plots.plot_stability(run).axes[0]
+    labels = [ln.get_label() for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+    assert labels == ["front: load-transfer ratio |L - R| / (L + R)",
+                      "rear: load-transfer ratio |L - R| / (L + R)",
+                      "slide margin (front = rear)"]
+    np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), run["load_transfer_front"])
+    paths = plots.plot_paths(run).axes[0]
+    assert any(t.get_label().startswith("downhill at the start (15 deg")
+               for t in paths.get_lines())
