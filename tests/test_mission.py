@@ -284,3 +284,18 @@ def test_the_front_ends_at_the_first_bound_found_infeasible(lane):
     assert [f.solver["second_bound"] for f in front] == [0.9 * rating, 10.0]
     assert front[0].success and front[0].objective > best.objective
     assert not front[1].success and "Infeasible" in front[1].status
+
+
+def test_a_task_on_a_slope_carries_its_ground(tmp_path):
+    """A task's ``ground`` table puts that task (and only it) on a slope."""
+    from atvsteer.scenarios.mission_run import load_mission
+
+    job = load_mission(_write(tmp_path, swap=(
+        ('ocp = {{ objective = "slip", intervals = 16 }}\n[[tasks]]\nname = "turn"'.replace(
+            "{{", "{").replace("}}", "}"),
+         'ocp = { objective = "slip", intervals = 16 }\nground = { cross_slope = 12.0 }\n'
+         '[[tasks]]\nname = "turn"'),)))
+    grounds = {t.name: t.problem.vehicle.ground for t in job.mission.tasks}
+    assert grounds["lane"].kind == "plane" and grounds["lane"].cross_slope == 12.0
+    assert grounds["turn"].is_level
+    assert job.scenarios["lane"]["ground"] == {"cross_slope": 12.0}
