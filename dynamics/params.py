@@ -657,7 +657,9 @@ def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:
         The vehicle.
     values : dict
         Key -> value: ``front.mass``, ``joint.front_to_joint``, ``terrain.mu0``,
-        ``drivetrain.torque_split``, ... (SI units, as in scenario files).
+        ``drivetrain.torque_split``, ``ground.cross_slope``, ... (SI units, as in
+        scenario files; the ground's slopes in deg, and a slope set makes the ground a
+        plane even at zero, so that a sweep through zero keeps one model).
     """
     v = vehicle
     for key, value in values.items():
@@ -670,6 +672,9 @@ def vehicle_with(vehicle: Vehicle, values: dict) -> Vehicle:
                                                           **{leaf: val}))
         elif section == "drivetrain":
             v = dataclasses.replace(v, **{leaf: val})
+        elif section == "ground":  # a slope set, zero included, is a plane's (one model)
+            v = dataclasses.replace(v, ground=dataclasses.replace(v.ground, plane=True,
+                                                                  **{leaf: val}))
         else:
             v = dataclasses.replace(v, **{section: dataclasses.replace(getattr(v, section),
                                                                        **{leaf: val})})

@@ -176,3 +176,14 @@ def test_height_grid_is_hashable_data():
                    heights=tuple(tuple(0.0 for _ in range(4)) for _ in range(4)))
     assert dataclasses.replace(g).digest() == g.digest()
     assert GroundParams(grid=g).key == GroundParams(grid=g).key
+
+
+def test_a_swept_slope_keeps_one_model_through_zero():
+    """vehicle_with sets a slope as a plane's, zero included: one model structure."""
+    from atvsteer.dynamics.model import structure
+    from atvsteer.dynamics.params import vehicle_from_preset, vehicle_with
+
+    v = vehicle_from_preset("full_size", "articulated")
+    a, b = (vehicle_with(v, {"ground.cross_slope": x}) for x in (0.0, 10.0))
+    assert a.ground.kind == b.ground.kind == "plane"
+    assert structure(a) == structure(b) != structure(v)
