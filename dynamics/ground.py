@@ -56,6 +56,9 @@ FEATURE_KINDS: dict[str, tuple[str, ...]] = {
     "hummock": ("height", "radius", "x", "y"),
 }
 
+#: Each grid's fitted B-spline, by its digest (:meth:`HeightGrid.interpolant`).
+_INTERPOLANTS: dict[str, ca.Function] = {}
+
 # the steepest slope of a Gaussian term a exp(-(d / w)^2) is |a| / w sqrt(2) exp(-1/2)
 _GAUSS_SLOPE = math.sqrt(2.0) * math.exp(-0.5)
 
@@ -228,10 +231,17 @@ class HeightGrid:
         return hashlib.sha256(data.tobytes()).hexdigest()[:16]
 
     def interpolant(self) -> ca.Function:
-        """CasADi's cubic B-spline through the grid, ``h([X, Y])`` (m)."""
-        values = np.asarray(self.heights, float).T.ravel(order="F")  # x fastest
-        return ca.interpolant(f"height_{self.digest()}", "bspline",
-                              [list(self.x), list(self.y)], values.tolist())
+        """CasADi's cubic B-spline through the grid, ``h([X, Y])`` (m).
+
+        Fitted once per grid (the fit solves a linear system) and kept by its digest.
+        """
+        key = self.digest()
+        if key not in _INTERPOLANTS:
+            values = np.asarray(self.heights, float).T.ravel(order="F")  # x fastest
+            _INTERPOLANTS[key] = ca.interpolant(f"height_{key}", "bspline",
+                                                [list(self.x), list(self.y)],
+                                                values.tolist())
+        return _INTERPOLANTS[key]
 
     def contains(self, X: Any, Y: Any) -> np.ndarray:
         """Whether each point (X, Y) lies on the map (arrays, m)."""

@@ -90,8 +90,7 @@ def _joint_events(model: Model, res: SimResult, p, warn: bool) -> SimResult:
             first = (int(over[0]), which, lim)
     if first is not None:
         k, which, lim = first
-        res = SimResult(t=res.t[:k + 1], columns={n: c[:k + 1] for n, c in res.columns.items()},
-                        success=False, stats=dict(res.stats))
+        res = res.head(k, success=False)
         res.stats["message"] = (f"jackknife: the hitch angle{which} reached the articulation "
                                 f"limit ({math.degrees(lim):.4g} deg) at t = {res.t[k]:.4g} s; "
                                 "the units touch there and the run stops")
@@ -125,6 +124,24 @@ class SimResult:
     success: bool
     stats: dict
     integrals: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    def head(self, k: int, success: bool | None = None) -> SimResult:
+        """The run's samples 0 to ``k``: a run cut where it stopped meaning anything.
+
+        Its stats are a copy; its integrals are dropped (they are over the whole run);
+        ``success`` as given, else the run's.
+
+        Parameters
+        ----------
+        k : int
+            The last sample kept.
+        success : bool, optional
+            The cut run's success flag.
+        """
+        return SimResult(t=self.t[:k + 1], columns={n: c[:k + 1] for n, c in
+                                                    self.columns.items()},
+                         success=self.success if success is None else success,
+                         stats=dict(self.stats))
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Column ``name`` (``"t"`` gives the times)."""

@@ -27,7 +27,8 @@ import numpy as np
 
 from .model import Model
 from .simulate import SimResult, simulate
-from .steering import HOLD_RATE, steering_of
+from .stability import slope_figures
+from .steering import steering_of
 
 __all__ = ["SlopeTurn", "slope_turn", "SLOPE_TURN_COLUMNS"]
 
@@ -106,21 +107,10 @@ class SlopeTurn:
                 "min_track_load_N": self.min_track_load, "reason": self.reason}
 
 
-def _entry_time(layout: str, value: float) -> float:
-    kind = steering_of(layout)
-    if kind.name == "articulation":
-        return abs(value) / HOLD_RATE
-    from .steering import HOLD_RISE
-
-    return HOLD_RISE
-
-
-def _figures(c: dict, sel: np.ndarray) -> dict:
-    units = [k.removeprefix("load_transfer_") for k in c if k.startswith("load_transfer_")]
-    return {"peak_load_transfer": float(max(np.max(c[f"load_transfer_{u}"][sel])
-                                            for u in units)),
-            "min_slide_margin": float(min(np.min(c[f"slide_margin_{u}"][sel]) for u in units)),
-            "min_track_load": float(np.min(c["min_track_load"][sel]))}
+def _figures(c: dict, sel: np.ndarray | None = None) -> dict:
+    f = slope_figures(c, sel)
+    return {"peak_load_transfer": f["peak_load_transfer"],
+            "min_slide_margin": f["min_slide_margin"], "min_track_load": f["min_track_load_N"]}
 
 
 def slope_turn(model: Model, speed: float, value: float, p: np.ndarray | None = None, *,
@@ -154,7 +144,7 @@ def slope_turn(model: Model, speed: float, value: float, p: np.ndarray | None = 
                          "held input gives a steady turn (dynamics.steady)")
     kind = steering_of(v.layout)
     straight = value == kind.straight
-    entry = _entry_time(v.layout, value)
+    entry = kind.hold_entry(value)
     if duration is None:
         if straight:
             duration = entry + SETTLE_S + 20.0
@@ -189,12 +179,12 @@ def slope_turn(model: Model, speed: float, value: float, p: np.ndarray | None = 
     for status in ("lift_off", "off_map"):
         if status in run.stats:
             return SlopeTurn(value, status, reason=run.stats[status], run=run,
-                             **_figures(c, np.ones(len(t), bool)))
+                             **_figures(c))
     if not run.success:
         return SlopeTurn(value, "failed", reason=str(run.stats.get("message")), run=run)
     if "slides" in run.stats:
         return SlopeTurn(value, "slides", reason=run.stats["slides"], run=run,
-                         **_figures(c, np.ones(len(t), bool)))
+                         **_figures(c))
     start = entry + SETTLE_S
     ka = int(np.searchsorted(t, start - 1e-9))
     arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(c["X"]), np.diff(c["Y"])))])

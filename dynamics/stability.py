@@ -18,14 +18,14 @@ number:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
 from .model import Model
 
-__all__ = ["SLIDE_SPEED", "lift_off", "sliding", "mark_slope", "stability_summary"]
+__all__ = ["SLIDE_SPEED", "lift_off", "sliding", "mark_slope", "stability_summary",
+           "slope_figures"]
 
 #: Downhill speed of the ground under the tracks, m/s, above which a run that keeps it to
 #: its end counts as sliding out of control (an assumption: a crab angle's controlled
@@ -119,10 +119,7 @@ def mark_slope(model: Model, result):
     if off is not None:
         k, reason = off
         status = reason.split(":", 1)[0]
-        result = dataclasses.replace(
-            result, t=result.t[:k + 1],
-            columns={n: col[:k + 1] for n, col in result.columns.items()}, success=False,
-            stats=dict(result.stats), integrals=dict(result.integrals))
+        result = result.head(k, success=False)
         result.stats[status] = reason
         result.stats["message"] = reason
         result.stats["simulated_s"] = float(result.t[-1] - result.t[0])
@@ -130,6 +127,30 @@ def mark_slope(model: Model, result):
     if slid is not None:
         result.stats["slides"] = slid
     return result
+
+
+def slope_figures(columns: dict, sel: np.ndarray | None = None) -> dict:
+    """The slope's figures of a run over the samples ``sel`` (default all).
+
+    The largest load-transfer ratio of a unit (``peak_load_transfer``), the smallest
+    slide margin of a unit (``min_slide_margin``) and the smallest track load
+    (``min_track_load_N``, N).
+
+    Parameters
+    ----------
+    columns : dict
+        A run's columns (:attr:`~dynamics.simulate.SimResult.columns`) on ground that is
+        not level.
+    sel : ndarray of bool or of int, optional
+        The samples.
+    """
+    c = columns
+    pick: np.ndarray | slice = slice(None) if sel is None else sel
+    units = [k.removeprefix("load_transfer_") for k in c if k.startswith("load_transfer_")]
+    return {"peak_load_transfer": float(max(np.max(c[f"load_transfer_{u}"][pick])
+                                            for u in units)),
+            "min_slide_margin": float(min(np.min(c[f"slide_margin_{u}"][pick]) for u in units)),
+            "min_track_load_N": float(np.min(c["min_track_load"][pick]))}
 
 
 def stability_summary(result) -> dict:

@@ -98,6 +98,12 @@ class SteeringKind:
             return ramp_hold(model, speed, math.copysign(HOLD_RATE, value), abs(value), biases)
         return track_ramp(model, speed, value, HOLD_RISE, biases)
 
+    def hold_entry(self, value: float) -> float:
+        """The time :meth:`hold_program` takes to reach the held input ``value`` (SI), s."""
+        if value == self.straight:
+            return 0.0
+        return abs(value) / HOLD_RATE if self.name == "articulation" else HOLD_RISE
+
 
 #: The articulation rate at which :meth:`SteeringKind.hold_program` turns the joint, rad/s.
 HOLD_RATE = math.radians(10.0)

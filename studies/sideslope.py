@@ -31,9 +31,9 @@ from atvsteer.dynamics.ground import GroundParams
 from atvsteer.dynamics.model import Model, build_model
 from atvsteer.dynamics.params import Vehicle, terrain_section, vehicle_from_preset
 from atvsteer.dynamics.simulate import SimResult, simulate
-from atvsteer.dynamics.stability import lift_off, sliding
+from atvsteer.dynamics.stability import lift_off, sliding, slope_figures
 from atvsteer.dynamics.steady import SteadySolver
-from atvsteer.dynamics.steering import HOLD_RATE, HOLD_RISE, steering_of
+from atvsteer.dynamics.steering import steering_of
 
 __all__ = ["SPEED", "TERRAINS", "LAYOUTS", "MANEUVERS", "GEP_SLOPE", "TURN_ZETA",
            "LIMIT_COLUMNS", "BRACKET", "TOLERANCE_DEG", "turn_input", "maneuver", "limits",
@@ -97,11 +97,6 @@ def turn_input(layout: str, terrain: str) -> tuple[float, float]:
     return float(brentq(gap, 1.05, 3.0, xtol=1e-6)), target
 
 
-def _cut(run: SimResult, k: int) -> SimResult:
-    return dataclasses.replace(run, t=run.t[:k + 1],
-                               columns={n: c[:k + 1] for n, c in run.columns.items()})
-
-
 def maneuver(model: Model, p: np.ndarray, kind: str, value: float, radius: float) -> dict:
     """One manoeuvre (see the module docstring) with the parameters ``p``.
 
@@ -125,7 +120,7 @@ def maneuver(model: Model, p: np.ndarray, kind: str, value: float, radius: float
         turn = value if kind == "uphill" else (
             -value if kind_s.name == "articulation" else 1.0 / value)
         prog = kind_s.hold_program(model, SPEED, turn)
-        entry = abs(turn) / HOLD_RATE if kind_s.name == "articulation" else HOLD_RISE
+        entry = kind_s.hold_entry(turn)
         duration = 0.05 * math.ceil((entry + 3 * (math.pi / 2) * radius / SPEED) / 0.05)
     run = simulate(model, prog, duration, 0.05, x0, p, warn=False, quiet=True)
     off = lift_off(run)
@@ -134,11 +129,11 @@ def maneuver(model: Model, p: np.ndarray, kind: str, value: float, radius: float
         past = np.flatnonzero(np.abs(run.columns["theta"]) >= math.pi / 2)
         turned = bool(past.size)
         if turned:
-            run = _cut(run, int(past[0]))
+            run = run.head(int(past[0]))
             if off is not None and off[0] > past[0]:
                 off = None
     if off is not None:
-        run = _cut(run, off[0])
+        run = run.head(off[0])
         return {"status": "lift_off", "reason": off[1], "run": run, **_margins(run)}
     slid = sliding(model, run)
     if slid is not None:
@@ -177,11 +172,10 @@ def _settled(model: Model, p: np.ndarray) -> np.ndarray:
 
 
 def _margins(run: SimResult) -> dict:
-    c = run.columns
-    units = [k.removeprefix("load_transfer_") for k in c if k.startswith("load_transfer_")]
-    ltr = max(float(np.max(c[f"load_transfer_{u}"])) for u in units)
-    return {"peak_load_transfer": ltr, "min_liftoff_margin": 1.0 - ltr,
-            "min_slide_margin": min(float(np.min(c[f"slide_margin_{u}"])) for u in units)}
+    f = slope_figures(run.columns)
+    return {"peak_load_transfer": f["peak_load_transfer"],
+            "min_liftoff_margin": 1.0 - f["peak_load_transfer"],
+            "min_slide_margin": f["min_slide_margin"]}
 
 
 def limits(terrain: str, layout: str) -> dict:
