@@ -16,10 +16,11 @@ Run: ``python benchmarks/bench_slopes.py [count] [N] [seed]`` (default 30 100 0)
 2. **Simulation on a height map.** The Fig. 6 articulated case (full size, 4 deg/s,
    10 s, samples every 0.05 s, IDAS) on level ground, on a plane of 10 degrees, on a map
    of analytic features (a plane, a hummock, a ditch) and on the gridded example map
-   ``examples/data/rolling_field.csv``, the compiled model code (built first, best of
-   3): the ratio of each run's wall time to level ground's (goal: at most 1.3), with
-   IDAS (its own steps, which the slope changes) and with fixed Radau IIA steps (the
-   same number of steps: the cost of evaluating the model on the ground).
+   ``examples/data/rolling_field.csv``, on the compiled model code (built first; the
+   grounds run in turn, 15 rounds, the best of each): the ratio of each run's wall time
+   to level ground's (goal: at most 1.3), IDAS's internal steps (which the ground
+   changes: the motion is another, and IDAS resolves it) and the integrator's time per
+   step against level ground's (the cost of evaluating the model on the ground).
 
 The ratios are measured in one run on one machine; the machines are shared, so the
 absolute times vary.
@@ -161,7 +162,23 @@ def _success(count: int, N: int, seed: int) -> None:
         print("  failure:", f)
 
 
-def simulation(repeats: int = 3) -> None:
+def _steps(model) -> int | None:
+    """IDAS's internal steps in the model's last run (None if CasADi does not say).
+
+    Read from the statistics of the compiled-code integrators cached on the model, one
+    per segment of the run; memory 1 is the one ``simulate`` evaluates through its buffer.
+    """
+    total = 0
+    for key, value in model.cache.items():
+        if isinstance(key, tuple) and key[0] == "integrator" and key[-1]:
+            try:
+                total += int(value[0].stats(1)["nsteps"])
+            except (RuntimeError, KeyError):
+                return None
+    return total or None
+
+
+def simulation(rounds: int = 15) -> None:
     base = vehicle_from_preset("full_size", "articulated")
     grounds = {
         "level": GroundParams(),
@@ -172,38 +189,41 @@ def simulation(repeats: int = 3) -> None:
             Feature(kind="ditch", depth=0.2, width=2.0, position=8.0, direction=20.0))),
         "gridded map": GroundParams(grid=read_height_grid(MAP)),
     }
-    for method in ("idas", "radau"):
-        times = {}
-        for name, ground in grounds.items():
-            m = build_model(dataclasses.replace(base, ground=ground))
-            prog = ramp_hold(m, 2.0, math.radians(4.0))
-
-            def run(m=m, prog=prog):
-                return simulate(m, prog, 10.0, 0.05, method=method, step=0.01)
-
-            r = run()  # builds the compiled code (background); Radau runs uncompiled
-            for _ in range(600):  # wait for the library, at most 60 s
-                if method == "radau" or r.stats["model_code"] == "compiled":
-                    break
-                time.sleep(0.1)
-                r = run()
-            best = math.inf
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                r = run()
-                best = min(best, time.perf_counter() - t0)
-            times[name] = (best, r.stats["model_code"], r.success)
-        lv = times["level"][0]
-        what = ("IDAS (its own steps: a slope changes the motion, so the steps)" if method ==
-                "idas" else "Radau IIA, fixed 0.01 s steps (the same work per step; uncompiled)")
-        print(f"{what}:")
-        for name, (t, code, okay) in times.items():
-            print(f"  simulate Fig. 6 (10 s) on {name:22s}: {t * 1e3:7.1f} ms ({code}, "
-                  f"{'ok' if okay else 'FAILED'}), {t / lv:.3f} x level")
-        for name in ("map of features", "gridded map"):
-            ratio = times[name][0] / lv
-            print(f"  simulation on the {name} / level ({method}): {ratio:.3f}; goal <= "
-                  f"{GOAL_RATIO}: {'met' if ratio <= GOAL_RATIO else 'MISSED'}")
+    runs = {}
+    for name, ground in grounds.items():
+        m = build_model(dataclasses.replace(base, ground=ground))
+        prog = ramp_hold(m, 2.0, math.radians(4.0))
+        r = simulate(m, prog, 10.0, 0.05)  # builds the compiled code (in the background)
+        for _ in range(600):  # wait for the library, at most 60 s
+            if r.stats["model_code"] == "compiled":
+                break
+            time.sleep(0.1)
+            r = simulate(m, prog, 10.0, 0.05)
+        runs[name] = (m, prog)
+    best = {name: (math.inf, math.inf) for name in runs}
+    steps, okay = {}, {}
+    for _ in range(rounds):  # the grounds in turn, so that a busy spell hits them all
+        for name, (m, prog) in runs.items():
+            t0 = time.perf_counter()
+            r = simulate(m, prog, 10.0, 0.05)
+            wall = time.perf_counter() - t0
+            best[name] = (min(best[name][0], wall),
+                          min(best[name][1], r.stats["integrate_s"]))
+            steps[name], okay[name] = _steps(m), r.success and r.stats["model_code"] == \
+                "compiled"
+    lv_wall, lv_int = best["level"]
+    print(f"Simulation of Fig. 6 (full size, 4 deg/s, 10 s, samples every 0.05 s, IDAS, "
+          f"compiled model code; best of {rounds}, the grounds in turn):")
+    for name, (wall, integ) in best.items():
+        n = steps[name]
+        per = f"{integ / n * 1e6:5.1f} us per step, {integ / n / (lv_int / steps['level']):.3f}" \
+            if n and steps["level"] else "steps n/a"
+        print(f"  {name:16s}: {wall * 1e3:6.2f} ms ({'ok' if okay[name] else 'FAILED'}), "
+              f"{wall / lv_wall:.3f} x level; IDAS {n} steps, {per} x level's per step")
+    for name in ("map of features", "gridded map"):
+        ratio = best[name][0] / lv_wall
+        print(f"  simulation on the {name} / level: {ratio:.3f}; goal <= {GOAL_RATIO}: "
+              f"{'met' if ratio <= GOAL_RATIO else 'MISSED'}")
 
 
 if __name__ == "__main__":

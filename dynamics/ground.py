@@ -19,11 +19,11 @@ Three kinds, one :class:`GroundParams`:
   serves every slope of a sweep. On a plane the coordinates along the ground are exact;
 - **map**: a height map, the sum of analytic :class:`Feature` terms (a plane, a ramp, a
   ditch, a hummock) and an optional gridded :class:`HeightGrid` read from a CSV file and
-  interpolated by CasADi's cubic B-spline (smooth, so the optimiser can differentiate
-  it). The map's numbers are part of the model's structure. On a curved ground the
-  coordinates along the ground are those of the tangent plane developed flat: an
-  approximation of the order of the ground's curvature times the vehicle's size, which
-  the model leaves out (docs/model.md section 4a).
+  interpolated by CasADi's quintic B-spline (:data:`SPLINE_DEGREE`; smooth, so the
+  optimiser can differentiate it). The map's numbers are part of the model's
+  structure. On a curved ground the coordinates along the ground are those of the
+  tangent plane developed flat: an approximation of the order of the ground's
+  curvature times the vehicle's size, which the model leaves out (docs/model.md section 4a).
 """
 
 from __future__ import annotations
@@ -40,7 +40,8 @@ import numpy as np
 from pydantic import ConfigDict, Strict
 
 __all__ = ["GroundParams", "Feature", "HeightGrid", "LEVEL", "FEATURE_KINDS",
-           "read_height_grid", "ground_gradient", "ground_height", "MAX_SLOPE_DEG"]
+           "read_height_grid", "ground_gradient", "ground_height", "MAX_SLOPE_DEG",
+           "SPLINE_DEGREE"]
 
 Real = Annotated[float, Strict()]
 _STRICT = ConfigDict(extra="forbid")
@@ -55,6 +56,15 @@ FEATURE_KINDS: dict[str, tuple[str, ...]] = {
     "ditch": ("depth", "width", "position", "direction"),
     "hummock": ("height", "radius", "x", "y"),
 }
+
+#: The degree of a gridded map's interpolating B-spline, in both directions. Quintic, so
+#: the height is four times continuously differentiable: the slope forces (the height's
+#: gradient) are C3 and the model's Jacobian C2 across the knot lines. A cubic's third
+#: derivative jumps at every knot line, and IDAS, whose BDF steps assume a smooth
+#: right-hand side, took 1466 steps on the example map against the quintic's 836 (level
+#: ground: 752; Fig. 6's run on ``examples/data/rolling_field.csv``,
+#: ``benchmarks/bench_slopes.py``, the cubic's with this number set to 3).
+SPLINE_DEGREE = 5
 
 #: Each grid's fitted B-spline, by its digest (:meth:`HeightGrid.interpolant`).
 _INTERPOLANTS: dict[str, ca.Function] = {}
@@ -183,8 +193,8 @@ class HeightGrid:
     Attributes
     ----------
     x, y : tuple of float
-        The grid's coordinates, strictly increasing, at least 4 each (the cubic
-        B-spline's), m.
+        The grid's coordinates, strictly increasing, at least
+        ``SPLINE_DEGREE + 1`` (6) each (the quintic B-spline's), m.
     heights : tuple of tuple of float
         ``heights[i][k]`` is the height at ``(x[k], y[i])``, m: one row per y.
     source : str
@@ -199,9 +209,10 @@ class HeightGrid:
     def __post_init__(self):
         for name in ("x", "y"):
             c = np.asarray(getattr(self, name), float)
-            if c.size < 4:
+            if c.size < SPLINE_DEGREE + 1:
                 raise ValueError(f"{self.source}: {c.size} {name} values; a height map needs "
-                                 f"at least 4 in each direction (a cubic spline)")
+                                 f"at least {SPLINE_DEGREE + 1} in each direction (a quintic "
+                                 f"spline)")
             if not np.all(np.isfinite(c)):
                 raise ValueError(f"{self.source}: a {name} coordinate is not a finite number")
             if np.any(np.diff(c) <= 0):
@@ -231,7 +242,7 @@ class HeightGrid:
         return hashlib.sha256(data.tobytes()).hexdigest()[:16]
 
     def interpolant(self) -> ca.Function:
-        """CasADi's cubic B-spline through the grid, ``h([X, Y])`` (m).
+        """CasADi's quintic B-spline through the grid, ``h([X, Y])`` (m).
 
         Fitted once per grid (the fit solves a linear system) and kept by its digest.
         """
@@ -240,7 +251,8 @@ class HeightGrid:
             values = np.asarray(self.heights, float).T.ravel(order="F")  # x fastest
             _INTERPOLANTS[key] = ca.interpolant(f"height_{key}", "bspline",
                                                 [list(self.x), list(self.y)],
-                                                values.tolist())
+                                                values.tolist(),
+                                                {"degree": [SPLINE_DEGREE] * 2})
         return _INTERPOLANTS[key]
 
     def contains(self, X: Any, Y: Any) -> np.ndarray:

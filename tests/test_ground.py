@@ -84,8 +84,10 @@ def test_grid_spline_through_its_nodes(tmp_path):
 @pytest.mark.parametrize("text, says", [
     ("y:x,0,1,2,3\n0,0,0,0,0\n1,0,0,0\n", "ragged map: row 3"),
     ("y:x,0,1,2,3\n0,0,0,nan,0\n1,0,0,0,0\n2,0,0,0,0\n3,0,0,0,0\n", "not a finite number"),
-    ("y:x,0,1,1,3\n0,0,0,0,0\n1,0,0,0,0\n2,0,0,0,0\n3,0,0,0,0\n", "spacing must be > 0"),
-    ("y:x,0,1,2,3\n0,0,0,0,0\n1,0,0,0,0\n", "at least 4"),
+    ("y:x,0,1,1,3,4,5\n" + "".join(f"{k},0,0,0,0,0,0\n" for k in range(6)),
+     "spacing must be > 0"),
+    ("y:x,0,1,2,3,4\n" + "".join(f"{k},0,0,0,0,0\n" for k in range(6)), "5 x values; a "
+     "height map needs at least 6"),
     ("y:x,0,1,2,3\n0,0,a,0,0\n", "is not a number"),
 ])
 def test_bad_grid_files(tmp_path, text, says):
@@ -149,8 +151,8 @@ def test_scenario_ground_errors(ground, says):
 
 
 def test_scenario_ground_reads_its_map_beside_the_file(tmp_path):
-    xs, ys = np.linspace(-20, 40, 7), np.linspace(-20, 20, 5)
-    _grid_file(tmp_path, xs, ys, np.zeros((5, 7)) + 0.1 * xs[None, :] / 10)
+    xs, ys = np.linspace(-20, 40, 7), np.linspace(-20, 20, 6)
+    _grid_file(tmp_path, xs, ys, np.zeros((6, 7)) + 0.1 * xs[None, :] / 10)
     s = parse_scenario({**BASE, "ground": {"map": "map.csv"}}, str(tmp_path / "s.toml"))
     assert s.vehicle.ground.kind == "map"
     assert s.resolved()["ground"]["map_digest"] == s.vehicle.ground.grid.digest()
@@ -172,8 +174,8 @@ def test_cli_refuses_a_bad_ground_and_writes_nothing(tmp_path):
 
 
 def test_height_grid_is_hashable_data():
-    g = HeightGrid(x=(0.0, 1.0, 2.0, 3.0), y=(0.0, 1.0, 2.0, 3.0),
-                   heights=tuple(tuple(0.0 for _ in range(4)) for _ in range(4)))
+    c = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
+    g = HeightGrid(x=c, y=c, heights=tuple(tuple(0.0 for _ in c) for _ in c))
     assert dataclasses.replace(g).digest() == g.digest()
     assert GroundParams(grid=g).key == GroundParams(grid=g).key
 

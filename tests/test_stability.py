@@ -54,7 +54,7 @@ def test_slides_beyond_the_grip_and_holds_below():
 
 def test_driving_off_a_height_map_stops_the_run():
     xs = tuple(float(x) for x in np.linspace(-5, 10, 6))
-    ys = tuple(float(y) for y in np.linspace(-5, 5, 5))
+    ys = tuple(float(y) for y in np.linspace(-5, 5, 6))
     grid = HeightGrid(x=xs, y=ys, heights=tuple(tuple(0.02 * x for x in xs) for _ in ys))
     m = _single(0.0, grid=grid)
     x0 = np.zeros(m.nx)
