@@ -61,10 +61,12 @@ from atvsteer.ocp.transcription import TERMS, MultipleShooting, Transcribed
 if TYPE_CHECKING:
     from atvsteer.ocp.options import SolveOptions
 
+    from .estimation import EstimatorOptions
+
 __all__ = ["MpcOptions", "Mpc", "MpcRun", "MpcSetup", "MpcResult", "run_mpc", "plan_and_mpc",
-           "step_summary", "Window", "window_problem", "default_horizon", "check_horizon",
-           "vehicle_length",
-           "MODES", "STEP_VIOLATION", "RTI_VIOLATION", "END_SHARE", "PREPARE_SHIFT"]
+           "step_summary", "estimator_summary", "Window", "window_problem",
+           "default_horizon", "check_horizon", "vehicle_length", "MODES", "STEP_VIOLATION",
+           "RTI_VIOLATION", "END_SHARE", "PREPARE_SHIFT"]
 
 #: The modes of :class:`MpcOptions`.
 MODES = ("converged", "rti")
@@ -292,10 +294,18 @@ class Mpc:
     options : MpcOptions
     compile : bool
         Compiled stage derivatives (:mod:`ocp.compiled`), as the solve uses them.
+    estimator : EstimatorOptions, optional
+        An online estimator (:mod:`closedloop.estimation`): each window starts from its
+        estimate of the state, and plans on its estimate of the parameters (every
+        interval of the window: the ground ahead is taken to be the ground under the
+        vehicle), and :attr:`MpcOptions.measurement_gain` is not used. Without it the
+        window starts from the measurement (or the fixed-gain observer's blend) and
+        plans on the problem's vehicle.
     """
 
     def __init__(self, problem: Problem, model: Model, nominal: OcpResult,
-                 options: MpcOptions = MpcOptions(), compile: bool = True):
+                 options: MpcOptions = MpcOptions(), compile: bool = True,
+                 estimator: EstimatorOptions | None = None):
         if nominal.resim is None:
             raise ValueError("the nominal optimum has no re-simulation to start from")
         open_loop_only(problem, "mpc")
@@ -345,6 +355,16 @@ class Mpc:
         #: the rti mode's prepared next step (:meth:`_prepare`)
         self._prepared: dict | None = None
         self.steps: list[dict] = []
+        #: the online estimator (None: the measurement, or the fixed-gain observer)
+        self.estimator = None
+        #: the parameters the window plans on (None: the problem's vehicle's)
+        self.theta: np.ndarray | None = None
+        if estimator is not None:
+            from .estimation import make_estimator
+
+            self.estimator = make_estimator(model, problem.vehicle, estimator, o.sample)
+            self.i_p, self.npar = T.p_layout_index("p"), len(model.param_names)
+            self.i_theta = self.estimator.dm.idx
 
     def _rti_solver(self, cs):
         """The rti mode's one SQP iteration on the condensed QP (:mod:`closedloop.rti`)."""
@@ -369,7 +389,7 @@ class Mpc:
         previous plan, its noisy quantities pulled towards that plan's prediction.
         """
         gain = self.options.measurement_gain
-        if gain >= 1 or self.prev is None:
+        if gain >= 1 or self.prev is None or self.estimator is not None:
             return x0
         sp, X = self.prev[0], self.prev[1]
         pred = _shift_rows(X, (s0 - sp) / self.h)[0]
@@ -404,6 +424,9 @@ class Mpc:
         P[self.i_h:self.i_h + T.N] = h
         kap = T.path_values(self.problem.path, s_pts - 1e-9 * self.horizon)
         P[self.i_kap:self.i_kap + kap.size] = kap
+        if self.theta is not None:  # the estimate, on every interval of the window
+            for k in range(T.N):
+                P[[self.i_p + k * self.npar + i for i in self.i_theta]] = self.theta
         return P
 
     def plan(self, s0: float, x0: np.ndarray) -> tuple[np.ndarray, dict]:
@@ -597,14 +620,41 @@ class Mpc:
         lay, model, pr = self.lay, self.model, self.problem
         act = Actuated(lay, model, model.default_inputs(pr.speed, pr.vehicle),
                        self.options.sample)
+        last: list = [None, None, model.default_inputs(pr.speed, pr.vehicle)]
 
         def policy(obs):
-            x0 = self.state_vector(obs.e_y, obs.e_psi, obs.state, act.acts)
+            est = {}
+            if self.estimator is None:
+                e_y, e_psi, state = obs.e_y, obs.e_psi, obs.state
+            else:
+                y = np.concatenate([obs.x, obs.outputs])
+                xh, self.theta, est = self.estimator.update(y, *last)
+                e_y, e_psi = self._path_errors(obs.s, xh)
+                state = dict(zip(model.state_names, xh, strict=True))
+            x0 = self.state_vector(e_y, e_psi, state, act.acts)
             u, rec = self.plan(obs.s, x0)
-            self.steps.append({"t": obs.t, "s": obs.s, "e_y_measured": obs.e_y, **rec})
-            return act.apply(dict(zip(lay.states, x0, strict=True)), u)
+            self.steps.append({"t": obs.t, "s": obs.s, "e_y_measured": obs.e_y, **rec,
+                               **est})
+            u0, u1 = act.apply(dict(zip(lay.states, x0, strict=True)), u)
+            last[:] = [u0, u1, u1]
+            return u0, u1
 
         return policy, act.columns
+
+    def _path_errors(self, s: float, x: np.ndarray) -> tuple[float, float]:
+        """(e_y, e_psi) of the model state ``x`` near arc length ``s`` (m) on the path."""
+        names = self.model.state_names
+        X, Y, th = (x[names.index(n)] for n in ("X", "Y", "theta"))
+        s_arr, e_arr = self.problem.path.to_frenet(X, Y, s_hint=s)
+        heading = float(self.problem.path.pose(float(s_arr[0]))[2])
+        return float(e_arr[0]), float((th - heading + math.pi) % (2 * math.pi) - math.pi)
+
+    @property
+    def measured_outputs(self) -> tuple[str, ...]:
+        """The model outputs the controller reads besides the states (its estimator's)."""
+        if self.estimator is None:
+            return ()
+        return self.estimator.dm.outputs
 
 
 def _shift_rows(A: np.ndarray, q: float) -> np.ndarray:
@@ -657,11 +707,14 @@ class MpcSetup:
     nominal : OcpResult
         The optimum over the whole path (start of the first window, objective scaling).
     options : MpcOptions
+    estimator : EstimatorOptions, optional
+        The online estimator (:class:`Mpc`).
     """
 
     plan: Problem
     nominal: OcpResult
     options: MpcOptions = MpcOptions()
+    estimator: EstimatorOptions | None = None
 
 
 @dataclasses.dataclass
@@ -715,24 +768,59 @@ def step_summary(steps: list, sample: float) -> dict:
 
 def run_mpc(problem: Problem, model: Model, nominal: OcpResult,
             options: MpcOptions = MpcOptions(), truth: Problem | None = None,
-            disturbance: Disturbance | None = None, compile: bool = True) -> MpcRun:
+            disturbance: Disturbance | None = None, compile: bool = True,
+            estimator: EstimatorOptions | None = None) -> MpcRun:
     """Drive ``truth`` (default: ``problem``) under MPC planned on ``problem``.
 
     ``disturbance`` acts on the plant (:mod:`ocp.disturbance`): patches, speed factor,
-    measurement noise. The first sample of a step in time is t = 0 at the path's start.
+    measurement noise. ``estimator``: the online estimator of :class:`Mpc` (the plant
+    then measures the sprockets' speeds and forces for it). The first sample of a step
+    in time is t = 0 at the path's start.
     """
     truth = truth or problem
-    mpc = Mpc(problem, model, nominal, options, compile)
+    mpc = Mpc(problem, model, nominal, options, compile, estimator)
     policy, columns = mpc.policy()
     plant = (disturbance or Disturbance()).plant(truth.vehicle, model)
     run = drive(truth, model, policy, options.sample, substeps=1, columns=columns,
-                plant=plant, stats={"controller": "mpc", "mode": options.mode})
+                plant=plant, stats={"controller": "mpc", "mode": options.mode},
+                outputs=mpc.measured_outputs)
+    if mpc.estimator is not None:  # the plant's values beside the estimates (simulation)
+        for rec in mpc.steps:
+            p_true = plant.p_at(rec["s"])
+            for n, i in zip(mpc.estimator.parameters, mpc.estimator.dm.idx, strict=True):
+                rec[f"true_{n}"] = float(p_true[i])
     summary = {"mode": options.mode, "options": dataclasses.asdict(options),
                "horizon_m": mpc.horizon, "build_s": mpc.build_s,
                "stage_code": mpc.stage_code.get("status"),
                "reached_end": bool(run.success), "message": run.stats.get("message"),
-               **step_summary(mpc.steps, options.sample)}
+               **step_summary(mpc.steps, options.sample),
+               **estimator_summary(mpc.steps, estimator)}
     return MpcRun(run, mpc.steps, summary)
+
+
+def estimator_summary(steps: list, estimator: EstimatorOptions | None) -> dict:
+    """The estimator's settings, its step-time percentiles and its fallbacks (none: {}).
+
+    Parameters
+    ----------
+    steps : list of dict
+        The MPC's step records (:meth:`Mpc.plan`, with the estimator's).
+    estimator : EstimatorOptions or None
+        The estimator's settings.
+    """
+    if estimator is None or not steps:
+        return {}
+    from .estimation import settling
+
+    ts = np.array([r["estimator_s"] for r in steps])
+    return {"estimator": {**dataclasses.asdict(estimator),
+                          "parameters": list(estimator.parameters)},
+            "estimator_p50_s": float(np.percentile(ts, 50)),
+            "estimator_p99_s": float(np.percentile(ts, 99)),
+            "estimator_fallbacks": int(sum(r["estimator_fallback"] for r in steps)),
+            **({"settling_m": {n: settling(steps, n) for n in estimator.parameters}}
+               if steps and all(f"true_{n}" in steps[0] for n in estimator.parameters)
+               else {})}
 
 
 @dataclasses.dataclass
@@ -767,11 +855,13 @@ def plan_and_mpc(plan: Problem, truth: Problem | None = None,
                  transcription: MultipleShooting | None = None,
                  options: SolveOptions | None = None, mpc: MpcOptions = MpcOptions(), *,
                  disturbance: Disturbance | None = None, model: Model | None = None,
-                 progress: Callable[[str], object] | None = None) -> MpcResult:
+                 progress: Callable[[str], object] | None = None,
+                 estimator: EstimatorOptions | None = None) -> MpcResult:
     """Solve ``plan`` over the whole path, then drive ``truth`` under MPC from that optimum.
 
-    ``options``: the :class:`~ocp.options.SolveOptions` of the nominal solve. A failed
-    nominal solve is returned as it is, with no run.
+    ``options``: the :class:`~ocp.options.SolveOptions` of the nominal solve;
+    ``estimator``: :func:`run_mpc`'s. A failed nominal solve is returned as it is, with
+    no run.
     """
     from atvsteer.dynamics.model import build_model
     from atvsteer.ocp.solver import solve
@@ -785,7 +875,8 @@ def plan_and_mpc(plan: Problem, truth: Problem | None = None,
     if not res.success:
         return MpcResult(res, None, {})
     say(f"MPC ({mpc.mode}) driving the path, a solve every {mpc.sample:g} s")
-    run = run_mpc(plan, model, res, mpc, truth=truth, disturbance=disturbance)
+    run = run_mpc(plan, model, res, mpc, truth=truth, disturbance=disturbance,
+                  estimator=estimator)
     met = tracking_metrics(run.run, truth)
     assert res.resim is not None, "a successful solve has its re-simulation"
     nom = run_metrics(res.resim, plan, plan.vehicle.total_weight)

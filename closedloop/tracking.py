@@ -54,6 +54,7 @@ if TYPE_CHECKING:
     from atvsteer.ocp.options import SolveOptions
     from atvsteer.ocp.transcription import MultipleShooting
 
+    from .estimation import EstimatorOptions
     from .mpc import MpcOptions, MpcSetup
 
 __all__ = ["LqrWeights", "Reference", "reference_from", "track", "run_lqr", "run_open_loop",
@@ -358,7 +359,7 @@ def track(problem: Problem, model: Model, ref: Reference,
             from .mpc import run_mpc
 
             r = run_mpc(mpc.plan, model, mpc.nominal, mpc.options, truth=problem,
-                        disturbance=disturbance)
+                        disturbance=disturbance, estimator=mpc.estimator)
             run = r.run
             extra = {k: r.summary[k] for k in MPC_METRICS if k in r.summary}
         else:
@@ -395,7 +396,8 @@ def plan_and_track(plan: Problem, truth: Problem,
                    weights: LqrWeights = LqrWeights(), model: Model | None = None,
                    progress: Callable[[str], object] | None = None,
                    disturbance: Disturbance | None = None,
-                   mpc: MpcOptions | None = None) -> TrackResult:
+                   mpc: MpcOptions | None = None,
+                   estimator: EstimatorOptions | None = None) -> TrackResult:
     """Solve ``plan`` (the optimiser's assumptions), then track the profile on ``truth``.
 
     ``options``: the :class:`~ocp.options.SolveOptions` of the solve (its controller is
@@ -403,7 +405,8 @@ def plan_and_track(plan: Problem, truth: Problem,
     is, with no reference and no runs: a profile that is no solution is not tracked.
     ``disturbance`` acts on every strategy's plant; ``mpc`` (:class:`~closedloop.mpc.MpcOptions`)
     adds the model-predictive strategy, planned on ``plan``'s vehicle in ``truth``'s
-    corridor and started from the profile.
+    corridor and started from the profile, with ``estimator``'s online estimate
+    (:class:`~closedloop.mpc.Mpc`) if given.
     """
     from atvsteer.dynamics.model import build_model
     from atvsteer.ocp.options import SolveOptions
@@ -422,7 +425,8 @@ def plan_and_track(plan: Problem, truth: Problem,
     if mpc is not None:
         from .mpc import MpcSetup
 
-        setup = MpcSetup(dataclasses.replace(plan, tolerance=truth.tolerance), res, mpc)
+        setup = MpcSetup(dataclasses.replace(plan, tolerance=truth.tolerance), res, mpc,
+                         estimator)
     say("tracking on the truth: open loop, LQR, pure pursuit" + (", MPC" if mpc else ""))
     return TrackResult(res, ref, track(truth, model, ref, controller, disturbance=disturbance,
                                        mpc=setup))

@@ -15,7 +15,7 @@ from atvsteer.dynamics.plots import subplots
 from atvsteer.ocp.plots import shade_patches
 
 __all__ = ["plot_track_offsets", "plot_track_controls", "plot_track_forces",
-           "plot_robustness", "plot_mpc", "plot_robust_trade", "LABELS"]
+           "plot_robustness", "plot_mpc", "plot_robust_trade", "LABELS", "plot_estimate"]
 
 #: How each strategy is named in figures and tables.
 LABELS = {"open_loop": "optimal, open loop", "lqr": "optimal + LQR",
@@ -231,4 +231,47 @@ def plot_robust_trade(rows, probability: float, title: str = "", ax=None):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(title or "The price of robustness")
+    return fig
+
+
+def plot_estimate(steps, parameters, patches=(), title: str = "", ax=None):
+    """The estimator's parameters along the path: estimate, two standard deviations, truth.
+
+    Parameters
+    ----------
+    steps : list of dict
+        MPC step records with the estimator's (``s``, ``est_<name>``, ``est_<name>_sd``
+        and, from a simulation, ``true_<name>``).
+    parameters : sequence of str
+        The estimated parameters (one panel each).
+    patches : sequence of Patch
+        Terrain patches to shade.
+    title : str
+        The figure's title.
+    ax : Axes, optional
+        Draw into this axis (one parameter) instead of a new figure.
+    """
+    fig, axes = subplots(len(parameters), 1, figsize=(8, 2.6 * len(parameters) + 0.6),
+                         sharex=True, ax=ax, squeeze=False)
+    s = np.array([r["s"] for r in steps])
+    for a, n in zip(np.ravel(axes), parameters, strict=True):
+        est = np.array([r[f"est_{n}"] for r in steps])
+        sd = np.array([r[f"est_{n}_sd"] for r in steps])
+        shade_patches(a, patches)
+        a.fill_between(s, est - 2 * sd, est + 2 * sd, color="tab:blue", alpha=0.2, lw=0,
+                       label="estimate +/- 2 sd")
+        a.plot(s, est, color="tab:blue", lw=1.3, label="estimate")
+        if f"true_{n}" in steps[0]:
+            a.step(s, [r[f"true_{n}"] for r in steps], where="post", color="k", lw=1.0,
+                   ls="--", label="the plant's value")
+        fb = np.array([r["estimator_fallback"] for r in steps], bool)
+        if fb.any():
+            a.plot(s[fb], est[fb], "x", color="tab:red", ms=5, label="fallback")
+        a.set_ylabel(n)
+        a.grid(True, alpha=0.3)
+    first = np.ravel(axes)[0]
+    first.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=5,
+                 frameon=False)
+    np.ravel(axes)[-1].set_xlabel("arc length s (m)")
+    fig.suptitle(title or "Online estimate of the parameters", fontsize=11)
     return fig

@@ -28,7 +28,8 @@ from .params import Vehicle
 from .structure import structure_of
 
 __all__ = ["Model", "build_model", "param_value", "structure", "STATE_NAMES", "state_names_of",
-           "bias_input", "bias_unit", "TRACK_SPEED_INPUTS", "DRIVETRAIN_TOLERANCE"]
+           "bias_input", "bias_unit", "TRACK_SPEED_INPUTS", "DRIVETRAIN_TOLERANCE",
+           "parameter_names"]
 
 #: The drivetrain's residual bound, a share of the unit's weight m g: its algebraic
 #: equations (a differential's F2 - F1 = b m g, docs/model.md section 6) hold to this at
@@ -305,6 +306,17 @@ def _alg_names(v: Vehicle) -> tuple[str, ...]:
         # depends on it nonlinearly (docs/model.md section 3a)
         names += [f"load_{u}_{side}" for u in v.units for side in ("left", "right")]
     return tuple(names)
+
+
+def parameter_names(vehicle: Vehicle) -> tuple[str, ...]:
+    """The names of the model's parameter vector for ``vehicle``, without building it.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Any layout; its terrain (friction or soil) and ground decide which are there.
+    """
+    return _param_names(vehicle)
 
 
 def _param_names(v: Vehicle) -> tuple[str, ...]:

@@ -21,6 +21,11 @@ never on the controller's model:
   are the errors of every joint's angle and rate sensor (a train's ``zeta2``, ...:
   one independent draw per joint, front to rear, angle before rate); a vehicle without
   a joint refuses them (they would act on nothing).
+  ``track_speed`` (m/s) and ``track_force`` (N) are the errors of each sprocket's
+  speed and force sensor (:data:`OUTPUT_NOISE`), which only an estimator reads
+  (:mod:`closedloop.estimation`); they are drawn from a stream of their own
+  (``default_rng((seed, 1))``), one per sprocket and quantity in the order the estimator
+  lists them, so that they leave the state's errors as they are.
 
 Parameter mismatch between the plan model and the plant (mass, CG height, yaw inertia)
 is the *truth* vehicle of :func:`closedloop.tracking.track`, not a disturbance.
@@ -41,11 +46,17 @@ if TYPE_CHECKING:
     from atvsteer.dynamics.model import Model
     from atvsteer.dynamics.params import Vehicle
 
-__all__ = ["Patch", "Disturbance", "NOISE_KEYS", "noise_of"]
+__all__ = ["Patch", "Disturbance", "NOISE_KEYS", "OUTPUT_NOISE", "noise_of"]
 
 #: The measured quantities that can carry noise, in the order their errors are drawn
-#: (``zeta``, ``zeta_rate``: each joint's angle and rate, :func:`noise_of`).
-NOISE_KEYS = ("e_y", "e_psi", "vx", "vy", "r", "zeta", "zeta_rate")
+#: (``zeta``, ``zeta_rate``: each joint's angle and rate, :func:`noise_of`), then the
+#: drivetrain's sensors an estimator reads (:data:`OUTPUT_NOISE`).
+NOISE_KEYS = ("e_y", "e_psi", "vx", "vy", "r", "zeta", "zeta_rate", "track_speed",
+              "track_force")
+
+#: The noise key of each measured model output, by the output's name's start: a
+#: sprocket's speed ``vt_<unit>_<side>`` (m/s) and force ``F_<unit>_<side>`` (N).
+OUTPUT_NOISE = {"vt_": "track_speed", "F_": "track_force"}
 
 #: The noise keys of the front unit's states: the state they act on is named alike.
 _BODY_NOISE = ("vx", "vy", "r")
@@ -153,6 +164,8 @@ class Plant:
                         for q in dist.patches]
         self.i_speed = [k for k, n in enumerate(model.input_names) if n in TRACK_SPEED_INPUTS]
         self.rng = np.random.default_rng(dist.seed)
+        #: the sprocket sensors' own stream, so that their noise leaves the state's as it is
+        self.rng_outputs = np.random.default_rng((dist.seed, 1))
         self.names = model.state_names
         #: state -> its noise key, in the order the errors are drawn
         self.noisy = noise_of(vehicle.structure)
@@ -177,6 +190,22 @@ class Plant:
         u = np.array(u, float)
         u[self.i_speed] *= f
         return u
+
+    def measure_outputs(self, names, y: np.ndarray) -> np.ndarray:
+        """The model outputs ``y`` (named ``names``) as measured: each with its noise.
+
+        Drawn from a stream of their own (seeded by the seed and 1), one draw per output
+        in ``names``' order where its key (:data:`OUTPUT_NOISE`) has noise, so that the
+        state's errors (:meth:`measure`) are the same with and without them; an output
+        without a key is measured as it is.
+        """
+        noise = self.dist.noise
+        y = np.array(y, float)
+        for k, n in enumerate(names):
+            key = next((v for a, v in OUTPUT_NOISE.items() if n.startswith(a)), None)
+            if key is not None and noise.get(key):
+                y[k] += float(self.rng_outputs.normal(0.0, noise[key]))
+        return y
 
     def measure(self, x: np.ndarray, e_y: float, e_psi: float, heading: float):
         """(x, e_y, e_psi) as measured: each with its noise (module docstring)."""

@@ -47,21 +47,26 @@ class Observation:
         heading error (rad).
     state : dict
         The model state by name.
+    outputs : ndarray
+        The model outputs :func:`drive` was asked to measure (its ``outputs``, in that
+        order, through the plant's noise), at the inputs the vehicle has now; empty if
+        none were asked for.
     """
 
-    __slots__ = ("t", "x", "s", "e_y", "e_psi", "state")
+    __slots__ = ("t", "x", "s", "e_y", "e_psi", "state", "outputs")
 
     def __init__(self, t: float, x: np.ndarray, s: float, e_y: float, e_psi: float,
-                 names: Sequence[str]):
+                 names: Sequence[str], outputs: np.ndarray | None = None):
         self.t, self.x, self.s, self.e_y, self.e_psi = t, x, s, e_y, e_psi
         self.state = dict(zip(names, x, strict=True))
+        self.outputs = np.zeros(0) if outputs is None else outputs
 
 
 def drive(problem: Problem, model: Model,
           policy: Callable[[Observation], tuple[np.ndarray, np.ndarray]], dt: float,
           p: np.ndarray | None = None, substeps: int = 1, x0: np.ndarray | None = None,
           stats: dict | None = None, columns: Callable[[SimResult], object] | None = None,
-          plant: Plant | None = None) -> SimResult:
+          plant: Plant | None = None, outputs: Sequence[str] = ()) -> SimResult:
     """Drive ``problem.path`` with ``policy``; return the run with path columns.
 
     Parameters
@@ -91,6 +96,11 @@ def drive(problem: Problem, model: Model,
         its speed factor scales the track speeds the vehicle receives, and the policy
         sees the state through its measurement noise. The run's input columns are the
         inputs the vehicle received.
+    outputs : sequence of str
+        Model outputs the policy measures (:attr:`Observation.outputs`): e.g. each
+        sprocket's speed and force for an estimator (:mod:`closedloop.estimation`),
+        evaluated at the state and the inputs the vehicle has at the sample, through the
+        plant's noise on them (:meth:`ocp.disturbance.Plant.measure_outputs`).
 
     Returns
     -------
@@ -120,6 +130,7 @@ def drive(problem: Problem, model: Model,
     u0 = model.default_inputs(pr.speed, pr.vehicle)
     z = np.array(model.solve_z(model.z_guess(x, u0, p), x, u0, p)).ravel()
     ts, xs, zs, us, ps = [0.0], [x], [z], [u0], [p]
+    i_out = [model.index(n) for n in outputs]
     while True:
         s_arr, e_arr = path.to_frenet(x[ix["X"]], x[ix["Y"]], s_hint=s_now)
         s_now = float(s_arr[0])
@@ -132,7 +143,12 @@ def drive(problem: Problem, model: Model,
         if plant is not None:
             p = plant.p_at(s_now)
             xm, e_y, e_psi = plant.measure(x, e_y, e_psi, heading)
-        u, u_end = policy(Observation(t, xm, s_now, e_y, e_psi, model.state_names))
+        ym = None
+        if i_out:
+            ym = np.array(model.dae(x, z, us[-1], p)[2]).ravel()[i_out]
+            if plant is not None:
+                ym = plant.measure_outputs(outputs, ym)
+        u, u_end = policy(Observation(t, xm, s_now, e_y, e_psi, model.state_names, ym))
         u, u_end = np.asarray(u, float), np.asarray(u_end, float)
         if plant is not None:
             u, u_end = plant.inputs(s_now, u), plant.inputs(s_now, u_end)

@@ -36,6 +36,14 @@ def cmd_mpc(args) -> int:
           f"p99 {sm['step_p99_s'] * 1e3:.1f} ms ({sm['step_p99_over_sample']:.2f} x the "
           f"sample time; feedback p99 {sm['feedback_p99_s'] * 1e3:.1f} ms), "
           f"{sm['fallbacks']} fallbacks")
+    if "estimator" in sm:
+        est = sm["estimator"]
+        last = res.mpc.steps[-1]
+        said = ", ".join(f"{n} = {last[f'est_{n}']:.4g} +- {last[f'est_{n}_sd']:.2g}"
+                         for n in est["parameters"])
+        print(f"{s.name}: the {est['kind'].upper()} estimated {said or 'the state'} at the "
+              f"end; p99 {sm['estimator_p99_s'] * 1e3:.1f} ms a step, "
+              f"{sm['estimator_fallbacks']} fallbacks")
     if not res.mpc.success:
         print(f"error: {s.name}: the vehicle did not reach the end of the path "
               f"({res.mpc.run.stats.get('message')}); written to {args.out}", file=sys.stderr)

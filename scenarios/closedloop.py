@@ -58,7 +58,7 @@ def sample_problems(job, samples: int, seed: int) -> list:
     out = []
     for pt in mc.points(_nominal(job.scenario), job.scenario.vehicle.units):
         scen = apply_point(job.data, pt)
-        for k in ("track", "robustness", "mpc", "disturbance"):
+        for k in ("track", "robustness", "mpc", "disturbance", "estimator"):
             scen.pop(k, None)
         out.append(problem_from_scenario(parse_scenario(scen, str(job.scenario.source)),
                                          check=False)[0])

@@ -151,6 +151,7 @@ class Document(BaseModel):
     robustness: dict[str, Any] | None = None
     mpc: dict[str, Any] | None = None
     disturbance: dict[str, Any] | None = None
+    estimator: dict[str, Any] | None = None
 
     @pydantic.field_validator("layout")
     @classmethod
@@ -613,8 +614,8 @@ COMMAND_KEYS: dict[str, tuple[str, ...]] = {
     "optimize": ("path", "ocp", "design"),
     "compare": ("path", "ocp"),
     "linearize": ("linearize",),
-    "track": ("path", "ocp", "track", "robustness", "mpc", "disturbance"),
-    "mpc": ("path", "ocp", "mpc", "track", "disturbance"),
+    "track": ("path", "ocp", "track", "robustness", "mpc", "disturbance", "estimator"),
+    "mpc": ("path", "ocp", "mpc", "track", "disturbance", "estimator"),
 }
 
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from atvsteer.closedloop.estimation import EstimatorOptions
 from atvsteer.closedloop.mpc import MpcOptions, MpcResult, plan_and_mpc
 from atvsteer.ocp.disturbance import Disturbance
 from atvsteer.ocp.options import SolveOptions
@@ -42,10 +43,11 @@ from atvsteer.ocp.transcription import MultipleShooting
 
 from .errors import ScenarioError
 from .loader import Scenario, parse_scenario, read_toml, refuse_unread
-from .mpc_spec import load_disturbance, mpc_options
+from .mpc_spec import estimator_options, load_disturbance, mpc_options
 from .ocp_run import problem_from_scenario, refuse_ground
 
-__all__ = ["MpcJob", "load_mpc", "run_mpc_job", "write_mpc", "mpc_rows", "STEP_COLUMNS"]
+__all__ = ["MpcJob", "load_mpc", "run_mpc_job", "write_mpc", "mpc_rows", "STEP_COLUMNS",
+           "estimator_columns"]
 
 @dataclasses.dataclass
 class MpcJob:
@@ -58,6 +60,7 @@ class MpcJob:
     options: SolveOptions
     mpc: MpcOptions
     disturbance: Disturbance | None
+    estimator: EstimatorOptions | None = None
 
 
 def load_mpc(path) -> MpcJob:
@@ -85,13 +88,14 @@ def load_mpc(path) -> MpcJob:
     mpc = mpc_options(s, plan.path.length)
     assert mpc is not None  # the [mpc] table was checked above
     return MpcJob(s, plan, truth, tr, options, mpc,
-                  load_disturbance(s, data, nominal, plan.path.length))
+                  load_disturbance(s, data, nominal, plan.path.length), estimator_options(s))
 
 
 def run_mpc_job(job: MpcJob, progress=None) -> MpcResult:
     """``atvsteer mpc``'s run (:func:`closedloop.mpc.plan_and_mpc` with the scenario's settings)."""
     return plan_and_mpc(job.plan, job.truth, job.transcription, job.options, job.mpc,
-                        disturbance=job.disturbance, progress=progress)
+                        disturbance=job.disturbance, progress=progress,
+                        estimator=job.estimator)
 
 
 #: The deterministic columns of ``steps.csv`` (the times are in ``timing.csv``).
@@ -99,16 +103,26 @@ STEP_COLUMNS = ("t", "s", "e_y_measured", "status", "iterations", "violation", "
                 "fallback", "startup")
 
 
+def estimator_columns(parameters) -> tuple[str, ...]:
+    """The deterministic columns an estimator adds to ``steps.csv`` (its time: timing.csv)."""
+    return ("estimator_status", "estimator_fallback",
+            *(f"{c}_{n}{t}" for n in parameters for c, t in (("est", ""), ("est", "_sd"),
+                                                             ("true", ""))))
+
+
 def mpc_rows(result: MpcResult) -> list[dict]:
-    """One row per MPC step of :data:`STEP_COLUMNS`."""
-    return [{k: r[k] for k in STEP_COLUMNS} for r in result.driven.steps]
+    """One row per MPC step of :data:`STEP_COLUMNS` (and the estimator's columns)."""
+    est = result.driven.summary.get("estimator")
+    cols = STEP_COLUMNS + (estimator_columns(est["parameters"]) if est else ())
+    return [{k: r[k] for k in cols} for r in result.driven.steps]
 
 
 def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) -> None:
     """The files of an mpc run into ``out`` (the command and ``reproduce`` call this).
 
     ``optimal/`` (the nominal solve), ``mpc.csv`` (the plant's run), ``steps.csv``
-    (per step, deterministic), ``summary.json`` (no times), ``mpc.png``; with ``timing``
+    (per step, deterministic), ``summary.json`` (no times), ``mpc.png``; with an
+    estimator also ``estimate.png`` (its parameters along the path); with ``timing``
     also ``timing.csv`` (per step: the solve's, the feedback's and the whole step's wall
     times) and ``timing.json`` (their
     percentiles): the only files that differ between two runs of the same seed.
@@ -129,7 +143,8 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
     write_csv(out / "steps.csv", mpc_rows(result))
     sm = result.driven.summary
     times = ("build_s", "startup_s", "step_p50_s", "step_p99_s", "step_max_s",
-             "step_p99_over_sample", "feedback_p50_s", "feedback_p99_s")
+             "step_p99_over_sample", "feedback_p50_s", "feedback_p99_s", "estimator_p50_s",
+             "estimator_p99_s")
     d = job.disturbance
     write_json(out / "summary.json", {
         "scenario": job.scenario.name, "mode": job.mpc.mode,
@@ -142,12 +157,23 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
                                                            "slip_energy_J")},
         "disturbance": None if d is None else {
             "seed": d.seed, "noise": d.noise,
-            "patches": [dataclasses.asdict(q) for q in d.patches]}})
+            "patches": [dataclasses.asdict(q) for q in d.patches]},
+        **({"estimator": sm["estimator"], "estimator_fallbacks": sm["estimator_fallbacks"],
+            "settling_m": sm.get("settling_m")} if "estimator" in sm else {})})
+    if "estimator" in sm:
+        from atvsteer.closedloop.tracking_plots import plot_estimate
+
+        save_figure(plot_estimate(result.driven.steps, sm["estimator"]["parameters"],
+                                  d.patches if d else (), f"{job.scenario.name}: the "
+                                  f"{sm['estimator']['kind'].upper()}'s estimate"),
+                    out / "estimate.png")
     save_figure(plot_mpc(result, job.truth.tolerance, job.mpc.margin,
                          d.patches if d else (), f"{job.scenario.name}: MPC "
                          f"({job.mpc.mode}) on the truth"), out / "mpc.png")
     if timing:
         write_csv(out / "timing.csv", [{"t": r["t"], "solve_s": r["solve_s"],
-                                        "feedback_s": r["feedback_s"], "step_s": r["step_s"]}
+                                        "feedback_s": r["feedback_s"], "step_s": r["step_s"],
+                                        **({"estimator_s": r["estimator_s"]}
+                                           if "estimator_s" in r else {})}
                                        for r in result.driven.steps])
         write_json(out / "timing.json", {k: sm[k] for k in times if k in sm})

@@ -1,7 +1,7 @@
-"""The ``[mpc]`` and ``[disturbance]`` tables of a scenario, validated (see :mod:`.mpc_run`).
+"""The ``[mpc]``, ``[estimator]`` and ``[disturbance]`` tables of a scenario, validated.
 
 Read by ``atvsteer mpc`` (:mod:`.mpc_run`) and by ``atvsteer track`` (:mod:`.track_run`),
-whose strategies gain the MPC and whose plants the disturbance.
+whose strategies gain the MPC (and its estimator) and whose plants the disturbance.
 """
 
 from __future__ import annotations
@@ -11,14 +11,16 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
+from atvsteer.closedloop.estimation import KINDS, EstimatorOptions
 from atvsteer.closedloop.mpc import MpcOptions
-from atvsteer.ocp.disturbance import NOISE_KEYS, Disturbance
+from atvsteer.ocp.disturbance import NOISE_KEYS, OUTPUT_NOISE, Disturbance
 
 from .errors import ScenarioError, validate_table
 from .loader import Scenario, parse_scenario
 from .ocp_run import patch_from_table
 
-__all__ = ["MpcSpec", "DisturbanceSpec", "mpc_options", "load_disturbance"]
+__all__ = ["MpcSpec", "DisturbanceSpec", "EstimatorSpec", "mpc_options", "estimator_options",
+           "load_disturbance", "MHE_KEYS"]
 
 _O: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(MpcOptions)}
 _F = ConfigDict(extra="forbid")
@@ -42,12 +44,77 @@ class MpcSpec(BaseModel):
         _O["measurement_gain"]
 
 
+#: The largest standard deviation of each noise key (SI units; 1 where not listed).
+NOISE_MAX = {"track_force": 1e4}
+
+_E: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(EstimatorOptions)
+                      if f.default is not dataclasses.MISSING}
+#: The keys only the MHE reads.
+MHE_KEYS = ("horizon", "iterations", "qp")
+
+
+class EstimatorSpec(BaseModel):
+    """``[estimator]`` (:class:`~closedloop.estimation.EstimatorOptions` checks the values)."""
+
+    model_config = _F
+    kind: Literal[KINDS] = _E["kind"]  # type: ignore[valid-type]
+    parameters: list[Annotated[str, Strict()]] = list(_E["parameters"])
+    noise: dict[str, Annotated[float, Strict(), Field(allow_inf_nan=False)]] = {}
+    process: dict[str, Annotated[float, Strict(), Field(allow_inf_nan=False)]] = {}
+    prior_share: Annotated[float, Field(allow_inf_nan=False)] = _E["prior_share"]
+    walk_share: Annotated[float, Field(allow_inf_nan=False)] = _E["walk_share"]
+    horizon: Annotated[int, Strict()] = _E["horizon"]
+    iterations: Annotated[int, Strict()] = _E["iterations"]
+    elements: Annotated[int, Strict()] = _E["elements"]
+    qp: str = _E["qp"]
+
+
+def estimator_options(s: Scenario) -> EstimatorOptions | None:
+    """The scenario's ``[estimator]`` (None without the table), every value checked.
+
+    Refused in one line: a key of the MHE's with ``kind = "ekf"``, an estimated
+    parameter that is not in this vehicle's model (its terrain model's keys only), a
+    standard deviation of zero or below, an MHE window of zero, an ``[estimator]``
+    beside ``mpc.measurement_gain`` (the fixed-gain observer it replaces) or without an
+    ``[mpc]`` to serve.
+    """
+    from atvsteer.dynamics.model import parameter_names
+
+    if s.doc.estimator is None:
+        return None
+    src = s.source
+    if s.doc.mpc is None:
+        raise ScenarioError(f"{src}: estimator: the MPC's estimator, and there is no [mpc]; "
+                            "add one or remove it")
+    if "measurement_gain" in s.doc.mpc:
+        raise ScenarioError(f"{src}: mpc.measurement_gain: the fixed-gain observer, which "
+                            "[estimator] replaces; remove one of them")
+    spec = validate_table(EstimatorSpec, s.doc.estimator, src, "estimator")
+    if spec.kind == "ekf":
+        for k in MHE_KEYS:
+            if k in spec.model_fields_set:
+                raise ScenarioError(f"{src}: estimator.{k}: the MHE's; kind = 'ekf' does not "
+                                    "use it")
+    names = parameter_names(s.vehicle)
+    for k, n in enumerate(spec.parameters):
+        if n not in names:
+            terrain = "soil" if s.vehicle.terrain.is_soil else "friction"
+            own = [m for m in names if m.startswith("terrain.")]
+            raise ScenarioError(f"{src}: estimator.parameters[{k}]: {n!r} is not a parameter "
+                                f"of this vehicle's model (its {terrain} terrain has "
+                                f"{', '.join(own)}; or front.mass, front.cg_height, ...)")
+    try:
+        return EstimatorOptions(**{**spec.model_dump(), "parameters": tuple(spec.parameters)})
+    except ValueError as err:
+        raise ScenarioError(f"{src}: estimator.{err}") from None
+
+
 class DisturbanceSpec(BaseModel):
     """``[disturbance]`` (see the module docstring)."""
 
     model_config = _F
     seed: Annotated[int, Strict(), Field(ge=0)] = 0
-    noise: dict[str, Annotated[float, Field(ge=0, le=1.0, allow_inf_nan=False)]] = {}
+    noise: dict[str, Annotated[float, Field(ge=0, allow_inf_nan=False)]] = {}
     patches: list[dict] = []
 
 
@@ -67,7 +134,9 @@ def mpc_options(s: Scenario, path_length: float) -> MpcOptions | None:
         raise ScenarioError(f"{src}: mpc.qp: the rti mode's QP solver; mode = 'converged' "
                             "solves each window with IPOPT and does not use it")
     try:
-        options = MpcOptions(**spec.model_dump())
+        # with an estimator the window starts from its estimate: no fixed-gain observer
+        gain = {"measurement_gain": 1.0} if s.doc.estimator is not None else {}
+        options = MpcOptions(**{**spec.model_dump(), **gain})
         check_horizon(options, path_length)
     except ValueError as err:
         raise ScenarioError(f"{src}: mpc.{err}") from None
@@ -95,6 +164,14 @@ def load_disturbance(s: Scenario, data: dict, nominal, path_length: float
         if k not in NOISE_KEYS:
             raise ScenarioError(f"{src}: disturbance.noise.{k}: allowed are "
                                 f"{', '.join(NOISE_KEYS)}")
+        cap = NOISE_MAX.get(k, 1.0)
+        if spec.noise[k] > cap:
+            raise ScenarioError(f"{src}: disturbance.noise.{k}: Input should be less than or "
+                                f"equal to {cap:g}, got {spec.noise[k]!r}")
+        if k in OUTPUT_NOISE.values() and s.doc.estimator is None:
+            raise ScenarioError(f"{src}: disturbance.noise.{k}: the noise of a sensor only "
+                                "an estimator reads, and there is no [estimator]; remove it "
+                                "or add one")
         if k in ("zeta", "zeta_rate") and not s.vehicle.joint_names:
             raise ScenarioError(f"{src}: disturbance.noise.{k}: the {s.vehicle.layout} "
                                 "vehicle has no joint to measure")

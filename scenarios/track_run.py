@@ -35,6 +35,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
+from atvsteer.closedloop.estimation import EstimatorOptions
 from atvsteer.closedloop.mpc import MpcOptions
 from atvsteer.closedloop.tracking import STRATEGIES, LqrWeights, TrackResult, plan_and_track
 from atvsteer.dynamics.io import write_rows
@@ -105,13 +106,14 @@ class TrackJob:
     data: dict  # the scenario file's dict
     mpc: MpcOptions | None = None  # of [mpc]: the mpc strategy is added
     disturbance: Disturbance | None = None  # of [disturbance]: on every strategy's plant
+    estimator: EstimatorOptions | None = None  # of [estimator]: the MPC's
 
 
 def _apply(data: dict, values: dict) -> dict:
     from atvsteer.studies.design import apply_point
 
     out = apply_point(data, values)
-    for k in ("track", "robustness", "mpc", "disturbance"):
+    for k in ("track", "robustness", "mpc", "disturbance", "estimator"):
         out.pop(k, None)
     return out
 
@@ -158,9 +160,10 @@ def load_track(path) -> TrackJob:
     plan = dataclasses.replace(base_pr, tolerance=base_pr.tolerance * (1 - spec.margin))
     weights = LqrWeights(**spec.weights.model_dump(), dt=spec.dt)
     truth, nominal = load_truth(s, data, src)
-    from .mpc_spec import load_disturbance, mpc_options
+    from .mpc_spec import estimator_options, load_disturbance, mpc_options
 
     mpc = mpc_options(s, base_pr.path.length)
+    estimator = estimator_options(s)
     disturbance = load_disturbance(s, data, nominal, base_pr.path.length)
     rob, samples, points = None, [], []
     if s.doc.robustness is not None:
@@ -184,7 +187,7 @@ def load_track(path) -> TrackJob:
             samples.append(scen)
             points.append(pt)
     return TrackJob(s, plan, truth, tr, options, spec, weights, rob, samples, points, data,
-                    mpc, disturbance)
+                    mpc, disturbance, estimator)
 
 
 def load_truth(s: Scenario, data: dict, src: str):
@@ -214,7 +217,8 @@ def plan_job(job: TrackJob, progress=None):
     """
     return plan_and_track(job.plan, job.truth, job.transcription, job.options,
                           weights=job.weights, progress=progress,
-                          disturbance=job.disturbance, mpc=job.mpc)
+                          disturbance=job.disturbance, mpc=job.mpc,
+                          estimator=job.estimator)
 
 
 @dataclasses.dataclass
@@ -371,9 +375,11 @@ def robustness_tasks(job: TrackJob, res) -> list[dict]:
     extra: dict[str, Any] = {"disturbance": job.disturbance}
     if job.mpc is not None:
         extra["mpc"] = MpcSetup(dataclasses.replace(job.plan, tolerance=job.truth.tolerance),
-                                res.optimal, job.mpc)
+                                res.optimal, job.mpc, job.estimator)
         h = hashlib.sha256(digest.encode())
-        h.update(repr((job.mpc, job.disturbance)).encode())
+        # the estimator enters the key only where there is one: the keys without it stay
+        h.update(repr((job.mpc, job.disturbance, *([job.estimator] if job.estimator else
+                                                    []))).encode())
         digest = h.hexdigest()[:12]
     elif job.disturbance is not None:
         digest = hashlib.sha256((digest + repr(job.disturbance)).encode()).hexdigest()[:12]

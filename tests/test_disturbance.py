@@ -118,3 +118,33 @@ def test_joint_noise_reaches_every_joint_of_a_train():
     assert abs(np.corrcoef(seen[:, ix["zeta"]], seen[:, ix["zeta2"]])[0, 1]) < 0.15
     assert noise_of(vehicle_from_preset("full_size", "single").structure).keys() == {
         "e_y", "e_psi", "vx", "vy", "r"}
+
+
+def test_measured_outputs_are_the_models_and_carry_their_own_noise(straight_case):
+    # the sprockets' speeds and forces the drive loop hands an estimator: the model's
+    # outputs at the sample, plus the track keys' noise; the state's draws come first,
+    # so adding sprocket noise leaves the state's errors as they were
+    pr, model = straight_case
+    names = ("vt_front_left", "F_front_left", "vt_rear_right")
+    seen = {}
+
+    def policy(key):
+        def pol(obs):
+            seen.setdefault(key, []).append((obs.e_y, obs.outputs.copy()))
+            return _hold(model, pr)(obs)
+        return pol
+
+    quiet = Disturbance()
+    run = drive(pr, model, policy("quiet"), 0.1, plant=quiet.plant(pr.vehicle, model),
+                outputs=names)
+    y0 = [o for _, o in seen["quiet"]]
+    for k, n in enumerate(names):  # at the samples, the run's own outputs
+        assert np.allclose([o[k] for o in y0], run[n][:len(y0)], rtol=1e-9, atol=1e-9)
+    a = Disturbance(noise={"e_y": 0.01}, seed=3)
+    b = Disturbance(noise={"e_y": 0.01, "track_force": 50.0}, seed=3)
+    drive(pr, model, policy("a"), 0.1, plant=a.plant(pr.vehicle, model), outputs=names)
+    drive(pr, model, policy("b"), 0.1, plant=b.plant(pr.vehicle, model), outputs=names)
+    assert [e for e, _ in seen["a"]] == [e for e, _ in seen["b"]]
+    ya, yb = (np.array([o for _, o in seen[k]]) for k in ("a", "b"))
+    assert np.array_equal(ya[:, [0, 2]], yb[:, [0, 2]])  # speeds: no noise asked for
+    assert 30.0 < np.std(yb[:, 1] - ya[:, 1]) < 70.0
