@@ -8,12 +8,16 @@ every sample (:func:`plan_and_mpc`) on a plant under a
 :class:`~atvsteer.ocp.Disturbance`, its real-time iteration in :mod:`closedloop.rti`;
 :mod:`closedloop.robust` backs an optimal profile off its corridor edge
 (:func:`robust_profile`); every strategy scores a run by :func:`tracking_metrics`
-(:mod:`closedloop.metrics`). Plots are in :mod:`closedloop.tracking_plots` (imported on
-demand).
+(:mod:`closedloop.metrics`). :mod:`closedloop.estimation` estimates the state and chosen
+parameters online for the MPC (an EKF, a moving-horizon estimator) and
+:mod:`closedloop.observability` says which parameters the sensors tell apart. Plots are
+in :mod:`closedloop.tracking_plots` (imported on demand).
 """
 
+from .estimation import Ekf, EstimatorOptions, Mhe, make_estimator
 from .metrics import tracking_metrics
 from .mpc import MpcOptions, MpcResult, MpcRun, MpcSetup, plan_and_mpc, run_mpc
+from .observability import Observability, observability
 from .robust import RobustOptions, RobustResult, robust_profile, trade_curve
 from .tracking import (
     STRATEGIES,
@@ -28,6 +32,12 @@ from .tracking import (
 )
 
 __all__ = [
+    "Ekf",
+    "EstimatorOptions",
+    "Mhe",
+    "make_estimator",
+    "Observability",
+    "observability",
     "MpcOptions",
     "MpcResult",
     "MpcRun",

@@ -29,8 +29,9 @@ entry of the model's parameter vector), modelled as random walks.
   by the QP solver CasADi ships (``qp``), warm-started from the last window shifted.
   Until the window is full it is the EKF.
 - **A failed step** (a QP that fails, an integration that fails, a non-finite
-  estimate) keeps the prediction (the last estimate carried one sample on) and says so
-  in its record (``fallback``); the loop goes on.
+  estimate) keeps the prediction (the last estimate carried one sample on; the last
+  estimate itself where the prediction is what failed) and says so in its record
+  (``estimator_fallback``, ``estimator_status``); the loop goes on.
 
 Noise settings (:class:`EstimatorOptions`): measurement standard deviations per
 measured quantity (:data:`MEASUREMENT_SD`), process noise per state kind
@@ -107,6 +108,9 @@ class EstimatorOptions:
     walk_share : float
         Their random walk: the standard deviation over one second, a share of their
         nominal values.
+    walk : dict
+        Parameter -> its own random walk (a share as ``walk_share``, >= 0; 0: constant
+        over the run, such as a payload's mass), replacing ``walk_share`` for it.
     horizon : int
         MHE: the window, samples (>= 1).
     iterations : int
@@ -123,6 +127,7 @@ class EstimatorOptions:
     process: Mapping[str, float] = dataclasses.field(default_factory=dict)
     prior_share: float = 0.3
     walk_share: float = 0.05
+    walk: Mapping[str, float] = dataclasses.field(default_factory=dict)
     horizon: int = 8
     iterations: int = 1
     elements: int = 1
@@ -141,6 +146,13 @@ class EstimatorOptions:
                 if not (isinstance(sd, (int, float)) and math.isfinite(sd) and sd > 0):
                     raise ValueError(f"{table}.{k} = {sd!r}: a standard deviation > 0 (a "
                                      "zero one makes the covariance singular)")
+        for k, share in dict(self.walk).items():
+            if k not in self.parameters:
+                raise ValueError(f"walk.{k}: not an estimated parameter (parameters: "
+                                 f"{', '.join(self.parameters) or 'none'})")
+            if not (isinstance(share, (int, float)) and math.isfinite(share)
+                    and 0 <= share <= 10):
+                raise ValueError(f"walk.{k} = {share!r}: a share in [0, 10]")
         for name in ("prior_share", "walk_share"):
             val = getattr(self, name)
             if not (isinstance(val, (int, float)) and math.isfinite(val) and 0 < val <= 10):
@@ -305,7 +317,9 @@ class _Base:
         psd = options.process_sd()
         th0 = self.dm.theta0
         q = [psd[kinds[n][1]] for n in model.state_names]
-        q += list(options.walk_share * th0)
+        walk = dict(options.walk)
+        q += [walk.get(n, options.walk_share) * t for n, t in zip(options.parameters, th0,
+                                                                    strict=True)]
         #: process-noise covariance over one sample
         self.Q = np.diag(np.square(q) * self.dt)
         self.R = np.diag(np.square(self.r_sd))
@@ -391,8 +405,8 @@ class Ekf(_Base):
         try:
             x, z, P = self._predict(u0, u1)
         except RuntimeError as err:
-            return self.x, self.theta, self._record(t0, f"prediction failed: {err!s:.60}",
-                                                    True)
+            return self.x, self.theta, self._record(
+                t0, f"prediction failed ({err!s:.60}): kept the last estimate", True)
         try:
             xn, th, zn, Pn = self._correct(x, self.theta, z, P, y, u_now)
             ok = bool(np.all(np.isfinite(xn)) and np.all(np.isfinite(Pn)))

@@ -132,6 +132,11 @@ def observability(model: Model, op: OperatingPoint, options: EstimatorOptions,
     th0 = p0[idx]
     A, C = (np.array(a, float) for a in fn(op.x[ib], th0, p0))
     nb, nth = len(body), len(idx)
+    bad = ~(np.isfinite(A).all(axis=0) & np.isfinite(C).all(axis=0))
+    if bad.any():
+        what = [*body, *params][int(np.flatnonzero(bad)[0])]
+        raise ValueError(f"observability: the model's derivative with respect to {what} is "
+                         "not finite at this operating point")
     Aa = np.zeros((nb + nth, nb + nth))
     Aa[:nb, :] = A
     # scaled: states by their measurement noise, parameters by their nominal values

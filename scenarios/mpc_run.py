@@ -117,15 +117,17 @@ def mpc_rows(result: MpcResult) -> list[dict]:
     return [{k: r[k] for k in cols} for r in result.driven.steps]
 
 
-def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) -> None:
+def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True,
+              nominal: bool = True, figures: bool = True) -> None:
     """The files of an mpc run into ``out`` (the command and ``reproduce`` call this).
 
-    ``optimal/`` (the nominal solve), ``mpc.csv`` (the plant's run), ``steps.csv``
-    (per step, deterministic), ``summary.json`` (no times), ``mpc.png``; with an
-    estimator also ``estimate.png`` (its parameters along the path); with ``timing``
-    also ``timing.csv`` (per step: the solve's, the feedback's and the whole step's wall
-    times) and ``timing.json`` (their
-    percentiles): the only files that differ between two runs of the same seed.
+    ``mpc.csv`` (the plant's run), ``steps.csv`` (per step, deterministic),
+    ``summary.json`` (no times); with ``nominal`` ``optimal/`` (the nominal solve, with
+    its solver's wall times); with ``figures`` ``mpc.png`` and, with an estimator,
+    ``estimate.png`` (its parameters along the path); with ``timing`` also
+    ``timing.csv`` (per step: the solve's, the feedback's and the whole step's wall
+    times) and ``timing.json`` (their percentiles). Two runs of the same seed differ
+    only in the timing files and ``optimal/summary.json``'s times.
     """
     from atvsteer.closedloop.tracking_plots import plot_mpc
 
@@ -133,8 +135,9 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
     from .output import save_figure, write_json
     from .track_run import write_csv
 
-    (out / "optimal").mkdir(exist_ok=True)
-    result.optimal.save(out / "optimal", nlp=False)
+    if nominal:
+        (out / "optimal").mkdir(exist_ok=True)
+        result.optimal.save(out / "optimal", nlp=False)
     run = result.driven.run
     cols = ["t", *[c for c in SIM_COLUMNS + SIM_COLUMNS_TWO if c != "t"], "s_path", "e_y"]
     keep = [c for c in cols if c in run.columns]
@@ -160,16 +163,17 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True) ->
             "patches": [dataclasses.asdict(q) for q in d.patches]},
         **({"estimator": sm["estimator"], "estimator_fallbacks": sm["estimator_fallbacks"],
             "settling_m": sm.get("settling_m")} if "estimator" in sm else {})})
-    if "estimator" in sm:
+    if "estimator" in sm and figures:
         from atvsteer.closedloop.tracking_plots import plot_estimate
 
         save_figure(plot_estimate(result.driven.steps, sm["estimator"]["parameters"],
                                   d.patches if d else (), f"{job.scenario.name}: the "
                                   f"{sm['estimator']['kind'].upper()}'s estimate"),
                     out / "estimate.png")
-    save_figure(plot_mpc(result, job.truth.tolerance, job.mpc.margin,
-                         d.patches if d else (), f"{job.scenario.name}: MPC "
-                         f"({job.mpc.mode}) on the truth"), out / "mpc.png")
+    if figures:
+        save_figure(plot_mpc(result, job.truth.tolerance, job.mpc.margin,
+                             d.patches if d else (), f"{job.scenario.name}: MPC "
+                             f"({job.mpc.mode}) on the truth"), out / "mpc.png")
     if timing:
         write_csv(out / "timing.csv", [{"t": r["t"], "solve_s": r["solve_s"],
                                         "feedback_s": r["feedback_s"], "step_s": r["step_s"],

@@ -63,6 +63,7 @@ class EstimatorSpec(BaseModel):
     process: dict[str, Annotated[float, Strict(), Field(allow_inf_nan=False)]] = {}
     prior_share: Annotated[float, Field(allow_inf_nan=False)] = _E["prior_share"]
     walk_share: Annotated[float, Field(allow_inf_nan=False)] = _E["walk_share"]
+    walk: dict[str, Annotated[float, Strict(), Field(allow_inf_nan=False)]] = {}
     horizon: Annotated[int, Strict()] = _E["horizon"]
     iterations: Annotated[int, Strict()] = _E["iterations"]
     elements: Annotated[int, Strict()] = _E["elements"]

@@ -104,7 +104,7 @@ SECTIONS = (Section("paper", ""), Section("ocp", "ocp"), Section("compare", "com
             Section("studies", "studies"), Section("response", "response"),
             Section("tracking", "tracking"), Section("closedloop", "closedloop"),
             Section("soil", "soil"), Section("mission", "mission"), Section("trains", "trains"),
-            Section("slopes", "slopes"))
+            Section("slopes", "slopes"), Section("estimation", "estimation"))
 
 
 def section_names() -> tuple[str, ...]:
@@ -179,6 +179,10 @@ def jobs_of(section: str, quick: bool = False) -> list[Job]:
 
         names = [f"limits/{t}/{lay}" for t in slopes.TERRAINS for lay in slopes.LAYOUTS]
         names += [f"compare/{c}" for c in slopes.COMPARE_CASES]
+    elif section == "estimation":
+        from . import estimation
+
+        names = estimation.job_names()
     elif section == "soil":
         names = ["steady", "validation", soil.SOIL_STUDY]
         names += [f"mobility/{p}/{s}" for p in soil.STEADY_SWEEPS for s in soil.SOILS]
@@ -480,6 +484,18 @@ def _slopes_job(job: Job, stage: Path, inputs: list):
     return run
 
 
+def _estimation_job(job: Job, stage: Path, inputs: list):
+    """A piece of the estimation section (``estimation/``, :mod:`.estimation`)."""
+    from . import estimation
+
+    if job.name == "observability":
+        return estimation.observability_rows()
+    case, ground, est = job.name.split("/")
+    if est == "clairvoyant":
+        return estimation.clairvoyant_piece(case, ground)
+    return estimation.run_piece(case, ground, est, stage / "estimation" / case / ground / est)
+
+
 def _mission_job(job: Job, stage: Path, inputs: list):
     """The mission's design (optimum, starting design, front) or its check study."""
     from . import paper
@@ -495,7 +511,7 @@ _RUNNERS: dict[str, Callable[[Job, Path, list], Any]] = {
     "paper": _paper_job, "ocp": _ocp_job, "compare": _compare_job, "studies": _study_job,
     "response": _response_job, "tracking": _tracking_job, "closedloop": _closedloop_job,
     "soil": _soil_job, "mission": _mission_job, "trains": _compare_job,
-    "slopes": _slopes_job}
+    "slopes": _slopes_job, "estimation": _estimation_job}
 
 
 # --- the report blocks ------------------------------------------------------------------
@@ -661,12 +677,26 @@ def _slopes_block(out: Path, got: dict, quick: bool) -> str:
     return slopes.slopes_report(slopes.write_section(out, limit_runs, comparisons))
 
 
+def _estimation_block(out: Path, got: dict, quick: bool) -> str:
+    from . import estimation
+
+    pieces, clair = {}, {}
+    for name in estimation.job_names()[1:]:
+        case, ground, est = name.split("/")
+        if est == "clairvoyant":
+            clair[(case, ground)] = got[f"estimation/{name}"]
+        else:
+            pieces[(case, ground, est)] = got[f"estimation/{name}"]
+    return estimation.estimation_report(estimation.write_section(
+        out, pieces, clair, got["estimation/observability"]))
+
+
 _BLOCKS: dict[str, Callable[[Path, dict, bool], str]] = {
     "paper": _paper_block, "ocp": _ocp_block, "compare": _compare_block,
     "studies": _studies_block, "response": lambda out, got, q: got["response/layouts"],
     "tracking": _tracking_block,
     "closedloop": _closedloop_block, "soil": _soil_block, "mission": _mission_block,
-    "trains": _train_block, "slopes": _slopes_block}
+    "trains": _train_block, "slopes": _slopes_block, "estimation": _estimation_block}
 
 
 def _marked(name: str, text: str) -> str:
@@ -748,7 +778,9 @@ def reproduce(out_dir, quick: bool = False, only: str | None = None,
     if only is not None:
         readme = out / "README.md"
         old = _blocks_of(readme.read_text()) if readme.is_file() else {}
-        missing = [s for s in section_names() if s not in old]
+        # the section run may be new (a block the earlier report lacks); every other one
+        # must be there to be kept
+        missing = [s for s in section_names() if s not in old and s != only]
         if missing:
             raise ScenarioError(f"--only {only}: {readme} holds no earlier full reproduction "
                                 f"(no block for {missing[0]!r}); run 'atvsteer reproduce' "

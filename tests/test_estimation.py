@@ -238,3 +238,42 @@ end = 100.0
     assert {"est_terrain.mu0", "est_terrain.mu0_sd", "true_terrain.mu0",
             "estimator_fallback"} <= set(header)
     assert "estimator_s" in (a / "timing.csv").read_text().splitlines()[0]
+
+
+def test_a_three_unit_train_is_estimated_with_every_joint_measured():
+    # every joint's angle and rate is a measured state; the EKF runs on the train's model
+    train = vehicle_from_preset("full_size", "train")
+    m = model_for("full_size", "train")
+    names, sd = measured_quantities(train, m.state_names, EstimatorOptions())
+    assert {"zeta", "zeta_rate", "zeta2", "zeta2_rate"} <= set(names)
+    assert len(measured_outputs(train)) == 12  # three units, two sides, speed and force
+    truth = vehicle_with(train, {"terrain.mu0": 0.5})
+    _, xs, estimates = _drive(m, train, truth, EstimatorOptions(), 25, steer=0.1)
+    mu = np.array([th[0] for _, th, _ in estimates])
+    assert mu[-1] < 0.65 and not any(r["estimator_fallback"] for _, _, r in estimates)
+    assert np.max(np.abs(estimates[-1][0] - xs[-1])) < 0.05
+
+
+@pytest.mark.parametrize("kind", ["ekf", "mhe"])
+def test_a_failed_estimator_step_keeps_the_prediction_and_says_so(full_model, full, kind,
+                                                                  monkeypatch):
+    options = EstimatorOptions(kind=kind, horizon=3)
+    est, _, estimates = _drive(full_model, full, full, options, 8, noise=False)
+    calls = {"n": 0}
+    real = est.dm.step
+
+    def failing(*args, **kw):
+        calls["n"] += 1
+        raise RuntimeError("collocation equations not solved")
+
+    monkeypatch.setattr(est.dm, "step", failing)
+    x_before, th_before = est.x.copy(), est.theta.copy()
+    u = full_model.default_inputs(2.0, full)
+    y = np.concatenate([x_before, np.zeros(len(measured_outputs(full)))])
+    xh, th, rec = est.update(y, u, u, u)
+    assert calls["n"] >= 1
+    assert rec["estimator_fallback"] and "kept the" in rec["estimator_status"]
+    assert np.array_equal(th, th_before) and np.all(np.isfinite(xh))
+    monkeypatch.setattr(est.dm, "step", real)
+    xh, th, rec = est.update(y, u, u, u)  # and it goes on
+    assert not rec["estimator_fallback"]

@@ -46,7 +46,8 @@ SCHEMAS = [("", "loader:Document"), ("steering", "loader:Steering"),
            ("track", "track_run:TrackSpec"), ("track.weights", "track_run:_Weights"),
            ("robustness", "track_run:RobustnessSpec"), ("mpc", "mpc_spec:MpcSpec"),
            ("disturbance", "mpc_spec:DisturbanceSpec"), ("study", "study_run:StudySpec"),
-           ("study.design", "study_run:_DesignSpec"), ("ground", "loader:GroundSpec")]
+           ("study.design", "study_run:_DesignSpec"), ("ground", "loader:GroundSpec"),
+           ("estimator", "mpc_spec:EstimatorSpec")]
 #: The vehicle tables: (table, parameter dataclass).
 SECTIONS = [("front", "UnitParams"), ("rear", "UnitParams"), ("joint", "JointParams"),
             ("terrain", "TerrainParams"), ("smoothing", "SmoothingParams")]
@@ -104,6 +105,9 @@ BASES = {
               '"terrain.mu0" = { uniform = [0.9, 1.1] }\n'),
     "mpc": ("mpc", HEAD + SHORT + '[mpc]\nmode = "rti"\n'),
     "mpc_converged": ("mpc", HEAD + SHORT + '[mpc]\nmode = "converged"\n'),
+    "mpc_est": ("mpc", HEAD + SHORT + '[mpc]\nmode = "rti"\n[estimator]\nkind = "ekf"\n'),
+    "mpc_mhe": ("mpc", HEAD + SHORT + '[mpc]\nmode = "rti"\n[estimator]\nkind = "mhe"\n'
+                "horizon = 3\n"),
     "study": ("study", None),
 }
 
@@ -419,6 +423,21 @@ SLOW_CASES = [
                                              "terrain.mu0": 0.4}])),
     ("track", "mpc", st.just({"truth": {"terrain.mu0": 0.5}})),
     ("track.margin", "mpc", F(0.1, 0.3)),
+    ("estimator", "mpc", st.just({"kind": "ekf"})),
+    ("estimator", "track", st.just({"kind": "ekf"})),
+    ("estimator.kind", "mpc_est", C(["mhe"])),
+    ("estimator.parameters", "mpc_est", st.just(["terrain.mu0", "front.mass"])),
+    ("estimator.noise", "mpc_est", st.just({"vx": 0.002})),
+    ("estimator.process", "mpc_est", st.just({"vx": 0.01})),
+    ("estimator.prior_share", "mpc_est", F(0.05, 0.2)),
+    ("estimator.walk_share", "mpc_est", F(0.5, 2.0)),
+    ("estimator.walk", "mpc_est", st.just({"terrain.mu0": 1.0})),
+    ("estimator.elements", "mpc_est", N(2, 3)),
+    ("estimator.horizon", "mpc_est", N(4, 6)),
+    ("estimator.horizon", "mpc_mhe", N(4, 6)),
+    ("estimator.iterations", "mpc_mhe", N(2, 3)),
+    ("estimator.qp", "mpc_mhe", C(["osqp"])),
+    ("disturbance.noise", "mpc_est", st.just({"track_force": 0.5})),
     ("study.base", "study", st.just("other.toml")),
     ("study.command", "study", C(["simulate", "steady"])),
     ("study.metrics", "study", st.just(["slip_energy_J"])),
