@@ -1,10 +1,12 @@
 """The main job's time: ``atvsteer reproduce`` on every core, and what each job costs.
 
-Run: ``python benchmarks/bench_reproduce.py OUT [--workers N] [--serial]``. Runs the whole
-reproduction into ``OUT`` (in this process's compile cache: run it on an empty cache,
-``ATVSTEER_CACHE=$(mktemp -d)``, for a fresh clone's time) and prints the wall time, each
-job's wall time in its worker (the table ``scenarios.reproduce.COSTS`` is made of), the sum
-of the jobs' times and its ratio to the wall time (how well the cores were used). With
+Run: ``python benchmarks/bench_reproduce.py OUT [--workers N] [--serial] [--only NAME]``.
+Runs the whole reproduction (or, with ``--only``, one section into an ``OUT`` that holds
+an earlier full reproduction) into ``OUT`` (in this process's compile cache: run it on an
+empty cache, ``ATVSTEER_CACHE=$(mktemp -d)``, for a fresh clone's time) and prints the
+wall time, each job's wall time in its worker (the table ``scenarios.reproduce.COSTS`` is
+made of), the sum of the jobs' times and its ratio to the wall time (how well the cores
+were used). With
 ``--serial`` it runs again on one worker into ``OUT``-serial and says whether every file
 is byte-identical.
 """
@@ -31,10 +33,11 @@ def main():
     ap.add_argument("out")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--serial", action="store_true")
+    ap.add_argument("--only", default=None)
     args = ap.parse_args()
     times: dict[str, float] = {}
     t0 = time.perf_counter()
-    reproduce(args.out, workers=args.workers, timings=times)
+    reproduce(args.out, workers=args.workers, timings=times, only=args.only)
     wall = time.perf_counter() - t0
     work = sum(times.values())
     print(f"reproduce: {wall:.0f} s wall ({wall / 60:.1f} min); the jobs' own times sum to "

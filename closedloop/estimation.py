@@ -186,7 +186,7 @@ def measured_outputs(vehicle: Vehicle) -> tuple[str, ...]:
                  for side in ("left", "right") for q in ("vt", "F"))
 
 
-def _state_kinds(vehicle: Vehicle, state_names: Sequence[str]) -> dict[str, str]:
+def _state_kinds(vehicle: Vehicle, state_names: Sequence[str]) -> dict[str, tuple[str, str]]:
     """State -> (its measurement key, its process key)."""
     meas = noise_of(vehicle.structure)
     out = {}
@@ -326,7 +326,13 @@ class _Base:
         self.lo, self.hi = THETA_RANGE[0] * th0, THETA_RANGE[1] * th0
         self.i_theta = model.state_names.index("theta")
         self.prior_sd = options.prior_share * th0
-        self.x = self.z = self.theta = self.P = None
+        #: the estimate (state, algebraic guess, parameters, covariance); ``started``
+        #: once :meth:`start` set them from a measurement
+        self.x = np.zeros(self.nx)
+        self.z = np.zeros(model.nz)
+        self.theta = th0.copy()
+        self.P = np.eye(self.nx + self.nth)
+        self.started = False
         self.records: list[dict] = []
 
     @property
@@ -345,6 +351,7 @@ class _Base:
         self.theta = self.dm.theta0.copy()
         self.P = np.diag(np.concatenate([np.square(self.r_sd[:self.nx]),
                                          np.square(self.prior_sd)]))
+        self.started = True
 
     def _record(self, t0: float, status: str, fallback: bool) -> dict:
         sd = np.sqrt(np.maximum(np.diag(self.P)[self.nx:], 0.0))
@@ -398,9 +405,8 @@ class Ekf(_Base):
         sprockets have now (the end of that period). Returns (x, theta, record).
         """
         t0 = time.perf_counter()
-        if self.x is None or u0 is None:
-            self.start(y[:self.nx], self.z if self.z is not None else
-                       np.zeros(self.dm.model.nz))
+        if not self.started or u0 is None or u1 is None:
+            self.start(y[:self.nx], self.z)
             return self.x, self.theta, self._record(t0, "start", False)
         try:
             x, z, P = self._predict(u0, u1)
@@ -527,7 +533,7 @@ class Mhe(_Base):
 
     def _gauss_newton(self) -> bool:
         """One Gauss-Newton step of the window's least squares (a QP); False if it failed."""
-        assert self.X is not None and self.arrival is not None, "a window"
+        assert self.X is not None and self.Z is not None and self.arrival is not None
         nx, nth, M = self.nx, self.nth, self.M
         n = (M + 1) * nx + nth
         it = slice(n - nth, n)

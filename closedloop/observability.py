@@ -143,11 +143,11 @@ def observability(model: Model, op: OperatingPoint, options: EstimatorOptions,
     scale = np.concatenate([sd[[meas.index(n) for n in body]], th0])
     As = Aa * scale[None, :] / scale[:, None]
     Cs = C * scale[None, :] / sd[:, None]
-    n = nb + nth
+    size = nb + nth
     # the sampled system's observability matrix over the duration [C; C Phi; ...]: its
     # powers stay bounded where the continuous one's span the stiff modes' scales
     Phi = expm(As * sample)
-    blocks, Pk = [], np.eye(n)
+    blocks, Pk = [], np.eye(size)
     for _ in range(int(round(duration / sample)) + 1):
         blocks.append(Cs @ Pk)
         Pk = Phi @ Pk
@@ -162,5 +162,5 @@ def observability(model: Model, op: OperatingPoint, options: EstimatorOptions,
     info = info + obs.T @ obs
     cov = np.linalg.inv(info)
     share = {nm: float(np.sqrt(cov[nb + j, nb + j])) for j, nm in enumerate(params)}
-    return Observability(tuple(params), observable, share, options.prior_share, rank, n,
+    return Observability(tuple(params), observable, share, options.prior_share, rank, size,
                          duration, sample)

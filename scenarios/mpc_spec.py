@@ -92,10 +92,10 @@ def estimator_options(s: Scenario) -> EstimatorOptions | None:
                             "[estimator] replaces; remove one of them")
     spec = validate_table(EstimatorSpec, s.doc.estimator, src, "estimator")
     if spec.kind == "ekf":
-        for k in MHE_KEYS:
-            if k in spec.model_fields_set:
-                raise ScenarioError(f"{src}: estimator.{k}: the MHE's; kind = 'ekf' does not "
-                                    "use it")
+        for key in MHE_KEYS:
+            if key in spec.model_fields_set:
+                raise ScenarioError(f"{src}: estimator.{key}: the MHE's; kind = 'ekf' does "
+                                    "not use it")
     names = parameter_names(s.vehicle)
     for k, n in enumerate(spec.parameters):
         if n not in names:
