@@ -281,22 +281,29 @@ def estimation_report(data: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def _snow_note(data: dict) -> str:
-    """What the estimate settles at on the snow, whose K and f_r it does not estimate."""
+def _final_estimates(data: dict, ground: str) -> str:
+    """The EKF's estimate at the end of each case's run on ``ground`` (+- its sd)."""
     finals = []
     for case in CASES:
-        piece = data["pieces"].get((case, "snow", "ekf"), {})
-        steps = piece.get("estimates") or []
+        steps = data["pieces"].get((case, ground, "ekf"), {}).get("estimates") or []
         if steps:
             n = next(k[4:] for k in steps[0] if k.startswith("est_") and not k.endswith("_sd"))
             finals.append(f"{case.replace('estimation_', '')} {steps[-1][f'est_{n}']:.3f} "
                           f"+- {steps[-1][f'est_{n}_sd']:.3f}")
-    return ("On the snow the EKF's mu0 settles at " + ", ".join(finals) + " (the end of "
-            "the run), not at the snow's 0.4: the snow also lowers the slip constant K and "
-            "raises the motion resistance f_r, which the estimator does not estimate, and "
-            "mu0 takes up their effect on the pull at a given slip, with a confidence the "
-            "model's mismatch does not deserve. The MPC then plans on that effective "
-            "friction, and still slips less than on the plan's 0.7.")
+    return ", ".join(finals)
+
+
+def _snow_note(data: dict) -> str:
+    """What the estimate settles at where the ground differs in more than mu0."""
+    return ("On the snow the EKF's mu0 settles at " + _final_estimates(data, "snow")
+            + " (the end of the run), not at the snow's 0.4: the snow also lowers the slip "
+            "constant K and raises the motion resistance f_r, which the estimator does not "
+            "estimate, and mu0 takes up their effect on the pull at a given slip, with a "
+            "confidence the model's mismatch does not deserve. With the payload it reads "
+            + _final_estimates(data, "payload") + " on ground of 0.7: the tracks' pull "
+            "scales with mu0 times the load, and the heavier vehicle's larger pull is taken "
+            "for more friction. In both the MPC plans on that effective friction and still "
+            "slips less than on the plan's 0.7.")
 
 
 def estimation_claims(data: dict) -> list[dict]:

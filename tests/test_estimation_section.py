@@ -34,3 +34,25 @@ def test_claims_read_the_rows():
     assert "never" in worse[3]["measured"]
     late = estimation.estimation_claims({"rows": _rows(settled=6.0, inside=False)})
     assert [c["holds"] for c in late][2:] == [False, False, False]
+
+
+def test_the_report_states_every_run_and_the_effective_friction():
+    rows = _rows()
+    for r in rows:
+        r["slip_J"] = 100.0
+    pieces = {}
+    for r in rows:
+        est = [{"s": s, "est_terrain.mu0": 0.7 - 0.01 * s, "est_terrain.mu0_sd": 0.05,
+                "true_terrain.mu0": 0.7} for s in range(5)] if r["estimator"] == "ekf" \
+            else None
+        pieces[(r["case"], r["ground"], r["estimator"])] = {**r, "estimates": est}
+    obs = [{"operating_point": lab, "estimated": " + ".join(ps), "parameter": n,
+            "observable": True, "sd_share_after_s": 0.1, "prior_share": 0.3, "after_s": 2.5}
+           for lab, _ in estimation.OPERATING_POINTS for ps in estimation.OBSERVABILITY_SETS
+           for n in ps]
+    text = estimation.estimation_report({"rows": rows, "pieces": pieces,
+                                         "observability": obs})
+    assert text.count("| lane_change |") == len(DISTURBANCES)
+    assert "mu0 settles at lane_change 0.660 +- 0.050, turn90 0.660 +- 0.050" in text
+    assert "With the payload it reads lane_change 0.660" in text
+    assert "rank, sd 0.100" in text
