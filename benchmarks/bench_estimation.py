@@ -89,9 +89,10 @@ def monte_carlo(samples: int = 200) -> None:
             rows = list(csv.DictReader(open(Path(tmp) / label / "robustness_summary.csv")))
             mpc = next(r for r in rows if r["strategy"] == "mpc")
             share = 1 - float(mpc["violation_rate"])
+            goal = (f" (goal >= 99 %: {'met' if share >= 0.99 else 'MISSED'})"
+                    if label == "EKF" else "")
             print(f"  {label:5s}: inside the corridor in {share:.1%} of {mpc['samples']} "
-                  f"samples (goal with estimation >= 99 %: "
-                  f"{'met' if share >= 0.99 else 'MISSED'}), p95 peak |e_y| "
+                  f"samples{goal}, p95 peak |e_y| "
                   f"{float(mpc['p95_max_abs_e_y_m']):.4f} m, mean slip "
                   f"{float(mpc['mean_slip_J']):.0f} J, not reaching the end "
                   f"{mpc['not_reached_end']}; exit {code}, {wall:.0f} s", flush=True)
