@@ -14,5 +14,5 @@ EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("*.py"))
 def test_there_are_examples():
     names = {p.stem for p in EXAMPLES}
     assert {"lane_change", "compare_layouts", "differential_study",
-            "steering_response", "train"} <= names
+            "steering_response", "train", "side_slope", "estimation"} <= names
 
