@@ -277,3 +277,35 @@ def test_a_failed_estimator_step_keeps_the_prediction_and_says_so(full_model, fu
     monkeypatch.setattr(est.dm, "step", real)
     xh, th, rec = est.update(y, u, u, u)  # and it goes on
     assert not rec["estimator_fallback"]
+
+
+@pytest.mark.slow
+def test_the_converged_mode_plans_on_the_estimate_too(tmp_path, capsys):
+    import json
+
+    from test_hostile import run_cli
+
+    text = ocp_lane_change(30).replace("offset = 3.5\nlength = 30.0", "offset = 1.75\n"
+                                       "length = 15.0") + """
+[mpc]
+mode = "converged"
+intervals = 20
+[estimator]
+kind = "mhe"
+horizon = 4
+walk_share = 0.3
+[[disturbance.patches]]
+start = 4.0
+end = 100.0
+"terrain.mu0" = 0.45
+"""
+    code, lines = run_cli(tmp_path, capsys, "mpc", text, out="a")
+    assert code == 0, lines
+    sm = json.loads((tmp_path / "a" / "summary.json").read_text())
+    # (this short, abrupt case makes the converged mode fall back at its iteration cap
+    # with or without an estimator: 5 times without, measured; not the estimator's matter)
+    assert sm["estimator"]["kind"] == "mhe" and sm["reached_end"]
+    steps = (tmp_path / "a" / "steps.csv").read_text().splitlines()
+    header = steps[0].split(",")
+    last = dict(zip(header, steps[-1].split(","), strict=True))
+    assert abs(float(last["est_terrain.mu0"]) - 0.45) < 0.1 * 0.45
