@@ -53,6 +53,9 @@ import casadi as ca
 import numpy as np
 
 from atvsteer.ocp.disturbance import noise_of
+from atvsteer.ocp.drive import wrap
+
+from .rti import quiet_qp_options
 
 if TYPE_CHECKING:
     from atvsteer.dynamics.model import Model
@@ -241,7 +244,7 @@ class DiscreteModel:
 
     def __init__(self, model: Model, vehicle: Vehicle, parameters: Sequence[str],
                  elements: int = 1):
-        from atvsteer.dynamics.simulate import _radau_options
+        from atvsteer.dynamics.simulate import radau_options
 
         names = list(model.param_names)
         for n in parameters:
@@ -259,19 +262,15 @@ class DiscreteModel:
         self.outputs = measured_outputs(vehicle)
         key = ("estimator", self.parameters, self.outputs, elements)
         if key not in model.cache:
-            model.cache[key] = self._build(elements, _radau_options(elements))
+            model.cache[key] = self._build(elements, radau_options(elements))
         self.step_fn, self.meas_fn = model.cache[key]
 
     def _build(self, elements: int, radau: dict):
+        from atvsteer.dynamics.simulate import zoh_dae
+
         m = self.model
         nx, nz, nu, npar, nth = m.nx, m.nz, m.nu, len(m.param_names), len(self.idx)
-        x, z = ca.SX.sym("x", nx), ca.SX.sym("z", nz)
-        u0, u1 = ca.SX.sym("u0", nu), ca.SX.sym("u1", nu)
-        p, T, tau = ca.SX.sym("p", npar), ca.SX.sym("T"), ca.SX.sym("tau")
-        xdot, alg, _, _ = m.dae(x, z, u0 + tau * (u1 - u0), p)
-        dae = {"x": x, "z": z, "t": tau, "p": ca.vertcat(T, u0, u1, p), "ode": T * xdot,
-               "alg": alg}
-        integ = ca.integrator("estimator_step", "collocation", dae, 0.0, 1.0, radau)
+        integ = ca.integrator("estimator_step", "collocation", zoh_dae(m), 0.0, 1.0, radau)
         X, Z, TH = ca.MX.sym("x", nx), ca.MX.sym("z", nz), ca.MX.sym("theta", nth)
         U0, U1, U = ca.MX.sym("u0", nu), ca.MX.sym("u1", nu), ca.MX.sym("u", nu)
         P, DT = ca.MX.sym("p", npar), ca.MX.sym("dt")
@@ -333,7 +332,6 @@ class _Base:
         self.theta = th0.copy()
         self.P = np.eye(self.nx + self.nth)
         self.started = False
-        self.records: list[dict] = []
 
     @property
     def parameters(self) -> tuple[str, ...]:
@@ -341,7 +339,7 @@ class _Base:
 
     def _innovation(self, y, h):
         e = np.asarray(y, float) - h
-        e[self.i_theta] = (e[self.i_theta] + math.pi) % (2 * math.pi) - math.pi
+        e[self.i_theta] = wrap(e[self.i_theta])
         return e
 
     def start(self, x_meas: np.ndarray, z_guess: np.ndarray) -> None:
@@ -360,15 +358,18 @@ class _Base:
         for k, n in enumerate(self.parameters):
             rec[f"est_{n}"] = float(self.theta[k])
             rec[f"est_{n}_sd"] = float(sd[k])
-        self.records.append(rec)
         return rec
+
+    def _propagated(self, A: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """The covariance ``P`` of (x, theta) one sample on, the state's Jacobian ``A``."""
+        F = np.eye(self.nx + self.nth)
+        F[:self.nx, :] = A
+        return F @ P @ F.T + self.Q
 
     def _predict(self, u0, u1):
         """The estimate and its covariance one sample on (the EKF's prediction)."""
         xf, zf, A = self.dm.step(self.x, self.z, self.theta, u0, u1, self.dt)
-        F = np.eye(self.nx + self.nth)
-        F[:self.nx, :] = A
-        return xf, zf, F @ self.P @ F.T + self.Q
+        return xf, zf, self._propagated(A, self.P)
 
     def _correct(self, x, theta, z, P, y, u):
         """The EKF's measurement update of (x, theta) with covariance P (Joseph form)."""
@@ -450,7 +451,7 @@ class Mhe(_Base):
         self.Lq = np.linalg.cholesky(np.linalg.inv(self.Q[:self.nx, :self.nx]))
         self.qp = ca.conic("mhe_qp", options.qp, {"h": ca.Sparsity.dense(nxi, nxi),
                                                   "a": ca.Sparsity(0, nxi)},
-                           _quiet(options.qp))
+                           quiet_qp_options(options.qp))
         self.ny = ny
 
     def update(self, y: np.ndarray, u0: np.ndarray | None, u1: np.ndarray | None,
@@ -480,7 +481,6 @@ class Mhe(_Base):
                 self._shift()
         except (RuntimeError, np.linalg.LinAlgError) as err:
             return self._fallback(t0, f"shift failed: {err!s:.60}")
-        status = "ok"
         for _ in range(self.options.iterations):
             try:
                 ok = self._gauss_newton()
@@ -490,7 +490,7 @@ class Mhe(_Base):
                 return self._fallback(t0, "QP failed")
         assert self.X is not None and self.Z is not None, "a window"
         self.x, self.z = self.X[-1], self.Z[-1]
-        return self.x, self.theta, self._record(t0, status, False)
+        return self.x, self.theta, self._record(t0, "ok", False)
 
     def _fallback(self, t0: float, why: str):
         """No new estimate: the window's last state as predicted (the last one carried on)."""
@@ -520,9 +520,7 @@ class Mhe(_Base):
         x1, th1, z1, P1 = self._correct(self.X[0], self.theta, self.Z[0], P0, self.ys[0],
                                         self.us[0])
         _, _, A = self.dm.step(x1, z1, th1, *self.periods[0], self.dt)
-        F = np.eye(self.nx + self.nth)
-        F[:self.nx, :] = A
-        P = F @ P1 @ F.T + self.Q
+        P = self._propagated(A, P1)
         self.arrival = (np.concatenate([self.X[1], self.theta]), 0.5 * (P + P.T))
         del self.ys[0], self.us[0], self.periods[0]
         # the window's states shifted, the new last one predicted
@@ -545,7 +543,7 @@ class Mhe(_Base):
         J[:, :nx] = L0[:, :nx]
         J[:, it] = L0[:, nx:]
         d0 = np.concatenate([self.X[0], self.theta]) - mean
-        d0[self.i_theta] = (d0[self.i_theta] + math.pi) % (2 * math.pi) - math.pi
+        d0[self.i_theta] = wrap(d0[self.i_theta])
         rows.append(J)
         res.append(L0 @ d0)
         Z = self.Z.copy()
@@ -582,10 +580,6 @@ class Mhe(_Base):
         self.theta = np.clip(self.theta + d[it], self.lo, self.hi)
         self.Z = Z
         return True
-
-
-def _quiet(qp: str) -> dict:
-    return {"printLevel": "none"} if qp == "qpoases" else {}
 
 
 def make_estimator(model: Model, vehicle: Vehicle, options: EstimatorOptions,

@@ -51,12 +51,14 @@ import numpy as np
 from atvsteer.dynamics.model import Model
 from atvsteer.dynamics.simulate import SimResult
 from atvsteer.ocp.disturbance import Disturbance, noise_of
-from atvsteer.ocp.drive import Actuated, drive
+from atvsteer.ocp.drive import Actuated, drive, wrap
 from atvsteer.ocp.path import Path
 from atvsteer.ocp.problem import Problem, open_loop_only
 from atvsteer.ocp.solver import OcpResult, guess_from_simulation, run_metrics, stage_code
 from atvsteer.ocp.strategies import make_solver, violation
 from atvsteer.ocp.transcription import TERMS, MultipleShooting, Transcribed
+
+from .rti import quiet_qp_options as _qp_options
 
 if TYPE_CHECKING:
     from atvsteer.ocp.options import SolveOptions
@@ -363,8 +365,9 @@ class Mpc:
             from .estimation import make_estimator
 
             self.estimator = make_estimator(model, problem.vehicle, estimator, o.sample)
-            self.i_p, self.npar = T.p_layout_index("p"), len(model.param_names)
-            self.i_theta = self.estimator.dm.idx
+            #: where the estimated parameters sit in the window's NLP parameters, (N, k)
+            self.i_theta = (T.p_layout_index("p") + len(model.param_names)
+                            * np.arange(T.N)[:, None] + np.asarray(self.estimator.dm.idx))
 
     def _rti_solver(self, cs):
         """The rti mode's one SQP iteration on the condensed QP (:mod:`closedloop.rti`)."""
@@ -425,8 +428,7 @@ class Mpc:
         kap = T.path_values(self.problem.path, s_pts - 1e-9 * self.horizon)
         P[self.i_kap:self.i_kap + kap.size] = kap
         if self.theta is not None:  # the estimate, on every interval of the window
-            for k in range(T.N):
-                P[[self.i_p + k * self.npar + i for i in self.i_theta]] = self.theta
+            P[self.i_theta] = self.theta
         return P
 
     def plan(self, s0: float, x0: np.ndarray) -> tuple[np.ndarray, dict]:
@@ -618,9 +620,9 @@ class Mpc:
     def policy(self):
         """The policy of :func:`ocp.drive.drive`, and its columns hook."""
         lay, model, pr = self.lay, self.model, self.problem
-        act = Actuated(lay, model, model.default_inputs(pr.speed, pr.vehicle),
-                       self.options.sample)
-        last: list = [None, None, model.default_inputs(pr.speed, pr.vehicle)]
+        ufix = model.default_inputs(pr.speed, pr.vehicle)
+        act = Actuated(lay, model, ufix, self.options.sample)
+        last: list = [None, None, ufix.copy()]  # the last period's inputs, the inputs now
 
         def policy(obs):
             est = {}
@@ -647,7 +649,7 @@ class Mpc:
         X, Y, th = (x[names.index(n)] for n in ("X", "Y", "theta"))
         s_arr, e_arr = self.problem.path.to_frenet(X, Y, s_hint=s)
         heading = float(self.problem.path.pose(float(s_arr[0]))[2])
-        return float(e_arr[0]), float((th - heading + math.pi) % (2 * math.pi) - math.pi)
+        return float(e_arr[0]), wrap(float(th - heading))
 
     @property
     def measured_outputs(self) -> tuple[str, ...]:
@@ -664,17 +666,6 @@ def _shift_rows(A: np.ndarray, q: float) -> np.ndarray:
     i = np.minimum(np.floor(pos).astype(int), n - 2) if n > 1 else np.zeros(n, int)
     a = (pos - i)[:, None] if n > 1 else np.zeros((n, 1))
     return A[i] * (1 - a) + A[np.minimum(i + 1, n - 1)] * a
-
-
-def _qp_options(qp: str) -> dict:
-    """Quiet, deterministic options of the rti mode's QP solver."""
-    table: dict[str, dict] = {"osqp": {"osqp": {"verbose": False, "eps_abs": 1e-5, "eps_rel": 1e-5,
-                              "max_iter": 20000, "polish": True}, "error_on_fail": False},
-            "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
-            "hpipm": {"error_on_fail": False},
-            "piqp": {"piqp": {"verbose": False}, "error_on_fail": False},
-            "qpoases": {"printLevel": "none", "error_on_fail": False}}
-    return table.get(qp, {"error_on_fail": False})
 
 
 def _shift_lam_x(T, lam, m: int) -> np.ndarray:

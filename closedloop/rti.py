@@ -59,10 +59,29 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sps
 
-__all__ = ["CondensedRti", "CLIP"]
+__all__ = ["CondensedRti", "CLIP", "quiet_qp_options"]
 
 #: Eigenvalues of a reduced Hessian block are clipped at this share of its largest.
 CLIP = 1e-6
+
+
+def quiet_qp_options(qp: str) -> dict:
+    """Quiet, deterministic options of a CasADi ``conic`` plugin (the rti mode's, the MHE's).
+
+    No printing, and a failure reported in the solver's statistics, not raised.
+
+    Parameters
+    ----------
+    qp : str
+        The plugin's name.
+    """
+    table: dict[str, dict] = {"osqp": {"osqp": {"verbose": False, "eps_abs": 1e-5, "eps_rel": 1e-5,
+                              "max_iter": 20000, "polish": True}, "error_on_fail": False},
+            "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
+            "hpipm": {"error_on_fail": False},
+            "piqp": {"piqp": {"verbose": False}, "error_on_fail": False},
+            "qpoases": {"printLevel": "none", "error_on_fail": False}}
+    return table.get(qp, {"error_on_fail": False})
 
 
 class CondensedRti:

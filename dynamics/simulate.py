@@ -33,7 +33,8 @@ from .stability import mark_slope, stability_summary
 from .structure import JointSpec
 
 __all__ = ["SimResult", "simulate", "simulate_zoh", "ZohStepper", "initial_state",
-           "result_from_states", "summary", "WheelLiftWarning", "JointStopWarning"]
+           "result_from_states", "summary", "WheelLiftWarning", "JointStopWarning",
+           "zoh_dae", "radau_options"]
 
 
 class WheelLiftWarning(UserWarning):
@@ -398,6 +399,39 @@ def result_from_states(model: Model, t, X, Z, U, p, stats: dict, *, warn: bool =
     return SimResult(t=t, columns=cols, success=True, stats=stats)
 
 
+def zoh_dae(model: Model, quadrature: ca.Function | None = None) -> dict:
+    """The model over one interval in normalised time, as an integrator's DAE dict (cached).
+
+    Time tau in [0, 1]; parameters (T, u0, u1, p): the interval's duration (s), its start
+    and end inputs (ramped, u0 + tau (u1 - u0)) and the model's parameter vector; the
+    states and algebraic unknowns are the model's. What :class:`ZohStepper` and the
+    online estimator's sample (:mod:`closedloop.estimation`) integrate.
+
+    Parameters
+    ----------
+    model : Model
+        Any layout.
+    quadrature : casadi.Function, optional
+        ``quadrature(y, p)``: integrands (per second) integrated with the states.
+    """
+    key = ("zoh_dae", _function_id(quadrature))
+    if key not in model.cache:
+        x = ca.SX.sym("x", model.nx)
+        z = ca.SX.sym("z", model.nz)
+        u = ca.SX.sym("u", model.nu)
+        u1 = ca.SX.sym("u1", model.nu)
+        p = ca.SX.sym("p", len(model.param_names))
+        T = ca.SX.sym("T")
+        tau = ca.SX.sym("tau")
+        xdot, alg, y, _ = model.dae(x, z, u + tau * (u1 - u), p)
+        d = {"x": x, "z": z, "t": tau, "p": ca.vertcat(T, u, u1, p), "ode": T * xdot,
+             "alg": alg}
+        if quadrature is not None:  # integrated in time: d/dtau = T d/dt
+            d["quad"] = T * quadrature(y, p)
+        model.cache[key] = d
+    return model.cache[key]
+
+
 class ZohStepper:
     """Integrates the model over one interval with constant or linearly ramped inputs.
 
@@ -418,21 +452,7 @@ class ZohStepper:
         self.model, self.method, self.substeps = model, method, substeps
         self.quadrature = quadrature
         qkey = _function_id(quadrature)
-        if ("zoh_dae", qkey) not in model.cache:
-            x = ca.SX.sym("x", model.nx)
-            z = ca.SX.sym("z", model.nz)
-            u = ca.SX.sym("u", model.nu)
-            u1 = ca.SX.sym("u1", model.nu)
-            p = ca.SX.sym("p", len(model.param_names))
-            T = ca.SX.sym("T")
-            tau = ca.SX.sym("tau")
-            xdot, alg, y, _ = model.dae(x, z, u + tau * (u1 - u), p)
-            d = {"x": x, "z": z, "t": tau, "p": ca.vertcat(T, u, u1, p), "ode": T * xdot,
-                 "alg": alg}
-            if quadrature is not None:  # integrated in time: d/dtau = T d/dt
-                d["quad"] = T * quadrature(y, p)
-            model.cache[("zoh_dae", qkey)] = d
-        dae = model.cache[("zoh_dae", qkey)]
+        dae = zoh_dae(model, quadrature)
         #: the compiled code of this DAE (IDAS only; :mod:`dynamics.modelcode`): built in
         #: the background on first use, used by every later stepper of this structure
         self.code = ModelCode(RADAU)
@@ -447,7 +467,7 @@ class ZohStepper:
             grid = list(np.linspace(0.0, 1.0, substeps + 1)[1:])
             if method == "radau":
                 model.cache[key] = ca.integrator("zoh", "collocation", dae, 0.0, grid,
-                                                 _radau_options(1))
+                                                 radau_options(1))
             else:
                 # the quadratures ride on the states' steps (not under IDAS's error
                 # control, which doubles the steps): on a soil optimum's replay they
@@ -787,7 +807,7 @@ def _salvage(dae, method, opts, grid, x, z, t0, q, p, step):
     return xs[:n], zs[:n]
 
 
-def _radau_options(elements: int) -> dict:
+def radau_options(elements: int) -> dict:
     """Options of CasADi's Radau IIA (3-stage) collocation integrator, both uses.
 
     Newton on each step's collocation equations to 1e-9 (m, m/s, and residual per unit
@@ -808,7 +828,7 @@ class _RadauChain:
             key = (round(tb - ta, 12), k)
             if key not in cache:
                 cache[key] = ca.integrator("rad", "collocation", dae, 0.0, tb - ta,
-                                           _radau_options(k))
+                                           radau_options(k))
             self.steps.append((ta, cache[key]))
 
     def __call__(self, x0, z0, p):

@@ -162,6 +162,11 @@ def _draw_slip(rows: list[dict]):
     return fig
 
 
+def _estimated(steps: list[dict]) -> str:
+    """The (first) estimated parameter's name in a run's estimate records."""
+    return next(k[4:] for k in steps[0] if k.startswith("est_") and not k.endswith("_sd"))
+
+
 def _draw_estimates(case: str, pieces: dict):
     """mu0's estimate along the path, the EKF and the MHE, on each hidden ground."""
     fig, axes = subplots(1, len(DISTURBANCES), figsize=(12, 3.8), sharey=True)
@@ -173,8 +178,7 @@ def _draw_estimates(case: str, pieces: dict):
                 continue
             steps = piece["estimates"]
             s = np.array([r["s"] for r in steps])
-            n = next(k[4:] for k in steps[0] if k.startswith("est_") and
-                     not k.endswith("_sd"))
+            n = _estimated(steps)
             e = np.array([r[f"est_{n}"] for r in steps])
             sd = np.array([r[f"est_{n}_sd"] for r in steps])
             ax.fill_between(s, e - 2 * sd, e + 2 * sd, color=color, alpha=0.12, lw=0)
@@ -287,7 +291,7 @@ def _final_estimates(data: dict, ground: str) -> str:
     for case in CASES:
         steps = data["pieces"].get((case, ground, "ekf"), {}).get("estimates") or []
         if steps:
-            n = next(k[4:] for k in steps[0] if k.startswith("est_") and not k.endswith("_sd"))
+            n = _estimated(steps)
             finals.append(f"{case.replace('estimation_', '')} {steps[-1][f'est_{n}']:.3f} "
                           f"+- {steps[-1][f'est_{n}_sd']:.3f}")
     return ", ".join(finals)
