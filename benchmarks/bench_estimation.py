@@ -3,13 +3,13 @@
 The full-size lane change under MPC (rti mode, 40 intervals, sample 0.1 s) on the ice
 patch of ``reproduce``'s estimation section (``studies/unknown_ground.py``, case
 ``scenarios/cases/estimation_lane_change.toml``), with each estimator: prints per
-estimator its step time (the estimator's update: the prediction over the last sample,
-its Jacobians and the correction; the MHE's Gauss-Newton QP) p50, p99 and max, the p99
-over the sample time, the MPC's feedback p99 beside it, and the slip over the
-clairvoyant optimum. The estimators run on CasADi's virtual machine (the Radau sample
-and its Jacobian are not compiled); issue 36's real-time goals (feedback p99 below
-2 ms, the whole step below 10 ms) are for the compiled real-time iteration, which this
-benchmark does not yet have.
+estimator its update's time (what runs between the measurement and the controls: the
+EKF's correction, whose prediction and gain are prepared after the last controls went
+out; the MHE's whole Gauss-Newton step) p50, p99 and max, the p99 of the update and its
+preparation together over the sample time, the preparation's p99, the MPC's feedback
+p99 (from the measurement to the controls, the estimator's update in it) and the slip
+over the clairvoyant optimum. The estimators run on CasADi's virtual machine (the Radau
+sample and its Jacobian are not compiled). Issue 36's goal: the feedback p99 below 2 ms.
 
 Run: ``python benchmarks/bench_estimation.py [ground]`` (default ice).
 
@@ -49,7 +49,7 @@ def main(ground: str = "ice") -> None:
     print(f"lane change on {ground}, MPC rti, sample {SAMPLE:g} s; clairvoyant optimum's "
           f"slip {ref:.0f} J")
     print(f"{'estimator':9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} {'p99/sample':>10s} "
-          f"{'MPC fb p99 ms':>13s} {'slip/clairv.':>12s} {'wall s':>7s}")
+          f"{'prep p99':>8s} {'MPC fb p99 ms':>13s} {'slip/clairv.':>12s} {'wall s':>7s}")
     for est in ("none", "observer", "ekf", "mhe"):
         t0 = time.perf_counter()
         res = run_estimator(case, ground, est)
@@ -57,11 +57,15 @@ def main(ground: str = "ice") -> None:
         sm = res.driven.summary
         steps = res.driven.steps
         if "estimator_s" in steps[0]:
+            # the update (on the way from the measurement to the controls) and its
+            # preparation (after the controls), together the estimator's work per sample
             ts = np.array([r["estimator_s"] for r in steps[1:]])
+            tp = np.array([r["estimator_prepare_s"] for r in steps[1:]])
             cells = (f"{np.percentile(ts, 50) * 1e3:7.1f} {np.percentile(ts, 99) * 1e3:7.1f} "
-                     f"{ts.max() * 1e3:7.1f} {np.percentile(ts, 99) / SAMPLE:10.2f}")
+                     f"{ts.max() * 1e3:7.1f} {np.percentile(ts + tp, 99) / SAMPLE:10.2f} "
+                     f"{np.percentile(tp, 99) * 1e3:8.1f}")
         else:
-            cells = f"{'-':>7s} {'-':>7s} {'-':>7s} {'-':>10s}"
+            cells = f"{'-':>7s} {'-':>7s} {'-':>7s} {'-':>10s} {'-':>8s}"
         print(f"{est:9s} {cells} {sm['feedback_p99_s'] * 1e3:13.1f} "
               f"{res.metrics['slip'] / ref:12.4f} {wall:7.1f}", flush=True)
 

@@ -18,15 +18,23 @@ mode), iterations, fallbacks and recovered steps, and the slip over three optima
   of the disturbed plant reaches with the disturbance known in advance, the fair
   reference of "at most 10 % more slip" on a disturbed case.
 
-Run: ``python benchmarks/bench_mpc.py [intervals [mode ...]]``. Goals (issue 22): ``rti``
-p99 under 10 ms (ratio 0.1; the feedback's or the whole step's, a decision for the team),
-``converged`` p99 under the sample time (ratio 1) on one core.
+Three cases: the lane change above, which the controllers were developed on, and an S-curve
+they were not tuned on (``benchmarks/data/mpc_scurve.toml``: two opposite 30-degree turns
+of 15 m radius, 12 % heavier, the centre of gravity 15 % higher, a mu0 = 0.5 patch in the
+second turn, noise); and the lane change's disturbed case driven by the three-unit train
+(``benchmarks/data/mpc_train_lane_change.toml``).
+
+Run: ``python benchmarks/bench_mpc.py [intervals [mode ...]]``. Goals (issues 22 and 36):
+``rti`` feedback p99 under 2 ms (ratio 0.02) and the whole step's p99 under 10 ms (ratio
+0.1), no recovery solve beyond the sample; ``converged`` p99 under the sample time (ratio 1)
+on one core.
 The percentiles leave out the start-up solve (the first, cold), which is
 ``startup_s`` of the run's summary.
 """
 
 import dataclasses
 import os
+import pathlib
 import sys
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -39,12 +47,19 @@ from atvsteer.ocp.solver import run_metrics  # noqa: E402
 from atvsteer.scenarios.mpc_run import load_mpc  # noqa: E402
 from atvsteer.scenarios.paper import CASES  # noqa: E402
 
-#: The case: the plan, the plant (15 % heavier) and its disturbance (a patch, noise).
+#: The cases: the plan, the plant and its disturbance (a patch, noise).
 CASE = CASES / "mpc_lane_change.toml"
+UNTUNED = pathlib.Path(__file__).parent / "data" / "mpc_scurve.toml"
+TRAIN = pathlib.Path(__file__).parent / "data" / "mpc_train_lane_change.toml"
 
 
 def main(intervals: int = 40) -> None:
-    job = load_mpc(CASE)
+    for case in (CASE, UNTUNED, TRAIN):
+        bench_case(case, intervals)
+
+
+def bench_case(case: pathlib.Path, intervals: int) -> None:
+    job = load_mpc(case)
     pr, heavy = job.plan, job.truth
     v = pr.vehicle
     m = atv.build_model(v)
@@ -56,14 +71,14 @@ def main(intervals: int = 40) -> None:
     ground = dataclasses.replace(heavy, patches=dist.patches)
     clair = atv.solve(ground, job.transcription, model=m)
     s_clair = run_metrics(clair.resim, ground, ground.vehicle.total_weight)["slip"]
-    print(f"lane change, {intervals}-interval horizon, sample 0.1 s; nominal optimum slip "
+    print(f"{job.scenario.name}, {intervals}-interval horizon, sample 0.1 s; nominal optimum slip "
           f"{s_nom:.0f} J; optimum at the plant's mass {s_heavy:.0f} J "
           f"({s_heavy / s_nom:.4f} of nominal); clairvoyant optimum (the plant's mass, the "
           f"patch known) {s_clair:.0f} J ({s_clair / s_nom:.4f} of nominal"
           f"{'' if clair.success else ', FAILED: ' + clair.summary.status})")
     print(f"{'mode':10s} {'plant':9s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} "
-          f"{'p99/sample':>10s} {'fb p50':>6s} {'fb p99':>6s} {'iter':>5s} {'fallb':>5s} "
-          f"{'recov':>5s} {'peak e_y':>8s} {'slip/nom':>8s} "
+          f"{'p99/sample':>10s} {'fb p50':>6s} {'fb p99':>6s} {'fb/sample':>9s} {'iter':>5s} "
+          f"{'fallb':>5s} {'itert':>5s} {'recov':>5s} {'peak e_y':>8s} {'slip/nom':>8s} "
           f"{'slip/mass opt':>13s} {'slip/clairv.':>12s}")
     for mode in sys.argv[2:] or ("converged", "rti"):
         o = MpcOptions(mode=mode, intervals=intervals)
@@ -74,8 +89,10 @@ def main(intervals: int = 40) -> None:
             print(f"{mode:10s} {label:9s} {sm['step_p50_s'] * 1e3:7.1f} "
                   f"{sm['step_p99_s'] * 1e3:7.1f} {sm['step_max_s'] * 1e3:7.1f} "
                   f"{sm['step_p99_over_sample']:10.2f} {sm['feedback_p50_s'] * 1e3:6.1f} "
-                  f"{sm['feedback_p99_s'] * 1e3:6.1f} {sm['mean_iterations']:5.1f} "
-                  f"{sm['fallbacks']:5d} {sm['recovered']:5d} {met['max_abs_e_y_m']:8.4f} "
+                  f"{sm['feedback_p99_s'] * 1e3:6.1f} "
+                  f"{sm['feedback_p99_s'] / o.sample:9.4f} {sm['mean_iterations']:5.1f} "
+                  f"{sm['fallbacks']:5d} {sm['iterated']:5d} {sm['recovered']:5d} "
+                  f"{met['max_abs_e_y_m']:8.4f} "
                   f"{met['slip'] / s_nom:8.3f} "
                   f"{met['slip'] / (s_heavy if truth is heavy else s_nom):13.3f} "
                   f"{met['slip'] / (s_clair if truth is heavy else s_nom):12.3f}")

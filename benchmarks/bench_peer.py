@@ -51,6 +51,40 @@ from atvsteer.ocp.solver import SolveOptions, guess_from_simulation, solve  # no
 from atvsteer.ocp.transcription import TERMS, MultipleShooting  # noqa: E402
 
 
+def spatial_model(model, lay, pr, st, u, z, w, kap, p):
+    """Our window's model in the arc length, in a peer's symbols.
+
+    ``st``: the layout's states by name, ``u`` the articulation rate, ``z``, ``w`` the
+    implicit form's unknowns (``Model.implicit``), ``kap`` the path's curvature, ``p``
+    the parameter vector. Returns (residuals, algebraic equations, d/ds of each state
+    by name, the model's outputs, the road-wheel loads, ds/dt).
+    """
+    ufix = model.default_inputs(pr.speed, pr.vehicle)
+    xm = ca.vertcat(*[st.get(n, 0) for n in model.state_names])
+    u_full = ca.vertcat(*lay.model_inputs(model, list(ufix), st.__getitem__,
+                                          {"steer_rate": u}.__getitem__))
+    res, alg_eq, xdot, y, loads = model.implicit(xm, z, w, u_full, p)
+    e_y, e_psi, vx, vy, r = (st[n] for n in ("e_y", "e_psi", "vx", "vy", "r"))
+    sdot = (vx * ca.cos(e_psi) - vy * ca.sin(e_psi)) / (1 - kap * e_y)
+    rate = {"e_y": vx * ca.sin(e_psi) + vy * ca.cos(e_psi), "e_psi": r - kap * sdot, "t": 1}
+    for n in lay.model_states:
+        rate[n] = xdot[model.state_names.index(n)]
+    return res, alg_eq, {n: rate[n] / sdot for n in st}, y, loads, sdot
+
+
+def end_wheel_loads(model, pr, loads) -> list:
+    """Each track's end wheels' loads over the mean wheel load (our NLP's load rows)."""
+    lo, start = [], 0
+    for unit in model.vehicle.units:
+        n = model.vehicle.unit(unit).road_wheels
+        G = pr.vehicle.unit(unit).mass * pr.vehicle.terrain.gravity
+        for j in range(2):
+            for i in (0, n - 1):
+                lo.append(loads[start + j * n + i] / (G / (2 * n)))
+        start += 2 * n
+    return lo
+
+
 def _rockit_task(stage, pr, model, T, scales, design=None):
     """Write one task into a rockit stage (its dynamics, constraints and objective).
 
@@ -67,7 +101,6 @@ def _rockit_task(stage, pr, model, T, scales, design=None):
         name, d = design
         i = model.param_names.index(name)
         p = ca.vertcat(p[:i], d, p[i + 1:])
-    ufix = model.default_inputs(pr.speed, pr.vehicle)
     path = pr.path
     st = {n: stage.state(scale=lay.scale[n]) for n in names}
     nz, nw = model.nz, len(model.w_names)
@@ -76,28 +109,13 @@ def _rockit_task(stage, pr, model, T, scales, design=None):
     z, w = alg[:nz], alg[nz:]
     kap_fn = ca.interpolant("kappa", "linear", [path.s], path.kappa)
     kap = kap_fn(stage.t)
-    xm = ca.vertcat(*[st.get(n, 0) for n in model.state_names])
-    u_full = ca.vertcat(*lay.model_inputs(model, list(ufix), st.__getitem__,
-                                          {"steer_rate": u}.__getitem__))
-    res, alg_eq, xdot, y, loads = model.implicit(xm, z, w, u_full, p)
-    e_y, e_psi, vx, vy, r = (st[n] for n in ("e_y", "e_psi", "vx", "vy", "r"))
-    sdot = (vx * ca.cos(e_psi) - vy * ca.sin(e_psi)) / (1 - kap * e_y)
-    rate = {"e_y": vx * ca.sin(e_psi) + vy * ca.cos(e_psi), "e_psi": r - kap * sdot, "t": 1}
-    for n in lay.model_states:
-        rate[n] = xdot[model.state_names.index(n)]
+    res, alg_eq, rates, y, loads, sdot = spatial_model(model, lay, pr, st, u, z, w, kap, p)
+    e_y, vx = st["e_y"], st["vx"]
     for n in names:
-        stage.set_der(st[n], rate[n] / sdot)
+        stage.set_der(st[n], rates[n])
     stage.add_alg(res)
     stage.add_alg(alg_eq)
-    # end wheels of each track, over the mean wheel load
-    lo, start = [], 0
-    for unit in model.vehicle.units:
-        n = model.vehicle.unit(unit).road_wheels
-        G = pr.vehicle.unit(unit).mass * pr.vehicle.terrain.gravity
-        for j in range(2):
-            for i in (0, n - 1):
-                lo.append(loads[start + j * n + i] / (G / (2 * n)))
-        start += 2 * n
+    lo = end_wheel_loads(model, pr, loads)
     for expr in ([-pr.tolerance <= e_y, e_y <= pr.tolerance, vx >= 0.2 * pr.speed,
                   -pr.options.zeta_max <= st["zeta"], st["zeta"] <= pr.options.zeta_max]
                  + [q >= 0 for q in lo]):

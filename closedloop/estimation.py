@@ -55,7 +55,7 @@ import numpy as np
 from atvsteer.ocp.disturbance import noise_of
 from atvsteer.ocp.drive import wrap
 
-from .rti import quiet_qp_options
+from .rti import _Buffered, quiet_qp_options
 
 if TYPE_CHECKING:
     from atvsteer.dynamics.model import Model
@@ -332,6 +332,7 @@ class _Base:
         self.theta = th0.copy()
         self.P = np.eye(self.nx + self.nth)
         self.started = False
+        self._prepared: tuple | None = None
 
     @property
     def parameters(self) -> tuple[str, ...]:
@@ -371,16 +372,35 @@ class _Base:
         xf, zf, A = self.dm.step(self.x, self.z, self.theta, u0, u1, self.dt)
         return xf, zf, self._propagated(A, self.P)
 
-    def _correct(self, x, theta, z, P, y, u):
-        """The EKF's measurement update of (x, theta) with covariance P (Joseph form)."""
+    def _gain(self, x, theta, z, P, u):
+        """What the EKF's update at (x, theta) needs but the measurement: (h, z, K, P+).
+
+        The predicted measurement, the algebraic unknowns there, the Kalman gain and the
+        updated covariance (Joseph form), none of which depends on the measured values.
+        """
         h, H, z = self.dm.measure(x, z, theta, u)
-        e = self._innovation(y, h)
         S = H @ P @ H.T + self.R
         K = np.linalg.solve(S, H @ P).T
-        xi = np.concatenate([x, theta]) + K @ e
-        ImKH = np.eye(len(xi)) - K @ H
+        ImKH = np.eye(len(x) + len(theta)) - K @ H
         P = ImKH @ P @ ImKH.T + K @ self.R @ K.T
-        return xi[:self.nx], np.clip(xi[self.nx:], self.lo, self.hi), z, 0.5 * (P + P.T)
+        return h, z, K, 0.5 * (P + P.T)
+
+    def _apply(self, x, theta, gain, y):
+        """The EKF's update of (x, theta) with measurement ``y`` and a :meth:`_gain`."""
+        h, z, K, P = gain
+        xi = np.concatenate([x, theta]) + K @ self._innovation(y, h)
+        return xi[:self.nx], np.clip(xi[self.nx:], self.lo, self.hi), z, P
+
+    def _correct(self, x, theta, z, P, y, u):
+        """The EKF's measurement update of (x, theta) with covariance P (Joseph form)."""
+        return self._apply(x, theta, self._gain(x, theta, z, P, u), y)
+
+    def prepare(self, u0: np.ndarray, u1: np.ndarray, u_now: np.ndarray) -> None:
+        """Prepare the next :meth:`update` with its inputs, before its measurement comes.
+
+        Called once the controls of a period are out (the real-time split of an
+        estimator: here nothing, the whole update waits for the measurement).
+        """
 
 
 class Ekf(_Base):
@@ -396,6 +416,28 @@ class Ekf(_Base):
         The sample time, s.
     """
 
+    def prepare(self, u0: np.ndarray, u1: np.ndarray, u_now: np.ndarray) -> None:
+        """The prediction over the period just started, and the gain at its end.
+
+        Called once the period's controls are out (``u0``, ``u1``: the inputs at its
+        start and end, ``u_now``: the sprockets' at its end), so that the next
+        :meth:`update` with these inputs is the measurement's correction alone, the same
+        numbers as without it.
+        """
+        self._prepared = None
+        if not self.started:
+            return
+        try:
+            x, z, P = self._predict(u0, u1)
+        except RuntimeError as err:
+            self._prepared = ((u0, u1, u_now), err, None)
+            return
+        try:
+            gain = self._gain(x, self.theta, z, P, u_now)
+        except (RuntimeError, np.linalg.LinAlgError):
+            gain = None
+        self._prepared = ((u0, u1, u_now), (x, z, P), gain)
+
     def update(self, y: np.ndarray, u0: np.ndarray | None, u1: np.ndarray | None,
                u_now: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
         """One sample: predict over the last period's inputs, correct with ``y``.
@@ -403,19 +445,30 @@ class Ekf(_Base):
         ``y``: the measurement (:func:`measured_quantities`' order); ``u0``, ``u1``: the
         inputs at the start and the end of the period just driven (None at the first
         sample: the filter starts from ``y``'s states); ``u_now``: the inputs the
-        sprockets have now (the end of that period). Returns (x, theta, record).
+        sprockets have now (the end of that period). Returns (x, theta, record). Where
+        :meth:`prepare` ran with these inputs, only the correction is left.
         """
         t0 = time.perf_counter()
+        prep, self._prepared = self._prepared, None
         if not self.started or u0 is None or u1 is None:
             self.start(y[:self.nx], self.z)
             return self.x, self.theta, self._record(t0, "start", False)
+        if prep is not None and not all(a is b for a, b in zip(prep[0], (u0, u1, u_now),
+                                                                strict=True)):
+            prep = None  # prepared for other inputs
+        if prep is not None and isinstance(prep[1], RuntimeError):
+            return self.x, self.theta, self._record(
+                t0, f"prediction failed ({prep[1]!s:.60}): kept the last estimate", True)
         try:
-            x, z, P = self._predict(u0, u1)
+            x, z, P = prep[1] if prep is not None else self._predict(u0, u1)
         except RuntimeError as err:
             return self.x, self.theta, self._record(
                 t0, f"prediction failed ({err!s:.60}): kept the last estimate", True)
         try:
-            xn, th, zn, Pn = self._correct(x, self.theta, z, P, y, u_now)
+            gain = prep[2] if prep is not None else self._gain(x, self.theta, z, P, u_now)
+            if gain is None:
+                raise np.linalg.LinAlgError("the prepared gain failed")
+            xn, th, zn, Pn = self._apply(x, self.theta, gain, y)
             ok = bool(np.all(np.isfinite(xn)) and np.all(np.isfinite(Pn)))
         except (RuntimeError, np.linalg.LinAlgError):
             ok = False
@@ -452,6 +505,7 @@ class Mhe(_Base):
         self.qp = ca.conic("mhe_qp", options.qp, {"h": ca.Sparsity.dense(nxi, nxi),
                                                   "a": ca.Sparsity(0, nxi)},
                            quiet_qp_options(options.qp))
+        self._qp = _Buffered(self.qp)
         self.ny = ny
 
     def update(self, y: np.ndarray, u0: np.ndarray | None, u1: np.ndarray | None,
@@ -462,6 +516,15 @@ class Mhe(_Base):
         nominal parameters), so that it is the least squares over every sample so far.
         """
         t0 = time.perf_counter()
+        prep, self._prepared = self._prepared, None
+        if prep is not None:
+            inputs, snapshot, lin = prep
+            if all(a is b for a, b in zip(inputs, (u0, u1, u_now), strict=True)):
+                # prepared: the window moved on, linearised; the measurement's residual
+                # and the QP are left
+                self.ys.append(np.asarray(y, float))
+                return self._iterate(t0, lin)
+            self._restore(snapshot)  # prepared for other inputs
         self.ys.append(np.asarray(y, float))
         self.us.append(np.asarray(u_now, float))
         if u0 is not None and u1 is not None:
@@ -481,9 +544,14 @@ class Mhe(_Base):
                 self._shift()
         except (RuntimeError, np.linalg.LinAlgError) as err:
             return self._fallback(t0, f"shift failed: {err!s:.60}")
-        for _ in range(self.options.iterations):
+        return self._iterate(t0, None)
+
+    def _iterate(self, t0: float, lin: dict | None):
+        """The sample's Gauss-Newton steps (the first from a prepared ``lin``), its answer."""
+        for i in range(self.options.iterations):
             try:
-                ok = self._gauss_newton()
+                ok = (self._gauss_newton_step(lin) if i == 0 and lin is not None
+                      else self._gauss_newton())
             except (RuntimeError, np.linalg.LinAlgError) as err:
                 return self._fallback(t0, f"failed: {err!s:.60}")
             if not ok:
@@ -491,6 +559,38 @@ class Mhe(_Base):
         assert self.X is not None and self.Z is not None, "a window"
         self.x, self.z = self.X[-1], self.Z[-1]
         return self.x, self.theta, self._record(t0, "ok", False)
+
+    def prepare(self, u0: np.ndarray, u1: np.ndarray, u_now: np.ndarray) -> None:
+        """Move the window on and linearise it before the next measurement comes.
+
+        Called once the period's controls are out (the inputs as :meth:`update` takes
+        them). Where the window is full, the next :meth:`update` with these inputs is the
+        newest measurement's residual and the Gauss-Newton QP alone, the same numbers as
+        without it (the real-time MHE's preparation and feedback, Kuehl et al. 2011).
+        While the window fills, the EKF prepares its update.
+        """
+        self._prepared = None
+        if self.arrival is None or len(self.ys) <= self.M:
+            self.ekf.prepare(u0, u1, u_now)
+            return
+        snapshot = self._snapshot()
+        try:
+            self.us.append(np.asarray(u_now, float))
+            self.periods.append((np.asarray(u0, float), np.asarray(u1, float)))
+            self._shift()
+            lin = self._linearise(last_measured=False)
+        except (RuntimeError, np.linalg.LinAlgError):
+            self._restore(snapshot)  # the update tries again, and says what failed
+            return
+        self._prepared = ((u0, u1, u_now), snapshot, lin)
+
+    def _snapshot(self) -> tuple:
+        return (list(self.ys), list(self.us), list(self.periods), self.X, self.Z,
+                self.arrival)
+
+    def _restore(self, snapshot: tuple) -> None:
+        ys, us, periods, self.X, self.Z, self.arrival = snapshot
+        self.ys, self.us, self.periods = list(ys), list(us), list(periods)
 
     def _fallback(self, t0: float, why: str):
         """No new estimate: the window's last state as predicted (the last one carried on)."""
@@ -531,6 +631,14 @@ class Mhe(_Base):
 
     def _gauss_newton(self) -> bool:
         """One Gauss-Newton step of the window's least squares (a QP); False if it failed."""
+        return self._gauss_newton_step(self._linearise(last_measured=True))
+
+    def _linearise(self, last_measured: bool) -> dict:
+        """The window's least squares linearised: its Jacobian and residuals.
+
+        ``last_measured``: whether the newest measurement is in the window; if not (a
+        :meth:`prepare`), its residual is left to :meth:`_gauss_newton_step`.
+        """
         assert self.X is not None and self.Z is not None and self.arrival is not None
         nx, nth, M = self.nx, self.nth, self.M
         n = (M + 1) * nx + nth
@@ -547,13 +655,18 @@ class Mhe(_Base):
         rows.append(J)
         res.append(L0 @ d0)
         Z = self.Z.copy()
+        h_last = None
         for k in range(M + 1):
             h, H, Z[k] = self.dm.measure(self.X[k], self.Z[k], self.theta, self.us[k])
             J = np.zeros((self.ny, n))
             J[:, k * nx:(k + 1) * nx] = -self.Lr[:, None] * H[:, :nx]
             J[:, it] = -self.Lr[:, None] * H[:, nx:]
             rows.append(J)
-            res.append(self.Lr * self._innovation(self.ys[k], h))
+            if k < M or last_measured:
+                res.append(self.Lr * self._innovation(self.ys[k], h))
+            else:
+                res.append(None)
+                h_last = h
         for k in range(M):
             u0, u1 = self.periods[k]
             xf, _, A = self.dm.step(self.X[k], Z[k], self.theta, u0, u1, self.dt)
@@ -563,19 +676,33 @@ class Mhe(_Base):
             J[:, it] = -self.Lq @ A[:, nx:]
             rows.append(J)
             res.append(self.Lq @ (self.X[k + 1] - xf))
-        J, r = np.vstack(rows), np.concatenate(res)
+        J = np.vstack(rows)
+        H = J.T @ J
+        # the estimate's covariance: the least squares' at the window's last sample
+        keep = np.r_[M * nx:(M + 1) * nx, n - nth:n]
+        return {"J": J, "res": res, "h_last": h_last, "Z": Z, "H": H,
+                "P": np.linalg.inv(H)[np.ix_(keep, keep)]}
+
+    def _gauss_newton_step(self, lin: dict) -> bool:
+        """The Gauss-Newton QP of a :meth:`_linearise`; False if it failed."""
+        assert self.X is not None
+        nx, nth, M = self.nx, self.nth, self.M
+        n = (M + 1) * nx + nth
+        it = slice(n - nth, n)
+        J, res, Z = lin["J"], list(lin["res"]), lin["Z"]
+        if lin["h_last"] is not None:  # the newest measurement's residual
+            res[1 + M] = self.Lr * self._innovation(self.ys[M], lin["h_last"])
+        r = np.concatenate(res)
         lb = np.full(n, -np.inf)
         ub = np.full(n, np.inf)
         lb[it], ub[it] = self.lo - self.theta, self.hi - self.theta
-        sol = self.qp(h=J.T @ J, g=J.T @ r, lbx=lb, ubx=ub)
-        if not self.qp.stats().get("success", False):
+        qp = self._qp
+        for name, value in (("h", lin["H"]), ("g", J.T @ r), ("lbx", lb), ("ubx", ub)):
+            qp.set(self.qp.index_in(name), value)
+        d = qp.raw()[self.qp.index_out("x")].copy()
+        if not qp.stats().get("success", False) or not np.all(np.isfinite(d)):
             return False
-        d = np.array(sol["x"]).ravel()
-        if not np.all(np.isfinite(d)):
-            return False
-        # the estimate's covariance: the least squares' at the window's last sample
-        keep = np.r_[M * nx:(M + 1) * nx, n - nth:n]
-        self.P = np.linalg.inv(J.T @ J)[np.ix_(keep, keep)]
+        self.P = lin["P"]
         self.X = self.X + d[:n - nth].reshape(M + 1, nx)
         self.theta = np.clip(self.theta + d[it], self.lo, self.hi)
         self.Z = Z

@@ -68,7 +68,7 @@ if TYPE_CHECKING:
 __all__ = ["MpcOptions", "Mpc", "MpcRun", "MpcSetup", "MpcResult", "run_mpc", "plan_and_mpc",
            "step_summary", "estimator_summary", "Window", "window_problem",
            "default_horizon", "check_horizon", "vehicle_length", "MODES", "STEP_VIOLATION",
-           "RTI_VIOLATION", "END_SHARE", "PREPARE_SHIFT"]
+           "RTI_VIOLATION", "RTI_RECOVERY", "END_SHARE", "PREPARE_SHIFT"]
 
 #: The modes of :class:`MpcOptions`.
 MODES = ("converged", "rti")
@@ -80,9 +80,13 @@ HARD_BOUND = 2.0
 #: control than the previous sample's plan.
 STEP_VIOLATION = 1e-2
 #: The same for an rti step, whose iterate is one Newton step from feasible (measured on
-#: the full-size lane change: 4e-6 to 9e-4). A step over it, or whose QP failed, is
-#: solved to convergence instead ("recovered").
+#: the full-size lane change: 4e-6 to 9e-4). A step over it is iterated on
+#: (:data:`RTI_RECOVERY`), and solved to convergence where that fails or the QP failed
+#: ("recovered").
 RTI_VIOLATION = 1e-2
+#: Further real-time iterations on the same window for a step that landed more than
+#: :data:`RTI_VIOLATION` off its constraints, before a solve to convergence.
+RTI_RECOVERY = 3
 #: How far (a share of an interval) the vehicle may be from where the rti mode prepared
 #: its window (the last plan's prediction) for the prepared window to be used: beyond
 #: it, the window is prepared anew at the measured arc length.
@@ -354,6 +358,9 @@ class Mpc:
         self.build_s = time.perf_counter() - t0
         # (s0, X, U, V, lam_x, lam_g) of the last applied plan
         self.prev: _Plan | None = None
+        # where the next converged-mode step starts: the last step's iterate where it was
+        # not applied (None: the plan's)
+        self.warm: _Plan | None = None
         #: the rti mode's prepared next step (:meth:`_prepare`)
         self._prepared: dict | None = None
         self.steps: list[dict] = []
@@ -402,10 +409,13 @@ class Mpc:
         return x
 
     def _shifted(self, s0: float):
-        """The previous plan shifted to start at ``s0``: (w, lam_x, lam_g)."""
+        """The previous plan (or iterate, :meth:`_solve_step`) shifted to ``s0``.
+
+        Returns (w, lam_x, lam_g).
+        """
         T = self.T
         assert self.prev is not None, "no plan to shift"
-        sp, X, U, V, lx, lg = self.prev
+        sp, X, U, V, lx, lg = self.warm if self.warm is not None else self.prev
         q = (s0 - sp) / self.h
         N = T.N
         Xn = _shift_rows(X, q)
@@ -436,12 +446,14 @@ class Mpc:
 
         Returns the controls to apply (layout order) and the step record: ``status``,
         ``iterations``, ``solve_s`` (the solver call), ``feedback_s`` (from the
-        measurement to the controls: start, parameters, solve, checks), ``step_s``
-        (the whole step, with the rti mode's preparation of the next one),
-        ``violation``, ``fallback`` (whether the previous plan's controls were applied
-        instead). The rti mode's record has ``prepare_s`` (the preparation of the next
-        step, after the controls are out) and ``window_s`` (where the window starts:
-        the arc length predicted at the last step, :meth:`_prepare`, or ``s0``).
+        measurement to the controls: start, parameters, solve, checks; in the rti mode
+        the QP and its first controls), ``step_s`` (the whole step, with the rti mode's
+        preparation of the next one), ``violation``, ``fallback`` (whether the previous
+        plan's controls were applied instead). The rti mode's record has ``prepare_s``
+        (after the controls are out: the step's expansion, its check and repair, and the
+        preparation of the next step), ``qp_rows`` (the QP's working set,
+        :mod:`closedloop.rti`) and ``window_s`` (where the window starts: the arc length
+        predicted at the last step, :meth:`_prepare`, or ``s0``).
         """
         t_step = time.perf_counter()
         x0 = self.estimate(s0, x0)
@@ -477,7 +489,16 @@ class Mpc:
         sol, rec = self._solve(S, w0, P, args, lbx, ubx)
         ok = rec["status"] in _APPLIED and rec["violation"] <= STEP_VIOLATION
         rec.update({"recovered": False, "startup": first})
-        return self._apply(s0, sol if ok else None, rec), rec
+        u = self._apply(s0, sol if ok else None, rec)
+        # a step not applied still moved towards the window's optimum: the next step
+        # starts from its iterate (its controls are not applied: the plan's are), so that
+        # iterations add up over samples instead of starting over from an older plan
+        self.warm = None
+        if not ok and not first and np.all(np.isfinite(np.asarray(sol["x"], float))):
+            X, U, V = T.unpack(sol["x"])
+            self.warm = (s0, X, U, V, np.asarray(sol["lam_x"]).ravel(),
+                         np.asarray(sol["lam_g"]).ravel())
+        return u, rec
 
     def _rti_step(self, s0: float, x0: np.ndarray, t_step: float) -> tuple[np.ndarray, dict]:
         """A real-time iteration: the prepared window's feedback, the next one prepared.
@@ -489,6 +510,14 @@ class Mpc:
         of an interval from there (or nothing is prepared: after a fallback), the window
         is prepared now, at ``s0``, inside the feedback. The measured state starts the
         window where it was prepared: an approximation of at most that distance.
+
+        The controls go out when the QP is solved (the feedback); where it failed, the
+        last plan's controls here do (a fallback). The step is then expanded and
+        checked: a step that landed more than :data:`RTI_VIOLATION` off its constraints
+        is iterated on (up to :data:`RTI_RECOVERY` further real-time iterations on the
+        same window, within the sample), and solved to convergence by IPOPT only where
+        that fails or the QP failed ("recovered"); either way the plan continued from
+        at the next sample is the repaired one, and the controls applied are those sent.
         """
         T, rti = self.T, self.solver
         prep = self._prepared
@@ -496,20 +525,36 @@ class Mpc:
             prep = self._prepare(s0, x0)
         sw = prep["s0"]
         t0 = time.perf_counter()
-        sol = rti.feedback(x0)
+        u_fb = rti.feedback(x0)
+        u_out = u_fb if u_fb is not None else self._held(sw)
+        t_fb = time.perf_counter()
+        sol = rti.expand()
         st = rti.stats()
         rec = {"status": st["return_status"], "iterations": 1,
                "solve_s": time.perf_counter() - t0,
                "violation": violation(T, sol["x"], sol["g"], prep["lbx"], prep["ubx"]),
-               "recovered": False, "startup": False, "window_s": sw}
-        # a real-time iteration is one step towards the optimum: its iterate is applied
-        # (and continued from at the next sample) unless the QP failed or the step
-        # landed far off the constraints
+               "recovered": False, "startup": False, "window_s": sw,
+               "qp_rows": st["qp_rows"], "feedback_s": t_fb - t_step}
         ok = st["success"] and rec["violation"] <= RTI_VIOLATION
+        P = prep["P"].copy()
+        P[self.i_x0:self.i_x0 + T.nxo] = x0
+        more = 0
+        while not ok and st["success"] and more < RTI_RECOVERY:
+            # further real-time iterations on the window, from the step's iterate
+            t1 = time.perf_counter()
+            rti.prepare(sol["x"], P, prep["lbx"], prep["ubx"], T.lbg, T.ubg, sol["lam_g"])
+            rti.feedback(x0)
+            sol = rti.expand()
+            st = rti.stats()
+            more += 1
+            rec.update({"status": f"iterated: {st['return_status']}",
+                        "iterations": 1 + more,
+                        "solve_s": rec["solve_s"] + time.perf_counter() - t1,
+                        "violation": violation(T, sol["x"], sol["g"], prep["lbx"],
+                                               prep["ubx"])})
+            ok = st["success"] and rec["violation"] <= RTI_VIOLATION
         if not ok:
             # solved to convergence instead, and says so
-            P = prep["P"].copy()
-            P[self.i_x0:self.i_x0 + T.nxo] = x0
             w0 = prep["w"].copy()
             w0[:T.nxo] = x0 / T.x_scale
             sol, again = self._solve(self.recovery, w0, P, prep["args"], prep["lbx"],
@@ -519,13 +564,13 @@ class Mpc:
                         "solve_s": rec["solve_s"] + again["solve_s"],
                         "iterations": rec["iterations"] + again["iterations"],
                         "violation": again["violation"], "recovered": True})
-        u = self._apply(sw, sol if ok else None, rec)
-        rec["feedback_s"] = time.perf_counter() - t_step
+        self._apply(sw, sol if ok else None, rec)  # the plan continued from
+        rec["fallback"] = u_fb is None
         # the preparation of the next step, from this plan's prediction one sample on
         t1 = time.perf_counter()
         self._prepared = self._prepare(self._predicted_s(), None) if ok else None
         rec["prepare_s"] = time.perf_counter() - t1
-        return u, rec
+        return np.asarray(u_out, float), rec
 
     def _predicted_s(self) -> float:
         """Where the last plan puts the vehicle one sample on, m (its time state)."""
@@ -565,9 +610,13 @@ class Mpc:
             self.prev = (s0, X, U, V, np.asarray(sol["lam_x"]).ravel(),
                          np.asarray(sol["lam_g"]).ravel())
             return np.asarray(U[0], float)
+        return self._held(s0)
+
+    def _held(self, s0: float) -> np.ndarray:
+        """The last plan's controls at ``s0`` (a fallback's), or the nominal optimum's."""
         if self.prev is not None:
             sp, _, U, _, _, _ = self.prev
-            return np.asarray(U[min(max(int((s0 - sp) / self.h), 0), T.N - 1)], float)
+            return np.asarray(U[min(max(int((s0 - sp) / self.h), 0), self.T.N - 1)], float)
         c = self.nominal.columns  # no plan at all yet: the nominal optimum's controls here
         return np.array([np.interp(s0, c["s"], c[f"u_{n}"]) for n in self.lay.controls])
 
@@ -635,10 +684,19 @@ class Mpc:
                 state = dict(zip(model.state_names, xh, strict=True))
             x0 = self.state_vector(e_y, e_psi, state, act.acts)
             u, rec = self.plan(obs.s, x0)
-            self.steps.append({"t": obs.t, "s": obs.s, "e_y_measured": obs.e_y, **rec,
-                               **est})
             u0, u1 = act.apply(dict(zip(lay.states, x0, strict=True)), u)
             last[:] = [u0, u1, u1]
+            if self.estimator is not None:
+                # from the measurement to the controls: the estimator's update too; its
+                # preparation of the next one (the prediction over the period the
+                # controls just started) after them
+                rec["feedback_s"] += est["estimator_s"]
+                t1 = time.perf_counter()
+                self.estimator.prepare(*last)
+                est["estimator_prepare_s"] = time.perf_counter() - t1
+                rec["step_s"] += est["estimator_s"] + est["estimator_prepare_s"]
+            self.steps.append({"t": obs.t, "s": obs.s, "e_y_measured": obs.e_y, **rec,
+                               **est})
             return u0, u1
 
         return policy, act.columns
@@ -754,6 +812,7 @@ def step_summary(steps: list, sample: float) -> dict:
             "feedback_p99_s": float(np.percentile(fb, 99)),
             "fallbacks": int(sum(r["fallback"] for r in steps)),
             "recovered": int(sum(r["recovered"] for r in steps)),
+            "iterated": int(sum(str(r["status"]).startswith("iterated") for r in steps)),
             "mean_iterations": float(it.mean()), "max_iterations": int(it.max())}
 
 
@@ -804,10 +863,12 @@ def estimator_summary(steps: list, estimator: EstimatorOptions | None) -> dict:
     from .estimation import settling
 
     ts = np.array([r["estimator_s"] for r in steps])
+    tp = np.array([r["estimator_prepare_s"] for r in steps])
     return {"estimator": {**dataclasses.asdict(estimator),
                           "parameters": list(estimator.parameters)},
             "estimator_p50_s": float(np.percentile(ts, 50)),
             "estimator_p99_s": float(np.percentile(ts, 99)),
+            "estimator_prepare_p99_s": float(np.percentile(tp, 99)),
             "estimator_fallbacks": int(sum(r["estimator_fallback"] for r in steps)),
             **({"settling_m": {n: settling(steps, n) for n in estimator.parameters}}
                if steps and all(f"true_{n}" in steps[0] for n in estimator.parameters)

@@ -147,7 +147,7 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True,
     sm = result.driven.summary
     times = ("build_s", "startup_s", "step_p50_s", "step_p99_s", "step_max_s",
              "step_p99_over_sample", "feedback_p50_s", "feedback_p99_s", "estimator_p50_s",
-             "estimator_p99_s")
+             "estimator_p99_s", "estimator_prepare_p99_s")
     d = job.disturbance
     write_json(out / "summary.json", {
         "scenario": job.scenario.name, "mode": job.mpc.mode,
@@ -177,7 +177,8 @@ def write_mpc(out: Path, job: MpcJob, result: MpcResult, timing: bool = True,
     if timing:
         write_csv(out / "timing.csv", [{"t": r["t"], "solve_s": r["solve_s"],
                                         "feedback_s": r["feedback_s"], "step_s": r["step_s"],
-                                        **({"estimator_s": r["estimator_s"]}
+                                        **({"estimator_s": r["estimator_s"],
+                                            "estimator_prepare_s": r["estimator_prepare_s"]}
                                            if "estimator_s" in r else {})}
                                        for r in result.driven.steps])
         write_json(out / "timing.json", {k: sm[k] for k in times if k in sm})

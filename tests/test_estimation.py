@@ -1,6 +1,8 @@
 """Online estimation (closedloop/estimation.py): the discrete model, the EKF, the MHE."""
 
+import contextlib
 import math
+import unittest.mock
 
 import numpy as np
 import pytest
@@ -36,10 +38,13 @@ def _start(model, vehicle, speed=2.0):
     return x, z, u, p
 
 
-def _drive(model, plan, truth, options, samples, steer=0.15, seed=0, noise=True):
+def _drive(model, plan, truth, options, samples, steer=0.15, seed=0, noise=True,
+           prepare=False, around=contextlib.nullcontext):
     """A plant of ``truth`` driven by a sinusoidal articulation rate, estimated on ``plan``.
 
-    Returns the estimator, the true states and the estimates (per sample)."""
+    ``prepare``: each update prepared (``Estimator.prepare``) once the period's inputs are
+    known, as the MPC does; ``around``: a context manager each update runs in. Returns
+    the estimator, the true states and the estimates (per sample)."""
     rng = np.random.default_rng(seed)
     x, z, u, pt = _start(model, truth)
     stepper = ZohStepper(model, "idas", 1, rtol=1e-9, atol=1e-10)
@@ -52,13 +57,16 @@ def _drive(model, plan, truth, options, samples, steer=0.15, seed=0, noise=True)
         y = np.concatenate([x, np.array(model.dae(x, z, u, pt)[2]).ravel()[outs]])
         if noise:
             y = y + rng.normal(0.0, 1.0, y.size) * sd * 0.5
-        xh, th, rec = est.update(y, *prev, u)
+        with around():
+            xh, th, rec = est.update(y, *prev, u)
         xs.append(x.copy())
         estimates.append((xh.copy(), th.copy(), rec))
         u1 = u.copy()
         u1[i_rate] = steer * math.sin(0.6 * k * DT)
         X, Z = stepper.step(x, z, u, DT, pt, u1)
         prev = (u, u1)
+        if prepare:
+            est.prepare(u, u1, u1)
         x, z, u = X[-1], Z[-1], u1
     return est, xs, estimates
 
@@ -120,6 +128,54 @@ def test_the_estimate_finds_a_lower_friction_while_steering(full_model, full, ki
     assert np.all(np.abs(mu[30:] - 0.45) < 0.045), mu[30:]
     sd = np.array([r["est_terrain.mu0_sd"] for _, _, r in estimates])
     assert sd[-1] < 0.5 * sd[0]  # the measurements inform it
+
+
+@pytest.mark.parametrize("kind", ["ekf", "mhe"])
+def test_a_prepared_update_is_the_same_update_with_less_left_for_the_measurement(
+        full_model, full, kind):
+    """Prepared once the inputs are known, the update gives the same numbers, bit for bit.
+
+    And what is left for the measurement integrates nothing: no sample of the discrete
+    model runs inside a prepared update once the MHE's window is full (the EKF's from
+    its second sample).
+    """
+    truth = vehicle_with(full, {"terrain.mu0": 0.45})
+    options = EstimatorOptions(kind=kind, parameters=("terrain.mu0",))
+    samples = 14  # the MHE's window (8 samples) full and moving for five
+    _, _, plain = _drive(full_model, full, truth, options, samples)
+    _, _, prepared = _drive(full_model, full, truth, options, samples, prepare=True)
+    assert len(plain) == len(prepared) == samples
+    for (xa, ta, ra), (xb, tb, rb) in zip(plain, prepared, strict=True):
+        assert np.array_equal(xa, xb) and np.array_equal(ta, tb)
+        assert ra["estimator_status"] == rb["estimator_status"]
+    # the discrete model's samples run inside each update, unprepared and prepared
+    step = DiscreteModel.step
+
+    def inside_updates(prepare):
+        counts, active = [], [False]
+
+        def counted(self, *args, **kwargs):
+            if active[0]:
+                counts[-1] += 1
+            return step(self, *args, **kwargs)
+
+        @contextlib.contextmanager
+        def around():
+            counts.append(0)
+            active[0] = True
+            yield
+            active[0] = False
+
+        with unittest.mock.patch.object(DiscreteModel, "step", counted):
+            _drive(full_model, full, truth, options, samples, prepare=prepare, around=around)
+        return counts
+
+    # the first update starts the filter, the second is the first prepared (the MHE's
+    # from the window's second move: the first window is simulated at its update)
+    first = 1 if kind == "ekf" else options.horizon + 2
+    plain_counts, prepared_counts = inside_updates(False), inside_updates(True)
+    assert all(c > 0 for c in plain_counts[first:]), plain_counts
+    assert all(c == 0 for c in prepared_counts[first:]), prepared_counts
 
 
 def test_estimator_options_refuse_bad_values():

@@ -168,15 +168,18 @@ def test_the_layout_is_probed_by_no_name():
     assert not hits, hits
 
 
-def test_every_benchmark_imports():
+def test_every_benchmark_imports(monkeypatch):
     """A benchmark whose imports broke (a renamed library name) fails here, not at run time.
 
-    Importing a benchmark runs none of it (each runs under ``__main__`` only).
+    Importing a benchmark runs none of it (each runs under ``__main__`` only). Each is
+    imported as Python runs it, with its folder first on the path (a benchmark may use
+    a sibling's helpers: ``bench_peer_mpc`` writes the model as ``bench_peer`` does).
     """
     import importlib.util
     from pathlib import Path
 
     bench = Path(__file__).resolve().parents[1] / "benchmarks"
+    monkeypatch.syspath_prepend(str(bench))
     files = sorted(bench.glob("bench_*.py"))
     assert files
     for f in files:

@@ -109,7 +109,11 @@ def test_feedback_from_another_start_is_the_step_from_it(window):
     assert np.max(np.abs(pred_start - x0)) > 0.019  # the start moved by 2 cm
     rti.prepare(predicted, mpc.window_parameters(0.3, pred_start), args["lbx"], args["ubx"],
                 args["lbg"], args["ubg"], args["lam_g0"])
-    b = rti.feedback(x0)
+    u0 = rti.feedback(x0)
+    b = rti.expand()
+    # the controls sent at the feedback are the step's first controls
+    _, U, _ = T.unpack(b["x"])
+    assert np.array_equal(u0, U[0])
     # to the dense QP's rounding (scaled variables of order 1); a wrong affine term would
     # move the step by the 2 cm of the start's change (2e-2 scaled)
     assert np.max(np.abs(a["x"] - b["x"])) < 1e-7
@@ -188,3 +192,49 @@ def test_rti_steps_of_the_mpc_are_prepared_ahead(window):
         assert abs(r["window_s"] - s) <= PREPARE_SHIFT * mpc.h
         ahead += r["window_s"] != s
     assert ahead == len(recs) - 1
+
+
+def test_the_working_set_solves_the_full_qp(window):
+    """The QP on its working set of rows is the QP on all of them (module docstring).
+
+    With no margin at all the set starts empty, and the rows the first solution violates
+    are added until none is: the same step as the full QP's, with fewer rows.
+    """
+    mpc, args = window
+    T, cs = mpc.T, mpc.T.solvers["compiled"]
+    full = CondensedRti(T, cs.fn, "daqp", _qp_options("daqp"), working_margin=None)
+    a = full(**args)
+    assert full.stats()["qp_rows"] == full.n_rows + 2 * full.ns
+    for margin, repeated in ((0.05, False), (0.0, True)):
+        rti = CondensedRti(T, cs.fn, "daqp", _qp_options("daqp"), working_margin=margin)
+        b = rti(**args)
+        st = rti.stats()
+        assert st["success"] and st["qp_rows"] < full.n_rows / 4, st
+        assert (st["qp_solves"] > 1) == repeated, st
+        assert np.max(np.abs(a["x"] - b["x"])) < 1e-8
+        assert np.max(np.abs(a["lam_g"] - b["lam_g"])) < 1e-6 * np.max(np.abs(a["lam_g"]))
+
+
+def test_a_step_far_off_its_constraints_is_iterated_on(window, monkeypatch):
+    """A step over RTI_VIOLATION gets further real-time iterations, not a full solve.
+
+    The controls applied are those sent at the feedback; the plan continued from is the
+    repaired one, nearer feasible than the first step.
+    """
+    import atvsteer.closedloop.mpc as mpc_module
+    mpc, _ = window
+    mpc = Mpc(mpc.problem, mpc.model, mpc.nominal, mpc.options)
+    x = mpc.T.x0_value()
+    mpc.plan(0.0, x)
+    s = mpc.problem.speed * mpc.options.sample
+    x = x.copy()
+    x[mpc.T.layout.index("e_y")] += 0.03
+    sent = []
+    feedback = mpc.solver.feedback
+    monkeypatch.setattr(mpc.solver, "feedback", lambda x0: sent.append(feedback(x0)) or sent[-1])
+    monkeypatch.setattr(mpc_module, "RTI_VIOLATION", 1e-9)
+    u, rec = mpc.plan(s, x)
+    assert rec["status"].startswith(("iterated", "recovered")), rec
+    assert rec["recovered"] or rec["iterations"] == len(sent)
+    assert len(sent) > 1 and np.array_equal(u, sent[0])
+    assert not rec["fallback"]
