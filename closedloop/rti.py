@@ -56,9 +56,13 @@ the QP's variables, a row's slack over its norm), and the solution is checked ag
 every row: the rows it violates join the set and the QP is solved again. The QP is
 strictly convex, so the relaxation's solution that satisfies every row is the full QP's
 solution (its multipliers on the rows left out are zero), to the QP solver's tolerance;
-the full QP is solved where the set fills half the rows, or after six solves. On the
-disturbed lane change this takes 0.3 ms a QP (p50) against DAQP's 2.6 ms on all rows,
-with one repeated solve in 150 steps (measured 2026-12-25).
+the full QP is solved where the set fills half the rows, or after six solves. The soft
+corridor's slack of a node whose two rows are left out is zero at that solution (it
+enters nothing else but its own cost), so it is left out of the QP too. On the disturbed
+lane change the set holds 22 rows (p50, at most 40) and three steps in 150 needed a
+second solve; DAQP on all rows took 2.6 ms (p50) a QP, the working set's whole call
+0.5 ms, the three-unit train's 1.1 ms (measured 2026-12-25). The first working set's
+matrices are built by :meth:`prepare`.
 
 Called as a CasADi NLP solver is (``x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0 -> x, f,
 g, lam_x, lam_g``, with :meth:`CondensedRti.stats`), it is :meth:`prepare`,
@@ -80,7 +84,7 @@ CLIP = 1e-6
 
 #: A row joins the QP's working set where its slack at the prepared point, over the row's
 #: norm, is below this (a distance in the QP's scaled variables; module docstring).
-WORKING_MARGIN = 0.05
+WORKING_MARGIN = 0.02
 
 #: A row left out of the working set is violated where the solution passes its bound by
 #: more than this (the QP's own feasibility tolerance, DAQP's default ``primal_tol``).
@@ -90,6 +94,8 @@ ROW_TOL = 1e-6
 _MIN_ROWS = 32
 #: Working-set solves before the QP on all rows decides.
 _MAX_SOLVES = 6
+#: The working set's QPs keep the corridor's slacks in groups of this many.
+_SLACK_STEP = 8
 
 
 def quiet_qp_options(qp: str) -> dict:
@@ -186,14 +192,21 @@ class CondensedRti:
                                           "a": ca.Sparsity.dense(nr_qp, nv_qp)},
                            qp_options or {})
         self._qp = _Buffered(self.qp)
-        # the working set's QPs: rows doubling from _MIN_ROWS up to half the rows
-        self._qps: dict[int, tuple[ca.Function, _Buffered]] = {}
+        # the working set's QPs: rows doubling from _MIN_ROWS up to half the rows; the
+        # controls' steps and the slacks of the corridor rows in the set (a slack whose
+        # rows are left out is zero), in steps of _SLACK_STEP
+        self._qps: dict[tuple[int, int], tuple[ca.Function, _Buffered]] = {}
+        self._row_sizes: list[int] = []
+        self._slack_sizes = sorted({min(k, self.ns) for k in
+                                    range(0, self.ns + _SLACK_STEP, _SLACK_STEP)})
         n = _MIN_ROWS
         while working_margin is not None and n <= nr_qp // 2:
-            S = ca.conic(f"rti_qp_{n}", qp, {"h": ca.Sparsity.dense(nv_qp, nv_qp),
-                                             "a": ca.Sparsity.dense(n, nv_qp)},
-                         qp_options or {})
-            self._qps[n] = (S, _Buffered(S))
+            self._row_sizes.append(n)
+            for k in self._slack_sizes:
+                S = ca.conic(f"rti_qp_{n}_{k}", qp,
+                             {"h": ca.Sparsity.dense(self.nz + k, self.nz + k),
+                              "a": ca.Sparsity.dense(n, self.nz + k)}, qp_options or {})
+                self._qps[n, k] = (S, _Buffered(S))
             n *= 2
         self._stats: dict = {}
         self._prep: dict = {}
@@ -285,42 +298,72 @@ class CondensedRti:
         out = B.raw()
         return {S.name_out(i): o.copy() for i, o in enumerate(out)}, B.stats()
 
+    def _subproblem(self, work: np.ndarray, h: np.ndarray, A: np.ndarray,
+                    lbx: np.ndarray, ubx: np.ndarray) -> dict | None:
+        """The working set's QP on rows ``work``: what does not depend on the start.
+
+        Its rows, the controls' steps and the slacks of the corridor rows in the set
+        (node j's rows: ``n_rows + j`` and ``n_rows + ns + j``), padded to the QP built
+        for that size; None where the set is too large (the full QP decides).
+        """
+        nz, ns = self.nz, self.ns
+        size = next((n for n in self._row_sizes if n >= len(work)), None)
+        if size is None:
+            return None
+        slack = np.unique((work[work >= self.n_rows] - self.n_rows) % max(ns, 1))
+        k = next(m for m in self._slack_sizes if m >= len(slack))
+        cols = np.concatenate([np.arange(nz), nz + slack])
+        padv = k - len(slack)
+        H = np.zeros((nz + k, nz + k))
+        H[:len(cols), :len(cols)] = h[np.ix_(cols, cols)]
+        H[len(cols):, len(cols):] = np.eye(padv)  # free padding variables, zero
+        Asub = np.zeros((size, nz + k))
+        Asub[:len(work), :len(cols)] = A[np.ix_(work, cols)]
+        free = np.full(padv, np.inf)
+        return {"work": work, "key": (size, k), "cols": cols, "h": H, "a": Asub,
+                "lbx": np.concatenate([lbx[cols], -free]),
+                "ubx": np.concatenate([ubx[cols], free])}
+
     def _qp_solve(self, **args) -> tuple[dict, dict]:
         """The dense QP on its working set of rows (module docstring): (solution, stats).
 
         The stats are the last solve's, with ``rows`` (the working set's size, all rows
-        for the full QP) and ``solves`` (QP solves in this call).
+        for the full QP) and ``solves`` (QP solves in this call). The first working set's
+        matrices are the preparation's.
         """
         A, lba, uba = args["a"], args["lba"], args["uba"]
-        n_all = len(lba)
-        work = self._prep.get("work")
+        n_all, nz, ns = len(lba), self.nz, self.ns
+        sub = self._prep.get("sub")
         solves = 0
-        while work is not None and self._qps:
-            size = next((n for n in self._qps if n >= len(work)), None)
-            if size is None:
-                break
-            S, B = self._qps[size]
-            pad = size - len(work)
-            sub = dict(args, a=np.vstack([A[work], np.zeros((pad, A.shape[1]))]),
-                       lba=np.concatenate([lba[work], np.full(pad, -np.inf)]),
-                       uba=np.concatenate([uba[work], np.full(pad, np.inf)]))
-            sol, st = self._qp_call(S, B, sub)
+        while sub is not None:
+            work, cols, (size, k) = sub["work"], sub["cols"], sub["key"]
+            S, B = self._qps[size, k]
+            pad, padv = size - len(work), k - (len(cols) - nz)
+            part, st = self._qp_call(S, B, {
+                "h": sub["h"], "a": sub["a"], "lbx": sub["lbx"], "ubx": sub["ubx"],
+                "g": np.concatenate([args["g"][cols], np.zeros(padv)]),
+                "lba": np.concatenate([lba[work], np.full(pad, -np.inf)]),
+                "uba": np.concatenate([uba[work], np.full(pad, np.inf)])})
             solves += 1
             if not st.get("success", False):
                 break  # the full QP decides
+            x = np.zeros(nz + ns)
+            x[cols] = part["x"][:len(cols)]
             # the rows left out that the solution violates (those in the set are the QP
             # solver's to hold, to its own tolerance)
-            r = A @ sol["x"]
+            r = A @ x
             bad = np.flatnonzero((r < lba - ROW_TOL) | (r > uba + ROW_TOL))
             bad = np.setdiff1d(bad, work, assume_unique=True)
             if len(bad) == 0:
-                lam = np.zeros(n_all)
-                lam[work] = sol["lam_a"][:len(work)]
-                sol["lam_a"] = lam
-                return sol, {**st, "rows": len(work), "solves": solves}
+                lam_a, lam_x = np.zeros(n_all), np.zeros(nz + ns)
+                lam_a[work] = part["lam_a"][:len(work)]
+                lam_x[cols] = part["lam_x"][:len(cols)]
+                return ({**part, "x": x, "lam_a": lam_a, "lam_x": lam_x},
+                        {**st, "rows": len(work), "solves": solves})
             if solves >= _MAX_SOLVES:
                 break
-            work = np.union1d(work, bad)
+            sub = self._subproblem(np.union1d(work, bad), args["h"], A, args["lbx"],
+                                   args["ubx"])
         sol, st = self._qp_call(self.qp, self._qp, args)
         return sol, {**st, "rows": n_all, "solves": solves + 1}
 
@@ -456,14 +499,15 @@ class CondensedRti:
             f_soft = float(np.dot(wts, (np.maximum(np.abs(wq[sq]) - L, 0) / L) ** 2))
         nqv = nz + self.ns
         Ad = Af[:, :nqv]
-        work = None
-        if self.working_margin is not None:
+        sub = None
+        if self.working_margin is not None and self._qps:
             with np.errstate(invalid="ignore"):
                 slack = np.minimum(-lo, hi) / np.maximum(np.linalg.norm(Ad, axis=1), 1e-300)
-            work = np.flatnonzero(slack < self.working_margin)
+            sub = self._subproblem(np.flatnonzero(slack < self.working_margin), Hd, Ad, lbz,
+                                   ubz)
         self._prep = {
             "w": w, "P": P, "wq": wq, "Vk": Vk, "Hd": Hd, "gd": gd, "G0": G0,
-            "Ad": Ad, "R0": Af[:, nqv:], "work": work, "lba": lo, "uba": hi, "lbz": lbz,
+            "Ad": Ad, "R0": Af[:, nqv:], "sub": sub, "lba": lo, "uba": hi, "lbz": lbz,
             "ubz": ubz, "Sf": Sf, "sig": sig, "a": a, "M": M, "Hc": Hc, "gred": gred,
             "Ired": Ired, "vbM": vbM, "Hreg": Hreg, "g_reg": g_reg, "Ax": Ax, "gV": gV,
             "HyV": HyV, "HVV": HVV, "XV": XV, "IV": IV, "inv": inv,
