@@ -71,6 +71,9 @@ def main(ground: str = "ice") -> None:
 
 
 MC_CASE = Path(__file__).resolve().parent / "data" / "estimation_mc.toml"
+#: Worker processes of the Monte Carlo (its samples are independent; the shares do not
+#: depend on it).
+MC_WORKERS = min(2, os.cpu_count() or 1)
 
 
 def monte_carlo(samples: int = 200) -> None:
@@ -88,7 +91,8 @@ def monte_carlo(samples: int = 200) -> None:
             src = Path(tmp) / f"{label}.toml"
             src.write_text(scen)
             t0 = time.perf_counter()
-            code = cli(["track", str(src), "--out", str(Path(tmp) / label), "--quiet"])
+            code = cli(["track", str(src), "--out", str(Path(tmp) / label), "--quiet",
+                        "--workers", str(MC_WORKERS)])
             wall = time.perf_counter() - t0
             rows = list(csv.DictReader(open(Path(tmp) / label / "robustness_summary.csv")))
             mpc = next(r for r in rows if r["strategy"] == "mpc")
