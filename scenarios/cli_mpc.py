@@ -42,7 +42,8 @@ def cmd_mpc(args) -> int:
         said = ", ".join(f"{n} = {last[f'est_{n}']:.4g} +- {last[f'est_{n}_sd']:.2g}"
                          for n in est["parameters"])
         print(f"{s.name}: the {est['kind'].upper()} estimated {said or 'the state'} at the "
-              f"end; p99 {sm['estimator_p99_s'] * 1e3:.1f} ms a step, "
+              f"end; its update p99 {sm['estimator_p99_s'] * 1e3:.1f} ms at the measurement "
+              f"(prepared before it: p99 {sm['estimator_prepare_p99_s'] * 1e3:.1f} ms), "
               f"{sm['estimator_fallbacks']} fallbacks")
     if not res.mpc.success:
         print(f"error: {s.name}: the vehicle did not reach the end of the path "
