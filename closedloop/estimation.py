@@ -395,12 +395,15 @@ class _Base:
         """The EKF's measurement update of (x, theta) with covariance P (Joseph form)."""
         return self._apply(x, theta, self._gain(x, theta, z, P, u), y)
 
-    def prepare(self, u0: np.ndarray, u1: np.ndarray, u_now: np.ndarray) -> None:
-        """Prepare the next :meth:`update` with its inputs, before its measurement comes.
+    def _take_prepared(self, inputs: tuple) -> tuple | None:
+        """What :meth:`prepare` left for an update with ``inputs`` (None: nothing for them).
 
-        Called once the controls of a period are out (the real-time split of an
-        estimator: here nothing, the whole update waits for the measurement).
+        A preparation holds for the very inputs it was given; it is used up either way.
         """
+        prep, self._prepared = self._prepared, None
+        if prep is None or not all(a is b for a, b in zip(prep[0], inputs, strict=True)):
+            return None
+        return prep
 
 
 class Ekf(_Base):
@@ -449,13 +452,10 @@ class Ekf(_Base):
         :meth:`prepare` ran with these inputs, only the correction is left.
         """
         t0 = time.perf_counter()
-        prep, self._prepared = self._prepared, None
+        prep = self._take_prepared((u0, u1, u_now))
         if not self.started or u0 is None or u1 is None:
             self.start(y[:self.nx], self.z)
             return self.x, self.theta, self._record(t0, "start", False)
-        if prep is not None and not all(a is b for a, b in zip(prep[0], (u0, u1, u_now),
-                                                                strict=True)):
-            prep = None  # prepared for other inputs
         if prep is not None and isinstance(prep[1], RuntimeError):
             return self.x, self.theta, self._record(
                 t0, f"prediction failed ({prep[1]!s:.60}): kept the last estimate", True)
@@ -516,14 +516,14 @@ class Mhe(_Base):
         nominal parameters), so that it is the least squares over every sample so far.
         """
         t0 = time.perf_counter()
-        prep, self._prepared = self._prepared, None
+        snapshot = self._prepared[1] if self._prepared is not None else None
+        prep = self._take_prepared((u0, u1, u_now))
         if prep is not None:
-            inputs, snapshot, lin = prep
-            if all(a is b for a, b in zip(inputs, (u0, u1, u_now), strict=True)):
-                # prepared: the window moved on, linearised; the measurement's residual
-                # and the QP are left
-                self.ys.append(np.asarray(y, float))
-                return self._iterate(t0, lin)
+            # prepared: the window moved on, linearised; the measurement's residual and
+            # the QP are left
+            self.ys.append(np.asarray(y, float))
+            return self._iterate(t0, prep[2])
+        if snapshot is not None:
             self._restore(snapshot)  # prepared for other inputs
         self.ys.append(np.asarray(y, float))
         self.us.append(np.asarray(u_now, float))
@@ -696,11 +696,9 @@ class Mhe(_Base):
         lb = np.full(n, -np.inf)
         ub = np.full(n, np.inf)
         lb[it], ub[it] = self.lo - self.theta, self.hi - self.theta
-        qp = self._qp
-        for name, value in (("h", lin["H"]), ("g", J.T @ r), ("lbx", lb), ("ubx", ub)):
-            qp.set(self.qp.index_in(name), value)
-        d = qp.raw()[self.qp.index_out("x")].copy()
-        if not qp.stats().get("success", False) or not np.all(np.isfinite(d)):
+        sol, st = self._qp.named({"h": lin["H"], "g": J.T @ r, "lbx": lb, "ubx": ub})
+        d = sol["x"]
+        if not st.get("success", False) or not np.all(np.isfinite(d)):
             return False
         self.P = lin["P"]
         self.X = self.X + d[:n - nth].reshape(M + 1, nx)

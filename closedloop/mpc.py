@@ -542,9 +542,8 @@ class Mpc:
         while not ok and st["success"] and more < RTI_RECOVERY:
             # further real-time iterations on the window, from the step's iterate
             t1 = time.perf_counter()
-            rti.prepare(sol["x"], P, prep["lbx"], prep["ubx"], T.lbg, T.ubg, sol["lam_g"])
-            rti.feedback(x0)
-            sol = rti.expand()
+            sol = rti(sol["x"], P, prep["lbx"], prep["ubx"], T.lbg, T.ubg,
+                      lam_g0=sol["lam_g"])
             st = rti.stats()
             more += 1
             rec.update({"status": f"iterated: {st['return_status']}",

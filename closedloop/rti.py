@@ -195,7 +195,7 @@ class CondensedRti:
         # the working set's QPs: rows doubling from _MIN_ROWS up to half the rows; the
         # controls' steps and the slacks of the corridor rows in the set (a slack whose
         # rows are left out is zero), in steps of _SLACK_STEP
-        self._qps: dict[tuple[int, int], tuple[ca.Function, _Buffered]] = {}
+        self._qps: dict[tuple[int, int], _Buffered] = {}
         self._row_sizes: list[int] = []
         self._slack_sizes = sorted({min(k, self.ns) for k in
                                     range(0, self.ns + _SLACK_STEP, _SLACK_STEP)})
@@ -206,7 +206,7 @@ class CondensedRti:
                 S = ca.conic(f"rti_qp_{n}_{k}", qp,
                              {"h": ca.Sparsity.dense(self.nz + k, self.nz + k),
                               "a": ca.Sparsity.dense(n, self.nz + k)}, qp_options or {})
-                self._qps[n, k] = (S, _Buffered(S))
+                self._qps[n, k] = _Buffered(S)
             n *= 2
         self._stats: dict = {}
         self._prep: dict = {}
@@ -290,14 +290,6 @@ class CondensedRti:
         H[:, d, d] = Hu[:, d, d]
         return (*vals, J, H)
 
-    @staticmethod
-    def _qp_call(S: ca.Function, B: _Buffered, args: dict) -> tuple[dict, dict]:
-        """One QP through its function buffer (column-major, no conversion)."""
-        for name, value in args.items():
-            B.set(S.index_in(name), value)
-        out = B.raw()
-        return {S.name_out(i): o.copy() for i, o in enumerate(out)}, B.stats()
-
     def _subproblem(self, work: np.ndarray, h: np.ndarray, A: np.ndarray,
                     lbx: np.ndarray, ubx: np.ndarray) -> dict | None:
         """The working set's QP on rows ``work``: what does not depend on the start.
@@ -337,9 +329,8 @@ class CondensedRti:
         solves = 0
         while sub is not None:
             work, cols, (size, k) = sub["work"], sub["cols"], sub["key"]
-            S, B = self._qps[size, k]
             pad, padv = size - len(work), k - (len(cols) - nz)
-            part, st = self._qp_call(S, B, {
+            part, st = self._qps[size, k].named({
                 "h": sub["h"], "a": sub["a"], "lbx": sub["lbx"], "ubx": sub["ubx"],
                 "g": np.concatenate([args["g"][cols], np.zeros(padv)]),
                 "lba": np.concatenate([lba[work], np.full(pad, -np.inf)]),
@@ -364,7 +355,7 @@ class CondensedRti:
                 break
             sub = self._subproblem(np.union1d(work, bad), args["h"], A, args["lbx"],
                                    args["ubx"])
-        sol, st = self._qp_call(self.qp, self._qp, args)
+        sol, st = self._qp.named(args)
         return sol, {**st, "rows": n_all, "solves": solves + 1}
 
     # --- the solver interface ---------------------------------------------------------------
@@ -705,6 +696,16 @@ class _Buffered:
     def __call__(self, *args) -> list:
         """The outputs' nonzeros (copies), from the inputs' values."""
         return [o.copy() for o in self.raw(*args)]
+
+    def named(self, args: dict) -> tuple[dict, dict]:
+        """Evaluate with the inputs named in ``args`` (the others as set).
+
+        Returns the outputs' nonzeros (copies) by name, and the statistics.
+        """
+        for name, value in args.items():
+            self.set(self.fn.index_in(name), value)
+        out = self.raw()
+        return {self.fn.name_out(i): o.copy() for i, o in enumerate(out)}, self.stats()
 
     def stats(self) -> dict:
         """The function's statistics of the last evaluation."""

@@ -178,6 +178,26 @@ def test_a_prepared_update_is_the_same_update_with_less_left_for_the_measurement
     assert all(c == 0 for c in prepared_counts[first:]), prepared_counts
 
 
+def _half_lane_change(mode: str, estimator: str, disturbance: str = "") -> str:
+    """The half lane change under MPC (``mode``) with ``[estimator]`` keys, on mu0 = 0.45
+    from 4 m (and ``[disturbance]`` keys)."""
+    return ocp_lane_change(30).replace("offset = 3.5\nlength = 30.0", "offset = 1.75\n"
+                                       "length = 15.0") + f"""
+[mpc]
+mode = "{mode}"
+intervals = 20
+[estimator]
+{estimator}
+walk_share = 0.3
+{"[disturbance]" if disturbance else ""}
+{disturbance}
+[[disturbance.patches]]
+start = 4.0
+end = 100.0
+"terrain.mu0" = 0.45
+"""
+
+
 def test_estimator_options_refuse_bad_values():
     with pytest.raises(ValueError, match="kind = 'ukf'"):
         EstimatorOptions(kind="ukf")
@@ -261,23 +281,8 @@ def test_mpc_with_an_estimator_writes_its_estimates_and_the_same_files_twice(tmp
     from test_hostile import run_cli
 
     # the half lane change of test_mpc's same-files test, the EKF estimating mu0
-    text = ocp_lane_change(30).replace("offset = 3.5\nlength = 30.0", "offset = 1.75\n"
-                                       "length = 15.0") + """
-[mpc]
-mode = "rti"
-intervals = 20
-[estimator]
-kind = "ekf"
-parameters = ["terrain.mu0"]
-walk_share = 0.3
-[disturbance]
-seed = 0
-noise = { e_y = 0.005, track_force = 100.0 }
-[[disturbance.patches]]
-start = 4.0
-end = 100.0
-"terrain.mu0" = 0.45
-"""
+    text = _half_lane_change("rti", 'kind = "ekf"\nparameters = ["terrain.mu0"]',
+                             'seed = 0\nnoise = { e_y = 0.005, track_force = 100.0 }')
     for out in ("a", "b"):
         code, lines = run_cli(tmp_path, capsys, "mpc", text, out=out)
         assert code == 0, lines
@@ -341,20 +346,7 @@ def test_the_converged_mode_plans_on_the_estimate_too(tmp_path, capsys):
 
     from test_hostile import run_cli
 
-    text = ocp_lane_change(30).replace("offset = 3.5\nlength = 30.0", "offset = 1.75\n"
-                                       "length = 15.0") + """
-[mpc]
-mode = "converged"
-intervals = 20
-[estimator]
-kind = "mhe"
-horizon = 4
-walk_share = 0.3
-[[disturbance.patches]]
-start = 4.0
-end = 100.0
-"terrain.mu0" = 0.45
-"""
+    text = _half_lane_change("converged", 'kind = "mhe"\nhorizon = 4')
     code, lines = run_cli(tmp_path, capsys, "mpc", text, out="a")
     assert code == 0, lines
     sm = json.loads((tmp_path / "a" / "summary.json").read_text())
